@@ -1,0 +1,41 @@
+"""Shared fixtures.
+
+``corpus`` is the folder of real public USD files at ``../shared/corpus`` (beside the
+repository); tests that use it are skipped, with a reason, where it is absent.  The
+files are read in place and never copied or modified.
+"""
+
+from __future__ import annotations
+
+import os
+from pathlib import Path
+
+import pytest
+
+REPO = Path(__file__).resolve().parents[1]
+CORPUS = Path(os.environ.get("USD_XFORM_CORPUS", REPO.parent / "shared" / "corpus"))
+USD_SUFFIXES = (".usd", ".usda", ".usdc", ".usdz")
+
+
+def corpus_files() -> list[Path]:
+    """Every USD file of the corpus, sorted; empty where the corpus is absent."""
+    if not CORPUS.is_dir():
+        return []
+    return sorted(p for p in CORPUS.rglob("*") if p.suffix in USD_SUFFIXES and p.is_file())
+
+
+@pytest.fixture(scope="session")
+def corpus() -> Path:
+    """Path of ../shared/corpus; skips the test where it is absent."""
+    if not CORPUS.is_dir():
+        pytest.skip(f"corpus folder {CORPUS} is absent")
+    return CORPUS
+
+
+def corpus_params() -> list:
+    """``pytest.mark.parametrize`` values over the corpus files (ids relative to it);
+    a single skipped param where the corpus is absent."""
+    files = corpus_files()
+    if not files:
+        return [pytest.param(None, marks=pytest.mark.skip(reason=f"corpus folder {CORPUS} is absent"))]
+    return [pytest.param(p, id=str(p.relative_to(CORPUS))) for p in files]

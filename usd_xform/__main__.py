@@ -1,0 +1,5 @@
+import sys
+
+from usd_xform.cli import main
+
+sys.exit(main())

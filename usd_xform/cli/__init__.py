@@ -1,0 +1,55 @@
+"""The ``usd-xform`` command line: one module per subcommand.
+
+Each subcommand module exposes ``register(subparsers)``, which adds its parser and
+sets ``func`` to a callable ``(args) -> int``.  Exit codes: 0 success, 1 findings at
+or above ``--fail-on`` (check), 2 usage error or unreadable input.  A
+:class:`usd_xform.errors.UsdXformError` is printed as one line on stderr, never as a
+traceback.
+"""
+
+from __future__ import annotations
+
+import argparse
+import importlib
+import sys
+
+from usd_xform.errors import UsdXformError
+
+#: Subcommand modules, in the order ``--help`` lists them.
+SUBCOMMANDS = ("check", "mirror", "rewrite", "decompose", "rules", "serve")
+
+
+class _Parser(argparse.ArgumentParser):
+    def error(self, message: str) -> None:  # exit 2 with one line, as argparse does, plus a hint
+        self.exit(2, f"{self.prog}: error: {message}\n(see {self.prog} --help)\n")
+
+
+def build_parser() -> argparse.ArgumentParser:
+    from usd_xform import __version__
+
+    parser = _Parser(prog="usd-xform", description="Validate and fix transforms in USD assets.")
+    parser.add_argument("--version", action="version", version=f"usd-xform {__version__}")
+    subparsers = parser.add_subparsers(dest="command", metavar="COMMAND", parser_class=_Parser)
+    subparsers.required = True
+    for name in SUBCOMMANDS:
+        importlib.import_module(f"usd_xform.cli.{name}").register(subparsers)
+    return parser
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    try:
+        return int(args.func(args))
+    except UsdXformError as exc:
+        print(f"usd-xform {args.command}: {exc}", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        print("usd-xform: interrupted", file=sys.stderr)
+        return 130
+    except BrokenPipeError:
+        return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
