@@ -1,0 +1,8 @@
+"""`usd-xform mirror` (placeholder until its module lands)."""
+
+from __future__ import annotations
+
+
+def register(subparsers) -> None:
+    parser = subparsers.add_parser("mirror", help="(not yet available)")
+    parser.set_defaults(func=lambda args: parser.error("not yet available"))

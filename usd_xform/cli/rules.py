@@ -1,0 +1,8 @@
+"""`usd-xform rules` (placeholder until its module lands)."""
+
+from __future__ import annotations
+
+
+def register(subparsers) -> None:
+    parser = subparsers.add_parser("rules", help="(not yet available)")
+    parser.set_defaults(func=lambda args: parser.error("not yet available"))
