@@ -1,0 +1,23 @@
+"""Options of a check run (the ``usd-xform check`` flags, the service's request)."""
+
+from __future__ import annotations
+
+from pydantic import BaseModel, Field
+
+from usd_xform.conventions import QUATERNION_TOLERANCE, SHEAR_TOLERANCE_DEG, SINGULAR_TOLERANCE
+
+
+class CheckOptions(BaseModel):
+    """What to check and with which tolerances.
+
+    ``select`` / ``ignore`` hold rule slugs or codes (``None`` select = every rule);
+    ``time`` restricts the check to one time code instead of the default value plus
+    every authored time sample.
+    """
+
+    select: list[str] | None = None
+    ignore: list[str] = Field(default_factory=list)
+    shear_tolerance: float = Field(default=SHEAR_TOLERANCE_DEG, ge=0, description="degrees")
+    singular_tolerance: float = Field(default=SINGULAR_TOLERANCE, ge=0)
+    quaternion_tolerance: float = Field(default=QUATERNION_TOLERANCE, ge=0)
+    time: float | None = None

@@ -1,0 +1,180 @@
+"""The rule model: :class:`Rule`, its registration, and the :class:`CheckContext`
+a rule's check function reads.
+
+A rule is data (code, slug, severity, summary, doc, fix safety) plus a check
+function ``(CheckContext) -> Iterable[Finding]`` and, when a fix exists, a fix
+function ``(Usd.Stage, Finding) -> bool`` that edits the stage it is given (an edit
+session's stage; it never saves) and returns whether it changed anything.
+"""
+
+from __future__ import annotations
+
+import re
+from collections.abc import Callable, Iterable
+from dataclasses import dataclass, field
+from enum import Enum
+from typing import TYPE_CHECKING, Any
+
+from usd_xform.check.options import CheckOptions
+from usd_xform.report.models import Finding, Severity
+
+if TYPE_CHECKING:
+    from pxr import Usd
+
+#: The sections every rule doc has, in this order (ruff's).
+DOC_SECTIONS = ("## What it does", "## Why is this bad?", "## Example", "## Fix", "## Fix safety")
+
+_CODE = re.compile(r"^XF\d{3}$")
+_SLUG = re.compile(r"^[a-z][a-z0-9]*(-[a-z0-9]+)*$")
+
+
+class FixSafety(str, Enum):
+    """Whether a rule has a fix, and whether it keeps the look of the asset."""
+
+    NONE = "none"
+    SAFE = "safe"  # keeps every evaluated transform (to float precision)
+    UNSAFE = "unsafe"  # changes what the asset looks like; only with --unsafe-fixes
+
+
+@dataclass
+class CheckContext:
+    """What a rule sees of one file.
+
+    Attributes
+    ----------
+    file : str
+        The path as the user gave it (findings carry it).
+    stage : Usd.Stage
+        The open stage (read only: rules never edit it).
+    xforms : usd_xform.read.StageXforms
+        Every Xformable's op stack, parents, locals and worlds (see :mod:`usd_xform.read`).
+    skeletons : list of usd_xform.read.SkeletonData
+        Every skeleton's joints, bind/rest transforms and animation.
+    options : CheckOptions
+        Tolerances and the time restriction.
+    cache : dict
+        Shared results between rules (batched metrics), keyed by name; see
+        :mod:`usd_xform.check.samples`.
+    """
+
+    file: str
+    stage: Any
+    xforms: Any
+    skeletons: list
+    options: CheckOptions = field(default_factory=CheckOptions)
+    cache: dict = field(default_factory=dict)
+
+    def shared(self, key: str, compute: Callable[["CheckContext"], Any]) -> Any:
+        """``compute(self)``, once per context: how rules share batched arrays."""
+        if key not in self.cache:
+            self.cache[key] = compute(self)
+        return self.cache[key]
+
+
+CheckFunction = Callable[[CheckContext], Iterable[Finding]]
+FixFunction = Callable[["Usd.Stage", Finding], bool]
+
+
+@dataclass(frozen=True)
+class Rule:
+    """One registered rule.
+
+    Attributes
+    ----------
+    code : str
+        ``XF`` + 3 digits; never reused.
+    slug : str
+        Kebab-case name; part of the public interface (``--select``).
+    severity : Severity
+    summary : str
+        One line, no trailing period.
+    doc : str
+        Markdown with the sections of :data:`DOC_SECTIONS` (usually the module docstring).
+    check : callable
+        ``(CheckContext) -> Iterable[Finding]``.
+    fix : FixSafety
+    fix_title : str or None
+        What the fix does, one line (required when ``fix`` is not ``none``).
+    apply_fix : callable or None
+        ``(Usd.Stage, Finding) -> bool`` (required when ``fix`` is not ``none``).
+    """
+
+    code: str
+    slug: str
+    severity: Severity
+    summary: str
+    doc: str
+    check: CheckFunction
+    fix: FixSafety = FixSafety.NONE
+    fix_title: str | None = None
+    apply_fix: FixFunction | None = None
+
+    def finding(
+        self,
+        ctx: CheckContext,
+        prim: str,
+        message: str,
+        *,
+        time: float | None = None,
+        data: dict[str, Any] | None = None,
+        joint: str | None = None,
+        attr: str | None = None,
+    ) -> Finding:
+        """A :class:`Finding` of this rule in ``ctx``'s file."""
+        return Finding(
+            file=ctx.file,
+            prim=prim,
+            rule=self.slug,
+            code=self.code,
+            severity=self.severity,
+            time=time,
+            message=message,
+            data=data or {},
+            joint=joint,
+            attr=attr,
+        )
+
+    def metadata(self) -> dict[str, Any]:
+        """The rule as plain data (what ``usd-xform rules --format json`` prints)."""
+        return {
+            "code": self.code,
+            "slug": self.slug,
+            "severity": self.severity.value,
+            "summary": self.summary,
+            "fix": self.fix.value,
+            "fix_title": self.fix_title,
+            "doc": self.doc,
+        }
+
+
+_REGISTRY: dict[str, Rule] = {}
+
+
+def register(rule: Rule) -> Rule:
+    """Add ``rule`` to the registry and return it.
+
+    Raises
+    ------
+    ValueError
+        On a malformed code or slug, a code or slug already taken, a doc missing one
+        of :data:`DOC_SECTIONS`, a fix declared without a function or title (or the
+        reverse), or a module name that is not ``xfNNN_<slug with underscores>``.
+    """
+    if not _CODE.match(rule.code):
+        raise ValueError(f"rule code {rule.code!r} is not XF + 3 digits")
+    if not _SLUG.match(rule.slug):
+        raise ValueError(f"rule slug {rule.slug!r} is not kebab-case")
+    for other in _REGISTRY.values():
+        if other.code == rule.code or other.slug == rule.slug:
+            raise ValueError(f"rule {rule.code} {rule.slug} clashes with {other.code} {other.slug}")
+    missing = [s for s in DOC_SECTIONS if s not in rule.doc]
+    if missing:
+        raise ValueError(f"rule {rule.code} doc lacks sections {missing}")
+    if (rule.fix is FixSafety.NONE) != (rule.apply_fix is None) or (rule.fix is FixSafety.NONE) != (rule.fix_title is None):
+        raise ValueError(f"rule {rule.code}: fix={rule.fix.value} needs apply_fix and fix_title exactly when it is not none")
+    module = rule.check.__module__.rsplit(".", 1)[-1]
+    expected = f"{rule.code.lower()}_{rule.slug.replace('-', '_')}"
+    if module != expected:
+        raise ValueError(f"rule {rule.code} {rule.slug} must live in module {expected}.py, not {module}.py")
+    _REGISTRY[rule.code] = rule
+    return rule
