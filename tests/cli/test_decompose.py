@@ -105,8 +105,9 @@ def test_text_is_aligned_blocks(scene):
     lines = result.stdout.splitlines()
     assert lines[0].startswith("/Root/A  @default")
     assert any(line.strip().startswith("rotateZXY") for line in lines)
-    value_columns = {line.index(line.split()[-1]) + len(line.split()[-1]) for line in lines[1:6]}
-    assert len(value_columns) == 1  # right-aligned columns
+    three_vectors = [line for line in lines if line.split()[0] in {"translate", "rotateZXY", "scale", "shear"}]
+    assert len(three_vectors) == 4
+    assert len({len(line) for line in three_vectors}) == 1  # right-aligned columns
 
 
 @pytest.mark.parametrize(
