@@ -2,6 +2,21 @@
 
 from __future__ import annotations
 
+from usd_xform.report.json import render_json
 from usd_xform.report.models import CheckReport, FileError, FileReport, Finding, Severity, Summary
+from usd_xform.report.sarif import render_sarif, sarif_log
+from usd_xform.report.text import format_finding, render_text
 
-__all__ = ["CheckReport", "FileError", "FileReport", "Finding", "Severity", "Summary"]
+__all__ = [
+    "CheckReport",
+    "FileError",
+    "FileReport",
+    "Finding",
+    "Severity",
+    "Summary",
+    "format_finding",
+    "render_json",
+    "render_sarif",
+    "render_text",
+    "sarif_log",
+]

@@ -1,0 +1,75 @@
+"""Plain-text rendering: one line per finding, then a summary.
+
+Line form: ``file: prim [(joint J)] [@time]: CODE slug: message``.  Findings of
+``sheared-world`` are grouped by the ancestor their shear comes from (``data
+["ancestor"]``): the first :data:`GROUP_HEAD` of a group are printed, then one
+``... and N more under /Ancestor`` line, since a non-uniformly scaled root shears
+nearly every descendant.
+"""
+
+from __future__ import annotations
+
+from collections import defaultdict
+
+from usd_xform.report.models import CheckReport, Finding
+
+#: Findings shown per sheared-world ancestor group before the "... and N more" line.
+GROUP_HEAD = 3
+_GROUPED_RULE = "sheared-world"
+
+
+def format_time(time: float | None) -> str:
+    """``@12`` / ``@1.5`` for a time code, empty for the default value."""
+    if time is None:
+        return ""
+    return f" @{time:g}"
+
+
+def format_finding(finding: Finding) -> str:
+    """One finding as one line."""
+    where = finding.prim
+    if finding.joint:
+        where += f" (joint {finding.joint})"
+    return f"{finding.file}: {where}{format_time(finding.time)}: {finding.code} {finding.rule}: {finding.message}"
+
+
+def render_text(report: CheckReport) -> str:
+    """The report as text lines followed by a summary paragraph (ends with a newline)."""
+    lines: list[str] = []
+    groups: dict[tuple[str, str], list[Finding]] = defaultdict(list)
+    for finding in report.findings:
+        ancestor = finding.data.get("ancestor") if finding.rule == _GROUPED_RULE else None
+        if ancestor is None:
+            lines.append(format_finding(finding))
+            continue
+        group = groups[(finding.file, ancestor)]
+        group.append(finding)
+        if len(group) <= GROUP_HEAD:
+            lines.append(format_finding(finding))
+    for (file, ancestor), group in groups.items():
+        if len(group) > GROUP_HEAD:
+            lines.append(f"{file}: ... and {len(group) - GROUP_HEAD} more {_GROUPED_RULE} under {ancestor}")
+    for error in report.summary.errors:
+        lines.append(f"{error.file}: error: {error.message}")
+    if lines:
+        lines.append("")
+    lines.append(render_summary(report))
+    return "\n".join(lines) + "\n"
+
+
+def render_summary(report: CheckReport) -> str:
+    """``Checked N files: E errors, W warnings, I info (...)`` plus per-rule counts."""
+    s = report.summary
+    sev = s.by_severity
+    head = (
+        f"Checked {s.files} file{'s' if s.files != 1 else ''}: "
+        f"{sev.get('error', 0)} error(s), {sev.get('warning', 0)} warning(s), {sev.get('info', 0)} info"
+    )
+    if s.errors:
+        head += f"; {len(s.errors)} file(s) could not be read"
+    if s.fixed:
+        head += f"; {s.fixed} fixed"
+    parts = [head]
+    if s.by_rule:
+        parts.append("  " + ", ".join(f"{rule}: {n}" for rule, n in s.by_rule.items()))
+    return "\n".join(parts)
