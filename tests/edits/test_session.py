@@ -1,0 +1,241 @@
+"""EditSession: output / overlay / in-place writes, atomic, on real usd-core stages."""
+
+from __future__ import annotations
+
+import hashlib
+import os
+import zipfile
+from pathlib import Path
+
+import pytest
+from pxr import Gf, Sdf, Usd, UsdGeom, UsdUtils
+
+from usd_xform.edits import EditMode, EditSession
+from usd_xform.errors import InputError, OutputError, UsageError
+
+
+def _digest(path: Path) -> str:
+    return hashlib.sha256(path.read_bytes()).hexdigest()
+
+
+def _scene(directory: Path, name: str = "shot.usda") -> Path:
+    """A Z-up, 30 fps shot that references a model in a sibling folder and has a texture path."""
+    (directory / "assets").mkdir(parents=True, exist_ok=True)
+    model = Usd.Stage.CreateNew(str(directory / "assets" / "model.usda"))
+    UsdGeom.Xform.Define(model, "/Model")
+    UsdGeom.Cube.Define(model, "/Model/Geo")
+    model.SetDefaultPrim(model.GetPrimAtPath("/Model"))
+    model.GetRootLayer().Save()
+    (directory / "assets" / "wood.png").write_bytes(b"not really a png")
+
+    stage = Usd.Stage.CreateNew(str(directory / name))
+    UsdGeom.SetStageUpAxis(stage, UsdGeom.Tokens.z)
+    stage.SetTimeCodesPerSecond(30)
+    world = UsdGeom.Xform.Define(stage, "/World")
+    chair = UsdGeom.Xform.Define(stage, "/World/Chair")
+    chair.GetPrim().GetReferences().AddReference("./assets/model.usda")
+    chair.AddTranslateOp().Set(Gf.Vec3d(1, 2, 3))
+    world.GetPrim().CreateAttribute("texture", Sdf.ValueTypeNames.Asset).Set(Sdf.AssetPath("./assets/wood.png"))
+    stage.SetDefaultPrim(world.GetPrim())
+    stage.GetRootLayer().Save()
+    return directory / name
+
+
+def _edit(session: EditSession) -> None:
+    chair = session.stage.GetPrimAtPath("/World/Chair")
+    UsdGeom.Xformable(chair).GetOrderedXformOps()[0].Set(Gf.Vec3d(7, 8, 9))
+
+
+def _translate(path: Path) -> Gf.Vec3d:
+    stage = Usd.Stage.Open(str(path))
+    assert not stage.GetCompositionErrors()
+    assert stage.GetPrimAtPath("/World/Chair/Geo").IsValid(), "the reference must still resolve"
+    return UsdGeom.Xformable(stage.GetPrimAtPath("/World/Chair")).GetLocalTransformation().ExtractTranslation()
+
+
+def _texture(path: Path) -> str:
+    stage = Usd.Stage.Open(str(path))
+    return stage.GetPrimAtPath("/World").GetAttribute("texture").Get().resolvedPath
+
+
+@pytest.mark.parametrize("suffix", [".usda", ".usdc", ".usd"])
+def test_output_in_another_directory_keeps_references_resolving(tmp_path, suffix):
+    src = _scene(tmp_path / "in")
+    before = _digest(src)
+    (tmp_path / "out" / "deep").mkdir(parents=True)
+    out = tmp_path / "out" / "deep" / f"shot{suffix}"
+    session = EditSession.open(src, "output", out)
+    _edit(session)
+    assert session.save() == out
+    assert _translate(out) == Gf.Vec3d(7, 8, 9)
+    assert Path(_texture(out)) == tmp_path / "in" / "assets" / "wood.png"
+    assert _digest(src) == before
+    head = out.read_bytes()[:8]
+    assert head.startswith(b"#usda") == (suffix in (".usda", ".usd")), "a .usd output keeps the input's encoding"
+    assert not [p for p in out.parent.iterdir() if p.name.startswith(".")], "no temporary file left behind"
+
+
+def test_output_same_directory_and_stage_metadata(tmp_path):
+    src = _scene(tmp_path)
+    out = tmp_path / "edited.usdc"
+    session = EditSession.open(src, EditMode.OUTPUT, out)
+    _edit(session)
+    session.save()
+    stage = Usd.Stage.Open(str(out))
+    assert UsdGeom.GetStageUpAxis(stage) == UsdGeom.Tokens.z
+    assert stage.GetTimeCodesPerSecond() == 30
+    assert _translate(out) == Gf.Vec3d(7, 8, 9)
+
+
+def test_overlay_holds_only_the_edits_and_composes_to_the_edited_stage(tmp_path):
+    src = _scene(tmp_path / "in")
+    before = _digest(src)
+    (tmp_path / "fix").mkdir()
+    out = tmp_path / "fix" / "shot.fix.usda"
+    session = EditSession.open(src, "overlay", out)
+    assert session.stage.GetEditTarget().GetLayer() == session.edit_layer
+    _edit(session)
+    session.save()
+    assert _digest(src) == before
+    layer = Sdf.Layer.OpenAsAnonymous(str(out))
+    assert list(layer.subLayerPaths) == ["../in/shot.usda"]
+    specs = []
+    layer.Traverse(Sdf.Path.absoluteRootPath, lambda p: specs.append(p))
+    assert {str(p) for p in specs if p.IsPropertyPath()} == {"/World/Chair.xformOp:translate"}
+    stage = Usd.Stage.Open(str(out))
+    assert UsdGeom.GetStageUpAxis(stage) == UsdGeom.Tokens.z
+    assert stage.GetTimeCodesPerSecond() == 30
+    assert stage.GetDefaultPrim().GetPath() == Sdf.Path("/World")
+    assert _translate(out) == Gf.Vec3d(7, 8, 9)
+    fresh = Sdf.Layer.OpenAsAnonymous(str(src))
+    assert fresh.GetAttributeAtPath("/World/Chair.xformOp:translate").default == Gf.Vec3d(1, 2, 3)
+
+
+def test_in_place_replaces_atomically_and_keeps_permissions(tmp_path):
+    src = _scene(tmp_path)
+    os.chmod(src, 0o640)
+    inode = src.stat().st_ino
+    session = EditSession.open(src, "in_place")
+    _edit(session)
+    assert session.save() == src
+    assert src.stat().st_mode & 0o777 == 0o640
+    assert src.stat().st_ino != inode, "replaced by rename, not rewritten in place"
+    assert Sdf.Layer.OpenAsAnonymous(str(src)).GetAttributeAtPath(
+        "/World/Chair.xformOp:translate").default == Gf.Vec3d(7, 8, 9)
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["assets", "shot.usda"]
+
+
+def _package(tmp_path: Path) -> Path:
+    """A usdz whose root layer references a layer and a texture inside the package."""
+    src = _scene(tmp_path / "pkgsrc")
+    path = tmp_path / "pkg" / "shot.usdz"
+    path.parent.mkdir()
+    assert UsdUtils.CreateNewUsdzPackage(str(src), str(path))
+    return path
+
+
+def test_usdz_input_to_layer_output_points_into_the_package(tmp_path):
+    pkg = _package(tmp_path)
+    before = _digest(pkg)
+    out = tmp_path / "out" / "shot.usda"
+    out.parent.mkdir()
+    session = EditSession.open(pkg, "output", out)
+    _edit(session)
+    session.save()
+    assert _translate(out) == Gf.Vec3d(7, 8, 9)
+    assert "shot.usdz[" in _texture(out)
+    assert _digest(pkg) == before
+
+
+@pytest.mark.parametrize("in_place", [False, True])
+def test_usdz_input_repackaged(tmp_path, in_place):
+    pkg = _package(tmp_path)
+    members = zipfile.ZipFile(pkg).namelist()
+    if in_place:
+        session, out = EditSession.open(pkg, "in_place"), pkg
+    else:
+        out = tmp_path / "shot.edit.usdz"
+        session = EditSession.open(pkg, "output", out)
+    _edit(session)
+    session.save()
+    assert zipfile.ZipFile(out).namelist() == members
+    assert _translate(out) == Gf.Vec3d(7, 8, 9)
+    assert _texture(out).startswith(f"{out}[")
+    assert not [p for p in out.parent.iterdir() if p.name.startswith(".")]
+
+
+def test_layer_input_packaged_as_usdz(tmp_path):
+    src = _scene(tmp_path / "in")
+    out = tmp_path / "shot.usdz"
+    session = EditSession.open(src, "output", out)
+    _edit(session)
+    session.save()
+    names = zipfile.ZipFile(out).namelist()
+    assert names[0] == "shot.usdc" and any(n.endswith("model.usda") for n in names)
+    assert _translate(out) == Gf.Vec3d(7, 8, 9)
+    assert ".usdz[" in _texture(out)
+    assert not [p for p in tmp_path.iterdir() if p.name.startswith(".")]
+
+
+def test_corpus_usdz_to_usda_resolves_its_texture(corpus, tmp_path):
+    pkg = corpus / "usdwg/test_assets/USDZ/CesiumMan/CesiumMan.usdz"
+    before = _digest(pkg)
+    out = tmp_path / "cesium.usda"
+    EditSession.open(pkg, "output", out).save()
+    stage = Usd.Stage.Open(str(out))
+    texture = stage.GetPrimAtPath("/CesiumMan/Materials/Cesium_Man_effect/diffuseColor_texture")
+    resolved = texture.GetAttribute("inputs:file").Get().resolvedPath
+    assert resolved.startswith(str(pkg)) and resolved.endswith("[0/CesiumMan_img0.jpg]")
+    assert _digest(pkg) == before
+
+
+@pytest.mark.parametrize("mode, output, error, match", [
+    ("output", "{src}", OutputError, "the output is the input"),
+    ("overlay", "{src}", OutputError, "the output is the input"),
+    ("output", "{tmp}/missing/out.usda", OutputError, "does not exist"),
+    ("output", "{tmp}/out.txt", OutputError, "unsupported output extension"),
+    ("overlay", "{tmp}/out.usdz", OutputError, "unsupported output extension"),
+    ("output", "{tmp}", OutputError, "unsupported output extension|is a directory"),
+    ("output", None, UsageError, "needs an output path"),
+    ("in_place", "{tmp}/other.usda", UsageError, "takes no output path"),
+    ("sideways", "{tmp}/out.usda", UsageError, "unknown edit mode"),
+])
+def test_refusals_write_nothing(tmp_path, mode, output, error, match):
+    src = _scene(tmp_path)
+    before = sorted(tmp_path.rglob("*"))
+    digest = _digest(src)
+    out = output.format(src=src, tmp=tmp_path) if output else None
+    with pytest.raises(error, match=match):
+        EditSession.open(src, mode, out)
+    assert sorted(tmp_path.rglob("*")) == before
+    assert _digest(src) == digest
+
+
+def test_directory_named_like_a_layer_is_refused(tmp_path):
+    src = _scene(tmp_path)
+    (tmp_path / "taken.usda").mkdir()
+    with pytest.raises(OutputError, match="is a directory"):
+        EditSession.open(src, "output", tmp_path / "taken.usda")
+
+
+def test_missing_input_is_an_input_error(tmp_path):
+    with pytest.raises(InputError, match="nope.usda"):
+        EditSession.open(tmp_path / "nope.usda", "output", tmp_path / "out.usda")
+
+
+def test_failed_write_leaves_the_destination_alone(tmp_path):
+    src = _scene(tmp_path / "in")
+    out_dir = tmp_path / "out"
+    out_dir.mkdir()
+    session = EditSession.open(src, "output", out_dir / "shot.usda")
+    out_dir.rmdir()  # the destination vanished between open and save
+    with pytest.raises(OutputError, match="cannot write"):
+        session.save()
+    assert not out_dir.exists()
+
+
+def test_unwritable_destination_is_an_output_error(tmp_path):
+    src = _scene(tmp_path)
+    session = EditSession.open(src, "output", "/proc/shot.usda")
+    with pytest.raises(OutputError, match="/proc/shot.usda"):
+        session.save()

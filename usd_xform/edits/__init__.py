@@ -1,0 +1,12 @@
+"""numpy -> USD: author op stacks and write edits (output, overlay, in place; atomically).
+
+:class:`EditSession` opens an input for editing and writes the result;
+:func:`author_local` puts a local matrix on a prim's op stack.  Both are shared by
+rewrite, mirror and ``check --fix``.
+"""
+
+from __future__ import annotations
+
+from usd_xform.edits.session import EditMode, EditSession
+
+__all__ = ["EditMode", "EditSession"]

@@ -1,0 +1,379 @@
+"""Where edits go and how they are written: :class:`EditSession`.
+
+An edit session opens a stage on an input file, exposes it for authoring (``.stage``,
+whose edit target is the layer that receives the edits) and writes the result with
+:meth:`EditSession.save`.  Three modes:
+
+``output`` (``-o OUT``)
+    The input's root layer with the edits, written to ``OUT`` in the format of its
+    extension: ``.usda`` (text), ``.usdc`` (crate), ``.usd`` (the input's own
+    encoding, in every mode: text stays text, crate and packages give crate) or
+    ``.usdz`` (a package).  Relative asset paths in the root layer (sublayers, references,
+    payloads, asset-valued attributes) are re-anchored to ``OUT``'s directory, so
+    everything the input referenced still resolves from the output.
+
+    A ``.usdz`` input written to ``.usda/.usdc/.usd`` exports the package's *root
+    layer* (not a flattened stage): composition arcs and asset paths that pointed
+    into the package become package-relative paths into the input package
+    (``../in/asset.usdz[geo/body.usdc]``), so the input package must stay where it
+    is.  A ``.usdz`` input written to ``.usdz`` is re-packaged: the new root layer
+    plus every other file of the input package, unchanged.  Any other input written
+    to ``.usdz`` is packaged with ``UsdUtils.CreateNewUsdzPackage``, which gathers
+    its dependencies into the package.
+
+``overlay`` (``--overlay OUT``)
+    A new layer holding only the edits, which sublayers the input by a path
+    relative to ``OUT`` and repeats the input root layer's stage metadata
+    (``upAxis``, ``metersPerUnit``, ``timeCodesPerSecond``, ...) so that the
+    overlay composes to the same stage.  The stage is opened on the overlay and
+    its edit target is the overlay.  ``OUT`` must be ``.usda``, ``.usdc`` or ``.usd``.
+
+``in_place`` (``--in-place``)
+    The input's root layer with the edits replaces the input (same encoding; a
+    package is re-packaged as above).
+
+Whatever the mode, :meth:`EditSession.save` writes to a temporary file in the
+destination directory and moves it over the destination with :func:`os.replace`,
+so a reader never sees a half-written file; on failure nothing is left behind.  The
+input file is never written unless the mode is ``in_place``.  Invalid destinations
+are refused by :meth:`EditSession.open`, before any work is done.
+
+Examples
+--------
+>>> session = EditSession.open("shot.usda", "overlay", "shot.fix.usda")  # doctest: +SKIP
+>>> prim = session.stage.GetPrimAtPath("/World/Chair")                   # doctest: +SKIP
+>>> author_local(prim, local)                                            # doctest: +SKIP
+>>> session.save()                                                       # doctest: +SKIP
+"""
+
+from __future__ import annotations
+
+import os
+import tempfile
+from enum import Enum
+from pathlib import Path
+
+from pxr import Ar, Sdf, Usd, UsdUtils
+
+from usd_xform.errors import OutputError, UsageError
+try:
+    from usd_xform.read import open_stage
+except ImportError:  # TEMPORARY until usd_xform.read lands
+    from usd_xform.errors import InputError
+
+    def open_stage(path):
+        if not os.path.isfile(path):
+            raise InputError(f"{path}: no such file")
+        try:
+            stage = Usd.Stage.Open(path)
+        except Exception as exc:
+            raise InputError(f"{path}: cannot open ({str(exc).strip().splitlines()[-1]})") from None
+        if stage is None:
+            raise InputError(f"{path}: cannot open")
+        return stage
+
+__all__ = ["EditMode", "EditSession", "LAYER_SUFFIXES", "OUTPUT_SUFFIXES"]
+
+#: Extensions a plain layer can be written as.
+LAYER_SUFFIXES = (".usda", ".usdc", ".usd")
+#: Extensions accepted for ``output`` mode.
+OUTPUT_SUFFIXES = LAYER_SUFFIXES + (".usdz",)
+
+#: Root-layer metadata an overlay repeats so it composes to the same stage (the
+#: stage reads these from its root layer only; ``timeCodesPerSecond`` also sets
+#: the time scale applied to sublayers).
+_STAGE_METADATA = (
+    "defaultPrim",
+    "upAxis",
+    "metersPerUnit",
+    "kilogramsPerUnit",
+    "startTimeCode",
+    "endTimeCode",
+    "timeCodesPerSecond",
+    "framesPerSecond",
+)
+
+
+class EditMode(str, Enum):
+    """Where an :class:`EditSession` writes its edits."""
+
+    OUTPUT = "output"
+    OVERLAY = "overlay"
+    IN_PLACE = "in_place"
+
+
+class EditSession:
+    """A stage opened for editing and the rule for writing it back.
+
+    Create with :meth:`open`; author on :attr:`stage` (its edit target is
+    :attr:`edit_layer`); write with :meth:`save`.
+
+    Attributes
+    ----------
+    mode : EditMode
+    input_path : Path
+        The input file (absolute).
+    destination : Path
+        The file :meth:`save` writes (absolute): ``OUT``, or the input for ``in_place``.
+    stage : Usd.Stage
+        The stage to author on.
+    edit_layer : Sdf.Layer
+        The layer receiving the edits: the input root layer (``output``,
+        ``in_place``) or the overlay (``overlay``).
+    """
+
+    def __init__(self, mode: EditMode, input_path: Path, destination: Path, stage: Usd.Stage,
+                 input_layer: Sdf.Layer) -> None:
+        self.mode = mode
+        self.input_path = input_path
+        self.destination = destination
+        self.stage = stage
+        self.edit_layer = stage.GetRootLayer()
+        self._input_layer = input_layer
+
+    # -- opening -------------------------------------------------------------------
+
+    @classmethod
+    def open(cls, input_path: str | os.PathLike, mode: EditMode | str,
+             output_path: str | os.PathLike | None = None) -> EditSession:
+        """Open ``input_path`` for editing in ``mode``.
+
+        Parameters
+        ----------
+        input_path : path-like
+            A USD file (``.usda``, ``.usdc``, ``.usd``, ``.usdz``).
+        mode : EditMode or {"output", "overlay", "in_place"}
+        output_path : path-like, optional
+            Required for ``output`` and ``overlay``; must be absent (or the input
+            itself) for ``in_place``.
+
+        Raises
+        ------
+        UsageError
+            Unknown mode, a missing ``output_path``, or an ``output_path`` with ``in_place``.
+        OutputError
+            The destination is the input (outside ``in_place``), has an unsupported
+            extension, is a directory, or its directory is missing or not writable.
+        InputError
+            The input cannot be opened (from :func:`usd_xform.read.open_stage`).
+        """
+        try:
+            mode = EditMode(mode)
+        except ValueError:
+            raise UsageError(f"unknown edit mode {mode!r} (expected output, overlay or in_place)") from None
+        source = Path(os.path.abspath(input_path))
+        destination = _destination(mode, source, output_path)
+        base = open_stage(str(source))
+        input_layer = base.GetRootLayer()
+        if mode is EditMode.OVERLAY:
+            stage = Usd.Stage.Open(_overlay_layer(input_layer, destination.suffix))
+        else:
+            stage = base
+        stage.SetEditTarget(Usd.EditTarget(stage.GetRootLayer()))
+        return cls(mode, source, destination, stage, input_layer)
+
+    # -- saving --------------------------------------------------------------------
+
+    def save(self) -> Path:
+        """Write the edits to :attr:`destination` atomically and return it.
+
+        Raises
+        ------
+        OutputError
+            The file cannot be written; the destination is left as it was.
+        """
+        dest = self.destination
+        try:
+            if dest.suffix == ".usdz":
+                self._save_package(dest)
+            else:
+                layer = self._layer_for(dest.parent, dest.suffix)
+                _atomic_write(dest, lambda tmp: _export(layer, tmp, self._encoding(dest)))
+        except OSError as exc:
+            raise OutputError(f"{dest}: cannot write ({exc.strerror or exc})") from None
+        return dest
+
+    def _layer_for(self, directory: Path, suffix: str) -> Sdf.Layer:
+        """The layer to write into ``directory``: a copy of the edit layer whose
+        relative asset paths resolve from there."""
+        layer = Sdf.Layer.CreateAnonymous(suffix)
+        layer.TransferContent(self.edit_layer)
+        if self.mode is EditMode.OVERLAY:
+            layer.subLayerPaths = [_relative_path(str(self.input_path), directory)]
+        elif directory != self.input_path.parent or _is_package(self._input_layer):
+            _reanchor(layer, self._input_layer, directory)
+        return layer
+
+    def _encoding(self, dest: Path) -> str | None:
+        """Encoding for a ``.usd`` destination: the input's own (``usda`` or ``usdc``)."""
+        if dest.suffix != ".usd":
+            return None
+        return "usda" if _is_text(self.input_path) else "usdc"
+
+    def _save_package(self, dest: Path) -> None:
+        with tempfile.TemporaryDirectory(dir=dest.parent, prefix=f".{dest.stem}.") as work:
+            work = Path(work)
+            if _is_package(self._input_layer):
+                root_name = _repackage_members(self.input_path, work)
+                layer = Sdf.Layer.CreateAnonymous(Path(root_name).suffix)
+                layer.TransferContent(self.edit_layer)
+                _export(layer, work / root_name, None)
+                _write_package(work, root_name, dest)
+            else:
+                root_name = dest.stem + ".usdc"
+                _export(self._layer_for(work, ".usdc"), work / root_name, None)
+
+                def package(tmp: Path) -> None:
+                    if not UsdUtils.CreateNewUsdzPackage(str(work / root_name), str(tmp)):
+                        raise OSError(0, "usdz packaging failed")
+
+                _atomic_write(dest, package)
+
+
+# -- destinations --------------------------------------------------------------------
+
+
+def _destination(mode: EditMode, source: Path, output_path) -> Path:
+    if mode is EditMode.IN_PLACE:
+        if output_path is not None and not _same_file(Path(os.path.abspath(output_path)), source):
+            raise UsageError("an in-place edit takes no output path")
+        dest = source
+        allowed = OUTPUT_SUFFIXES
+    else:
+        if output_path is None:
+            raise UsageError(f"{mode.value} mode needs an output path")
+        dest = Path(os.path.abspath(output_path))
+        if _same_file(dest, source):
+            raise OutputError(f"{dest}: the output is the input; use in-place mode to replace it")
+        allowed = LAYER_SUFFIXES if mode is EditMode.OVERLAY else OUTPUT_SUFFIXES
+    if dest.suffix.lower() not in allowed:
+        raise OutputError(f"{dest}: unsupported output extension {dest.suffix or '(none)'!r} "
+                          f"(expected one of {', '.join(allowed)})")
+    if dest.is_dir():
+        raise OutputError(f"{dest}: is a directory")
+    if not dest.parent.is_dir():
+        raise OutputError(f"{dest}: directory {dest.parent} does not exist")
+    if not os.access(dest.parent, os.W_OK | os.X_OK):
+        raise OutputError(f"{dest}: directory {dest.parent} is not writable")
+    if dest.exists() and not os.access(dest, os.W_OK):
+        raise OutputError(f"{dest}: file is not writable")
+    return dest
+
+
+def _same_file(a: Path, b: Path) -> bool:
+    try:
+        return a.exists() and os.path.samefile(a, b)
+    except OSError:
+        return os.path.realpath(a) == os.path.realpath(b)
+
+
+# -- layers ----------------------------------------------------------------------------
+
+
+def _overlay_layer(input_layer: Sdf.Layer, suffix: str) -> Sdf.Layer:
+    """An anonymous layer that sublayers ``input_layer`` and repeats its stage metadata."""
+    overlay = Sdf.Layer.CreateAnonymous(suffix)
+    source, target = input_layer.pseudoRoot, overlay.pseudoRoot
+    for key in _STAGE_METADATA:
+        if source.HasInfo(key):
+            target.SetInfo(key, source.GetInfo(key))
+    overlay.documentation = f"usd-xform edits over {os.path.basename(input_layer.realPath)}"
+    overlay.subLayerPaths = [input_layer.identifier]
+    return overlay
+
+
+def _is_package(layer: Sdf.Layer) -> bool:
+    return layer.GetFileFormat().IsPackage()
+
+
+def _is_text(path: Path) -> bool:
+    with open(path, "rb") as f:
+        return f.read(5) == b"#usda"
+
+
+def _relative_path(target: str, directory: Path) -> str:
+    """``target`` (absolute) relative to ``directory``, anchored (``./`` or ``../``)."""
+    rel = os.path.relpath(target, directory).replace(os.sep, "/")
+    return rel if rel.startswith("../") else "./" + rel
+
+
+def _reanchor(layer: Sdf.Layer, source: Sdf.Layer, directory: Path) -> None:
+    """Rewrite the relative asset paths of ``layer`` (a copy of ``source``) so that
+    they resolve from ``directory`` to the assets they resolved to from ``source``."""
+
+    def remap(path: str) -> str:
+        if not path:
+            return path
+        anchored = Sdf.ComputeAssetPathRelativeToLayer(source, path)
+        if anchored == path or not os.path.isabs(Ar.SplitPackageRelativePathOuter(anchored)[0]):
+            return path  # absolute already, a URI, or a search path not found beside the layer
+        outer, inner = Ar.SplitPackageRelativePathOuter(anchored)
+        rel = _relative_path(outer, directory)
+        return Ar.JoinPackageRelativePath(rel, inner) if inner else rel
+
+    UsdUtils.ModifyAssetPaths(layer, remap)
+
+
+def _export(layer: Sdf.Layer, path: Path, encoding: str | None) -> None:
+    args = {"format": encoding} if encoding else {}
+    if not layer.Export(str(path), args=args):
+        raise OSError(0, f"exporting the layer to {path.name} failed")
+
+
+# -- packages ---------------------------------------------------------------------------
+
+
+def _repackage_members(package: Path, work: Path) -> str:
+    """Extract every file of ``package`` but its root layer into ``work``; return the
+    root layer's name in the package (the package's first file)."""
+    zf = Sdf.ZipFile.Open(str(package))
+    names = list(zf.GetFileNames())
+    for name in names[1:]:
+        target = work / name
+        target.parent.mkdir(parents=True, exist_ok=True)
+        target.write_bytes(bytes(zf.GetFile(name)))
+    return names[0]
+
+
+def _write_package(work: Path, root_name: str, dest: Path) -> None:
+    """Package the files under ``work`` as ``dest``, ``root_name`` first."""
+    members = [root_name] + sorted(
+        p.relative_to(work).as_posix() for p in work.rglob("*")
+        if p.is_file() and p.relative_to(work).as_posix() != root_name)
+
+    def write(tmp: Path) -> None:
+        writer = Sdf.ZipFileWriter.CreateNew(str(tmp))
+        for name in members:
+            writer.AddFile(str(work / name), name)
+        if not writer.Save():
+            raise OSError(0, "writing the usdz package failed")
+
+    _atomic_write(dest, write)
+
+
+# -- atomic writes ----------------------------------------------------------------------
+
+
+def _atomic_write(dest: Path, write) -> None:
+    """Call ``write(tmp)`` on a temporary path beside ``dest`` (same extension), then
+    move it over ``dest``.  The temporary file is removed when anything fails."""
+    fd, tmp_name = tempfile.mkstemp(dir=dest.parent, prefix=f".{dest.stem}.", suffix=dest.suffix)
+    os.close(fd)
+    tmp = Path(tmp_name)
+    try:
+        write(tmp)
+        os.chmod(tmp, _file_mode(dest))
+        os.replace(tmp, dest)
+    except BaseException:
+        tmp.unlink(missing_ok=True)
+        raise
+
+
+def _file_mode(dest: Path) -> int:
+    """Permissions for ``dest``: those of the file it replaces, else 0o666 less the umask."""
+    try:
+        return dest.stat().st_mode & 0o7777
+    except FileNotFoundError:
+        umask = os.umask(0)
+        os.umask(umask)
+        return 0o666 & ~umask
