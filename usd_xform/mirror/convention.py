@@ -1,0 +1,170 @@
+"""Which mirror convention a rig follows: measure each mode's fit per pair, pick one.
+
+For a pair (source, target) and a mode, the expected target is
+``mirror_matrix(source, plane, mode, offset)``; the fit is the angle between the
+expected and the authored frame, both orthonormalised (so joint scale does not
+count), in degrees.  Frames of different handedness (one determinant negative)
+cannot be rotated into each other: such a pair does not fit that mode at all
+(``handedness_mismatch``; its angle is reported as 180).
+
+Every mode reflects the position, so the position error is the same for all modes
+and is measured by :mod:`usd_xform.mirror.plane`.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Iterable
+from dataclasses import dataclass
+
+import numpy as np
+
+from usd_xform.conventions import MirrorMode, Plane
+from usd_xform.errors import UsageError
+from usd_xform.xmath import mirror_matrix, nearest_rotation
+
+#: Default: a pair follows a mode when its frames agree within this many degrees.
+ANGLE_TOLERANCE_DEG = 1.0
+#: Default: ``auto`` accepts a mode that fits at least this fraction of the pairs.
+MIN_FIT_FRACTION = 0.6
+
+
+def frame_angles(a: np.ndarray, b: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Angle between the orthonormalised frames of ``a`` and ``b``.
+
+    Parameters
+    ----------
+    a, b : array-like, shape (..., 3, 3) or (..., 4, 4)
+        Row-vector frames (basis rows); only the upper 3x3 is used.
+
+    Returns
+    -------
+    angles : ndarray, shape (...)
+        Degrees in [0, 180]; 180 where the handedness differs, NaN where a frame is
+        singular.
+    mismatch : ndarray of bool, shape (...)
+        Where the two determinants have opposite signs.
+    """
+    a = np.asarray(a, dtype=np.float64)[..., :3, :3]
+    b = np.asarray(b, dtype=np.float64)[..., :3, :3]
+    det_a, det_b = np.linalg.det(a), np.linalg.det(b)
+    sign_a = np.where(det_a < 0, -1.0, 1.0)[..., None, None]
+    sign_b = np.where(det_b < 0, -1.0, 1.0)[..., None, None]
+    singular = (np.abs(det_a) < 1e-12) | (np.abs(det_b) < 1e-12)
+    safe_a = np.where(singular[..., None, None], np.eye(3), a * sign_a)
+    safe_b = np.where(singular[..., None, None], np.eye(3), b * sign_b)
+    ra, rb = nearest_rotation(safe_a), nearest_rotation(safe_b)
+    cos = (np.trace(ra @ np.swapaxes(rb, -1, -2), axis1=-2, axis2=-1) - 1.0) / 2.0
+    angles = np.degrees(np.arccos(np.clip(cos, -1.0, 1.0)))
+    mismatch = (det_a < 0) != (det_b < 0)
+    angles = np.where(mismatch, 180.0, angles)
+    return np.where(singular, np.nan, angles), mismatch & ~singular
+
+
+@dataclass(frozen=True)
+class ModeFit:
+    """How well one mode explains the pairs.
+
+    Attributes
+    ----------
+    mode : MirrorMode
+    angles : ndarray, shape (K,)
+        Per pair, degrees between expected and authored target frames.
+    mismatch : ndarray of bool, shape (K,)
+        Handedness differs.
+    tolerance : float
+        Degrees.
+    """
+
+    mode: MirrorMode
+    angles: np.ndarray
+    mismatch: np.ndarray
+    tolerance: float
+
+    @property
+    def fits(self) -> np.ndarray:
+        """Per pair, whether it follows the mode within tolerance (shape (K,))."""
+        return np.nan_to_num(self.angles, nan=np.inf) <= self.tolerance
+
+    @property
+    def count(self) -> int:
+        return int(self.fits.sum())
+
+    @property
+    def fraction(self) -> float:
+        return self.count / len(self.angles) if len(self.angles) else 0.0
+
+    @property
+    def max(self) -> float:
+        return float(np.nanmax(self.angles)) if len(self.angles) else 0.0
+
+    @property
+    def median(self) -> float:
+        return float(np.nanmedian(self.angles)) if len(self.angles) else 0.0
+
+    def describe(self) -> str:
+        """``behavior 21/30 within 1 deg (max 180, median 0.00)``."""
+        text = f"{self.mode.value} {self.count}/{len(self.angles)} within {self.tolerance:g} deg"
+        if len(self.angles):
+            text += f" (max {self.max:.3g}, median {self.median:.3g}"
+            mismatched = int(self.mismatch.sum())
+            text += f", {mismatched} of other handedness)" if mismatched else ")"
+        return text
+
+
+def fit_modes(
+    source: np.ndarray,
+    target: np.ndarray,
+    plane: Plane,
+    offset: float = 0.0,
+    tolerance: float = ANGLE_TOLERANCE_DEG,
+    modes: Iterable[MirrorMode] = tuple(MirrorMode),
+) -> list[ModeFit]:
+    """Measure every mode on the pairs ``source[k] -> target[k]``.
+
+    Parameters
+    ----------
+    source, target : array-like, shape (K, 4, 4)
+        The pairs' matrices in the mirroring space (skeleton space, world, or the
+        root's space).  Every mode is its own inverse, so the direction does not
+        matter.
+    plane, offset : Plane, float
+    tolerance : float
+        Degrees.
+
+    Returns
+    -------
+    list of ModeFit
+        Best first (most pairs within tolerance, then smallest median angle).
+    """
+    source = np.asarray(source, dtype=np.float64).reshape(-1, 4, 4)
+    target = np.asarray(target, dtype=np.float64).reshape(-1, 4, 4)
+    fits = []
+    for mode in modes:
+        mode = MirrorMode(mode)
+        expected = mirror_matrix(source, Plane(plane).value, mode.value, offset) if len(source) else source
+        angles, mismatch = frame_angles(expected, target)
+        fits.append(ModeFit(mode, angles, mismatch, tolerance))
+    return sorted(fits, key=lambda f: (-f.count, np.nan_to_num(f.median, nan=np.inf)))
+
+
+def choose_mode(fits: list[ModeFit], min_fraction: float = MIN_FIT_FRACTION, where: str = "") -> MirrorMode:
+    """The mode ``auto`` picks: the best of :func:`fit_modes` when it fits at least
+    ``min_fraction`` of the pairs.
+
+    Raises
+    ------
+    UsageError
+        When there are no pairs, or no mode fits enough of them; the message lists
+        every mode's fit.
+    """
+    prefix = f"{where}: " if where else ""
+    if not fits or not len(fits[0].angles):
+        raise UsageError(f"{prefix}--mode auto needs left/right pairs to measure; none were found")
+    best = fits[0]
+    if best.fraction >= min_fraction:
+        return best.mode
+    detail = "; ".join(f.describe() for f in fits)
+    raise UsageError(
+        f"{prefix}no mirror mode fits the rig's pairs (need {min_fraction:.0%} within {best.tolerance:g} deg): "
+        f"{detail}; pass --mode behavior|orientation|symmetric|reflection"
+    )

@@ -1,0 +1,208 @@
+"""Left/right pairing by name: swap the side tokens of a whole path.
+
+A :class:`SidePattern` finds side tokens inside one path component (``LeftArm``,
+``arm_l``, ``LEye`` ...).  A path is paired with the path obtained by swapping
+*every* side token of that pattern in *every* component at once (left becomes right
+and right becomes left), and the pair only counts when both paths exist.  Swapping
+both ways at once is what keeps MuJoCo's ``left_foot/right_left_foot`` capsule
+paired with ``right_foot/left_right_foot`` (and not with ``right_foot/right_right_foot``).
+
+The side of a path is the side of its first (outermost) token: in
+``left_foot/right_left_foot`` that is the left foot's capsule on its right.
+
+Patterns are tried in order (user patterns first); a path is paired by the first
+pattern that finds its partner.
+"""
+
+from __future__ import annotations
+
+import re
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+from usd_xform.errors import UsageError
+
+LEFT, RIGHT = "left", "right"
+
+
+@dataclass(frozen=True)
+class SidePattern:
+    """Side tokens of one naming convention.
+
+    Attributes
+    ----------
+    name : str
+        Reported as how a pair was found (``name:<name>``).
+    regex : re.Pattern
+        Matches one side token inside a path component; the match text is a key
+        of ``swap``.
+    swap : dict
+        Each token to its partner token (both directions).
+    left : frozenset
+        The tokens that mean "left".
+    """
+
+    name: str
+    regex: re.Pattern
+    swap: dict
+    left: frozenset
+
+    @classmethod
+    def of(cls, name: str, pairs: Sequence[tuple[str, str]], before: str = "", after: str = "") -> "SidePattern":
+        """A pattern from ``(left, right)`` token pairs with lookbehind ``before`` and
+        lookahead ``after`` regex context (without the ``(?<=``/``(?=`` wrappers)."""
+        tokens = sorted({t for pair in pairs for t in pair}, key=len, reverse=True)
+        body = "|".join(re.escape(t) for t in tokens)
+        regex = re.compile(f"{before}(?:{body}){after}")
+        swap = {left: right for left, right in pairs} | {right: left for left, right in pairs}
+        return cls(name, regex, swap, frozenset(left for left, _ in pairs))
+
+    def side(self, path: str) -> str | None:
+        """``"left"``/``"right"`` from the first token in ``path``, or ``None``."""
+        for component in path.split("/"):
+            match = self.regex.search(component)
+            if match:
+                return LEFT if match.group(0) in self.left else RIGHT
+        return None
+
+    def swapped(self, path: str) -> str:
+        """``path`` with every side token of this pattern swapped."""
+        return "/".join(self.regex.sub(lambda m: self.swap[m.group(0)], c) for c in path.split("/"))
+
+
+#: The built-in conventions, in the order they are tried.
+BUILTIN_PATTERNS: tuple[SidePattern, ...] = (
+    # LeftArm, mixamorig_LeftArm, mixamorigLeftArm, left_arm, arm_left, LEFT_ARM
+    SidePattern.of("Left/Right", [("Left", "Right")], r"(?<![A-Z])", r"(?![a-z])"),
+    SidePattern.of("left/right", [("left", "right")], r"(?<![A-Za-z])", r"(?![a-z])"),
+    SidePattern.of("LEFT/RIGHT", [("LEFT", "RIGHT")], r"(?<![A-Z])", r"(?![A-Z])"),
+    SidePattern.of("_L_/_R_", [("L", "R"), ("l", "r")], r"(?<=_)", r"(?=_)"),
+    SidePattern.of("L_/R_", [("L", "R")], r"^", r"(?=_)"),
+    SidePattern.of("l_/r_", [("l", "r")], r"^", r"(?=_)"),
+    SidePattern.of("_L/_R", [("L", "R")], r"(?<=_)", r"$"),
+    SidePattern.of("_l/_r", [("l", "r")], r"(?<=_)", r"$"),
+    SidePattern.of("Lf/Rt", [("Lf", "Rt")], r"(?<![A-Za-z])", r"(?![a-z])"),
+    # LEye/REye, LShldr (a lone letter before a capital), lShldr/rShldr
+    SidePattern.of("L/R", [("L", "R"), ("l", "r")], r"(?<![A-Za-z0-9])", r"(?=[A-Z])"),
+)
+
+
+def builtin_pattern(name: str) -> SidePattern:
+    """The built-in pattern called ``name`` (as listed in :data:`BUILTIN_PATTERNS`)."""
+    for pattern in BUILTIN_PATTERNS:
+        if pattern.name == name:
+            return pattern
+    raise KeyError(name)
+
+
+def parse_pattern(spec: str) -> SidePattern:
+    """A user pattern: ``LEFT=RIGHT`` literal tokens (``Lft=Rgt``, ``_izq=_der``),
+    swapped wherever they occur in a component, or the name of a built-in pattern.
+
+    Raises
+    ------
+    UsageError
+        For a spec that is neither.
+    """
+    names = [p.name for p in BUILTIN_PATTERNS]
+    if spec in names:
+        return builtin_pattern(spec)
+    left, sep, right = spec.partition("=")
+    if not sep or not left or not right or left == right or "/" in spec or "=" in right:
+        raise UsageError(
+            f"pair pattern {spec!r}: expected LEFT=RIGHT (two different tokens, e.g. Lft=Rgt) "
+            f"or a built-in pattern ({', '.join(names)})"
+        )
+    return SidePattern.of(spec, [(left, right)])
+
+
+def patterns_for(specs: Sequence[str] | None = None, builtins: bool = True) -> list[SidePattern]:
+    """User patterns (parsed from ``specs``), then the built-ins (unless ``builtins=False``)."""
+    patterns = [parse_pattern(s) for s in specs or ()]
+    if builtins:
+        patterns += [p for p in BUILTIN_PATTERNS if p not in patterns]
+    if not patterns:
+        raise UsageError("no pair patterns: give --pair-pattern or keep the built-in patterns")
+    return patterns
+
+
+@dataclass(frozen=True)
+class NamePair:
+    """Indices of a left and a right path and the pattern that paired them."""
+
+    left: int
+    right: int
+    pattern: str
+
+
+def pair_by_name(paths: Sequence[str], patterns: Sequence[SidePattern] = BUILTIN_PATTERNS) -> list[NamePair]:
+    """Pair ``paths`` by swapping side tokens on the whole path.
+
+    Parameters
+    ----------
+    paths : sequence of str
+        Joint paths (``Hips/LeftUpLeg``) or prim paths; ``/``-separated.
+    patterns : sequence of SidePattern
+        Tried in order; a path is paired by the first that finds an existing partner.
+
+    Returns
+    -------
+    list of NamePair
+        Each path in at most one pair, ordered by the left path's index.
+    """
+    index = {p: i for i, p in enumerate(paths)}
+    partner: dict[int, NamePair] = {}
+    for pattern in patterns:
+        for i, path in enumerate(paths):
+            if i in partner or pattern.side(path) != LEFT:
+                continue
+            j = index.get(pattern.swapped(path))
+            if j is None or j == i or j in partner:
+                continue
+            partner[i] = partner[j] = NamePair(i, j, pattern.name)
+    return sorted({id(p): p for p in partner.values()}.values(), key=lambda p: p.left)
+
+
+def pair_by_leaf_name(
+    paths: Sequence[str],
+    candidates: Sequence[int],
+    compatible,
+    patterns: Sequence[SidePattern] = BUILTIN_PATTERNS,
+) -> list[NamePair]:
+    """Pair the ``candidates`` left over by path and position by their last component.
+
+    For joints whose paths differ above the leaf (HumanIK's end joints under
+    differently numbered ``Fight_transformN`` groups), a left leaf name pairs with the
+    only candidate whose leaf is its swapped name, provided ``compatible(i, j)``
+    (their parents are mirror images).
+
+    Returns
+    -------
+    list of NamePair
+        With pattern ``leaf:<pattern name>``.
+    """
+    leaf = {i: paths[i].rsplit("/", 1)[-1] for i in candidates}
+    used: set[int] = set()
+    pairs = []
+    for pattern in patterns:
+        by_leaf: dict[str, list[int]] = {}
+        for i in candidates:
+            if i not in used:
+                by_leaf.setdefault(leaf[i], []).append(i)
+        for i in candidates:
+            if i in used or pattern.side(leaf[i]) != LEFT:
+                continue
+            found = [j for j in by_leaf.get(pattern.swapped(leaf[i]), ()) if j not in used and j != i]
+            if len(found) == 1 and len(by_leaf[leaf[i]]) == 1 and compatible(i, found[0]):
+                used.update((i, found[0]))
+                pairs.append(NamePair(i, found[0], f"leaf:{pattern.name}"))
+    return sorted(pairs, key=lambda p: p.left)
+
+
+def side_of(path: str, patterns: Sequence[SidePattern] = BUILTIN_PATTERNS) -> str | None:
+    """The side the first matching pattern gives ``path``, or ``None`` (no side token)."""
+    for pattern in patterns:
+        side = pattern.side(path)
+        if side is not None:
+            return side
+    return None

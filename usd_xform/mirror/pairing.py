@@ -1,0 +1,184 @@
+"""Pair a rig's left and right joints and find its mirror plane.
+
+Order of work: pairs by name (:mod:`usd_xform.mirror.naming`); the plane, given or
+fitted to those pairs (:mod:`usd_xform.mirror.plane`); then the geometric fallback
+for the joints names left out (:mod:`usd_xform.mirror.geometric`), with a tolerance
+relative to the rig's size; a fitted plane's offset is then refitted to all pairs.
+Without any name pair, ``auto`` tries each plane through the geometric fallback and
+keeps the one that pairs the most joints.  Last, joints still unpaired whose leaf
+names swap into each other pair when their parents are mirror images
+(:func:`usd_xform.mirror.naming.pair_by_leaf_name`).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import numpy as np
+
+from usd_xform.conventions import Plane
+from usd_xform.errors import UsageError
+from usd_xform.mirror.geometric import pair_by_position
+from usd_xform.mirror.naming import SidePattern, pair_by_leaf_name, pair_by_name, side_of
+from usd_xform.mirror.plane import PlaneFit, fit_offset, fit_plane, plane_errors, rig_size
+
+#: Default geometric tolerance, as a fraction of the rig size (bounding-box diagonal).
+POSITION_TOLERANCE = 0.01
+
+
+@dataclass(frozen=True)
+class Pair:
+    """A left and a right joint (indices), how they were paired, and how far the
+    left one's reflected position is from the right one's."""
+
+    left: int
+    right: int
+    method: str  # "name:<pattern>", "name:leaf:<pattern>" or "geometric"
+    position_error: float
+
+
+@dataclass(frozen=True)
+class Pairing:
+    """The pairs, the plane, and what stayed unpaired.
+
+    Attributes
+    ----------
+    pairs : list of Pair
+    center : list of int
+        Unpaired joints on the plane (their own mirror image).
+    unpaired : list of int
+        Joints with no partner, off the plane.
+    plane : PlaneFit
+        The plane (errors over ``pairs``).
+    fitted : bool
+        Whether the plane was fitted (``auto``) or given.
+    size : float
+        Rig size used for the relative tolerance.
+    tolerance : float
+        Absolute position tolerance used.
+    """
+
+    pairs: list
+    center: list
+    unpaired: list
+    plane: PlaneFit
+    fitted: bool
+    size: float
+    tolerance: float
+
+
+def find_pairs(
+    paths: Sequence[str],
+    parent_index: np.ndarray,
+    matrices: np.ndarray,
+    patterns: Sequence[SidePattern],
+    plane: Plane | str = "auto",
+    offset: float | None = None,
+    position_tolerance: float = POSITION_TOLERANCE,
+    geometric: bool = True,
+    where: str = "",
+) -> Pairing:
+    """Pair joints by name, then by mirrored position.
+
+    Parameters
+    ----------
+    paths : sequence of str
+        Joint or prim paths, one per joint.
+    parent_index : array-like, shape (N,)
+        -1 for roots.
+    matrices : array-like, shape (N, 4, 4)
+        The joints' matrices in the mirroring space; positions are row 3.
+    patterns : sequence of SidePattern
+    plane : Plane or "auto"
+    offset : float or None
+        The plane's offset; ``None`` = 0 for a given plane, fitted for ``auto``.
+    position_tolerance : float
+        Fraction of the rig size.
+    geometric : bool
+        Run the geometric fallback.
+    where : str
+        Names the rig in error messages.
+
+    Raises
+    ------
+    UsageError
+        ``auto`` plane with nothing to fit it to.
+    """
+    matrices = np.asarray(matrices, dtype=np.float64).reshape(-1, 4, 4)
+    positions = matrices[:, 3, :3]
+    parent_index = np.asarray(parent_index, dtype=np.int64)
+    size = rig_size(positions)
+    tolerance = position_tolerance * size
+    named = pair_by_name(paths, patterns)
+    left = positions[[p.left for p in named]] if named else np.zeros((0, 3))
+    right = positions[[p.right for p in named]] if named else np.zeros((0, 3))
+    fitted = str(plane) == "auto" or plane is None
+    if not fitted:
+        chosen = Plane(plane)
+        fit = PlaneFit(chosen, float(offset or 0.0), plane_errors(left, right, chosen, float(offset or 0.0)))
+    elif named:
+        candidates = fit_plane(left, right)
+        fit = candidates[0]
+        if offset is not None:
+            fit = PlaneFit(fit.plane, float(offset), plane_errors(left, right, fit.plane, float(offset)))
+    elif geometric:
+        fit = None  # chosen below, by how many joints each plane pairs
+    else:
+        raise UsageError(f"{where or 'rig'}: --plane auto needs left/right pairs by name; none were found")
+    sided = np.array([side_of(p, patterns) is not None for p in paths], dtype=bool)
+    mates = {p.left: p.right for p in named} | {p.right: p.left for p in named}
+    if fit is None:
+        best = None
+        for candidate in Plane:
+            cand_offset = float(offset) if offset is not None else float(np.median(positions[:, candidate.normal_axis]))
+            result = pair_by_position(parent_index, positions, mates, candidate, cand_offset, tolerance, sided=sided)
+            if best is None or len(result.pairs) > len(best[1].pairs):
+                best = (PlaneFit(candidate, cand_offset, np.zeros(0)), result)
+        fit, result = best
+        if not result.pairs:
+            raise UsageError(
+                f"{where or 'rig'}: no left/right pairs found by name or position; "
+                "give --pair-pattern, or --plane to pair by position"
+            )
+    elif geometric:
+        sign = 1.0
+        if named:
+            side = np.median(left[:, fit.plane.normal_axis] - fit.offset)
+            sign = -1.0 if side < 0 else 1.0
+        result = pair_by_position(parent_index, positions, mates, fit.plane, fit.offset, tolerance, sign, sided)
+    else:
+        result = None
+    pairs = [Pair(p.left, p.right, f"name:{p.pattern}", 0.0) for p in named]
+    if result is not None:
+        pairs += [Pair(i, j, "geometric", 0.0) for i, j, _ in result.pairs]
+        center, remaining = result.center, result.unpaired
+    else:
+        paired = {i for p in pairs for i in (p.left, p.right)}
+        center, remaining = [], [i for i in range(len(paths)) if i not in paired]
+    mate = {i: i for i in center} | {p.left: p.right for p in pairs} | {p.right: p.left for p in pairs}
+
+    def compatible(i: int, j: int) -> bool:
+        pi, pj = int(parent_index[i]), int(parent_index[j])
+        return (pi < 0 and pj < 0) or (pi >= 0 and mate.get(pi) == pj)
+
+    leaves = pair_by_leaf_name(paths, remaining, compatible, patterns)
+    pairs += [Pair(p.left, p.right, f"name:{p.pattern}", 0.0) for p in leaves]
+    leaf_paired = {i for p in leaves for i in (p.left, p.right)}
+    unpaired = [i for i in remaining if i not in leaf_paired]
+    all_left = positions[[p.left for p in pairs]] if pairs else np.zeros((0, 3))
+    all_right = positions[[p.right for p in pairs]] if pairs else np.zeros((0, 3))
+    if fitted and offset is None and len(pairs) > len(named):
+        fit = PlaneFit(fit.plane, fit_offset(all_left, all_right, fit.plane), np.zeros(0))
+    errors = plane_errors(all_left, all_right, fit.plane, fit.offset)
+    fit = PlaneFit(fit.plane, fit.offset, errors)
+    pairs = [Pair(p.left, p.right, p.method, float(e)) for p, e in zip(pairs, errors)]
+    return Pairing(
+        pairs=sorted(pairs, key=lambda p: p.left),
+        center=sorted(center),
+        unpaired=sorted(unpaired),
+        plane=fit,
+        fitted=fitted,
+        size=size,
+        tolerance=tolerance,
+    )

@@ -1,0 +1,116 @@
+"""The mirror plane: fit it to paired positions, measure how well pairs follow it.
+
+A plane is one of :class:`usd_xform.conventions.Plane` (``yz``: normal X, ``xz``:
+normal Y, ``xy``: normal Z) at ``offset`` along its normal: the points with
+``p[axis] == offset``.  Reflecting a point changes only its normal component,
+``p[axis] -> 2 * offset - p[axis]``.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import numpy as np
+
+from usd_xform.conventions import Plane
+
+
+def reflect_points(points: np.ndarray, plane: Plane, offset: float = 0.0) -> np.ndarray:
+    """Reflect points through the plane.
+
+    Parameters
+    ----------
+    points : array-like, shape (..., 3)
+    plane : Plane
+    offset : float
+        Position of the plane along its normal axis.
+
+    Returns
+    -------
+    ndarray, shape (..., 3)
+    """
+    out = np.array(points, dtype=np.float64, copy=True)
+    a = Plane(plane).normal_axis
+    out[..., a] = 2.0 * offset - out[..., a]
+    return out
+
+
+def rig_size(points: np.ndarray) -> float:
+    """The diagonal of the bounding box of ``points`` (shape (N, 3)); 1.0 for fewer
+    than two distinct points, so that relative tolerances stay meaningful."""
+    points = np.asarray(points, dtype=np.float64).reshape(-1, 3)
+    if len(points) == 0:
+        return 1.0
+    size = float(np.linalg.norm(points.max(axis=0) - points.min(axis=0)))
+    return size if size > 0 else 1.0
+
+
+@dataclass(frozen=True)
+class PlaneFit:
+    """A plane and how well the pairs' positions follow it.
+
+    Attributes
+    ----------
+    plane : Plane
+    offset : float
+    errors : ndarray, shape (K,)
+        Per pair, ``|reflect(left) - right|``.
+    residual : float
+        The largest of ``errors`` (0 for no pairs).
+    rms : float
+    """
+
+    plane: Plane
+    offset: float
+    errors: np.ndarray
+
+    @property
+    def residual(self) -> float:
+        return float(self.errors.max()) if self.errors.size else 0.0
+
+    @property
+    def rms(self) -> float:
+        return float(np.sqrt(np.mean(self.errors**2))) if self.errors.size else 0.0
+
+
+def plane_errors(left: np.ndarray, right: np.ndarray, plane: Plane, offset: float = 0.0) -> np.ndarray:
+    """``|reflect(left) - right|`` per pair; ``left``, ``right`` shape (K, 3) -> (K,)."""
+    return np.linalg.norm(reflect_points(left, plane, offset) - np.asarray(right, dtype=np.float64), axis=-1)
+
+
+def fit_offset(left: np.ndarray, right: np.ndarray, plane: Plane) -> float:
+    """The offset along the plane's normal that best fits the pairs: the median of
+    the pairs' midpoints along the normal (robust to a few asymmetric pairs)."""
+    a = Plane(plane).normal_axis
+    if len(left) == 0:
+        return 0.0
+    return float(np.median((np.asarray(left)[:, a] + np.asarray(right)[:, a]) / 2.0))
+
+
+def fit_plane(
+    left: np.ndarray,
+    right: np.ndarray,
+    planes: Sequence[Plane] = tuple(Plane),
+) -> list[PlaneFit]:
+    """Fit each candidate plane (axis and offset) to paired positions.
+
+    Parameters
+    ----------
+    left, right : array-like, shape (K, 3)
+        Positions of the left and right joint of each pair, in the mirroring space.
+    planes : sequence of Plane
+        Candidates (default all three).
+
+    Returns
+    -------
+    list of PlaneFit
+        Best first: smallest residual, then smallest rms.
+    """
+    left = np.asarray(left, dtype=np.float64).reshape(-1, 3)
+    right = np.asarray(right, dtype=np.float64).reshape(-1, 3)
+    fits = []
+    for plane in planes:
+        offset = fit_offset(left, right, plane)
+        fits.append(PlaneFit(Plane(plane), offset, plane_errors(left, right, plane, offset)))
+    return sorted(fits, key=lambda f: (f.residual, f.rms))
