@@ -56,21 +56,7 @@ from pathlib import Path
 from pxr import Ar, Sdf, Usd, UsdUtils
 
 from usd_xform.errors import OutputError, UsageError
-try:
-    from usd_xform.read import open_stage
-except ImportError:  # TEMPORARY until usd_xform.read lands
-    from usd_xform.errors import InputError
-
-    def open_stage(path):
-        if not os.path.isfile(path):
-            raise InputError(f"{path}: no such file")
-        try:
-            stage = Usd.Stage.Open(path)
-        except Exception as exc:
-            raise InputError(f"{path}: cannot open ({str(exc).strip().splitlines()[-1]})") from None
-        if stage is None:
-            raise InputError(f"{path}: cannot open")
-        return stage
+from usd_xform.read import open_stage
 
 __all__ = ["EditMode", "EditSession", "LAYER_SUFFIXES", "OUTPUT_SUFFIXES"]
 
