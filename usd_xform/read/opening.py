@@ -1,0 +1,112 @@
+"""Open a USD file as a stage, with one-line errors and no stray diagnostics.
+
+usd-core reports a file it cannot read as a ``Tf.ErrorException`` whose text is a
+multi-line dump of C++ function names, and prints warnings (deprecated crate
+versions, unresolved references, skipped xformOps) straight to stderr.  Here the
+former becomes ``InputError("<path>: <why>")`` and the latter are captured, so a CLI
+user sees one line and a service log stays clean.
+"""
+
+from __future__ import annotations
+
+import os
+import re
+from collections.abc import Iterator
+from contextlib import contextmanager
+from pathlib import Path
+
+from pxr import Tf, Usd
+
+from usd_xform.errors import InputError
+
+__all__ = ["USD_SUFFIXES", "captured_diagnostics", "composition_errors", "open_stage"]
+
+#: File name suffixes usd-core reads as USD.
+USD_SUFFIXES = (".usd", ".usda", ".usdc", ".usdz")
+
+#: Longest ``<why>`` kept in an error message.
+_MAX_WHY = 240
+
+_TF_ERROR = re.compile(r"Error in '[^']*' at line \d+ in file [^\n]* : '(.*?)'\s*(?=\n\s*Error in |\Z)", re.S)
+_PXR_NAMESPACE = re.compile(r"pxrInternal_v\d+_\d+__pxrReserved__::")
+_GENERIC = re.compile(r"^Failed to open layer @.*@$")
+
+
+@contextmanager
+def captured_diagnostics(into: list[str] | None = None) -> Iterator[None]:
+    """Capture usd-core's warnings and status messages instead of printing them.
+
+    Parameters
+    ----------
+    into : list of str, optional
+        Receives the captured messages' text (one per diagnostic); without it they are
+        dropped.  Errors still raise ``Tf.ErrorException`` as usual.
+    """
+    with Tf.DiagnosticTrap() as trap:
+        try:
+            yield
+        finally:
+            if into is not None:
+                into.extend(d.commentary for d in (*trap.GetWarnings(), *trap.GetStatuses()))
+            trap.Clear()
+
+
+def _why(exc: Exception) -> str:
+    """The reason in a ``Tf.ErrorException``, without C++ names, shortened to one line."""
+    text = str(exc)
+    messages = [_PXR_NAMESPACE.sub("", m).strip() for m in _TF_ERROR.findall(text)] or [text.strip()]
+    specific = [m for m in messages if not _GENERIC.match(m)]
+    why = "; ".join(specific or messages)
+    why = " ".join(why.split())  # one line
+    if len(why) > _MAX_WHY:
+        why = why[: _MAX_WHY - 3] + "..."
+    return why or "usd-core cannot open it"
+
+
+def open_stage(path: str | os.PathLike, *, diagnostics: list[str] | None = None) -> Usd.Stage:
+    """Open a USD file (usda, usdc or usdz) as a stage, loading every payload.
+
+    Parameters
+    ----------
+    path : str or PathLike
+    diagnostics : list of str, optional
+        Receives usd-core's warnings while opening (deprecated crate version,
+        unresolvable references, ...) instead of their going to stderr.
+
+    Returns
+    -------
+    Usd.Stage
+        Composition errors (an unresolvable reference, ...) do not prevent opening;
+        list them with :func:`composition_errors`.
+
+    Raises
+    ------
+    InputError
+        ``"<path>: <why>"`` for a missing file, a directory, a name without a USD
+        suffix, an unreadable file, or one usd-core cannot parse (random bytes, a
+        truncated crate file, a usda syntax error, a broken usdz).
+    """
+    file = Path(path)
+    if not file.exists():
+        raise InputError(f"{path}: no such file")
+    if file.is_dir():
+        raise InputError(f"{path}: is a directory, not a USD file")
+    if file.suffix.lower() not in USD_SUFFIXES:
+        raise InputError(f"{path}: not a USD file name (expected one of {', '.join(USD_SUFFIXES)})")
+    if not os.access(file, os.R_OK):
+        raise InputError(f"{path}: permission denied")
+    if file.stat().st_size == 0:
+        raise InputError(f"{path}: empty file")
+    with captured_diagnostics(diagnostics):
+        try:
+            stage = Usd.Stage.Open(str(file), Usd.Stage.LoadAll)
+        except Tf.ErrorException as exc:
+            raise InputError(f"{path}: {_why(exc)}") from None
+    if not stage:
+        raise InputError(f"{path}: usd-core cannot open it")
+    return stage
+
+
+def composition_errors(stage: Usd.Stage) -> list[str]:
+    """The stage's composition errors (unresolved references, cycles, ...), one line each."""
+    return [" ".join(str(error).split()) for error in stage.GetCompositionErrors()]

@@ -1,0 +1,294 @@
+"""One prim's xformOp stack, read from the raw ``xformOpOrder`` tokens.
+
+usd-core (``UsdGeom.Xformable.GetOrderedXformOps``) silently drops what it cannot
+use: an entry whose attribute does not exist, a token it cannot parse, the ops before
+a misplaced ``!resetXformStack!``.  :func:`read_op_stack` parses the tokens itself so
+that every such entry becomes a :class:`StackIssue`, while :attr:`OpStack.ops` keeps
+exactly the ops usd-core evaluates (so a stack evaluated from its ops agrees with
+``GetLocalTransformation``).
+
+Token grammar (``xformOpOrder`` entries)::
+
+    !resetXformStack!                      the parent transform is ignored (first entry only)
+    [!invert!]xformOp:<type>[:<suffix>]    <type> one of OP_TYPES; suffix may contain ':'
+
+Values are returned as float64 numpy arrays, whatever the authored precision:
+a scalar for single-axis ops (``rotateX``, ``translateX``, ...), shape (3,) for
+``translate``/``scale``/``rotateABC`` (angles in degrees, packed (x, y, z)), (4,) for
+``orient`` as ``(w, x, y, z)`` exactly as authored (not normalized), and (4, 4) for
+``transform`` (rows; USD's row-vector convention).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Iterator
+from dataclasses import dataclass, field
+from functools import lru_cache
+
+import numpy as np
+from pxr import Gf, Usd, UsdGeom
+
+from usd_xform.xmath import compose_ops, op_matrix
+
+__all__ = [
+    "OP_TYPES",
+    "OpInfo",
+    "OpStack",
+    "StackIssue",
+    "evaluate_stack",
+    "op_value",
+    "read_op_stack",
+]
+
+RESET_TOKEN = "!resetXformStack!"
+INVERT_PREFIX = "!invert!"
+OP_PREFIX = "xformOp:"
+
+#: Every op type name usd-core knows (``translate``, ``rotateXYZ``, ``orient``, ...),
+#: taken from ``UsdGeom.XformOp.Type`` so it follows the installed usd-core.
+OP_TYPES: frozenset[str] = frozenset(
+    UsdGeom.XformOp.GetOpTypeToken(getattr(UsdGeom.XformOp, name))
+    for name in dir(UsdGeom.XformOp)
+    if name.startswith("Type") and name not in ("Type", "TypeInvalid")
+)
+
+#: Precision by an op attribute's value type name.
+_PRECISION = {
+    "half": "half", "half3": "half", "quath": "half",
+    "float": "float", "float3": "float", "quatf": "float",
+    "double": "double", "double3": "double", "quatd": "double", "matrix4d": "double",
+}
+
+#: StackIssue kinds, in the order of the check rules that report them (XF008-XF011).
+ISSUE_KINDS = ("missing-op", "misplaced-reset", "unknown-op-token", "invert-missing-op")
+
+
+@dataclass(frozen=True)
+class StackIssue:
+    """A malformed ``xformOpOrder`` entry that usd-core skips without a word.
+
+    Attributes
+    ----------
+    prim : str
+        Path of the prim.
+    kind : str
+        ``missing-op`` (no attribute of that name), ``misplaced-reset``
+        (``!resetXformStack!`` not first: usd-core drops every op before it),
+        ``unknown-op-token`` (not ``[!invert!]xformOp:<known type>[:suffix]``, e.g.
+        ``xformOp:foo`` or ``!resetXformStack!xformOp:transform``), or
+        ``invert-missing-op`` (``!invert!`` of an op whose attribute does not exist).
+    token : str
+        The entry as written in xformOpOrder.
+    message : str
+        One line for a report.
+    """
+
+    prim: str
+    kind: str
+    token: str
+    message: str
+
+
+@dataclass(frozen=True)
+class OpInfo:
+    """One op of a stack.
+
+    Attributes
+    ----------
+    token : str
+        The entry as written in xformOpOrder (``!invert!xformOp:translate:pivot``).
+    attr_name : str
+        The attribute's name (``xformOp:translate:pivot``).
+    op_type : str
+        USD op type name (``translate``, ``rotateXYZ``, ``orient``, ``transform``, ...).
+    suffix : str
+        What follows the type (``pivot``), ``""`` if none.
+    inverse : bool
+        ``!invert!``: the op contributes its inverse.
+    precision : str
+        ``half``, ``float`` or ``double`` (from the attribute's value type).
+    attribute : Usd.Attribute or None
+        The attribute (None only in :attr:`OpStack.entries` for a missing op).
+    """
+
+    token: str
+    attr_name: str
+    op_type: str
+    suffix: str
+    inverse: bool
+    precision: str
+    attribute: Usd.Attribute | None = field(compare=False, repr=False)
+
+    def value(self, time: float | None = None) -> np.ndarray | None:
+        """The op's value at ``time`` (None = the default time) as float64, or None if
+        it has no value there (see the module docstring for the shapes)."""
+        if self.attribute is None:
+            return None
+        return op_value(self.attribute.Get(_time_code(time)))
+
+    def time_samples(self) -> list[float]:
+        """The op's authored time samples (sorted)."""
+        return [] if self.attribute is None else list(self.attribute.GetTimeSamples())
+
+    def has_default(self) -> bool:
+        """Whether the op has a value at the default time (an authored default)."""
+        return self.attribute is not None and self.attribute.Get(Usd.TimeCode.Default()) is not None
+
+
+@dataclass
+class OpStack:
+    """A prim's op stack as usd-core evaluates it, plus what usd-core ignores.
+
+    Attributes
+    ----------
+    prim : str
+        Path of the prim.
+    order : list of str
+        The raw xformOpOrder tokens.
+    ops : list of OpInfo
+        The ops usd-core evaluates, outermost first (``[translate, rotateXYZ, scale]``
+        evaluates to ``S @ R @ T``).
+    reset : bool
+        ``!resetXformStack!`` present (anywhere, as for usd-core): the parent is ignored.
+    issues : list of StackIssue
+        Malformed entries, in token order.
+    unused : list of str
+        Names of authored ``xformOp:*`` attributes not named in xformOpOrder.
+    """
+
+    prim: str
+    order: list[str]
+    ops: list[OpInfo]
+    reset: bool
+    issues: list[StackIssue]
+    unused: list[str]
+
+    def sample_times(self) -> np.ndarray:
+        """Sorted union of the ops' authored time samples, shape (T,) float64."""
+        times: set[float] = set()
+        for op in self.ops:
+            times.update(op.time_samples())
+        return np.array(sorted(times), dtype=np.float64)
+
+    def has_default(self) -> bool:
+        """False when some op has time samples but no default: usd-core then evaluates
+        that op as identity at the default time, a matrix nobody authored."""
+        return all(op.has_default() or not op.time_samples() for op in self.ops)
+
+
+@lru_cache(maxsize=4096)
+def _parse_op_name(name: str) -> tuple[str, str] | None:
+    """``xformOp:<type>[:<suffix>]`` -> (type, suffix), or None if not an op name."""
+    if not name.startswith(OP_PREFIX):
+        return None
+    op_type, _, suffix = name[len(OP_PREFIX):].partition(":")
+    if op_type not in OP_TYPES:
+        return None
+    return op_type, suffix
+
+
+def _precision(attribute: Usd.Attribute) -> str:
+    return _PRECISION.get(str(attribute.GetTypeName()), "double")
+
+
+def read_op_stack(prim: Usd.Prim) -> OpStack:
+    """Read a prim's op stack from its raw ``xformOpOrder`` tokens.
+
+    Parameters
+    ----------
+    prim : Usd.Prim
+        Any prim; a non-Xformable or one without xformOpOrder gives an empty stack
+        (``unused`` still lists its ``xformOp:*`` attributes).
+
+    Returns
+    -------
+    OpStack
+        ``ops`` as usd-core evaluates them (ops before the last ``!resetXformStack!``
+        are dropped, as usd-core does; malformed entries are skipped), with every
+        skipped or misplaced entry in ``issues``.
+    """
+    path = prim.GetPath().pathString
+    order_attr = prim.GetAttribute("xformOpOrder")
+    tokens = [str(t) for t in (order_attr.Get() or [])] if order_attr else []
+    attributes = {a.GetName(): a for a in prim.GetAuthoredPropertiesInNamespace("xformOp") if isinstance(a, Usd.Attribute)}
+
+    ops: list[OpInfo] = []
+    issues: list[StackIssue] = []
+    named: set[str] = set()
+    reset = False
+    for position, token in enumerate(tokens):
+        if token == RESET_TOKEN:
+            reset = True
+            if position > 0:
+                dropped = ", ".join(op.token for op in ops) or "nothing"
+                issues.append(StackIssue(path, "misplaced-reset", token,
+                                         f"{path}: {RESET_TOKEN} at position {position} of xformOpOrder "
+                                         f"(must be first); usd-core drops the ops before it ({dropped})"))
+            ops = []
+            continue
+        inverse = token.startswith(INVERT_PREFIX)
+        name = token[len(INVERT_PREFIX):] if inverse else token
+        named.add(name)
+        parsed = _parse_op_name(name)
+        if parsed is None:
+            issues.append(StackIssue(path, "unknown-op-token", token,
+                                     f"{path}: xformOpOrder entry {token!r} is not an xformOp "
+                                     f"([!invert!]xformOp:<type>[:suffix]); usd-core ignores it"))
+            continue
+        attribute = attributes.get(name)
+        if attribute is None:
+            kind, what = ("invert-missing-op", "inverts an op with") if inverse else ("missing-op", "has")
+            issues.append(StackIssue(path, kind, token,
+                                     f"{path}: xformOpOrder entry {token!r} {what} no attribute {name!r}; "
+                                     "usd-core skips it"))
+            continue
+        op_type, suffix = parsed
+        ops.append(OpInfo(token, name, op_type, suffix, inverse, _precision(attribute), attribute))
+    unused = sorted(name for name in attributes if name not in named)
+    return OpStack(path, tokens, ops, reset, issues, unused)
+
+
+def op_value(value) -> np.ndarray | None:
+    """Convert a Gf/Python op value to float64 numpy (None stays None).
+
+    Quaternions become ``(w, x, y, z)``; vectors, scalars and matrices keep their shape.
+    """
+    if value is None:
+        return None
+    if isinstance(value, (Gf.Quatd, Gf.Quatf, Gf.Quath)):
+        imaginary = value.GetImaginary()
+        return np.array([value.GetReal(), imaginary[0], imaginary[1], imaginary[2]], dtype=np.float64)
+    return np.array(value, dtype=np.float64)
+
+
+def _time_code(time: float | None) -> Usd.TimeCode:
+    return Usd.TimeCode.Default() if time is None else Usd.TimeCode(time)
+
+
+def iter_op_matrices(stack: OpStack, time: float | None = None) -> Iterator[np.ndarray]:
+    """Each op's (4, 4) matrix at ``time``, outermost first (identity for an op without
+    a value there, as usd-core does); ``!invert!`` applied."""
+    for op in stack.ops:
+        value = op.value(time)
+        if value is None:
+            yield np.eye(4)
+        else:
+            yield op_matrix(op.op_type, value, inverse=op.inverse)
+
+
+def evaluate_stack(stack: OpStack, time: float | None = None) -> np.ndarray:
+    """The local matrix of an op stack at ``time``, in numpy, from the raw op values.
+
+    Parameters
+    ----------
+    stack : OpStack
+    time : float, optional
+        Time code; None is the default time.
+
+    Returns
+    -------
+    ndarray, shape (4, 4)
+        ``M = op[-1] @ ... @ op[0]`` (outermost op last in the product: row vectors),
+        equal to ``UsdGeom.Xformable.GetLocalTransformation`` to ~1e-12.
+    """
+    return compose_ops(list(iter_op_matrices(stack, time)))

@@ -1,0 +1,393 @@
+"""Every Xformable of a stage as numpy arrays: parents, resets, locals and worlds.
+
+:func:`read_stage` walks the stage once (instance proxies included, parents before
+children) and reads each prim's local matrix at the default time with one usd-core
+call; worlds are then numpy (:func:`usd_xform.xmath.worlds_from_locals`).  What most
+passes do not need is read on demand and kept: the prims whose ops carry time samples
+(found once, on the first ``sample_times`` or ``local(time)``; only they are re-read at
+other times), op stacks (:attr:`StageXforms.stacks`) and raw op values
+(:meth:`StageXforms.op_values`).
+
+Row ``i`` of every array is prim ``paths[i]``; ``parent_index[i] < i`` always.
+"""
+
+from __future__ import annotations
+
+from collections import OrderedDict
+from collections.abc import Iterator, Sequence
+from dataclasses import dataclass, field
+from typing import NamedTuple, overload
+
+import numpy as np
+from pxr import Gf, Tf, Usd, UsdGeom, Vt
+
+from usd_xform.read.opening import captured_diagnostics
+from usd_xform.read.opstack import OpInfo, OpStack, StackIssue, evaluate_stack, read_op_stack
+from usd_xform.xmath import worlds_from_locals
+
+__all__ = ["OpValue", "OpValues", "StageXforms", "read_stage"]
+
+#: How many times' locals (and worlds) a StageXforms keeps.
+_CACHED_TIMES = 8
+
+_IDENTITY = Gf.Matrix4d(1.0)
+_NO_TIMES = np.zeros(0)
+_NO_TIMES.flags.writeable = False
+
+
+class OpValue(NamedTuple):
+    """One authored value of one op: see :meth:`StageXforms.iter_op_values`."""
+
+    prim_index: int
+    op_index: int
+    op: OpInfo
+    time: float | None
+    value: np.ndarray
+
+
+@dataclass(frozen=True)
+class OpValues:
+    """Every authored value of one op type over a stage, one row per (op, time).
+
+    Rows are ordered by prim, then op position, then time (the default value, if
+    authored, first), so one op's samples are contiguous and in time order.
+
+    Attributes
+    ----------
+    op_type : str
+        ``orient``, ``transform``, ``rotateXYZ``, ...
+    prim_index : ndarray, shape (K,) int64
+        Row of the prim in :class:`StageXforms`.
+    op_index : ndarray, shape (K,) int64
+        Position of the op in ``stacks[prim_index].ops``.
+    time : ndarray, shape (K,) float64
+        The sample's time code; NaN for the default value.
+    values : ndarray, shape (K,) + value shape, float64
+        As authored, converted to float64: (K,) single-axis ops, (K, 3) vectors and
+        euler angles (degrees, packed x, y, z), (K, 4) quaternions ``(w, x, y, z)``
+        (not normalized), (K, 4, 4) matrices.
+    """
+
+    op_type: str
+    prim_index: np.ndarray
+    op_index: np.ndarray
+    time: np.ndarray
+    values: np.ndarray
+
+    def __len__(self) -> int:
+        return len(self.prim_index)
+
+
+class _Stacks(Sequence):
+    """``stacks[i]``: the OpStack of prim ``i``, read on first access and kept."""
+
+    def __init__(self, prims: list[Usd.Prim]):
+        self._prims = prims
+        self._stacks: list[OpStack | None] = [None] * len(prims)
+
+    def __len__(self) -> int:
+        return len(self._prims)
+
+    @overload
+    def __getitem__(self, i: int) -> OpStack: ...
+    @overload
+    def __getitem__(self, i: slice) -> list[OpStack]: ...
+    def __getitem__(self, i):
+        if isinstance(i, slice):
+            return [self[k] for k in range(*i.indices(len(self)))]
+        stack = self._stacks[i]
+        if stack is None:
+            stack = self._stacks[i] = read_op_stack(self._prims[i])
+        return stack
+
+
+@dataclass(eq=False)
+class StageXforms:
+    """The Xformables of a stage (see :func:`read_stage`).
+
+    Attributes
+    ----------
+    stage : Usd.Stage
+    prims : list of Usd.Prim
+        Every Xformable (instance proxies included), parents before children.
+    paths : list of str
+        Their paths.
+    parent_index : ndarray, shape (N,) int64
+        Row of the nearest Xformable ancestor; -1 for none.  Non-Xformable prims in
+        between (Scope, untyped) are transparent, as in ``UsdGeom.XformCache``.
+    resets : ndarray, shape (N,) bool
+        ``!resetXformStack!``: the prim's world is its local.
+    stacks : Sequence of OpStack
+        ``stacks[i]`` is prim ``i``'s op stack, read on first access.
+    """
+
+    stage: Usd.Stage
+    prims: list[Usd.Prim]
+    paths: list[str]
+    parent_index: np.ndarray
+    resets: np.ndarray
+    stacks: Sequence[OpStack]
+    _default_local: np.ndarray = field(repr=False)
+    _failed: np.ndarray = field(repr=False)
+    _sample_times: list[np.ndarray] | None = field(default=None, repr=False)
+    _default_authored: np.ndarray | None = field(default=None, repr=False)
+    _locals: OrderedDict = field(default_factory=OrderedDict, repr=False)
+    _worlds: OrderedDict = field(default_factory=OrderedDict, repr=False)
+    _op_values: dict[str, OpValues] | None = field(default=None, repr=False)
+    _index: dict[str, int] | None = field(default=None, repr=False)
+
+    @property
+    def sample_times(self) -> list[np.ndarray]:
+        """Per prim, the sorted union of its ops' authored time samples, each shape
+        (T_i,) float64; empty for a static prim.  Found on first access (one
+        ``UsdGeom.Xformable.GetTimeSamples`` per prim, skipped entirely when no layer
+        of the stage holds any time sample)."""
+        if self._sample_times is None:
+            self._discover_samples()
+        return self._sample_times
+
+    @property
+    def default_authored(self) -> np.ndarray:
+        """Shape (N,) bool.  False where an op has time samples but no default value:
+        usd-core evaluates that op as identity at the default time, so the default-time
+        local is a matrix nobody authored and should not be reported or rewritten."""
+        if self._default_authored is None:
+            self._discover_samples()
+        return self._default_authored
+
+    def _discover_samples(self) -> None:
+        n = len(self.prims)
+        times = [_NO_TIMES] * n
+        authored = np.ones(n, dtype=bool)
+        if _stage_has_time_samples(self.stage):
+            with captured_diagnostics():
+                for i, prim in enumerate(self.prims):
+                    if self._failed[i]:
+                        found = self.stacks[i].sample_times()
+                    else:
+                        found = UsdGeom.Xformable(prim).GetTimeSamples()
+                    if len(found):
+                        times[i] = np.asarray(found, dtype=np.float64)
+                        authored[i] = self.stacks[i].has_default()
+        self._sample_times, self._default_authored = times, authored
+
+    def __len__(self) -> int:
+        return len(self.paths)
+
+    def index(self, path: str) -> int:
+        """Row of the prim at ``path``; raises KeyError if it is not an Xformable here."""
+        if self._index is None:
+            self._index = {p: i for i, p in enumerate(self.paths)}
+        return self._index[path]
+
+    @property
+    def animated(self) -> np.ndarray:
+        """Rows of the prims with time samples, shape (A,) int64."""
+        return np.array([i for i, t in enumerate(self.sample_times) if len(t)], dtype=np.int64)
+
+    @property
+    def times(self) -> np.ndarray:
+        """Sorted union of every prim's sample times, shape (T,) float64."""
+        if not self.sample_times:
+            return np.zeros(0)
+        return np.unique(np.concatenate([np.zeros(0), *self.sample_times]))
+
+    @property
+    def stack_issues(self) -> list[StackIssue]:
+        """Every malformed xformOpOrder entry of the stage, in prim order (reads all stacks)."""
+        return [issue for stack in self.stacks for issue in stack.issues]
+
+    def local(self, time: float | None = None) -> np.ndarray:
+        """Local matrices at ``time`` (None = default), shape (N, 4, 4) float64, read-only.
+
+        Only the prims with time samples are re-read for a time other than the default;
+        the others keep their default-time matrix (which is their value at every time).
+        """
+        key = None if time is None else float(time)
+        cached = self._locals.get(key)
+        if cached is not None:
+            self._locals.move_to_end(key)
+            return cached
+        if key is None:
+            local = self._default_local
+        else:
+            local = self._default_local.copy()
+            rows = self.animated
+            if len(rows):
+                local[rows] = _read_locals([self.prims[i] for i in rows], Usd.TimeCode(key),
+                                           self.stacks, rows, self._failed[rows])
+            local.flags.writeable = False
+        _remember(self._locals, key, local)
+        return local
+
+    def world(self, time: float | None = None) -> np.ndarray:
+        """World matrices at ``time`` (None = default), shape (N, 4, 4) float64, read-only:
+        ``world[i] = local[i] @ world[parent_index[i]]``, or ``local[i]`` at a reset or root."""
+        key = None if time is None else float(time)
+        cached = self._worlds.get(key)
+        if cached is not None:
+            self._worlds.move_to_end(key)
+            return cached
+        world = worlds_from_locals(self.local(time), self.parent_index, self.resets)
+        world.flags.writeable = False
+        _remember(self._worlds, key, world)
+        return world
+
+    def iter_op_values(self, samples: bool = True) -> Iterator[OpValue]:
+        """Every authored op value: for each prim, each op, its default value (if
+        authored; ``time`` None) and then, with ``samples``, each time sample in order.
+
+        Values are float64 arrays as in :class:`OpValues`.
+        """
+        for i in range(len(self.prims)):
+            for k, op in enumerate(self.stacks[i].ops):
+                default = op.value(None)
+                if default is not None:
+                    yield OpValue(i, k, op, None, default)
+                if samples:
+                    for t in op.time_samples():
+                        value = op.value(t)
+                        if value is not None:
+                            yield OpValue(i, k, op, t, value)
+
+    def op_values(self, op_type: str) -> OpValues:
+        """All authored values (default and samples) of ops of one type, batched.
+
+        Parameters
+        ----------
+        op_type : str
+            A USD op type name (``orient``, ``transform``, ``rotateZXY``, ...).
+
+        Returns
+        -------
+        OpValues
+            Possibly empty (K = 0, values of shape (0,)).  The first call reads every
+            op of the stage once for all types; later calls are free.
+        """
+        if self._op_values is None:
+            self._op_values = _gather(self.iter_op_values())
+        found = self._op_values.get(op_type)
+        if found is None:
+            empty = np.zeros(0, dtype=np.int64)
+            found = OpValues(op_type, empty, empty, np.zeros(0), np.zeros(0))
+        return found
+
+
+def _remember(cache: OrderedDict, key, value) -> None:
+    cache[key] = value
+    while len(cache) > _CACHED_TIMES:
+        cache.popitem(last=False)
+
+
+def _gather(values: Iterator[OpValue]) -> dict[str, OpValues]:
+    rows: dict[str, list[OpValue]] = {}
+    for row in values:
+        rows.setdefault(row.op.op_type, []).append(row)
+    return {
+        op_type: OpValues(
+            op_type,
+            np.array([r.prim_index for r in found], dtype=np.int64),
+            np.array([r.op_index for r in found], dtype=np.int64),
+            np.array([np.nan if r.time is None else r.time for r in found], dtype=np.float64),
+            np.stack([r.value for r in found]),
+        )
+        for op_type, found in rows.items()
+    }
+
+
+def _read_locals(prims: list[Usd.Prim], time: Usd.TimeCode, stacks: Sequence[OpStack],
+                 rows: np.ndarray, failed: np.ndarray) -> np.ndarray:
+    """usd-core's local matrices of ``prims`` at ``time``, shape (len(prims), 4, 4).
+
+    Where usd-core refuses (an op attribute of an unknown op type raises a Tf error),
+    the stack is evaluated in numpy from the ops usd-core would use.
+    """
+    cache = UsdGeom.XformCache(time)
+    matrices = []
+    fallback = []
+    with captured_diagnostics():
+        for k, prim in enumerate(prims):
+            if not failed[k]:
+                try:
+                    matrices.append(cache.GetLocalTransformation(prim)[0])
+                    continue
+                except Tf.ErrorException:
+                    pass
+            matrices.append(_IDENTITY)
+            fallback.append(k)
+    local = np.asarray(Vt.Matrix4dArray(matrices)).reshape(len(prims), 4, 4).copy()
+    t = None if time.IsDefault() else time.GetValue()
+    for k in fallback:
+        local[k] = evaluate_stack(stacks[int(rows[k])], t)
+    return local
+
+
+def _stage_has_time_samples(stage: Usd.Stage) -> bool:
+    return any(layer.ListAllTimeSamples() for layer in stage.GetUsedLayers())
+
+
+def read_stage(stage: Usd.Stage, times=None) -> StageXforms:
+    """Read every Xformable of ``stage``: hierarchy, resets, sample times and locals.
+
+    Parameters
+    ----------
+    stage : Usd.Stage
+    times : iterable of float, optional
+        Times whose locals to read now (they are otherwise read on the first
+        ``local(time)``/``world(time)``).
+
+    Returns
+    -------
+    StageXforms
+        Agrees with ``UsdGeom.Xformable.GetLocalTransformation`` and
+        ``UsdGeom.XformCache.GetLocalToWorldTransform`` at every time.
+    """
+    prims: list[Usd.Prim] = []
+    parents: list[int] = []
+    xformable = UsdGeom.Xformable
+    walk = iter(Usd.PrimRange.PreAndPostVisit(stage.GetPseudoRoot(), Usd.TraverseInstanceProxies()))
+    nearest = [-1]  # nearest Xformable row of each prim on the current path
+    for prim in walk:
+        if walk.IsPostVisit():
+            nearest.pop()
+        elif prim.IsA(xformable):
+            parents.append(nearest[-1])
+            nearest.append(len(prims))
+            prims.append(prim)
+        else:
+            nearest.append(nearest[-1])
+
+    n = len(prims)
+    cache = UsdGeom.XformCache()
+    matrices = []
+    resets = np.zeros(n, dtype=bool)
+    failed = np.zeros(n, dtype=bool)
+    with captured_diagnostics():
+        for i, prim in enumerate(prims):
+            try:
+                matrix, resets[i] = cache.GetLocalTransformation(prim)
+            except Tf.ErrorException:
+                matrix, failed[i] = _IDENTITY, True
+            matrices.append(matrix)
+
+    stacks = _Stacks(prims)
+    for i in np.flatnonzero(failed):
+        resets[i] = stacks[int(i)].reset
+    local = np.asarray(Vt.Matrix4dArray(matrices)).reshape(n, 4, 4).copy()
+    for i in np.flatnonzero(failed):
+        local[i] = evaluate_stack(stacks[int(i)], None)
+    local.flags.writeable = False
+    xforms = StageXforms(
+        stage=stage,
+        prims=prims,
+        paths=[prim.GetPath().pathString for prim in prims],
+        parent_index=np.array(parents, dtype=np.int64),
+        resets=resets,
+        stacks=stacks,
+        _default_local=local,
+        _failed=failed,
+    )
+    for time in times or ():
+        xforms.local(time)
+    return xforms
+
