@@ -1,0 +1,50 @@
+"""Batched transform math in pure numpy (no pxr, no FastAPI).
+
+Every function takes float64 arrays with any leading batch shape ``(...)`` and keeps
+it: matrices ``(..., 4, 4)`` / ``(..., 3, 3)``, vectors ``(..., 3)``, quaternions
+``(..., 4)`` as ``(w, x, y, z)``.  Conventions are USD's (:mod:`usd_xform.conventions`):
+row vectors (``p' = p @ M``, translation in row 3), ``world = local @ parent_world``,
+``rotateXYZ = Rx @ Ry @ Rz`` with angles packed ``(x, y, z)``, degrees by default.
+"""
+
+from __future__ import annotations
+
+from ._euler import GIMBAL_TOLERANCE, axis_rotation, euler_from_matrix, matrix_from_euler, unroll_euler
+from ._ops import OP_VALUE_SHAPES, cancelled_inverse_pairs, compose_ops, op_matrix, orient_matrix
+from ._quaternion import matrix_from_quaternion, quaternion_from_matrix, quaternion_multiply
+from ._space import (
+    affine_inverse,
+    depths_from_parents,
+    det3,
+    is_affine,
+    local_from_world,
+    world_from_local,
+    worlds_from_locals,
+)
+
+__all__ = [
+    # euler angles
+    "GIMBAL_TOLERANCE",
+    "axis_rotation",
+    "euler_from_matrix",
+    "matrix_from_euler",
+    "unroll_euler",
+    # quaternions
+    "matrix_from_quaternion",
+    "quaternion_from_matrix",
+    "quaternion_multiply",
+    # xformOps
+    "OP_VALUE_SHAPES",
+    "cancelled_inverse_pairs",
+    "compose_ops",
+    "op_matrix",
+    "orient_matrix",
+    # spaces
+    "affine_inverse",
+    "depths_from_parents",
+    "det3",
+    "is_affine",
+    "local_from_world",
+    "world_from_local",
+    "worlds_from_locals",
+]
