@@ -1,8 +1,68 @@
-"""`usd-xform serve` (placeholder until its module lands)."""
+"""``usd-xform serve [--host H] [--port P] [--workers N] [--print-openapi]``.
+
+Starts the HTTP service (uvicorn on :mod:`service.main`) on ``127.0.0.1:8000`` by
+default; every other setting comes from the ``USD_XFORM_*`` environment variables
+(see ``docs/service.md``), and these flags override their variables.
+``--print-openapi`` prints the OpenAPI document as YAML instead (what
+``openapi.yaml`` holds) and exits.
+"""
 
 from __future__ import annotations
 
+import argparse
+import os
+import sys
+
+from usd_xform.errors import UsageError
+
 
 def register(subparsers) -> None:
-    parser = subparsers.add_parser("serve", help="(not yet available)")
-    parser.set_defaults(func=lambda args: parser.error("not yet available"))
+    parser = subparsers.add_parser(
+        "serve", help="run the HTTP service", description=__doc__.split("\n\n", 1)[1]
+    )
+    parser.add_argument("--host", help="address to bind (default: USD_XFORM_HOST or 127.0.0.1)")
+    parser.add_argument("--port", type=int, help="port to bind (default: USD_XFORM_PORT or 8000)")
+    parser.add_argument("--workers", type=int, help="worker processes (default: USD_XFORM_WORKERS or 2)")
+    parser.add_argument("--log-level", default="info", choices=("critical", "error", "warning", "info", "debug"))
+    parser.add_argument("--print-openapi", action="store_true", help="print the OpenAPI document (YAML) and exit")
+    parser.set_defaults(func=run)
+
+
+def openapi_yaml() -> str:
+    """The service's OpenAPI document as YAML text (the content of ``openapi.yaml``)."""
+    import yaml
+
+    from service.main import create_app
+    from service.core.config import Settings
+
+    return yaml.safe_dump(create_app(Settings()).openapi(), sort_keys=False, allow_unicode=True, width=100)
+
+
+def run(args: argparse.Namespace) -> int:
+    if args.print_openapi:
+        sys.stdout.write(openapi_yaml())
+        return 0
+    for flag, variable in (("host", "USD_XFORM_HOST"), ("port", "USD_XFORM_PORT"), ("workers", "USD_XFORM_WORKERS")):
+        value = getattr(args, flag)
+        if value is not None:
+            os.environ[variable] = str(value)
+
+    from pydantic import ValidationError
+
+    from service.core.config import Settings
+    from service.errors import validation_message
+
+    try:
+        settings = Settings()
+    except ValidationError as exc:
+        raise UsageError(f"invalid setting: {validation_message(exc.errors())}") from None
+    # A fresh interpreter runs the server: this one has imported every subcommand
+    # (usd-core, numpy), which the server process must not hold.
+    command = [
+        sys.executable, "-m", "uvicorn", "service.main:app",
+        "--host", settings.host, "--port", str(settings.port), "--log-level", args.log_level,
+    ]
+    sys.stdout.flush()
+    sys.stderr.flush()
+    os.execv(sys.executable, command)
+    return 0  # not reached

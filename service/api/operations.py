@@ -1,0 +1,154 @@
+"""What every operation route does: run its job in a worker, shape the answer.
+
+Routes stay thin: they declare their options model and call :func:`run_job`; the
+OpenAPI request body (JSON with ``path`` or a multipart upload) comes from
+:func:`request_body`.
+"""
+
+from __future__ import annotations
+
+import base64
+import shutil
+import tempfile
+from pathlib import Path
+from typing import Any
+
+from fastapi.responses import FileResponse
+from pydantic import BaseModel
+from starlette.background import BackgroundTask
+
+from service.api.deps import StagedInput
+from service.core.config import Settings
+from service.errors import ErrorBody
+from service.models import OutputSpec
+from service.sandbox import resolve_output
+from service.workers import WorkerPool
+from usd_xform.errors import UsageError
+
+#: Error answers every operation may give (documented in the OpenAPI document).
+ERROR_RESPONSES: dict[int | str, dict[str, Any]] = {
+    status: {"model": ErrorBody, "description": description}
+    for status, description in {
+        400: "options that do not make sense together",
+        401: "missing or invalid bearer token (when USD_XFORM_TOKENS is set)",
+        403: "a path, or a dependency of the input, outside the asset roots / the upload",
+        404: "no such file under the asset roots",
+        413: "upload larger than USD_XFORM_MAX_UPLOAD_BYTES",
+        415: "not a USD file, or neither multipart nor JSON",
+        422: "unreadable or malformed input, a missing field, a worker that crashed on the input",
+        503: "every worker busy and the queue full",
+        504: "the request ran past its timeout (its worker was replaced)",
+    }.items()
+}
+
+
+#: Media types of downloads (usdz has a registered one; the others are USD's customary ones).
+MEDIA_TYPES = {
+    "usdz": "model/vnd.usdz+zip",
+    "usda": "model/vnd.usda",
+    "usdc": "model/vnd.usdc",
+    "usd": "model/vnd.usd",
+}
+
+#: The ``?download=true`` answer of operations that produce a layer.
+DOWNLOAD_RESPONSE: dict[int | str, dict[str, Any]] = {
+    200: {
+        "description": "the report as JSON, or with `download=true` the resulting layer "
+        "(Content-Disposition: attachment)",
+        "content": {media: {"schema": {"type": "string", "format": "binary"}} for media in MEDIA_TYPES.values()},
+    }
+}
+
+
+def request_body(options_model: type[BaseModel], request_model: type[BaseModel]) -> dict[str, Any]:
+    """``openapi_extra`` declaring both ways to send an operation's input."""
+    return {
+        "requestBody": {
+            "required": True,
+            "content": {
+                "application/json": {"schema": {"$ref": f"#/components/schemas/{request_model.__name__}"}},
+                "multipart/form-data": {
+                    "schema": {
+                        "type": "object",
+                        "required": ["file"],
+                        "properties": {
+                            "file": {"type": "string", "format": "binary", "description": "a .usda/.usdc/.usdz/.usd file"},
+                            "options": {
+                                "type": "string",
+                                "description": f"JSON object: {options_model.__name__}",
+                                "contentMediaType": "application/json",
+                            },
+                        },
+                    },
+                    "encoding": {"options": {"contentType": "application/json"}},
+                },
+            },
+        }
+    }
+
+
+async def run_job(pool: WorkerPool, job: str, staged: StagedInput, **extra: Any) -> dict[str, Any]:
+    """Run :mod:`service.jobs`' ``job`` on ``staged`` in a worker; returns the job's dict."""
+    result = await pool.run(f"service.jobs:{job}", timeout=staged.options.timeout, **staged.job_args(), **extra)
+    result["file"] = staged.label
+    return result
+
+
+def plan_output(staged: StagedInput, spec: OutputSpec | None, settings: Settings, operation: str) -> dict[str, str]:
+    """Where a job writes its resulting layer: ``{"path", "mode", "format"}``.
+
+    With ``spec.path`` the destination is under the asset roots (403 outside); else
+    the result goes to the request directory, beside an upload (so relative asset
+    paths keep their meaning), to be returned.
+
+    Raises
+    ------
+    UsageError
+        An overlay that would sublayer a temporary upload (or be returned for a path
+        input, its sublayer path being relative to where it is written), an output
+        path that is the input, a format that contradicts the path's extension.
+    """
+    spec = spec or OutputSpec()
+    if spec.path is not None:
+        if staged.uploaded and spec.mode == "overlay":
+            raise UsageError("output.path: an overlay of an upload would sublayer a temporary file; omit output.path to get it back")
+        dest = resolve_output(spec.path, settings.asset_roots)
+        if dest == staged.path:
+            raise UsageError(f"output.path: {spec.path} is the input itself")
+        suffix = dest.suffix.lower()[1:]
+        if spec.format is not None and spec.format.value != suffix:
+            raise UsageError(f"output.format {spec.format.value} contradicts the extension of {spec.path}")
+        return {"path": str(dest), "mode": spec.mode, "format": suffix}
+    if not staged.uploaded and spec.mode == "overlay":
+        raise UsageError("output.path: an overlay of a path input must be written under the asset roots (set output.path)")
+    fmt = spec.format.value if spec.format is not None else staged.path.suffix.lower()[1:]
+    folder = staged.path.parent if staged.uploaded else staged.workdir
+    return {"path": str(folder / f"{staged.path.stem}.{operation}.{fmt}"), "mode": spec.mode, "format": fmt}
+
+
+def respond(result: dict[str, Any], staged: StagedInput, spec: OutputSpec | None, download: bool) -> Any:
+    """The answer for a job that wrote a layer: JSON (inline base64 or the written path)
+    or, with ``download``, the layer itself as an attachment."""
+    output = result.get("output")
+    if output is None:
+        if download:
+            raise UsageError("download: this request produced no layer")
+        return result
+    written = Path(output.pop("written"))
+    if spec is not None and spec.path is not None:
+        output["path"] = spec.path
+        if download:
+            raise UsageError("download: the layer was written to output.path; omit one of them")
+        return result
+    if download:
+        folder = Path(tempfile.mkdtemp(prefix="usd-xform-download-", dir=staged.workdir.parent))
+        kept = Path(shutil.move(written, folder / output["filename"]))
+        return FileResponse(
+            kept,
+            media_type=MEDIA_TYPES.get(output["format"], "application/octet-stream"),
+            filename=output["filename"],
+            headers={"X-Usd-Xform-Sha256": output["sha256"]},
+            background=BackgroundTask(shutil.rmtree, folder, ignore_errors=True),
+        )
+    output["content_base64"] = base64.b64encode(written.read_bytes()).decode("ascii")
+    return result

@@ -1,0 +1,37 @@
+"""``POST /v1/check``: the transform rules over one file, optionally with fixes."""
+
+from __future__ import annotations
+
+from typing import Annotated
+
+from fastapi import APIRouter, Depends, Query
+
+from service.api.deps import PoolDep, SettingsDep, StagedInput, staged_input
+from service.api.operations import DOWNLOAD_RESPONSE, ERROR_RESPONSES, plan_output, request_body, respond, run_job
+from service.models import CheckOptions, CheckRequest, CheckResponse
+
+router = APIRouter(prefix="/check", tags=["check"])
+
+CheckInput = Annotated[StagedInput, Depends(staged_input(CheckOptions, CheckRequest))]
+
+
+@router.post(
+    "",
+    response_model=CheckResponse,
+    summary="Check one file's transforms",
+    description="The findings of `usd-xform check --format json` (or SARIF with `format: sarif`) "
+    "for an uploaded file or a file under the asset roots.  With `fix`, the fixes are applied "
+    "and the fixed layer is returned (or written to `output.path`).",
+    responses={**ERROR_RESPONSES, **DOWNLOAD_RESPONSE},
+    openapi_extra=request_body(CheckOptions, CheckRequest),
+)
+async def check(
+    staged: CheckInput,
+    pool: PoolDep,
+    settings: SettingsDep,
+    download: Annotated[bool, Query(description="answer with the fixed layer itself (needs fix)")] = False,
+):
+    options: CheckOptions = staged.options
+    output = plan_output(staged, options.output, settings, "fixed") if options.fix != "none" else None
+    result = await run_job(pool, "check", staged, output=output)
+    return respond(result, staged, options.output, download)

@@ -1,0 +1,80 @@
+"""Service settings, read from ``USD_XFORM_*`` environment variables.
+
+Every field of :class:`Settings` is one variable (``workers`` is ``USD_XFORM_WORKERS``);
+``docs/service.md`` lists them.  Lists are written the way shells write them:
+``USD_XFORM_TOKENS`` comma-separated, ``USD_XFORM_ASSET_ROOTS`` separated by
+``os.pathsep`` (``:`` on POSIX), like ``PATH``.
+"""
+
+from __future__ import annotations
+
+import os
+from functools import lru_cache
+from pathlib import Path
+from typing import Annotated
+
+from pydantic import Field, field_validator
+from pydantic_settings import BaseSettings, NoDecode, SettingsConfigDict
+
+MIB = 1024 * 1024
+
+
+class Settings(BaseSettings):
+    """The service's configuration; defaults work on a fresh machine."""
+
+    model_config = SettingsConfigDict(env_prefix="USD_XFORM_", extra="ignore")
+
+    host: str = Field(default="127.0.0.1", description="address `usd-xform serve` binds")
+    port: int = Field(default=8000, ge=0, le=65535, description="port `usd-xform serve` binds")
+    workers: int = Field(default=2, ge=1, le=64, description="worker processes that open USD files")
+    tokens: Annotated[list[str], NoDecode] = Field(
+        default_factory=list,
+        description="accepted bearer tokens, comma-separated; empty = no authentication",
+    )
+    asset_roots: Annotated[list[Path], NoDecode] = Field(
+        default_factory=list,
+        description="directories `path` inputs and outputs may live in, os.pathsep-separated; "
+        "empty = path inputs are refused",
+    )
+    max_upload_bytes: int = Field(default=256 * MIB, ge=1, description="largest accepted upload (413 beyond)")
+    request_timeout: float = Field(
+        default=120.0, gt=0, description="seconds a worker may spend on one request (504 beyond)"
+    )
+    worker_memory_mb: int = Field(
+        default=4096, ge=0, description="address-space limit of each worker in MiB (0 = unlimited)"
+    )
+    max_queue: int = Field(
+        default=64, ge=0, description="requests that may wait for a busy worker (503 beyond)"
+    )
+    tmp_dir: Path | None = Field(default=None, description="where uploads are staged (default: the system's)")
+
+    @field_validator("tokens", mode="before")
+    @classmethod
+    def _split_tokens(cls, value: object) -> object:
+        if isinstance(value, str):
+            return [t.strip() for t in value.split(",") if t.strip()]
+        return value
+
+    @field_validator("asset_roots", mode="before")
+    @classmethod
+    def _split_roots(cls, value: object) -> object:
+        if isinstance(value, str):
+            return [p for p in value.split(os.pathsep) if p.strip()]
+        return value
+
+    @field_validator("asset_roots")
+    @classmethod
+    def _resolve_roots(cls, roots: list[Path]) -> list[Path]:
+        resolved = []
+        for root in roots:
+            real = Path(os.path.realpath(root.expanduser()))
+            if not real.is_dir():
+                raise ValueError(f"asset root {root} is not a directory")
+            resolved.append(real)
+        return resolved
+
+
+@lru_cache
+def get_settings() -> Settings:
+    """The settings of this process's environment (read once)."""
+    return Settings()

@@ -1,0 +1,103 @@
+"""Vet the layers an input would make usd-core open, before anything composes it.
+
+Runs in a worker.  Starting from the input's root layer, every layer-format asset
+path it authors (sublayers, references, payloads, value-clip assets, as listed by
+``UsdUtils.ExtractExternalReferences``) is resolved the way composition resolves
+it (``Ar.GetResolver().CreateIdentifier`` anchored at the authoring layer, then
+``Resolve``); a dependency inside the allowed roots is walked in turn, one outside
+is recorded and never opened.  Only ``Sdf`` layers are opened here, never a stage,
+so nothing outside is read.  Non-layer assets (textures, ...) are not opened by
+composition and are not vetted.
+"""
+
+from __future__ import annotations
+
+import os
+from collections.abc import Sequence
+from dataclasses import asdict, dataclass
+
+from pxr import Ar, Sdf, Tf, UsdUtils
+
+from service.sandbox import is_inside
+from usd_xform.errors import UsdXformError
+
+
+@dataclass(frozen=True)
+class RefusedDependency:
+    """An asset path that resolves outside the allowed roots (not opened)."""
+
+    layer: str  #: the layer that authors it
+    kind: str  #: sublayer, reference or payload (value clips count as references)
+    asset_path: str  #: as authored
+
+
+class DependenciesRefused(UsdXformError):
+    """The input depends on layers outside its upload or the asset roots."""
+
+    http_status = 403
+
+    def __init__(self, message: str, refused: list[RefusedDependency]) -> None:
+        super().__init__(message)
+        self.details = {"not_opened": [asdict(r) for r in refused]}
+
+
+def find_outside_dependencies(path: str, roots: Sequence[str]) -> tuple[list[RefusedDependency], list[Sdf.Layer]]:
+    """Walk ``path``'s layer dependencies; return those outside ``roots`` and the layers opened.
+
+    Keep the returned layers alive while composing the stage: usd-core then reuses
+    them instead of reading the files again.  A layer that fails to open is skipped
+    here (opening the stage reports it).
+    """
+    resolver = Ar.GetResolver()
+    refused: list[RefusedDependency] = []
+    opened: list[Sdf.Layer] = []
+    seen = {os.path.realpath(path)}
+    pending = [path]
+    while pending:
+        layer_path = pending.pop()
+        try:
+            layer = Sdf.Layer.FindOrOpen(layer_path)
+            sublayers, references, payloads = UsdUtils.ExtractExternalReferences(layer_path)
+        except Tf.ErrorException:
+            continue
+        if layer is None:
+            continue
+        opened.append(layer)
+        anchor = Ar.ResolvedPath(layer.resolvedPath)
+        for kind, assets in (("sublayer", sublayers), ("reference", references), ("payload", payloads)):
+            for asset in assets:
+                if not _is_layer_asset(resolver, asset):
+                    continue
+                identifier = resolver.CreateIdentifier(asset, anchor)
+                resolved = str(resolver.Resolve(identifier)) or identifier
+                outer = Ar.SplitPackageRelativePathOuter(Sdf.Layer.SplitIdentifier(resolved)[0])[0]
+                if not os.path.isabs(outer):
+                    continue  # unresolvable search path: composition cannot open it either
+                if not is_inside(outer, roots):
+                    refused.append(RefusedDependency(layer.identifier, kind, asset))
+                elif resolved not in seen:
+                    seen.add(resolved)
+                    pending.append(resolved)
+    return refused, opened
+
+
+def _is_layer_asset(resolver, asset: str) -> bool:
+    extension = resolver.GetExtension(asset)
+    return bool(extension) and Sdf.FileFormat.FindByExtension(extension) is not None
+
+
+def vet_dependencies(path: str, roots: Sequence[str], label: str) -> list[Sdf.Layer]:
+    """Raise :class:`DependenciesRefused` when ``path`` depends on layers outside ``roots``.
+
+    ``label`` names the input in the message (the upload's file name).  Returns the
+    opened layers (see :func:`find_outside_dependencies`).
+    """
+    refused, opened = find_outside_dependencies(path, roots)
+    if refused:
+        shown = ", ".join(f"{r.kind} @{r.asset_path}@" for r in refused[:5])
+        more = f" and {len(refused) - 5} more" if len(refused) > 5 else ""
+        raise DependenciesRefused(
+            f"{label}: {len(refused)} dependencies resolve outside the allowed roots and were not opened: {shown}{more}",
+            refused,
+        )
+    return opened

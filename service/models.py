@@ -1,0 +1,165 @@
+"""Request and response bodies of the service (pydantic; they make the OpenAPI document).
+
+Each operation takes its options as one JSON object whose fields mirror the CLI
+flags (``--shear-tolerance`` is ``shear_tolerance``).  The input is either a
+``multipart/form-data`` upload (the file in ``file``, the options as JSON in
+``options``) or a JSON body: the options plus ``path``, a file under the asset roots.
+
+Results that are files (mirror, rewrite, check with ``fix``) come back as
+:class:`OutputFile`: base64 in the JSON answer, or written to ``output.path`` under
+the asset roots, or (with ``?download=true``) as the whole response body.
+"""
+
+from __future__ import annotations
+
+from enum import Enum
+from typing import Any, Literal
+
+from pydantic import BaseModel, ConfigDict, Field
+
+from usd_xform.conventions import QUATERNION_TOLERANCE, SHEAR_TOLERANCE_DEG, SINGULAR_TOLERANCE, RotationOrder
+
+
+class OutputFormat(str, Enum):
+    """Encoding of a resulting layer."""
+
+    USDA = "usda"
+    USDC = "usdc"
+    USDZ = "usdz"
+    USD = "usd"  #: the input's own encoding (text stays text, crate and packages give crate)
+
+
+class OutputSpec(BaseModel):
+    """Where and how the resulting layer goes."""
+
+    model_config = ConfigDict(extra="forbid")
+
+    format: OutputFormat | None = Field(
+        default=None, description="usda, usdc or usdz; default: the input's own (or output path's extension)"
+    )
+    mode: Literal["output", "overlay"] = Field(
+        default="output",
+        description="output: the input with the edits in its root layer; overlay: only the edits, "
+        "in a layer that sublayers the input (usda/usdc only)",
+    )
+    path: str | None = Field(
+        default=None,
+        description="write the result atomically to this path under the asset roots instead of returning it",
+        examples=["shots/sh010/rig.fixed.usda"],
+    )
+
+
+class OutputFile(BaseModel):
+    """A resulting layer: returned inline (base64) or written under the asset roots."""
+
+    filename: str
+    format: OutputFormat
+    mode: Literal["output", "overlay"]
+    size: int = Field(description="bytes")
+    sha256: str
+    path: str | None = Field(default=None, description="where it was written (output.path requests)")
+    content_base64: str | None = Field(default=None, description="the file, base64 (inline answers)")
+
+
+class OperationOptions(BaseModel):
+    """Fields every operation accepts."""
+
+    model_config = ConfigDict(extra="forbid")
+
+    timeout: float | None = Field(
+        default=None, gt=0, description="seconds this request may take in its worker (capped by the server's limit)"
+    )
+
+
+class PathInput(BaseModel):
+    """A file under the asset roots (JSON requests)."""
+
+    path: str = Field(description="relative to an asset root, or absolute under one", examples=["assets/rig.usda"])
+
+
+class CheckOptions(OperationOptions):
+    """The ``usd-xform check`` flags."""
+
+    model_config = ConfigDict(
+        extra="forbid",
+        json_schema_extra={"examples": [{"select": ["sheared-local", "XF003"], "fail_on": "warning"}]},
+    )
+
+    select: list[str] | None = Field(default=None, description="rule slugs or codes to run (default: all)")
+    ignore: list[str] = Field(default_factory=list, description="rule slugs or codes to skip")
+    shear_tolerance: float = Field(default=SHEAR_TOLERANCE_DEG, ge=0, description="degrees")
+    singular_tolerance: float = Field(default=SINGULAR_TOLERANCE, ge=0)
+    quaternion_tolerance: float = Field(default=QUATERNION_TOLERANCE, ge=0)
+    time: float | None = Field(default=None, description="check only this time code (default: every sample)")
+    fail_on: Literal["error", "warning", "info", "never"] = Field(
+        default="error", description="severity from which `failed` is true"
+    )
+    format: Literal["json", "sarif"] = Field(default="json", description="shape of `report`")
+    fix: Literal["none", "safe", "unsafe"] = Field(
+        default="none", description="apply the safe fixes (or also the unsafe ones) and return the fixed layer"
+    )
+    output: OutputSpec | None = Field(default=None, description="where the fixed layer goes (with fix)")
+
+
+class CheckRequest(CheckOptions, PathInput):
+    """``POST /v1/check`` as JSON."""
+
+    model_config = ConfigDict(
+        extra="forbid",
+        json_schema_extra={"examples": [{"path": "assets/rig.usda", "select": ["sheared-world"]}]},
+    )
+
+
+class DecomposeOptions(OperationOptions):
+    """The ``usd-xform decompose`` flags."""
+
+    model_config = ConfigDict(
+        extra="forbid", json_schema_extra={"examples": [{"prims": ["/Rig/Hips"], "time": 12, "order": "ZXY"}]}
+    )
+
+    prims: list[str] | None = Field(default=None, description="prim paths to report (default: every Xformable)")
+    time: float | None = Field(default=None, description="time code (default: the default time)")
+    order: RotationOrder | None = Field(default=None, description="euler order of `rotate` (default: the prim's own)")
+
+
+class DecomposeRequest(DecomposeOptions, PathInput):
+    """``POST /v1/decompose`` as JSON."""
+
+    model_config = ConfigDict(extra="forbid", json_schema_extra={"examples": [{"path": "assets/rig.usda"}]})
+
+
+class OperationResponse(BaseModel):
+    """The answer of an operation: the CLI's JSON report, and the resulting layer if any."""
+
+    file: str = Field(description="the input as the client named it")
+    report: Any = Field(description="the same JSON as the CLI's --format json (or SARIF for check format=sarif)")
+    output: OutputFile | None = None
+
+
+class CheckResponse(OperationResponse):
+    failed: bool = Field(description="a finding is at or above fail_on")
+
+
+class RuleInfo(BaseModel):
+    """One rule of the registry (``usd-xform rules --format json``)."""
+
+    model_config = ConfigDict(extra="allow")
+
+    code: str
+    slug: str
+    severity: str
+    summary: str
+
+
+class Health(BaseModel):
+    status: Literal["ok"] = "ok"
+    version: str
+
+
+class Readiness(BaseModel):
+    ready: bool
+    workers: int = Field(description="configured worker processes")
+    alive: int
+    busy: int
+    waiting: int = Field(description="requests queued for a worker")
+    restarts: dict[str, int] = Field(description="workers replaced, per reason (crash, timeout, memory, exit)")

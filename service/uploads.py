@@ -1,0 +1,174 @@
+"""Receive a ``multipart/form-data`` upload, streaming it to disk under a size limit.
+
+The form has the USD file in the field ``file`` and, optionally, the operation's
+options as a JSON object in the field ``options``.  The body is parsed as it
+arrives (python-multipart's streaming parser): the file goes straight to the
+request's own directory, and the request is refused with 413 as soon as it
+exceeds the limit (or at once when ``Content-Length`` says it will), with 415 as
+soon as the part's file name has an extension that is not a USD one.
+"""
+
+from __future__ import annotations
+
+import re
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import BinaryIO
+
+from python_multipart.multipart import MultipartParser, parse_options_header
+from python_multipart.exceptions import MultipartParseError
+from starlette.requests import ClientDisconnect, Request
+
+from service.errors import RequestInvalid, UnsupportedMediaType, UploadTooLarge
+
+#: File extensions accepted for uploads.
+USD_SUFFIXES = (".usd", ".usda", ".usdc", ".usdz")
+_OPTIONS_LIMIT = 1 << 20  # bytes of the JSON options field
+_FORM_OVERHEAD = 1 << 20  # headers, boundaries and options beyond the file itself
+_UNSAFE = re.compile(r"[^A-Za-z0-9._-]+")
+
+
+@dataclass
+class Upload:
+    """What a form carried: the saved file, its name as sent, and the options text."""
+
+    path: Path
+    filename: str
+    options: str | None
+
+
+def safe_filename(name: str) -> str:
+    """A file name fit for the staging directory, keeping the (lower-cased) USD extension.
+
+    Directory parts are dropped and anything but ``[A-Za-z0-9._-]`` becomes ``_``.
+    """
+    base = name.replace("\\", "/").rsplit("/", 1)[-1]
+    suffix = Path(base).suffix.lower()
+    stem = _UNSAFE.sub("_", base[: len(base) - len(suffix)]).strip("._-")[:100] or "upload"
+    return stem + suffix
+
+
+@dataclass
+class _Part:
+    name: str | None = None
+    filename: str | None = None
+    headers: dict[str, bytes] = field(default_factory=dict)
+
+
+async def receive_upload(request: Request, directory: Path, max_bytes: int) -> Upload:
+    """Stream the form of ``request`` into ``directory`` and return what it held.
+
+    Raises
+    ------
+    UploadTooLarge
+        The file is larger than ``max_bytes`` (413).
+    UnsupportedMediaType
+        The file's name does not end in .usd/.usda/.usdc/.usdz (415).
+    RequestInvalid
+        The body is not a well-formed form with a ``file`` field (422).
+    """
+    _, params = parse_options_header(request.headers.get("content-type", ""))
+    boundary = params.get(b"boundary")
+    if not boundary:
+        raise RequestInvalid("multipart body without a boundary")
+    declared = request.headers.get("content-length")
+    if declared and declared.isdigit() and int(declared) > max_bytes + _FORM_OVERHEAD:
+        raise UploadTooLarge(f"upload of {int(declared)} bytes exceeds the limit of {max_bytes} bytes")
+
+    state = _FormState(directory, max_bytes)
+    parser = MultipartParser(boundary, state.callbacks())
+    try:
+        async for chunk in request.stream():
+            parser.write(chunk)
+        parser.finalize()
+    except MultipartParseError as exc:
+        raise RequestInvalid(f"malformed multipart body: {exc}") from None
+    except ClientDisconnect:
+        raise RequestInvalid("the client disconnected during the upload") from None
+    finally:
+        state.close()
+    if state.upload_path is None:
+        raise RequestInvalid("the form has no 'file' field (the USD file to process)")
+    options = state.options.decode("utf-8", "replace") if state.options is not None else None
+    return Upload(path=state.upload_path, filename=state.filename, options=options)
+
+
+class _FormState:
+    """Callbacks of the streaming parser: route each part's bytes where they belong."""
+
+    def __init__(self, directory: Path, max_bytes: int) -> None:
+        self.directory = directory
+        self.max_bytes = max_bytes
+        self.part = _Part()
+        self.header_field = b""
+        self.header_value = b""
+        self.sink: BinaryIO | None = None
+        self.size = 0
+        self.upload_path: Path | None = None
+        self.filename = ""
+        self.options: bytearray | None = None
+
+    def callbacks(self) -> dict:
+        return {
+            "on_part_begin": self._part_begin,
+            "on_header_field": lambda data, start, end: self._add("header_field", data[start:end]),
+            "on_header_value": lambda data, start, end: self._add("header_value", data[start:end]),
+            "on_header_end": self._header_end,
+            "on_headers_finished": self._headers_finished,
+            "on_part_data": self._part_data,
+            "on_part_end": self._part_end,
+        }
+
+    def _add(self, attr: str, data: bytes) -> None:
+        setattr(self, attr, getattr(self, attr) + data)
+
+    def _part_begin(self) -> None:
+        self.part = _Part()
+
+    def _header_end(self) -> None:
+        self.part.headers[self.header_field.decode("latin-1").lower()] = self.header_value
+        self.header_field = self.header_value = b""
+
+    def _headers_finished(self) -> None:
+        _, params = parse_options_header(self.part.headers.get("content-disposition", b""))
+        self.part.name = params.get(b"name", b"").decode("utf-8", "replace")
+        filename = params.get(b"filename")
+        self.part.filename = filename.decode("utf-8", "replace") if filename is not None else None
+        if self.part.name == "file":
+            if self.upload_path is not None:
+                raise RequestInvalid("the form has more than one 'file' field; send one file per request")
+            self._open_file(self.part.filename or "")
+        elif self.part.name == "options":
+            if self.options is not None:
+                raise RequestInvalid("the form has more than one 'options' field")
+            self.options = bytearray()
+        else:
+            raise RequestInvalid(f"unknown form field '{self.part.name}' (expected 'file' and 'options')")
+
+    def _open_file(self, filename: str) -> None:
+        if not filename:
+            raise RequestInvalid("the 'file' field has no file name; send it as a file upload")
+        if Path(filename).suffix.lower() not in USD_SUFFIXES:
+            raise UnsupportedMediaType(f"{filename}: not a USD file (expected one of {', '.join(USD_SUFFIXES)})")
+        self.filename = filename
+        self.upload_path = self.directory / safe_filename(filename)
+        self.sink = open(self.upload_path, "wb")  # noqa: SIM115 - closed in _part_end / close
+
+    def _part_data(self, data: bytes, start: int, end: int) -> None:
+        if self.sink is not None:
+            self.size += end - start
+            if self.size > self.max_bytes:
+                raise UploadTooLarge(f"{self.filename}: upload exceeds the limit of {self.max_bytes} bytes")
+            self.sink.write(data[start:end])
+        elif self.part.name == "options":
+            self.options += data[start:end]
+            if len(self.options) > _OPTIONS_LIMIT:
+                raise UploadTooLarge(f"the 'options' field exceeds {_OPTIONS_LIMIT} bytes")
+
+    def _part_end(self) -> None:
+        if self.sink is not None:
+            self.sink.close()
+            self.sink = None
+
+    def close(self) -> None:
+        self._part_end()
