@@ -1,0 +1,127 @@
+"""Left/right pairs whose transforms are not mirror images under the rig's own convention.
+
+## What it does
+Pairs the left and right joints of every UsdSkel skeleton (by name, then by
+mirrored position) and the left/right-named Xformables of the stage, fits the
+mirror plane to them, and finds the convention most pairs follow (`behavior`,
+`orientation`, `symmetric` or `reflection`, see `usd-xform mirror`).  A pair is
+reported when, under that convention, the mirrored left frame is more than 1
+degree from the right frame, or the mirrored left position is more than 0.1% of
+the rig size from the right position.  Skeletons are measured on
+`bindTransforms` (skeleton space), Xforms on world matrices at the default time.
+
+## Why is this bad?
+An asymmetric pair is usually an accident: a hand-edited joint, a re-oriented
+bone on one side only, a foot rotated in the bind pose.  Mirrored animation,
+retargeting and symmetric skin weights then go wrong on that side only, which is
+hard to see on a single pose.
+
+## Example
+```usda
+def Skeleton "Skel" (prepend apiSchemas = ["SkelBindingAPI"])
+{
+    uniform token[] joints = ["Hips", "Hips/LeftArm", "Hips/RightArm"]
+    uniform matrix4d[] bindTransforms = [
+        ((1,0,0,0), (0,1,0,0), (0,0,1,0), (0,0,0,1)),
+        ((1,0,0,0), (0,1,0,0), (0,0,1,0), (10,0,0,1)),
+        ((1,0,0,0), (0,0,1,0), (0,-1,0,0), (-10,0,0,1))   # turned 90 degrees
+    ]
+}
+```
+
+## Fix
+Mirror the good side onto the other: `usd-xform mirror FILE -o OUT --from left`
+(pick the convention with `--mode` if the rig's pairs are too few to tell).
+
+## Fix safety
+No automatic fix: which side is right is the artist's call, and mirroring changes
+the look of the other side.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Iterable
+
+import numpy as np
+
+from usd_xform.check.rules import CheckContext, Finding, Rule, Severity, register
+from usd_xform.errors import TargetError, UsageError
+
+#: A pair is asymmetric beyond this many degrees ...
+ANGLE_TOLERANCE_DEG = 1.0
+#: ... or beyond this fraction of the rig size in position.
+POSITION_TOLERANCE = 1e-3
+
+
+def _measures(ctx: CheckContext):
+    """The measured rigs of the file: its skeletons, else its Xform hierarchy (named
+    pairs only there, so that unrelated prims never pair by position)."""
+    from usd_xform.mirror.api import MirrorOptions, find_rigs, measure_rig
+
+    skeletons = list(ctx.skeletons or [])
+    options = MirrorOptions(angle_tolerance=ANGLE_TOLERANCE_DEG, geometric=bool(skeletons))
+    try:
+        rigs = find_rigs(ctx.stage, options, xforms=ctx.xforms, skeletons=skeletons)
+    except TargetError:
+        return  # no Xformable at all
+    for rig in rigs:
+        try:
+            yield measure_rig(rig, options)
+        except UsageError:
+            continue  # nothing pairs: no rig to judge
+
+
+def check(ctx: CheckContext) -> Iterable[Finding]:
+    for measure in _measures(ctx):
+        rig, pairing = measure.rig, measure.pairing
+        if not pairing.pairs:
+            continue
+        fit = measure.fits[0]
+        position_limit = POSITION_TOLERANCE * pairing.size
+        plane = pairing.plane
+        for k, pair in enumerate(pairing.pairs):
+            angle = float(fit.angles[k])
+            bad_angle = not np.isfinite(angle) or angle > fit.tolerance
+            bad_position = pair.position_error > position_limit
+            if not (bad_angle or bad_position):
+                continue
+            left, right = rig.labels[pair.left], rig.labels[pair.right]
+            parts = []
+            if bad_angle:
+                parts.append("frames of opposite handedness" if fit.mismatch[k] else f"frames {angle:.3g} deg apart")
+            if bad_position:
+                parts.append(f"positions {pair.position_error:.3g} apart (rig size {pairing.size:.3g})")
+            message = (
+                f"{left} and {right} are not mirror images under the rig's {fit.mode.value} convention "
+                f"({fit.count}/{len(fit.angles)} pairs follow it; {plane.plane.value} plane at {plane.offset:.4g}): "
+                + ", ".join(parts)
+            )
+            data = {
+                "left": left,
+                "right": right,
+                "method": pair.method,
+                "mode": fit.mode.value,
+                "mode_fit": f"{fit.count}/{len(fit.angles)}",
+                "plane": plane.plane.value,
+                "offset": plane.offset,
+                "angle": angle if np.isfinite(angle) else None,
+                "handedness_mismatch": bool(fit.mismatch[k]),
+                "position_error": pair.position_error,
+                "rig_size": pairing.size,
+            }
+            if rig.kind == "skeleton":
+                yield RULE.finding(ctx, rig.path, message, data=data, joint=right, attr="bindTransforms")
+            else:
+                yield RULE.finding(ctx, right, message, data=data)
+
+
+RULE: Rule = register(
+    Rule(
+        code="XF020",
+        slug="asymmetric-pair",
+        severity=Severity.WARNING,
+        summary="A left/right pair whose transforms are not mirror images under the rig's convention",
+        doc=__doc__,
+        check=check,
+    )
+)

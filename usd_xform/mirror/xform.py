@@ -1,0 +1,192 @@
+"""Mirror an Xform hierarchy, in world space or in the space of a root prim.
+
+The rig is every Xformable below the root (the whole stage without one).  Its
+*space* matrices are ``world @ inv(root_world)``.  Targets get their source's
+mirrored space matrix; their locals are recomputed against their parents' new space
+matrices (:func:`usd_xform.mirror.pose.repose`) and authored with
+:func:`usd_xform.edits.author_local`, keeping each prim's op stack shape where it
+can.  A target is written at every time sample of itself, its source or any of their
+ancestors (the times at which the result can change), or at the default time when
+none of them is animated.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from usd_xform.conventions import MirrorMode, Plane
+from usd_xform.errors import TargetError
+from usd_xform.mirror.pose import mirror_targets, repose
+from usd_xform.xmath import affine_inverse, mirror_matrix
+
+
+@dataclass(frozen=True)
+class XformRig:
+    """The Xformables below a root, as rows of a :class:`usd_xform.read.StageXforms`.
+
+    Attributes
+    ----------
+    root : str
+        The root prim path (``/`` for the whole stage).
+    rows : ndarray of int, shape (M,)
+        Rows of the rig's prims in the StageXforms, parents first.
+    names : list of str
+        Their paths relative to the root (what name pairing reads).
+    parent_index : ndarray of int, shape (M,)
+        Parent within the rig; -1 when the parent is outside it or the prim resets
+        the xform stack.
+    outer_parent : ndarray of int, shape (M,)
+        For rig roots, the StageXforms row of the parent outside the rig (-1 for
+        none or a reset).
+    root_row : int
+        Row of the root (or its nearest Xformable ancestor), -1 for none.
+    """
+
+    root: str
+    rows: np.ndarray
+    names: list
+    parent_index: np.ndarray
+    outer_parent: np.ndarray
+    root_row: int
+
+
+def xform_rig(xforms, root: str | None = None) -> XformRig:
+    """The rig below ``root`` (``None``: the whole stage).
+
+    Raises
+    ------
+    TargetError
+        When ``root`` is not a prim of the stage, or has no Xformable below it.
+    """
+    root = root or "/"
+    if root != "/":
+        root = root.rstrip("/")
+        prim = xforms.stage.GetPrimAtPath(root)
+        if not prim or not prim.IsValid():
+            raise TargetError(f"--root {root}: no such prim")
+    prefix = "/" if root == "/" else root + "/"
+    rows = np.array([i for i, p in enumerate(xforms.paths) if p.startswith(prefix) and p != root], dtype=np.int64)
+    if not len(rows):
+        raise TargetError(f"--root {root}: no Xformable prims below it")
+    local_row = {int(r): k for k, r in enumerate(rows)}
+    parents = np.asarray(xforms.parent_index, dtype=np.int64)[rows]
+    resets = np.asarray(xforms.resets, dtype=bool)[rows]
+    parent_index = np.array([local_row.get(int(p), -1) for p in parents], dtype=np.int64)
+    parent_index[resets] = -1
+    outer = np.where((parent_index < 0) & ~resets, parents, -1)
+    root_row = -1
+    path = root
+    while path not in ("", "/"):
+        if path in xforms.paths:
+            root_row = xforms.index(path)
+            break
+        path = path.rsplit("/", 1)[0]
+    names = [xforms.paths[r][len(prefix) :] for r in rows]
+    return XformRig(root, rows, names, parent_index, outer, root_row)
+
+
+def rig_spaces(xforms, rig: XformRig, time: float | None = None) -> tuple[np.ndarray, np.ndarray]:
+    """Space matrices of the rig's prims and, for rig roots, of what they hang under.
+
+    Returns
+    -------
+    spaces : ndarray, shape (M, 4, 4)
+        ``world @ inv(root_world)``.
+    outer : ndarray, shape (M, 4, 4)
+        For each rig root, its outside parent's space matrix (``inv(root_world)`` for
+        no parent or a reset: the root space seen from world space).
+    """
+    world = xforms.world(time)
+    root_world = world[rig.root_row] if rig.root_row >= 0 else np.eye(4)
+    to_space = affine_inverse(root_world)
+    spaces = world[rig.rows] @ to_space
+    outer = np.where(
+        (rig.outer_parent >= 0)[:, None, None], world[np.maximum(rig.outer_parent, 0)] @ to_space, to_space
+    )
+    return spaces, outer
+
+
+def _relevant_times(xforms, rig: XformRig, sources: np.ndarray, targets: np.ndarray) -> list[np.ndarray]:
+    """Per target, the sample times of itself, its source and all their ancestors."""
+    parents = np.asarray(xforms.parent_index, dtype=np.int64)
+    chain: list[np.ndarray] = []
+    for i, own in enumerate(xforms.sample_times):
+        up = chain[parents[i]] if parents[i] >= 0 else np.zeros(0)
+        chain.append(np.union1d(own, up) if len(own) or len(up) else own)
+    return [np.union1d(chain[rig.rows[t]], chain[rig.rows[s]]) for s, t in zip(sources, targets)]
+
+
+@dataclass
+class XformMirror:
+    """What was authored: per target, the new space matrix at the measuring time
+    and the author results (one per time written)."""
+
+    before: np.ndarray  # (P, 4, 4) targets' space matrices before, at the measuring time
+    after: np.ndarray  # (P, 4, 4) after
+    results: list  # per target: list of AuthorResult
+    times: list  # per target: times written (None = default)
+
+
+def mirror_xforms(
+    stage,
+    xforms,
+    rig: XformRig,
+    sources,
+    targets,
+    plane: Plane,
+    mode: MirrorMode,
+    offset: float,
+    ops: str = "preserve",
+    time: float | None = None,
+) -> XformMirror:
+    """Author the targets of ``rig`` on ``stage`` (an edit session's stage).
+
+    Parameters
+    ----------
+    stage : Usd.Stage
+        Where to author (the StageXforms was read from the same composed stage).
+    xforms : usd_xform.read.StageXforms
+    rig : XformRig
+    sources, targets : array-like of int, shape (P,)
+        Rig indices.
+    plane, mode, offset :
+        The mirror.
+    ops : str
+        ``preserve`` | ``common`` | ``matrix`` (see :func:`usd_xform.edits.author_local`).
+    time : float or None
+        The measuring time, for :attr:`XformMirror.before` / ``after``.
+    """
+    from usd_xform.edits import author_local
+
+    sources = np.asarray(sources, dtype=np.int64)
+    targets = np.asarray(targets, dtype=np.int64)
+    is_target = np.zeros(len(rig.rows), dtype=bool)
+    is_target[targets] = True
+
+    def mirror(m):
+        return mirror_matrix(m, Plane(plane).value, MirrorMode(mode).value, offset)
+
+    def solve(t):
+        spaces, outer = rig_spaces(xforms, rig, t)
+        local = xforms.local(t)[rig.rows]
+        new_spaces, new_local = repose(local, rig.parent_index, mirror_targets(spaces, sources, targets, mirror), is_target, outer)
+        return spaces, new_spaces, new_local
+
+    spaces, new_spaces, _ = solve(time)
+    relevant = _relevant_times(xforms, rig, sources, targets)
+    all_times = sorted({float(t) for times in relevant for t in times})
+    solved = {t: solve(t)[2] for t in all_times}
+    static = [k for k, times in enumerate(relevant) if not len(times)]
+    if static:
+        solved[None] = solve(None)[2]
+    results, written = [], []
+    for k, target in enumerate(targets):
+        prim = stage.GetPrimAtPath(xforms.paths[rig.rows[target]])
+        if not prim:
+            raise TargetError(f"{xforms.paths[rig.rows[target]]}: prim not found in the stage being edited")
+        times = [float(t) for t in relevant[k]] or [None]
+        results.append([author_local(prim, solved[t][target], time=t, ops=ops) for t in times])
+        written.append(times)
+    return XformMirror(spaces[targets], new_spaces[targets], results, written)
