@@ -8,7 +8,16 @@ arrays it returns.  Conventions: :mod:`usd_xform.conventions` (row vectors,
 from __future__ import annotations
 
 from usd_xform.read.opening import USD_SUFFIXES, captured_diagnostics, composition_errors, open_stage
-from usd_xform.read.opstack import OP_TYPES, OpInfo, OpStack, StackIssue, evaluate_stack, op_value, read_op_stack
+from usd_xform.read.opstack import (
+    OP_TYPES,
+    OpInfo,
+    OpStack,
+    StackIssue,
+    evaluate_stack,
+    iter_op_matrices,
+    op_value,
+    read_op_stack,
+)
 from usd_xform.read.xforms import OpValue, OpValues, StageXforms, read_stage
 
 __all__ = [
@@ -23,6 +32,7 @@ __all__ = [
     "captured_diagnostics",
     "composition_errors",
     "evaluate_stack",
+    "iter_op_matrices",
     "op_value",
     "open_stage",
     "read_op_stack",

@@ -28,8 +28,10 @@ USD_SUFFIXES = (".usd", ".usda", ".usdc", ".usdz")
 _MAX_WHY = 240
 
 _TF_ERROR = re.compile(r"Error in '[^']*' at line \d+ in file [^\n]* : '(.*?)'\s*(?=\n\s*Error in |\Z)", re.S)
-_PXR_NAMESPACE = re.compile(r"pxrInternal_v\d+_\d+__pxrReserved__::")
+_PXR_NAMESPACE = re.compile(r"pxrInternal_v[0-9_]+__pxrReserved__::")
 _GENERIC = re.compile(r"^Failed to open layer @.*@$")
+_UNREADABLE = "usd-core cannot read it as a USD layer"
+_UNREADABLE_USDZ = "usd-core cannot read it as a usdz package (a zip archive whose first file is a USD layer)"
 
 
 @contextmanager
@@ -51,16 +53,21 @@ def captured_diagnostics(into: list[str] | None = None) -> Iterator[None]:
             trap.Clear()
 
 
-def _why(exc: Exception) -> str:
+def _why(exc: Exception, file: Path) -> str:
     """The reason in a ``Tf.ErrorException``, without C++ names, shortened to one line."""
     text = str(exc)
     messages = [_PXR_NAMESPACE.sub("", m).strip() for m in _TF_ERROR.findall(text)] or [text.strip()]
     specific = [m for m in messages if not _GENERIC.match(m)]
-    why = "; ".join(specific or messages)
-    why = " ".join(why.split())  # one line
+    if not specific:
+        return _UNREADABLE_USDZ if file.suffix.lower() == ".usdz" else _UNREADABLE
+    why = " ".join("; ".join(specific).split())  # one line
+    for name in {str(file), str(file.resolve())}:
+        why = why.replace(f"<{name}> is ", "").replace(f"<{name}> ", "").replace(f"@{name}@", "the file")
+    # "/abs/file.usda:4:1: parse error ..." -> "line 4, column 1: parse error ..."
+    why = re.sub(re.escape(str(file.resolve())) + r":(\d+):(\d+):\s*", r"line \1, column \2: ", why)
     if len(why) > _MAX_WHY:
         why = why[: _MAX_WHY - 3] + "..."
-    return why or "usd-core cannot open it"
+    return why or _UNREADABLE
 
 
 def open_stage(path: str | os.PathLike, *, diagnostics: list[str] | None = None) -> Usd.Stage:
@@ -101,9 +108,9 @@ def open_stage(path: str | os.PathLike, *, diagnostics: list[str] | None = None)
         try:
             stage = Usd.Stage.Open(str(file), Usd.Stage.LoadAll)
         except Tf.ErrorException as exc:
-            raise InputError(f"{path}: {_why(exc)}") from None
+            raise InputError(f"{path}: {_why(exc, file)}") from None
     if not stage:
-        raise InputError(f"{path}: usd-core cannot open it")
+        raise InputError(f"{path}: {_UNREADABLE}")
     return stage
 
 

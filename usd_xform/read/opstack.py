@@ -36,6 +36,7 @@ __all__ = [
     "OpStack",
     "StackIssue",
     "evaluate_stack",
+    "iter_op_matrices",
     "op_value",
     "read_op_stack",
 ]
@@ -289,6 +290,7 @@ def evaluate_stack(stack: OpStack, time: float | None = None) -> np.ndarray:
     -------
     ndarray, shape (4, 4)
         ``M = op[-1] @ ... @ op[0]`` (outermost op last in the product: row vectors),
-        equal to ``UsdGeom.Xformable.GetLocalTransformation`` to ~1e-12.
+        leaving out the adjacent ``X``/``!invert!X`` pairs usd-core skips; equal to
+        ``UsdGeom.Xformable.GetLocalTransformation`` to ~1e-12.
     """
-    return compose_ops(list(iter_op_matrices(stack, time)))
+    return compose_ops(list(iter_op_matrices(stack, time)), tokens=[op.token for op in stack.ops])
