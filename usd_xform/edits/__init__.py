@@ -7,6 +7,7 @@ rewrite, mirror and ``check --fix``.
 
 from __future__ import annotations
 
+from usd_xform.edits.author import OP_FORMS, AuthorResult, author_local
 from usd_xform.edits.session import EditMode, EditSession
 
-__all__ = ["EditMode", "EditSession"]
+__all__ = ["OP_FORMS", "AuthorResult", "EditMode", "EditSession", "author_local"]
