@@ -5,12 +5,19 @@ it: matrices ``(..., 4, 4)`` / ``(..., 3, 3)``, vectors ``(..., 3)``, quaternion
 ``(..., 4)`` as ``(w, x, y, z)``.  Conventions are USD's (:mod:`usd_xform.conventions`):
 row vectors (``p' = p @ M``, translation in row 3), ``world = local @ parent_world``,
 ``rotateXYZ = Rx @ Ry @ Rz`` with angles packed ``(x, y, z)``, degrees by default.
+Rotation orders are :class:`usd_xform.conventions.RotationOrder` or their names
+(``"XYZ"`` ...).
 """
 
 from __future__ import annotations
 
+from ._aim import AIM_PARALLEL_TOLERANCE, WORLD_UP_MODES, aim_matrix
+from ._decompose import Decomposition, compose_matrix, decompose_matrix, shear_matrix
 from ._euler import GIMBAL_TOLERANCE, axis_rotation, euler_from_matrix, matrix_from_euler, unroll_euler
+from ._metrics import Metrics, matrix_metrics
+from ._mirror import mirror_matrix, reflection_matrix
 from ._ops import OP_VALUE_SHAPES, cancelled_inverse_pairs, compose_ops, op_matrix, orient_matrix
+from ._polar import nearest_rotation, orthonormalize
 from ._quaternion import matrix_from_quaternion, quaternion_from_matrix, quaternion_multiply
 from ._space import (
     affine_inverse,
@@ -39,6 +46,17 @@ __all__ = [
     "compose_ops",
     "op_matrix",
     "orient_matrix",
+    # compose / decompose
+    "Decomposition",
+    "compose_matrix",
+    "decompose_matrix",
+    "shear_matrix",
+    # metrics
+    "Metrics",
+    "matrix_metrics",
+    # fixes
+    "nearest_rotation",
+    "orthonormalize",
     # spaces
     "affine_inverse",
     "depths_from_parents",
@@ -47,4 +65,11 @@ __all__ = [
     "local_from_world",
     "world_from_local",
     "worlds_from_locals",
+    # mirror
+    "mirror_matrix",
+    "reflection_matrix",
+    # aim
+    "AIM_PARALLEL_TOLERANCE",
+    "WORLD_UP_MODES",
+    "aim_matrix",
 ]
