@@ -28,12 +28,29 @@ from usd_xform.mirror.pose import mirror_targets, repose
 from usd_xform.xmath import compose_matrix, decompose_matrix, mirror_matrix, worlds_from_locals
 
 
+def _authored(skel, name: str) -> bool:
+    attr = skel.prim.GetAttribute(name)
+    return bool(attr) and attr.HasAuthoredValue()
+
+
 def skel_space_reference(skel) -> np.ndarray:
     """The skeleton-space matrices that pairing and fitting measure, shape (J, 4, 4):
     ``bindTransforms`` when authored, else the rest pose composed to skeleton space."""
-    if skel.bind is not None and len(skel.bind) == len(skel.joints):
+    if _authored(skel, "bindTransforms") or not _authored(skel, "restTransforms"):
         return np.asarray(skel.bind, dtype=np.float64)
     return worlds_from_locals(np.asarray(skel.rest, dtype=np.float64), skel.parent_index)
+
+
+def _samples(anim) -> tuple[list, np.ndarray, np.ndarray, np.ndarray]:
+    """Times (``None`` for the default value) and (T, K, ...) arrays of an animation:
+    its time samples, or its default values when it has none."""
+    if len(anim.times):
+        return [float(t) for t in anim.times], anim.translations, anim.rotations, anim.scales
+    k = len(anim.joints)
+    t = anim.default_translations if anim.default_translations is not None else np.zeros((k, 3))
+    q = anim.default_rotations if anim.default_rotations is not None else np.tile([1.0, 0, 0, 0], (k, 1))
+    s = anim.default_scales if anim.default_scales is not None else np.ones((k, 3))
+    return [None], t[None], q[None], s[None]
 
 
 def _mirror(plane: Plane, mode: MirrorMode, offset: float):
@@ -44,6 +61,7 @@ def _mirror(plane: Plane, mode: MirrorMode, offset: float):
 class AnimationMirror:
     """The mirrored animation arrays (``(T, K, ...)`` in the animation's joint order)."""
 
+    times: list  # (T,) time codes; [None] for an animation with only default values
     translations: np.ndarray
     rotations: np.ndarray  # (w, x, y, z)
     scales: np.ndarray
@@ -63,19 +81,13 @@ class SkeletonMirror:
     animation: AnimationMirror | None
 
 
-def _animation_locals(skel, anim) -> np.ndarray:
+def _animation_locals(skel, translations, rotations, scales, index) -> np.ndarray:
     """The full local pose per sample, shape (T, J, 4, 4): rest, overridden by the
     animation's joints."""
-    times = max(len(anim.times), 1)
     rest = np.asarray(skel.rest, dtype=np.float64)
-    local = np.broadcast_to(rest, (times,) + rest.shape).copy()
-    index = np.asarray(anim.joint_index, dtype=np.int64)
+    local = np.broadcast_to(rest, (len(translations),) + rest.shape).copy()
     valid = index >= 0
-    driven = compose_matrix(
-        translate=np.asarray(anim.translations, dtype=np.float64).reshape(times, -1, 3),
-        quaternion=np.asarray(anim.rotations, dtype=np.float64).reshape(times, -1, 4),
-        scale=np.asarray(anim.scales, dtype=np.float64).reshape(times, -1, 3),
-    )
+    driven = compose_matrix(translate=translations, quaternion=rotations, scale=scales)
     local[:, index[valid]] = driven[:, valid]
     return local
 
@@ -95,25 +107,26 @@ def mirror_skeleton(skel, sources, targets, plane: Plane, mode: MirrorMode, offs
     is_target = np.zeros(len(skel.joints), dtype=bool)
     is_target[targets] = True
     bind = None
-    if skel.bind is not None and len(skel.bind) == len(skel.joints):
+    if _authored(skel, "bindTransforms"):
         bind = mirror_targets(np.asarray(skel.bind, dtype=np.float64), sources, targets, mirror)
-    rest = before = after = None
-    if skel.rest is not None and len(skel.rest) == len(skel.joints):
-        local = np.asarray(skel.rest, dtype=np.float64)
-        before = worlds_from_locals(local, parent)
-        after, rest = repose(local, parent, mirror_targets(before, sources, targets, mirror), is_target)
+    local = np.asarray(skel.rest, dtype=np.float64)
+    before = worlds_from_locals(local, parent)
+    after, rest = repose(local, parent, mirror_targets(before, sources, targets, mirror), is_target)
+    if not _authored(skel, "restTransforms"):
+        rest = None
     animation = None
     anim = skel.animation
-    if anim is not None and rest is not None and len(anim.joint_index):
-        local = _animation_locals(skel, anim)
-        spaces = np.stack([worlds_from_locals(sample, parent) for sample in local]) if len(local) else local
-        _, new_local = repose(local, parent, mirror_targets(spaces, sources, targets, mirror), is_target)
+    if anim is not None and len(anim.joint_index):
+        times, translations, rotations, scales = _samples(anim)
+        translations = np.array(translations, dtype=np.float64)
+        rotations = np.array(rotations, dtype=np.float64)
+        scales = np.array(scales, dtype=np.float64)
         index = np.asarray(anim.joint_index, dtype=np.int64)
+        local = _animation_locals(skel, translations, rotations, scales, index)
+        spaces = np.stack([worlds_from_locals(sample, parent) for sample in local])
+        _, new_local = repose(local, parent, mirror_targets(spaces, sources, targets, mirror), is_target)
         written = [k for k, j in enumerate(index) if j >= 0 and is_target[j]]
         parts = decompose_matrix(new_local[:, index[written]])
-        translations = np.array(anim.translations, dtype=np.float64, copy=True).reshape(len(local), -1, 3)
-        rotations = np.array(anim.rotations, dtype=np.float64, copy=True).reshape(len(local), -1, 4)
-        scales = np.array(anim.scales, dtype=np.float64, copy=True).reshape(len(local), -1, 3)
         translations[:, written] = parts.translate
         rotations[:, written] = parts.quaternion
         scales[:, written] = parts.scale
@@ -121,7 +134,7 @@ def mirror_skeleton(skel, sources, targets, plane: Plane, mode: MirrorMode, offs
         residual = float(np.abs(recomposed - new_local[:, index[written]]).max()) if written else 0.0
         animated = set(index[index >= 0].tolist())
         animation = AnimationMirror(
-            translations, rotations, scales, written, [int(t) for t in targets if int(t) not in animated], residual
+            times, translations, rotations, scales, written, [int(t) for t in targets if int(t) not in animated], residual
         )
     return SkeletonMirror(bind, rest, before, after, animation)
 
@@ -149,9 +162,12 @@ def _vt_array(attr: Usd.Attribute, values: np.ndarray):
     return array_type.FromNumpy(np.ascontiguousarray(values, dtype=dtype))
 
 
-def _write_samples(attr: Usd.Attribute, times: np.ndarray, values: np.ndarray) -> int:
+def _write_samples(attr: Usd.Attribute, times: list, values: np.ndarray) -> int:
     """Write ``values`` (T, K, n) at ``times`` (T,) keeping the attribute's shape of
     data (time samples vs default); returns the number of values written."""
+    if times == [None]:
+        attr.Set(_vt_array(attr, values[0]))
+        return 1
     authored = set(attr.GetTimeSamples())
     if authored:
         count = 0
@@ -180,12 +196,11 @@ def write_skeleton(stage: Usd.Stage, skel, result: SkeletonMirror) -> int:
     anim_result, anim = result.animation, skel.animation
     if anim_result is not None and anim_result.written:
         animation = UsdSkel.Animation(stage.GetPrimAtPath(anim.path))
-        times = np.asarray(anim.times, dtype=np.float64)
+        times = anim_result.times
         for attr, values in (
-            (animation.GetTranslationsAttr(), anim_result.translations),
-            (animation.GetRotationsAttr(), anim_result.rotations),
-            (animation.GetScalesAttr(), anim_result.scales),
+            (animation.CreateTranslationsAttr(), anim_result.translations),
+            (animation.CreateRotationsAttr(), anim_result.rotations),
+            (animation.CreateScalesAttr(), anim_result.scales),
         ):
-            if attr.HasAuthoredValue():
-                samples = max(samples, _write_samples(attr, times, values))
+            samples = max(samples, _write_samples(attr, times, values))
     return samples
