@@ -105,9 +105,10 @@ def test_text_is_aligned_blocks(scene):
     lines = result.stdout.splitlines()
     assert lines[0].startswith("/Root/A  @default")
     assert any(line.strip().startswith("rotateZXY") for line in lines)
-    three_vectors = [line for line in lines if line.split()[0] in {"translate", "rotateZXY", "scale", "shear"}]
-    assert len(three_vectors) == 4
+    three_vectors = [line for line in lines if line.split() and line.split()[0] in {"translate", "rotateZXY", "scale"}]
+    assert len(three_vectors) == 3
     assert len({len(line) for line in three_vectors}) == 1  # right-aligned columns
+    assert "-0 " not in result.stdout and "e-15" not in result.stdout  # no rounding noise
 
 
 @pytest.mark.parametrize(

@@ -44,8 +44,13 @@ def run(args: argparse.Namespace) -> int:
     return 0
 
 
-def _vec(values, width: int = 11) -> str:
-    return " ".join(f"{v:{width}.6g}" for v in values)
+def _num(value: float, width: int = 11) -> str:
+    """A number for the text view: 6 significant digits, rounding-noise below 1e-12 shown as 0."""
+    return f"{(0.0 if abs(value) < 1e-12 else value):{width}.6g}"
+
+
+def _vec(values) -> str:
+    return " ".join(_num(v) for v in values)
 
 
 def render_text(records: list[dict]) -> str:
@@ -61,8 +66,8 @@ def render_text(records: list[dict]) -> str:
             ("quaternion", _vec(rec["quaternion"])),
             ("scale", _vec(rec["scale"])),
             ("shear", _vec(rec["shear"])),
-            ("determinant", f"{rec['determinant']:11.6g}"),
-            ("shear angle", f"{rec['shear_angle']:11.6g} deg"),
+            ("determinant", _num(rec["determinant"])),
+            ("shear angle", _num(rec["shear_angle"]) + " deg"),
         ]
         for label in ("local", "world"):
             for r, row in enumerate(rec[label]):
