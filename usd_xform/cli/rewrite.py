@@ -1,8 +1,69 @@
-"""`usd-xform rewrite` (placeholder until its module lands)."""
+"""``usd-xform rewrite``: put prims on world-space targets, authoring their locals.
+
+Examples::
+
+    usd-xform rewrite shot.usda --targets layout.json -o shot.placed.usda
+    usd-xform rewrite shot.usda --targets layout.json --overlay layout.fix.usda --keep-children
+    usd-xform rewrite shot.usdc --targets aim.json --in-place --ops common --format json
+
+Targets JSON (world matrices are rows, USD's row-vector convention)::
+
+    {"targets": [
+       {"prim": "/World/A", "world": [[1,0,0,0],[0,1,0,0],[0,0,1,0],[5,0,0,1]]},
+       {"prim": "/World/B", "match": "/World/C"},
+       {"prim": "/World/D", "aim": {"at": "/World/E", "aim_axis": "+X", "up_axis": "+Y",
+                                    "up": {"mode": "scene"}}, "time": [1, 24]}],
+     "time": null}
+
+"time": null (default time), a number, a list of numbers, or "all" (every authored
+sample time of the prims involved); a target's own "time" overrides the top level.
+"""
 
 from __future__ import annotations
 
+import argparse
+import sys
+
+from usd_xform.rewrite import render_text, rewrite_file
+
 
 def register(subparsers) -> None:
-    parser = subparsers.add_parser("rewrite", help="(not yet available)")
-    parser.set_defaults(func=lambda args: parser.error("not yet available"))
+    parser = subparsers.add_parser(
+        "rewrite",
+        help="put prims on world-space targets (matrix, another prim, aim) by authoring their locals",
+        description=(
+            "Solve each target's local transform (local = world @ inverse(parent world)), parents "
+            "first, and author it keeping the prim's op stack shape when it can hold it exactly "
+            "(else a matrix op, and the report says why)."
+        ),
+        epilog=__doc__.split("Examples::", 1)[1],
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
+    parser.add_argument("file", metavar="FILE", help="USD file (.usda, .usdc, .usd, .usdz)")
+    parser.add_argument("--targets", required=True, metavar="T.json", help="targets JSON file")
+    out = parser.add_mutually_exclusive_group(required=True)
+    out.add_argument("-o", "--output", metavar="OUT", help="write the input with the edits to OUT (.usda/.usdc/.usd/.usdz)")
+    out.add_argument("--overlay", metavar="OUT", help="write only the edits to OUT, a layer that sublayers the input")
+    out.add_argument("--in-place", action="store_true", help="replace the input (atomically)")
+    parser.add_argument("--ops", choices=["preserve", "common", "matrix"], default="preserve",
+                        help="op stack form: keep the prim's shape (default), XformCommonAPI, or one matrix op")
+    parser.add_argument("--keep-children", action="store_true",
+                        help="children keep their world transforms (default: they follow the rewritten prim)")
+    parser.add_argument("--format", choices=["text", "json"], default="text", help="report format (default text)")
+    parser.set_defaults(func=run)
+
+
+def run(args: argparse.Namespace) -> int:
+    if args.in_place:
+        mode, output = "in_place", None
+    elif args.overlay:
+        mode, output = "overlay", args.overlay
+    else:
+        mode, output = "output", args.output
+    report = rewrite_file(args.file, args.targets, output=output, mode=mode, ops=args.ops,
+                          keep_children=args.keep_children)
+    if args.format == "json":
+        sys.stdout.write(report.model_dump_json(indent=2) + "\n")
+    else:
+        sys.stdout.write(render_text(report))
+    return 0

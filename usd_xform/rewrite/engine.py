@@ -1,0 +1,329 @@
+"""Put prims on world-space targets by recovering and authoring their local transforms.
+
+For a target prim at time ``t`` with requested world ``W`` (a matrix, another prim's
+world, or an aim frame) and parent world ``P`` (identity under
+``!resetXformStack!``)::
+
+    local = W @ inv(P)          (row vectors: world = local @ parent_world)
+
+authored with :func:`usd_xform.edits.author_local` in the requested op form.
+
+Order: a target is solved after every target that moves it or what it refers to
+(its ancestors, and the prims a ``match``/``aim`` names and their ancestors), so a
+target under another target sees its parent's new place; ties go by path.  Children
+of a rewritten prim follow it, or with ``keep_children`` keep their world transforms
+(their locals are recomputed against the parent's new place).
+
+Every check (unknown or non-Xformable prims, instance proxies, a reference to the
+prim itself or one of its descendants, a singular parent world, a cycle, a prim
+targeted twice at one time) raises :class:`usd_xform.errors.TargetError` before
+anything is saved.  World matrices are read from usd-core (``UsdGeom.XformCache``)
+for the few prims involved, after the edits made so far.
+"""
+
+from __future__ import annotations
+
+import os
+from collections.abc import Mapping
+from dataclasses import dataclass, field
+
+import numpy as np
+from pxr import Sdf, Usd, UsdGeom
+
+from usd_xform.conventions import SINGULAR_TOLERANCE
+from usd_xform.edits import OP_FORMS, EditMode, EditSession, author_local
+from usd_xform.errors import TargetError, UsageError
+from usd_xform.read import read_op_stack
+from usd_xform.rewrite.report import ChildResult, RewriteReport, TargetResult
+from usd_xform.rewrite.targets import Target, TargetsSpec, load_targets, parse_targets
+from usd_xform.xmath import aim_matrix, det3, local_from_world
+
+__all__ = ["rewrite_file", "rewrite_stage"]
+
+
+@dataclass
+class _Job:
+    """A validated target: its prim, the prims it refers to, and its times."""
+
+    index: int
+    target: Target
+    prim: Usd.Prim
+    refs: dict[str, Usd.Prim]  # "match" / "at" / "up" -> prim
+    times: list[float | None] = field(default_factory=list)
+    reset: bool = False
+
+    @property
+    def name(self) -> str:
+        return f"target {self.index} ({self.prim.GetPath()})"
+
+
+def rewrite_file(input_path: str | os.PathLike, targets: TargetsSpec | Mapping | str | os.PathLike, *,
+                 output: str | os.PathLike | None = None, mode: EditMode | str = "output",
+                 ops: str = "preserve", keep_children: bool = False) -> RewriteReport:
+    """Rewrite prims of ``input_path`` onto ``targets`` and write the result.
+
+    Parameters
+    ----------
+    input_path : path-like
+        A USD file.
+    targets : TargetsSpec, mapping, or path-like
+        A validated spec, the parsed targets JSON, or the path of a targets JSON file.
+    output : path-like, optional
+        Destination for ``output`` and ``overlay`` modes.
+    mode : {"output", "overlay", "in_place"}
+        See :class:`usd_xform.edits.EditSession`.
+    ops : {"preserve", "common", "matrix"}
+        Op form, see :func:`usd_xform.edits.author_local`.
+    keep_children : bool
+        Re-author the Xformable children of each target so that they keep their world
+        transforms.
+
+    Returns
+    -------
+    RewriteReport
+
+    Raises
+    ------
+    UsageError, InputError, OutputError, TargetError
+        Nothing is written when any is raised.
+    """
+    spec = _spec(targets)
+    if ops not in OP_FORMS:
+        raise UsageError(f"unknown op form {ops!r} (expected one of {', '.join(OP_FORMS)})")
+    session = EditSession.open(input_path, mode, output)
+    results, children = rewrite_stage(session.stage, spec, ops=ops, keep_children=keep_children)
+    written = session.save()
+    return RewriteReport(
+        input=str(session.input_path), output=str(written), mode=session.mode.value, ops=ops,
+        keep_children=keep_children, targets=results, children=children,
+        max_residual_world_error=max([r.residual_world_error for r in results]
+                                     + [c.residual_world_error for c in children]),
+    )
+
+
+def _spec(targets) -> TargetsSpec:
+    if isinstance(targets, TargetsSpec):
+        return targets
+    if isinstance(targets, Mapping):
+        return parse_targets(dict(targets))
+    return load_targets(targets)
+
+
+def rewrite_stage(stage: Usd.Stage, spec: TargetsSpec | Mapping, *, ops: str = "preserve",
+                  keep_children: bool = False) -> tuple[list[TargetResult], list[ChildResult]]:
+    """Apply ``spec`` to ``stage`` (edits go to its edit target; nothing is saved).
+
+    Returns
+    -------
+    targets : list of TargetResult
+        One per target and time, in the order solved.
+    children : list of ChildResult
+        The children re-authored by ``keep_children``.
+
+    Raises
+    ------
+    TargetError
+        See the module docstring; raised before any edit when the targets do not
+        resolve, or during the solve for a singular parent world.
+    """
+    spec = _spec(spec)
+    if ops not in OP_FORMS:
+        raise UsageError(f"unknown op form {ops!r} (expected one of {', '.join(OP_FORMS)})")
+    jobs = _ordered([_resolve(stage, i, t, spec.time) for i, t in enumerate(spec.targets)])
+    _check_duplicates(jobs)
+    targeted = {job.prim.GetPath() for job in jobs}
+    kept = {job.index: _children_worlds(job, targeted) for job in jobs} if keep_children else {}
+
+    results: list[TargetResult] = []
+    children: list[ChildResult] = []
+    requested: list[tuple[_Job, float | None, np.ndarray]] = []
+    for job in jobs:
+        old = {t: _local(job.prim, t) for t in job.times}
+        for t in job.times:
+            world, aim_fallback = _requested_world(stage, job, t)
+            parent = np.eye(4) if job.reset else _parent_world(job.prim, t)
+            if _singular(parent):
+                raise TargetError(f"{job.name}: the parent world at time {_time_text(t)} is singular")
+            outcome = author_local(job.prim, local_from_world(world, parent), t, ops)
+            requested.append((job, t, world))
+            results.append(TargetResult(
+                prim=str(job.prim.GetPath()), kind=job.target.kind, time=t, requested_world=world.tolist(),
+                old_local=old[t].tolist(), new_local=_local(job.prim, t).tolist(), op_form=outcome.op_form,
+                ops=list(outcome.ops), fallback=outcome.fallback, float_error=outcome.float_error,
+                residual_world_error=0.0, baked_times=list(outcome.baked_times), aim_fallback=aim_fallback,
+                notes=list(outcome.notes)))
+        for child, worlds in kept.get(job.index, {}).items():
+            for t, world in worlds.items():
+                outcome = author_local(child, local_from_world(world, _parent_world(child, t)), t, ops)
+                children.append(ChildResult(prim=str(child.GetPath()), parent_target=str(job.prim.GetPath()),
+                                            time=t, op_form=outcome.op_form, fallback=outcome.fallback,
+                                            float_error=outcome.float_error, residual_world_error=0.0))
+
+    for result, (job, t, world) in zip(results, requested):
+        result.residual_world_error = _error(_world(job.prim, t), world)
+    for result in children:
+        prim = stage.GetPrimAtPath(result.prim)
+        result.residual_world_error = _error(_world(prim, result.time), _kept_world(kept, prim, result.time))
+    return results, children
+
+
+# ---------------------------------------------------------------------------------------
+# resolving targets
+# ---------------------------------------------------------------------------------------
+
+
+def _resolve(stage: Usd.Stage, index: int, target: Target, default_time) -> _Job:
+    prim = _prim_at(stage, target.prim, f"target {index}")
+    name = f"target {index} ({target.prim})"
+    if not prim.IsA(UsdGeom.Xformable):
+        raise TargetError(f"{name}: not an Xformable prim ({prim.GetTypeName() or 'untyped'})")
+    if prim.IsInstanceProxy():
+        raise TargetError(f"{name}: is an instance proxy (inside an instance) and cannot be edited")
+    refs: dict[str, Usd.Prim] = {}
+    if target.match is not None:
+        refs["match"] = _prim_at(stage, target.match, f"{name}: match")
+    elif target.aim is not None:
+        if isinstance(target.aim.at, str):
+            refs["at"] = _prim_at(stage, target.aim.at, f"{name}: aim at")
+        if target.aim.up.object is not None and target.aim.up.mode in ("object", "object-rotation"):
+            refs["up"] = _prim_at(stage, target.aim.up.object, f"{name}: up object")
+    for role, ref in refs.items():
+        if ref.GetPath().HasPrefix(prim.GetPath()):
+            what = "the prim itself" if ref.GetPath() == prim.GetPath() else "a descendant of the prim"
+            label = {"match": "match target", "at": "aim target", "up": "up object"}[role]
+            raise TargetError(f"{name}: {label} {ref.GetPath()} is {what}, which moves with it")
+    stack = read_op_stack(prim)
+    job = _Job(index, target, prim, refs, reset=stack.reset)
+    job.times = _times(target.time_spec(default_time), [prim, *refs.values()])
+    return job
+
+
+def _prim_at(stage: Usd.Stage, path: str, what: str) -> Usd.Prim:
+    if not Sdf.Path.IsValidPathString(path) or not Sdf.Path(path).IsAbsoluteRootOrPrimPath():
+        raise TargetError(f"{what}: {path!r} is not an absolute prim path")
+    prim = stage.GetPrimAtPath(path)
+    if not prim or not prim.IsActive():
+        raise TargetError(f"{what}: no prim at {path}" + (" (inactive)" if prim else ""))
+    return prim
+
+
+def _times(spec, prims: list[Usd.Prim]) -> list[float | None]:
+    if spec is None:
+        return [None]
+    if isinstance(spec, list):
+        return sorted(set(float(t) for t in spec))
+    if spec != "all":
+        return [float(spec)]
+    times: set[float] = set()
+    for prim in prims:
+        while prim and not prim.IsPseudoRoot():
+            if prim.IsA(UsdGeom.Xformable):
+                times.update(float(t) for t in read_op_stack(prim).sample_times())
+            prim = prim.GetParent()
+    return sorted(times) or [None]
+
+
+def _ordered(jobs: list[_Job]) -> list[_Job]:
+    """Jobs in an order where each comes after the jobs that move it or its references."""
+    def moves(mover: _Job, job: _Job) -> bool:
+        path = mover.prim.GetPath()
+        if job.prim.GetPath() != path and job.prim.GetPath().HasPrefix(path):
+            return True
+        return any(ref.GetPath().HasPrefix(path) for ref in job.refs.values())
+
+    remaining = sorted(jobs, key=lambda j: (j.prim.GetPath().pathString, j.index))
+    done: list[_Job] = []
+    while remaining:
+        ready = [j for j in remaining if not any(moves(o, j) for o in remaining if o is not j)]
+        if not ready:
+            names = ", ".join(j.name for j in remaining)
+            raise TargetError(f"targets depend on each other in a cycle: {names}")
+        done.append(ready[0])
+        remaining.remove(ready[0])
+    return done
+
+
+def _check_duplicates(jobs: list[_Job]) -> None:
+    seen: dict[tuple[str, float | None], _Job] = {}
+    for job in jobs:
+        for t in job.times:
+            key = (job.prim.GetPath().pathString, t)
+            if key in seen:
+                raise TargetError(f"{job.name}: the prim is already targeted at time {_time_text(t)} "
+                                  f"by target {seen[key].index}")
+            seen[key] = job
+
+
+# ---------------------------------------------------------------------------------------
+# worlds
+# ---------------------------------------------------------------------------------------
+
+
+def _time_code(t: float | None) -> Usd.TimeCode:
+    return Usd.TimeCode.Default() if t is None else Usd.TimeCode(t)
+
+
+def _time_text(t: float | None) -> str:
+    return "default" if t is None else f"{t:g}"
+
+
+def _world(prim: Usd.Prim, t: float | None) -> np.ndarray:
+    return np.array(UsdGeom.XformCache(_time_code(t)).GetLocalToWorldTransform(prim), dtype=np.float64)
+
+
+def _parent_world(prim: Usd.Prim, t: float | None) -> np.ndarray:
+    return np.array(UsdGeom.XformCache(_time_code(t)).GetParentToWorldTransform(prim), dtype=np.float64)
+
+
+def _local(prim: Usd.Prim, t: float | None) -> np.ndarray:
+    return np.array(UsdGeom.Xformable(prim).GetLocalTransformation(_time_code(t)), dtype=np.float64)
+
+
+def _singular(M: np.ndarray) -> bool:
+    longest = float(np.max(np.linalg.norm(M[:3, :3], axis=1)))
+    return not np.all(np.isfinite(M)) or abs(float(det3(M[:3, :3]))) <= SINGULAR_TOLERANCE * longest**3
+
+
+def _error(a: np.ndarray, b: np.ndarray) -> float:
+    return float(np.max(np.abs(a - b)))
+
+
+def _requested_world(stage: Usd.Stage, job: _Job, t: float | None) -> tuple[np.ndarray, bool]:
+    """The world matrix ``job`` asks for at ``t`` (after the edits so far), and whether
+    an aim used its fallback."""
+    target = job.target
+    if target.world is not None:
+        return np.array(target.world, dtype=np.float64), False
+    if target.match is not None:
+        return _world(job.refs["match"], t), False
+    aim = target.aim
+    point = _world(job.refs["at"], t)[3, :3] if "at" in job.refs else np.array(aim.at, dtype=np.float64)
+    up_object = _world(job.refs["up"], t) if "up" in job.refs else None
+    scene_up = "Z" if UsdGeom.GetStageUpAxis(stage) == UsdGeom.Tokens.z else "Y"
+    up_vector = None if aim.up.vector is None else np.array(aim.up.vector, dtype=np.float64)
+    aimed, fallback = aim_matrix(_world(job.prim, t), point, aim.aim_axis, aim.up_axis, aim.up.mode,
+                                 scene_up=scene_up, up_vector=up_vector, up_object=up_object)
+    return aimed, bool(fallback)
+
+
+def _children_worlds(job: _Job, targeted: set[Sdf.Path]) -> dict[Usd.Prim, dict[float | None, np.ndarray]]:
+    """World matrices, before any edit, of the nearest Xformable descendants of the
+    job's prim that follow it (not targets themselves, no ``!resetXformStack!``)."""
+    found: dict[Usd.Prim, dict[float | None, np.ndarray]] = {}
+    pending = list(job.prim.GetChildren())
+    while pending:
+        child = pending.pop(0)
+        if not child.IsA(UsdGeom.Xformable):
+            pending.extend(child.GetChildren())
+            continue
+        if child.GetPath() in targeted or read_op_stack(child).reset:
+            continue
+        found[child] = {t: _world(child, t) for t in job.times}
+    return found
+
+
+def _kept_world(kept, prim: Usd.Prim, t: float | None) -> np.ndarray:
+    for worlds in kept.values():
+        if prim in worlds:
+            return worlds[prim][t]
+    raise KeyError(prim.GetPath())
