@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
-from pxr import Usd
+from pxr import Gf, Usd, UsdGeom
 
 from usd_xform.conventions import RotationOrder
 from usd_xform.xmath import euler_from_matrix, matrix_from_euler, unroll_euler
@@ -35,12 +35,19 @@ def test_matrix_from_euler_matches_usd_rotate_op(order):
 
 @pytest.mark.parametrize("order", ORDERS)
 def test_golden_values(order):
-    # One pinned value per order: (10, 20, 30) degrees, measured with usd-core 26.11.
+    # (10, 20, 30) degrees through the schema's own AddRotateABCOp, for each order.
     stage = Usd.Stage.CreateInMemory()
-    xform = author_stack(stage, "/R", [(f"rotate{order}", np.array([10.0, 20.0, 30.0]), "double", "", False)])
+    xform = UsdGeom.Xform.Define(stage, "/R")
+    getattr(xform, f"AddRotate{order}Op")().Set(Gf.Vec3d(10.0, 20.0, 30.0))
     np.testing.assert_allclose(matrix_from_euler([10.0, 20.0, 30.0], RotationOrder(order)), local(xform)[:3, :3], atol=1e-14)
     i, j, k = (axis_of(order, p) for p in range(3))
     assert (i, j, k) == tuple("XYZ".index(c) for c in order)
+
+
+def test_literal_golden_xyz():
+    # rotateXYZ(10, 20, 30) as printed by usd-core 26.11 (GetLocalTransformation).
+    expected = [[0.813798, 0.469846, -0.342020], [-0.440970, 0.882564, 0.163176], [0.378522, 0.018028, 0.925417]]
+    np.testing.assert_allclose(matrix_from_euler([10.0, 20.0, 30.0], "XYZ"), expected, atol=1e-6)
 
 
 @pytest.mark.parametrize("order", ORDERS)
@@ -109,6 +116,12 @@ def test_reference_gives_the_closest_equivalent(order):
     for n in range(50):
         expected = brute_force_closest(euler_from_matrix(R[n], order), order, reference[n])
         np.testing.assert_allclose(e[n], expected, atol=1e-9)
+
+
+def test_reference_broadcasts_and_keeps_exact_wraps():
+    e = euler_from_matrix(matrix_from_euler([10.0, 20.0, 30.0]), reference=[[370.0, 20.0, -330.0], [10.0, 20.0, 30.0]])
+    assert e.shape == (2, 3)
+    np.testing.assert_allclose(e, [[370.0, 20.0, -330.0], [10.0, 20.0, 30.0]], atol=1e-12)
 
 
 def test_reference_at_gimbal_lock_keeps_the_reference_third_angle():

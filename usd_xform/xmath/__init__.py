@@ -7,6 +7,19 @@ row vectors (``p' = p @ M``, translation in row 3), ``world = local @ parent_wor
 ``rotateXYZ = Rx @ Ry @ Rz`` with angles packed ``(x, y, z)``, degrees by default.
 Rotation orders are :class:`usd_xform.conventions.RotationOrder` or their names
 (``"XYZ"`` ...).
+
+Where each convention is defined exactly:
+
+* xformOp matrices and stack composition (usd-core's rules): :func:`op_matrix`,
+  :func:`compose_ops`;
+* euler ranges, gimbal lock and continuity: :func:`euler_from_matrix`,
+  :func:`unroll_euler`;
+* the component order ``inv(Tp) @ S @ H @ R @ Tp @ T``, Maya's shear and the
+  reflection rule: :mod:`usd_xform.xmath._decompose` (:func:`decompose_matrix`);
+* the four mirror conventions (``behavior``, ``orientation``, ``symmetric``,
+  ``reflection``) and plane offsets: :func:`mirror_matrix`;
+* metric definitions and tolerances: :class:`Metrics`;
+* aim world-up modes and fallbacks: :func:`aim_matrix`.
 """
 
 from __future__ import annotations

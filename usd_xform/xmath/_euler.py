@@ -147,13 +147,16 @@ def euler_from_matrix(R, order="XYZ", degrees: bool = True, reference=None) -> n
     i, j, k = parse_order(order)
     R = as_array(R, (3, 3), "R")
     s = 1.0 if (i, j, k) in _CYCLIC else -1.0
+    locked_gamma = 0.0
     if reference is not None:
-        reference = np.broadcast_to(as_array(reference, (3,), "reference"), R.shape[:-1])
-        reference = np.radians(reference) if degrees else reference
+        reference = as_array(reference, (3,), "reference")
+        batch = np.broadcast_shapes(R.shape[:-2], reference.shape[:-1])
+        R = np.broadcast_to(R, batch + (3, 3))
+        reference = np.broadcast_to(reference, batch + (3,))
+        locked_gamma = np.radians(reference[..., k]) if degrees else reference[..., k]
 
     gamma = np.arctan2(s * R[..., i, j], R[..., i, i])
     locked = np.hypot(R[..., i, i], R[..., i, j]) <= GIMBAL_TOLERANCE
-    locked_gamma = 0.0 if reference is None else reference[..., k]
     gamma = np.where(locked, locked_gamma, gamma)
     # R @ R_C(gamma)^T == R_A(alpha) @ R_B(beta): read alpha and beta from it.
     N = R @ np.swapaxes(axis_rotation(k, gamma), -1, -2)
@@ -162,9 +165,11 @@ def euler_from_matrix(R, order="XYZ", degrees: bool = True, reference=None) -> n
 
     angles = np.empty(R.shape[:-1])
     angles[..., i], angles[..., j], angles[..., k] = alpha, beta, gamma
+    if degrees:
+        angles = np.degrees(angles)
     if reference is not None:
-        angles = _closest_equivalent(angles, (i, j, k), reference, 2.0 * np.pi)
-    return np.degrees(angles) if degrees else angles
+        angles = _closest_equivalent(angles, (i, j, k), reference, 360.0 if degrees else 2.0 * np.pi)
+    return angles
 
 
 def unroll_euler(angles, order="XYZ", degrees: bool = True) -> np.ndarray:
