@@ -122,7 +122,7 @@ def _trs(local: np.ndarray):
     """UsdSkel's decomposition (scale @ rotate @ translate, positive scale)."""
     t, q, s = [], [], []
     for m in local:
-        ok, translate, rotate, scale = UsdSkel.DecomposeTransform(Gf.Matrix4d(*m.ravel().tolist()))
+        translate, rotate, scale = UsdSkel.DecomposeTransform(Gf.Matrix4d(*m.ravel().tolist()))
         t.append(translate), q.append(rotate), s.append(scale)
     return Vt.Vec3fArray(t), Vt.QuatfArray(q), Vt.Vec3hArray(s)
 

@@ -444,13 +444,23 @@ def mirror_file(input_path, options: MirrorOptions | None = None, output=None, m
 
     options = options or MirrorOptions()
     session = EditSession.open(input_path, mode, output)
+    try:
+        return _mirror_session(session, input_path, options, mode)
+    finally:
+        if session.edit_layer is not None and session.edit_layer.dirty and session.mode.value != "overlay":
+            # The edits went into the input's root layer in memory; give it back its
+            # on-disk content so that other stages sharing the layer never see them.
+            session.edit_layer.Reload()
+
+
+def _mirror_session(session, input_path, options: MirrorOptions, mode: str) -> MirrorReport:
     stage = session.stage
     measures, skipped = measure_stage(stage, options)
     if not measures:
         why = "; ".join(f"{s.path}: {s.reason}" for s in skipped) or "no rig found"
         raise UsageError(f"{input_path}: nothing to mirror ({why})")
     plans = [(m, m.chosen(options)) for m in measures]  # every refusal before any edit
-    report = MirrorReport(file=str(input_path), edit_mode=str(getattr(session.mode, "value", mode)), skipped=skipped)
+    report = MirrorReport(file=str(input_path), edit_mode=session.mode.value, skipped=skipped)
     for measure, chosen in plans:
         sources, targets, direction = _direction(measure, options)
         rig_rep = rig_report(measure, chosen, options, direction)

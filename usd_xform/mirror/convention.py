@@ -53,8 +53,10 @@ def frame_angles(a: np.ndarray, b: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     safe_a = np.where(singular[..., None, None], np.eye(3), a * sign_a)
     safe_b = np.where(singular[..., None, None], np.eye(3), b * sign_b)
     ra, rb = nearest_rotation(safe_a), nearest_rotation(safe_b)
-    cos = (np.trace(ra @ np.swapaxes(rb, -1, -2), axis1=-2, axis2=-1) - 1.0) / 2.0
-    angles = np.degrees(np.arccos(np.clip(cos, -1.0, 1.0)))
+    rel = ra @ np.swapaxes(rb, -1, -2)
+    cos = (np.trace(rel, axis1=-2, axis2=-1) - 1.0) / 2.0
+    sin = np.linalg.norm(rel - np.swapaxes(rel, -1, -2), axis=(-2, -1)) / (2.0 * np.sqrt(2.0))
+    angles = np.degrees(np.arctan2(sin, cos))  # accurate near 0 and 180, unlike arccos
     mismatch = (det_a < 0) != (det_b < 0)
     angles = np.where(mismatch, 180.0, angles)
     return np.where(singular, np.nan, angles), mismatch & ~singular

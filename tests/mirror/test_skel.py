@@ -1,0 +1,134 @@
+"""Skeleton mirroring on synthetic rigs: every mode x plane (naming styles cycled), with
+usd-core's own skeleton-space composition (UsdSkel.SkeletonQuery) as the oracle for
+bind, rest and every animation sample."""
+
+from __future__ import annotations
+
+import itertools
+
+import numpy as np
+import pytest
+
+from usd_xform.errors import UsageError
+from usd_xform.mirror import MirrorOptions, mirror_file
+
+from .rigs import STYLES, Layout, frames, reference_mirror, skel_query, skel_spaces, write_skeleton_rig
+
+MODES = ["behavior", "orientation", "symmetric", "reflection"]
+PLANES = ["yz", "xz", "xy"]
+CASES = [(m, p, s) for (m, p), s in zip(itertools.product(MODES, PLANES), itertools.cycle(STYLES))]
+TIMES = (0.0, 1.0, 2.0)
+ATOL = 2e-4  # float32 translations / quaternions in SkelAnimation
+
+
+def _rig(tmp_path, mode, plane, style, offset=0.4, seed=0, scramble_bind=False):
+    rng = np.random.default_rng(seed)
+    layout = Layout(style)
+    bind = layout.symmetric(rng, plane, mode, offset)
+    rest = layout.symmetric(rng, plane, mode, offset)
+    rest[layout.right] = frames(rng, rng.normal(size=(len(layout.right), 3)))  # scrambled right rest
+    if scramble_bind:
+        bind[layout.right] = frames(rng, rng.normal(size=(len(layout.right), 3)))
+    anim = np.stack([frames(rng, rng.normal(size=(len(layout.names), 3))) for _ in TIMES])
+    path = tmp_path / "rig.usda"
+    write_skeleton_rig(path, layout, bind, rest, anim, TIMES)
+    return layout, path
+
+
+def _assert_mirrored(layout, spaces_in, spaces_out, plane, mode, offset, sources=None, targets=None):
+    sources = layout.left if sources is None else sources
+    targets = layout.right if targets is None else targets
+    expected = reference_mirror(spaces_in[..., sources, :, :], plane, mode, offset)
+    np.testing.assert_allclose(spaces_out[..., targets, :, :], expected, atol=ATOL)
+    untouched = [i for i in range(len(layout.names)) if i not in targets]
+    np.testing.assert_allclose(spaces_out[..., untouched, :, :], spaces_in[..., untouched, :, :], atol=ATOL)
+
+
+@pytest.mark.parametrize("mode,plane,style", CASES, ids=[f"{m}-{p}-{s}" for m, p, s in CASES])
+def test_auto_finds_plane_and_mode_and_mirrors_bind_rest_and_every_sample(tmp_path, mode, plane, style):
+    layout, path = _rig(tmp_path, mode, plane, style)
+    out = tmp_path / "out.usda"
+    report = mirror_file(path, MirrorOptions(), output=out)
+    rig = report.rigs[0]
+    assert (rig.kind, rig.path, rig.mode.mode, rig.plane.plane) == ("skeleton", "/Rig/Skel", mode, plane)
+    assert rig.plane.offset == pytest.approx(0.4) and rig.plane.fitted and rig.mode.auto
+    assert len(rig.pairs) == 5 and all(p.method.startswith("name:") for p in rig.pairs)
+    assert rig.center == layout.names[:3] and rig.unpaired == []
+    assert rig.animation.samples == len(TIMES) and rig.animation.joints == 5
+
+    stage_in, before = skel_query(path)
+    stage, after = skel_query(out)
+    assert [str(j) for j in after.GetJointOrder()] == layout.names
+    bind_in = np.array(before.GetSkeleton().GetBindTransformsAttr().Get())
+    bind_out = np.array(after.GetSkeleton().GetBindTransformsAttr().Get())
+    _assert_mirrored(layout, bind_in, bind_out, plane, mode, 0.4)
+    _assert_mirrored(layout, skel_spaces(before, at_rest=True), skel_spaces(after, at_rest=True), plane, mode, 0.4)
+    for t in TIMES:
+        _assert_mirrored(layout, skel_spaces(before, t), skel_spaces(after, t), plane, mode, 0.4)
+    anim = stage.GetPrimAtPath("/Rig/Skel/Anim")
+    assert anim.GetAttribute("translations").GetTimeSamples() == list(TIMES)
+    assert anim.GetAttribute("scales").GetTypeName() == "half3[]"
+
+
+def test_scrambled_bind_is_restored_with_a_given_mode(tmp_path):
+    layout, path = _rig(tmp_path, "behavior", "yz", "Left/Right", offset=0.0, scramble_bind=True)
+    with pytest.raises(UsageError, match="no mirror mode fits"):
+        mirror_file(path, MirrorOptions(), output=tmp_path / "refused.usda")
+    assert not (tmp_path / "refused.usda").exists()
+    out = tmp_path / "out.usda"
+    report = mirror_file(path, MirrorOptions(mode="behavior", plane="yz"), output=out)
+    assert not report.rigs[0].mode.auto and not report.rigs[0].plane.fitted
+    assert all(p.moved > 0.1 for p in report.rigs[0].pairs)
+    stage_in, before = skel_query(path)
+    stage_out, after = skel_query(out)
+    bind_in = np.array(before.GetSkeleton().GetBindTransformsAttr().Get())
+    bind_out = np.array(after.GetSkeleton().GetBindTransformsAttr().Get())
+    _assert_mirrored(layout, bind_in, bind_out, "yz", "behavior", 0.0)
+
+
+def test_from_right_and_swap(tmp_path):
+    layout, path = _rig(tmp_path, "symmetric", "xz", "_l", offset=0.0, scramble_bind=True)
+    stage_in, before = skel_query(path)
+    bind_in = np.array(before.GetSkeleton().GetBindTransformsAttr().Get())
+    options = dict(mode="symmetric", plane="xz")
+
+    mirror_file(path, MirrorOptions(source="right", **options), output=tmp_path / "right.usda")
+    stage_out, after = skel_query(tmp_path / "right.usda")
+    bind_out = np.array(after.GetSkeleton().GetBindTransformsAttr().Get())
+    _assert_mirrored(layout, bind_in, bind_out, "xz", "symmetric", 0.0, layout.right, layout.left)
+
+    report = mirror_file(path, MirrorOptions(swap=True, **options), output=tmp_path / "swap.usda")
+    assert report.rigs[0].direction == "swap"
+    stage_out, after = skel_query(tmp_path / "swap.usda")
+    bind_out = np.array(after.GetSkeleton().GetBindTransformsAttr().Get())
+    np.testing.assert_allclose(bind_out[layout.right], reference_mirror(bind_in[layout.left], "xz", "symmetric"), atol=1e-9)
+    np.testing.assert_allclose(bind_out[layout.left], reference_mirror(bind_in[layout.right], "xz", "symmetric"), atol=1e-9)
+    for t in TIMES:  # a swapped pose mirrored back is the original pose
+        np.testing.assert_allclose(
+            reference_mirror(skel_spaces(after, t)[layout.left], "xz", "symmetric"), skel_spaces(before, t)[layout.right], atol=ATOL
+        )
+
+
+def test_overlay_holds_only_the_edits_and_the_input_is_untouched(tmp_path):
+    layout, path = _rig(tmp_path, "reflection", "yz", "L/R")
+    original = path.read_bytes()
+    overlay = tmp_path / "overlay.usda"
+    report = mirror_file(path, MirrorOptions(), output=overlay, mode="overlay")
+    assert report.edit_mode == "overlay" and report.output == str(overlay)
+    assert path.read_bytes() == original
+    text = overlay.read_text()
+    assert "rig.usda" in text and "bindTransforms" in text and "joints = " not in text
+    stage_in, before = skel_query(path)
+    stage_out, after = skel_query(overlay)
+    _assert_mirrored(layout, skel_spaces(before, 1.0), skel_spaces(after, 1.0), "yz", "reflection", 0.4)
+
+
+def test_skeleton_option_selects_and_unknown_skeleton_is_refused(tmp_path):
+    from usd_xform.errors import TargetError
+
+    _, path = _rig(tmp_path, "behavior", "yz", "Left/Right")
+    report = mirror_file(path, MirrorOptions(skeleton="/Rig/Skel"), output=tmp_path / "a.usda")
+    assert [r.path for r in report.rigs] == ["/Rig/Skel"]
+    with pytest.raises(TargetError, match="--skeleton /Rig/Nope: not a Skeleton"):
+        mirror_file(path, MirrorOptions(skeleton="/Rig/Nope"), output=tmp_path / "b.usda")
+    assert not (tmp_path / "b.usda").exists()
