@@ -21,3 +21,13 @@ class CheckOptions(BaseModel):
     singular_tolerance: float = Field(default=SINGULAR_TOLERANCE, ge=0)
     quaternion_tolerance: float = Field(default=QUATERNION_TOLERANCE, ge=0)
     time: float | None = None
+
+
+class FixOptions(BaseModel):
+    """Where and how ``--fix`` writes: ``mode`` is an :class:`usd_xform.edits.EditMode`
+    value (``output`` with ``output`` = OUT, ``overlay`` with OUT, or ``in_place``);
+    ``unsafe`` also applies the fixes that change the look."""
+
+    mode: str
+    output: str | None = None
+    unsafe: bool = False

@@ -1,8 +1,110 @@
-"""`usd-xform check` (placeholder until its module lands)."""
+"""``usd-xform check PATH... [--format text|json|sarif] [--fail-on LEVEL] [--select RULE,...]
+[--ignore RULE,...] [--shear-tolerance DEG] [--time T] [--jobs N]
+[--fix [--unsafe-fixes] (-o OUT | --overlay OUT | --in-place)]``.
+
+Checks the transforms of every prim, joint and time sample of USD files; directories
+are walked for .usd/.usda/.usdc/.usdz files.  Exit status: 0 when no finding is at
+or above --fail-on (default error), 1 when one is, 2 on a usage error or when an
+input cannot be read (each such file is named on stderr; the others are still
+checked).  Rules are named by slug or code (see `usd-xform rules`).
+"""
 
 from __future__ import annotations
 
+import argparse
+import sys
+
+from usd_xform.check import CheckOptions, FixOptions, check_paths, collect_files, select_rules
+from usd_xform.conventions import SHEAR_TOLERANCE_DEG
+from usd_xform.errors import UsageError
+from usd_xform.report import Severity, render_json, render_sarif, render_text
+
+FAIL_ON = ("error", "warning", "info", "never")
+
+
+def _names(value: str) -> list[str]:
+    return [v.strip() for v in value.split(",") if v.strip()]
+
 
 def register(subparsers) -> None:
-    parser = subparsers.add_parser("check", help="(not yet available)")
-    parser.set_defaults(func=lambda args: parser.error("not yet available"))
+    parser = subparsers.add_parser(
+        "check",
+        help="check transforms (shear, reflections, singular scales, broken op stacks, ...)",
+        description=__doc__.split("\n\n", 1)[1],
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
+    parser.add_argument("paths", nargs="+", metavar="PATH", help="USD files or directories")
+    parser.add_argument("--format", choices=("text", "json", "sarif"), default="text", help="report format (default text)")
+    parser.add_argument("--fail-on", choices=FAIL_ON, default="error",
+                        help="exit 1 when a finding is at or above this severity (default error)")
+    parser.add_argument("--select", type=_names, action="extend", metavar="RULE[,RULE]",
+                        help="only these rules (slugs or codes; repeatable)")
+    parser.add_argument("--ignore", type=_names, action="extend", default=[], metavar="RULE[,RULE]",
+                        help="skip these rules (slugs or codes; repeatable)")
+    parser.add_argument("--shear-tolerance", type=float, default=SHEAR_TOLERANCE_DEG, metavar="DEG",
+                        help=f"largest deviation from 90 degrees between basis rows that is not shear (default {SHEAR_TOLERANCE_DEG:g})")
+    parser.add_argument("--time", type=float, metavar="T",
+                        help="check only time code T (default: the default value and every authored sample)")
+    parser.add_argument("--jobs", "-j", type=int, default=1, metavar="N", help="check N files in parallel (default 1)")
+    fixing = parser.add_argument_group("fixes")
+    fixing.add_argument("--fix", action="store_true", help="apply the safe fixes")
+    fixing.add_argument("--unsafe-fixes", action="store_true", help="with --fix, also apply fixes that change the look")
+    where = fixing.add_mutually_exclusive_group()
+    where.add_argument("-o", "--output", metavar="OUT", help="write the fixed file to OUT (one input file)")
+    where.add_argument("--overlay", metavar="OUT", help="write only the fixes to OUT, a layer sublayering the input (one input file)")
+    where.add_argument("--in-place", action="store_true", help="rewrite each input file atomically")
+    parser.set_defaults(func=run)
+
+
+def _fix_options(args: argparse.Namespace, files: list[str]) -> FixOptions | None:
+    destination = args.output or args.overlay
+    if not args.fix:
+        if destination or args.in_place or args.unsafe_fixes:
+            raise UsageError("-o/--overlay/--in-place/--unsafe-fixes need --fix")
+        return None
+    if not (destination or args.in_place):
+        raise UsageError("--fix needs where to write: -o OUT, --overlay OUT or --in-place")
+    if destination and len(files) != 1:
+        raise UsageError(f"-o/--overlay take one input file, got {len(files)}; use --in-place for several")
+    mode = "output" if args.output else "overlay" if args.overlay else "in_place"
+    return FixOptions(mode=mode, output=destination, unsafe=args.unsafe_fixes)
+
+
+def _progress(done: int, total: int, file: str) -> None:
+    sys.stderr.write(f"\r\x1b[K[{done}/{total}] {file}" + ("\n" if done == total else ""))
+    sys.stderr.flush()
+
+
+def run(args: argparse.Namespace) -> int:
+    if args.shear_tolerance < 0:
+        raise UsageError(f"--shear-tolerance must be >= 0, got {args.shear_tolerance:g}")
+    if args.jobs < 1:
+        raise UsageError(f"--jobs must be >= 1, got {args.jobs}")
+    options = CheckOptions(select=args.select, ignore=args.ignore, shear_tolerance=args.shear_tolerance, time=args.time)
+    rules = select_rules(options.select, options.ignore)
+    fix = _fix_options(args, collect_files(args.paths))
+    progress = _progress if sys.stderr.isatty() else None
+    report = check_paths(args.paths, options, fix=fix, jobs=args.jobs, progress=progress)
+
+    for error in report.summary.errors:
+        print(f"usd-xform check: {error.file}: {error.message}", file=sys.stderr)
+    if args.format == "json":
+        sys.stdout.write(render_json(report))
+    elif args.format == "sarif":
+        sys.stdout.write(render_sarif(report, rules))
+    else:
+        sys.stdout.write(render_text(report))
+    for file_report in report.files:
+        if file_report.output and file_report.fixed:
+            print(f"usd-xform check: fixed {len(file_report.fixed)} finding(s) in {file_report.file} -> {file_report.output}",
+                  file=sys.stderr)
+
+    if report.summary.errors:
+        return 2
+    worst = report.worst()
+    if args.fail_on == "never" or worst is None:
+        return 0
+    return 1 if worst.rank >= Severity(args.fail_on).rank else 0
+
+
+__all__ = ["register", "run"]

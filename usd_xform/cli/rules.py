@@ -1,8 +1,35 @@
-"""`usd-xform rules` (placeholder until its module lands)."""
+"""``usd-xform rules [RULE] [--format text|json]``.
+
+Lists every check rule (code, slug, severity, fix safety, summary); with RULE (a
+slug or code), prints that rule's full documentation.
+"""
 
 from __future__ import annotations
 
+import argparse
+import json
+import sys
+
+from usd_xform.check import all_rules, get_rule
+
 
 def register(subparsers) -> None:
-    parser = subparsers.add_parser("rules", help="(not yet available)")
-    parser.set_defaults(func=lambda args: parser.error("not yet available"))
+    parser = subparsers.add_parser("rules", help="list the check rules", description=__doc__.split("\n\n", 1)[1])
+    parser.add_argument("rule", nargs="?", metavar="RULE", help="show this rule's documentation (slug or code)")
+    parser.add_argument("--format", choices=("text", "json"), default="text", help="output format (default text)")
+    parser.set_defaults(func=run)
+
+
+def run(args: argparse.Namespace) -> int:
+    rules = [get_rule(args.rule)] if args.rule else all_rules()
+    if args.format == "json":
+        data = [r.metadata() for r in rules]
+        sys.stdout.write(json.dumps(data[0] if args.rule else data, indent=2) + "\n")
+    elif args.rule:
+        rule = rules[0]
+        sys.stdout.write(f"{rule.code} {rule.slug} ({rule.severity.value}, fix: {rule.fix.value})\n\n{rule.doc.strip()}\n")
+    else:
+        width = max(len(r.slug) for r in rules)
+        for r in rules:
+            sys.stdout.write(f"{r.code}  {r.slug:<{width}}  {r.severity.value:<7}  {r.fix.value:<6}  {r.summary}\n")
+    return 0

@@ -1,0 +1,161 @@
+"""Running the rules: :func:`check_stage` over an open stage, :func:`check_file` over
+one file (with optional fixes), :func:`check_paths` over many files and directories,
+in parallel worker processes.
+"""
+
+from __future__ import annotations
+
+import os
+from collections.abc import Callable, Iterable, Sequence
+from concurrent.futures import ProcessPoolExecutor, as_completed
+from pathlib import Path
+
+from pxr import Usd
+
+from usd_xform.check.options import CheckOptions, FixOptions
+from usd_xform.check.rules import CheckContext, FixSafety, Rule, select_rules
+from usd_xform.errors import UsdXformError
+from usd_xform.read import USD_SUFFIXES, open_stage, read_skeletons, read_stage
+from usd_xform.report.models import CheckReport, FileReport, Finding
+
+__all__ = ["check_file", "check_paths", "check_stage", "collect_files"]
+
+_NO_TIME = float("-inf")
+
+
+def _sort_key(f: Finding) -> tuple:
+    return (f.prim, f.joint or "", _NO_TIME if f.time is None else f.time, f.code, f.attr or "")
+
+
+def check_stage(stage: Usd.Stage, file: str, options: CheckOptions | None = None,
+                rules: Sequence[Rule] | None = None) -> list[Finding]:
+    """Every finding of ``rules`` (default: those ``options`` select) on ``stage``.
+
+    Findings are sorted by prim, joint, time (default first) and code, and carry the
+    layer holding the strongest opinion for their attribute.
+    """
+    options = options or CheckOptions()
+    if rules is None:
+        rules = select_rules(options.select, options.ignore)
+    ctx = CheckContext(file=file, stage=stage, xforms=read_stage(stage), skeletons=read_skeletons(stage),
+                       options=options)
+    findings = [finding for rule in rules for finding in rule.check(ctx)]
+    findings.sort(key=_sort_key)
+    _attach_layers(stage, findings)
+    return findings
+
+
+def _attach_layers(stage: Usd.Stage, findings: Iterable[Finding]) -> None:
+    """Set ``finding.layer`` to the identifier of the layer with the strongest value
+    opinion for ``finding.attr`` (looked up once per prim and attribute)."""
+    found: dict[tuple[str, str], str | None] = {}
+    for finding in findings:
+        if finding.attr is None:
+            continue
+        key = (finding.prim, finding.attr)
+        if key not in found:
+            found[key] = _strongest_layer(stage, *key)
+        finding.layer = found[key]
+
+
+def _strongest_layer(stage: Usd.Stage, prim_path: str, attr_name: str) -> str | None:
+    prim = stage.GetPrimAtPath(prim_path)
+    attr = prim.GetAttribute(attr_name) if prim else None
+    if not attr:
+        return None
+    for spec in attr.GetPropertyStack(Usd.TimeCode.EarliestTime()):
+        if spec.HasDefaultValue() or spec.layer.GetNumTimeSamplesForPath(spec.path):
+            return spec.layer.identifier
+    return None
+
+
+def _reason(exc: UsdXformError, path: str) -> str:
+    message = str(exc)
+    return message[len(path) + 2:] if message.startswith(f"{path}: ") else message
+
+
+def check_file(path: str | os.PathLike, options: CheckOptions | None = None,
+               fix: FixOptions | None = None) -> FileReport:
+    """Check one file; with ``fix``, apply the fixes and report what remains.
+
+    Never raises for a bad input: an unreadable file gives a report with ``error``
+    set (the one-line reason).  The input is modified only with ``fix.mode ==
+    'in_place'``, and every output is written atomically.
+    """
+    file = os.fspath(path)
+    options = options or CheckOptions()
+    try:
+        rules = select_rules(options.select, options.ignore)
+        findings = check_stage(open_stage(file), file, options, rules)
+        if fix is None:
+            return FileReport(file=file, findings=findings)
+        return _fix(file, findings, rules, fix)
+    except UsdXformError as exc:
+        return FileReport(file=file, error=_reason(exc, file))
+
+
+def _fix(file: str, findings: list[Finding], rules: Sequence[Rule], fix: FixOptions) -> FileReport:
+    from usd_xform.edits import EditSession
+
+    allowed = {FixSafety.SAFE, FixSafety.UNSAFE} if fix.unsafe else {FixSafety.SAFE}
+    by_code = {r.code: r for r in rules if r.fix in allowed}
+    fixable = [f for f in findings if f.code in by_code]
+    if not fixable and fix.mode == "in_place":
+        return FileReport(file=file, findings=findings)
+    session = EditSession.open(file, fix.mode, fix.output)
+    fixed = [f for f in fixable if by_code[f.code].apply_fix(session.stage, f)]
+    output = session.save()
+    done = {id(f) for f in fixed}
+    remaining = [f for f in findings if id(f) not in done]
+    return FileReport(file=file, findings=remaining, fixed=fixed, output=str(output))
+
+
+def collect_files(paths: Iterable[str | os.PathLike]) -> list[str]:
+    """The files to check: each path as given, directories walked (sorted) for
+    ``.usd/.usda/.usdc/.usdz`` files.  A path that does not exist is kept, so that
+    its report says so."""
+    files: list[str] = []
+    for path in map(os.fspath, paths):
+        if os.path.isdir(path):
+            for root, dirs, names in os.walk(path):
+                dirs[:] = sorted(d for d in dirs if not d.startswith("."))
+                files += [os.path.join(root, n) for n in sorted(names) if Path(n).suffix.lower() in USD_SUFFIXES]
+        else:
+            files.append(path)
+    return list(dict.fromkeys(files))
+
+
+def check_paths(paths: Iterable[str | os.PathLike], options: CheckOptions | None = None, *,
+                fix: FixOptions | None = None, jobs: int = 1,
+                progress: Callable[[int, int, str], None] | None = None) -> CheckReport:
+    """Check files and directories (see :func:`collect_files`).
+
+    Parameters
+    ----------
+    paths : iterable of path-like
+    options : CheckOptions, optional
+    fix : FixOptions, optional
+    jobs : int, default 1
+        Worker processes; files are checked in parallel when > 1 and there are
+        several files.  Reports keep the input order either way.
+    progress : callable, optional
+        ``progress(done, total, file)`` after each file.
+    """
+    options = options or CheckOptions()
+    select_rules(options.select, options.ignore)  # unknown names fail before any work
+    files = collect_files(paths)
+    reports: list[FileReport | None] = [None] * len(files)
+    if jobs > 1 and len(files) > 1:
+        with ProcessPoolExecutor(max_workers=min(jobs, len(files))) as pool:
+            futures = {pool.submit(check_file, f, options, fix): i for i, f in enumerate(files)}
+            for done, future in enumerate(as_completed(futures), 1):
+                i = futures[future]
+                reports[i] = future.result()
+                if progress:
+                    progress(done, len(files), files[i])
+    else:
+        for i, f in enumerate(files):
+            reports[i] = check_file(f, options, fix)
+            if progress:
+                progress(i + 1, len(files), f)
+    return CheckReport.of([r for r in reports if r is not None])

@@ -1,0 +1,80 @@
+"""Sheared world transform inherited from a non-uniformly scaled ancestor.
+
+## What it does
+Flags every prim whose own local transform is orthogonal but whose world transform is
+sheared beyond the shear tolerance, at the default value and at every time where it or
+an ancestor is sampled.  The shear comes from a rotated prim under an ancestor with
+non-uniform scale; the finding names that ancestor (`data.ancestor`: the nearest
+ancestor whose local matrix has non-uniform scale or shear) so reports can group the
+findings by it.
+
+## Why is this bad?
+The prim looks sheared in the scene although nothing on it says so.  Engines and
+formats that store translate / rotate / scale per node (glTF, game engines, most
+rig exports) cannot represent it and silently change the look; world-space
+constraints and baking pick up the shear.
+
+## Example
+```usda
+def Xform "Stretched"
+{
+    float3 xformOp:scale = (1, 3, 1)
+    uniform token[] xformOpOrder = ["xformOp:scale"]
+
+    def Xform "Rotated"
+    {
+        float3 xformOp:rotateXYZ = (0, 0, 45)
+        uniform token[] xformOpOrder = ["xformOp:rotateXYZ"]
+    }
+}
+```
+Use instead: scale the geometry (or a leaf Xform holding it), not a parent of rotated
+children.
+
+## Fix
+Move the non-uniform scale from the ancestor down to the leaves, or freeze it into the
+geometry.  No automatic fix.
+
+## Fix safety
+No fix is offered.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Iterator
+
+import numpy as np
+
+from usd_xform.check import samples
+from usd_xform.check.rules import CheckContext, Finding, Rule, Severity, register
+
+
+def check(ctx: CheckContext) -> Iterator[Finding]:
+    tol = ctx.options.shear_tolerance
+    worlds = samples.world_rows(ctx)
+    m = worlds.metrics
+    hits = np.flatnonzero(worlds.well_formed & worlds.local_orthogonal & (m.shear_angle > tol))
+    paths = ctx.xforms.paths
+    for i in hits:
+        angle = float(m.shear_angle[i])
+        anc = int(worlds.ancestor[i])
+        ancestor = paths[anc] if anc >= 0 else None
+        cause = f" inherited from the non-uniform scale of {ancestor}" if ancestor else ""
+        yield RULE.finding(
+            ctx,
+            message=f"world matrix is sheared ({angle:.4g} deg){cause}",
+            data={"shear_angle": angle, "ancestor": ancestor},
+            **worlds.site(i, None),
+        )
+
+
+RULE = register(
+    Rule(
+        code="XF002",
+        slug="sheared-world",
+        severity=Severity.WARNING,
+        summary="An orthogonal local matrix whose world matrix is sheared by a non-uniformly scaled ancestor",
+        doc=__doc__,
+        check=check,
+    )
+)

@@ -1,0 +1,64 @@
+"""Singular transform: a zero (or vanishing) scale.
+
+## What it does
+Flags every local transform, joint bind / rest transform and animated joint pose whose
+upper 3x3 determinant is, in absolute value, below the singular tolerance: a zero
+scale on some axis, or basis rows that collapse onto a plane or line.  Every authored
+time sample is checked, so a single collapsed frame in an animation is found.
+`data.determinant` is the value.
+
+## Why is this bad?
+A singular matrix has no inverse: children cannot be re-parented or constrained,
+world-to-local conversions divide by zero, normals become NaN and bounding boxes
+degenerate.  A single zero-scale key (often used to "hide" an object) breaks motion
+blur and any tool that inverts the transform at that frame.
+
+## Example
+```usda
+def Xform "Collapsed"
+{
+    float3 xformOp:scale.timeSamples = {1: (1, 1, 1), 2: (1, 0, 1), 3: (1, 1, 1)}
+    uniform token[] xformOpOrder = ["xformOp:scale"]
+}
+```
+Use instead: hide with `visibility = "invisible"`, and keep scales away from zero.
+
+## Fix
+Replace the zero scale (for hiding, animate visibility).  No automatic fix.
+
+## Fix safety
+No fix is offered.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Iterator
+
+import numpy as np
+
+from usd_xform.check import samples
+from usd_xform.check.rules import CheckContext, Finding, Rule, Severity, register
+
+
+def check(ctx: CheckContext) -> Iterator[Finding]:
+    for rows in samples.matrix_rows(ctx):
+        det = rows.metrics.determinant
+        for i in np.flatnonzero(rows.finite & rows.singular):
+            yield RULE.finding(
+                ctx,
+                message=f"{rows.what} is singular (determinant {float(det[i]):.3g})",
+                data={"determinant": float(det[i]), "tolerance": ctx.options.singular_tolerance},
+                **rows.site(i, "singular"),
+            )
+
+
+RULE = register(
+    Rule(
+        code="XF004",
+        slug="singular",
+        severity=Severity.ERROR,
+        summary="A matrix whose determinant vanishes (a zero scale), at any time sample",
+        doc=__doc__,
+        check=check,
+    )
+)

@@ -1,0 +1,59 @@
+"""Non-finite values: NaN or Inf in an op value or joint transform.
+
+## What it does
+Flags every prim whose op stack yields a NaN or infinite local matrix (a NaN or Inf in
+any op value: translate, rotate angles, orient quaternion, scale, matrix), at the
+default value and every authored time sample, and every joint whose bind / rest
+transform or SkelAnimation translation, rotation or scale holds one.
+
+## Why is this bad?
+One NaN propagates to every descendant's world transform and to bounds, and renderers
+and physics engines either drop the prim, crash, or produce black frames.  usd-core
+evaluates such stacks without complaint.
+
+## Example
+```usda
+def Xform "Broken"
+{
+    double3 xformOp:translate = (0, nan, 0)
+    uniform token[] xformOpOrder = ["xformOp:translate"]
+}
+```
+
+## Fix
+Re-export the asset from its source, or author finite values.  No automatic fix.
+
+## Fix safety
+No fix is offered.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Iterator
+
+import numpy as np
+
+from usd_xform.check import samples
+from usd_xform.check.rules import CheckContext, Finding, Rule, Severity, register
+
+
+def check(ctx: CheckContext) -> Iterator[Finding]:
+    for rows in samples.matrix_rows(ctx):
+        for i in np.flatnonzero(~rows.finite):
+            yield RULE.finding(
+                ctx,
+                message=f"{rows.what} has NaN or Inf values",
+                **rows.site(i, "non-finite"),
+            )
+
+
+RULE = register(
+    Rule(
+        code="XF005",
+        slug="non-finite",
+        severity=Severity.ERROR,
+        summary="NaN or Inf in an op value or joint transform",
+        doc=__doc__,
+        check=check,
+    )
+)

@@ -1,0 +1,66 @@
+"""Projective matrix: a transform op whose last column is not (0, 0, 0, 1).
+
+## What it does
+Flags every `xformOp:transform` matrix (at the default value and every authored time
+sample), and every joint bind / rest transform, whose last column differs from
+(0, 0, 0, 1), i.e. a projective, non-affine matrix.  `data.last_column` holds it.
+
+## Why is this bad?
+USD transforms are affine; renderers, physics and exporters assume so.  usd-core
+multiplies the matrix as given, so points get a perspective divide (or none, depending
+on the consumer), and every decomposition into translate / rotate / scale fails.
+Such matrices come from exporters that write column-major matrices transposed.
+
+## Example
+```usda
+def Xform "Projective"
+{
+    matrix4d xformOp:transform = ((1, 0, 0, 0.5), (0, 1, 0, 0), (0, 0, 1, 0), (0, 0, 0, 1))
+    uniform token[] xformOpOrder = ["xformOp:transform"]
+}
+```
+Use instead: a matrix whose translation is in the last row:
+```usda
+    matrix4d xformOp:transform = ((1, 0, 0, 0), (0, 1, 0, 0), (0, 0, 1, 0), (0.5, 0, 0, 1))
+```
+
+## Fix
+Re-export, or transpose the matrix if it was written column-major.  No automatic fix:
+which intent was meant cannot be told from the file.
+
+## Fix safety
+No fix is offered.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Iterator
+
+import numpy as np
+
+from usd_xform.check import samples
+from usd_xform.check.rules import CheckContext, Finding, Rule, Severity, register
+
+
+def check(ctx: CheckContext) -> Iterator[Finding]:
+    for rows in samples.matrix_rows(ctx):
+        for i in np.flatnonzero(rows.finite & rows.metrics.projective):
+            column = [float(v) for v in rows.matrices[i, :, 3]]
+            yield RULE.finding(
+                ctx,
+                message=f"{rows.what} is projective: last column {tuple(column)} is not (0, 0, 0, 1)",
+                data={"last_column": column},
+                **rows.site(i, "projective"),
+            )
+
+
+RULE = register(
+    Rule(
+        code="XF007",
+        slug="projective-matrix",
+        severity=Severity.ERROR,
+        summary="A transform matrix whose last column is not (0, 0, 0, 1)",
+        doc=__doc__,
+        check=check,
+    )
+)

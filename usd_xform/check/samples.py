@@ -1,0 +1,487 @@
+"""The batched arrays the rules share, computed once per file and cached on the
+:class:`~usd_xform.check.rules.CheckContext`.
+
+Everything a matrix rule looks at is a :class:`MatrixRows`: a stack of (R, 4, 4)
+matrices with, per row, where it comes from (prim, joint, attribute, time).  One call
+of :func:`usd_xform.xmath.matrix_metrics` per source covers every prim (or joint) at
+every time; rules then only loop over the rows they report.
+
+Which rows exist (DESIGN: report only what someone authored):
+
+* prim locals: the default value where the stack's default is authored
+  (``StageXforms.default_authored``), and every authored time sample of the prim;
+  with ``--time T``, every prim at ``T`` instead;
+* prim worlds: ``(prim, t)`` where the prim or an ancestor (up to a reset) has a
+  local row at ``t``; for the default time, only where the prim and all those
+  ancestors have an authored default;
+* skeletons: ``bindTransforms`` and ``restTransforms`` (default value) per joint,
+  and every SkelAnimation sample per animated joint.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from functools import cached_property
+
+import numpy as np
+
+from usd_xform.check.rules._base import CheckContext
+from usd_xform.read.opstack import iter_op_matrices
+from usd_xform.xmath import depths_from_parents, matrix_metrics
+
+#: Relative spread of a basis's row lengths above which its scale counts as non-uniform.
+NONUNIFORM_TOLERANCE = 1e-6
+
+#: Per problem kind (the ``kind`` of :meth:`MatrixRows.site`), whether one op's own
+#: matrix shows it; used to name the op attribute responsible for a prim finding.
+_OP_SHOWS: dict[str, Callable] = {
+    "shear": lambda m, ctx: m.shear_angle > ctx.options.shear_tolerance,
+    "reflection": lambda m, ctx: m.determinant < 0,
+    "singular": lambda m, ctx: m.singular,
+    "non-finite": lambda m, ctx: m.non_finite,
+    "projective": lambda m, ctx: m.projective,
+}
+
+
+def _metrics(matrices: np.ndarray, ctx: CheckContext):
+    return matrix_metrics(matrices, singular_tolerance=ctx.options.singular_tolerance)
+
+
+def _time(value: float) -> float | None:
+    return None if np.isnan(value) else float(value)
+
+
+@dataclass
+class MatrixRows:
+    """Matrices of one source with where each row comes from.
+
+    Attributes
+    ----------
+    what : str
+        How messages name the matrix (``local matrix``, ``bind transform``, ...).
+    matrices : ndarray, shape (R, 4, 4)
+    prim : ndarray of object, shape (R,)
+        Prim path per row (the prim, the Skeleton or the SkelAnimation).
+    time : ndarray, shape (R,)
+        Time code per row; NaN for the default value.
+    joint : ndarray of object, shape (R,), or None
+        Joint path per row (skeleton sources).
+    attr : ndarray of object, shape (R,), or None
+        Attribute per row; None for prim locals, whose responsible op attribute is
+        found per finding (:meth:`site`).
+    ctx : CheckContext
+    prim_index : ndarray of int, shape (R,), or None
+        Row in ``ctx.xforms`` (prim sources).
+    """
+
+    what: str
+    matrices: np.ndarray
+    prim: np.ndarray
+    time: np.ndarray
+    ctx: CheckContext = field(repr=False)
+    joint: np.ndarray | None = None
+    attr: np.ndarray | None = None
+    prim_index: np.ndarray | None = None
+    culprit: Callable[[int, str], str | None] | None = field(default=None, repr=False)
+
+    @cached_property
+    def metrics(self):
+        """:func:`usd_xform.xmath.matrix_metrics` of every row (one batched call)."""
+        return _metrics(self.matrices, self.ctx)
+
+    @cached_property
+    def finite(self) -> np.ndarray:
+        """Rows without NaN or Inf, shape (R,) bool."""
+        return ~self.metrics.non_finite
+
+    @property
+    def singular(self) -> np.ndarray:
+        """Rows whose volume vanishes (relative to the longest basis row), shape (R,) bool."""
+        return self.metrics.singular
+
+    @cached_property
+    def regular(self) -> np.ndarray:
+        """Finite, non-singular rows (where determinant signs mean something)."""
+        return self.finite & ~self.singular
+
+    @property
+    def well_formed(self) -> np.ndarray:
+        """Rows where a shear angle is defined: finite and not singular."""
+        return self.regular
+
+    def site(self, i: int, kind: str | None) -> dict:
+        """The finding fields (prim, time, joint, attr) of row ``i``; ``kind`` names the
+        problem so that a prim finding can name the op that causes it."""
+        attr = None
+        if self.attr is not None:
+            attr = self.attr[i]
+        elif self.culprit is not None and kind is not None:
+            attr = self.culprit(i, kind)
+        return {
+            "prim": self.prim[i],
+            "time": _time(self.time[i]),
+            "joint": None if self.joint is None else self.joint[i],
+            "attr": attr,
+        }
+
+
+# -- prims ------------------------------------------------------------------------
+
+
+def _effective_parents(ctx: CheckContext) -> np.ndarray:
+    xf = ctx.xforms
+    return np.where(xf.resets, -1, xf.parent_index)
+
+
+def _local_row_index(ctx: CheckContext) -> tuple[np.ndarray, np.ndarray]:
+    """(prim rows, times) of every prim local to check; NaN time = default."""
+    xf = ctx.xforms
+    n = len(xf)
+    if ctx.options.time is not None:
+        return np.arange(n), np.full(n, float(ctx.options.time))
+    counts = np.fromiter((len(t) for t in xf.sample_times), dtype=np.int64, count=n)
+    defaults = np.flatnonzero(xf.default_authored)
+    sampled = np.repeat(np.arange(n), counts)
+    times = np.concatenate([np.zeros(0), *xf.sample_times]) if counts.any() else np.zeros(0)
+    return np.concatenate([defaults, sampled]), np.concatenate([np.full(len(defaults), np.nan), times])
+
+
+def _matrices_at(ctx: CheckContext, rows: np.ndarray, times: np.ndarray, source: Callable) -> np.ndarray:
+    """``source(time)[rows]`` gathered per distinct time, shape (R, 4, 4)."""
+    out = np.empty((len(rows), 4, 4))
+    for t, members in _by_time(times):
+        out[members] = source(_time(t))[rows[members]]
+    return out
+
+
+def _by_time(times: np.ndarray):
+    """Yield ``(time, positions)`` per distinct time (NaN = default first)."""
+    default = np.isnan(times)
+    if default.any():
+        yield np.nan, np.flatnonzero(default)
+    timed = np.flatnonzero(~default)
+    if len(timed):
+        order = timed[np.argsort(times[timed], kind="stable")]
+        values, starts = np.unique(times[order], return_index=True)
+        for t, members in zip(values, np.split(order, starts[1:])):
+            yield t, members
+
+
+def local_rows(ctx: CheckContext) -> MatrixRows:
+    """Every prim local matrix to check (see the module docstring)."""
+
+    def compute(ctx: CheckContext) -> MatrixRows:
+        xf = ctx.xforms
+        rows, times = _local_row_index(ctx)
+        paths = np.array(xf.paths, dtype=object)
+        result = MatrixRows(
+            what="local matrix",
+            matrices=_matrices_at(ctx, rows, times, xf.local),
+            prim=paths[rows] if len(rows) else np.zeros(0, dtype=object),
+            time=times,
+            ctx=ctx,
+            prim_index=rows,
+        )
+        result.culprit = lambda i, kind: _culprit_op(ctx, int(rows[i]), _time(times[i]), kind)
+        return result
+
+    return ctx.shared("local_rows", compute)
+
+
+def _culprit_op(ctx: CheckContext, prim: int, time: float | None, kind: str) -> str:
+    """Name of the first op whose own matrix shows ``kind`` at ``time``; else
+    ``xformOpOrder`` (the problem comes from how the ops combine)."""
+    stack = ctx.xforms.stacks[prim]
+    if stack.ops:
+        matrices = np.stack(list(iter_op_matrices(stack, time)))
+        shows = _OP_SHOWS[kind](_metrics(matrices, ctx), ctx)
+        hits = np.flatnonzero(shows)
+        if len(hits):
+            return stack.ops[int(hits[0])].attr_name
+    return "xformOpOrder"
+
+
+@dataclass
+class WorldRows(MatrixRows):
+    """Prim world matrices with, per row, whether the local is orthogonal and the
+    nearest ancestor whose local has non-uniform scale or shear (-1: none)."""
+
+    local_orthogonal: np.ndarray | None = None
+    ancestor: np.ndarray | None = None
+
+
+def _propagate(flags: np.ndarray, parent: np.ndarray, depth: np.ndarray, combine) -> np.ndarray:
+    """``flags[i] = combine(flags[i], flags[parent[i]])`` top-down, one level per pass."""
+    out = flags.copy()
+    for level in range(1, int(depth.max(initial=0)) + 1):
+        members = np.flatnonzero(depth == level)
+        out[members] = combine(out[members], out[parent[members]])
+    return out
+
+
+def _nearest_flagged_ancestor(flags: np.ndarray, parent: np.ndarray) -> np.ndarray:
+    """Per node, the nearest strict ancestor with ``flags`` set, -1 for none."""
+    anc = parent.copy()
+    pending = np.flatnonzero(anc >= 0)
+    while len(pending):
+        pending = pending[~flags[anc[pending]]]
+        anc[pending] = parent[anc[pending]]
+        pending = pending[anc[pending] >= 0]
+    return anc
+
+
+def _nonuniform_or_sheared(local: np.ndarray, ctx: CheckContext) -> np.ndarray:
+    norms = np.linalg.norm(local[:, :3, :3], axis=-1)
+    top = norms.max(axis=-1)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        spread = (top - norms.min(axis=-1)) / top
+    sheared = _metrics(local, ctx).shear_angle > ctx.options.shear_tolerance
+    return (spread > NONUNIFORM_TOLERANCE) | sheared
+
+
+def world_rows(ctx: CheckContext) -> WorldRows:
+    """Every prim world matrix to check, with its local's orthogonality and the
+    ancestor a shear would come from."""
+
+    def compute(ctx: CheckContext) -> WorldRows:
+        xf = ctx.xforms
+        n = len(xf)
+        parent = _effective_parents(ctx)
+        depth = depths_from_parents(parent)
+        local = local_rows(ctx)
+        parts: list[tuple[float, np.ndarray]] = []
+        for t, members in _by_time(local.time):
+            has = np.zeros(n, dtype=bool)
+            has[local.prim_index[members]] = True
+            if np.isnan(t):
+                authored = _propagate(xf.default_authored, parent, depth, np.logical_and)
+                rows = np.flatnonzero(_propagate(has, parent, depth, np.logical_or) & authored)
+            else:
+                rows = np.flatnonzero(_propagate(has, parent, depth, np.logical_or))
+            parts.append((t, rows))
+        rows = np.concatenate([np.zeros(0, dtype=np.int64), *(r for _, r in parts)])
+        times = np.concatenate([np.zeros(0), *(np.full(len(r), t) for t, r in parts)])
+        worlds = np.empty((len(rows), 4, 4))
+        orthogonal = np.empty(len(rows), dtype=bool)
+        ancestor = np.empty(len(rows), dtype=np.int64)
+        start = 0
+        for t, members in parts:
+            stop = start + len(members)
+            time = _time(t)
+            lm = xf.local(time)
+            flags = _nonuniform_or_sheared(lm, ctx)
+            worlds[start:stop] = xf.world(time)[members]
+            m = _metrics(lm[members], ctx)
+            orthogonal[start:stop] = ~(m.shear_angle > ctx.options.shear_tolerance) & ~m.non_finite
+            ancestor[start:stop] = _nearest_flagged_ancestor(flags, parent)[members]
+            start = stop
+        paths = np.array(xf.paths, dtype=object)
+        return WorldRows(
+            what="world matrix",
+            matrices=worlds,
+            prim=paths[rows] if len(rows) else np.zeros(0, dtype=object),
+            time=times,
+            ctx=ctx,
+            prim_index=rows,
+            local_orthogonal=orthogonal,
+            ancestor=ancestor,
+        )
+
+    return ctx.shared("world_rows", compute)
+
+
+# -- skeletons --------------------------------------------------------------------
+
+
+def _joint_rows(ctx: CheckContext, what: str, attr: str, pick: Callable) -> MatrixRows:
+    matrices, prims, joints = [], [], []
+    for skel in ctx.skeletons:
+        m = pick(skel)
+        if m is None or len(m) == 0:
+            continue
+        matrices.append(np.asarray(m, dtype=np.float64).reshape(-1, 4, 4))
+        prims += [skel.path] * len(m)
+        joints += [str(j) for j in skel.joints[: len(m)]]
+    stacked = np.concatenate(matrices) if matrices else np.zeros((0, 4, 4))
+    r = len(stacked)
+    return MatrixRows(
+        what=what,
+        matrices=stacked,
+        prim=np.array(prims, dtype=object),
+        time=np.full(r, np.nan),
+        ctx=ctx,
+        joint=np.array(joints, dtype=object),
+        attr=np.full(r, attr, dtype=object),
+    )
+
+
+_ANIM_ATTR = {"reflection": "scales", "singular": "scales", "shear": "rotations", "projective": "scales"}
+_ANIM_CHANNELS = np.array(["translations", "rotations", "scales"], dtype=object)
+
+
+def _animation_samples(anim) -> list[tuple[float | None, tuple]]:
+    """``(time, (translations, rotations, scales))`` of every authored animation sample:
+    the default values (if all authored), then every valid time sample."""
+    found = []
+    defaults = (anim.default_translations, anim.default_rotations, anim.default_scales)
+    if all(d is not None for d in defaults):
+        found.append((None, defaults))
+    for k, t in enumerate(anim.times):
+        if anim.valid[k]:
+            found.append((float(t), (anim.translations[k], anim.rotations[k], anim.scales[k])))
+    return found
+
+
+def _animation_rows(ctx: CheckContext) -> MatrixRows:
+    """Per SkelAnimation sample and driven joint, the joint-local matrix as usd-core
+    computes it (:meth:`usd_xform.read.SkeletonData.joint_locals`)."""
+    blocks, prims, joints, times, bad_channels = [], [], [], [], []
+    for skel in ctx.skeletons:
+        anim = skel.animation
+        if anim is None:
+            continue
+        driven = np.flatnonzero(anim.joint_index >= 0)
+        rows = anim.joint_index[driven]
+        names = [str(anim.joints[k]) for k in driven]
+        for time, channels in _animation_samples(anim):
+            blocks.append(skel.joint_locals(time)[rows])
+            prims += [anim.path] * len(rows)
+            joints += names
+            times.append(np.full(len(rows), np.nan if time is None else time))
+            bad_channels.append(np.stack([~np.isfinite(np.asarray(c)[driven]).all(axis=-1) for c in channels]))
+    matrices = np.concatenate(blocks) if blocks else np.zeros((0, 4, 4))
+    nonfinite = np.concatenate(bad_channels, axis=1) if bad_channels else np.zeros((3, 0), dtype=bool)
+
+    def culprit(i: int, kind: str) -> str:
+        if kind == "non-finite":
+            return _ANIM_CHANNELS[int(np.argmax(nonfinite[:, i]))]
+        return _ANIM_ATTR[kind]
+
+    return MatrixRows(
+        what="animated joint transform",
+        matrices=matrices,
+        prim=np.array(prims, dtype=object),
+        time=np.concatenate(times) if times else np.zeros(0),
+        ctx=ctx,
+        joint=np.array(joints, dtype=object),
+        culprit=culprit,
+    )
+
+
+def matrix_rows(ctx: CheckContext) -> list[MatrixRows]:
+    """Every matrix source a matrix rule checks: prim locals, then joint bind, rest and
+    animated transforms."""
+
+    def compute(ctx: CheckContext) -> list[MatrixRows]:
+        sources = [local_rows(ctx)]
+        if ctx.skeletons:
+            sources += [
+                _joint_rows(ctx, "bind transform", "bindTransforms", lambda s: s.bind),
+                _joint_rows(ctx, "rest transform", "restTransforms", lambda s: s.rest),
+                _animation_rows(ctx),
+            ]
+        return [s for s in sources if len(s.matrices)]
+
+    return ctx.shared("matrix_rows", compute)
+
+
+# -- op values --------------------------------------------------------------------
+
+
+@dataclass
+class QuaternionRows:
+    """Quaternions ``(w, x, y, z)`` as authored (not normalized), one per row, with
+    where each comes from."""
+
+    what: str
+    values: np.ndarray
+    prim: np.ndarray
+    time: np.ndarray
+    attr: np.ndarray
+    joint: np.ndarray | None = None
+
+    def site(self, i: int) -> dict:
+        return {
+            "prim": self.prim[i],
+            "time": _time(self.time[i]),
+            "joint": None if self.joint is None else self.joint[i],
+            "attr": self.attr[i],
+        }
+
+
+def quaternion_rows(ctx: CheckContext) -> list[QuaternionRows]:
+    """Every orient op value (default and samples) and SkelAnimation rotation."""
+    xf = ctx.xforms
+    found = []
+    orient = xf.op_values("orient")
+    if len(orient):
+        paths = np.array(xf.paths, dtype=object)
+        attrs = np.array([xf.stacks[int(p)].ops[int(k)].attr_name for p, k in zip(orient.prim_index, orient.op_index)],
+                         dtype=object)
+        found.append(QuaternionRows("orient op", orient.values, paths[orient.prim_index], orient.time, attrs))
+    for skel in ctx.skeletons:
+        anim = skel.animation
+        if anim is None:
+            continue
+        samples = _animation_samples(anim)
+        if not samples:
+            continue
+        q = np.stack([np.asarray(channels[1], dtype=np.float64) for _, channels in samples])
+        t = np.array([np.nan if time is None else time for time, _ in samples])
+        t_count, k_count = q.shape[:2]
+        found.append(
+            QuaternionRows(
+                "animated joint rotation",
+                q.reshape(-1, 4),
+                np.full(t_count * k_count, anim.path, dtype=object),
+                np.repeat(t, k_count),
+                np.full(t_count * k_count, "rotations", dtype=object),
+                joint=np.array([str(j) for j in anim.joints] * t_count, dtype=object),
+            )
+        )
+    return found
+
+
+#: Rotate op types whose values are euler angles, and how many angles they hold.
+ROTATE_OPS = ("rotateX", "rotateY", "rotateZ", "rotateXYZ", "rotateXZY", "rotateYXZ", "rotateYZX", "rotateZXY", "rotateZYX")
+
+
+@dataclass
+class RotateTrack:
+    """The time samples of one rotate op: ``values`` (T, 3) or (T, 1) degrees."""
+
+    prim: str
+    prim_index: int
+    attr: str
+    op_type: str
+    times: np.ndarray
+    values: np.ndarray
+
+
+def rotate_tracks(ctx: CheckContext) -> list[RotateTrack]:
+    """Every rotate op with two or more time samples."""
+    xf = ctx.xforms
+    tracks = []
+    for op_type in ROTATE_OPS:
+        ov = xf.op_values(op_type)
+        timed = np.flatnonzero(~np.isnan(ov.time))
+        if len(timed) == 0:
+            continue
+        key = ov.prim_index[timed] * 1_000_003 + ov.op_index[timed]
+        _, starts = np.unique(key, return_index=True)
+        for members in np.split(timed, np.sort(starts)[1:]):
+            if len(members) < 2:
+                continue
+            p, k = int(ov.prim_index[members[0]]), int(ov.op_index[members[0]])
+            values = ov.values[members].reshape(len(members), -1)
+            tracks.append(RotateTrack(xf.paths[p], p, xf.stacks[p].ops[k].attr_name, op_type, ov.time[members], values))
+    return tracks
+
+
+def stack_issue_findings(ctx: CheckContext, rule, kind: str):
+    """The findings of ``rule`` for the reader's stack issues of ``kind``."""
+    for issue in ctx.xforms.stack_issues:
+        if issue.kind == kind:
+            message = issue.message.removeprefix(f"{issue.prim}: ")
+            yield rule.finding(ctx, issue.prim, message, attr="xformOpOrder", data={"token": issue.token})
