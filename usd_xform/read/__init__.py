@@ -18,15 +18,18 @@ from usd_xform.read.opstack import (
     op_value,
     read_op_stack,
 )
+from usd_xform.read.skeletons import AnimationData, SkeletonData, read_skeletons
 from usd_xform.read.xforms import OpValue, OpValues, StageXforms, read_stage
 
 __all__ = [
     "OP_TYPES",
+    "AnimationData",
     "USD_SUFFIXES",
     "OpInfo",
     "OpStack",
     "OpValue",
     "OpValues",
+    "SkeletonData",
     "StackIssue",
     "StageXforms",
     "captured_diagnostics",
@@ -36,5 +39,6 @@ __all__ = [
     "op_value",
     "open_stage",
     "read_op_stack",
+    "read_skeletons",
     "read_stage",
 ]
