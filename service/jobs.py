@@ -37,6 +37,7 @@ from usd_xform.check.options import FixOptions
 from usd_xform.check.rules import all_rules
 from usd_xform.decompose import decompose_stage
 from usd_xform.errors import InputError
+from usd_xform.mirror.api import MirrorOptions, measure_file, mirror_file
 from usd_xform.read import open_stage
 from usd_xform.report import CheckReport, render_sarif
 from usd_xform.report.models import FileReport
@@ -82,6 +83,23 @@ def decompose(input_path: str, label: str, roots: Sequence[str], options: dict) 
     records = decompose_stage(stage, prims=options.get("prims"), time=options.get("time"), order=options.get("order"))
     del stage, layers
     return _relabel({"report": records, "output": None}, input_path, label)
+
+
+def mirror(input_path: str, label: str, roots: Sequence[str], options: dict, output: dict | None = None) -> dict:
+    """``usd-xform mirror`` on one file: the report, and unless ``dry_run`` the mirrored layer."""
+    layers = vet_dependencies(input_path, roots, label)
+    dry_run = options.pop("dry_run")
+    for key in ("timeout", "output"):
+        options.pop(key, None)
+    settings = MirrorOptions(**{k: v for k, v in options.items() if v is not None})
+    if dry_run or output is None:
+        report = measure_file(input_path, settings)
+    else:
+        report = mirror_file(input_path, settings, output=output["path"], mode=output["mode"])
+    del layers
+    result = _relabel({"report": report.model_dump(mode="json")}, input_path, label)
+    result["output"] = None if dry_run or output is None else _written(output)
+    return result
 
 
 def _written(output: dict) -> dict:

@@ -12,20 +12,19 @@ from contextlib import asynccontextmanager
 from typing import Any
 
 from fastapi import FastAPI
-from fastapi.routing import APIRoute
 from pydantic.json_schema import models_json_schema
 
 from service import errors
-from service.api.main import api_router
+from service.api.main import api_router, operation_id
 from service.api.routes import health
 from service.core.config import Settings, get_settings
 from service.metrics import Metrics
-from service.models import CheckOptions, CheckRequest, DecomposeOptions, DecomposeRequest
+from service.models import CheckOptions, CheckRequest, DecomposeOptions, DecomposeRequest, MirrorOptions, MirrorRequest
 from service.workers import WorkerPool
 from usd_xform import __version__
 
 #: Request models declared through ``openapi_extra`` (both JSON and multipart bodies).
-REQUEST_MODELS = (CheckOptions, CheckRequest, DecomposeOptions, DecomposeRequest)
+REQUEST_MODELS = (CheckOptions, CheckRequest, DecomposeOptions, DecomposeRequest, MirrorOptions, MirrorRequest)
 
 DESCRIPTION = """\
 Validate and fix transforms in USD assets over HTTP: the `usd-xform` operations, each
@@ -33,11 +32,6 @@ on one file sent as a multipart upload (field `file`, options as JSON in `option
 named by a JSON body (`path` under the configured asset roots, plus the options).
 Every file is opened in a worker process with a timeout and a memory limit.
 """
-
-
-def operation_id(route: APIRoute) -> str:
-    """Stable operation ids: ``<tag>-<function name>``."""
-    return f"{route.tags[0]}-{route.name}" if route.tags else route.name
 
 
 def create_app(settings: Settings | None = None) -> FastAPI:

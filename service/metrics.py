@@ -20,8 +20,8 @@ from prometheus_client import CollectorRegistry, Counter, Histogram
 from prometheus_client.core import CounterMetricFamily, GaugeMetricFamily
 from starlette.requests import Request
 from starlette.responses import Response
-from starlette.routing import Match
 
+from service.api.main import operation_id
 from service.workers import WorkerPool
 
 _BUCKETS = (0.005, 0.01, 0.025, 0.05, 0.1, 0.25, 0.5, 1, 2.5, 5, 10, 30, 60, 120)
@@ -78,8 +78,15 @@ class Metrics:
 
 
 def _route_template(request: Request) -> str:
-    for route in request.app.router.routes:
-        match, _ = route.matches(request.scope)
-        if match is Match.FULL:
-            return getattr(route, "path", "other")
-    return "unmatched"
+    """The matched route's full path template (``/v1/check``), or ``unmatched``."""
+    route = request.scope.get("route")  # set by the router on the matched route
+    if route is None:
+        return "unmatched"
+    app = request.app
+    if getattr(app.state, "route_templates", None) is None:  # operation id -> path, from the schema
+        app.state.route_templates = {
+            operation["operationId"]: path
+            for path, item in app.openapi()["paths"].items()
+            for operation in item.values()
+        }
+    return app.state.route_templates.get(operation_id(route)) or getattr(route, "path", "unmatched")

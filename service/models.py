@@ -128,6 +128,47 @@ class DecomposeRequest(DecomposeOptions, PathInput):
     model_config = ConfigDict(extra="forbid", json_schema_extra={"examples": [{"path": "assets/rig.usda"}]})
 
 
+class MirrorOptions(OperationOptions):
+    """The ``usd-xform mirror`` flags (fields of :class:`usd_xform.mirror.api.MirrorOptions`;
+    a tolerance left null takes the library's default)."""
+
+    model_config = ConfigDict(
+        extra="forbid",
+        json_schema_extra={
+            "examples": [{"plane": "yz", "mode": "behavior", "source": "left"}, {"root": "/Robot", "plane": "xz"}]
+        },
+    )
+
+    plane: Literal["yz", "xz", "xy", "auto"] = Field(default="auto", description="mirror plane (yz: normal X), or auto: fitted")
+    offset: float | None = Field(default=None, description="plane position along its normal (default 0, or fitted)")
+    mode: Literal["behavior", "orientation", "symmetric", "reflection", "auto"] = Field(
+        default="auto", description="mirror convention, or auto: the one the rig's pairs follow"
+    )
+    source: Literal["left", "right"] = Field(default="left", description="the side copied onto the other (--from)")
+    swap: bool = Field(default=False, description="exchange both sides (flip a pose) instead")
+    skeleton: str | None = Field(default=None, description="mirror only this UsdSkel Skeleton prim")
+    root: str | None = Field(default=None, description="mirror the Xform hierarchy below this prim, in its space")
+    pair_patterns: list[str] = Field(default_factory=list, description="extra LEFT=RIGHT side tokens or pattern names")
+    builtin_patterns: bool = Field(default=True, description="also use the built-in naming conventions")
+    geometric: bool = Field(default=True, description="pair what names leave out by mirrored position")
+    position_tolerance: float | None = Field(default=None, gt=0, description="geometric pairing tolerance, fraction of the rig size")
+    angle_tolerance: float | None = Field(default=None, gt=0, description="degrees within which a pair follows a mode")
+    min_fit_fraction: float | None = Field(default=None, gt=0, le=1, description="fraction of pairs a mode must fit for auto")
+    ops: Literal["preserve", "common", "matrix"] = Field(default="preserve", description="how Xform op stacks are authored")
+    time: float | None = Field(default=None, description="time at which Xform rigs are measured (default value)")
+    dry_run: bool = Field(default=False, description="only measure (pairs, plane, every mode's fit); write nothing")
+    output: OutputSpec | None = Field(default=None, description="where the mirrored layer goes (default: returned)")
+
+
+class MirrorRequest(MirrorOptions, PathInput):
+    """``POST /v1/mirror`` as JSON."""
+
+    model_config = ConfigDict(
+        extra="forbid",
+        json_schema_extra={"examples": [{"path": "assets/rig.usda", "mode": "auto", "output": {"format": "usdc"}}]},
+    )
+
+
 class OperationResponse(BaseModel):
     """The answer of an operation: the CLI's JSON report, and the resulting layer if any."""
 

@@ -37,13 +37,19 @@ class Upload:
     options: str | None
 
 
+def usd_suffix(name: str) -> str | None:
+    """The USD extension ``name`` ends with (lower-cased), or None."""
+    lowered = name.lower()
+    return next((suffix for suffix in USD_SUFFIXES if lowered.endswith(suffix)), None)
+
+
 def safe_filename(name: str) -> str:
     """A file name fit for the staging directory, keeping the (lower-cased) USD extension.
 
     Directory parts are dropped and anything but ``[A-Za-z0-9._-]`` becomes ``_``.
     """
     base = name.replace("\\", "/").rsplit("/", 1)[-1]
-    suffix = Path(base).suffix.lower()
+    suffix = usd_suffix(base) or ""
     stem = _UNSAFE.sub("_", base[: len(base) - len(suffix)]).strip("._-")[:100] or "upload"
     return stem + suffix
 
@@ -148,7 +154,7 @@ class _FormState:
     def _open_file(self, filename: str) -> None:
         if not filename:
             raise RequestInvalid("the 'file' field has no file name; send it as a file upload")
-        if Path(filename).suffix.lower() not in USD_SUFFIXES:
+        if usd_suffix(filename) is None:
             raise UnsupportedMediaType(f"{filename}: not a USD file (expected one of {', '.join(USD_SUFFIXES)})")
         self.filename = filename
         self.upload_path = self.directory / safe_filename(filename)
