@@ -175,13 +175,16 @@ def depths_from_parents(parent_index) -> np.ndarray:
         raise ValueError(
             f"parent_index[{n}] = {parent[n]}: parents must be listed before their children (-1 = root)"
         )
-    depth = np.zeros(len(parent), dtype=np.int64)
-    pending = parent >= 0
-    while np.any(pending):
-        # Nodes whose parent's depth is final get theirs; one tree level per pass.
-        depth[pending] = depth[parent[pending]] + 1
-        resolved = pending & ~pending[np.where(pending, parent, 0)]
-        pending &= ~resolved
+    # Pointer jumping: after pass p each node knows its distance to the ancestor 2**p
+    # levels up, so the passes are log2(max depth), each O(N).
+    depth = (parent >= 0).astype(np.int64)
+    ancestor = parent.copy()
+    climbing = ancestor >= 0
+    while np.any(climbing):
+        up = ancestor[climbing]
+        depth[climbing] += depth[up]
+        ancestor[climbing] = ancestor[up]
+        climbing = ancestor >= 0
     return depth
 
 
