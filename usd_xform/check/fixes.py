@@ -11,6 +11,7 @@ from __future__ import annotations
 import numpy as np
 from pxr import Usd, UsdGeom, Vt
 
+from usd_xform.errors import TargetError
 from usd_xform.report.models import Finding
 from usd_xform.xmath import unroll_euler
 
@@ -78,7 +79,10 @@ def orthonormalize_local(stage: Usd.Stage, finding: Finding) -> bool:
     if not prim or not prim.IsA(UsdGeom.Xformable):
         return False
     local = np.array(UsdGeom.Xformable(prim).GetLocalTransformation(_time_code(finding.time)), dtype=np.float64)
-    author_local(prim, orthonormalize(local, keep_scale=True), time=finding.time, ops="preserve")
+    try:
+        author_local(prim, orthonormalize(local, keep_scale=True), time=finding.time, ops="preserve")
+    except TargetError:
+        return False  # e.g. an instance proxy: the finding stays
     return True
 
 
@@ -96,7 +100,7 @@ def unroll_rotate(stage: Usd.Stage, finding: Finding) -> bool:
     attr = _prim_attribute(stage, finding)
     if attr is None:
         return False
-    op_type = UsdGeom.XformOp(attr).GetOpTypeToken() if UsdGeom.XformOp.IsXformOp(attr) else ""
+    op_type = UsdGeom.XformOp.GetOpTypeToken(UsdGeom.XformOp(attr).GetOpType())
     times = attr.GetTimeSamples()
     if len(times) < 2:
         return True

@@ -33,6 +33,10 @@ from usd_xform.xmath import depths_from_parents, matrix_metrics
 #: Relative spread of a basis's row lengths above which its scale counts as non-uniform.
 NONUNIFORM_TOLERANCE = 1e-6
 
+#: Largest deviation of a last-column entry from (0, 0, 0, 1) that is rounding, not a
+#: projective matrix (exporters write 1.0000000000000002).
+PROJECTIVE_TOLERANCE = 1e-9
+
 #: Per problem kind (the ``kind`` of :meth:`MatrixRows.site`), whether one op's own
 #: matrix shows it; used to name the op attribute responsible for a prim finding.
 _OP_SHOWS: dict[str, Callable] = {
@@ -40,8 +44,15 @@ _OP_SHOWS: dict[str, Callable] = {
     "reflection": lambda m, ctx: m.determinant < 0,
     "singular": lambda m, ctx: m.singular,
     "non-finite": lambda m, ctx: m.non_finite,
-    "projective": lambda m, ctx: m.projective,
 }
+
+
+def is_projective(matrices: np.ndarray) -> np.ndarray:
+    """(..., 4, 4) -> (...) bool: last column off (0, 0, 0, 1) beyond the tolerance."""
+    return np.abs(matrices[..., :, 3] - _AFFINE_COLUMN).max(axis=-1) > PROJECTIVE_TOLERANCE
+
+
+_AFFINE_COLUMN = np.array([0.0, 0.0, 0.0, 1.0])
 
 
 def _metrics(matrices: np.ndarray, ctx: CheckContext):
@@ -104,6 +115,11 @@ class MatrixRows:
     def regular(self) -> np.ndarray:
         """Finite, non-singular rows (where determinant signs mean something)."""
         return self.finite & ~self.singular
+
+    @cached_property
+    def projective(self) -> np.ndarray:
+        """Rows whose last column is not (0, 0, 0, 1) beyond :data:`PROJECTIVE_TOLERANCE`."""
+        return is_projective(self.matrices)
 
     @property
     def well_formed(self) -> np.ndarray:
@@ -195,7 +211,7 @@ def _culprit_op(ctx: CheckContext, prim: int, time: float | None, kind: str) -> 
     stack = ctx.xforms.stacks[prim]
     if stack.ops:
         matrices = np.stack(list(iter_op_matrices(stack, time)))
-        shows = _OP_SHOWS[kind](_metrics(matrices, ctx), ctx)
+        shows = is_projective(matrices) if kind == "projective" else _OP_SHOWS[kind](_metrics(matrices, ctx), ctx)
         hits = np.flatnonzero(shows)
         if len(hits):
             return stack.ops[int(hits[0])].attr_name

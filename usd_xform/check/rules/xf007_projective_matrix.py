@@ -3,7 +3,7 @@
 ## What it does
 Flags every `xformOp:transform` matrix (at the default value and every authored time
 sample), and every joint bind / rest transform, whose last column differs from
-(0, 0, 0, 1), i.e. a projective, non-affine matrix.  `data.last_column` holds it.
+(0, 0, 0, 1) (beyond rounding: 1e-9), i.e. a projective, non-affine matrix.  `data.last_column` holds it.
 
 ## Why is this bad?
 USD transforms are affine; renderers, physics and exporters assume so.  usd-core
@@ -44,7 +44,7 @@ from usd_xform.check.rules import CheckContext, Finding, Rule, Severity, registe
 
 def check(ctx: CheckContext) -> Iterator[Finding]:
     for rows in samples.matrix_rows(ctx):
-        for i in np.flatnonzero(rows.finite & rows.metrics.projective):
+        for i in np.flatnonzero(rows.finite & rows.projective):
             column = [float(v) for v in rows.matrices[i, :, 3]]
             yield RULE.finding(
                 ctx,
