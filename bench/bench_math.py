@@ -41,7 +41,10 @@ def gf_metrics(matrices) -> None:
         m.GetDeterminant3()
         m.IsRightHanded()
         rows = [m.GetRow3(i) for i in range(3)]
-        max(abs(Gf.Dot(a, b)) / (a.GetLength() * b.GetLength()) for a, b in ((rows[0], rows[1]), (rows[0], rows[2]), (rows[1], rows[2])))
+        max(
+            abs(Gf.Dot(a, b)) / (a.GetLength() * b.GetLength())
+            for a, b in ((rows[0], rows[1]), (rows[0], rows[2]), (rows[1], rows[2]))
+        )
 
 
 def gf_decompose(matrices) -> None:
@@ -86,7 +89,11 @@ def main() -> None:
     cases = [
         ("matrix_metrics", lambda: matrix_metrics(M), lambda: gf_metrics(gf)),
         ("decompose_matrix", lambda: decompose_matrix(M), lambda: gf_decompose(gf)),
-        ("euler, six orders", lambda: [euler_from_matrix(rotations, o) for o in ORDERS], lambda: gf_euler(gf)),
+        (
+            "euler, six orders",
+            lambda: [euler_from_matrix(rotations, o) for o in ORDERS],
+            lambda: gf_euler(gf),
+        ),
         ("affine_inverse", lambda: affine_inverse(M), lambda: gf_inverse(gf)),
         ("worlds_from_locals", lambda: worlds_from_locals(M, parents), lambda: gf_worlds(gf, parents[:k])),
     ]

@@ -7,7 +7,7 @@ import itertools
 import numpy as np
 import pytest
 
-from usd_xform.xmath import aim_matrix, compose_matrix, matrix_from_euler
+from usd_xform.xmath import aim_matrix, compose_matrix
 
 AXES = ["+X", "-X", "+Y", "-Y", "+Z", "-Z"]
 PAIRS = [(a, u) for a, u in itertools.product(AXES, AXES) if a[1] != u[1]]
@@ -32,7 +32,9 @@ def test_hand_case():
 @pytest.mark.parametrize(("aim_axis", "up_axis"), PAIRS)
 def test_every_axis_pair_gives_a_proper_aimed_frame(aim_axis, up_axis):
     rng = np.random.default_rng(71)
-    M = compose_matrix(rng.normal(size=(40, 3)), rng.uniform(-180, 180, (40, 3)), scale=rng.uniform(0.5, 2, (40, 3)))
+    M = compose_matrix(
+        rng.normal(size=(40, 3)), rng.uniform(-180, 180, (40, 3)), scale=rng.uniform(0.5, 2, (40, 3))
+    )
     target = rng.normal(scale=10, size=(40, 3))
     up = rng.normal(size=(40, 3))
     out, fallback = aim_matrix(M, target, aim_axis, up_axis, "vector", up_vector=up)
@@ -46,7 +48,9 @@ def test_every_axis_pair_gives_a_proper_aimed_frame(aim_axis, up_axis):
     normal = np.cross(a, up)
     np.testing.assert_allclose(np.einsum("ij,ij->i", u, normal), 0.0, atol=1e-12)
     assert np.all(np.einsum("ij,ij->i", u, up) > 0.0)
-    np.testing.assert_allclose(np.linalg.norm(out[:, :3, :3], axis=-1), np.linalg.norm(M[:, :3, :3], axis=-1), rtol=1e-13)
+    np.testing.assert_allclose(
+        np.linalg.norm(out[:, :3, :3], axis=-1), np.linalg.norm(M[:, :3, :3], axis=-1), rtol=1e-13
+    )
     np.testing.assert_array_equal(out[:, 3], M[:, 3])
 
 
@@ -96,14 +100,22 @@ def test_fallbacks_are_deterministic_and_reported():
     M = np.eye(4)
     out, fallback = aim_matrix(M, [0.0, 5.0, 0.0], "+X", "+Y", "scene")  # up parallel to aim
     assert fallback
-    np.testing.assert_allclose(out[:3, :3], [[0, 1, 0], [1, 0, 0], [0, 0, -1]], atol=1e-15)  # fallback up: world X
+    np.testing.assert_allclose(
+        out[:3, :3], [[0, 1, 0], [1, 0, 0], [0, 0, -1]], atol=1e-15
+    )  # fallback up: world X
     out, fallback = aim_matrix(M, [0.0, 0.0, 5.0], "+X", "+Y", "vector", up_vector=[0.0, 0.0, 0.0])
     assert fallback
     M2 = compose_matrix([1.0, 1.0, 1.0], [0, 0, 45])
     out, fallback = aim_matrix(M2, [1.0, 1.0, 1.0], "+X", "+Y", "scene")  # target at the position
     assert fallback
     np.testing.assert_allclose(out, M2, atol=1e-15)
-    batch, fallback = aim_matrix(np.broadcast_to(np.eye(4), (2, 3, 4, 4)), np.array([0.0, 1.0, 0.0]) * np.arange(1, 4)[:, None], "+Y", "+Z", scene_up="Z")
+    batch, fallback = aim_matrix(
+        np.broadcast_to(np.eye(4), (2, 3, 4, 4)),
+        np.array([0.0, 1.0, 0.0]) * np.arange(1, 4)[:, None],
+        "+Y",
+        "+Z",
+        scene_up="Z",
+    )
     assert batch.shape == (2, 3, 4, 4) and fallback.shape == (2, 3) and not fallback.any()
 
 
@@ -121,4 +133,3 @@ def test_keep_scale_false_and_errors():
         aim_matrix(M, [1, 0, 0], world_up="vector")
     with pytest.raises(ValueError, match="scene_up must be 'Y' or 'Z'"):
         aim_matrix(M, [1, 0, 0], scene_up="X")
-    assert matrix_from_euler([0, 0, 0]).shape == (3, 3)

@@ -10,7 +10,7 @@ from hypothesis.extra import numpy as hnp
 from pxr import Gf, Usd, UsdGeom
 
 from usd_xform.conventions import RotationOrder
-from usd_xform.xmath import compose_matrix, decompose_matrix, matrix_from_euler, shear_matrix
+from usd_xform.xmath import compose_matrix, decompose_matrix, shear_matrix
 
 from .usd_oracle import author_stack, local
 
@@ -33,7 +33,11 @@ def relative_error(A, B):
 def test_round_trip_through_every_rotation_form(order):
     M = random_affine(np.random.default_rng(31), 500)
     d = decompose_matrix(M, order)
-    for rotation in ({"rotation": d.rotation}, {"rotate": d.euler, "order": order}, {"quaternion": d.quaternion}):
+    for rotation in (
+        {"rotation": d.rotation},
+        {"rotate": d.euler, "order": order},
+        {"quaternion": d.quaternion},
+    ):
         C = compose_matrix(d.translate, scale=d.scale, shear=d.shear, **rotation)
         assert relative_error(C, M).max() < 1e-13
     assert not d.singular.any() and not d.projective.any() and not d.non_finite.any()
@@ -43,7 +47,9 @@ def test_documented_conventions():
     M = random_affine(np.random.default_rng(32), 400)
     d = decompose_matrix(M)
     np.testing.assert_allclose(np.linalg.det(d.rotation), 1.0, atol=1e-13)
-    np.testing.assert_allclose(d.rotation @ np.swapaxes(d.rotation, -1, -2), np.broadcast_to(np.eye(3), (400, 3, 3)), atol=1e-13)
+    np.testing.assert_allclose(
+        d.rotation @ np.swapaxes(d.rotation, -1, -2), np.broadcast_to(np.eye(3), (400, 3, 3)), atol=1e-13
+    )
     assert np.all(d.scale[:, 1:] >= 0.0)
     np.testing.assert_array_equal(d.scale[:, 0] < 0.0, np.linalg.det(M[:, :3, :3]) < 0.0)
     # Row 0 of the rotation is along basis row 0 (Gram-Schmidt of rows 0, 1, 2).
@@ -75,13 +81,22 @@ def test_pivot_matches_xform_common_api_stack():
     rng = np.random.default_rng(33)
     stage = Usd.Stage.CreateInMemory()
     for n in range(20):
-        t, r, s, p = rng.uniform(-5, 5, 3), rng.uniform(-180, 180, 3), rng.uniform(0.2, 3, 3), rng.uniform(-5, 5, 3)
+        t, r, s, p = (
+            rng.uniform(-5, 5, 3),
+            rng.uniform(-180, 180, 3),
+            rng.uniform(0.2, 3, 3),
+            rng.uniform(-5, 5, 3),
+        )
         xform = author_stack(
             stage,
             f"/P{n}",
-            [("translate", t, "double", "", False), ("translate", p, "double", "pivot", False),
-             ("rotateYXZ", r, "double", "", False), ("scale", s, "double", "", False),
-             ("translate", p, "double", "pivot", True)],
+            [
+                ("translate", t, "double", "", False),
+                ("translate", p, "double", "pivot", False),
+                ("rotateYXZ", r, "double", "", False),
+                ("scale", s, "double", "", False),
+                ("translate", p, "double", "pivot", True),
+            ],
         )
         expected = local(xform)
         api = UsdGeom.XformCommonAPI(xform)
@@ -101,7 +116,9 @@ def test_quaternion_matches_usdskel_make_transform():
         stored_t = np.array(Gf.Vec3f(*t), dtype=np.float64)
         stored_q = np.array([Gf.Quatf(*q).GetReal(), *Gf.Quatf(*q).GetImaginary()], dtype=np.float64)
         stored_s = np.array([float(c) for c in Gf.Vec3h(*s)])
-        np.testing.assert_allclose(compose_matrix(stored_t, quaternion=stored_q, scale=stored_s), expected, atol=1e-6)
+        np.testing.assert_allclose(
+            compose_matrix(stored_t, quaternion=stored_q, scale=stored_s), expected, atol=1e-6
+        )
 
 
 def test_singular_projective_and_non_finite_are_reported_not_raised():
@@ -117,8 +134,16 @@ def test_singular_projective_and_non_finite_are_reported_not_raised():
     assert d.scale[0, 1] == 0.0 and d.scale[1, 1] == 0.0
     assert np.all(np.isfinite(d.shear[:3])) and np.all(np.isfinite(d.rotation[:3]))
     # A zero scale row recomposes exactly; the projective column is dropped.
-    np.testing.assert_allclose(compose_matrix(d.translate[0], rotation=d.rotation[0], scale=d.scale[0], shear=d.shear[0]), M[0], atol=1e-15)
-    np.testing.assert_allclose(compose_matrix(d.translate[2], rotation=d.rotation[2], scale=d.scale[2], shear=d.shear[2])[:, :3], M[2][:, :3], atol=1e-15)
+    np.testing.assert_allclose(
+        compose_matrix(d.translate[0], rotation=d.rotation[0], scale=d.scale[0], shear=d.shear[0]),
+        M[0],
+        atol=1e-15,
+    )
+    np.testing.assert_allclose(
+        compose_matrix(d.translate[2], rotation=d.rotation[2], scale=d.scale[2], shear=d.shear[2])[:, :3],
+        M[2][:, :3],
+        atol=1e-15,
+    )
     assert np.all(np.isnan(d.rotation[3])) and np.all(np.isnan(d.euler[3]))
 
 

@@ -39,14 +39,20 @@ def test_golden_values(order):
     stage = Usd.Stage.CreateInMemory()
     xform = UsdGeom.Xform.Define(stage, "/R")
     getattr(xform, f"AddRotate{order}Op")().Set(Gf.Vec3d(10.0, 20.0, 30.0))
-    np.testing.assert_allclose(matrix_from_euler([10.0, 20.0, 30.0], RotationOrder(order)), local(xform)[:3, :3], atol=1e-14)
+    np.testing.assert_allclose(
+        matrix_from_euler([10.0, 20.0, 30.0], RotationOrder(order)), local(xform)[:3, :3], atol=1e-14
+    )
     i, j, k = (axis_of(order, p) for p in range(3))
     assert (i, j, k) == tuple("XYZ".index(c) for c in order)
 
 
 def test_literal_golden_xyz():
     # rotateXYZ(10, 20, 30) as printed by usd-core 26.11 (GetLocalTransformation).
-    expected = [[0.813798, 0.469846, -0.342020], [-0.440970, 0.882564, 0.163176], [0.378522, 0.018028, 0.925417]]
+    expected = [
+        [0.813798, 0.469846, -0.342020],
+        [-0.440970, 0.882564, 0.163176],
+        [0.378522, 0.018028, 0.925417],
+    ]
     np.testing.assert_allclose(matrix_from_euler([10.0, 20.0, 30.0], "XYZ"), expected, atol=1e-6)
 
 
@@ -119,7 +125,9 @@ def test_reference_gives_the_closest_equivalent(order):
 
 
 def test_reference_broadcasts_and_keeps_exact_wraps():
-    e = euler_from_matrix(matrix_from_euler([10.0, 20.0, 30.0]), reference=[[370.0, 20.0, -330.0], [10.0, 20.0, 30.0]])
+    e = euler_from_matrix(
+        matrix_from_euler([10.0, 20.0, 30.0]), reference=[[370.0, 20.0, -330.0], [10.0, 20.0, 30.0]]
+    )
     assert e.shape == (2, 3)
     np.testing.assert_allclose(e, [[370.0, 20.0, -330.0], [10.0, 20.0, 30.0]], atol=1e-12)
 
@@ -144,7 +152,9 @@ def test_unroll_recovers_a_continuous_curve(order):
     assert np.max(np.abs(np.diff(samples, axis=0))) > 170.0  # decomposed one by one, it jumps
     samples[0] = curve[0]  # start on the curve's branch (-150 is outside the canonical range)
     unrolled = unroll_euler(samples, order)
-    np.testing.assert_allclose(matrix_from_euler(unrolled, order), matrix_from_euler(curve, order), atol=1e-12)
+    np.testing.assert_allclose(
+        matrix_from_euler(unrolled, order), matrix_from_euler(curve, order), atol=1e-12
+    )
     steps = np.abs(np.diff(unrolled, axis=0))
     assert steps.max() < 15.0
     # Away from the locked samples the original curve comes back exactly.

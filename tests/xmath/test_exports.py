@@ -15,7 +15,11 @@ def test_every_exported_name_exists_once():
 
 
 def test_public_functions_are_documented():
-    undocumented = [n for n in xmath.__all__ if callable(getattr(xmath, n)) and not (getattr(xmath, n).__doc__ or "").strip()]
+    undocumented = [
+        n
+        for n in xmath.__all__
+        if callable(getattr(xmath, n)) and not (getattr(xmath, n).__doc__ or "").strip()
+    ]
     assert not undocumented
 
 

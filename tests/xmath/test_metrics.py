@@ -49,8 +49,10 @@ def test_determinant_and_shear_match_gf():
         gm = Gf.Matrix4d(M[n].tolist())
         assert abs(m.determinant[n] - gm.GetDeterminant3()) <= 1e-13 * abs(gm.GetDeterminant3()) + 1e-15
         rows = [Gf.Vec3d(*M[n, i, :3]) for i in range(3)]
-        deviation = max(abs(90.0 - Gf.RadiansToDegrees(np.arccos(Gf.Dot(a, b) / (a.GetLength() * b.GetLength()))))
-                        for a, b in ((rows[0], rows[1]), (rows[0], rows[2]), (rows[1], rows[2])))
+        deviation = max(
+            abs(90.0 - Gf.RadiansToDegrees(np.arccos(Gf.Dot(a, b) / (a.GetLength() * b.GetLength()))))
+            for a, b in ((rows[0], rows[1]), (rows[0], rows[2]), (rows[1], rows[2]))
+        )
         assert abs(m.shear_angle[n] - deviation) < 1e-9
         assert m.handedness[n] == (1 if gm.IsRightHanded() else -1)
 

@@ -14,7 +14,9 @@ MODES = [m.value for m in MirrorMode]
 
 def worlds(n=50, seed=61):
     rng = np.random.default_rng(seed)
-    return compose_matrix(rng.normal(scale=5, size=(n, 3)), rng.uniform(-180, 180, (n, 3)), scale=rng.uniform(0.5, 2, (n, 3)))
+    return compose_matrix(
+        rng.normal(scale=5, size=(n, 3)), rng.uniform(-180, 180, (n, 3)), scale=rng.uniform(0.5, 2, (n, 3))
+    )
 
 
 def P(plane):
@@ -66,13 +68,20 @@ def test_hand_cases_yz():
     np.testing.assert_allclose(reflection[0, :3], [-c, s, 0.0], atol=1e-15)
     offset = mirror_matrix(M, "yz", "orientation", offset=1.0)
     np.testing.assert_allclose(offset[3, :3], [-1.0, 1.0, 0.0])  # 3 mirrored across x = 1
-    np.testing.assert_allclose(reflection_matrix("xy", 2.0), np.diag([1.0, 1.0, -1.0, 1.0]) + np.pad([[4.0]], ((3, 0), (2, 1))))
-    assert not np.any(np.signbit(mirror_matrix(np.eye(4), "yz", "behavior")) & (mirror_matrix(np.eye(4), "yz", "behavior") == 0))
+    np.testing.assert_allclose(
+        reflection_matrix("xy", 2.0), np.diag([1.0, 1.0, -1.0, 1.0]) + np.pad([[4.0]], ((3, 0), (2, 1)))
+    )
+    assert not np.any(
+        np.signbit(mirror_matrix(np.eye(4), "yz", "behavior"))
+        & (mirror_matrix(np.eye(4), "yz", "behavior") == 0)
+    )
 
 
 def test_arguments():
     M = worlds(3)
-    np.testing.assert_array_equal(mirror_matrix(M, Plane.XZ, MirrorMode.SYMMETRIC), mirror_matrix(M, "XZ", "symmetric"))
+    np.testing.assert_array_equal(
+        mirror_matrix(M, Plane.XZ, MirrorMode.SYMMETRIC), mirror_matrix(M, "XZ", "symmetric")
+    )
     assert mirror_matrix(M, "yz", "behavior", offset=np.array([0.0, 1.0, 2.0])).shape == (3, 4, 4)
     assert reflection_matrix("yz", np.zeros((2, 5))).shape == (2, 5, 4, 4)
     with pytest.raises(ValueError, match="unknown mirror plane 'xx'"):

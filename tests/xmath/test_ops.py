@@ -11,7 +11,17 @@ from usd_xform.xmath import OP_VALUE_SHAPES, cancelled_inverse_pairs, compose_op
 from .usd_oracle import OpType, author_stack, local, stored_values, to_numpy
 
 ROTATE3 = ["rotateXYZ", "rotateXZY", "rotateYXZ", "rotateYZX", "rotateZXY", "rotateZYX"]
-SCALAR = ["translateX", "translateY", "translateZ", "scaleX", "scaleY", "scaleZ", "rotateX", "rotateY", "rotateZ"]
+SCALAR = [
+    "translateX",
+    "translateY",
+    "translateZ",
+    "scaleX",
+    "scaleY",
+    "scaleZ",
+    "rotateX",
+    "rotateY",
+    "rotateZ",
+]
 
 
 def random_value(rng, op_type: str) -> np.ndarray:
@@ -38,7 +48,9 @@ def precisions(op_type: str) -> list[str]:
 CASES = [(t, p, inv) for t in OP_VALUE_SHAPES for p in precisions(t) for inv in (False, True)]
 
 
-@pytest.mark.parametrize(("op_type", "precision", "inverse"), CASES, ids=[f"{t}-{p}-{'inv' if i else 'fwd'}" for t, p, i in CASES])
+@pytest.mark.parametrize(
+    ("op_type", "precision", "inverse"), CASES, ids=[f"{t}-{p}-{'inv' if i else 'fwd'}" for t, p, i in CASES]
+)
 def test_op_matrix_agrees_with_get_op_transform(op_type, precision, inverse):
     rng = np.random.default_rng(7)
     stage = Usd.Stage.CreateInMemory()
@@ -57,8 +69,19 @@ def test_op_matrix_agrees_with_get_op_transform(op_type, precision, inverse):
 @pytest.mark.parametrize("inverse", [False, True])
 @pytest.mark.parametrize(
     "q",
-    [(0, 0, 0, 0), (0.5, 0, 0, 0.5), (2, 0, 0, 1), (3, 1e-12, 0, 0), (0, 0, 0, 2), (-0.5, 0.5, 0.5, 0.5),
-     (1, 0, 0, 0), (-1, 0, 0, 0), (0.1, 0.2, -0.3, 0.4), (-3, 1, 2, 3), (0.7, 1e-9, 0, 0)],
+    [
+        (0, 0, 0, 0),
+        (0.5, 0, 0, 0.5),
+        (2, 0, 0, 1),
+        (3, 1e-12, 0, 0),
+        (0, 0, 0, 2),
+        (-0.5, 0.5, 0.5, 0.5),
+        (1, 0, 0, 0),
+        (-1, 0, 0, 0),
+        (0.1, 0.2, -0.3, 0.4),
+        (-3, 1, 2, 3),
+        (0.7, 1e-9, 0, 0),
+    ],
 )
 def test_orient_non_unit_and_zero_quaternions_match_usd(q, inverse):
     stage = Usd.Stage.CreateInMemory()
@@ -70,7 +93,9 @@ def test_orient_measured_semantics():
     # usd-core: angle 2*acos(clamp(w)), axis = normalized imaginary part; tiny imaginary -> identity.
     np.testing.assert_array_equal(op_matrix("orient", [0, 0, 0, 0]), np.eye(4))
     half_norm = op_matrix("orient", [0.5, 0, 0, 0.5])
-    np.testing.assert_allclose(half_norm[0, :2], [np.cos(np.radians(120)), np.sin(np.radians(120))], atol=1e-15)
+    np.testing.assert_allclose(
+        half_norm[0, :2], [np.cos(np.radians(120)), np.sin(np.radians(120))], atol=1e-15
+    )
 
 
 def test_generated_stacks_agree_with_get_local_transformation():
@@ -94,7 +119,9 @@ def test_generated_stacks_agree_with_get_local_transformation():
         matrices = [op_matrix(t, v, inverse=i) for t, v, i, _ in values]
         expected = local(xform)
         scale = max(1.0, np.abs(expected).max())
-        np.testing.assert_allclose(compose_ops(matrices, [v[3] for v in values]), expected, rtol=0, atol=1e-12 * scale)
+        np.testing.assert_allclose(
+            compose_ops(matrices, [v[3] for v in values]), expected, rtol=0, atol=1e-12 * scale
+        )
 
 
 def test_adjacent_inverse_pairs_are_skipped_as_usd_does():
@@ -118,9 +145,13 @@ def test_compose_order_is_last_op_most_local():
     np.testing.assert_array_equal(compose_ops([T, R, S]), S @ R @ T)
     stage = Usd.Stage.CreateInMemory()
     xform = author_stack(
-        stage, "/P", [("translate", np.array([1.0, 2, 3]), "double", "", False),
-                      ("rotateZ", np.float64(90.0), "double", "", False),
-                      ("scale", np.array([2.0, 2, 2]), "double", "", False)],
+        stage,
+        "/P",
+        [
+            ("translate", np.array([1.0, 2, 3]), "double", "", False),
+            ("rotateZ", np.float64(90.0), "double", "", False),
+            ("scale", np.array([2.0, 2, 2]), "double", "", False),
+        ],
     )
     np.testing.assert_allclose(compose_ops([T, R, S]), local(xform), atol=1e-12)
     np.testing.assert_array_equal(compose_ops([]), np.eye(4))
@@ -128,7 +159,11 @@ def test_compose_order_is_last_op_most_local():
 
 def test_rotate_xyz_equals_stack_z_y_x():
     angles = np.array([10.0, 20.0, 30.0])
-    singles = [op_matrix("rotateZ", angles[2]), op_matrix("rotateY", angles[1]), op_matrix("rotateX", angles[0])]
+    singles = [
+        op_matrix("rotateZ", angles[2]),
+        op_matrix("rotateY", angles[1]),
+        op_matrix("rotateX", angles[0]),
+    ]
     np.testing.assert_allclose(op_matrix("rotateXYZ", angles), compose_ops(singles), atol=1e-15)
 
 
@@ -148,8 +183,12 @@ def test_singular_inverses_follow_usd():
     stage = Usd.Stage.CreateInMemory()
     xform = author_stack(stage, "/P", [("scale", np.array([0.0, 2.0, 4.0]), "double", "", True)])
     op = xform.GetOrderedXformOps()[0]
-    np.testing.assert_array_equal(op_matrix("scale", [0.0, 2.0, 4.0], inverse=True), np.array(op.GetOpTransform(Usd.TimeCode.Default())))
-    np.testing.assert_array_equal(op_matrix("transform", np.zeros((4, 4)), inverse=True), np.array(Gf.Matrix4d(0).GetInverse()))
+    np.testing.assert_array_equal(
+        op_matrix("scale", [0.0, 2.0, 4.0], inverse=True), np.array(op.GetOpTransform(Usd.TimeCode.Default()))
+    )
+    np.testing.assert_array_equal(
+        op_matrix("transform", np.zeros((4, 4)), inverse=True), np.array(Gf.Matrix4d(0).GetInverse())
+    )
 
 
 def test_bad_input_names_the_problem():
@@ -157,4 +196,6 @@ def test_bad_input_names_the_problem():
         op_matrix("rotateXY", [0, 0, 0])
     with pytest.raises(ValueError, match=r"translate value must have shape \(\.\.\., 3\), got \(2,\)"):
         op_matrix("translate", [1, 2])
-    assert set(OP_VALUE_SHAPES) == {UsdGeom.XformOp.GetOpTypeToken(t) for t in OpType.Type.allValues if t != OpType.TypeInvalid}
+    assert set(OP_VALUE_SHAPES) == {
+        UsdGeom.XformOp.GetOpTypeToken(t) for t in OpType.Type.allValues if t != OpType.TypeInvalid
+    }

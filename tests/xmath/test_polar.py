@@ -4,7 +4,14 @@ from __future__ import annotations
 
 import numpy as np
 
-from usd_xform.xmath import compose_matrix, decompose_matrix, matrix_from_euler, matrix_metrics, nearest_rotation, orthonormalize
+from usd_xform.xmath import (
+    compose_matrix,
+    decompose_matrix,
+    matrix_from_euler,
+    matrix_metrics,
+    nearest_rotation,
+    orthonormalize,
+)
 
 
 def test_nearest_rotation_is_proper_and_fixes_rotations():
@@ -44,7 +51,9 @@ def test_orthonormalize_removes_shear_keeps_position_lengths_and_handedness():
     metrics, before = matrix_metrics(out), matrix_metrics(M)
     assert np.all(metrics.shear_angle < 1e-10)
     np.testing.assert_array_equal(metrics.handedness, before.handedness)
-    np.testing.assert_allclose(np.linalg.norm(out[:, :3, :3], axis=-1), np.linalg.norm(M[:, :3, :3], axis=-1), rtol=1e-13)
+    np.testing.assert_allclose(
+        np.linalg.norm(out[:, :3, :3], axis=-1), np.linalg.norm(M[:, :3, :3], axis=-1), rtol=1e-13
+    )
     np.testing.assert_array_equal(out[:, 3], M[:, 3])
     unit = orthonormalize(M, keep_scale=False)
     np.testing.assert_allclose(np.linalg.norm(unit[:, :3, :3], axis=-1), 1.0, rtol=1e-13)

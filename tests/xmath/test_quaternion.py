@@ -5,7 +5,12 @@ from __future__ import annotations
 import numpy as np
 from pxr import Gf
 
-from usd_xform.xmath import matrix_from_euler, matrix_from_quaternion, quaternion_from_matrix, quaternion_multiply
+from usd_xform.xmath import (
+    matrix_from_euler,
+    matrix_from_quaternion,
+    quaternion_from_matrix,
+    quaternion_multiply,
+)
 
 
 def random_unit(rng, n):
@@ -43,12 +48,16 @@ def test_half_turns_are_accurate_and_canonical():
         q = quaternion_from_matrix(R)
         np.testing.assert_allclose(q, np.concatenate([[0.0], axis]), atol=1e-15)
     tilted = np.array([1e-9, 0.6, -0.8, 0.0])
-    np.testing.assert_allclose(quaternion_from_matrix(matrix_from_quaternion(tilted)), tilted / np.linalg.norm(tilted), atol=1e-15)
+    np.testing.assert_allclose(
+        quaternion_from_matrix(matrix_from_quaternion(tilted)), tilted / np.linalg.norm(tilted), atol=1e-15
+    )
 
 
 def test_normalizes_and_zero_is_identity():
     np.testing.assert_array_equal(matrix_from_quaternion([0.0, 0.0, 0.0, 0.0]), np.eye(3))
-    np.testing.assert_allclose(matrix_from_quaternion([2.0, 0.0, 0.0, 2.0]), matrix_from_euler([0, 0, 90]), atol=1e-15)
+    np.testing.assert_allclose(
+        matrix_from_quaternion([2.0, 0.0, 0.0, 2.0]), matrix_from_euler([0, 0, 90]), atol=1e-15
+    )
 
 
 def test_multiply_matches_gf_and_composes_row_vector_matrices():
@@ -58,7 +67,9 @@ def test_multiply_matches_gf_and_composes_row_vector_matrices():
     for x, y, z in zip(a, b, ab):
         gf = Gf.Quatd(*x) * Gf.Quatd(*y)
         np.testing.assert_allclose(z, [gf.GetReal(), *gf.GetImaginary()], atol=1e-15)
-    np.testing.assert_allclose(matrix_from_quaternion(ab), matrix_from_quaternion(b) @ matrix_from_quaternion(a), atol=1e-14)
+    np.testing.assert_allclose(
+        matrix_from_quaternion(ab), matrix_from_quaternion(b) @ matrix_from_quaternion(a), atol=1e-14
+    )
 
 
 def test_batch_shapes():

@@ -20,7 +20,9 @@ from .usd_oracle import author_stack
 
 def random_affine(rng, shape=()):
     M = np.zeros(shape + (4, 4))
-    M[..., :3, :3] = matrix_from_euler(rng.uniform(-180, 180, shape + (3,))) * rng.uniform(0.3, 3.0, shape + (3, 1))
+    M[..., :3, :3] = matrix_from_euler(rng.uniform(-180, 180, shape + (3,))) * rng.uniform(
+        0.3, 3.0, shape + (3, 1)
+    )
     M[..., :3, :3] += rng.normal(scale=0.2, size=shape + (3, 3))
     M[..., 3, :3] = rng.uniform(-100, 100, shape + (3,))
     M[..., 3, 3] = 1.0
@@ -103,3 +105,18 @@ def test_depths_and_ordering_errors():
     with pytest.raises(ValueError, match="locals must have shape"):
         worlds_from_locals(np.zeros((3, 4, 4)), [-1, 0])
     assert worlds_from_locals(np.zeros((0, 4, 4)), []).shape == (0, 4, 4)
+
+
+def test_depths_of_deep_and_wide_trees_match_a_sequential_walk():
+    rng = np.random.default_rng(14)
+    n = 3000
+    trees = {
+        "chain": np.arange(n) - 1,
+        "random": np.array([-1] + [int(rng.integers(0, i)) for i in range(1, n)]),
+        "near": np.array([-1] + [int(rng.integers(max(0, i - 5), i)) for i in range(1, n)]),
+    }
+    for parents in trees.values():
+        expected = np.zeros(n, dtype=int)
+        for i, p in enumerate(parents):
+            expected[i] = 0 if p < 0 else expected[p] + 1
+        np.testing.assert_array_equal(depths_from_parents(parents), expected)

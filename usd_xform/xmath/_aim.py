@@ -121,7 +121,9 @@ def aim_matrix(
     current_up, _ = _unit(su * M[..., iu, :3])
 
     a, distance = _unit(target - position)
-    scale_of_points = np.maximum(1.0, np.maximum(np.linalg.norm(position, axis=-1), np.linalg.norm(target, axis=-1)))
+    scale_of_points = np.maximum(
+        1.0, np.maximum(np.linalg.norm(position, axis=-1), np.linalg.norm(target, axis=-1))
+    )
     no_aim = distance <= AIM_PARALLEL_TOLERANCE * scale_of_points
     aim_fallback = np.where(np.any(current_aim != 0.0, axis=-1)[..., None], current_aim, sa * np.eye(3)[ia])
     a = np.where(no_aim[..., None], aim_fallback, a)
@@ -143,7 +145,9 @@ def aim_matrix(
     k = 3 - ia - iu
     rows[..., ia, :] = sa * a
     rows[..., iu, :] = su * u
-    first, second = (rows[..., ia, :], rows[..., iu, :]) if (ia, iu) in _CYCLIC else (rows[..., iu, :], rows[..., ia, :])
+    first, second = (
+        (rows[..., ia, :], rows[..., iu, :]) if (ia, iu) in _CYCLIC else (rows[..., iu, :], rows[..., ia, :])
+    )
     rows[..., k, :] = np.cross(first, second)
     out = M.copy()
     out[..., :3, :3] = rows * lengths[..., None] if keep_scale else rows
@@ -165,7 +169,11 @@ def _world_up(mode: str, batch, position, scene_up: str, up_vector, up_object) -
         if up_object is None:
             raise ValueError("world_up 'object' needs up_object (a point or a matrix)")
         obj = np.asarray(up_object, dtype=np.float64)
-        point = as_array(obj, (4, 4), "up_object")[..., 3, :3] if obj.shape[-2:] == (4, 4) else as_array(obj, (3,), "up_object")
+        point = (
+            as_array(obj, (4, 4), "up_object")[..., 3, :3]
+            if obj.shape[-2:] == (4, 4)
+            else as_array(obj, (3,), "up_object")
+        )
         return np.broadcast_to(point - position, batch + (3,))
     if mode == "object-rotation":
         if up_object is None:

@@ -144,7 +144,11 @@ def compose_matrix(
         If more than one of ``rotate``, ``quaternion``, ``rotation`` is given, or for
         a bad shape.
     """
-    given = [name for name, value in (("rotate", rotate), ("quaternion", quaternion), ("rotation", rotation)) if value is not None]
+    given = [
+        name
+        for name, value in (("rotate", rotate), ("quaternion", quaternion), ("rotation", rotation))
+        if value is not None
+    ]
     if len(given) > 1:
         raise ValueError(f"give one rotation, not {' and '.join(given)}")
     upper = np.eye(3)
@@ -205,7 +209,10 @@ def decompose_matrix(M, order="XYZ") -> Decomposition:
     R = Q * sign[..., :, None]
     scale = np.diagonal(L, axis1=-2, axis2=-1).copy()
     with np.errstate(divide="ignore", invalid="ignore"):
-        shear = np.stack([L[..., 1, 0] / scale[..., 1], L[..., 2, 0] / scale[..., 2], L[..., 2, 1] / scale[..., 2]], axis=-1)
+        shear = np.stack(
+            [L[..., 1, 0] / scale[..., 1], L[..., 2, 0] / scale[..., 2], L[..., 2, 1] / scale[..., 2]],
+            axis=-1,
+        )
     shear = np.where(np.isfinite(shear), shear, 0.0)
 
     def masked(x: np.ndarray) -> np.ndarray:

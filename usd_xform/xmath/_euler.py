@@ -86,8 +86,8 @@ def matrix_from_euler(angles, order="XYZ", degrees: bool = True) -> np.ndarray:
     angles = as_array(angles, (3,), "angles")
     if degrees:
         angles = np.radians(angles)
-    return axis_rotation(i, angles[..., i]) @ axis_rotation(j, angles[..., j]) @ axis_rotation(
-        k, angles[..., k]
+    return (
+        axis_rotation(i, angles[..., i]) @ axis_rotation(j, angles[..., j]) @ axis_rotation(k, angles[..., k])
     )
 
 

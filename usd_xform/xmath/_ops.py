@@ -165,7 +165,7 @@ def op_matrix(op_type: str, values, inverse: bool = False) -> np.ndarray:
     angles = np.radians(-values if inverse else values)
     if len(op_type) == len("rotateX"):
         return _with_upper(axis_rotation(_SINGLE_AXIS[op_type[-1]], angles))
-    i, j, k = parse_order(op_type[len("rotate"):])
+    i, j, k = parse_order(op_type[len("rotate") :])
     Ri, Rj, Rk = (axis_rotation(a, angles[..., a]) for a in (i, j, k))
     # Inv(Ri Rj Rk) = Inv(Rk) Inv(Rj) Inv(Ri), each from the negated angle.
     return _with_upper(Rk @ Rj @ Ri if inverse else Ri @ Rj @ Rk)
