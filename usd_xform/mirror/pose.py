@@ -62,7 +62,8 @@ def repose(
     spaces : ndarray, shape (..., N, 4, 4)
         Every joint's new space matrix.
     locals : ndarray, shape (..., N, 4, 4)
-        The input locals with the targets' replaced.
+        The input locals with the targets' replaced (affine: their last column is
+        exactly ``(0, 0, 0, 1)``).
     """
     locals_ = np.asarray(locals_, dtype=np.float64)
     wanted = np.asarray(wanted, dtype=np.float64)
@@ -91,4 +92,5 @@ def repose(
         if moved.any():
             t = idx[moved]
             out[..., t, :, :] = wanted[..., t, :, :] @ affine_inverse(parent_space[..., moved, :, :])
+            out[..., t, :, 3] = (0.0, 0.0, 0.0, 1.0)  # affine by construction; drop rounding noise
     return spaces, out
