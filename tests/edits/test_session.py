@@ -75,6 +75,24 @@ def test_output_in_another_directory_keeps_references_resolving(tmp_path, suffix
     assert not [p for p in out.parent.iterdir() if p.name.startswith(".")], "no temporary file left behind"
 
 
+@pytest.mark.parametrize("mode", ["output", "in_place", "overlay"])
+def test_the_input_layer_is_not_edited_in_memory(tmp_path, mode):
+    src = _scene(tmp_path)
+    held = Usd.Stage.Open(str(src))  # another stage sharing the input's layer
+    session = EditSession.open(src, mode, None if mode == "in_place" else tmp_path / "out.usda")
+    _edit(session)
+    assert not held.GetRootLayer().dirty
+    assert _translate_of(held) == Gf.Vec3d(1, 2, 3)
+    assert session.edit_layer != held.GetRootLayer()
+    session.save()
+    assert _translate_of(held) == Gf.Vec3d(1, 2, 3)
+    assert not [p for p in tmp_path.iterdir() if p.name.startswith(".")], "the copy is never written"
+
+
+def _translate_of(stage: Usd.Stage) -> Gf.Vec3d:
+    return UsdGeom.Xformable(stage.GetPrimAtPath("/World/Chair")).GetLocalTransformation().ExtractTranslation()
+
+
 def test_output_same_directory_and_stage_metadata(tmp_path):
     src = _scene(tmp_path)
     out = tmp_path / "edited.usdc"

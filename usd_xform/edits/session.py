@@ -35,7 +35,10 @@ whose edit target is the layer that receives the edits) and writes the result wi
 Whatever the mode, :meth:`EditSession.save` writes to a temporary file in the
 destination directory and moves it over the destination with :func:`os.replace`,
 so a reader never sees a half-written file; on failure nothing is left behind.  The
-input file is never written unless the mode is ``in_place``.  Invalid destinations
+input file is never written unless the mode is ``in_place``, and the input's layer is
+not modified even in memory (other stages sharing it are unaffected): the stage of
+``output`` and ``in_place`` sessions is opened on an unsaved copy of the input's root
+layer, identified as a file beside the input so that relative paths resolve alike.  Invalid destinations
 are refused by :meth:`EditSession.open`, before any work is done.
 
 Examples
@@ -50,6 +53,7 @@ from __future__ import annotations
 
 import os
 import tempfile
+import uuid
 from enum import Enum
 from pathlib import Path
 
@@ -104,8 +108,8 @@ class EditSession:
     stage : Usd.Stage
         The stage to author on.
     edit_layer : Sdf.Layer
-        The layer receiving the edits: the input root layer (``output``,
-        ``in_place``) or the overlay (``overlay``).
+        The layer receiving the edits (the stage's root layer): an unsaved copy of the
+        input's root layer (``output``, ``in_place``) or the overlay (``overlay``).
     """
 
     def __init__(self, mode: EditMode, input_path: Path, destination: Path, stage: Usd.Stage,
@@ -115,7 +119,7 @@ class EditSession:
         self.destination = destination
         self.stage = stage
         self.edit_layer = stage.GetRootLayer()
-        self._input_layer = input_layer
+        self._package = _is_package(input_layer)
 
     # -- opening -------------------------------------------------------------------
 
@@ -152,9 +156,10 @@ class EditSession:
         base = open_stage(str(source))
         input_layer = base.GetRootLayer()
         if mode is EditMode.OVERLAY:
-            stage = Usd.Stage.Open(_overlay_layer(input_layer, destination.suffix))
+            root = _overlay_layer(input_layer, destination.suffix)
         else:
-            stage = base
+            root = _editable_copy(input_layer, source)
+        stage = Usd.Stage.Open(root, Usd.Stage.LoadAll)
         stage.SetEditTarget(Usd.EditTarget(stage.GetRootLayer()))
         return cls(mode, source, destination, stage, input_layer)
 
@@ -186,8 +191,8 @@ class EditSession:
         layer.TransferContent(self.edit_layer)
         if self.mode is EditMode.OVERLAY:
             layer.subLayerPaths = [_relative_path(str(self.input_path), directory)]
-        elif directory != self.input_path.parent or _is_package(self._input_layer):
-            _reanchor(layer, self._input_layer, directory)
+        elif directory != self.input_path.parent:
+            _reanchor(layer, self.edit_layer, directory)
         return layer
 
     def _encoding(self, dest: Path) -> str | None:
@@ -199,10 +204,11 @@ class EditSession:
     def _save_package(self, dest: Path) -> None:
         with tempfile.TemporaryDirectory(dir=dest.parent, prefix=f".{dest.stem}.") as work:
             work = Path(work)
-            if _is_package(self._input_layer):
+            if self._package:
                 root_name = _repackage_members(self.input_path, work)
                 layer = Sdf.Layer.CreateAnonymous(Path(root_name).suffix)
                 layer.TransferContent(self.edit_layer)
+                _unanchor_package(layer, self.edit_layer, self.input_path)
                 _export(layer, work / root_name, None)
                 _write_package(work, root_name, dest)
             else:
@@ -268,6 +274,23 @@ def _overlay_layer(input_layer: Sdf.Layer, suffix: str) -> Sdf.Layer:
     return overlay
 
 
+def _editable_copy(input_layer: Sdf.Layer, source: Path) -> Sdf.Layer:
+    """An unsaved copy of the input's root layer, identified as a file beside the input
+    (so relative asset paths resolve as from the input; nothing is written there).
+
+    A package's root layer becomes a crate layer whose paths into the package are
+    package-relative (``./asset.usdz[geo.usdc]``)."""
+    package = _is_package(input_layer)
+    suffix = ".usdc" if package else source.suffix
+    file_format = Sdf.FileFormat.FindByExtension(suffix[1:]) if package else input_layer.GetFileFormat()
+    identifier = source.parent / f".{source.name}.edit-{uuid.uuid4().hex[:12]}{suffix}"
+    layer = Sdf.Layer.New(file_format, str(identifier))
+    layer.TransferContent(input_layer)
+    if package:
+        _reanchor(layer, input_layer, source.parent)
+    return layer
+
+
 def _is_package(layer: Sdf.Layer) -> bool:
     return layer.GetFileFormat().IsPackage()
 
@@ -296,6 +319,19 @@ def _reanchor(layer: Sdf.Layer, source: Sdf.Layer, directory: Path) -> None:
         outer, inner = Ar.SplitPackageRelativePathOuter(anchored)
         rel = _relative_path(outer, directory)
         return Ar.JoinPackageRelativePath(rel, inner) if inner else rel
+
+    UsdUtils.ModifyAssetPaths(layer, remap)
+
+
+def _unanchor_package(layer: Sdf.Layer, source: Sdf.Layer, package: Path) -> None:
+    """Turn the paths of ``layer`` (a copy of ``source``) that point into ``package``
+    back into paths relative to the package root, for its new root layer."""
+
+    def remap(path: str) -> str:
+        if not path:
+            return path
+        outer, inner = Ar.SplitPackageRelativePathOuter(Sdf.ComputeAssetPathRelativeToLayer(source, path))
+        return inner if inner and os.path.abspath(outer) == str(package) else path
 
     UsdUtils.ModifyAssetPaths(layer, remap)
 

@@ -15,7 +15,7 @@ of a rewritten prim follow it, or with ``keep_children`` keep their world transf
 (their locals are recomputed against the parent's new place).
 
 Every check (unknown or non-Xformable prims, instance proxies, a reference to the
-prim itself or one of its descendants, a singular parent world, a cycle, a prim
+prim itself or one of the descendants that move with it, a singular parent world, a cycle, a prim
 targeted twice at one time) raises :class:`usd_xform.errors.TargetError` before
 anything is saved.  World matrices are read from usd-core (``UsdGeom.XformCache``)
 for the few prims involved, after the edits made so far.
@@ -188,7 +188,7 @@ def _resolve(stage: Usd.Stage, index: int, target: Target, default_time) -> _Job
         if target.aim.up.object is not None and target.aim.up.mode in ("object", "object-rotation"):
             refs["up"] = _prim_at(stage, target.aim.up.object, f"{name}: up object")
     for role, ref in refs.items():
-        if ref.GetPath().HasPrefix(prim.GetPath()):
+        if _moves_with(ref, prim):
             what = "the prim itself" if ref.GetPath() == prim.GetPath() else "a descendant of the prim"
             label = {"match": "match target", "at": "aim target", "up": "up object"}[role]
             raise TargetError(f"{name}: {label} {ref.GetPath()} is {what}, which moves with it")
@@ -199,7 +199,7 @@ def _resolve(stage: Usd.Stage, index: int, target: Target, default_time) -> _Job
 
 
 def _prim_at(stage: Usd.Stage, path: str, what: str) -> Usd.Prim:
-    if not Sdf.Path.IsValidPathString(path) or not Sdf.Path(path).IsAbsoluteRootOrPrimPath():
+    if not Sdf.Path.IsValidPathString(path) or not (Sdf.Path(path).IsAbsolutePath() and Sdf.Path(path).IsPrimPath()):
         raise TargetError(f"{what}: {path!r} is not an absolute prim path")
     prim = stage.GetPrimAtPath(path)
     if not prim or not prim.IsActive():
@@ -218,18 +218,32 @@ def _times(spec, prims: list[Usd.Prim]) -> list[float | None]:
     for prim in prims:
         while prim and not prim.IsPseudoRoot():
             if prim.IsA(UsdGeom.Xformable):
-                times.update(float(t) for t in read_op_stack(prim).sample_times())
+                stack = read_op_stack(prim)
+                times.update(float(t) for t in stack.sample_times())
+                if stack.reset:
+                    break  # nothing above moves it
             prim = prim.GetParent()
     return sorted(times) or [None]
+
+
+def _moves_with(prim: Usd.Prim, mover: Usd.Prim) -> bool:
+    """Whether moving ``mover`` moves ``prim``: it is ``mover`` or a descendant with no
+    ``!resetXformStack!`` between them."""
+    if not prim.GetPath().HasPrefix(mover.GetPath()):
+        return False
+    while prim != mover:
+        if prim.IsA(UsdGeom.Xformable) and UsdGeom.Xformable(prim).GetResetXformStack():
+            return False
+        prim = prim.GetParent()
+    return True
 
 
 def _ordered(jobs: list[_Job]) -> list[_Job]:
     """Jobs in an order where each comes after the jobs that move it or its references."""
     def moves(mover: _Job, job: _Job) -> bool:
-        path = mover.prim.GetPath()
-        if job.prim.GetPath() != path and job.prim.GetPath().HasPrefix(path):
+        if job.prim != mover.prim and _moves_with(job.prim, mover.prim):
             return True
-        return any(ref.GetPath().HasPrefix(path) for ref in job.refs.values())
+        return any(_moves_with(ref, mover.prim) for ref in job.refs.values())
 
     remaining = sorted(jobs, key=lambda j: (j.prim.GetPath().pathString, j.index))
     done: list[_Job] = []
