@@ -23,7 +23,7 @@ from __future__ import annotations
 
 from collections.abc import Iterator
 from dataclasses import dataclass, field
-from functools import lru_cache
+from functools import cached_property, lru_cache
 
 import numpy as np
 from pxr import Gf, Usd, UsdGeom
@@ -106,10 +106,11 @@ class OpInfo:
         What follows the type (``pivot``), ``""`` if none.
     inverse : bool
         ``!invert!``: the op contributes its inverse.
+    attribute : Usd.Attribute
+        The op's attribute.
     precision : str
-        ``half``, ``float`` or ``double`` (from the attribute's value type).
-    attribute : Usd.Attribute or None
-        The attribute (None only in :attr:`OpStack.entries` for a missing op).
+        ``half``, ``float`` or ``double`` (from the attribute's value type; read on
+        first access).
     """
 
     token: str
@@ -117,23 +118,24 @@ class OpInfo:
     op_type: str
     suffix: str
     inverse: bool
-    precision: str
-    attribute: Usd.Attribute | None = field(compare=False, repr=False)
+    attribute: Usd.Attribute = field(compare=False, repr=False)
+
+    @cached_property
+    def precision(self) -> str:
+        return _PRECISION.get(str(self.attribute.GetTypeName()), "double")
 
     def value(self, time: float | None = None) -> np.ndarray | None:
         """The op's value at ``time`` (None = the default time) as float64, or None if
         it has no value there (see the module docstring for the shapes)."""
-        if self.attribute is None:
-            return None
         return op_value(self.attribute.Get(_time_code(time)))
 
     def time_samples(self) -> list[float]:
         """The op's authored time samples (sorted)."""
-        return [] if self.attribute is None else list(self.attribute.GetTimeSamples())
+        return list(self.attribute.GetTimeSamples())
 
     def has_default(self) -> bool:
         """Whether the op has a value at the default time (an authored default)."""
-        return self.attribute is not None and self.attribute.Get(Usd.TimeCode.Default()) is not None
+        return self.attribute.Get(Usd.TimeCode.Default()) is not None
 
 
 @dataclass
@@ -188,10 +190,6 @@ def _parse_op_name(name: str) -> tuple[str, str] | None:
     return op_type, suffix
 
 
-def _precision(attribute: Usd.Attribute) -> str:
-    return _PRECISION.get(str(attribute.GetTypeName()), "double")
-
-
 def read_op_stack(prim: Usd.Prim) -> OpStack:
     """Read a prim's op stack from its raw ``xformOpOrder`` tokens.
 
@@ -210,7 +208,7 @@ def read_op_stack(prim: Usd.Prim) -> OpStack:
     """
     path = prim.GetPath().pathString
     order_attr = prim.GetAttribute("xformOpOrder")
-    tokens = [str(t) for t in (order_attr.Get() or [])] if order_attr else []
+    tokens = list(order_attr.Get() or ()) if order_attr else []
     attributes = {a.GetName(): a for a in prim.GetAuthoredPropertiesInNamespace("xformOp") if isinstance(a, Usd.Attribute)}
 
     ops: list[OpInfo] = []
@@ -244,7 +242,7 @@ def read_op_stack(prim: Usd.Prim) -> OpStack:
                                      "usd-core skips it"))
             continue
         op_type, suffix = parsed
-        ops.append(OpInfo(token, name, op_type, suffix, inverse, _precision(attribute), attribute))
+        ops.append(OpInfo(token, name, op_type, suffix, inverse, attribute))
     unused = sorted(name for name in attributes if name not in named)
     return OpStack(path, tokens, ops, reset, issues, unused)
 

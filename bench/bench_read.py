@@ -1,0 +1,219 @@
+"""Benchmark: the reader and batched checks against usd-core's own per-prim loop.
+
+Builds usdc stages of 10k (and, with ``--large``, 100k) Xforms in a temporary
+directory (mixed op stacks: translate/rotateXYZ/scale, orient, transform, pivots
+with ``!invert!``; about 5% time-sampled; random nesting), then times, each phase in
+a fresh process so that its peak RSS is its own:
+
+(a) ``bare``:     ``Usd.Stage.Open`` + a traversal collecting the Xformables
+(b) ``read``:     ``open_stage`` + ``read_stage`` + ``local()`` + ``world()`` (default time)
+(b') ``read+t``:  (b) + finding the time-sampled prims + ``local(t)``/``world(t)`` at one sample
+(c) ``loop``:     open + traversal + per prim ``GetLocalTransformation``,
+                  ``XformCache.GetLocalToWorldTransform`` and, with Gf calls, the metrics
+                  ``matrix_metrics`` computes (shear angle between basis rows, 3x3
+                  determinant, handedness, singular, non-finite, projective) of both
+(d) ``batched``:  open + (b) + ``matrix_metrics`` on the local and world arrays
+
+and prints the per-prim figures and the ratios: (b)/(a) (target <= 2) and the math
+alone, (c)'s Gf checks over (d)'s ``matrix_metrics`` (target >= 10).
+
+    python bench/bench_read.py            # 10k
+    python bench/bench_read.py --large    # 10k and 100k
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import resource
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+#: Fraction of prims whose ops are time-sampled.
+ANIMATED = 0.05
+SAMPLE_TIMES = (0.0, 12.0, 24.0)
+
+
+def build(path: str, count: int, seed: int = 0) -> None:
+    """Write a usdc stage of ``count`` Xforms under /World with mixed op stacks."""
+    import numpy as np
+    from pxr import Gf, Sdf, Vt
+
+    rng = np.random.default_rng(seed)
+    layer = Sdf.Layer.CreateNew(path)
+    world = Sdf.PrimSpec(layer, "World", Sdf.SpecifierDef, "Xform")
+    specs = [world]
+    types = Sdf.ValueTypeNames
+
+    def attribute(spec, name, type_name, value, animated):
+        attr = Sdf.AttributeSpec(spec, name, type_name)
+        if animated:
+            for t in SAMPLE_TIMES:
+                layer.SetTimeSample(attr.path, t, value)
+        else:
+            attr.default = value
+
+    with Sdf.ChangeBlock():
+        for i in range(count):
+            # mostly shallow-and-wide, some deep chains
+            parent = specs[int(rng.integers(len(specs)))] if rng.random() < 0.7 else specs[-1]
+            spec = Sdf.PrimSpec(parent, f"x{i}", Sdf.SpecifierDef, "Xform")
+            animated = rng.random() < ANIMATED
+            kind = i % 4
+            translate = Gf.Vec3d(*rng.normal(size=3).tolist())
+            if kind == 0:
+                order = ["xformOp:translate", "xformOp:rotateXYZ", "xformOp:scale"]
+                attribute(spec, order[0], types.Double3, translate, animated)
+                attribute(spec, order[1], types.Float3, Gf.Vec3f(*(rng.normal(size=3) * 40).tolist()), False)
+                attribute(spec, order[2], types.Float3, Gf.Vec3f(*rng.uniform(0.5, 2, 3).tolist()), False)
+            elif kind == 1:
+                order = ["xformOp:translate", "xformOp:orient"]
+                q = rng.normal(size=4)
+                q /= np.linalg.norm(q)
+                attribute(spec, order[0], types.Double3, translate, False)
+                attribute(spec, order[1], types.Quatf, Gf.Quatf(*q.tolist()), animated)
+            elif kind == 2:
+                order = ["xformOp:transform"]
+                m = Gf.Matrix4d().SetRotate(Gf.Rotation(Gf.Vec3d(*rng.normal(size=3).tolist()), 30.0))
+                attribute(spec, order[0], types.Matrix4d, m.SetTranslateOnly(translate), animated)
+            else:
+                order = ["xformOp:translate", "xformOp:translate:pivot", "xformOp:rotateXYZ",
+                         "!invert!xformOp:translate:pivot"]
+                attribute(spec, order[0], types.Double3, translate, False)
+                attribute(spec, order[1], types.Float3, Gf.Vec3f(*rng.normal(size=3).tolist()), False)
+                attribute(spec, order[2], types.Float3, Gf.Vec3f(*(rng.normal(size=3) * 40).tolist()), animated)
+            op_order = Sdf.AttributeSpec(spec, "xformOpOrder", types.TokenArray, variability=Sdf.VariabilityUniform)
+            op_order.default = Vt.TokenArray(order)
+            specs.append(spec)
+    layer.Save()
+
+
+def gf_metrics(m) -> tuple:
+    """What ``xmath.matrix_metrics`` computes, for one ``Gf.Matrix4d``, with Gf calls:
+    shear angle (largest deviation from 90 degrees between basis rows), 3x3
+    determinant, handedness, singular (relative volume), non-finite, projective."""
+    from pxr import Gf
+
+    from usd_xform.conventions import SINGULAR_TOLERANCE
+
+    rows = [m.GetRow3(i) for i in range(3)]
+    lengths = [row.GetLength() for row in rows]
+    largest_cos = 0.0
+    for a, b in ((0, 1), (0, 2), (1, 2)):
+        norms = lengths[a] * lengths[b]
+        if norms > 0.0:
+            largest_cos = max(largest_cos, abs(Gf.Dot(rows[a], rows[b])) / norms)
+    shear_angle = math.degrees(math.asin(min(largest_cos, 1.0)))
+    determinant = m.GetDeterminant3()
+    non_finite = not all(math.isfinite(v) for row in (m.GetRow(0), m.GetRow(1), m.GetRow(2), m.GetRow(3))
+                         for v in row)
+    singular = not non_finite and abs(determinant) <= SINGULAR_TOLERANCE * max(lengths) ** 3
+    handedness = 0 if singular or non_finite else (-1 if m.IsLeftHanded() else 1)
+    projective = m.GetColumn(3) != Gf.Vec4d(0.0, 0.0, 0.0, 1.0)
+    return shear_angle, determinant, handedness, singular, non_finite, projective
+
+
+def _xformables(stage):
+    from pxr import Usd, UsdGeom
+
+    xformable = UsdGeom.Xformable
+    return [p for p in Usd.PrimRange(stage.GetPseudoRoot(), Usd.TraverseInstanceProxies()) if p.IsA(xformable)]
+
+
+def phase(name: str, path: str) -> dict:
+    """Run one phase in this process; seconds per stage and peak RSS."""
+    from pxr import Usd
+
+    out: dict = {"phase": name}
+    start = time.perf_counter()
+    if name == "bare":
+        stage = Usd.Stage.Open(path)
+        out["prims"] = len(_xformables(stage))
+    elif name in ("read", "read+t", "batched"):
+        from usd_xform.read import open_stage, read_stage
+
+        stage = open_stage(path)
+        xforms = read_stage(stage)
+        local, world = xforms.local(), xforms.world()
+        if name == "read+t":
+            xforms.local(SAMPLE_TIMES[1])
+            xforms.world(SAMPLE_TIMES[1])
+            out["animated"] = int(len(xforms.animated))
+        out["prims"] = len(xforms)
+        if name == "batched":
+            from usd_xform.xmath import matrix_metrics
+
+            math_start = time.perf_counter()
+            for metrics in (matrix_metrics(local), matrix_metrics(world)):
+                out.setdefault("flagged", 0)
+                out["flagged"] += int((metrics.singular | metrics.non_finite | metrics.projective).sum())
+            out["math_seconds"] = time.perf_counter() - math_start
+    elif name == "loop":
+        from pxr import UsdGeom
+
+        stage = Usd.Stage.Open(path)
+        prims = _xformables(stage)
+        cache = UsdGeom.XformCache()
+        matrices = [(UsdGeom.Xformable(p).GetLocalTransformation(), cache.GetLocalToWorldTransform(p)) for p in prims]
+        math_start = time.perf_counter()
+        flagged = 0
+        for pair in matrices:
+            for m in pair:
+                shear_angle, determinant, handedness, singular, non_finite, projective = gf_metrics(m)
+                flagged += singular + non_finite + projective
+        out["math_seconds"] = time.perf_counter() - math_start
+        out["flagged"] = flagged
+        out["prims"] = len(prims)
+    else:
+        raise ValueError(name)
+    out["seconds"] = time.perf_counter() - start
+    out["peak_rss_mb"] = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0
+    return out
+
+
+def run_phase(name: str, path: str) -> dict:
+    done = subprocess.run([sys.executable, __file__, "--phase", name, path], capture_output=True, text=True,
+                          check=True)
+    return json.loads(done.stdout.strip().splitlines()[-1])
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--large", action="store_true", help="also run 100k Xforms")
+    parser.add_argument("--repeat", type=int, default=3, help="runs per phase; the best is reported")
+    parser.add_argument("--phase", nargs=2, metavar=("NAME", "PATH"), help=argparse.SUPPRESS)
+    args = parser.parse_args(argv)
+    if args.phase:
+        print(json.dumps(phase(*args.phase)))
+        return 0
+
+    sizes = [10_000, 100_000] if args.large else [10_000]
+    with tempfile.TemporaryDirectory() as tmp:
+        for count in sizes:
+            path = str(Path(tmp) / f"xforms_{count}.usdc")
+            build(path, count)
+            results = {}
+            for name in ("bare", "read", "read+t", "loop", "batched"):
+                runs = [run_phase(name, path) for _ in range(args.repeat)]
+                results[name] = min(runs, key=lambda r: r["seconds"])
+            n = results["bare"]["prims"]
+            print(f"\n{count} Xforms ({n} Xformables incl. /World; {results['read+t']['animated']} time-sampled)")
+            print(f"{'phase':<10} {'total s':>9} {'us/prim':>9} {'math s':>9} {'peak RSS MB':>12}")
+            for name, r in results.items():
+                math = f"{r['math_seconds']:9.4f}" if "math_seconds" in r else f"{'':9}"
+                print(f"{name:<10} {r['seconds']:9.3f} {r['seconds'] / n * 1e6:9.2f} {math} {r['peak_rss_mb']:12.1f}")
+            bare, read, loop, batched = (results[k] for k in ("bare", "read", "loop", "batched"))
+            print(f"read / bare open+traversal:           {read['seconds'] / bare['seconds']:6.2f}x  (target <= 2)")
+            print(f"read+t / bare open+traversal:         {results['read+t']['seconds'] / bare['seconds']:6.2f}x")
+            print(f"Gf checks loop / batched matrix_metrics: {loop['math_seconds'] / batched['math_seconds']:6.1f}x"
+                  "  (target >= 10)")
+            print(f"loop (read + checks) / batched (read + checks): {loop['seconds'] / batched['seconds']:6.2f}x")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
