@@ -1,22 +1,23 @@
 """The operations as run inside a worker process (see :mod:`service.workers`).
 
-Each job takes plain, picklable arguments, the same for every operation:
+Each operation job is called with the same plain, picklable arguments:
 
 ``input_path``
     The real path of the input: an upload in its request directory or a file under
     the asset roots.
 ``label``
-    How the client named the input; it replaces the request directory in every
-    string of the report, so no server path leaks into an answer.
+    How the client named the input; it replaces the input's path (and its
+    directory) in every string of the answer, errors included, so no server path
+    leaks out.
 ``roots``
     Where the input's dependencies may live (its upload directory, or the asset
     roots); every layer it depends on is vetted before a stage is composed
     (:func:`service.layer_deps.vet_dependencies`).
 ``options``
-    The operation's options as a dict (the validated request model).
+    The operation's options (the validated request model as a dict).
 ``output``
     For operations that produce a layer: ``{"path", "mode", "format"}`` with ``path``
-    the real destination, or None.
+    the real destination; None otherwise.
 
 and returns a JSON-ready dict ``{"report": ..., "output": ... | None, ...}``.  This
 module is imported only by workers: it is the one place the service reaches usd-core.
@@ -24,6 +25,7 @@ module is imported only by workers: it is the one place the service reaches usd-
 
 from __future__ import annotations
 
+import functools
 import hashlib
 import json
 import os
@@ -32,17 +34,17 @@ from typing import Any
 
 from service.layer_deps import vet_dependencies
 from usd_xform.check import check_file
-from usd_xform.check.options import CheckOptions as LibraryCheckOptions
-from usd_xform.check.options import FixOptions
+from usd_xform.check.options import CheckOptions, FixOptions
 from usd_xform.check.rules import all_rules
 from usd_xform.decompose import decompose_stage
-from usd_xform.errors import InputError
+from usd_xform.errors import InputError, UsdXformError
 from usd_xform.mirror.api import MirrorOptions, measure_file, mirror_file
 from usd_xform.read import open_stage
 from usd_xform.report import CheckReport, render_sarif
-from usd_xform.report.models import FileReport
 
 _FAIL_RANK = {"info": 0, "warning": 1, "error": 2}
+#: Request fields that are the service's, not the library operation's.
+_SERVICE_FIELDS = ("timeout", "output")
 
 
 def rules() -> list[dict[str, Any]]:
@@ -50,20 +52,47 @@ def rules() -> list[dict[str, Any]]:
     return [rule.metadata() for rule in all_rules()]
 
 
-def check(input_path: str, label: str, roots: Sequence[str], options: dict, output: dict | None = None) -> dict:
+def operation(job: Callable[..., dict]) -> Callable[..., dict]:
+    """Wrap ``job(input_path, label, options, output)`` as an operation job.
+
+    The wrapper vets the input's dependencies (keeping the opened layers alive
+    while the job composes), drops the service-only options, relabels the answer
+    and any :class:`usd_xform.errors.UsdXformError` message, and describes the
+    written layer.
+    """
+
+    @functools.wraps(job)
+    def run(input_path: str, label: str, roots: Sequence[str], options: dict, output: dict | None = None) -> dict:
+        relabel = functools.partial(_relabel, input_path=input_path, label=label)
+        options = {k: v for k, v in options.items() if k not in _SERVICE_FIELDS}
+        try:
+            layers = vet_dependencies(input_path, roots, label)
+            result = job(input_path, label, options, output)
+            del layers
+        except UsdXformError as exc:
+            exc.args = (relabel(str(exc)),)
+            if isinstance(getattr(exc, "details", None), dict):
+                exc.details = relabel(exc.details)
+            raise
+        written = result.pop("written", False)
+        answer = relabel(result)
+        answer["output"] = _describe(output) if written else None
+        return answer
+
+    return run
+
+
+@operation
+def check(input_path: str, label: str, options: dict, output: dict | None) -> dict:
     """``usd-xform check`` on one file: the JSON (or SARIF) report, whether it fails,
-    and with ``output`` (``fix`` set) the fixed layer."""
-    layers = vet_dependencies(input_path, roots, label)
+    and with ``fix`` (and ``output``) the fixed layer."""
     fail_on, report_format, fix = options.pop("fail_on"), options.pop("format"), options.pop("fix")
-    for key in ("timeout", "output"):
-        options.pop(key, None)
     fixing = None
     if fix != "none" and output is not None:
         fixing = FixOptions(mode=output["mode"], output=output["path"], unsafe=fix == "unsafe")
-    file_report = check_file(input_path, LibraryCheckOptions(**options), fixing)
-    del layers
+    file_report = check_file(input_path, CheckOptions(**options), fixing)
     if file_report.error is not None:
-        raise InputError(f"{label}: {file_report.error}")
+        raise InputError(f"{input_path}: {file_report.error}")
     report = CheckReport.of([file_report])
     worst = report.worst()
     failed = fail_on != "never" and worst is not None and worst.rank >= _FAIL_RANK[fail_on]
@@ -71,41 +100,31 @@ def check(input_path: str, label: str, roots: Sequence[str], options: dict, outp
         body: Any = json.loads(render_sarif(report, all_rules()))
     else:
         body = report.model_dump(mode="json")
-    result = _relabel({"report": body, "failed": failed}, input_path, label)
-    result["output"] = _written(output) if fixing is not None else None
-    return result
+    return {"report": body, "failed": failed, "written": fixing is not None}
 
 
-def decompose(input_path: str, label: str, roots: Sequence[str], options: dict) -> dict:
+@operation
+def decompose(input_path: str, label: str, options: dict, output: dict | None) -> dict:
     """``usd-xform decompose`` on one file: the list of per-prim records."""
-    layers = vet_dependencies(input_path, roots, label)
     stage = open_stage(input_path)
-    records = decompose_stage(stage, prims=options.get("prims"), time=options.get("time"), order=options.get("order"))
-    del stage, layers
-    return _relabel({"report": records, "output": None}, input_path, label)
+    return {"report": decompose_stage(stage, prims=options["prims"], time=options["time"], order=options["order"])}
 
 
-def mirror(input_path: str, label: str, roots: Sequence[str], options: dict, output: dict | None = None) -> dict:
+@operation
+def mirror(input_path: str, label: str, options: dict, output: dict | None) -> dict:
     """``usd-xform mirror`` on one file: the report, and unless ``dry_run`` the mirrored layer."""
-    layers = vet_dependencies(input_path, roots, label)
     dry_run = options.pop("dry_run")
-    for key in ("timeout", "output"):
-        options.pop(key, None)
     settings = MirrorOptions(**{k: v for k, v in options.items() if v is not None})
     if dry_run or output is None:
-        report = measure_file(input_path, settings)
-    else:
-        report = mirror_file(input_path, settings, output=output["path"], mode=output["mode"])
-    del layers
-    result = _relabel({"report": report.model_dump(mode="json")}, input_path, label)
-    result["output"] = None if dry_run or output is None else _written(output)
-    return result
+        return {"report": measure_file(input_path, settings).model_dump(mode="json")}
+    report = mirror_file(input_path, settings, output=output["path"], mode=output["mode"])
+    return {"report": report.model_dump(mode="json"), "written": True}
 
 
-def _written(output: dict) -> dict:
+def _describe(output: dict) -> dict:
     """Size, digest and name of the layer written to ``output["path"]``, for
     :class:`service.models.OutputFile` (``written`` keeps the server-side path)."""
-    path, mode = output["path"], output["mode"]
+    path = output["path"]
     digest = hashlib.sha256()
     with open(path, "rb") as handle:
         for block in iter(lambda: handle.read(1 << 20), b""):
@@ -113,7 +132,7 @@ def _written(output: dict) -> dict:
     return {
         "filename": os.path.basename(path),
         "format": os.path.splitext(path)[1][1:].lower(),
-        "mode": mode,
+        "mode": output["mode"],
         "size": os.path.getsize(path),
         "sha256": digest.hexdigest(),
         "written": path,
@@ -123,8 +142,7 @@ def _written(output: dict) -> dict:
 def _relabel(value: Any, input_path: str, label: str) -> Any:
     """``value`` with the input's path shown as ``label`` and its directory left out."""
     directory = os.path.dirname(input_path) + os.sep
-    replace: Callable[[str], str] = lambda text: text.replace(input_path, label).replace(directory, "")  # noqa: E731
-    return _map_strings(value, replace)
+    return _map_strings(value, lambda text: text.replace(input_path, label).replace(directory, ""))
 
 
 def _map_strings(value: Any, fn: Callable[[str], str]) -> Any:

@@ -33,9 +33,13 @@ class Server:
         headers = {"Authorization": f"Bearer {token}"} if token else {}
         return httpx.Client(base_url=self.url, headers=headers, timeout=timeout)
 
-    def staged(self) -> list[Path]:
-        """What the server left in its staging directory (nothing, between requests)."""
-        return sorted(self.staging.iterdir())
+    def staged(self, settle: float = 3.0) -> list[Path]:
+        """What the server left in its staging directory: nothing, once the requests
+        sent so far are done (their directories go after the answer is sent)."""
+        end = time.monotonic() + settle
+        while (left := sorted(self.staging.iterdir())) and time.monotonic() < end:
+            time.sleep(0.05)
+        return left
 
 
 def free_port() -> int:
