@@ -30,6 +30,15 @@ def test_hand_cases():
     assert m.shear_angle[3] == 0.0  # a zero row has no angle
 
 
+def test_round_off_in_the_last_column_is_not_projective():
+    M = np.broadcast_to(np.eye(4), (3, 4, 4)).copy()
+    M[0, 3, 3] = 1.0000000000000002  # as in exported skeleton bind transforms
+    M[1, 0, 3] = -1e-17
+    M[2, 3, 3] = 1.001
+    np.testing.assert_array_equal(matrix_metrics(M).projective, [False, False, True])
+    np.testing.assert_array_equal(matrix_metrics(M, projective_tolerance=0.0).projective, [True, True, True])
+
+
 def test_singular_is_relative_to_the_largest_scale():
     flat = compose_matrix(scale=[1.0, 1.0, 1e-10], rotate=[10, 20, 30])
     huge_flat = compose_matrix(scale=[1e6, 1e6, 1e-3])

@@ -65,8 +65,9 @@ class Decomposition:
         are 0 and the rotation is one of many; ``compose`` then gives back a matrix
         with the same rank but not in general the input.
     projective : ndarray of bool, shape (...)
-        The last column is not ``(0, 0, 0, 1)``.  Only the affine part (upper 3x3 and
-        row 3) was decomposed; the projective column is lost.
+        The last column is not ``(0, 0, 0, 1)`` (within
+        :data:`PROJECTIVE_TOLERANCE`, see :class:`Metrics`).  Only the affine part
+        (upper 3x3 and row 3) was decomposed; the projective column is lost.
     non_finite : ndarray of bool, shape (...)
         The matrix has nan or inf entries; all components are nan there.
     """

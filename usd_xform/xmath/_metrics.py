@@ -37,7 +37,10 @@ class Metrics:
     non_finite : ndarray of bool
         Any entry of the 4x4 is nan or inf.
     projective : ndarray of bool
-        The last column is not exactly ``(0, 0, 0, 1)``.
+        The last column differs from ``(0, 0, 0, 1)`` by more than
+        ``projective_tolerance`` in some entry (or holds nan/inf).  Real files carry
+        round-off there (``M[3, 3] == 1 + 2e-16`` in exported skeletons), which is not
+        a projective transform.
     """
 
     shear_angle: np.ndarray
@@ -48,7 +51,14 @@ class Metrics:
     projective: np.ndarray
 
 
-def matrix_metrics(M, singular_tolerance: float = SINGULAR_TOLERANCE) -> Metrics:
+#: Largest deviation of a last-column entry from ``(0, 0, 0, 1)`` that still counts as
+#: affine (round-off of exporters, far below any intended projection).
+PROJECTIVE_TOLERANCE = 1e-9
+
+
+def matrix_metrics(
+    M, singular_tolerance: float = SINGULAR_TOLERANCE, projective_tolerance: float = PROJECTIVE_TOLERANCE
+) -> Metrics:
     """Health metrics of 4x4 transforms (see :class:`Metrics` for each field).
 
     Parameters
@@ -57,6 +67,8 @@ def matrix_metrics(M, singular_tolerance: float = SINGULAR_TOLERANCE) -> Metrics
         Row-vector transforms (basis vectors are rows 0-2).
     singular_tolerance : float, default ``conventions.SINGULAR_TOLERANCE``
         Relative volume below which a matrix counts as singular.
+    projective_tolerance : float, default ``PROJECTIVE_TOLERANCE`` (1e-9)
+        Absolute deviation of the last column from ``(0, 0, 0, 1)`` tolerated.
 
     Returns
     -------
@@ -90,7 +102,7 @@ def matrix_metrics(M, singular_tolerance: float = SINGULAR_TOLERANCE) -> Metrics
         handedness=handedness,
         singular=singular,
         non_finite=non_finite,
-        projective=~is_affine(M),
+        projective=~is_affine(M, projective_tolerance),
     )
 
 

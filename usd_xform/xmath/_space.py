@@ -55,19 +55,23 @@ def inverse3(A: np.ndarray) -> np.ndarray:
         return adj / det[..., None, None]
 
 
-def is_affine(M) -> np.ndarray:
-    """Whether each matrix's last column is exactly ``(0, 0, 0, 1)``.
+def is_affine(M, tolerance: float = 0.0) -> np.ndarray:
+    """Whether each matrix's last column is ``(0, 0, 0, 1)``.
 
     Parameters
     ----------
     M : array-like, shape (..., 4, 4)
+    tolerance : float, default 0.0
+        Largest absolute deviation of an entry of the last column; 0 asks for an
+        exact match.
 
     Returns
     -------
     affine : ndarray of bool, shape (...)
+        False where the last column holds nan or inf.
     """
     M = as_array(M, (4, 4), "M")
-    return np.all(M[..., :, 3] == _AFFINE_COLUMN, axis=-1)
+    return np.all(np.abs(M[..., :, 3] - _AFFINE_COLUMN) <= tolerance, axis=-1)
 
 
 def affine_inverse(M) -> np.ndarray:
