@@ -5,7 +5,9 @@ fitted to those pairs (:mod:`usd_xform.mirror.plane`); then the geometric fallba
 for the joints names left out (:mod:`usd_xform.mirror.geometric`), with a tolerance
 relative to the rig's size; a fitted plane's offset is then refitted to all pairs.
 Without any name pair, ``auto`` tries each plane through the geometric fallback and
-keeps the one that pairs the most joints.  Last, joints still unpaired whose leaf
+keeps the one that pairs the most joints.  Then a left- and a right-named joint pair
+when they are the only such unpaired children of mirrored parents (structure).  Last,
+joints still unpaired whose leaf
 names swap into each other pair when their parents are mirror images
 (:func:`usd_xform.mirror.naming.pair_by_leaf_name`).
 """
@@ -34,7 +36,7 @@ class Pair:
 
     left: int
     right: int
-    method: str  # "name:<pattern>", "name:leaf:<pattern>" or "geometric"
+    method: str  # "name:<pattern>", "geometric", "structure" or "name:leaf:<pattern>"
     position_error: float
 
 
@@ -66,6 +68,35 @@ class Pairing:
     fitted: bool
     size: float
     tolerance: float
+
+
+def _pair_by_structure(paths, parent_index, candidates, mate: dict, patterns) -> list[tuple[int, int]]:
+    """Pair, top-down, a left-named and a right-named joint when they are the only
+    such unpaired children of two mirrored parents (HumanIK's ``Fight_LeftFoot`` and
+    ``Fight_s_genrig_RightFoot`` under the paired legs, whatever their positions).
+    ``mate`` is updated with the new pairs."""
+    free = set(candidates)
+    sides = {i: side_of(paths[i].rsplit("/", 1)[-1], patterns) for i in free}
+    found: list[tuple[int, int]] = []
+    changed = True
+    while changed:
+        changed = False
+        by_parent: dict[tuple[int, str], list[int]] = {}
+        for i in free:
+            if sides[i] is not None and parent_index[i] >= 0:
+                by_parent.setdefault((int(parent_index[i]), sides[i]), []).append(i)
+        for (parent, side), lefts in sorted(by_parent.items()):
+            partner = mate.get(parent)
+            if side != "left" or partner is None or partner == parent or len(lefts) != 1:
+                continue
+            rights = by_parent.get((partner, "right"), [])
+            if len(rights) == 1 and lefts[0] in free and rights[0] in free:
+                i, j = lefts[0], rights[0]
+                found.append((i, j))
+                mate[i], mate[j] = j, i
+                free -= {i, j}
+                changed = True
+    return found
 
 
 def find_pairs(
@@ -162,6 +193,10 @@ def find_pairs(
         pi, pj = int(parent_index[i]), int(parent_index[j])
         return (pi < 0 and pj < 0) or (pi >= 0 and mate.get(pi) == pj)
 
+    structural = _pair_by_structure(paths, parent_index, remaining, mate, patterns)
+    pairs += [Pair(i, j, "structure", 0.0) for i, j in structural]
+    taken = {i for pair in structural for i in pair}
+    remaining = [i for i in remaining if i not in taken]
     leaves = pair_by_leaf_name(paths, remaining, compatible, patterns)
     pairs += [Pair(p.left, p.right, f"name:{p.pattern}", 0.0) for p in leaves]
     leaf_paired = {i for p in leaves for i in (p.left, p.right)}

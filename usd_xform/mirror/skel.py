@@ -123,7 +123,7 @@ def mirror_skeleton(skel, sources, targets, plane: Plane, mode: MirrorMode, offs
         scales = np.array(scales, dtype=np.float64)
         index = np.asarray(anim.joint_index, dtype=np.int64)
         local = _animation_locals(skel, translations, rotations, scales, index)
-        spaces = np.stack([worlds_from_locals(sample, parent) for sample in local])
+        spaces, _ = repose(local, parent, local, np.zeros(len(parent), dtype=bool))  # composed, batched over T
         _, new_local = repose(local, parent, mirror_targets(spaces, sources, targets, mirror), is_target)
         written = [k for k, j in enumerate(index) if j >= 0 and is_target[j]]
         parts = decompose_matrix(new_local[:, index[written]])
