@@ -35,7 +35,7 @@ from typing import Any
 from service.layer_deps import vet_dependencies
 from usd_xform.check import check_file
 from usd_xform.check.options import CheckOptions, FixOptions
-from usd_xform.check.rules import all_rules
+from usd_xform.check.rules import all_rules, select_rules
 from usd_xform.decompose import decompose_stage
 from usd_xform.errors import InputError, UsdXformError
 from usd_xform.mirror.api import MirrorOptions, measure_file, mirror_file
@@ -90,7 +90,9 @@ def check(input_path: str, label: str, options: dict, output: dict | None) -> di
     fixing = None
     if fix != "none" and output is not None:
         fixing = FixOptions(mode=output["mode"], output=output["path"], unsafe=fix == "unsafe")
-    file_report = check_file(input_path, CheckOptions(**options), fixing)
+    settings = CheckOptions(**options)
+    select_rules(settings.select, settings.ignore)  # an unknown rule is a usage error, not a bad file
+    file_report = check_file(input_path, settings, fixing)
     if file_report.error is not None:
         raise InputError(f"{input_path}: {file_report.error}")
     report = CheckReport.of([file_report])
