@@ -11,7 +11,9 @@ a fresh process so that its peak RSS is its own:
 (c) ``loop``:     open + traversal + per prim ``GetLocalTransformation``,
                   ``XformCache.GetLocalToWorldTransform`` and, with Gf calls, the metrics
                   ``matrix_metrics`` computes (shear angle between basis rows, 3x3
-                  determinant, handedness, singular, non-finite, projective) of both
+                  determinant, handedness, singular, non-finite, projective) of both;
+                  also timed: only the four cheapest Gf checks (HasOrthogonalRows3,
+                  GetDeterminant3, IsLeftHanded, GetColumn(3))
 (d) ``batched``:  open + (b) + ``matrix_metrics`` on the local and world arrays
 
 and prints the per-prim figures and the ratios: (b)/(a) (target <= 2) and the math
@@ -92,14 +94,10 @@ def build(path: str, count: int, seed: int = 0) -> None:
     layer.Save()
 
 
-def gf_metrics(m) -> tuple:
+def gf_metrics(m, Gf, tolerance: float) -> tuple:
     """What ``xmath.matrix_metrics`` computes, for one ``Gf.Matrix4d``, with Gf calls:
     shear angle (largest deviation from 90 degrees between basis rows), 3x3
     determinant, handedness, singular (relative volume), non-finite, projective."""
-    from pxr import Gf
-
-    from usd_xform.conventions import SINGULAR_TOLERANCE
-
     rows = [m.GetRow3(i) for i in range(3)]
     lengths = [row.GetLength() for row in rows]
     largest_cos = 0.0
@@ -109,9 +107,8 @@ def gf_metrics(m) -> tuple:
             largest_cos = max(largest_cos, abs(Gf.Dot(rows[a], rows[b])) / norms)
     shear_angle = math.degrees(math.asin(min(largest_cos, 1.0)))
     determinant = m.GetDeterminant3()
-    non_finite = not all(math.isfinite(v) for row in (m.GetRow(0), m.GetRow(1), m.GetRow(2), m.GetRow(3))
-                         for v in row)
-    singular = not non_finite and abs(determinant) <= SINGULAR_TOLERANCE * max(lengths) ** 3
+    non_finite = not all(map(math.isfinite, (*m.GetRow(0), *m.GetRow(1), *m.GetRow(2), *m.GetRow(3))))
+    singular = not non_finite and abs(determinant) <= tolerance * max(lengths) ** 3
     handedness = 0 if singular or non_finite else (-1 if m.IsLeftHanded() else 1)
     projective = m.GetColumn(3) != Gf.Vec4d(0.0, 0.0, 0.0, 1.0)
     return shear_angle, determinant, handedness, singular, non_finite, projective
@@ -153,19 +150,27 @@ def phase(name: str, path: str) -> dict:
                 out["flagged"] += int((metrics.singular | metrics.non_finite | metrics.projective).sum())
             out["math_seconds"] = time.perf_counter() - math_start
     elif name == "loop":
-        from pxr import UsdGeom
+        from pxr import Gf, UsdGeom
+
+        from usd_xform.conventions import SINGULAR_TOLERANCE
 
         stage = Usd.Stage.Open(path)
         prims = _xformables(stage)
         cache = UsdGeom.XformCache()
-        matrices = [(UsdGeom.Xformable(p).GetLocalTransformation(), cache.GetLocalToWorldTransform(p)) for p in prims]
+        matrices = [m for p in prims
+                    for m in (UsdGeom.Xformable(p).GetLocalTransformation(), cache.GetLocalToWorldTransform(p))]
         math_start = time.perf_counter()
         flagged = 0
-        for pair in matrices:
-            for m in pair:
-                shear_angle, determinant, handedness, singular, non_finite, projective = gf_metrics(m)
-                flagged += singular + non_finite + projective
+        for m in matrices:
+            shear_angle, determinant, handedness, singular, non_finite, projective = gf_metrics(m, Gf, SINGULAR_TOLERANCE)
+            flagged += singular + non_finite + projective
         out["math_seconds"] = time.perf_counter() - math_start
+        quick_start = time.perf_counter()
+        last_column = Gf.Vec4d(0.0, 0.0, 0.0, 1.0)
+        for m in matrices:  # the cheapest Gf checks: booleans at Gf's own tolerances
+            flagged += (not m.HasOrthogonalRows3()) + (abs(m.GetDeterminant3()) < SINGULAR_TOLERANCE) \
+                + m.IsLeftHanded() + (m.GetColumn(3) != last_column)
+        out["quick_math_seconds"] = time.perf_counter() - quick_start
         out["flagged"] = flagged
         out["prims"] = len(prims)
     else:
@@ -209,8 +214,10 @@ def main(argv: list[str] | None = None) -> int:
             bare, read, loop, batched = (results[k] for k in ("bare", "read", "loop", "batched"))
             print(f"read / bare open+traversal:           {read['seconds'] / bare['seconds']:6.2f}x  (target <= 2)")
             print(f"read+t / bare open+traversal:         {results['read+t']['seconds'] / bare['seconds']:6.2f}x")
-            print(f"Gf checks loop / batched matrix_metrics: {loop['math_seconds'] / batched['math_seconds']:6.1f}x"
+            print(f"Gf loop, same metrics / batched matrix_metrics:   {loop['math_seconds'] / batched['math_seconds']:7.1f}x"
                   "  (target >= 10)")
+            print(f"Gf loop, 4 boolean checks / batched matrix_metrics: "
+                  f"{loop['quick_math_seconds'] / batched['math_seconds']:5.1f}x")
             print(f"loop (read + checks) / batched (read + checks): {loop['seconds'] / batched['seconds']:6.2f}x")
     return 0
 

@@ -133,8 +133,8 @@ class StageXforms:
     _default_authored: np.ndarray | None = field(default=None, repr=False)
     _locals: OrderedDict = field(default_factory=OrderedDict, repr=False)
     _worlds: OrderedDict = field(default_factory=OrderedDict, repr=False)
+    _index: dict[str, int] = field(default_factory=dict, repr=False)
     _op_values: dict[str, OpValues] | None = field(default=None, repr=False)
-    _index: dict[str, int] | None = field(default=None, repr=False)
 
     @property
     def sample_times(self) -> list[np.ndarray]:
@@ -176,8 +176,6 @@ class StageXforms:
 
     def index(self, path: str) -> int:
         """Row of the prim at ``path``; raises KeyError if it is not an Xformable here."""
-        if self._index is None:
-            self._index = {p: i for i, p in enumerate(self.paths)}
         return self._index[path]
 
     @property
@@ -342,33 +340,30 @@ def read_stage(stage: Usd.Stage, times=None) -> StageXforms:
         Agrees with ``UsdGeom.Xformable.GetLocalTransformation`` and
         ``UsdGeom.XformCache.GetLocalToWorldTransform`` at every time.
     """
-    prims: list[Usd.Prim] = []
-    parents: list[int] = []
     xformable = UsdGeom.Xformable
-    walk = iter(Usd.PrimRange.PreAndPostVisit(stage.GetPseudoRoot(), Usd.TraverseInstanceProxies()))
-    nearest = [-1]  # nearest Xformable row of each prim on the current path
-    for prim in walk:
-        if walk.IsPostVisit():
-            nearest.pop()
-        elif prim.IsA(xformable):
-            parents.append(nearest[-1])
-            nearest.append(len(prims))
-            prims.append(prim)
-        else:
-            nearest.append(nearest[-1])
+    prims = [p for p in Usd.PrimRange(stage.GetPseudoRoot(), Usd.TraverseInstanceProxies()) if p.IsA(xformable)]
+    paths = [prim.GetPath().pathString for prim in prims]
+    index: dict[str, int] = {}
+    parents = []
+    for i, path in enumerate(paths):  # nearest Xformable ancestor: listed before, by path
+        parent = path.rpartition("/")[0]
+        while parent and parent not in index:
+            parent = parent.rpartition("/")[0]
+        parents.append(index.get(parent, -1))
+        index[path] = i
 
     n = len(prims)
-    cache = UsdGeom.XformCache()
-    matrices = []
-    resets = np.zeros(n, dtype=bool)
-    failed = np.zeros(n, dtype=bool)
+    local_of = UsdGeom.XformCache().GetLocalTransformation
+    results: list[tuple | None] = []
     with captured_diagnostics():
-        for i, prim in enumerate(prims):
+        for prim in prims:
             try:
-                matrix, resets[i] = cache.GetLocalTransformation(prim)
+                results.append(local_of(prim))  # (Gf.Matrix4d, resets)
             except Tf.ErrorException:
-                matrix, failed[i] = _IDENTITY, True
-            matrices.append(matrix)
+                results.append(None)
+    failed = np.array([r is None for r in results], dtype=bool).reshape(n)
+    resets = np.array([r is not None and r[1] for r in results], dtype=bool).reshape(n)
+    matrices = [_IDENTITY if r is None else r[0] for r in results]
 
     stacks = _Stacks(prims)
     for i in np.flatnonzero(failed):
@@ -380,12 +375,13 @@ def read_stage(stage: Usd.Stage, times=None) -> StageXforms:
     xforms = StageXforms(
         stage=stage,
         prims=prims,
-        paths=[prim.GetPath().pathString for prim in prims],
+        paths=paths,
         parent_index=np.array(parents, dtype=np.int64),
         resets=resets,
         stacks=stacks,
         _default_local=local,
         _failed=failed,
+        _index=index,
     )
     for time in times or ():
         xforms.local(time)
