@@ -40,6 +40,7 @@ from usd_xform.decompose import decompose_stage
 from usd_xform.errors import InputError, UsdXformError
 from usd_xform.mirror.api import MirrorOptions, measure_file, mirror_file
 from usd_xform.read import open_stage
+from usd_xform.rewrite import parse_targets, rewrite_file
 from usd_xform.report import CheckReport, render_sarif
 
 _FAIL_RANK = {"info": 0, "warning": 1, "error": 2}
@@ -120,6 +121,16 @@ def mirror(input_path: str, label: str, options: dict, output: dict | None) -> d
     if dry_run or output is None:
         return {"report": measure_file(input_path, settings).model_dump(mode="json")}
     report = mirror_file(input_path, settings, output=output["path"], mode=output["mode"])
+    return {"report": report.model_dump(mode="json"), "written": True}
+
+
+@operation
+def rewrite(input_path: str, label: str, options: dict, output: dict) -> dict:
+    """``usd-xform rewrite`` on one file: per target old/new local, op form, residual; the layer."""
+    spec = parse_targets({"targets": options["targets"], "time": options["time"]}, source="targets")
+    report = rewrite_file(
+        input_path, spec, output=output["path"], mode=output["mode"], ops=options["ops"], keep_children=options["keep_children"]
+    )
     return {"report": report.model_dump(mode="json"), "written": True}
 
 

@@ -19,12 +19,30 @@ from service.api.main import api_router, operation_id
 from service.api.routes import health
 from service.core.config import Settings, get_settings
 from service.metrics import Metrics
-from service.models import CheckOptions, CheckRequest, DecomposeOptions, DecomposeRequest, MirrorOptions, MirrorRequest
+from service.models import (
+    CheckOptions,
+    CheckRequest,
+    DecomposeOptions,
+    DecomposeRequest,
+    MirrorOptions,
+    MirrorRequest,
+    RewriteOptions,
+    RewriteRequest,
+)
 from service.workers import WorkerPool
 from usd_xform import __version__
 
 #: Request models declared through ``openapi_extra`` (both JSON and multipart bodies).
-REQUEST_MODELS = (CheckOptions, CheckRequest, DecomposeOptions, DecomposeRequest, MirrorOptions, MirrorRequest)
+REQUEST_MODELS = (
+    CheckOptions,
+    CheckRequest,
+    DecomposeOptions,
+    DecomposeRequest,
+    MirrorOptions,
+    MirrorRequest,
+    RewriteOptions,
+    RewriteRequest,
+)
 
 DESCRIPTION = """\
 Validate and fix transforms in USD assets over HTTP: the `usd-xform` operations, each

@@ -169,6 +169,44 @@ class MirrorRequest(MirrorOptions, PathInput):
     )
 
 
+_TARGET_EXAMPLE = [
+    {"prim": "/World/A", "world": [[1, 0, 0, 0], [0, 1, 0, 0], [0, 0, 1, 0], [5, 0, 0, 1]]},
+    {"prim": "/World/B", "match": "/World/C"},
+    {"prim": "/World/D", "aim": {"at": "/World/E", "aim_axis": "+X", "up_axis": "+Y", "up": {"mode": "scene"}}},
+]
+
+
+class RewriteOptions(OperationOptions):
+    """The ``usd-xform rewrite`` flags and the targets document (validated, in the
+    worker, by :class:`usd_xform.rewrite.targets.TargetsSpec`)."""
+
+    model_config = ConfigDict(
+        extra="forbid", json_schema_extra={"examples": [{"targets": _TARGET_EXAMPLE, "ops": "preserve"}]}
+    )
+
+    targets: list[dict[str, Any]] = Field(
+        min_length=1,
+        description="each {prim, and exactly one of world (4x4 rows, row vectors) | match (a prim) | "
+        "aim {at, aim_axis, up_axis, up}}, optionally its own time",
+        examples=[_TARGET_EXAMPLE],
+    )
+    time: float | list[float] | Literal["all"] | None = Field(
+        default=None, description="default time of the targets: null (default time), a code, a list, or all"
+    )
+    ops: Literal["preserve", "common", "matrix"] = Field(default="preserve", description="op form written")
+    keep_children: bool = Field(default=False, description="children keep their world transforms")
+    output: OutputSpec | None = Field(default=None, description="where the rewritten layer goes (default: returned)")
+
+
+class RewriteRequest(RewriteOptions, PathInput):
+    """``POST /v1/rewrite`` as JSON."""
+
+    model_config = ConfigDict(
+        extra="forbid",
+        json_schema_extra={"examples": [{"path": "layout/shot.usda", "targets": _TARGET_EXAMPLE[:1], "output": {"path": "layout/shot.placed.usda"}}]},
+    )
+
+
 class OperationResponse(BaseModel):
     """The answer of an operation: the CLI's JSON report, and the resulting layer if any."""
 
