@@ -175,12 +175,29 @@ def test_shear_falls_back_to_a_matrix_and_says_so(stage, form):
     assert np.max(np.abs(_local(prim) - _sheared())) <= 1e-9
 
 
-def test_missing_component_falls_back(stage):
-    prim = _prim(stage, "t", lambda xf: xf.AddTranslateOp(DOUBLE).Set(Gf.Vec3d(1, 1, 1)))
-    local = np.diag([2.0, 2.0, 2.0, 1.0])
+def test_missing_components_are_added_in_place(stage):
+    prim = _prim(stage, "t", lambda xf: (xf.AddTranslateOp(DOUBLE).Set(Gf.Vec3d(1, 1, 1)),
+                                         xf.AddTranslateOp(DOUBLE, "pivot").Set(Gf.Vec3d(0, 1, 0)),
+                                         xf.AddTranslateOp(DOUBLE, "pivot", isInverseOp=True)))
+    local = np.eye(4)
+    local[:3, :3] = matrix_from_euler([10, 20, 30]) * 2.0
     result = author_local(prim, local)
-    assert result.op_form == "matrix" and "no rotate or scale op" in result.fallback
+    assert result.op_form == "preserve" and result.fallback is None
+    assert "added xformOp:rotateXYZ, xformOp:scale" in result.notes[0]
+    assert _order(prim) == ["xformOp:translate", "xformOp:rotateXYZ", "xformOp:scale", "xformOp:translate:pivot",
+                            "!invert!xformOp:translate:pivot"]
     assert np.max(np.abs(_local(prim) - local)) <= 1e-9
+
+
+def test_a_missing_translate_is_added_outermost(stage):
+    prim = _prim(stage, "nt", lambda xf: xf.AddRotateYOp(FLOAT).Set(30.0))
+    local = np.eye(4)
+    local[:3, :3] = matrix_from_euler([0, 45, 0])
+    local[3, :3] = (1, 2, 3)
+    result = author_local(prim, local)
+    assert result.op_form == "preserve" and _order(prim) == ["xformOp:translate", "xformOp:rotateY"]
+    assert prim.GetAttribute("xformOp:translate").GetTypeName() == Sdf.ValueTypeNames.Float3, "the stack used float"
+    assert result.float_error is not None and result.float_error < 1e-5
 
 
 def test_common_form_is_xform_common_api_compatible(stage):
@@ -279,12 +296,18 @@ def test_default_write_on_an_animated_prim_is_noted(stage):
     assert any("hidden by the samples" in n for n in result.notes)
 
 
-def test_empty_stack_gets_the_common_form(stage):
+def test_empty_stack_gets_only_the_ops_it_needs(stage):
     prim = _prim(stage, "e", lambda xf: None)
-    local = _trs(np.random.default_rng(6))
+    local = np.eye(4)
+    local[3, :3] = (4, 5, 6)
     result = author_local(prim, local)
-    assert result.op_form == "common" and result.fallback is None
-    assert _order(prim)[0] == "xformOp:translate"
+    assert result.op_form == "preserve" and result.fallback is None
+    assert _order(prim) == ["xformOp:translate"]
+    other = _prim(stage, "e2", lambda xf: None)
+    local = _trs(np.random.default_rng(6))
+    author_local(other, local)
+    assert _order(other) == ["xformOp:translate", "xformOp:rotateXYZ", "xformOp:scale"]
+    assert np.max(np.abs(_local(other) - local)) <= 1e-9
 
 
 def test_malformed_stack_is_replaced(stage):

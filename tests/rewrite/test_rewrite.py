@@ -50,11 +50,11 @@ def test_deep_scene_mixed_stacks_parent_and_descendant_targets(tmp_path):
         assert np.max(np.abs(after[path] - m)) <= TOL * 50, path
     for t in report.targets:
         original = [str(x) for x in UsdGeom.Xformable(stage.GetPrimAtPath(t.prim)).GetXformOpOrderAttr().Get()]
+        assert t.op_form == "preserve" and t.fallback is None, (t.prim, t.fallback)
         if any("scale" in op or "transform" in op for op in original):
-            assert t.op_form == "preserve" and t.fallback is None, (t.prim, t.fallback)
             assert t.ops == original
-        else:  # a scaled target needs a scale op
-            assert t.op_form == "matrix" and t.fallback == "the stack has no scale op for the scale"
+        else:  # a scaled target needs a scale op: added after the rotation
+            assert [op for op in t.ops if op != "xformOp:scale"] == original and t.ops[-1] == "xformOp:scale"
         assert t.residual_world_error <= TOL * 50
     _assert_unchanged(before, after, _followers(before, picks))
     assert report.max_residual_world_error == max(t.residual_world_error for t in report.targets)

@@ -21,16 +21,19 @@ Three forms (``ops=``):
 ``matrix``
     A single ``xformOp:transform``.
 
-When the requested local is not exactly representable by the form (it needs shear,
-a single-axis rotate cannot hold the rotation, the stack lacks a translate or scale
-op the matrix needs, or the stack has a shape the solver does not know), the prim
+When the stack lacks a free translate, rotation or scale op that the matrix needs
+(an empty stack, a stack of pivots only, a rotate without a scale), ``preserve`` adds
+it (translate outermost, ``rotateXYZ`` after the translate, scale after the rotation)
+and says so in :attr:`AuthorResult.notes`.  When the requested local is still not
+exactly representable (it needs shear, a single-axis rotate cannot hold the
+rotation, the stack is malformed or of a shape the solver does not know), the prim
 gets a single ``xformOp:transform`` and :attr:`AuthorResult.fallback` says why.
 Shear is never dropped.  ``!resetXformStack!`` is always kept.
 
 Precision: values are solved in double and written in the precision of the
 attribute (``float``/``half`` attributes stay so, and the error that introduces is
-reported in :attr:`AuthorResult.float_error`); new attributes are double unless the
-stack already used float.
+reported in :attr:`AuthorResult.float_error`); added ops are double unless the
+stack already used float; ``transform`` is always double.
 
 Time: ``time=None`` writes default values; a number writes a time sample and leaves
 every other sample alone.  A static attribute that must change at one time code is
@@ -111,7 +114,12 @@ class AuthorResult:
 
 
 class _Unrepresentable(Exception):
-    """The form cannot hold the matrix; ``str()`` says why."""
+    """The form cannot hold the matrix; ``str()`` says why, ``missing`` names the free
+    ops (``translate``, ``rotate``, ``scale``) whose absence is the reason."""
+
+    def __init__(self, message: str, missing: tuple[str, ...] = ()) -> None:
+        super().__init__(message)
+        self.missing = missing
 
 
 @dataclass
@@ -187,35 +195,35 @@ def author_local(prim: Usd.Prim, local, time: float | None = None, ops: str = "p
     if time is None and len(stack.sample_times()):
         notes.append("the prim's ops are time-sampled: the default value written is hidden by the samples")
 
-    form, fallback, shape = ops, None, None
+    fallback = None
     if ops == "preserve":
         if stack.issues:
             fallback = f"the op stack is malformed ({stack.issues[0].message.split(': ', 1)[-1]})"
-        elif not current:
-            form, shape = "common", _common_shape(current, order)
-            notes.append("the prim had no ops: wrote the common form")
         else:
             try:
-                values = _solve(current, local)
+                shape, values, added = _solve_augmenting(current, local)
             except _Unrepresentable as why:
                 fallback = str(why)
             else:
-                written = _write_values(xformable, stack, current, values, time)
-                return _result("preserve", xformable, [(time, local)], written, notes=notes)
+                if not added:
+                    written = _write_values(xformable, stack, current, values, time)
+                    return _result("preserve", xformable, [(time, local)], written, notes=notes)
+                notes.append(f"added {', '.join(added)} for what the stack could not hold")
+                return _reshape(xformable, stack, shape, local, time, "preserve", None, notes)
+        shape = None
     elif ops == "common":
         shape = _common_shape(current, order)
-    if shape is None:
+    else:
         shape = [_matrix_op()]
-    if fallback is None and [o.shape_key() for o in shape] == [o.shape_key() for o in current]:
+    if shape is not None and [o.shape_key() for o in shape] == [o.shape_key() for o in current]:
         try:
             values = _solve(_with_fixed(shape, current), local)
         except _Unrepresentable as why:
-            fallback = str(why)
+            fallback, shape = str(why), None
         else:
             written = _write_values(xformable, stack, current, values, time)
-            return _result(form, xformable, [(time, local)], written, notes=notes)
-    return _reshape(xformable, stack, shape if fallback is None else None, local, time, form,
-                    fallback, notes)
+            return _result(ops, xformable, [(time, local)], written, notes=notes)
+    return _reshape(xformable, stack, shape, local, time, ops, fallback, notes)
 
 
 # ---------------------------------------------------------------------------------------
@@ -327,7 +335,7 @@ def _solve(stack: list[_Op], local: np.ndarray) -> dict[int, np.ndarray]:
     error = float(np.max(np.abs(result - local)))
     if error > _tolerance(local):
         if not translate and np.max(np.abs(result[3, :3] - local[3, :3])) > _tolerance(local):
-            raise _Unrepresentable("the stack has no translate op for the translation")
+            raise _Unrepresentable("the stack has no translate op for the translation", ("translate",))
         raise _Unrepresentable(f"the stack cannot reach the matrix (residual {error:.3g})")
     return values
 
@@ -377,15 +385,16 @@ def _solve_linear(L, linear, live, rotate, scale, stack) -> tuple[np.ndarray, np
     current_R = _current_rotation(stack, rotate)
     if not rotate and scale is None:
         if np.max(np.abs(X - np.eye(3))) > _tolerance(L):
-            raise _Unrepresentable("the stack has no rotate or scale op for the matrix's 3x3 part")
+            _raise_missing(X, ("rotate",) if _is_rotation(X) else ("scale",) if _is_diagonal(X, _tolerance(L))
+                           else ("rotate", "scale"))
         return np.eye(3), np.eye(3)
     if not rotate:
         if not _is_diagonal(X, _tolerance(L)):
-            raise _Unrepresentable(_rotation_or_shear(X, "the stack has no rotate op for the rotation"))
+            _raise_missing(X, ("rotate",))
         return np.eye(3), np.diag(np.diag(X))
     if scale is None:
         if not _is_rotation(X):
-            raise _Unrepresentable(_rotation_or_shear(X, "the stack has no scale op for the scale"))
+            _raise_missing(X, ("scale",))
         return X, np.eye(3)
     scale_inner = scale > rotate[-1]
     between = _product(linear, [i for i in live if min(scale, rotate[0]) < i < max(scale, rotate[-1])
@@ -454,6 +463,53 @@ def _rotation_or_shear(X: np.ndarray, otherwise: str) -> str:
     if shear > 1e-7:
         return f"the new local needs shear ({shear:.4g} degrees between basis rows), which the stack cannot hold"
     return otherwise
+
+
+def _raise_missing(X: np.ndarray, missing: tuple[str, ...]):
+    """Raise for a 3x3 part the stack cannot hold: shear, or the ``missing`` free ops."""
+    shear = _rotation_or_shear(X, "")
+    if shear:
+        raise _Unrepresentable(shear)
+    raise _Unrepresentable(f"the stack has no {' or '.join(missing)} op for the matrix", missing)
+
+
+def _solve_augmenting(stack: list[_Op], local: np.ndarray) -> tuple[list[_Op], dict[int, np.ndarray], list[str]]:
+    """Solve ``stack``, adding the free ops it lacks (translate, rotateXYZ, scale) when
+    their absence is all that stops it; returns the shape, its values and the names added."""
+    added: list[str] = []
+    while True:
+        try:
+            return stack, _solve(stack, local), added
+        except _Unrepresentable as why:
+            if not why.missing:
+                raise
+            grown = _augment(stack, why.missing)
+            if grown is None:
+                raise
+            added += [f"xformOp:{'rotateXYZ' if kind == 'rotate' else kind}" for kind in why.missing]
+            stack = grown
+
+
+def _augment(stack: list[_Op], missing: tuple[str, ...]) -> list[_Op] | None:
+    """``stack`` plus free ops for ``missing``: translate outermost, rotateXYZ after the
+    free translate, scale after the rotation (else innermost); None on a name clash."""
+    precision = "float" if any(op.precision != "double" for op in stack) else "double"
+    names = {op.attr_name for op in stack}
+    result = list(stack)
+    for kind in ("translate", "rotate", "scale"):
+        if kind not in missing:
+            continue
+        op_type = "rotateXYZ" if kind == "rotate" else kind
+        op = _Op(f"xformOp:{op_type}", op_type, "", False, precision, free=True, matrix=np.eye(4))
+        if op.attr_name in names:
+            return None
+        if kind == "translate":
+            result.insert(0, op)
+        else:
+            anchor = [i for i, o in enumerate(result) if o.free and
+                      (o.op_type == "translate" if kind == "rotate" else o.op_type not in ("translate", "scale"))]
+            result.insert(anchor[-1] + 1 if anchor else (0 if kind == "rotate" else len(result)), op)
+    return result
 
 
 def _rotation_values(stack: list[_Op], rotate: list[int], R: np.ndarray) -> dict[int, np.ndarray]:
