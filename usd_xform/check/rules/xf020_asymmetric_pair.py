@@ -6,7 +6,7 @@ mirrored position) and the left/right-named Xformables of the stage, fits the
 mirror plane to them, and finds the convention most pairs follow (`behavior`,
 `orientation`, `symmetric` or `reflection`, see `usd-xform mirror`).  A pair is
 reported when, under that convention, the mirrored left frame is more than 1
-degree from the right frame, or the mirrored left position is more than 0.1% of
+degree from the right frame, or the mirrored left position is more than 0.2% of
 the rig size from the right position.  Skeletons are measured on
 `bindTransforms` (skeleton space), Xforms on world matrices at the default time.
 
@@ -50,7 +50,7 @@ from usd_xform.errors import TargetError, UsageError
 #: A pair is asymmetric beyond this many degrees ...
 ANGLE_TOLERANCE_DEG = 1.0
 #: ... or beyond this fraction of the rig size in position.
-POSITION_TOLERANCE = 1e-3
+POSITION_TOLERANCE = 2e-3
 
 
 def _measures(ctx: CheckContext):
