@@ -32,10 +32,19 @@ def openapi_yaml() -> str:
     """The service's OpenAPI document as YAML text (the content of ``openapi.yaml``)."""
     import yaml
 
-    from service.main import create_app
     from service.core.config import Settings
+    from service.main import create_app
 
-    return yaml.safe_dump(create_app(Settings()).openapi(), sort_keys=False, allow_unicode=True, width=100)
+    class _Dumper(yaml.SafeDumper):
+        pass
+
+    def _text(dumper: yaml.SafeDumper, value: str) -> yaml.Node:
+        style = "|" if "\n" in value else None  # multi-line descriptions as literal blocks
+        return dumper.represent_scalar("tag:yaml.org,2002:str", value, style=style)
+
+    _Dumper.add_representer(str, _text)
+    schema = create_app(Settings()).openapi()
+    return yaml.dump(schema, Dumper=_Dumper, sort_keys=False, allow_unicode=True, width=100)
 
 
 def run(args: argparse.Namespace) -> int:

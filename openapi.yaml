@@ -1,0 +1,1579 @@
+openapi: 3.1.0
+info:
+  title: usd-xform
+  description: |
+    Validate and fix transforms in USD assets over HTTP: the `usd-xform` operations, each
+    on one file sent as a multipart upload (field `file`, options as JSON in `options`) or
+    named by a JSON body (`path` under the configured asset roots, plus the options).
+    Every file is opened in a worker process with a timeout and a memory limit.
+  license:
+    name: Apache-2.0
+    identifier: Apache-2.0
+  version: 0.1.0
+paths:
+  /healthz:
+    get:
+      tags:
+      - health
+      summary: The server process is alive
+      operationId: health-healthz
+      responses:
+        '200':
+          description: Successful Response
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/Health'
+  /readyz:
+    get:
+      tags:
+      - health
+      summary: Workers are ready to take requests
+      operationId: health-readyz
+      responses:
+        '200':
+          description: Successful Response
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/Readiness'
+        '503':
+          description: no worker is alive
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/Readiness'
+  /metrics:
+    get:
+      tags:
+      - health
+      summary: Prometheus metrics
+      operationId: health-metrics
+      responses:
+        '200':
+          description: Successful Response
+          content:
+            text/plain:
+              schema:
+                type: string
+  /v1/check:
+    post:
+      tags:
+      - check
+      summary: Check one file's transforms
+      description: 'The findings of `usd-xform check --format json` (or SARIF with `format: sarif`) for
+        an uploaded file or a file under the asset roots.  With `fix`, the fixes are applied and the fixed
+        layer is returned (or written to `output.path`).'
+      operationId: check-check
+      parameters:
+      - name: download
+        in: query
+        required: false
+        schema:
+          type: boolean
+          description: answer with the fixed layer itself (needs fix)
+          default: false
+          title: Download
+        description: answer with the fixed layer itself (needs fix)
+      responses:
+        '200':
+          description: 'the report as JSON, or with `download=true` the resulting layer (Content-Disposition:
+            attachment)'
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/CheckResponse'
+            model/vnd.usdz+zip:
+              schema:
+                type: string
+                format: binary
+            model/vnd.usda:
+              schema:
+                type: string
+                format: binary
+            model/vnd.usdc:
+              schema:
+                type: string
+                format: binary
+            model/vnd.usd:
+              schema:
+                type: string
+                format: binary
+        '400':
+          description: options that do not make sense together
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/ErrorBody'
+        '401':
+          description: missing or invalid bearer token (when USD_XFORM_TOKENS is set)
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/ErrorBody'
+        '403':
+          description: a path, or a dependency of the input, outside the asset roots / the upload
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/ErrorBody'
+        '404':
+          description: no such file under the asset roots
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/ErrorBody'
+        '413':
+          description: upload larger than USD_XFORM_MAX_UPLOAD_BYTES
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/ErrorBody'
+        '415':
+          description: not a USD file, or neither multipart nor JSON
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/ErrorBody'
+        '422':
+          description: unreadable or malformed input, a missing field, a worker that crashed on the input
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/ErrorBody'
+        '503':
+          description: every worker busy and the queue full
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/ErrorBody'
+        '504':
+          description: the request ran past its timeout (its worker was replaced)
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/ErrorBody'
+      requestBody:
+        required: true
+        content:
+          application/json:
+            schema:
+              $ref: '#/components/schemas/CheckRequest'
+          multipart/form-data:
+            schema:
+              type: object
+              required:
+              - file
+              properties:
+                file:
+                  type: string
+                  format: binary
+                  description: a .usda/.usdc/.usdz/.usd file
+                options:
+                  type: string
+                  description: 'JSON object: CheckOptions'
+                  contentMediaType: application/json
+            encoding:
+              options:
+                contentType: application/json
+      security:
+      - bearer: []
+      - {}
+  /v1/decompose:
+    post:
+      tags:
+      - decompose
+      summary: Decompose prims' local transforms
+      description: 'The records of `usd-xform decompose --format json`: per prim, local and world matrices
+        and the local matrix''s components.'
+      operationId: decompose-decompose
+      requestBody:
+        content:
+          application/json:
+            schema:
+              $ref: '#/components/schemas/DecomposeRequest'
+          multipart/form-data:
+            schema:
+              properties:
+                file:
+                  type: string
+                  format: binary
+                  description: a .usda/.usdc/.usdz/.usd file
+                options:
+                  type: string
+                  contentMediaType: application/json
+                  description: 'JSON object: DecomposeOptions'
+              type: object
+              required:
+              - file
+            encoding:
+              options:
+                contentType: application/json
+        required: true
+      responses:
+        '200':
+          description: Successful Response
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/OperationResponse'
+        '400':
+          description: options that do not make sense together
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/ErrorBody'
+        '401':
+          description: missing or invalid bearer token (when USD_XFORM_TOKENS is set)
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/ErrorBody'
+        '403':
+          description: a path, or a dependency of the input, outside the asset roots / the upload
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/ErrorBody'
+        '404':
+          description: no such file under the asset roots
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/ErrorBody'
+        '413':
+          description: upload larger than USD_XFORM_MAX_UPLOAD_BYTES
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/ErrorBody'
+        '415':
+          description: not a USD file, or neither multipart nor JSON
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/ErrorBody'
+        '422':
+          description: unreadable or malformed input, a missing field, a worker that crashed on the input
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/ErrorBody'
+        '503':
+          description: every worker busy and the queue full
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/ErrorBody'
+        '504':
+          description: the request ran past its timeout (its worker was replaced)
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/ErrorBody'
+      security:
+      - bearer: []
+      - {}
+  /v1/mirror:
+    post:
+      tags:
+      - mirror
+      summary: Mirror left/right joints of a skeleton or an Xform hierarchy
+      description: 'The report of `usd-xform mirror --format json` (pairs, plane, mode, the change per
+        pair) and the mirrored layer: returned (base64, or the body itself with `download=true`) or written
+        to `output.path`.  With `dry_run`, only the measurements.'
+      operationId: mirror-mirror
+      parameters:
+      - name: download
+        in: query
+        required: false
+        schema:
+          type: boolean
+          description: answer with the mirrored layer itself
+          default: false
+          title: Download
+        description: answer with the mirrored layer itself
+      responses:
+        '200':
+          description: 'the report as JSON, or with `download=true` the resulting layer (Content-Disposition:
+            attachment)'
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/OperationResponse'
+            model/vnd.usdz+zip:
+              schema:
+                type: string
+                format: binary
+            model/vnd.usda:
+              schema:
+                type: string
+                format: binary
+            model/vnd.usdc:
+              schema:
+                type: string
+                format: binary
+            model/vnd.usd:
+              schema:
+                type: string
+                format: binary
+        '400':
+          description: options that do not make sense together
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/ErrorBody'
+        '401':
+          description: missing or invalid bearer token (when USD_XFORM_TOKENS is set)
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/ErrorBody'
+        '403':
+          description: a path, or a dependency of the input, outside the asset roots / the upload
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/ErrorBody'
+        '404':
+          description: no such file under the asset roots
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/ErrorBody'
+        '413':
+          description: upload larger than USD_XFORM_MAX_UPLOAD_BYTES
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/ErrorBody'
+        '415':
+          description: not a USD file, or neither multipart nor JSON
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/ErrorBody'
+        '422':
+          description: unreadable or malformed input, a missing field, a worker that crashed on the input
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/ErrorBody'
+        '503':
+          description: every worker busy and the queue full
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/ErrorBody'
+        '504':
+          description: the request ran past its timeout (its worker was replaced)
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/ErrorBody'
+      requestBody:
+        required: true
+        content:
+          application/json:
+            schema:
+              $ref: '#/components/schemas/MirrorRequest'
+          multipart/form-data:
+            schema:
+              type: object
+              required:
+              - file
+              properties:
+                file:
+                  type: string
+                  format: binary
+                  description: a .usda/.usdc/.usdz/.usd file
+                options:
+                  type: string
+                  description: 'JSON object: MirrorOptions'
+                  contentMediaType: application/json
+            encoding:
+              options:
+                contentType: application/json
+      security:
+      - bearer: []
+      - {}
+  /v1/rewrite:
+    post:
+      tags:
+      - rewrite
+      summary: Rewrite prims onto world-space targets
+      description: 'The report of `usd-xform rewrite --format json` (per target: old and new local, op
+        form, residual world error) and the rewritten layer: returned (base64, or the body itself with
+        `download=true`) or written to `output.path`.'
+      operationId: rewrite-rewrite
+      parameters:
+      - name: download
+        in: query
+        required: false
+        schema:
+          type: boolean
+          description: answer with the rewritten layer itself
+          default: false
+          title: Download
+        description: answer with the rewritten layer itself
+      responses:
+        '200':
+          description: 'the report as JSON, or with `download=true` the resulting layer (Content-Disposition:
+            attachment)'
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/OperationResponse'
+            model/vnd.usdz+zip:
+              schema:
+                type: string
+                format: binary
+            model/vnd.usda:
+              schema:
+                type: string
+                format: binary
+            model/vnd.usdc:
+              schema:
+                type: string
+                format: binary
+            model/vnd.usd:
+              schema:
+                type: string
+                format: binary
+        '400':
+          description: options that do not make sense together
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/ErrorBody'
+        '401':
+          description: missing or invalid bearer token (when USD_XFORM_TOKENS is set)
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/ErrorBody'
+        '403':
+          description: a path, or a dependency of the input, outside the asset roots / the upload
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/ErrorBody'
+        '404':
+          description: no such file under the asset roots
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/ErrorBody'
+        '413':
+          description: upload larger than USD_XFORM_MAX_UPLOAD_BYTES
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/ErrorBody'
+        '415':
+          description: not a USD file, or neither multipart nor JSON
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/ErrorBody'
+        '422':
+          description: unreadable or malformed input, a missing field, a worker that crashed on the input
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/ErrorBody'
+        '503':
+          description: every worker busy and the queue full
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/ErrorBody'
+        '504':
+          description: the request ran past its timeout (its worker was replaced)
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/ErrorBody'
+      requestBody:
+        required: true
+        content:
+          application/json:
+            schema:
+              $ref: '#/components/schemas/RewriteRequest'
+          multipart/form-data:
+            schema:
+              type: object
+              required:
+              - file
+              properties:
+                file:
+                  type: string
+                  format: binary
+                  description: a .usda/.usdc/.usdz/.usd file
+                options:
+                  type: string
+                  description: 'JSON object: RewriteOptions'
+                  contentMediaType: application/json
+            encoding:
+              options:
+                contentType: application/json
+      security:
+      - bearer: []
+      - {}
+  /v1/rules:
+    get:
+      tags:
+      - rules
+      summary: List the check rules
+      operationId: rules-list_rules
+      responses:
+        '200':
+          description: Successful Response
+          content:
+            application/json:
+              schema:
+                items:
+                  $ref: '#/components/schemas/RuleInfo'
+                type: array
+                title: Response Rules-List Rules
+      security:
+      - bearer: []
+      - {}
+components:
+  schemas:
+    CheckResponse:
+      properties:
+        file:
+          type: string
+          title: File
+          description: the input as the client named it
+        report:
+          title: Report
+          description: the same JSON as the CLI's --format json (or SARIF for check format=sarif)
+        output:
+          anyOf:
+          - $ref: '#/components/schemas/OutputFile'
+          - type: 'null'
+        failed:
+          type: boolean
+          title: Failed
+          description: a finding is at or above fail_on
+      type: object
+      required:
+      - file
+      - report
+      - failed
+      title: CheckResponse
+    ErrorBody:
+      properties:
+        detail:
+          type: string
+          title: Detail
+          description: one line naming what went wrong and where
+        error:
+          type: string
+          title: Error
+          description: kind of error, e.g. InputError, PathRefused, JobTimeout
+        not_opened:
+          anyOf:
+          - items:
+              additionalProperties:
+                type: string
+              type: object
+            type: array
+          - type: 'null'
+          title: Not Opened
+          description: dependencies outside the allowed roots that were not opened
+      type: object
+      required:
+      - detail
+      - error
+      title: ErrorBody
+      description: The body of every 4xx/5xx answer.
+    Health:
+      properties:
+        status:
+          type: string
+          const: ok
+          title: Status
+          default: ok
+        version:
+          type: string
+          title: Version
+      type: object
+      required:
+      - version
+      title: Health
+    OperationResponse:
+      properties:
+        file:
+          type: string
+          title: File
+          description: the input as the client named it
+        report:
+          title: Report
+          description: the same JSON as the CLI's --format json (or SARIF for check format=sarif)
+        output:
+          anyOf:
+          - $ref: '#/components/schemas/OutputFile'
+          - type: 'null'
+      type: object
+      required:
+      - file
+      - report
+      title: OperationResponse
+      description: 'The answer of an operation: the CLI''s JSON report, and the resulting layer if any.'
+    OutputFile:
+      properties:
+        filename:
+          type: string
+          title: Filename
+        format:
+          $ref: '#/components/schemas/OutputFormat'
+        mode:
+          type: string
+          enum:
+          - output
+          - overlay
+          title: Mode
+        size:
+          type: integer
+          title: Size
+          description: bytes
+        sha256:
+          type: string
+          title: Sha256
+        path:
+          anyOf:
+          - type: string
+          - type: 'null'
+          title: Path
+          description: where it was written (output.path requests)
+        content_base64:
+          anyOf:
+          - type: string
+          - type: 'null'
+          title: Content Base64
+          description: the file, base64 (inline answers)
+      type: object
+      required:
+      - filename
+      - format
+      - mode
+      - size
+      - sha256
+      title: OutputFile
+      description: 'A resulting layer: returned inline (base64) or written under the asset roots.'
+    OutputFormat:
+      description: Encoding of a resulting layer.
+      enum:
+      - usda
+      - usdc
+      - usdz
+      - usd
+      title: OutputFormat
+      type: string
+    Readiness:
+      properties:
+        ready:
+          type: boolean
+          title: Ready
+        workers:
+          type: integer
+          title: Workers
+          description: configured worker processes
+        alive:
+          type: integer
+          title: Alive
+        busy:
+          type: integer
+          title: Busy
+        waiting:
+          type: integer
+          title: Waiting
+          description: requests queued for a worker
+        restarts:
+          additionalProperties:
+            type: integer
+          type: object
+          title: Restarts
+          description: workers replaced, per reason (crash, timeout, memory, exit)
+      type: object
+      required:
+      - ready
+      - workers
+      - alive
+      - busy
+      - waiting
+      - restarts
+      title: Readiness
+    RuleInfo:
+      properties:
+        code:
+          type: string
+          title: Code
+        slug:
+          type: string
+          title: Slug
+        severity:
+          type: string
+          title: Severity
+        summary:
+          type: string
+          title: Summary
+      additionalProperties: true
+      type: object
+      required:
+      - code
+      - slug
+      - severity
+      - summary
+      title: RuleInfo
+      description: One rule of the registry (``usd-xform rules --format json``).
+    CheckOptions:
+      additionalProperties: false
+      description: The ``usd-xform check`` flags.
+      examples:
+      - fail_on: warning
+        select:
+        - sheared-local
+        - XF003
+      properties:
+        timeout:
+          anyOf:
+          - exclusiveMinimum: 0
+            type: number
+          - type: 'null'
+          default: null
+          description: seconds this request may take in its worker (capped by the server's limit)
+          title: Timeout
+        select:
+          anyOf:
+          - items:
+              type: string
+            type: array
+          - type: 'null'
+          default: null
+          description: 'rule slugs or codes to run (default: all)'
+          title: Select
+        ignore:
+          description: rule slugs or codes to skip
+          items:
+            type: string
+          title: Ignore
+          type: array
+        shear_tolerance:
+          default: 0.001
+          description: degrees
+          minimum: 0
+          title: Shear Tolerance
+          type: number
+        singular_tolerance:
+          default: 1.0e-09
+          minimum: 0
+          title: Singular Tolerance
+          type: number
+        quaternion_tolerance:
+          default: 0.0001
+          minimum: 0
+          title: Quaternion Tolerance
+          type: number
+        time:
+          anyOf:
+          - type: number
+          - type: 'null'
+          default: null
+          description: 'check only this time code (default: every sample)'
+          title: Time
+        fail_on:
+          default: error
+          description: severity from which `failed` is true
+          enum:
+          - error
+          - warning
+          - info
+          - never
+          title: Fail On
+          type: string
+        format:
+          default: json
+          description: shape of `report`
+          enum:
+          - json
+          - sarif
+          title: Format
+          type: string
+        fix:
+          default: none
+          description: apply the safe fixes (or also the unsafe ones) and return the fixed layer
+          enum:
+          - none
+          - safe
+          - unsafe
+          title: Fix
+          type: string
+        output:
+          anyOf:
+          - $ref: '#/components/schemas/OutputSpec'
+          - type: 'null'
+          default: null
+          description: where the fixed layer goes (with fix)
+      title: CheckOptions
+      type: object
+    CheckRequest:
+      additionalProperties: false
+      description: '``POST /v1/check`` as JSON.'
+      examples:
+      - path: assets/rig.usda
+        select:
+        - sheared-world
+      properties:
+        path:
+          description: relative to an asset root, or absolute under one
+          examples:
+          - assets/rig.usda
+          title: Path
+          type: string
+        timeout:
+          anyOf:
+          - exclusiveMinimum: 0
+            type: number
+          - type: 'null'
+          default: null
+          description: seconds this request may take in its worker (capped by the server's limit)
+          title: Timeout
+        select:
+          anyOf:
+          - items:
+              type: string
+            type: array
+          - type: 'null'
+          default: null
+          description: 'rule slugs or codes to run (default: all)'
+          title: Select
+        ignore:
+          description: rule slugs or codes to skip
+          items:
+            type: string
+          title: Ignore
+          type: array
+        shear_tolerance:
+          default: 0.001
+          description: degrees
+          minimum: 0
+          title: Shear Tolerance
+          type: number
+        singular_tolerance:
+          default: 1.0e-09
+          minimum: 0
+          title: Singular Tolerance
+          type: number
+        quaternion_tolerance:
+          default: 0.0001
+          minimum: 0
+          title: Quaternion Tolerance
+          type: number
+        time:
+          anyOf:
+          - type: number
+          - type: 'null'
+          default: null
+          description: 'check only this time code (default: every sample)'
+          title: Time
+        fail_on:
+          default: error
+          description: severity from which `failed` is true
+          enum:
+          - error
+          - warning
+          - info
+          - never
+          title: Fail On
+          type: string
+        format:
+          default: json
+          description: shape of `report`
+          enum:
+          - json
+          - sarif
+          title: Format
+          type: string
+        fix:
+          default: none
+          description: apply the safe fixes (or also the unsafe ones) and return the fixed layer
+          enum:
+          - none
+          - safe
+          - unsafe
+          title: Fix
+          type: string
+        output:
+          anyOf:
+          - $ref: '#/components/schemas/OutputSpec'
+          - type: 'null'
+          default: null
+          description: where the fixed layer goes (with fix)
+      required:
+      - path
+      title: CheckRequest
+      type: object
+    DecomposeOptions:
+      additionalProperties: false
+      description: The ``usd-xform decompose`` flags.
+      examples:
+      - order: ZXY
+        prims:
+        - /Rig/Hips
+        time: 12
+      properties:
+        timeout:
+          anyOf:
+          - exclusiveMinimum: 0
+            type: number
+          - type: 'null'
+          default: null
+          description: seconds this request may take in its worker (capped by the server's limit)
+          title: Timeout
+        prims:
+          anyOf:
+          - items:
+              type: string
+            type: array
+          - type: 'null'
+          default: null
+          description: 'prim paths to report (default: every Xformable)'
+          title: Prims
+        time:
+          anyOf:
+          - type: number
+          - type: 'null'
+          default: null
+          description: 'time code (default: the default time)'
+          title: Time
+        order:
+          anyOf:
+          - $ref: '#/components/schemas/RotationOrder'
+          - type: 'null'
+          default: null
+          description: 'euler order of `rotate` (default: the prim''s own)'
+      title: DecomposeOptions
+      type: object
+    DecomposeRequest:
+      additionalProperties: false
+      description: '``POST /v1/decompose`` as JSON.'
+      examples:
+      - path: assets/rig.usda
+      properties:
+        path:
+          description: relative to an asset root, or absolute under one
+          examples:
+          - assets/rig.usda
+          title: Path
+          type: string
+        timeout:
+          anyOf:
+          - exclusiveMinimum: 0
+            type: number
+          - type: 'null'
+          default: null
+          description: seconds this request may take in its worker (capped by the server's limit)
+          title: Timeout
+        prims:
+          anyOf:
+          - items:
+              type: string
+            type: array
+          - type: 'null'
+          default: null
+          description: 'prim paths to report (default: every Xformable)'
+          title: Prims
+        time:
+          anyOf:
+          - type: number
+          - type: 'null'
+          default: null
+          description: 'time code (default: the default time)'
+          title: Time
+        order:
+          anyOf:
+          - $ref: '#/components/schemas/RotationOrder'
+          - type: 'null'
+          default: null
+          description: 'euler order of `rotate` (default: the prim''s own)'
+      required:
+      - path
+      title: DecomposeRequest
+      type: object
+    MirrorOptions:
+      additionalProperties: false
+      description: |-
+        The ``usd-xform mirror`` flags (fields of :class:`usd_xform.mirror.api.MirrorOptions`;
+        a tolerance left null takes the library's default).
+      examples:
+      - mode: behavior
+        plane: yz
+        source: left
+      - plane: xz
+        root: /Robot
+      properties:
+        timeout:
+          anyOf:
+          - exclusiveMinimum: 0
+            type: number
+          - type: 'null'
+          default: null
+          description: seconds this request may take in its worker (capped by the server's limit)
+          title: Timeout
+        plane:
+          default: auto
+          description: 'mirror plane (yz: normal X), or auto: fitted'
+          enum:
+          - yz
+          - xz
+          - xy
+          - auto
+          title: Plane
+          type: string
+        offset:
+          anyOf:
+          - type: number
+          - type: 'null'
+          default: null
+          description: plane position along its normal (default 0, or fitted)
+          title: Offset
+        mode:
+          default: auto
+          description: 'mirror convention, or auto: the one the rig''s pairs follow'
+          enum:
+          - behavior
+          - orientation
+          - symmetric
+          - reflection
+          - auto
+          title: Mode
+          type: string
+        source:
+          default: left
+          description: the side copied onto the other (--from)
+          enum:
+          - left
+          - right
+          title: Source
+          type: string
+        swap:
+          default: false
+          description: exchange both sides (flip a pose) instead
+          title: Swap
+          type: boolean
+        skeleton:
+          anyOf:
+          - type: string
+          - type: 'null'
+          default: null
+          description: mirror only this UsdSkel Skeleton prim
+          title: Skeleton
+        root:
+          anyOf:
+          - type: string
+          - type: 'null'
+          default: null
+          description: mirror the Xform hierarchy below this prim, in its space
+          title: Root
+        pair_patterns:
+          description: extra LEFT=RIGHT side tokens or pattern names
+          items:
+            type: string
+          title: Pair Patterns
+          type: array
+        builtin_patterns:
+          default: true
+          description: also use the built-in naming conventions
+          title: Builtin Patterns
+          type: boolean
+        geometric:
+          default: true
+          description: pair what names leave out by mirrored position
+          title: Geometric
+          type: boolean
+        position_tolerance:
+          anyOf:
+          - exclusiveMinimum: 0
+            type: number
+          - type: 'null'
+          default: null
+          description: geometric pairing tolerance, fraction of the rig size
+          title: Position Tolerance
+        angle_tolerance:
+          anyOf:
+          - exclusiveMinimum: 0
+            type: number
+          - type: 'null'
+          default: null
+          description: degrees within which a pair follows a mode
+          title: Angle Tolerance
+        min_fit_fraction:
+          anyOf:
+          - exclusiveMinimum: 0
+            maximum: 1
+            type: number
+          - type: 'null'
+          default: null
+          description: fraction of pairs a mode must fit for auto
+          title: Min Fit Fraction
+        ops:
+          default: preserve
+          description: how Xform op stacks are authored
+          enum:
+          - preserve
+          - common
+          - matrix
+          title: Ops
+          type: string
+        time:
+          anyOf:
+          - type: number
+          - type: 'null'
+          default: null
+          description: time at which Xform rigs are measured (default value)
+          title: Time
+        dry_run:
+          default: false
+          description: only measure (pairs, plane, every mode's fit); write nothing
+          title: Dry Run
+          type: boolean
+        output:
+          anyOf:
+          - $ref: '#/components/schemas/OutputSpec'
+          - type: 'null'
+          default: null
+          description: 'where the mirrored layer goes (default: returned)'
+      title: MirrorOptions
+      type: object
+    MirrorRequest:
+      additionalProperties: false
+      description: '``POST /v1/mirror`` as JSON.'
+      examples:
+      - mode: auto
+        output:
+          format: usdc
+        path: assets/rig.usda
+      properties:
+        path:
+          description: relative to an asset root, or absolute under one
+          examples:
+          - assets/rig.usda
+          title: Path
+          type: string
+        timeout:
+          anyOf:
+          - exclusiveMinimum: 0
+            type: number
+          - type: 'null'
+          default: null
+          description: seconds this request may take in its worker (capped by the server's limit)
+          title: Timeout
+        plane:
+          default: auto
+          description: 'mirror plane (yz: normal X), or auto: fitted'
+          enum:
+          - yz
+          - xz
+          - xy
+          - auto
+          title: Plane
+          type: string
+        offset:
+          anyOf:
+          - type: number
+          - type: 'null'
+          default: null
+          description: plane position along its normal (default 0, or fitted)
+          title: Offset
+        mode:
+          default: auto
+          description: 'mirror convention, or auto: the one the rig''s pairs follow'
+          enum:
+          - behavior
+          - orientation
+          - symmetric
+          - reflection
+          - auto
+          title: Mode
+          type: string
+        source:
+          default: left
+          description: the side copied onto the other (--from)
+          enum:
+          - left
+          - right
+          title: Source
+          type: string
+        swap:
+          default: false
+          description: exchange both sides (flip a pose) instead
+          title: Swap
+          type: boolean
+        skeleton:
+          anyOf:
+          - type: string
+          - type: 'null'
+          default: null
+          description: mirror only this UsdSkel Skeleton prim
+          title: Skeleton
+        root:
+          anyOf:
+          - type: string
+          - type: 'null'
+          default: null
+          description: mirror the Xform hierarchy below this prim, in its space
+          title: Root
+        pair_patterns:
+          description: extra LEFT=RIGHT side tokens or pattern names
+          items:
+            type: string
+          title: Pair Patterns
+          type: array
+        builtin_patterns:
+          default: true
+          description: also use the built-in naming conventions
+          title: Builtin Patterns
+          type: boolean
+        geometric:
+          default: true
+          description: pair what names leave out by mirrored position
+          title: Geometric
+          type: boolean
+        position_tolerance:
+          anyOf:
+          - exclusiveMinimum: 0
+            type: number
+          - type: 'null'
+          default: null
+          description: geometric pairing tolerance, fraction of the rig size
+          title: Position Tolerance
+        angle_tolerance:
+          anyOf:
+          - exclusiveMinimum: 0
+            type: number
+          - type: 'null'
+          default: null
+          description: degrees within which a pair follows a mode
+          title: Angle Tolerance
+        min_fit_fraction:
+          anyOf:
+          - exclusiveMinimum: 0
+            maximum: 1
+            type: number
+          - type: 'null'
+          default: null
+          description: fraction of pairs a mode must fit for auto
+          title: Min Fit Fraction
+        ops:
+          default: preserve
+          description: how Xform op stacks are authored
+          enum:
+          - preserve
+          - common
+          - matrix
+          title: Ops
+          type: string
+        time:
+          anyOf:
+          - type: number
+          - type: 'null'
+          default: null
+          description: time at which Xform rigs are measured (default value)
+          title: Time
+        dry_run:
+          default: false
+          description: only measure (pairs, plane, every mode's fit); write nothing
+          title: Dry Run
+          type: boolean
+        output:
+          anyOf:
+          - $ref: '#/components/schemas/OutputSpec'
+          - type: 'null'
+          default: null
+          description: 'where the mirrored layer goes (default: returned)'
+      required:
+      - path
+      title: MirrorRequest
+      type: object
+    OutputSpec:
+      additionalProperties: false
+      description: Where and how the resulting layer goes.
+      properties:
+        format:
+          anyOf:
+          - $ref: '#/components/schemas/OutputFormat'
+          - type: 'null'
+          default: null
+          description: 'usda, usdc or usdz; default: the input''s own (or output path''s extension)'
+        mode:
+          default: output
+          description: 'output: the input with the edits in its root layer; overlay: only the edits, in
+            a layer that sublayers the input (usda/usdc only)'
+          enum:
+          - output
+          - overlay
+          title: Mode
+          type: string
+        path:
+          anyOf:
+          - type: string
+          - type: 'null'
+          default: null
+          description: write the result atomically to this path under the asset roots instead of returning
+            it
+          examples:
+          - shots/sh010/rig.fixed.usda
+          title: Path
+      title: OutputSpec
+      type: object
+    RewriteOptions:
+      additionalProperties: false
+      description: |-
+        The ``usd-xform rewrite`` flags and the targets document (validated, in the
+        worker, by :class:`usd_xform.rewrite.targets.TargetsSpec`).
+      examples:
+      - ops: preserve
+        targets:
+        - prim: /World/A
+          world:
+          - - 1
+            - 0
+            - 0
+            - 0
+          - - 0
+            - 1
+            - 0
+            - 0
+          - - 0
+            - 0
+            - 1
+            - 0
+          - - 5
+            - 0
+            - 0
+            - 1
+        - match: /World/C
+          prim: /World/B
+        - aim:
+            aim_axis: +X
+            at: /World/E
+            up:
+              mode: scene
+            up_axis: +Y
+          prim: /World/D
+      properties:
+        timeout:
+          anyOf:
+          - exclusiveMinimum: 0
+            type: number
+          - type: 'null'
+          default: null
+          description: seconds this request may take in its worker (capped by the server's limit)
+          title: Timeout
+        targets:
+          description: each {prim, and exactly one of world (4x4 rows, row vectors) | match (a prim) |
+            aim {at, aim_axis, up_axis, up}}, optionally its own time
+          examples:
+          - - prim: /World/A
+              world:
+              - - 1
+                - 0
+                - 0
+                - 0
+              - - 0
+                - 1
+                - 0
+                - 0
+              - - 0
+                - 0
+                - 1
+                - 0
+              - - 5
+                - 0
+                - 0
+                - 1
+            - match: /World/C
+              prim: /World/B
+            - aim:
+                aim_axis: +X
+                at: /World/E
+                up:
+                  mode: scene
+                up_axis: +Y
+              prim: /World/D
+          items:
+            additionalProperties: true
+            type: object
+          minItems: 1
+          title: Targets
+          type: array
+        time:
+          anyOf:
+          - type: number
+          - items:
+              type: number
+            type: array
+          - const: all
+            type: string
+          - type: 'null'
+          default: null
+          description: 'default time of the targets: null (default time), a code, a list, or all'
+          title: Time
+        ops:
+          default: preserve
+          description: op form written
+          enum:
+          - preserve
+          - common
+          - matrix
+          title: Ops
+          type: string
+        keep_children:
+          default: false
+          description: children keep their world transforms
+          title: Keep Children
+          type: boolean
+        output:
+          anyOf:
+          - $ref: '#/components/schemas/OutputSpec'
+          - type: 'null'
+          default: null
+          description: 'where the rewritten layer goes (default: returned)'
+      required:
+      - targets
+      title: RewriteOptions
+      type: object
+    RewriteRequest:
+      additionalProperties: false
+      description: '``POST /v1/rewrite`` as JSON.'
+      examples:
+      - output:
+          path: layout/shot.placed.usda
+        path: layout/shot.usda
+        targets:
+        - prim: /World/A
+          world:
+          - - 1
+            - 0
+            - 0
+            - 0
+          - - 0
+            - 1
+            - 0
+            - 0
+          - - 0
+            - 0
+            - 1
+            - 0
+          - - 5
+            - 0
+            - 0
+            - 1
+      properties:
+        path:
+          description: relative to an asset root, or absolute under one
+          examples:
+          - assets/rig.usda
+          title: Path
+          type: string
+        timeout:
+          anyOf:
+          - exclusiveMinimum: 0
+            type: number
+          - type: 'null'
+          default: null
+          description: seconds this request may take in its worker (capped by the server's limit)
+          title: Timeout
+        targets:
+          description: each {prim, and exactly one of world (4x4 rows, row vectors) | match (a prim) |
+            aim {at, aim_axis, up_axis, up}}, optionally its own time
+          examples:
+          - - prim: /World/A
+              world:
+              - - 1
+                - 0
+                - 0
+                - 0
+              - - 0
+                - 1
+                - 0
+                - 0
+              - - 0
+                - 0
+                - 1
+                - 0
+              - - 5
+                - 0
+                - 0
+                - 1
+            - match: /World/C
+              prim: /World/B
+            - aim:
+                aim_axis: +X
+                at: /World/E
+                up:
+                  mode: scene
+                up_axis: +Y
+              prim: /World/D
+          items:
+            additionalProperties: true
+            type: object
+          minItems: 1
+          title: Targets
+          type: array
+        time:
+          anyOf:
+          - type: number
+          - items:
+              type: number
+            type: array
+          - const: all
+            type: string
+          - type: 'null'
+          default: null
+          description: 'default time of the targets: null (default time), a code, a list, or all'
+          title: Time
+        ops:
+          default: preserve
+          description: op form written
+          enum:
+          - preserve
+          - common
+          - matrix
+          title: Ops
+          type: string
+        keep_children:
+          default: false
+          description: children keep their world transforms
+          title: Keep Children
+          type: boolean
+        output:
+          anyOf:
+          - $ref: '#/components/schemas/OutputSpec'
+          - type: 'null'
+          default: null
+          description: 'where the rewritten layer goes (default: returned)'
+      required:
+      - path
+      - targets
+      title: RewriteRequest
+      type: object
+    RotationOrder:
+      description: The six USD ``rotateABC`` orders; ``XYZ`` means ``Rx @ Ry @ Rz``.
+      enum:
+      - XYZ
+      - XZY
+      - YXZ
+      - YZX
+      - ZXY
+      - ZYX
+      title: RotationOrder
+      type: string
+  securitySchemes:
+    bearer:
+      type: http
+      scheme: bearer

@@ -1,0 +1,27 @@
+"""The server process holds neither usd-core nor numpy: only workers open USD files."""
+
+from __future__ import annotations
+
+import subprocess
+import sys
+from pathlib import Path
+
+
+def test_importing_the_app_pulls_in_no_usd_or_numpy():
+    code = (
+        "import sys\n"
+        "from service.main import create_app\n"
+        "create_app().openapi()\n"
+        "bad = sorted(m for m in sys.modules if m.split('.')[0] in ('pxr', 'numpy', 'service.jobs') or m == 'service.jobs')\n"
+        "print(','.join(bad))\n"
+    )
+    result = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
+    assert result.stdout.strip() == ""
+
+
+def test_the_running_server_never_loaded_usd_core(server, client):
+    assert client.post("/v1/check", json={"path": "assets/sheared.usda"}).status_code == 200
+    maps = Path(f"/proc/{server.process.pid}/maps").read_text()
+    assert "libusd" not in maps and "/pxr/" not in maps and "numpy" not in maps
+    cmdline = Path(f"/proc/{server.process.pid}/cmdline").read_bytes().split(b"\0")
+    assert b"uvicorn" in cmdline and b"service.main:app" in cmdline
