@@ -245,3 +245,23 @@ def test_read_op_stack_of_plain_prims():
     stack = read_op_stack(scope)
     assert (stack.ops, stack.order, stack.reset, stack.issues, stack.unused) == ([], [], False, [], [])
     assert_close(evaluate_stack(stack), np.eye(4))
+
+
+def test_spline_valued_op_beside_sampled_ops():
+    from pxr import Ts
+
+    stage = Usd.Stage.CreateInMemory()
+    xform = UsdGeom.Xform.Define(stage, "/A")
+    xform.AddTranslateOp().Set((1.0, 2.0, 3.0), 4.0)
+    spline = Ts.Spline("double")
+    for t, v in ((0.0, 10.0), (10.0, 90.0)):
+        knot = Ts.Knot()
+        knot.SetTime(t)
+        knot.SetValue(v)
+        knot.SetNextInterpolation(Ts.InterpLinear)
+        spline.SetKnot(knot)
+    xform.AddRotateXOp(UsdGeom.XformOp.PrecisionDouble).GetAttr().SetSpline(spline)
+    xforms = read_stage(stage)
+    assert xforms.sample_times[0].tolist() == [0.0, 4.0, 10.0]
+    assert not xforms.default_authored[0]
+    check_against_usd(xforms, [None, 0.0, 4.0, 5.0, 10.0])

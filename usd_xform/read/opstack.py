@@ -130,8 +130,11 @@ class OpInfo:
         return op_value(self.attribute.Get(_time_code(time)))
 
     def time_samples(self) -> list[float]:
-        """The op's authored time samples (sorted)."""
-        return list(self.attribute.GetTimeSamples())
+        """The op's authored time samples (sorted), or its spline's knot times."""
+        times = list(self.attribute.GetTimeSamples())
+        if not times and self.attribute.HasSpline():
+            times = sorted(self.attribute.GetSpline().GetKnots().keys())
+        return times
 
     def has_default(self) -> bool:
         """Whether the op has a value at the default time (an authored default)."""

@@ -140,8 +140,10 @@ class StageXforms:
     def sample_times(self) -> list[np.ndarray]:
         """Per prim, the sorted union of its ops' authored time samples, each shape
         (T_i,) float64; empty for a static prim.  Found on first access (one
-        ``UsdGeom.Xformable.GetTimeSamples`` per prim, skipped entirely when no layer
-        of the stage holds any time sample)."""
+        ``UsdGeom.Xformable.GetTimeSamples`` per prim, value clips included; skipped
+        entirely when no layer of the stage holds any time sample).  Ops animated
+        only by a spline (``Ts``, usd-core >= 25.5) on a stage without any time
+        sample are not found: their prims are read as static."""
         if self._sample_times is None:
             self._discover_samples()
         return self._sample_times
@@ -162,13 +164,10 @@ class StageXforms:
         if _stage_has_time_samples(self.stage):
             with captured_diagnostics():
                 for i, prim in enumerate(self.prims):
-                    if self._failed[i]:
-                        found = self.stacks[i].sample_times()
-                    else:
-                        found = UsdGeom.Xformable(prim).GetTimeSamples()
-                    if len(found):
-                        times[i] = np.asarray(found, dtype=np.float64)
-                        authored[i] = self.stacks[i].has_default()
+                    if self._failed[i] or UsdGeom.Xformable(prim).GetTimeSamples():
+                        stack = self.stacks[i]
+                        times[i] = stack.sample_times()  # with the knots of spline-valued ops
+                        authored[i] = stack.has_default()
         self._sample_times, self._default_authored = times, authored
 
     def __len__(self) -> int:
