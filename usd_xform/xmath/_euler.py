@@ -199,7 +199,7 @@ def unroll_euler(angles, order="XYZ", degrees: bool = True) -> np.ndarray:
         raise ValueError(f"angles must have shape (T, ..., 3), got {angles.shape}")
     period = 360.0 if degrees else 2.0 * np.pi
     middle = np.radians(angles[..., axes[1]]) if degrees else angles[..., axes[1]]
-    locked = np.abs(np.cos(middle)) <= GIMBAL_TOLERANCE * 10.0
+    locked = np.abs(np.cos(middle)) <= GIMBAL_TOLERANCE
     out = angles.copy()
     for t in range(1, len(angles)):
         direct = _closest_equivalent(angles[t], axes, out[t - 1], period)
