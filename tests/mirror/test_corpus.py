@@ -5,21 +5,24 @@ scrambled file (mirroring skipped) must fail.
 The scramble is an overlay layer in tmp_path that sublayers the corpus file in place
 (nothing is copied); the mirrored output is written next to it.
 
-Figures (pairs restored within 1 degree and 1e-4 of the rig size; worst error over
-the restored pairs):
+Figures (pairs whose frame comes back within 1 degree and position within 0.2% of the
+rig size; worst error over those pairs; rig size in parentheses).  With mirroring
+skipped every rig restores 0 pairs.
 
-=================================  ==========  ========  ===========  =============
+=================================  ==========  ========  ===========  ===================
 rig                                convention  restored  worst angle  worst position
-=================================  ==========  ========  ===========  =============
-openusd skeleton.usda (bind+rest)  reflection  30 / 30   7.7e-06 deg  1.3e-05 (260)
-usdwg elephant .usdc (bind)        symmetric   7 / 7     0.83 deg     1.5e-04 (0.15)
-newton humanoid_mjc.usda (world)   symmetric   21 / 21   1.7e-06 deg  1.1e-15 (2.8)
+=================================  ==========  ========  ===========  ===================
+openusd skeleton.usda (bind, rest) reflection  30 / 30   2.9e-05 deg  1.3e-05 (260)
+usdwg elephant .usdc (bind)        symmetric   7 / 7     0.83 deg     1.5e-04 (0.154)
+newton humanoid_mjc.usda (world)   symmetric   21 / 21   1.6e-06 deg  2.3e-16 (1.65)
 mayausd HIK_Export.usda (bind)     behavior    22 / 31   0.013 deg    5.0e-04 (239)
-=================================  ==========  ========  ===========  =============
+=================================  ==========  ========  ===========  ===================
 
 HIK: all 31 positions come back; the 9 frames that do not are the ones the rig itself
-authors in another convention (its identity-bind end joints under Fight_transformN
-groups, LeftHandAttach, Thumb2/Thumb3), as measured in the corpus MANIFEST.
+authors outside its behavior convention (the identity-bind end joints under
+Fight_transformN groups, LeftHandAttach, Thumb2/Thumb3; see the corpus MANIFEST), and
+its scrambled right foot still pairs (by structure: the only right-named child of the
+paired leg).
 """
 
 from __future__ import annotations

@@ -457,7 +457,7 @@ def _mirror_session(session, input_path, options: MirrorOptions, mode: str) -> M
     stage = session.stage
     measures, skipped = measure_stage(stage, options)
     if not measures:
-        why = "; ".join(f"{s.path}: {s.reason}" for s in skipped) or "no rig found"
+        why = "; ".join(s.reason for s in skipped) or "no rig found"
         raise UsageError(f"{input_path}: nothing to mirror ({why})")
     plans = [(m, m.chosen(options)) for m in measures]  # every refusal before any edit
     report = MirrorReport(file=str(input_path), edit_mode=session.mode.value, skipped=skipped)
