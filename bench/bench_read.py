@@ -162,7 +162,7 @@ def phase(name: str, path: str) -> dict:
         math_start = time.perf_counter()
         flagged = 0
         for m in matrices:
-            shear_angle, determinant, handedness, singular, non_finite, projective = gf_metrics(m, Gf, SINGULAR_TOLERANCE)
+            _, _, _, singular, non_finite, projective = gf_metrics(m, Gf, SINGULAR_TOLERANCE)
             flagged += singular + non_finite + projective
         out["math_seconds"] = time.perf_counter() - math_start
         quick_start = time.perf_counter()
@@ -212,13 +212,17 @@ def main(argv: list[str] | None = None) -> int:
                 math = f"{r['math_seconds']:9.4f}" if "math_seconds" in r else f"{'':9}"
                 print(f"{name:<10} {r['seconds']:9.3f} {r['seconds'] / n * 1e6:9.2f} {math} {r['peak_rss_mb']:12.1f}")
             bare, read, loop, batched = (results[k] for k in ("bare", "read", "loop", "batched"))
-            print(f"read / bare open+traversal:           {read['seconds'] / bare['seconds']:6.2f}x  (target <= 2)")
-            print(f"read+t / bare open+traversal:         {results['read+t']['seconds'] / bare['seconds']:6.2f}x")
-            print(f"Gf loop, same metrics / batched matrix_metrics:   {loop['math_seconds'] / batched['math_seconds']:7.1f}x"
-                  "  (target >= 10)")
-            print(f"Gf loop, 4 boolean checks / batched matrix_metrics: "
-                  f"{loop['quick_math_seconds'] / batched['math_seconds']:5.1f}x")
-            print(f"loop (read + checks) / batched (read + checks): {loop['seconds'] / batched['seconds']:6.2f}x")
+            ratios = [
+                ("read / bare open+traversal", read["seconds"] / bare["seconds"], "target <= 2"),
+                ("read+t / bare open+traversal", results["read+t"]["seconds"] / bare["seconds"], ""),
+                ("Gf loop, same metrics / matrix_metrics", loop["math_seconds"] / batched["math_seconds"],
+                 "target >= 10"),
+                ("Gf loop, 4 boolean checks / matrix_metrics", loop["quick_math_seconds"] / batched["math_seconds"],
+                 ""),
+                ("loop (read + checks) / batched (read + checks)", loop["seconds"] / batched["seconds"], ""),
+            ]
+            for label, ratio, target in ratios:
+                print(f"{label:<48} {ratio:8.2f}x  {target}")
     return 0
 
 

@@ -9,6 +9,7 @@ from __future__ import annotations
 
 from usd_xform.read.opening import USD_SUFFIXES, captured_diagnostics, composition_errors, open_stage
 from usd_xform.read.opstack import (
+    ISSUE_KINDS,
     OP_TYPES,
     OpInfo,
     OpStack,
@@ -22,6 +23,7 @@ from usd_xform.read.skeletons import AnimationData, SkeletonData, read_skeletons
 from usd_xform.read.xforms import OpValue, OpValues, StageXforms, read_stage
 
 __all__ = [
+    "ISSUE_KINDS",
     "OP_TYPES",
     "AnimationData",
     "USD_SUFFIXES",

@@ -31,6 +31,7 @@ from pxr import Gf, Usd, UsdGeom
 from usd_xform.xmath import compose_ops, op_matrix
 
 __all__ = [
+    "ISSUE_KINDS",
     "OP_TYPES",
     "OpInfo",
     "OpStack",
@@ -212,7 +213,8 @@ def read_op_stack(prim: Usd.Prim) -> OpStack:
     path = prim.GetPath().pathString
     order_attr = prim.GetAttribute("xformOpOrder")
     tokens = list(order_attr.Get() or ()) if order_attr else []
-    attributes = {a.GetName(): a for a in prim.GetAuthoredPropertiesInNamespace("xformOp") if isinstance(a, Usd.Attribute)}
+    attributes = {a.GetName(): a for a in prim.GetAuthoredPropertiesInNamespace("xformOp")
+                  if isinstance(a, Usd.Attribute)}
 
     ops: list[OpInfo] = []
     issues: list[StackIssue] = []
@@ -235,7 +237,8 @@ def read_op_stack(prim: Usd.Prim) -> OpStack:
         if parsed is None:
             issues.append(StackIssue(path, "unknown-op-token", token,
                                      f"{path}: xformOpOrder entry {token!r} is not an xformOp "
-                                     f"([!invert!]xformOp:<type>[:suffix]); usd-core ignores it"))
+                                     "([!invert!]xformOp:<type>[:suffix]); usd-core ignores it, or fails "
+                                     "to evaluate the stack if an attribute of that name exists"))
             continue
         attribute = attributes.get(name)
         if attribute is None:

@@ -131,6 +131,8 @@ class StageXforms:
     _failed: np.ndarray = field(repr=False)
     _sample_times: list[np.ndarray] | None = field(default=None, repr=False)
     _default_authored: np.ndarray | None = field(default=None, repr=False)
+    _animated: np.ndarray | None = field(default=None, repr=False)
+    _times: np.ndarray | None = field(default=None, repr=False)
     _locals: OrderedDict = field(default_factory=OrderedDict, repr=False)
     _worlds: OrderedDict = field(default_factory=OrderedDict, repr=False)
     _index: dict[str, int] = field(default_factory=dict, repr=False)
@@ -169,6 +171,9 @@ class StageXforms:
                         times[i] = stack.sample_times()  # with the knots of spline-valued ops
                         authored[i] = stack.has_default()
         self._sample_times, self._default_authored = times, authored
+        self._animated = np.array([i for i, t in enumerate(times) if len(t)], dtype=np.int64)
+        self._times = np.unique(np.concatenate([np.zeros(0), *(times[i] for i in self._animated)]))
+        self._animated.flags.writeable = self._times.flags.writeable = False
 
     def __len__(self) -> int:
         return len(self.paths)
@@ -180,14 +185,16 @@ class StageXforms:
     @property
     def animated(self) -> np.ndarray:
         """Rows of the prims with time samples, shape (A,) int64."""
-        return np.array([i for i, t in enumerate(self.sample_times) if len(t)], dtype=np.int64)
+        if self._animated is None:
+            self._discover_samples()
+        return self._animated
 
     @property
     def times(self) -> np.ndarray:
         """Sorted union of every prim's sample times, shape (T,) float64."""
-        if not self.sample_times:
-            return np.zeros(0)
-        return np.unique(np.concatenate([np.zeros(0), *self.sample_times]))
+        if self._times is None:
+            self._discover_samples()
+        return self._times
 
     @property
     def stack_issues(self) -> list[StackIssue]:
