@@ -181,7 +181,7 @@ def decompose_matrix(M, order="XYZ") -> Decomposition:
 
     ``compose_matrix(translate, rotation=rotation, scale=scale, shear=shear)``
     (or with ``rotate=euler, order=order`` or ``quaternion=``) gives back ``M`` to
-    ~1e-15 relative for every non-singular affine ``M``.
+    round-off (tested to 1e-12 relative) for every non-singular affine ``M``.
 
     Parameters
     ----------

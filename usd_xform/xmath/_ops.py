@@ -20,6 +20,8 @@ from ._quaternion import matrix_from_quaternion
 #: ``GF_MIN_VECTOR_LENGTH``: an ``orient`` quaternion whose imaginary part is no
 #: longer than this is the identity rotation (``GfRotation::SetQuat``).
 ORIENT_MIN_IMAGINARY = 1e-10
+#: The xformOpOrder prefix of an inverted op.
+INVERT_PREFIX = "!invert!"
 #: ``GfMatrix4d::GetInverse`` of an exactly singular matrix: ``SetScale(FLT_MAX)``.
 _FLT_MAX = float(np.finfo(np.float32).max)
 
@@ -179,8 +181,6 @@ def _as_vector(op_type: str, values: np.ndarray, fill: float) -> np.ndarray:
     vector[..., _SINGLE_AXIS[op_type[-1]]] = values
     return vector
 
-
-INVERT_PREFIX = "!invert!"
 
 
 def cancelled_inverse_pairs(tokens: Sequence[str]) -> np.ndarray:
