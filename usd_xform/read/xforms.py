@@ -137,6 +137,7 @@ class StageXforms:
     _worlds: OrderedDict = field(default_factory=OrderedDict, repr=False)
     _index: dict[str, int] = field(default_factory=dict, repr=False)
     _op_values: dict[str, OpValues] | None = field(default=None, repr=False)
+    _animated_cache: UsdGeom.XformCache | None = field(default=None, repr=False)
 
     @property
     def sample_times(self) -> list[np.ndarray]:
@@ -218,10 +219,37 @@ class StageXforms:
             local = self._default_local.copy()
             rows = self.animated
             if len(rows):
-                local[rows] = _read_locals([self.prims[i] for i in rows], Usd.TimeCode(key),
-                                           self.stacks, rows, self._failed[rows])
+                local[rows] = self._read_animated(rows, key)
             local.flags.writeable = False
         _remember(self._locals, key, local)
+        return local
+
+    def _read_animated(self, rows: np.ndarray, time: float) -> np.ndarray:
+        """usd-core's local matrices of prims ``rows`` at ``time``, shape (len(rows), 4, 4).
+
+        One XformCache serves every time (its per-prim queries survive ``SetTime``).
+        Where usd-core refuses (an op attribute of an unknown op type raises a Tf
+        error), the stack is evaluated in numpy from the ops usd-core would use.
+        """
+        if self._animated_cache is None:
+            self._animated_cache = UsdGeom.XformCache()
+        cache = self._animated_cache
+        cache.SetTime(Usd.TimeCode(time))
+        matrices = []
+        fallback = []
+        with captured_diagnostics():
+            for k, i in enumerate(rows.tolist()):
+                if not self._failed[i]:
+                    try:
+                        matrices.append(cache.GetLocalTransformation(self.prims[i])[0])
+                        continue
+                    except Tf.ErrorException:
+                        pass
+                matrices.append(_IDENTITY)
+                fallback.append((k, i))
+        local = np.asarray(Vt.Matrix4dArray(matrices)).reshape(len(rows), 4, 4).copy()
+        for k, i in fallback:
+            local[k] = evaluate_stack(self.stacks[i], time)
         return local
 
     def world(self, time: float | None = None) -> np.ndarray:
@@ -297,33 +325,6 @@ def _gather(values: Iterator[OpValue]) -> dict[str, OpValues]:
         )
         for op_type, found in rows.items()
     }
-
-
-def _read_locals(prims: list[Usd.Prim], time: Usd.TimeCode, stacks: Sequence[OpStack],
-                 rows: np.ndarray, failed: np.ndarray) -> np.ndarray:
-    """usd-core's local matrices of ``prims`` at ``time``, shape (len(prims), 4, 4).
-
-    Where usd-core refuses (an op attribute of an unknown op type raises a Tf error),
-    the stack is evaluated in numpy from the ops usd-core would use.
-    """
-    cache = UsdGeom.XformCache(time)
-    matrices = []
-    fallback = []
-    with captured_diagnostics():
-        for k, prim in enumerate(prims):
-            if not failed[k]:
-                try:
-                    matrices.append(cache.GetLocalTransformation(prim)[0])
-                    continue
-                except Tf.ErrorException:
-                    pass
-            matrices.append(_IDENTITY)
-            fallback.append(k)
-    local = np.asarray(Vt.Matrix4dArray(matrices)).reshape(len(prims), 4, 4).copy()
-    t = None if time.IsDefault() else time.GetValue()
-    for k in fallback:
-        local[k] = evaluate_stack(stacks[int(rows[k])], t)
-    return local
 
 
 def _stage_has_time_samples(stage: Usd.Stage) -> bool:
