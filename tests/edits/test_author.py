@@ -342,3 +342,22 @@ def test_preserve_property(tmp_path_factory, order, seed, negative):
     result = author_local(prim, local)
     assert result.op_form == "preserve"
     assert np.max(np.abs(_local(prim) - local)) <= 1e-9
+
+
+def test_an_op_without_a_value_keyed_at_one_time_keeps_the_other_frames(stage):
+    def build(xf):
+        xf.AddTranslateOp(DOUBLE)  # no value: the identity
+        r = xf.AddRotateZOp(DOUBLE)
+        r.Set(0.0, 0)
+        r.Set(90.0, 10)
+
+    prim = _prim(stage, "nv", build)
+    before = {t: _local(prim, t) for t in (0, 10)}
+    local = np.eye(4)
+    local[:3, :3] = matrix_from_euler([0, 0, 45])
+    local[3, :3] = (1, 2, 3)
+    author_local(prim, local, time=5)
+    assert prim.GetAttribute("xformOp:translate").GetTimeSamples() == [0, 5, 10]
+    for t, m in before.items():
+        assert np.max(np.abs(_local(prim, t) - m)) <= 1e-12
+    assert np.max(np.abs(_local(prim, 5) - local)) <= 1e-9

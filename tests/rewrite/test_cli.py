@@ -92,35 +92,52 @@ def test_in_place(tmp_path, scene):
 EYE = np.eye(4).tolist()
 
 
-@pytest.mark.parametrize("targets, out, message", [
-    ({"targets": [{"prim": "/Nope", "world": EYE}]}, "out.usda", "target 0: no prim at /Nope"),
-    ({"targets": [{"prim": "/Parent/Child/Geo", "world": EYE}]}, "out.usda",
-     "target 0 (/Parent/Child/Geo): not an Xformable prim"),
-    ({"targets": [{"prim": "/Flat/Child", "world": EYE}]}, "out.usda",
-     "target 0 (/Flat/Child): the parent world at time default is singular"),
-    ({"targets": [{"prim": "/Parent", "match": "/Parent/Child"}]}, "out.usda",
-     "target 0 (/Parent): match target /Parent/Child is a descendant of the prim"),
-    ('{"targets": [', "out.usda", "targets.json: not JSON"),
-    ({"targets": [{"prim": "/Parent", "world": EYE}]}, "scene.usda", "the output is the input"),
-])
-def test_errors_exit_2_and_write_nothing(tmp_path, scene, targets, out, message):
-    t = _targets(tmp_path, targets)
+ERRORS = {
+    "unknown prim": ({"targets": [{"prim": "/Nope", "world": EYE}]}, "out.usda", "target 0: no prim at /Nope"),
+    "not xformable": ({"targets": [{"prim": "/Parent/Child/Geo", "world": EYE}]}, "out.usda",
+                      "target 0 (/Parent/Child/Geo): not an Xformable prim"),
+    "singular parent": ({"targets": [{"prim": "/Flat/Child", "world": EYE}]}, "out.usda",
+                        "target 0 (/Flat/Child): the parent world at time default is singular"),
+    "match descendant": ({"targets": [{"prim": "/Parent", "match": "/Parent/Child"}]}, "out.usda",
+                         "target 0 (/Parent): match target /Parent/Child is a descendant of the prim"),
+    "aim at descendant": ({"targets": [{"prim": "/Parent", "aim": {"at": "/Parent/Child"}}]}, "out.usda",
+                          "target 0 (/Parent): aim target /Parent/Child is a descendant of the prim"),
+    "bad json": ('{"targets": [', "out.usda", "targets.json: not JSON"),
+    "bad document": ({"targets": [{"prim": "/Parent"}]}, "out.usda", "targets[0]: give exactly one of world, match, aim"),
+    "output is input": ({"targets": [{"prim": "/Parent", "world": EYE}]}, "scene.usda", "the output is the input"),
+    "missing output dir": ({"targets": [{"prim": "/Parent", "world": EYE}]}, "nowhere/out.usda", "does not exist"),
+    "missing input": ({"targets": [{"prim": "/Parent", "world": EYE}]}, "out.usda", "missing.usda: no such file"),
+}
+
+
+def test_errors_exit_2_and_write_nothing(tmp_path, scene):
+    """Every error case as its own process (run concurrently): exit 2, one line naming
+    the target, no traceback, nothing written, the input byte-identical."""
     digest = _digest(scene)
-    before = sorted(p.name for p in tmp_path.iterdir())
-    proc = _run("scene.usda", "--targets", str(t), "-o", out, cwd=tmp_path)
-    assert proc.returncode == 2, proc.stdout
-    lines = proc.stderr.strip().splitlines()
-    assert len(lines) == 1 and lines[0].startswith("usd-xform rewrite: "), proc.stderr
-    assert message in lines[0]
-    assert "Traceback" not in proc.stderr and proc.stdout == ""
-    assert sorted(p.name for p in tmp_path.iterdir()) == before, "nothing written"
-    assert _digest(scene) == digest
+    runs = {}
+    for case, (targets, out, _) in ERRORS.items():
+        work = tmp_path / case.replace(" ", "_")
+        work.mkdir()
+        (work / "scene.usda").write_bytes(scene.read_bytes())
+        t = _targets(work, targets)
+        source = "missing.usda" if case == "missing input" else "scene.usda"
+        before = sorted(p.name for p in work.iterdir())
+        proc = subprocess.Popen([sys.executable, "-m", "usd_xform", "rewrite", source, "--targets", str(t), "-o", out],
+                                cwd=work, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+        runs[case] = (proc, work, before)
+    for case, (proc, work, before) in runs.items():
+        stdout, stderr = proc.communicate(timeout=120)
+        message = ERRORS[case][2]
+        assert proc.returncode == 2, (case, stdout, stderr)
+        lines = stderr.strip().splitlines()
+        assert len(lines) == 1 and lines[0].startswith("usd-xform rewrite: "), (case, stderr)
+        assert message in lines[0], (case, lines[0])
+        assert "Traceback" not in stderr and stdout == "", case
+        assert sorted(p.name for p in work.iterdir()) == before, f"{case}: nothing written"
+        assert _digest(work / "scene.usda") == digest, case
 
 
-def test_missing_input_and_targets_file(tmp_path, scene):
-    t = _targets(tmp_path, {"targets": [{"prim": "/Parent", "world": EYE}]})
-    proc = _run("missing.usda", "--targets", str(t), "-o", "out.usda", cwd=tmp_path)
-    assert proc.returncode == 2 and "missing.usda: no such file" in proc.stderr
+def test_missing_targets_file(tmp_path, scene):
     proc = _run("scene.usda", "--targets", "nope.json", "-o", "out.usda", cwd=tmp_path)
     assert proc.returncode == 2 and "nope.json: no such targets file" in proc.stderr
     assert not (tmp_path / "out.usda").exists()

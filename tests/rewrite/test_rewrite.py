@@ -303,3 +303,22 @@ def test_usdz_input(tmp_path):
                           output=tmp_path / "out.usdc")
     assert report.targets[0].op_form == "preserve"
     assert np.max(np.abs(world(Usd.Stage.Open(str(tmp_path / "out.usdc")), "/Parent/Reset") - target)) <= TOL
+
+
+@pytest.mark.parametrize("up", [{"mode": "scene"}, {"mode": "object", "object": "/Other"},
+                                {"mode": "object-rotation", "object": "/Other", "vector": [1, 0, 0]},
+                                {"mode": "none"}])
+def test_aim_up_modes_point_the_aim_axis_at_the_target(tmp_path, up):
+    stage = animated_scene(tmp_path / "a.usda")
+    UsdGeom.SetStageUpAxis(stage, UsdGeom.Tokens.z)
+    stage.GetRootLayer().Save()
+    spec = {"targets": [{"prim": "/Root/Arm/Hand", "aim": {"at": [4, -6, 2], "aim_axis": "+Y", "up_axis": "+Z", "up": up}}],
+            "time": 10}
+    report = rewrite_file(tmp_path / "a.usda", spec, output=tmp_path / "o.usda")
+    result = Usd.Stage.Open(str(tmp_path / "o.usda"))
+    hand = world(result, "/Root/Arm/Hand", 10)
+    direction = np.array([4, -6, 2]) - hand[3, :3]
+    assert np.allclose(hand[1, :3] / np.linalg.norm(hand[1, :3]), direction / np.linalg.norm(direction), atol=1e-9)
+    assert report.targets[0].residual_world_error <= TOL and not report.targets[0].aim_fallback
+    if up["mode"] == "scene":
+        assert hand[2, 2] > 0, "+Z leans to the stage's Z up"

@@ -75,7 +75,11 @@ EXACT_TOLERANCE = 1e-9
 _ROTATE_ABC = {"rotateXYZ", "rotateXZY", "rotateYXZ", "rotateYZX", "rotateZXY", "rotateZYX"}
 _ROTATE_AXIS = {"rotateX": 0, "rotateY": 1, "rotateZ": 2}
 _FREE_TYPES = {"translate", "scale", "orient", "transform"} | _ROTATE_ABC | set(_ROTATE_AXIS)
-_RESET = "!resetXformStack!"
+#: The value of each free op type that evaluates to the identity.
+_IDENTITY_VALUES = {
+    "translate": np.zeros(3), "scale": np.ones(3), "orient": np.array([1.0, 0.0, 0.0, 0.0]),
+    "transform": np.eye(4), **{t: np.zeros(3) for t in _ROTATE_ABC}, **{t: np.float64(0.0) for t in _ROTATE_AXIS},
+}
 
 
 @dataclass(frozen=True)
@@ -215,7 +219,7 @@ def author_local(prim: Usd.Prim, local, time: float | None = None, ops: str = "p
         shape = _common_shape(current, order)
     else:
         shape = [_matrix_op()]
-    if shape is not None and [o.shape_key() for o in shape] == [o.shape_key() for o in current]:
+    if shape is not None and not stack.issues and [o.shape_key() for o in shape] == [o.shape_key() for o in current]:
         try:
             values = _solve(_with_fixed(shape, current), local)
         except _Unrepresentable as why:
@@ -612,11 +616,13 @@ def _write_values(xformable: UsdGeom.Xformable, stack: OpStack, ops: list[_Op],
             continue
         attr = prim.GetAttribute(op.attr_name)
         if time is not None and attr.GetNumTimeSamples() == 0:
-            # A static attribute keyed at one time: keep the other frames as they were.
+            # A static attribute keyed at one time: keep the other frames as they were
+            # (an op without a value evaluates as the identity).
             old = attr.Get(Usd.TimeCode.Default())
-            if old is not None:
-                for t in other_times:
-                    attr.Set(old, Usd.TimeCode(t))
+            if old is None:
+                old = _gf_value(op.op_type, op.precision, _IDENTITY_VALUES[op.op_type])
+            for t in other_times:
+                attr.Set(old, Usd.TimeCode(t))
         attr.Set(_gf_value(op.op_type, op.precision, value), _time_code(time))
         reduced |= op.precision != "double"
     return reduced

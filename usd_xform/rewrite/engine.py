@@ -134,6 +134,11 @@ def rewrite_stage(stage: Usd.Stage, spec: TargetsSpec | Mapping, *, ops: str = "
     targeted = {job.prim.GetPath() for job in jobs}
     kept = {job.index: _children_worlds(job, targeted) for job in jobs} if keep_children else {}
 
+    for job in jobs:  # before any edit; edits can only be checked as they happen
+        for t in job.times:
+            if not job.reset and _singular(_parent_world(job.prim, t)):
+                raise TargetError(f"{job.name}: the parent world at time {_time_text(t)} is singular")
+
     results: list[TargetResult] = []
     children: list[ChildResult] = []
     requested: list[tuple[_Job, float | None, np.ndarray]] = []
