@@ -80,11 +80,9 @@ def test_in_place_and_overlay(rig, tmp_path):
     "args,message",
     [
         (["{missing}", "-o", "{out}"], "no such file"),
-        (["{rig}", "-o", "{out}", "--skeleton", "/Rig/Nope"], "--skeleton /Rig/Nope: not a Skeleton of the stage"),
-        (["{rig}", "-o", "{out}", "--pair-pattern", "Lft"], "pair pattern 'Lft': expected LEFT=RIGHT"),
         (["{rig}", "-o", "{out}", "--position-tolerance", "-1"], "--position-tolerance: Input should be greater than 0"),
     ],
-    ids=["missing-file", "unknown-skeleton", "bad-pattern", "bad-tolerance"],
+    ids=["missing-file", "bad-tolerance"],
 )
 def test_user_errors_are_one_line_exit_2_and_write_nothing(rig, tmp_path, args, message):
     _, path = rig
@@ -93,6 +91,24 @@ def test_user_errors_are_one_line_exit_2_and_write_nothing(rig, tmp_path, args, 
     assert proc.returncode == 2
     assert proc.stderr.startswith("usd-xform mirror: ") and message in proc.stderr
     assert len(proc.stderr.strip().splitlines()) == 1 and "Traceback" not in proc.stderr
+    assert not (tmp_path / "out.usda").exists()
+
+
+@pytest.mark.parametrize(
+    "args,message",
+    [
+        (["--skeleton", "/Rig/Nope"], "--skeleton /Rig/Nope: not a Skeleton of the stage (skeletons: /Rig/Skel)"),
+        (["--pair-pattern", "Lft"], "pair pattern 'Lft': expected LEFT=RIGHT"),
+        (["--root", "/Rig/Skel/Nothing"], "--root /Rig/Skel/Nothing: no such prim"),
+    ],
+)
+def test_more_user_errors_through_the_dispatcher(rig, tmp_path, capsys, args, message):
+    from usd_xform.cli import main
+
+    _, path = rig
+    assert main(["mirror", str(path), "-o", str(tmp_path / "out.usda"), *args]) == 2
+    err = capsys.readouterr().err
+    assert err.startswith("usd-xform mirror: ") and message in err and len(err.strip().splitlines()) == 1
     assert not (tmp_path / "out.usda").exists()
 
 
