@@ -8,6 +8,7 @@ from pxr import Gf, Sdf, Usd, UsdGeom
 
 from tests.conftest import corpus_params
 from usd_xform.read import evaluate_stack, open_stage, read_op_stack, read_stage
+from usd_xform.xmath import worlds_from_locals
 
 from .stages import (
     OP_KINDS,
@@ -93,6 +94,9 @@ def test_random_hierarchies(seed):
         assert (xforms.paths[parent] if parent >= 0 else None) == expected
         assert parent < i
     check_against_usd(xforms, [None, *xforms.times.tolist(), 1.7, 100.0])
+    for time in xforms.times.tolist():  # only animated subtrees are recomputed: same numbers
+        full = worlds_from_locals(xforms.local(time), xforms.parent_index, xforms.resets)
+        np.testing.assert_array_equal(xforms.world(time), full)
 
 
 def test_parents_skip_scopes_and_untyped_prims():

@@ -138,6 +138,7 @@ class StageXforms:
     _index: dict[str, int] = field(default_factory=dict, repr=False)
     _op_values: dict[str, OpValues] | None = field(default=None, repr=False)
     _animated_cache: UsdGeom.XformCache | None = field(default=None, repr=False)
+    _affected: np.ndarray | None = field(default=None, repr=False)
 
     @property
     def sample_times(self) -> list[np.ndarray]:
@@ -224,6 +225,29 @@ class StageXforms:
         _remember(self._locals, key, local)
         return local
 
+    def _world_of_affected(self, time: float) -> np.ndarray:
+        """World matrices at ``time``: the default-time worlds, with only the animated
+        prims and their descendants (up to a reset) recomputed."""
+        base = self.world(None)
+        if self._affected is None:
+            affected = np.zeros(len(self), dtype=bool)
+            affected[self.animated] = True
+            for i, parent in enumerate(self.parent_index.tolist()):  # parents come first
+                if parent >= 0 and not self.resets[i] and affected[parent]:
+                    affected[i] = True
+            self._affected = np.flatnonzero(affected)
+        rows = self._affected
+        position = np.full(len(self), -1, dtype=np.int64)
+        position[rows] = np.arange(len(rows))
+        parent = self.parent_index[rows]
+        sub_parent = np.where(parent >= 0, position[parent], -1)
+        local = self.local(time)[rows]  # a copy
+        static_parent = (parent >= 0) & (sub_parent < 0) & ~self.resets[rows]
+        local[static_parent] = local[static_parent] @ base[parent[static_parent]]
+        world = base.copy()
+        world[rows] = worlds_from_locals(local, sub_parent, self.resets[rows])
+        return world
+
     def _read_animated(self, rows: np.ndarray, time: float) -> np.ndarray:
         """usd-core's local matrices of prims ``rows`` at ``time``, shape (len(rows), 4, 4).
 
@@ -260,7 +284,10 @@ class StageXforms:
         if cached is not None:
             self._worlds.move_to_end(key)
             return cached
-        world = worlds_from_locals(self.local(time), self.parent_index, self.resets)
+        if key is None or not len(self.animated):
+            world = worlds_from_locals(self.local(time), self.parent_index, self.resets)
+        else:
+            world = self._world_of_affected(key)
         world.flags.writeable = False
         _remember(self._worlds, key, world)
         return world
