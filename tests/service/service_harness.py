@@ -3,6 +3,7 @@ loopback port; shared by the service tests' session fixture."""
 
 from __future__ import annotations
 
+import json
 import os
 import signal
 import socket
@@ -13,6 +14,9 @@ from dataclasses import dataclass
 from pathlib import Path
 
 import httpx
+
+REPO = Path(__file__).resolve().parents[2]
+DOCKERFILE = REPO / "Dockerfile"
 
 TOKENS = ("token-one", "token-two")
 UPLOAD_LIMIT = 300_000
@@ -48,14 +52,43 @@ def free_port() -> int:
         return sock.getsockname()[1]
 
 
+def dockerfile_instructions(path: Path = DOCKERFILE) -> list[tuple[str, str]]:
+    """``(INSTRUCTION, arguments)`` of a Dockerfile, continuation lines joined, comments dropped."""
+    instructions, pending = [], ""
+    for line in path.read_text().splitlines():
+        if not pending and (not line.strip() or line.lstrip().startswith("#")):
+            continue
+        pending += line.rstrip()
+        if pending.endswith("\\"):
+            pending = pending[:-1] + " "
+            continue
+        keyword, _, rest = pending.strip().partition(" ")
+        instructions.append((keyword.upper(), rest.strip()))
+        pending = ""
+    return instructions
+
+
+def exec_form(arguments: str) -> list[str]:
+    """The JSON array of an exec-form CMD / HEALTHCHECK CMD."""
+    return json.loads(arguments[arguments.index("["):])
+
+
+def server_command() -> list[str]:
+    """The Dockerfile's CMD, run from this virtualenv (``usd-xform`` is its console script)."""
+    command = exec_form(next(args for keyword, args in dockerfile_instructions() if keyword == "CMD"))
+    script = Path(sys.executable).with_name(command[0])
+    return [str(script) if script.exists() else command[0], *command[1:]]
+
+
 def start_server(env: dict[str, str], cwd: Path, log: Path, deadline: float = 90.0) -> tuple[str, subprocess.Popen]:
-    """Run ``python -m usd_xform serve`` with ``env`` added; returns (url, process) once /readyz is 200."""
+    """Run the Dockerfile's start command on a free loopback port with ``env`` added;
+    returns (url, process) once /readyz answers 200."""
     port = free_port()
     url = f"http://127.0.0.1:{port}"
     with open(log, "wb") as sink:
         process = subprocess.Popen(
-            [sys.executable, "-m", "usd_xform", "serve", "--port", str(port), "--log-level", "warning"],
-            env={**os.environ, **env},
+            server_command(),
+            env={**os.environ, **env, "USD_XFORM_HOST": "127.0.0.1", "USD_XFORM_PORT": str(port)},
             stdout=sink,
             stderr=subprocess.STDOUT,
             cwd=cwd,
