@@ -2,7 +2,7 @@
 
 ## What it does
 Pairs the left and right joints of every UsdSkel skeleton (by name, then by
-mirrored position) and the left/right-named Xformables of the stage, fits the
+mirrored position) and the Xformables of the stage (by name only), fits the
 mirror plane to them, and finds the convention most pairs follow (`behavior`,
 `orientation`, `symmetric` or `reflection`, see `usd-xform mirror`).  A pair is
 reported when, under that convention, the mirrored left frame is more than 1
@@ -54,19 +54,21 @@ POSITION_TOLERANCE = 2e-3
 
 
 def _measures(ctx: CheckContext):
-    """The measured rigs of the file: its skeletons, else its Xform hierarchy (named
-    pairs only there, so that unrelated prims never pair by position)."""
+    """The measured rigs of the file: every skeleton (pairs by name, then position) and
+    the Xform hierarchy (pairs by name only, so that unrelated prims never pair)."""
     from usd_xform.mirror.api import MirrorOptions, find_rigs, measure_rig
 
-    skeletons = list(ctx.skeletons or [])
-    options = MirrorOptions(angle_tolerance=ANGLE_TOLERANCE_DEG, geometric=bool(skeletons))
+    options = MirrorOptions(angle_tolerance=ANGLE_TOLERANCE_DEG)
+    rigs = [(rig, options) for rig in find_rigs(ctx.stage, options, xforms=ctx.xforms, skeletons=list(ctx.skeletons or []))
+            if rig.kind == "skeleton"]
     try:
-        rigs = find_rigs(ctx.stage, options, xforms=ctx.xforms, skeletons=skeletons)
+        xform = find_rigs(ctx.stage, options, xforms=ctx.xforms, skeletons=[])
     except TargetError:
-        return  # no Xformable at all
-    for rig in rigs:
+        xform = []  # no Xformable at all
+    rigs += [(rig, options.model_copy(update={"geometric": False})) for rig in xform]
+    for rig, rig_options in rigs:
         try:
-            yield measure_rig(rig, options)
+            yield measure_rig(rig, rig_options)
         except UsageError:
             continue  # nothing pairs: no rig to judge
 
