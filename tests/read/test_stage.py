@@ -4,6 +4,8 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 from pxr import Gf, Sdf, Usd, UsdGeom
 
 from tests.conftest import corpus_params
@@ -269,3 +271,30 @@ def test_spline_valued_op_beside_sampled_ops():
     assert xforms.sample_times[0].tolist() == [0.0, 4.0, 10.0]
     assert not xforms.default_authored[0]
     check_against_usd(xforms, [None, 0.0, 4.0, 5.0, 10.0])
+
+
+@settings(max_examples=30, deadline=None)
+@given(
+    ops=st.lists(st.tuples(st.sampled_from(sorted(OP_KINDS)), st.integers(0, 2), st.booleans(), st.booleans()),
+                 max_size=6),
+    seed=st.integers(0, 2**32 - 1),
+    reset=st.booleans(),
+)
+def test_any_stack_agrees_with_usd_core(ops, seed, reset):
+    """Any sequence of (op type, precision, inverse, animated) under an animated parent."""
+    rng = np.random.default_rng(seed)
+    stage = Usd.Stage.CreateInMemory()
+    parent = UsdGeom.Xform.Define(stage, "/P")
+    add_op(parent, rng, "scale", samples=(1.0,))
+    add_op(parent, rng, "rotateXYZ")
+    xform = UsdGeom.Xform.Define(stage, "/P/S/X")
+    UsdGeom.Scope.Define(stage, "/P/S")
+    for k, (op_type, precision, inverse, animated) in enumerate(ops):
+        choices = precisions_of(op_type)
+        add_op(xform, rng, op_type, choices[precision % len(choices)], f"op{k}", inverse=inverse,
+               samples=(0.0, 3.0) if animated else ())
+    xform.SetResetXformStack(reset)
+    xforms = read_stage(stage)
+    assert xforms.paths == ["/P", "/P/S/X"] and xforms.parent_index.tolist() == [-1, 0]
+    assert [op.op_type for op in xforms.stacks[1].ops] == [op_type for op_type, *_ in ops]
+    check_against_usd(xforms, [None, 0.0, 1.0, 2.0, 3.0])
