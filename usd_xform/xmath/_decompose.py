@@ -217,6 +217,8 @@ def decompose_matrix(M, order="XYZ") -> Decomposition:
     shear = np.where(np.isfinite(shear), shear, 0.0)
 
     def masked(x: np.ndarray) -> np.ndarray:
+        if finite.all():
+            return x
         return np.where(finite.reshape(finite.shape + (1,) * (x.ndim - finite.ndim)), x, np.nan)
 
     return Decomposition(

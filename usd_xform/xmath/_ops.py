@@ -182,7 +182,6 @@ def _as_vector(op_type: str, values: np.ndarray, fill: float) -> np.ndarray:
     return vector
 
 
-
 def cancelled_inverse_pairs(tokens: Sequence[str]) -> np.ndarray:
     """Which ops of an xformOpOrder usd-core leaves out as cancelling pairs.
 
