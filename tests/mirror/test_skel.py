@@ -132,3 +132,25 @@ def test_skeleton_option_selects_and_unknown_skeleton_is_refused(tmp_path):
     with pytest.raises(TargetError, match="--skeleton /Rig/Nope: not a Skeleton"):
         mirror_file(path, MirrorOptions(skeleton="/Rig/Nope"), output=tmp_path / "b.usda")
     assert not (tmp_path / "b.usda").exists()
+
+
+def test_broken_skeletons_are_refused_with_their_reason(tmp_path):
+    from pxr import Usd, UsdSkel
+
+    layout, path = _rig(tmp_path, "behavior", "yz", "Left/Right")
+    stage = Usd.Stage.Open(str(path))
+    skel = UsdSkel.Skeleton(stage.GetPrimAtPath("/Rig/Skel"))
+    bind = np.array(skel.GetBindTransformsAttr().Get())
+    bind[layout.right[0], 0, 0] = np.nan
+    from pxr import Vt
+
+    skel.GetBindTransformsAttr().Set(Vt.Matrix4dArray.FromNumpy(bind))
+    stage.GetRootLayer().Export(str(tmp_path / "nan.usda"))
+    with pytest.raises(UsageError, match=r"nothing to mirror \(/Rig/Skel: non-finite transform on Hips/Spine/RightShoulder"):
+        mirror_file(tmp_path / "nan.usda", MirrorOptions(), output=tmp_path / "out.usda")
+    joints = list(skel.GetJointsAttr().Get())
+    skel.GetJointsAttr().Set(joints[1:] + joints[:1])  # "Hips" listed after its children
+    stage.GetRootLayer().Export(str(tmp_path / "order.usda"))
+    with pytest.raises(UsageError, match="invalid joint order: Hips/Spine is listed before its parent"):
+        mirror_file(tmp_path / "order.usda", MirrorOptions(), output=tmp_path / "out.usda")
+    assert not (tmp_path / "out.usda").exists()

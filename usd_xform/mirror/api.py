@@ -170,8 +170,8 @@ class Rig:
     parent_index: np.ndarray
     matrices: np.ndarray  # (N, 4, 4) skeleton space / root space
     skel: object = None  # usd_xform.read.SkeletonData for a skeleton
-    xrig: XformRig | None = None  # for an Xform hierarchy, with the StageXforms it indexes
-    xforms: object = None
+    xrig: XformRig | None = None  # for an Xform hierarchy
+    xforms: object = None  # the usd_xform.read.StageXforms that ``xrig`` indexes
 
 
 @dataclass
@@ -237,9 +237,27 @@ def find_rigs(stage, options: MirrorOptions, xforms=None, skeletons=None) -> lis
     return [Rig("xform", xrig.root, xrig.names, labels, xrig.parent_index, spaces, xrig=xrig, xforms=xforms)]
 
 
+def _validate(rig: Rig) -> None:
+    """Refuse rigs the math cannot work on: a parent listed after its child (an invalid
+    UsdSkel topology) or non-finite matrices."""
+    parents = np.asarray(rig.parent_index)
+    bad = np.flatnonzero(parents >= np.arange(len(parents)))
+    if len(bad):
+        raise UsageError(f"{rig.path}: invalid joint order: {rig.labels[bad[0]]} is listed before its parent")
+    broken = np.flatnonzero(~np.isfinite(rig.matrices).all(axis=(1, 2)))
+    if len(broken):
+        raise UsageError(f"{rig.path}: non-finite transform on {rig.labels[broken[0]]} ({len(broken)} joints)")
+
+
 def measure_rig(rig: Rig, options: MirrorOptions) -> RigMeasure:
-    """Pair ``rig``, find its plane, measure every mode (raises UsageError when
-    nothing pairs)."""
+    """Pair ``rig``, find its plane, measure every mode.
+
+    Raises
+    ------
+    UsageError
+        Nothing pairs, the joint order is invalid, or a transform is not finite.
+    """
+    _validate(rig)
     patterns = patterns_for(options.pair_patterns, options.builtin_patterns)
     pairing = find_pairs(
         rig.names,
