@@ -10,7 +10,7 @@ import pytest
 from pxr import Gf, Usd, UsdGeom
 
 from usd_xform.check import CheckOptions, check_file
-from usd_xform.report import Severity
+from usd_xform.report import Finding, Severity
 
 from .cases import CASES, SKELETON
 
@@ -30,6 +30,7 @@ def test_bad_fixture_reports_exactly_the_expected_sites(case, write_usda):
     assert [(f.prim, f.time, f.attr) for f in found] == case.expected
     for f in found:
         assert f.rule == case.slug and f.file == str(path) and f.message
+        assert Finding.model_validate_json(f.model_dump_json()) == f  # plain, valid field values
         if f.attr is not None:
             assert f.layer == str(path)  # the only layer, holding the opinion
 
@@ -107,6 +108,7 @@ def test_skeleton_joint_findings_carry_joint_and_attr(write_usda):
     report = check_file(path, CheckOptions(ignore=["asymmetric-pair"]))
     assert report.error is None
     got = {(f.rule, f.prim, f.joint, f.attr, f.time) for f in report.findings}
+    assert all(Finding.model_validate_json(f.model_dump_json()) == f for f in report.findings)
     assert got == {
         ("negative-determinant", "/Root/Skel", "Hips/R", "bindTransforms", None),
         ("singular", "/Root/Skel", "Hips/L", "restTransforms", None),

@@ -25,10 +25,12 @@ from dataclasses import dataclass, field
 from functools import cached_property
 
 import numpy as np
+from pxr import Usd
 
 from usd_xform.check.rules._base import CheckContext
-from usd_xform.read.opstack import iter_op_matrices
-from usd_xform.xmath import depths_from_parents, matrix_metrics
+from usd_xform.check.stacks import group_of, orient_samples
+from usd_xform.read import op_value
+from usd_xform.xmath import depths_from_parents, matrix_metrics, op_matrix
 
 #: Relative spread of a basis's row lengths above which its scale counts as non-uniform.
 NONUNIFORM_TOLERANCE = 1e-6
@@ -205,16 +207,22 @@ def local_rows(ctx: CheckContext) -> MatrixRows:
     return ctx.shared("local_rows", compute)
 
 
-def _culprit_op(ctx: CheckContext, prim: int, time: float | None, kind: str) -> str:
+def _culprit_op(ctx: CheckContext, row: int, time: float | None, kind: str) -> str:
     """Name of the first op whose own matrix shows ``kind`` at ``time``; else
     ``xformOpOrder`` (the problem comes from how the ops combine)."""
-    stack = ctx.xforms.stacks[prim]
-    if stack.ops:
-        matrices = np.stack(list(iter_op_matrices(stack, time)))
+    ops = group_of(ctx, row).stack.ops
+    if ops:
+        prim = ctx.xforms.prims[row]
+        code = Usd.TimeCode.Default() if time is None else Usd.TimeCode(time)
+        matrices = []
+        for op in ops:
+            value = prim.GetAttribute(op.attr_name).Get(code)
+            matrices.append(np.eye(4) if value is None else op_matrix(op.op_type, op_value(value), inverse=op.inverse))
+        matrices = np.stack(matrices)
         shows = is_projective(matrices) if kind == "projective" else _OP_SHOWS[kind](_metrics(matrices, ctx), ctx)
         hits = np.flatnonzero(shows)
         if len(hits):
-            return stack.ops[int(hits[0])].attr_name
+            return ops[int(hits[0])].attr_name
     return "xformOpOrder"
 
 
@@ -428,14 +436,11 @@ class QuaternionRows:
 
 def quaternion_rows(ctx: CheckContext) -> list[QuaternionRows]:
     """Every orient op value (default and samples) and SkelAnimation rotation."""
-    xf = ctx.xforms
     found = []
-    orient = xf.op_values("orient")
-    if len(orient):
-        paths = np.array(xf.paths, dtype=object)
-        attrs = np.array([xf.stacks[int(p)].ops[int(k)].attr_name for p, k in zip(orient.prim_index, orient.op_index)],
-                         dtype=object)
-        found.append(QuaternionRows("orient op", orient.values, paths[orient.prim_index], orient.time, attrs))
+    orient = orient_samples(ctx)
+    if len(orient.prim_index):
+        paths = np.array(ctx.xforms.paths, dtype=object)
+        found.append(QuaternionRows("orient op", orient.values, paths[orient.prim_index], orient.time, orient.attr))
     for skel in ctx.skeletons:
         anim = skel.animation
         if anim is None:
@@ -457,47 +462,3 @@ def quaternion_rows(ctx: CheckContext) -> list[QuaternionRows]:
             )
         )
     return found
-
-
-#: Rotate op types whose values are euler angles, and how many angles they hold.
-ROTATE_OPS = ("rotateX", "rotateY", "rotateZ", "rotateXYZ", "rotateXZY", "rotateYXZ", "rotateYZX", "rotateZXY", "rotateZYX")
-
-
-@dataclass
-class RotateTrack:
-    """The time samples of one rotate op: ``values`` (T, 3) or (T, 1) degrees."""
-
-    prim: str
-    prim_index: int
-    attr: str
-    op_type: str
-    times: np.ndarray
-    values: np.ndarray
-
-
-def rotate_tracks(ctx: CheckContext) -> list[RotateTrack]:
-    """Every rotate op with two or more time samples."""
-    xf = ctx.xforms
-    tracks = []
-    for op_type in ROTATE_OPS:
-        ov = xf.op_values(op_type)
-        timed = np.flatnonzero(~np.isnan(ov.time))
-        if len(timed) == 0:
-            continue
-        key = ov.prim_index[timed] * 1_000_003 + ov.op_index[timed]
-        _, starts = np.unique(key, return_index=True)
-        for members in np.split(timed, np.sort(starts)[1:]):
-            if len(members) < 2:
-                continue
-            p, k = int(ov.prim_index[members[0]]), int(ov.op_index[members[0]])
-            values = ov.values[members].reshape(len(members), -1)
-            tracks.append(RotateTrack(xf.paths[p], p, xf.stacks[p].ops[k].attr_name, op_type, ov.time[members], values))
-    return tracks
-
-
-def stack_issue_findings(ctx: CheckContext, rule, kind: str):
-    """The findings of ``rule`` for the reader's stack issues of ``kind``."""
-    for issue in ctx.xforms.stack_issues:
-        if issue.kind == kind:
-            message = issue.message.removeprefix(f"{issue.prim}: ")
-            yield rule.finding(ctx, issue.prim, message, attr="xformOpOrder", data={"token": issue.token})

@@ -2,11 +2,13 @@
 
 ## What it does
 Flags every prim whose own local transform is orthogonal but whose world transform is
-sheared beyond the shear tolerance, at the default value and at every time where it or
+sheared beyond the shear tolerance, at the default value or at any time where it or
 an ancestor is sampled.  The shear comes from a rotated prim under an ancestor with
 non-uniform scale; the finding names that ancestor (`data.ancestor`: the nearest
 ancestor whose local matrix has non-uniform scale or shear) so reports can group the
-findings by it.
+findings by it.  Each prim is reported once, at the first time its world is sheared
+(the default value first); `data.sheared_samples` counts the times it is and
+`data.max_shear_angle` is the largest angle among them.
 
 ## Why is this bad?
 The prim looks sheared in the scene although nothing on it says so.  Engines and
@@ -52,18 +54,22 @@ from usd_xform.check.rules import CheckContext, Finding, Rule, Severity, registe
 def check(ctx: CheckContext) -> Iterator[Finding]:
     tol = ctx.options.shear_tolerance
     worlds = samples.world_rows(ctx)
-    m = worlds.metrics
-    hits = np.flatnonzero(worlds.well_formed & worlds.local_orthogonal & (m.shear_angle > tol))
+    angle = worlds.metrics.shear_angle
+    hits = np.flatnonzero(worlds.well_formed & worlds.local_orthogonal & (angle > tol))
+    # rows come default first, then by time: the first hit of a prim is its earliest
+    prims, first, counts = np.unique(worlds.prim_index[hits], return_index=True, return_counts=True)
+    by_prim = hits[np.argsort(worlds.prim_index[hits], kind="stable")]
+    largest = np.maximum.reduceat(angle[by_prim], np.concatenate([[0], np.cumsum(counts)[:-1]])) if len(hits) else []
     paths = ctx.xforms.paths
-    for i in hits:
-        angle = float(m.shear_angle[i])
+    for i, count, top in sorted(zip(hits[first], counts, largest)):
         anc = int(worlds.ancestor[i])
         ancestor = paths[anc] if anc >= 0 else None
         cause = f" inherited from the non-uniform scale of {ancestor}" if ancestor else ""
+        shear = float(angle[i])
         yield RULE.finding(
             ctx,
-            message=f"world matrix is sheared ({angle:.4g} deg){cause}",
-            data={"shear_angle": angle, "ancestor": ancestor},
+            message=f"world matrix is sheared ({shear:.4g} deg){cause}",
+            data={"shear_angle": shear, "ancestor": ancestor, "sheared_samples": int(count), "max_shear_angle": float(top)},
             **worlds.site(i, None),
         )
 

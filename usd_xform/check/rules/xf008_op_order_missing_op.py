@@ -34,12 +34,12 @@ from __future__ import annotations
 
 from collections.abc import Iterator
 
-from usd_xform.check import fixes, samples
+from usd_xform.check import fixes, stacks
 from usd_xform.check.rules import CheckContext, Finding, FixSafety, Rule, Severity, register
 
 
 def check(ctx: CheckContext) -> Iterator[Finding]:
-    return samples.stack_issue_findings(ctx, RULE, "missing-op")
+    return stacks.stack_issue_findings(ctx, RULE, "missing-op")
 
 
 RULE = register(

@@ -32,12 +32,12 @@ from __future__ import annotations
 
 from collections.abc import Iterator
 
-from usd_xform.check import samples
+from usd_xform.check import stacks
 from usd_xform.check.rules import CheckContext, Finding, Rule, Severity, register
 
 
 def check(ctx: CheckContext) -> Iterator[Finding]:
-    return samples.stack_issue_findings(ctx, RULE, "invert-missing-op")
+    return stacks.stack_issue_findings(ctx, RULE, "invert-missing-op")
 
 
 RULE = register(

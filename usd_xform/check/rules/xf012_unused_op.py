@@ -31,13 +31,16 @@ from __future__ import annotations
 
 from collections.abc import Iterator
 
+from usd_xform.check import stacks
 from usd_xform.check.rules import CheckContext, Finding, Rule, Severity, register
 
 
 def check(ctx: CheckContext) -> Iterator[Finding]:
-    for path, stack in zip(ctx.xforms.paths, ctx.xforms.stacks):
-        for name in stack.unused:
-            yield RULE.finding(ctx, path, f"{name} is authored but not in xformOpOrder", attr=name)
+    paths = ctx.xforms.paths
+    for group in stacks.stack_groups(ctx):
+        for name in group.stack.unused:
+            for i in group.members:
+                yield RULE.finding(ctx, paths[i], f"{name} is authored but not in xformOpOrder", attr=name)
 
 
 RULE = register(

@@ -37,35 +37,20 @@ from __future__ import annotations
 
 from collections.abc import Iterator
 
-from pxr import UsdGeom
-
+from usd_xform.check import stacks
 from usd_xform.check.rules import CheckContext, Finding, Rule, Severity, register
-from usd_xform.read import captured_diagnostics
-
-
-def _signature(stack) -> tuple:
-    return (stack.reset, tuple((op.op_type, op.suffix, op.inverse) for op in stack.ops))
 
 
 def check(ctx: CheckContext) -> Iterator[Finding]:
-    # usd-core decides from the op stack alone, so ask it once per distinct stack shape.
-    verdicts: dict[tuple, bool] = {}
-    for path, stack in zip(ctx.xforms.paths, ctx.xforms.stacks):
-        if not stack.ops:
+    paths = ctx.xforms.paths
+    for group in stacks.stack_groups(ctx):
+        # usd-core decides from the stack's shape alone: ask once per group
+        if not group.stack.ops or group.common_api_compatible(ctx.stage):
             continue
-        key = _signature(stack)
-        if key not in verdicts:
-            with captured_diagnostics():  # usd-core warns again about entries the reader reports
-                verdicts[key] = bool(UsdGeom.XformCommonAPI(ctx.stage.GetPrimAtPath(path)))
-        if not verdicts[key]:
-            order = ", ".join(op.token for op in stack.ops)
-            yield RULE.finding(
-                ctx,
-                path,
-                f"op stack [{order}] is not compatible with UsdGeomXformCommonAPI",
-                attr="xformOpOrder",
-                data={"ops": [op.token for op in stack.ops]},
-            )
+        tokens = [op.token for op in group.stack.ops]
+        message = f"op stack [{', '.join(tokens)}] is not compatible with UsdGeomXformCommonAPI"
+        for i in group.members:
+            yield RULE.finding(ctx, paths[i], message, attr="xformOpOrder", data={"ops": tokens})
 
 
 RULE = register(

@@ -41,7 +41,7 @@ from collections.abc import Iterator
 
 import numpy as np
 
-from usd_xform.check import fixes, samples
+from usd_xform.check import fixes, stacks
 from usd_xform.check.rules import CheckContext, Finding, FixSafety, Rule, Severity, register
 
 #: Largest change between adjacent samples before it counts as a discontinuity (degrees).
@@ -49,7 +49,7 @@ JUMP_DEG = 180.0
 
 
 def check(ctx: CheckContext) -> Iterator[Finding]:
-    for track in samples.rotate_tracks(ctx):
+    for track in stacks.rotate_tracks(ctx):
         jump = np.abs(np.diff(track.values, axis=0)).max(axis=-1)
         for k in np.flatnonzero(jump > JUMP_DEG):
             before, after = track.values[k].tolist(), track.values[k + 1].tolist()

@@ -1,0 +1,113 @@
+"""Benchmark: ``check_file`` on a 100k-Xform stage next to a bare usd-core open + traversal.
+
+Builds the stage of ``bench_read.py`` (mixed op stacks: translate/rotateXYZ/scale,
+orient, transform, pivots with ``!invert!``; about 5% time-sampled; random nesting, so
+non-uniform scales shear most descendants), then times, each in a fresh process:
+
+(a) ``bare``:   ``Usd.Stage.Open`` + a traversal collecting the Xformables
+(b) ``check``:  ``usd_xform.check.check_file`` with every rule (findings built, layers
+                attached), and the time of each rule inside it
+
+and prints both, the findings, and the ratio (b)/(a) (target <= 2).
+
+    python bench/bench_check.py               # 100k Xforms
+    python bench/bench_check.py --count 10000
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import resource
+import subprocess
+import sys
+import tempfile
+import time
+from collections import Counter
+from pathlib import Path
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from bench_read import _xformables, build  # noqa: E402  (the shared stage generator)
+
+
+def phase(name: str, path: str) -> dict:
+    """Run one phase in this process: seconds and peak RSS."""
+    from pxr import Usd
+
+    out: dict = {"phase": name}
+    start = time.perf_counter()
+    if name == "bare":
+        stage = Usd.Stage.Open(path)
+        out["prims"] = len(_xformables(stage))
+    elif name == "check":
+        from usd_xform.check import check_file
+        from usd_xform.check import rules as registry
+
+        timings: Counter = Counter()
+        for rule in registry.all_rules():  # time each rule's check inside the real run
+            object.__setattr__(rule, "check", _timed(rule.code, rule.check, timings))
+        out["import_seconds"] = time.perf_counter() - start  # constant, not per prim: reported apart
+        start = time.perf_counter()
+        report = check_file(path)
+        if report.error:
+            raise SystemExit(report.error)
+        out["findings"] = len(report.findings)
+        out["by_rule"] = dict(Counter(f.rule for f in report.findings))
+        out["rule_seconds"] = dict(timings)
+    else:
+        raise ValueError(name)
+    out["seconds"] = time.perf_counter() - start
+    out["peak_rss_mb"] = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0
+    return out
+
+
+def _timed(code, check, timings):
+    def run(ctx):
+        start = time.perf_counter()
+        found = list(check(ctx))
+        timings[code] += time.perf_counter() - start
+        return found
+
+    run.__module__ = check.__module__
+    return run
+
+
+def run_phase(name: str, path: str) -> dict:
+    done = subprocess.run([sys.executable, __file__, "--phase", name, path], capture_output=True, text=True, check=True)
+    return json.loads(done.stdout.strip().splitlines()[-1])
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--count", type=int, default=100_000, help="Xforms in the stage (default 100000)")
+    parser.add_argument("--repeat", type=int, default=2, help="runs per phase; the best is reported")
+    parser.add_argument("--phase", nargs=2, metavar=("NAME", "PATH"), help=argparse.SUPPRESS)
+    args = parser.parse_args(argv)
+    if args.phase:
+        print(json.dumps(phase(*args.phase)))
+        return 0
+
+    with tempfile.TemporaryDirectory() as tmp:
+        path = str(Path(tmp) / f"bench_{args.count}.usdc")
+        build(path, args.count)
+        results = {}
+        for name in ("bare", "check"):
+            results[name] = min((run_phase(name, path) for _ in range(args.repeat)), key=lambda r: r["seconds"])
+    bare, check = results["bare"], results["check"]
+    n = bare["prims"]
+    print(f"{n} Xformables, usdc")
+    print(f"  bare open + traversal : {bare['seconds']:.2f} s ({bare['seconds'] / n * 1e6:.1f} us/prim), "
+          f"peak {bare['peak_rss_mb']:.0f} MB")
+    print(f"  check_file            : {check['seconds']:.2f} s ({check['seconds'] / n * 1e6:.1f} us/prim), "
+          f"peak {check['peak_rss_mb']:.0f} MB, {check['findings']} findings")
+    print("    findings by rule    : " + ", ".join(f"{k} {v}" for k, v in sorted(check["by_rule"].items())))
+    print("    seconds per rule    : " + ", ".join(f"{k} {v:.2f}" for k, v in sorted(check["rule_seconds"].items())))
+    print(f"    (importing usd_xform.check and the rules, not included: {check['import_seconds']:.2f} s)")
+    without = check["seconds"] - check["rule_seconds"].get("XF020", 0.0)
+    print(f"  ratio check / bare    : {check['seconds'] / bare['seconds']:.2f}  (target <= 2); "
+          f"without XF020 asymmetric-pair: {without / bare['seconds']:.2f}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,179 @@
+"""Op stacks of a whole stage, read once per distinct stack shape.
+
+Reading a prim's op stack (:func:`usd_xform.read.read_op_stack`) costs far more than
+opening the prim, and a stage has few distinct stacks: a prim's stack issues, unused
+ops and XformCommonAPI compatibility depend only on its ``xformOpOrder`` tokens and on
+which ``xformOp:`` attributes it authors.  :func:`stack_groups` reads those two per
+prim (two cheap usd-core calls), groups prims by them, and parses one representative
+stack per group; the rules then report per member.  Op values are read only where a
+rule needs them: orient ops (every prim that has one) and rotate ops of time-sampled
+prims.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from pxr import Usd, UsdGeom
+
+from usd_xform.check.rules._base import CheckContext
+from usd_xform.read import OpStack, captured_diagnostics, op_value, read_op_stack
+
+_OP_NAMESPACE = "xformOp:"
+
+#: Rotate op types whose values are euler angles (degrees, packed x, y, z).
+ROTATE_OPS = frozenset(
+    ("rotateX", "rotateY", "rotateZ", "rotateXYZ", "rotateXZY", "rotateYXZ", "rotateYZX", "rotateZXY", "rotateZYX")
+)
+
+
+@dataclass
+class StackGroup:
+    """Prims whose op stacks have the same shape.
+
+    Attributes
+    ----------
+    stack : OpStack
+        The stack of the first member (its ``prim`` names that member).
+    members : ndarray of int, shape (M,)
+        Rows (in ``ctx.xforms``) of the prims sharing it, in stage order.
+    """
+
+    stack: OpStack
+    members: np.ndarray
+    _common_api: bool | None = None
+
+    def issues(self) -> list[tuple[str, str, str]]:
+        """``(kind, token, message)`` of the stack's issues, the message without the
+        representative's path (it holds for every member)."""
+        rep = f"{self.stack.prim}: "
+        return [(issue.kind, issue.token, issue.message.removeprefix(rep)) for issue in self.stack.issues]
+
+    def common_api_compatible(self, stage: Usd.Stage) -> bool:
+        """usd-core's verdict (``UsdGeom.XformCommonAPI``) on the representative."""
+        if self._common_api is None:
+            with captured_diagnostics():  # usd-core warns again about entries the reader reports
+                self._common_api = bool(UsdGeom.XformCommonAPI(stage.GetPrimAtPath(self.stack.prim)))
+        return self._common_api
+
+
+def _signature(prim: Usd.Prim) -> tuple:
+    order = prim.GetAttribute("xformOpOrder")
+    tokens = tuple(order.Get() or ()) if order else ()
+    names = tuple(n for n in prim.GetAuthoredPropertyNames() if n.startswith(_OP_NAMESPACE))
+    return tokens, names
+
+
+def stack_groups(ctx: CheckContext) -> list[StackGroup]:
+    """Every Xformable grouped by op-stack shape (cached on the context)."""
+
+    def compute(ctx: CheckContext) -> list[StackGroup]:
+        groups: dict[tuple, list[int]] = {}
+        for i, prim in enumerate(ctx.xforms.prims):
+            groups.setdefault(_signature(prim), []).append(i)
+        return [
+            StackGroup(read_op_stack(ctx.xforms.prims[rows[0]]), np.array(rows, dtype=np.int64))
+            for rows in groups.values()
+        ]
+
+    return ctx.shared("stack_groups", compute)
+
+
+def group_of(ctx: CheckContext, row: int) -> StackGroup:
+    """The group of the prim at ``row``."""
+
+    def compute(ctx: CheckContext) -> np.ndarray:
+        index = np.empty(len(ctx.xforms), dtype=np.int64)
+        for g, group in enumerate(stack_groups(ctx)):
+            index[group.members] = g
+        return index
+
+    return stack_groups(ctx)[int(ctx.shared("stack_group_index", compute)[row])]
+
+
+def stack_issue_findings(ctx: CheckContext, rule, kind: str):
+    """The findings of ``rule`` for the malformed xformOpOrder entries of ``kind``
+    (see :class:`usd_xform.read.StackIssue`)."""
+    paths = ctx.xforms.paths
+    for group in stack_groups(ctx):
+        issues = [(token, message) for k, token, message in group.issues() if k == kind]
+        for token, message in issues:
+            for i in group.members:
+                yield rule.finding(ctx, paths[i], message, attr="xformOpOrder", data={"token": token})
+
+
+def _iter_op_samples(ctx: CheckContext, wanted, members_of, with_default: bool):
+    """``(prim row, op, time or None, value)`` for the ops of types ``wanted`` of the
+    prims ``members_of(group)``, by prim, op, then time (default first)."""
+    prims = ctx.xforms.prims
+    for group in stack_groups(ctx):
+        ops = [op for op in group.stack.ops if op.op_type in wanted]
+        if not ops:
+            continue
+        for i in members_of(group):
+            prim = prims[i]
+            for op in ops:
+                attr = prim.GetAttribute(op.attr_name)
+                if with_default:
+                    value = attr.Get(Usd.TimeCode.Default())
+                    if value is not None:
+                        yield int(i), op, None, op_value(value)
+                for t in attr.GetTimeSamples():
+                    value = attr.Get(t)
+                    if value is not None:
+                        yield int(i), op, float(t), op_value(value)
+
+
+@dataclass
+class OrientSamples:
+    """Every authored orient op value, one row per (op, time): ``prim_index`` (R,),
+    ``attr`` (R,) object, ``time`` (R,) (NaN = default value), ``values`` (R, 4)
+    ``(w, x, y, z)`` as authored."""
+
+    prim_index: np.ndarray
+    attr: np.ndarray
+    time: np.ndarray
+    values: np.ndarray
+
+
+def orient_samples(ctx: CheckContext) -> OrientSamples:
+    """Every orient op value (default and samples) of the stage."""
+
+    def compute(ctx: CheckContext) -> OrientSamples:
+        found = list(_iter_op_samples(ctx, {"orient"}, lambda g: g.members, True))
+        return OrientSamples(
+            np.array([r[0] for r in found], dtype=np.int64),
+            np.array([r[1].attr_name for r in found], dtype=object),
+            np.array([np.nan if r[2] is None else r[2] for r in found], dtype=np.float64),
+            np.array([r[3] for r in found], dtype=np.float64).reshape(-1, 4),
+        )
+
+    return ctx.shared("orient_samples", compute)
+
+
+@dataclass
+class RotateTrack:
+    """The time samples of one rotate op: ``values`` (T, 3) or (T, 1), degrees."""
+
+    prim: str
+    attr: str
+    op_type: str
+    times: np.ndarray
+    values: np.ndarray
+
+
+def rotate_tracks(ctx: CheckContext) -> list[RotateTrack]:
+    """Every rotate op with two or more time samples (only time-sampled prims are read)."""
+    animated = np.zeros(len(ctx.xforms), dtype=bool)
+    animated[ctx.xforms.animated] = True
+    runs: dict[tuple[int, str], list] = {}
+    for i, op, t, value in _iter_op_samples(ctx, ROTATE_OPS, lambda g: g.members[animated[g.members]], False):
+        runs.setdefault((i, op.attr_name), [op.op_type, [], []])
+        runs[(i, op.attr_name)][1].append(t)
+        runs[(i, op.attr_name)][2].append(value.reshape(-1))
+    return [
+        RotateTrack(ctx.xforms.paths[i], attr, op_type, np.array(times), np.array(values))
+        for (i, attr), (op_type, times, values) in runs.items()
+        if len(times) >= 2
+    ]
