@@ -155,3 +155,34 @@ def Xform "A" {
     assert_close(evaluate_stack(stack), gf_local(stage.GetPrimAtPath("/A"), None))
     assert stack.has_default() and stack.sample_times().size == 0
     np.testing.assert_array_equal(stack.ops[2].value(), [10.0, 20.0, 30.0])
+
+
+def test_wrong_value_types(tmp_path):
+    stage = write_stage(tmp_path, """
+def Xform "A" {
+    double3 xformOp:translate = (1, 2, 3)
+    float xformOp:scale = 3
+    token xformOp:rotateX = "hello"
+    double3 xformOp:orient = (1, 2, 3)
+    vector3d xformOp:translate:role = (0, 1, 0)
+    uniform token[] xformOpOrder = ["xformOp:translate", "xformOp:scale", "xformOp:rotateX", "xformOp:orient",
+        "xformOp:translate:role"]
+}
+def Xform "Expected" {
+    double3 xformOp:translate = (1, 2, 3)
+    vector3d xformOp:translate:role = (0, 1, 0)
+    uniform token[] xformOpOrder = ["xformOp:translate", "xformOp:translate:role"]
+}
+""")
+    stack = read_op_stack(stage.GetPrimAtPath("/A"))
+    assert [(i.kind, i.token) for i in stack.issues] == [
+        ("wrong-value-type", "xformOp:scale"),
+        ("wrong-value-type", "xformOp:rotateX"),
+        ("wrong-value-type", "xformOp:orient"),
+    ]
+    assert "float" in stack.issues[0].message and "'scale'" in stack.issues[0].message
+    assert [op.attr_name for op in stack.ops] == ["xformOp:translate", "xformOp:translate:role"]  # a role is fine
+    with pytest.raises(Exception):  # usd-core gives up on the whole stack from Python
+        UsdGeom.Xformable(stage.GetPrimAtPath("/A")).GetLocalTransformation()
+    xforms = read_stage(stage)  # ... while its C++ evaluates the bad ops as identity
+    assert_close(xforms.local()[0], gf_local(stage.GetPrimAtPath("/Expected"), None))

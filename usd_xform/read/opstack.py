@@ -23,10 +23,10 @@ from __future__ import annotations
 
 from collections.abc import Iterator
 from dataclasses import dataclass, field
-from functools import cached_property, lru_cache
+from functools import lru_cache
 
 import numpy as np
-from pxr import Gf, Usd, UsdGeom
+from pxr import Gf, Sdf, Usd, UsdGeom
 
 from usd_xform.xmath import compose_ops, op_matrix
 
@@ -54,15 +54,32 @@ OP_TYPES: frozenset[str] = frozenset(
     if name.startswith("Type") and name not in ("Type", "TypeInvalid")
 )
 
-#: Precision by an op attribute's value type name.
-_PRECISION = {
-    "half": "half", "half3": "half", "quath": "half",
-    "float": "float", "float3": "float", "quatf": "float",
-    "double": "double", "double3": "double", "quatd": "double", "matrix4d": "double",
+#: C++ value type -> (value kind, precision) of the types an op attribute may hold.
+_VALUE_TYPES = {
+    "pxr_half::half": ("scalar", "half"), "float": ("scalar", "float"), "double": ("scalar", "double"),
+    "GfVec3h": ("vec3", "half"), "GfVec3f": ("vec3", "float"), "GfVec3d": ("vec3", "double"),
+    "GfQuath": ("quat", "half"), "GfQuatf": ("quat", "float"), "GfQuatd": ("quat", "double"),
+    "GfMatrix4d": ("matrix", "double"),
+}
+#: Sdf value type name (roles included: ``vector3d``, ``point3f``...) -> C++ value type.
+_CPP_TYPES = {
+    str(t): t.type.typeName
+    for t in (getattr(Sdf.ValueTypeNames, n) for n in dir(Sdf.ValueTypeNames) if not n.startswith("_"))
+    if isinstance(t, Sdf.ValueTypeName)
 }
 
-#: StackIssue kinds, in the order of the check rules that report them (XF008-XF011).
-ISSUE_KINDS = ("missing-op", "misplaced-reset", "unknown-op-token", "invert-missing-op")
+
+def _value_kind(op_type: str) -> str:
+    """The value kind an op type takes: ``scalar`` (rotateX, translateX, scaleX ...),
+    ``vec3``, ``quat`` (orient) or ``matrix`` (transform)."""
+    if op_type == "transform":
+        return "matrix"
+    if op_type == "orient":
+        return "quat"
+    return "scalar" if op_type[-1] in "XYZ" and op_type[-2] not in "XYZ" else "vec3"
+
+
+ISSUE_KINDS = ("missing-op", "misplaced-reset", "unknown-op-token", "invert-missing-op", "wrong-value-type")
 
 
 @dataclass(frozen=True)
@@ -78,7 +95,9 @@ class StackIssue:
         (``!resetXformStack!`` not first: usd-core drops every op before it),
         ``unknown-op-token`` (not ``[!invert!]xformOp:<known type>[:suffix]``, e.g.
         ``xformOp:foo`` or ``!resetXformStack!xformOp:transform``), or
-        ``invert-missing-op`` (``!invert!`` of an op whose attribute does not exist).
+        ``invert-missing-op`` (``!invert!`` of an op whose attribute does not exist),
+        or ``wrong-value-type`` (the attribute's type does not fit the op, e.g. a
+        ``float xformOp:translate``: usd-core evaluates the op as identity and fails).
     token : str
         The entry as written in xformOpOrder.
     message : str
@@ -107,11 +126,10 @@ class OpInfo:
         What follows the type (``pivot``), ``""`` if none.
     inverse : bool
         ``!invert!``: the op contributes its inverse.
+    precision : str
+        ``half``, ``float`` or ``double`` (from the attribute's value type).
     attribute : Usd.Attribute
         The op's attribute.
-    precision : str
-        ``half``, ``float`` or ``double`` (from the attribute's value type; read on
-        first access).
     """
 
     token: str
@@ -119,11 +137,8 @@ class OpInfo:
     op_type: str
     suffix: str
     inverse: bool
+    precision: str
     attribute: Usd.Attribute = field(compare=False, repr=False)
-
-    @cached_property
-    def precision(self) -> str:
-        return _PRECISION.get(str(self.attribute.GetTypeName()), "double")
 
     def value(self, time: float | None = None) -> np.ndarray | None:
         """The op's value at ``time`` (None = the default time) as float64, or None if
@@ -248,7 +263,14 @@ def read_op_stack(prim: Usd.Prim) -> OpStack:
                                      "usd-core skips it"))
             continue
         op_type, suffix = parsed
-        ops.append(OpInfo(token, name, op_type, suffix, inverse, attribute))
+        kind, precision = _VALUE_TYPES.get(_CPP_TYPES.get(str(attribute.GetTypeName()), ""), ("", ""))
+        if kind != _value_kind(op_type):
+            issues.append(StackIssue(path, "wrong-value-type", token,
+                                     f"{path}: xformOpOrder entry {token!r}: attribute {name!r} holds "
+                                     f"{attribute.GetTypeName()}, unusable by op type {op_type!r}; usd-core "
+                                     "evaluates it as identity"))
+            continue
+        ops.append(OpInfo(token, name, op_type, suffix, inverse, precision, attribute))
     unused = sorted(name for name in attributes if name not in named)
     return OpStack(path, tokens, ops, reset, issues, unused)
 
