@@ -104,21 +104,24 @@ def test_pivot_matches_xform_common_api_stack():
         np.testing.assert_allclose(compose_matrix(t, r, "YXZ", scale=s, pivot=p), expected, atol=1e-12)
 
 
-def test_quaternion_matches_usdskel_make_transform():
+def test_quaternions_as_usdskel_make_transform_uses_them():
     from pxr import UsdSkel
 
-    rng = np.random.default_rng(34)
+    rng = np.random.default_rng(35)
     for _ in range(10):
-        t, s = rng.normal(size=3), rng.uniform(0.5, 2, 3)
-        q = rng.normal(size=4)
-        q /= np.linalg.norm(q)
-        expected = np.array(UsdSkel.MakeTransform(Gf.Vec3f(*t), Gf.Quatf(*q), Gf.Vec3h(*s)))
-        stored_t = np.array(Gf.Vec3f(*t), dtype=np.float64)
-        stored_q = np.array([Gf.Quatf(*q).GetReal(), *Gf.Quatf(*q).GetImaginary()], dtype=np.float64)
-        stored_s = np.array([float(c) for c in Gf.Vec3h(*s)])
-        np.testing.assert_allclose(
-            compose_matrix(stored_t, quaternion=stored_q, scale=stored_s), expected, atol=1e-6
-        )
+        # Non-unit quaternions, as half/float skel animation data can hold.
+        t, s = Gf.Vec3f(*rng.normal(size=3)), Gf.Vec3h(*rng.uniform(0.5, 2, 3))
+        q = Gf.Quatf(*(rng.normal(size=4)))
+        expected = np.array(UsdSkel.MakeTransform(t, q, s))  # computed in float precision
+        stored = {
+            "translate": list(t),
+            "quaternion": [q.GetReal(), *q.GetImaginary()],
+            "scale": [float(c) for c in s],
+        }
+        raw = compose_matrix(**stored, normalize_quaternion=False)
+        np.testing.assert_allclose(raw, expected, rtol=0, atol=1e-6 * np.abs(expected).max())
+        normalized = compose_matrix(**stored)
+        np.testing.assert_allclose(np.linalg.det(normalized[:3, :3]), np.prod(stored["scale"]), rtol=1e-12)
 
 
 def test_singular_projective_and_non_finite_are_reported_not_raised():

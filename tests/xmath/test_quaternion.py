@@ -60,6 +60,13 @@ def test_normalizes_and_zero_is_identity():
     )
 
 
+def test_unnormalized_formula_matches_gf_matrix3d():
+    rng = np.random.default_rng(10)
+    for q in rng.normal(size=(30, 4)) * rng.uniform(0.5, 2.0, (30, 1)):
+        expected = np.array(Gf.Matrix3d(Gf.Quatd(*q)))
+        np.testing.assert_allclose(matrix_from_quaternion(q, normalize=False), expected, rtol=0, atol=1e-13)
+
+
 def test_multiply_matches_gf_and_composes_row_vector_matrices():
     rng = np.random.default_rng(8)
     a, b = random_unit(rng, 20), random_unit(rng, 20)

@@ -112,6 +112,7 @@ def compose_matrix(
     scale=None,
     shear=None,
     pivot=None,
+    normalize_quaternion: bool = True,
 ) -> np.ndarray:
     """Affine transforms from components: ``inv(Tp) @ S @ H @ R @ Tp @ T`` (module doc).
 
@@ -126,7 +127,7 @@ def compose_matrix(
     order : RotationOrder or str, default "XYZ"
         Order of ``rotate`` (USD semantics: ``"XYZ"`` is ``Rx @ Ry @ Rz``).
     quaternion : array-like, shape (..., 4), optional
-        ``(w, x, y, z)``; normalized (see :func:`matrix_from_quaternion`).
+        ``(w, x, y, z)``.
     rotation : array-like, shape (..., 3, 3), optional
         A rotation matrix (used as given).
     scale : array-like, shape (..., 3), optional
@@ -134,6 +135,9 @@ def compose_matrix(
         ``(xy, xz, yz)``.
     pivot : array-like, shape (..., 3), optional
         The point that rotation, shear and scale are about.
+    normalize_quaternion : bool, default True
+        Normalize ``quaternion`` first; False uses it as it is, exactly as
+        ``UsdSkel.MakeTransform`` does (see :func:`matrix_from_quaternion`).
 
     Returns
     -------
@@ -160,7 +164,7 @@ def compose_matrix(
     if rotate is not None:
         upper = upper @ matrix_from_euler(rotate, order)
     elif quaternion is not None:
-        upper = upper @ matrix_from_quaternion(quaternion)
+        upper = upper @ matrix_from_quaternion(quaternion, normalize=normalize_quaternion)
     elif rotation is not None:
         upper = upper @ as_array(rotation, (3, 3), "rotation")
     translation = np.zeros(3) if translate is None else as_array(translate, (3,), "translate")

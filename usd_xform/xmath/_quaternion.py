@@ -14,25 +14,31 @@ import numpy as np
 from ._arrays import as_array
 
 
-def matrix_from_quaternion(q) -> np.ndarray:
+def matrix_from_quaternion(q, normalize: bool = True) -> np.ndarray:
     """Rotation matrices of quaternions.
 
     Parameters
     ----------
     q : array-like, shape (..., 4)
-        ``(w, x, y, z)``.  Normalized first; a zero quaternion gives the identity.
-        (USD's ``orient`` op treats non-unit quaternions differently, see
-        :func:`usd_xform.xmath.op_matrix`.)
+        ``(w, x, y, z)``.
+    normalize : bool, default True
+        Normalize ``q`` first (a zero quaternion gives the identity), so that the
+        result is always a rotation.  False applies the unit-quaternion formula to
+        ``q`` as it is, which is what ``Gf.Matrix3d(q)`` and
+        ``UsdSkel.MakeTransform`` do: a non-unit ``q`` then gives a matrix that is
+        not orthonormal.  (The ``orient`` op is different again, see
+        :func:`usd_xform.xmath.orient_matrix`.)
 
     Returns
     -------
     R : ndarray, shape (..., 3, 3)
-        Proper rotations, row-vector convention.
+        Row-vector convention; proper rotations for unit (or normalized) ``q``.
     """
     q = as_array(q, (4,), "q")
-    norm = np.linalg.norm(q, axis=-1, keepdims=True)
-    identity = np.array([1.0, 0.0, 0.0, 0.0])
-    q = np.where(norm > 0.0, q / np.where(norm > 0.0, norm, 1.0), identity)
+    if normalize:
+        norm = np.linalg.norm(q, axis=-1, keepdims=True)
+        identity = np.array([1.0, 0.0, 0.0, 0.0])
+        q = np.where(norm > 0.0, q / np.where(norm > 0.0, norm, 1.0), identity)
     w, x, y, z = np.moveaxis(q, -1, 0)
     R = np.empty(q.shape[:-1] + (3, 3))
     R[..., 0, 0] = 1.0 - 2.0 * (y * y + z * z)
