@@ -51,8 +51,9 @@ def test_every_mode_and_plane_in_root_space(tmp_path, mode, plane, style):
     assert [(p.left, p.right) for p in rig.pairs] == [(prims[i], prims[j]) for i, j in zip(layout.left, layout.right)]
     assert sorted(rig.written) == sorted(prims[j] for j in layout.right)
     _check(layout, prims, path, out, plane, mode, -0.3, root_world)
-    if mode != "reflection":  # proper frames: every op stack keeps its shape
-        assert op_orders(out, list(prims.values())) == orders
+    assert rig.residual < 1e-9
+    # every op stack keeps its shape (reflected frames go into a negative scale)
+    assert op_orders(out, list(prims.values())) == orders and rig.notes == []
 
 
 def test_world_space_auto_plane_and_mode_on_a_symmetric_rig(tmp_path):

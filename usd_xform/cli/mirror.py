@@ -142,6 +142,8 @@ def _rig_text(rig: RigReport) -> list[str]:
         lines.append(f"  animation {a.path}: {a.joints} joints, {a.samples} samples written")
         if a.not_animated:
             lines.append(f"    not animated (rest pose kept): {', '.join(a.not_animated)}")
+    for note in rig.notes:
+        lines.append(f"  note: {note}")
     return lines
 
 

@@ -142,6 +142,10 @@ class RigReport(BaseModel):
     unpaired: list[UnpairedReport]
     animation: AnimationReport | None = None
     written: list[str] = Field(default_factory=list, description="attributes or prims authored")
+    residual: float | None = Field(
+        default=None, description="Xforms: largest difference between usd-core's evaluation of an authored stack and its target"
+    )
+    notes: list[str] = Field(default_factory=list, description="op stacks that changed shape, and why; other remarks")
 
 
 class SkippedRig(BaseModel):
@@ -396,6 +400,11 @@ def _apply_skeleton(stage, measure: RigMeasure, mode: MirrorMode, sources, targe
     _changes(report, before, after, targets, measure)
     if result.animation is not None:
         anim = result.animation
+        if anim.residual > 1e-9:
+            report.notes.append(
+                f"{skel.animation.path}: the mirrored pose has shear that translations/rotations/scales "
+                f"cannot hold (largest matrix difference {anim.residual:.3g})"
+            )
         report.animation = AnimationReport(
             path=skel.animation.path,
             samples=samples,
@@ -413,6 +422,13 @@ def _apply_xform(stage, measure: RigMeasure, mode: MirrorMode, sources, targets,
     result = mirror_xforms(stage, rig.xforms, rig.xrig, sources, targets, plane.plane, mode, plane.offset, options.ops, options.time)
     _changes(report, result.before, result.after, targets, measure)
     report.written.extend(measure.rig.labels[t] for t in targets)
+    report.residual = max((r.residual for per_target in result.results for r in per_target), default=0.0)
+    for target, per_target in zip(targets, result.results):
+        label = measure.rig.labels[target]
+        fallbacks = sorted({r.fallback for r in per_target if r.fallback})
+        if fallbacks:
+            report.notes.append(f"{label}: written as one xformOp:transform ({'; '.join(fallbacks)})")
+        report.notes.extend(sorted({f"{label}: {note}" for r in per_target for note in r.notes}))
 
 
 def measure_file(input_path, options: MirrorOptions | None = None) -> MirrorReport:
