@@ -56,7 +56,6 @@ from pxr import Gf, Sdf, Usd, UsdGeom
 from usd_xform.errors import TargetError, UsageError
 from usd_xform.read import OpStack, read_op_stack
 from usd_xform.xmath import (
-    affine_inverse,
     cancelled_inverse_pairs,
     compose_ops,
     euler_from_matrix,
@@ -332,7 +331,7 @@ def _solve(stack: list[_Op], local: np.ndarray) -> dict[int, np.ndarray]:
         i = translate[0]
         before = compose_ops([matrices[j] for j in live if j < i])
         after = compose_ops([matrices[j] for j in live if j > i])
-        needed = affine_inverse(after) @ local @ affine_inverse(before)
+        needed = np.linalg.inv(after) @ local @ np.linalg.inv(before)
         values[i] = -needed[3, :3] if stack[i].inverse else needed[3, :3]
         matrices[i] = op_matrix("translate", values[i], inverse=stack[i].inverse)
     result = compose_ops([matrices[i] for i in live])
@@ -425,26 +424,25 @@ def _scale_rotation(X, B, current_R, current_s) -> tuple[np.ndarray, np.ndarray]
     ``det(R) = +1``, the one whose rotation is closest to ``current_R`` wins (ties: the
     pattern of ``current_s``, then fewer negative components, then earlier axes).
     """
-    G, H = X @ X.T, B @ B.T
-    magnitude = np.sqrt(np.diag(G) / np.diag(H))
+    magnitude = np.sqrt(np.einsum("ij,ij->i", X, X) / np.einsum("ij,ij->i", B, B))
     parity = np.sign(np.linalg.det(X) * np.linalg.det(B))
-    B_inv = np.linalg.inv(B)
-    candidates = []
-    for pattern in np.array(np.meshgrid([1, -1], [1, -1], [1, -1], indexing="ij")).reshape(3, -1).T:
-        if np.prod(pattern) != parity:
-            continue
-        s = magnitude * pattern
-        R = B_inv @ (X / s[:, None])
-        if not _is_rotation(R):
-            continue
-        same_signs = current_s is not None and np.array_equal(np.sign(current_s), pattern)
-        key = (round(float(np.sum((R - current_R) ** 2)), 9), not same_signs, int(np.sum(pattern < 0)),
-               tuple(pattern))
-        candidates.append((key, R, s))
-    if not candidates:
+    patterns = _SIGN_PATTERNS[np.prod(_SIGN_PATTERNS, axis=1) == parity]  # (4, 3)
+    scales = magnitude * patterns
+    R = np.linalg.inv(B) @ (X / scales[:, :, None])  # (4, 3, 3)
+    error = np.max(np.abs(R @ np.swapaxes(R, -1, -2) - np.eye(3)), axis=(-2, -1))
+    valid = (error <= EXACT_TOLERANCE) & (np.linalg.det(R) > 0)
+    if not np.any(valid):
         raise _Unrepresentable(_rotation_or_shear(X, "the matrix needs shear"))
-    _, R, s = min(candidates, key=lambda c: c[0])
-    return R, s
+    same_signs = np.all(patterns == np.sign(current_s), axis=1) if current_s is not None else np.zeros(4, bool)
+    distance = np.round(np.sum((R - current_R) ** 2, axis=(-2, -1)), 9)
+    keys = [(distance[i], not same_signs[i], int(np.sum(patterns[i] < 0)), tuple(patterns[i]))
+            for i in np.flatnonzero(valid)]
+    best = np.flatnonzero(valid)[min(range(len(keys)), key=keys.__getitem__)]
+    return R[best], scales[best]
+
+
+#: The eight sign patterns of a 3-vector, (8, 3).
+_SIGN_PATTERNS = np.array(np.meshgrid([1, -1], [1, -1], [1, -1], indexing="ij")).reshape(3, -1).T.astype(np.float64)
 
 
 def _is_rotation(R: np.ndarray, tolerance: float = EXACT_TOLERANCE) -> bool:

@@ -23,6 +23,7 @@ for the few prims involved, after the edits made so far.
 
 from __future__ import annotations
 
+import heapq
 import os
 from collections.abc import Mapping
 from dataclasses import dataclass, field
@@ -193,7 +194,7 @@ def _resolve(stage: Usd.Stage, index: int, target: Target, default_time) -> _Job
         if target.aim.up.object is not None and target.aim.up.mode in ("object", "object-rotation"):
             refs["up"] = _prim_at(stage, target.aim.up.object, f"{name}: up object")
     for role, ref in refs.items():
-        if _moves_with(ref, prim):
+        if prim.GetPath() in _movers_of(ref, include_self=True):
             what = "the prim itself" if ref.GetPath() == prim.GetPath() else "a descendant of the prim"
             label = {"match": "match target", "at": "aim target", "up": "up object"}[role]
             raise TargetError(f"{name}: {label} {ref.GetPath()} is {what}, which moves with it")
@@ -220,46 +221,56 @@ def _times(spec, prims: list[Usd.Prim]) -> list[float | None]:
     if spec != "all":
         return [float(spec)]
     times: set[float] = set()
-    for prim in prims:
-        while prim and not prim.IsPseudoRoot():
-            if prim.IsA(UsdGeom.Xformable):
-                stack = read_op_stack(prim)
-                times.update(float(t) for t in stack.sample_times())
-                if stack.reset:
-                    break  # nothing above moves it
-            prim = prim.GetParent()
+    stage = prims[0].GetStage()
+    for path in {p for prim in prims for p in _movers_of(prim, include_self=True)}:
+        mover = stage.GetPrimAtPath(path)
+        if mover.IsA(UsdGeom.Xformable):
+            times.update(float(t) for t in read_op_stack(mover).sample_times())
     return sorted(times) or [None]
 
 
-def _moves_with(prim: Usd.Prim, mover: Usd.Prim) -> bool:
-    """Whether moving ``mover`` moves ``prim``: it is ``mover`` or a descendant with no
-    ``!resetXformStack!`` between them."""
-    if not prim.GetPath().HasPrefix(mover.GetPath()):
-        return False
-    while prim != mover:
-        if prim.IsA(UsdGeom.Xformable) and UsdGeom.Xformable(prim).GetResetXformStack():
-            return False
-        prim = prim.GetParent()
-    return True
-
-
 def _ordered(jobs: list[_Job]) -> list[_Job]:
-    """Jobs in an order where each comes after the jobs that move it or its references."""
-    def moves(mover: _Job, job: _Job) -> bool:
-        if job.prim != mover.prim and _moves_with(job.prim, mover.prim):
-            return True
-        return any(_moves_with(ref, mover.prim) for ref in job.refs.values())
-
-    remaining = sorted(jobs, key=lambda j: (j.prim.GetPath().pathString, j.index))
+    """Jobs in an order where each comes after the jobs that move it or its references
+    (a topological sort; ties by path, then by position in the request)."""
+    by_path: dict[Sdf.Path, list[_Job]] = {}
+    for job in jobs:
+        by_path.setdefault(job.prim.GetPath(), []).append(job)
+    dependents: dict[int, list[_Job]] = {job.index: [] for job in jobs}
+    pending: dict[int, int] = {}
+    for job in jobs:
+        movers = {m.index: m for p in _movers_of(job.prim, include_self=False) for m in by_path.get(p, [])}
+        for ref in job.refs.values():
+            movers.update({m.index: m for p in _movers_of(ref, include_self=True) for m in by_path.get(p, [])})
+        movers.pop(job.index, None)
+        pending[job.index] = len(movers)
+        for mover in movers.values():
+            dependents[mover.index].append(job)
+    ready = [(j.prim.GetPath().pathString, j.index, j) for j in jobs if pending[j.index] == 0]
+    heapq.heapify(ready)
     done: list[_Job] = []
-    while remaining:
-        ready = [j for j in remaining if not any(moves(o, j) for o in remaining if o is not j)]
-        if not ready:
-            names = ", ".join(j.name for j in remaining)
-            raise TargetError(f"targets depend on each other in a cycle: {names}")
-        done.append(ready[0])
-        remaining.remove(ready[0])
+    while ready:
+        _, _, job = heapq.heappop(ready)
+        done.append(job)
+        for dependent in dependents[job.index]:
+            pending[dependent.index] -= 1
+            if pending[dependent.index] == 0:
+                heapq.heappush(ready, (dependent.prim.GetPath().pathString, dependent.index, dependent))
+    if len(done) < len(jobs):
+        names = ", ".join(j.name for j in jobs if pending[j.index] > 0)
+        raise TargetError(f"targets depend on each other in a cycle: {names}")
     return done
+
+
+def _movers_of(prim: Usd.Prim, include_self: bool) -> list[Sdf.Path]:
+    """Paths of the prims whose transform moves ``prim``: its ancestors up to the first
+    ``!resetXformStack!`` (and ``prim`` itself when ``include_self``)."""
+    paths = [prim.GetPath()] if include_self else []
+    while prim and not prim.IsPseudoRoot():
+        if prim.IsA(UsdGeom.Xformable) and UsdGeom.Xformable(prim).GetResetXformStack():
+            break
+        prim = prim.GetParent()
+        paths.append(prim.GetPath())
+    return paths
 
 
 def _check_duplicates(jobs: list[_Job]) -> None:
