@@ -59,6 +59,7 @@ from usd_xform.xmath import (
     cancelled_inverse_pairs,
     compose_ops,
     euler_from_matrix,
+    matrix_metrics,
     op_matrix,
     quaternion_from_matrix,
 )
@@ -453,15 +454,10 @@ def _is_diagonal(X: np.ndarray, tolerance: float) -> bool:
     return bool(np.max(np.abs(X - np.diag(np.diag(X)))) <= tolerance)
 
 
-def _shear_degrees(X: np.ndarray) -> float:
-    """Largest deviation from 90 degrees between the rows of ``X``."""
-    rows = X / np.linalg.norm(X, axis=1, keepdims=True)
-    cosines = [abs(float(rows[a] @ rows[b])) for a, b in ((0, 1), (0, 2), (1, 2))]
-    return float(np.degrees(np.arcsin(min(1.0, max(cosines)))))
-
-
 def _rotation_or_shear(X: np.ndarray, otherwise: str) -> str:
-    shear = _shear_degrees(X)
+    M = np.eye(4)
+    M[:3, :3] = X
+    shear = float(matrix_metrics(M).shear_angle)
     if shear > 1e-7:
         return f"the new local needs shear ({shear:.4g} degrees between basis rows), which the stack cannot hold"
     return otherwise

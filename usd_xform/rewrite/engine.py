@@ -31,13 +31,12 @@ from dataclasses import dataclass, field
 import numpy as np
 from pxr import Sdf, Usd, UsdGeom
 
-from usd_xform.conventions import SINGULAR_TOLERANCE
 from usd_xform.edits import OP_FORMS, EditMode, EditSession, author_local
 from usd_xform.errors import TargetError, UsageError
 from usd_xform.read import read_op_stack
 from usd_xform.rewrite.report import ChildResult, RewriteReport, TargetResult
 from usd_xform.rewrite.targets import Target, TargetsSpec, load_targets, parse_targets
-from usd_xform.xmath import aim_matrix, det3, local_from_world
+from usd_xform.xmath import aim_matrix, local_from_world, matrix_metrics
 
 __all__ = ["rewrite_file", "rewrite_stage"]
 
@@ -310,8 +309,8 @@ def _local(prim: Usd.Prim, t: float | None) -> np.ndarray:
 
 
 def _singular(M: np.ndarray) -> bool:
-    longest = float(np.max(np.linalg.norm(M[:3, :3], axis=1)))
-    return not np.all(np.isfinite(M)) or abs(float(det3(M[:3, :3]))) <= SINGULAR_TOLERANCE * longest**3
+    metrics = matrix_metrics(M)
+    return bool(metrics.singular or metrics.non_finite)
 
 
 def _error(a: np.ndarray, b: np.ndarray) -> float:
