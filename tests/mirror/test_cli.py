@@ -80,9 +80,8 @@ def test_in_place_and_overlay(rig, tmp_path):
     "args,message",
     [
         (["{missing}", "-o", "{out}"], "no such file"),
-        (["{rig}", "-o", "{out}", "--position-tolerance", "-1"], "--position-tolerance: Input should be greater than 0"),
     ],
-    ids=["missing-file", "bad-tolerance"],
+    ids=["missing-file"],
 )
 def test_user_errors_are_one_line_exit_2_and_write_nothing(rig, tmp_path, args, message):
     _, path = rig
@@ -100,6 +99,7 @@ def test_user_errors_are_one_line_exit_2_and_write_nothing(rig, tmp_path, args, 
         (["--skeleton", "/Rig/Nope"], "--skeleton /Rig/Nope: not a Skeleton of the stage (skeletons: /Rig/Skel)"),
         (["--pair-pattern", "Lft"], "pair pattern 'Lft': expected LEFT=RIGHT"),
         (["--root", "/Rig/Skel/Nothing"], "--root /Rig/Skel/Nothing: no such prim"),
+        (["--position-tolerance", "-1"], "--position-tolerance: Input should be greater than 0"),
     ],
 )
 def test_more_user_errors_through_the_dispatcher(rig, tmp_path, capsys, args, message):
