@@ -20,10 +20,10 @@ The components recompose, in row-vector form, as
   ``sz * (xz * R0 + yz * R1 + R2)``: row 1 leans towards row 0 and row 2 towards
   rows 0 and 1.
 
-Decomposition (pivot zero) inverts this exactly: the upper 3x3 ``S @ H`` is the lower
-triangular factor of a QR factorization of its rows (a Householder Gram-Schmidt of
-rows 0, 1, 2 in that order), so ``R`` is the rotation whose row 0 is along basis row
-0.  Reflection rule: ``R`` is always a proper rotation; a negative determinant is
+Decomposition (pivot zero) inverts this exactly: the upper 3x3 is factored as
+``(S @ H) @ R`` by a Gram-Schmidt of its rows 0, 1, 2 in that order (a QR
+factorization of its transpose), so ``R`` is the rotation whose row 0 is along basis
+row 0 and whose row 1 is in the plane of basis rows 0 and 1.  Reflection rule: ``R`` is always a proper rotation; a negative determinant is
 carried by a negative ``sx`` (``sy``, ``sz`` are >= 0).
 """
 
@@ -37,7 +37,6 @@ from ._arrays import as_array
 from ._euler import euler_from_matrix, matrix_from_euler
 from ._metrics import matrix_metrics
 from ._quaternion import matrix_from_quaternion, quaternion_from_matrix
-from ._space import det3
 
 
 @dataclass(frozen=True)
@@ -180,6 +179,53 @@ def compose_matrix(
     return M
 
 
+def _dot(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    return np.einsum("...i,...i->...", a, b)
+
+
+def _unit_or_axis(v: np.ndarray, q0: np.ndarray | None) -> np.ndarray:
+    """``v`` normalized; where ``v`` is exactly zero, the world axis least aligned with
+    ``q0`` (X where there is no ``q0``) made orthogonal to ``q0`` instead."""
+    length = np.sqrt(_dot(v, v))
+    zero = length == 0.0
+    if np.any(zero):
+        if q0 is None:
+            axis = np.broadcast_to(np.array([1.0, 0.0, 0.0]), v.shape)
+        else:
+            axis = np.eye(3)[np.argmin(np.abs(q0), axis=-1)]
+            axis = axis - _dot(axis, q0)[..., None] * q0
+        v = np.where(zero[..., None], axis, v)
+        length = np.sqrt(_dot(v, v))
+    return v / length[..., None]
+
+
+def _lower_times_rotation(A: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """``A = L @ R`` (..., 3, 3): ``L`` lower triangular with ``L11, L22 >= 0`` and
+    ``L00 >= 0`` unless ``det(A) < 0``, ``R`` a proper rotation.
+
+    Gram-Schmidt of the rows 0, 1, 2 with one re-orthogonalization pass ("twice is
+    enough": orthonormal to round-off however the rows are scaled); row 2 of ``R`` is
+    ``R0 x R1``, so a reflection shows as ``L22 < 0`` and is then moved to ``L00`` by
+    negating ``R0`` (which negates ``R2`` too)."""
+    r0, r1, r2 = A[..., 0, :], A[..., 1, :], A[..., 2, :]
+    q0 = _unit_or_axis(r0, None)
+    v1 = r1 - _dot(r1, q0)[..., None] * q0
+    v1 = v1 - _dot(v1, q0)[..., None] * q0
+    q1 = _unit_or_axis(v1, q0)
+    q2 = np.cross(q0, q1)
+    reflected = _dot(r2, q2) < 0.0
+    q0 = np.where(reflected[..., None], -q0, q0)
+    q2 = np.where(reflected[..., None], -q2, q2)
+    L = np.zeros(A.shape)
+    L[..., 0, 0] = _dot(r0, q0)
+    L[..., 1, 0] = _dot(r1, q0)
+    L[..., 1, 1] = _dot(r1, q1)
+    L[..., 2, 0] = _dot(r2, q0)
+    L[..., 2, 1] = _dot(r2, q1)
+    L[..., 2, 2] = _dot(r2, q2)
+    return L, np.stack([q0, q1, q2], axis=-2)
+
+
 def decompose_matrix(M, order="XYZ") -> Decomposition:
     """Translate, rotation, scale and shear of affine transforms (module doc).
 
@@ -204,14 +250,7 @@ def decompose_matrix(M, order="XYZ") -> Decomposition:
     metrics = matrix_metrics(M)
     finite = ~metrics.non_finite
     A = np.where(finite[..., None, None], M[..., :3, :3], np.eye(3))
-    # Rows of A = L @ Q with L lower triangular: the QR factorization of A's transpose.
-    Qt, Rt = np.linalg.qr(np.swapaxes(A, -1, -2))
-    L, Q = np.swapaxes(Rt, -1, -2), np.swapaxes(Qt, -1, -2)
-    # Make the diagonal of L positive, then move a reflection left in Q to sx.
-    sign = np.where(np.diagonal(L, axis1=-2, axis2=-1) < 0.0, -1.0, 1.0)
-    sign[..., 0] *= np.where(det3(Q) * sign.prod(axis=-1) < 0.0, -1.0, 1.0)
-    L = L * sign[..., None, :]
-    R = Q * sign[..., :, None]
+    L, R = _lower_times_rotation(A)
     scale = np.diagonal(L, axis1=-2, axis2=-1).copy()
     with np.errstate(divide="ignore", invalid="ignore"):
         shear = np.stack(
