@@ -23,9 +23,10 @@ The components recompose, in row-vector form, as
 Decomposition (pivot zero) inverts this exactly: the upper 3x3 is factored as
 ``(S @ H) @ R`` by a Gram-Schmidt of its rows 0, 1, 2 in that order (a QR
 factorization of its transpose), so ``R`` is the rotation whose row 0 is along basis
-row 0 and whose row 1 is in the plane of basis rows 0 and 1 (as Maya's and Imath's
-decompositions).  Reflection rule: ``R`` is always a proper rotation; a negative
-determinant is carried by a negative ``sx`` (``sy``, ``sz`` are >= 0).
+row 0 and whose row 1 is in the plane of basis rows 0 and 1 (Imath's ``extractSHRT``
+orders its Gram-Schmidt the same way).  Reflection rule: ``R`` is always a proper
+rotation; a negative determinant is carried by a negative ``sx`` (``sy``, ``sz`` are
+>= 0).
 """
 
 from __future__ import annotations
