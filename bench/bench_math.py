@@ -48,10 +48,14 @@ def gf_metrics(matrices) -> None:
 
 
 def gf_decompose(matrices) -> None:
+    # The same outputs as decompose_matrix: translate, scale/shear factors, rotation
+    # as quaternion and as euler angles in one order.
     for m in matrices:
         m.Factor()
         m.ExtractTranslation()
-        m.ExtractRotationQuat()
+        rotation = m.ExtractRotation()
+        rotation.GetQuat()
+        rotation.Decompose(*AXES[::-1])
 
 
 def gf_euler(matrices) -> None:
