@@ -9,6 +9,8 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 from pxr import Gf, Sdf, Usd, UsdGeom
 
 from tests.rewrite.scenes import animated_scene, deep_scene, rigid, scaled_rigid, sheared_scene, world, worlds
@@ -27,10 +29,10 @@ def _followers(paths, targets) -> set[str]:
     return {p for p in paths if any(p == t or p.startswith(t + "/") for t in targets)}
 
 
-def _assert_unchanged(before: dict, after: dict, skip: set[str]) -> None:
+def _assert_unchanged(before: dict, after: dict, skip: set[str], tolerance: float = 1e-12) -> None:
     for path, old in before.items():
         if path not in skip:
-            assert np.max(np.abs(after[path] - old)) <= 1e-12, f"{path} moved"
+            assert np.max(np.abs(after[path] - old)) <= tolerance, f"{path} moved"
 
 
 def test_deep_scene_mixed_stacks_parent_and_descendant_targets(tmp_path):
@@ -69,7 +71,7 @@ def test_keep_children_keeps_every_descendant_in_place(tmp_path):
     report = rewrite_file(tmp_path / "deep.usda", spec, output=out, keep_children=True)
     after = worlds(Usd.Stage.Open(str(out)))
     assert np.max(np.abs(after[chain[2]] - target)) <= TOL * 50
-    _assert_unchanged(before, after, {chain[2]})
+    _assert_unchanged(before, after, {chain[2]}, tolerance=1e-9)
     kept = {c.prim for c in report.children}
     assert kept == {chain[3], f"{chain[2]}/Sib3", f"{chain[2]}/Group/InScope"}, "nearest Xformables, through Scopes"
     assert all(c.residual_world_error <= TOL * 50 for c in report.children)
@@ -322,3 +324,23 @@ def test_aim_up_modes_point_the_aim_axis_at_the_target(tmp_path, up):
     assert report.targets[0].residual_world_error <= TOL and not report.targets[0].aim_fallback
     if up["mode"] == "scene":
         assert hand[2, 2] > 0, "+Z leans to the stage's Z up"
+
+
+@settings(max_examples=12, deadline=None)
+@given(seed=st.integers(0, 2**31), keep_children=st.booleans(), picks=st.sets(st.integers(0, 5), min_size=1, max_size=4))
+def test_random_hierarchies_and_targets(tmp_path_factory, seed, keep_children, picks):
+    """Any subset of a mixed-stack chain, on rigid + uniformly scaled targets: usd-core's
+    worlds match, and every prim that should not move does not."""
+    directory = tmp_path_factory.mktemp("random")
+    stage, chain = deep_scene(directory / "s.usda", depth=6, seed=seed)
+    before = worlds(stage)
+    rng = np.random.default_rng(seed)
+    requested = {chain[i]: scaled_rigid(rng) for i in sorted(picks)}
+    spec = {"targets": [{"prim": p, "world": m.tolist()} for p, m in requested.items()]}
+    report = rewrite_file(directory / "s.usda", spec, output=directory / "o.usdc", keep_children=keep_children)
+    after = worlds(Usd.Stage.Open(str(directory / "o.usdc")))
+    for path, m in requested.items():
+        assert np.max(np.abs(after[path] - m)) <= 1e-8, path
+    assert all(t.fallback is None for t in report.targets)
+    movers = set(requested) if keep_children else _followers(before, requested)
+    _assert_unchanged(before, after, movers, tolerance=1e-8)

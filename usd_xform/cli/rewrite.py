@@ -6,7 +6,7 @@ Examples::
     usd-xform rewrite shot.usda --targets layout.json --overlay layout.fix.usda --keep-children
     usd-xform rewrite shot.usdc --targets aim.json --in-place --ops common --format json
 
-Targets JSON (world matrices are rows, USD's row-vector convention)::
+Targets JSON (world matrices are rows, USD's row-vector convention):
 
     {"targets": [
        {"prim": "/World/A", "world": [[1,0,0,0],[0,1,0,0],[0,0,1,0],[5,0,0,1]]},
@@ -24,8 +24,6 @@ from __future__ import annotations
 import argparse
 import sys
 
-from usd_xform.rewrite import render_text, rewrite_file
-
 
 def register(subparsers) -> None:
     parser = subparsers.add_parser(
@@ -36,7 +34,7 @@ def register(subparsers) -> None:
             "first, and author it keeping the prim's op stack shape when it can hold it exactly "
             "(else a matrix op, and the report says why)."
         ),
-        epilog=__doc__.split("Examples::", 1)[1],
+        epilog="examples:" + __doc__.split("Examples::", 1)[1],
         formatter_class=argparse.RawDescriptionHelpFormatter,
     )
     parser.add_argument("file", metavar="FILE", help="USD file (.usda, .usdc, .usd, .usdz)")
@@ -54,6 +52,8 @@ def register(subparsers) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
+    from usd_xform.rewrite import render_text, rewrite_file  # here, so other subcommands start faster
+
     if args.in_place:
         mode, output = "in_place", None
     elif args.overlay:
