@@ -1,6 +1,7 @@
 """Benchmark: rewrite K targets on a stage of N Xforms.
 
-Times :func:`usd_xform.rewrite.rewrite_stage` (preserve op form: exact solve of each
+Times (CPU time of this process, so that other load on the machine does not count)
+:func:`usd_xform.rewrite.rewrite_stage` (preserve op form: exact solve of each
 prim's stack, verification by usd-core, report) against a bare usd-core loop doing the
 least a rewrite can do (parent world from an XformCache, ``world * parent^-1`` with Gf,
 one ``xformOp:transform`` per prim), both on fresh in-memory copies of the same stage,
@@ -83,13 +84,13 @@ def main() -> None:
     layer = build(n)  # kept alive: its in-memory layer is copied for each run
     spec = targets(fresh(layer), k)
     stage = fresh(layer)
-    start = time.perf_counter()
+    start = time.process_time()
     baseline(stage, spec)
-    base = time.perf_counter() - start
+    base = time.process_time() - start
     stage = fresh(layer)
-    start = time.perf_counter()
+    start = time.process_time()
     results, _ = rewrite_stage(stage, spec)
-    ours = time.perf_counter() - start
+    ours = time.process_time() - start
     forms = {}
     for r in results:
         forms[r.op_form] = forms.get(r.op_form, 0) + 1

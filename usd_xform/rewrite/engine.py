@@ -134,10 +134,9 @@ def rewrite_stage(stage: Usd.Stage, spec: TargetsSpec | Mapping, *, ops: str = "
     targeted = {job.prim.GetPath() for job in jobs}
     kept = {job.index: _children_worlds(job, targeted) for job in jobs} if keep_children else {}
 
-    for job in jobs:  # before any edit; edits can only be checked as they happen
-        for t in job.times:
-            if not job.reset and _singular(_parent_world(job.prim, t)):
-                raise TargetError(f"{job.name}: the parent world at time {_time_text(t)} is singular")
+    _check_parents(jobs)
+    moved = {job.index for job in jobs if not job.reset
+             and any(p in targeted for p in _movers_of(job.prim, include_self=False))}
 
     results: list[TargetResult] = []
     children: list[ChildResult] = []
@@ -147,7 +146,7 @@ def rewrite_stage(stage: Usd.Stage, spec: TargetsSpec | Mapping, *, ops: str = "
         for t in job.times:
             world, aim_fallback = _requested_world(stage, job, t)
             parent = np.eye(4) if job.reset else _parent_world(job.prim, t)
-            if _singular(parent):
+            if job.index in moved and _singular(parent[None])[0]:  # a target above it moved
                 raise TargetError(f"{job.name}: the parent world at time {_time_text(t)} is singular")
             outcome = author_local(job.prim, local_from_world(world, parent), t, ops)
             requested.append((job, t, world))
@@ -308,9 +307,21 @@ def _local(prim: Usd.Prim, t: float | None) -> np.ndarray:
     return np.array(UsdGeom.Xformable(prim).GetLocalTransformation(_time_code(t)), dtype=np.float64)
 
 
-def _singular(M: np.ndarray) -> bool:
+def _singular(M: np.ndarray) -> np.ndarray:
+    """Which of the matrices (N, 4, 4) are singular or non-finite, shape (N,)."""
     metrics = matrix_metrics(M)
-    return bool(metrics.singular or metrics.non_finite)
+    return metrics.singular | metrics.non_finite
+
+
+def _check_parents(jobs: list[_Job]) -> None:
+    """Refuse, before any edit, a target whose parent world is singular at one of its times."""
+    checks = [(job, t) for job in jobs if not job.reset for t in job.times]
+    if not checks:
+        return
+    singular = _singular(np.array([_parent_world(job.prim, t) for job, t in checks]))
+    for (job, t), bad in zip(checks, singular):
+        if bad:
+            raise TargetError(f"{job.name}: the parent world at time {_time_text(t)} is singular")
 
 
 def _error(a: np.ndarray, b: np.ndarray) -> float:
