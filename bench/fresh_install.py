@@ -71,7 +71,8 @@ def main() -> int:
             server.send_signal(signal.SIGTERM)
             code = server.wait(30)
             _step(f"SIGTERM -> exit {code}", started)
-    return 0 if response.status_code == 200 and code == 0 else 1
+    # uvicorn re-raises the SIGTERM it handled once shut down: -15 is a clean stop
+    return 0 if response.status_code == 200 and code in (0, -signal.SIGTERM) else 1
 
 
 if __name__ == "__main__":

@@ -94,7 +94,9 @@ async def run_job(pool: WorkerPool, job: str, staged: StagedInput, **extra: Any)
     return result
 
 
-def plan_output(staged: StagedInput, spec: OutputSpec | None, settings: Settings, operation: str) -> dict[str, str]:
+def plan_output(
+    staged: StagedInput, spec: OutputSpec | None, settings: Settings, operation: str, download: bool = False
+) -> dict[str, str]:
     """Where a job writes its resulting layer: ``{"path", "mode", "format"}``.
 
     With ``spec.path`` the destination is under the asset roots (403 outside); else
@@ -106,9 +108,12 @@ def plan_output(staged: StagedInput, spec: OutputSpec | None, settings: Settings
     UsageError
         An overlay that would sublayer a temporary upload (or be returned for a path
         input, its sublayer path being relative to where it is written), an output
-        path that is the input, a format that contradicts the path's extension.
+        path that is the input, a format that contradicts the path's extension, a
+        download of a layer written to ``output.path``.
     """
     spec = spec or OutputSpec()
+    if spec.path is not None and download:
+        raise UsageError("download: the layer is written to output.path; omit one of them")
     if spec.path is not None:
         if staged.uploaded and spec.mode == "overlay":
             raise UsageError("output.path: an overlay of an upload would sublayer a temporary file; omit output.path to get it back")
@@ -126,19 +131,21 @@ def plan_output(staged: StagedInput, spec: OutputSpec | None, settings: Settings
     return {"path": str(folder / f"{staged.path.stem}.{operation}.{fmt}"), "mode": spec.mode, "format": fmt}
 
 
+def refuse_download(download: bool) -> None:
+    """400 for ``?download=true`` on a request that produces no layer."""
+    if download:
+        raise UsageError("download: this request produces no layer (check needs fix; mirror without dry_run)")
+
+
 def respond(result: dict[str, Any], staged: StagedInput, spec: OutputSpec | None, download: bool) -> Any:
-    """The answer for a job that wrote a layer: JSON (inline base64 or the written path)
-    or, with ``download``, the layer itself as an attachment."""
+    """The answer of a job: JSON (the layer inline as base64, or the path it was written
+    to) or, with ``download``, the layer itself as an attachment."""
     output = result.get("output")
     if output is None:
-        if download:
-            raise UsageError("download: this request produced no layer")
         return result
     written = Path(output.pop("written"))
     if spec is not None and spec.path is not None:
         output["path"] = spec.path
-        if download:
-            raise UsageError("download: the layer was written to output.path; omit one of them")
         return result
     if download:
         folder = Path(tempfile.mkdtemp(prefix="usd-xform-download-", dir=staged.workdir.parent))

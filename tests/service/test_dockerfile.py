@@ -19,7 +19,8 @@ def test_base_user_install_and_start():
     users = _instruction("USER")
     assert users and users[-1] not in ("root", "0")
     assert any("pip install ." in run for run in _instruction("RUN"))
-    assert server_command()[-2:] == ["usd-xform", "serve"][-2:] or server_command()[-1] == "serve"
+    (cmd,) = _instruction("CMD")
+    assert exec_form(cmd) == ["usd-xform", "serve"] and server_command()[1:] == ["serve"]
     env = " ".join(_instruction("ENV"))
     assert "USD_XFORM_HOST=0.0.0.0" in env and "USD_XFORM_PORT=8000" in env
     assert _instruction("EXPOSE") == ["8000"]

@@ -87,6 +87,9 @@ def test_an_oversized_upload_is_413_and_leaves_nothing(server, client, tmp_path)
             yield b" " * 65536
         yield b"\r\n--b--\r\n"
 
+    declared = {"file": ("huge.usda", b" " * (UPLOAD_LIMIT + (2 << 20)))}  # refused on Content-Length
+    assert "exceeds the limit" in _error(client.post("/v1/check", files=declared), 413)
+
     streamed = client.post("/v1/check", content=chunks(), headers={"content-type": "multipart/form-data; boundary=b"})
     assert "exceeds the limit" in _error(streamed, 413)
     assert server.staged() == []

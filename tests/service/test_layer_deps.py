@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 import pytest
-from pxr import Usd, UsdUtils
+from pxr import Sdf, Usd, UsdUtils
 
 from service.layer_deps import DependenciesRefused, find_outside_dependencies, vet_dependencies
 
@@ -40,6 +40,7 @@ def test_dependencies_outside_are_found_without_opening_them(dirs, kind, metadat
     root = _layer(inside / "root.usda", body, metadata.format(outside=outside))
     refused, _ = find_outside_dependencies(root, [str(inside)])
     assert [(r.kind, r.layer.endswith("root.usda")) for r in refused] == [(kind, True)]
+    assert Sdf.Layer.Find(str(outside / "secret.usda")) is None  # never opened
     with pytest.raises(DependenciesRefused, match=r"root.usda: 1 dependencies resolve outside") as info:
         vet_dependencies(root, [str(inside)], "root.usda")
     assert info.value.http_status == 403

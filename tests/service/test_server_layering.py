@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import os
 import subprocess
 import sys
 from pathlib import Path
@@ -25,3 +26,12 @@ def test_the_running_server_never_loaded_usd_core(server, client):
     assert "libusd" not in maps and "/pxr/" not in maps and "numpy" not in maps
     cmdline = Path(f"/proc/{server.process.pid}/cmdline").read_bytes().split(b"\0")
     assert b"uvicorn" in cmdline and b"service.main:app" in cmdline
+
+
+def test_serve_refuses_invalid_settings_in_one_line(tmp_path):
+    env = {**os.environ, "USD_XFORM_ASSET_ROOTS": str(tmp_path / "missing"), "USD_XFORM_PORT": "1"}
+    result = subprocess.run([sys.executable, "-m", "usd_xform", "serve"], env=env, capture_output=True, text=True, timeout=60)
+    assert result.returncode == 2
+    assert result.stderr.strip().splitlines() == [
+        f"usd-xform serve: invalid setting: asset_roots: Value error, asset root {tmp_path / 'missing'} is not a directory"
+    ]

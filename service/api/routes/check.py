@@ -7,7 +7,15 @@ from typing import Annotated
 from fastapi import APIRouter, Depends, Query
 
 from service.api.deps import PoolDep, SettingsDep, StagedInput, staged_input
-from service.api.operations import DOWNLOAD_RESPONSE, ERROR_RESPONSES, plan_output, request_body, respond, run_job
+from service.api.operations import (
+    DOWNLOAD_RESPONSE,
+    ERROR_RESPONSES,
+    plan_output,
+    refuse_download,
+    request_body,
+    respond,
+    run_job,
+)
 from service.models import CheckOptions, CheckRequest, CheckResponse
 
 router = APIRouter(prefix="/check", tags=["check"])
@@ -32,6 +40,10 @@ async def check(
     download: Annotated[bool, Query(description="answer with the fixed layer itself (needs fix)")] = False,
 ):
     options: CheckOptions = staged.options
-    output = plan_output(staged, options.output, settings, "fixed") if options.fix != "none" else None
+    if options.fix == "none":
+        refuse_download(download)
+        output = None
+    else:
+        output = plan_output(staged, options.output, settings, "fixed", download)
     result = await run_job(pool, "check", staged, output=output)
     return respond(result, staged, options.output, download)

@@ -32,6 +32,6 @@ async def rewrite(
     download: Annotated[bool, Query(description="answer with the rewritten layer itself")] = False,
 ):
     options: RewriteOptions = staged.options
-    output = plan_output(staged, options.output, settings, "rewritten")
+    output = plan_output(staged, options.output, settings, "rewritten", download)
     result = await run_job(pool, "rewrite", staged, output=output)
     return respond(result, staged, options.output, download)

@@ -123,6 +123,10 @@ def test_bad_outputs_are_refused_before_any_work(client, body, status, text):
     assert text in response.json()["detail"]
 
 
-def test_download_without_a_layer_is_refused(client, tmp_path):
+def test_downloads_of_no_layer_or_a_written_one_are_refused(server, client, tmp_path):
     response = client.post("/v1/check?download=true", files=upload(write_clean(tmp_path / "c.usda")))
-    assert response.status_code == 400 and "no layer" in response.json()["detail"]
+    assert response.status_code == 400 and "produces no layer" in response.json()["detail"]
+    written = {"path": "assets/spin.usda", "fix": "safe", "output": {"path": "out/never.usda"}}
+    response = client.post("/v1/check?download=true", json=written)
+    assert response.status_code == 400 and "omit one of them" in response.json()["detail"]
+    assert not (server.roots / "out" / "never.usda").exists()
