@@ -21,12 +21,12 @@ def register(subparsers) -> None:
         "mirror",
         help="mirror left/right joints of a UsdSkel skeleton or an Xform hierarchy",
         description=(
-            "Pair left/right joints (by name, then by mirrored position), find the mirror plane "
-            "and convention, and copy one side onto the other. Skeletons are mirrored in skeleton "
-            "space (bindTransforms, restTransforms and SkelAnimation samples); Xform hierarchies in "
-            "world space or the space of --root."
+            "Pair left/right joints (by name, then by mirrored position), find the mirror plane\n"
+            "and convention, and copy one side onto the other.  Skeletons are mirrored in skeleton\n"
+            "space (bindTransforms, restTransforms and SkelAnimation samples); Xform hierarchies\n"
+            "in world space or in the space of --root."
         ),
-        epilog=__doc__.split("Examples::", 1)[1],
+        epilog="examples:" + __doc__.split("Examples::", 1)[1],
         formatter_class=argparse.RawDescriptionHelpFormatter,
     )
     parser.add_argument("file", metavar="FILE", help="USD file (.usda, .usdc, .usd, .usdz)")
