@@ -344,3 +344,20 @@ def test_random_hierarchies_and_targets(tmp_path_factory, seed, keep_children, p
     assert all(t.fallback is None for t in report.targets)
     movers = set(requested) if keep_children else _followers(before, requested)
     _assert_unchanged(before, after, movers, tolerance=1e-8)
+
+
+def test_overlay_with_a_shape_change_composes_to_the_target(tmp_path):
+    src = tmp_path / "a.usda"
+    sheared_scene(src)
+    digest = _digest(src)
+    target = np.eye(4)
+    c, s = np.cos(np.radians(40)), np.sin(np.radians(40))
+    target[:2, :2] = [[c, s], [-s, c]]
+    report = rewrite_file(src, {"targets": [{"prim": "/Parent/Child", "world": target.tolist()}]},
+                          output=tmp_path / "fix.usdc", mode="overlay")
+    assert report.targets[0].op_form == "matrix" and "shear" in report.targets[0].fallback
+    overlay = Sdf.Layer.FindOrOpen(str(tmp_path / "fix.usdc"))
+    spec = overlay.GetPrimAtPath("/Parent/Child")
+    assert spec.specifier == Sdf.SpecifierOver and set(spec.attributes.keys()) == {"xformOp:transform", "xformOpOrder"}
+    assert np.max(np.abs(world(Usd.Stage.Open(str(tmp_path / "fix.usdc")), "/Parent/Child") - target)) <= TOL
+    assert _digest(src) == digest
