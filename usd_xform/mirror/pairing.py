@@ -99,6 +99,31 @@ def _pair_by_structure(paths, parent_index, candidates, mate: dict, patterns) ->
     return found
 
 
+def _positions(positions: np.ndarray, pairs: list[tuple[int, int]]) -> tuple[np.ndarray, np.ndarray]:
+    """Left and right positions of ``pairs``, each shape (K, 3)."""
+    if not pairs:
+        return np.zeros((0, 3)), np.zeros((0, 3))
+    index = np.array(pairs, dtype=np.int64)
+    return positions[index[:, 0]], positions[index[:, 1]]
+
+
+def _plane_by_position(parent_index, positions, mates, offset, tolerance, sided, where):
+    """Without name pairs: try each plane (through the rig's median along its normal,
+    or at ``offset``) and keep the one that pairs the most joints by position."""
+    best = None
+    for plane in Plane:
+        at = float(offset) if offset is not None else float(np.median(positions[:, plane.normal_axis]))
+        result = pair_by_position(parent_index, positions, mates, plane, at, tolerance, sided=sided)
+        if best is None or len(result.pairs) > len(best[1].pairs):
+            best = (PlaneFit(plane, at, np.zeros(0)), result)
+    if not best[1].pairs:
+        raise UsageError(
+            f"{where}: no left/right pairs found by name or position; "
+            "give --pair-pattern, or --plane to pair by position"
+        )
+    return best
+
+
 def find_pairs(
     paths: Sequence[str],
     parent_index: np.ndarray,
@@ -141,45 +166,28 @@ def find_pairs(
     parent_index = np.asarray(parent_index, dtype=np.int64)
     size = rig_size(positions)
     tolerance = position_tolerance * size
+    where = where or "rig"
     named = pair_by_name(paths, patterns)
-    left = positions[[p.left for p in named]] if named else np.zeros((0, 3))
-    right = positions[[p.right for p in named]] if named else np.zeros((0, 3))
-    fitted = str(plane) == "auto" or plane is None
-    if not fitted:
-        chosen = Plane(plane)
-        fit = PlaneFit(chosen, float(offset or 0.0), plane_errors(left, right, chosen, float(offset or 0.0)))
-    elif named:
-        candidates = fit_plane(left, right)
-        fit = candidates[0]
-        if offset is not None:
-            fit = PlaneFit(fit.plane, float(offset), plane_errors(left, right, fit.plane, float(offset)))
-    elif geometric:
-        fit = None  # chosen below, by how many joints each plane pairs
-    else:
-        raise UsageError(f"{where or 'rig'}: --plane auto needs left/right pairs by name; none were found")
+    left, right = _positions(positions, [(p.left, p.right) for p in named])
     sided = np.array([side_of(p, patterns) is not None for p in paths], dtype=bool)
     mates = {p.left: p.right for p in named} | {p.right: p.left for p in named}
-    if fit is None:
-        best = None
-        for candidate in Plane:
-            cand_offset = float(offset) if offset is not None else float(np.median(positions[:, candidate.normal_axis]))
-            result = pair_by_position(parent_index, positions, mates, candidate, cand_offset, tolerance, sided=sided)
-            if best is None or len(result.pairs) > len(best[1].pairs):
-                best = (PlaneFit(candidate, cand_offset, np.zeros(0)), result)
-        fit, result = best
-        if not result.pairs:
-            raise UsageError(
-                f"{where or 'rig'}: no left/right pairs found by name or position; "
-                "give --pair-pattern, or --plane to pair by position"
-            )
-    elif geometric:
-        sign = 1.0
-        if named:
-            side = np.median(left[:, fit.plane.normal_axis] - fit.offset)
-            sign = -1.0 if side < 0 else 1.0
-        result = pair_by_position(parent_index, positions, mates, fit.plane, fit.offset, tolerance, sign, sided)
+    fitted = plane is None or str(plane) == "auto"
+    if not fitted:
+        fit = PlaneFit(Plane(plane), float(offset or 0.0), np.zeros(0))
+    elif named:
+        fit = fit_plane(left, right)[0]
+        fit = fit if offset is None else PlaneFit(fit.plane, float(offset), np.zeros(0))
+    elif not geometric:
+        raise UsageError(f"{where}: --plane auto needs left/right pairs by name; none were found")
     else:
-        result = None
+        fit = None
+    result = None
+    if fit is None:  # no names at all: the plane that pairs the most joints by position
+        fit, result = _plane_by_position(parent_index, positions, mates, offset, tolerance, sided, where)
+    elif geometric:
+        sign = -1.0 if named and np.median(left[:, fit.plane.normal_axis] - fit.offset) < 0 else 1.0
+        result = pair_by_position(parent_index, positions, mates, fit.plane, fit.offset, tolerance, sign, sided)
+
     pairs = [Pair(p.left, p.right, f"name:{p.pattern}", 0.0) for p in named]
     if result is not None:
         pairs += [Pair(i, j, "geometric", 0.0) for i, j, _ in result.pairs]
@@ -188,21 +196,20 @@ def find_pairs(
         paired = {i for p in pairs for i in (p.left, p.right)}
         center, remaining = [], [i for i in range(len(paths)) if i not in paired]
     mate = {i: i for i in center} | {p.left: p.right for p in pairs} | {p.right: p.left for p in pairs}
+    structural = _pair_by_structure(paths, parent_index, remaining, mate, patterns)
+    pairs += [Pair(i, j, "structure", 0.0) for i, j in structural]
+    remaining = [i for i in remaining if i not in mate]
 
     def compatible(i: int, j: int) -> bool:
         pi, pj = int(parent_index[i]), int(parent_index[j])
         return (pi < 0 and pj < 0) or (pi >= 0 and mate.get(pi) == pj)
 
-    structural = _pair_by_structure(paths, parent_index, remaining, mate, patterns)
-    pairs += [Pair(i, j, "structure", 0.0) for i, j in structural]
-    taken = {i for pair in structural for i in pair}
-    remaining = [i for i in remaining if i not in taken]
     leaves = pair_by_leaf_name(paths, remaining, compatible, patterns)
     pairs += [Pair(p.left, p.right, f"name:{p.pattern}", 0.0) for p in leaves]
     leaf_paired = {i for p in leaves for i in (p.left, p.right)}
     unpaired = [i for i in remaining if i not in leaf_paired]
-    all_left = positions[[p.left for p in pairs]] if pairs else np.zeros((0, 3))
-    all_right = positions[[p.right for p in pairs]] if pairs else np.zeros((0, 3))
+
+    all_left, all_right = _positions(positions, [(p.left, p.right) for p in pairs])
     if fitted and offset is None and len(pairs) > len(named):
         fit = PlaneFit(fit.plane, fit_offset(all_left, all_right, fit.plane), np.zeros(0))
     errors = plane_errors(all_left, all_right, fit.plane, fit.offset)
