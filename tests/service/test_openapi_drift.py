@@ -2,13 +2,12 @@
 
 from __future__ import annotations
 
-import subprocess
-import sys
 from pathlib import Path
 
 import yaml
 
 from service.main import create_app
+from usd_xform.cli import main
 
 REPO = Path(__file__).resolve().parents[2]
 OPENAPI = REPO / "openapi.yaml"
@@ -20,11 +19,9 @@ def test_openapi_yaml_is_in_sync_with_the_app():
     assert yaml.safe_load(OPENAPI.read_text()) == create_app().openapi(), f"openapi.yaml drifted; run: {REGENERATE}"
 
 
-def test_print_openapi_writes_the_file_content():
-    printed = subprocess.run(
-        [sys.executable, "-m", "usd_xform", "serve", "--print-openapi"], capture_output=True, text=True, check=True
-    ).stdout
-    assert printed == OPENAPI.read_text()
+def test_print_openapi_writes_the_file_content(capsys):
+    assert main(["serve", "--print-openapi"]) == 0
+    assert capsys.readouterr().out == OPENAPI.read_text()
 
 
 def test_operations_document_both_bodies_examples_and_errors():

@@ -2,10 +2,11 @@
 
 from __future__ import annotations
 
-import os
 import subprocess
 import sys
 from pathlib import Path
+
+from usd_xform.cli import main
 
 
 def test_importing_the_app_pulls_in_no_usd_or_numpy():
@@ -28,10 +29,9 @@ def test_the_running_server_never_loaded_usd_core(server, client):
     assert b"uvicorn" in cmdline and b"service.main:app" in cmdline
 
 
-def test_serve_refuses_invalid_settings_in_one_line(tmp_path):
-    env = {**os.environ, "USD_XFORM_ASSET_ROOTS": str(tmp_path / "missing"), "USD_XFORM_PORT": "1"}
-    result = subprocess.run([sys.executable, "-m", "usd_xform", "serve"], env=env, capture_output=True, text=True, timeout=60)
-    assert result.returncode == 2
-    assert result.stderr.strip().splitlines() == [
+def test_serve_refuses_invalid_settings_in_one_line(tmp_path, monkeypatch, capsys):
+    monkeypatch.setenv("USD_XFORM_ASSET_ROOTS", str(tmp_path / "missing"))
+    assert main(["serve"]) == 2  # before anything is started
+    assert capsys.readouterr().err.strip().splitlines() == [
         f"usd-xform serve: invalid setting: asset_roots: Value error, asset root {tmp_path / 'missing'} is not a directory"
     ]
