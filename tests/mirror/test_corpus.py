@@ -183,3 +183,29 @@ def test_newton_humanoid_symmetric_on_xz(tmp_path, corpus):
         assert _restored(original, got, size)[0] == expected, name
         if name == "mirrored":
             assert {p: list(result_stage.GetPrimAtPath(p).GetAttribute("xformOpOrder").Get()) for p in rights} == orders
+
+
+def test_cesiumman_arm_chains_pair_by_position_and_plane_sits_off_origin(corpus):
+    (rig,) = measure_file(corpus / "usdwg/test_assets/USDZ/CesiumMan/CesiumMan.usdz").rigs
+    assert (rig.plane.plane, rig.plane.fitted) == ("xz", True)  # Y in skeleton space (X in world)
+    assert rig.plane.offset == pytest.approx(0.005, abs=1e-5) and rig.plane.residual < 1e-4
+    pairs = {(p.left.rsplit("/", 1)[-1], p.right.rsplit("/", 1)[-1]): p.method for p in rig.pairs}
+    assert pairs == {
+        ("leg_joint_L_1", "leg_joint_R_1"): "name:_L_/_R_",
+        ("leg_joint_L_2", "leg_joint_R_2"): "name:_L_/_R_",
+        ("leg_joint_L_3", "leg_joint_R_3"): "name:_L_/_R_",
+        ("leg_joint_L_5", "leg_joint_R_5"): "name:_L_/_R_",
+        # the arm chains are numbered differently on each side: paired by mirrored position
+        ("Skeleton_arm_joint_L__4_", "Skeleton_arm_joint_R"): "geometric",
+        ("Skeleton_arm_joint_L__3_", "Skeleton_arm_joint_R__2_"): "geometric",
+        ("Skeleton_arm_joint_L__2_", "Skeleton_arm_joint_R__3_"): "geometric",
+    }
+    assert rig.unpaired == [] and rig.mode.mode is None  # no single convention fits this rig
+
+
+def test_riggedfigure_auto_mode_refuses(tmp_path, corpus):
+    from usd_xform.errors import UsageError
+
+    with pytest.raises(UsageError, match="no mirror mode fits the rig's pairs.*symmetric 1/7"):
+        mirror_file(corpus / "usdwg/test_assets/USDZ/RiggedFigure/RiggedFigure.usdz", MirrorOptions(), output=tmp_path / "out.usdz")
+    assert not (tmp_path / "out.usdz").exists()
