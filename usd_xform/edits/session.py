@@ -57,7 +57,7 @@ import uuid
 from enum import Enum
 from pathlib import Path
 
-from pxr import Ar, Sdf, Usd, UsdUtils
+from pxr import Ar, Sdf, Tf, Usd, UsdUtils
 
 from usd_xform.errors import OutputError, UsageError
 from usd_xform.read import open_stage
@@ -175,13 +175,15 @@ class EditSession:
         """
         dest = self.destination
         try:
-            if dest.suffix == ".usdz":
+            if dest.suffix.lower() == ".usdz":
                 self._save_package(dest)
             else:
                 layer = self._layer_for(dest.parent, dest.suffix)
                 _atomic_write(dest, lambda tmp: _export(layer, tmp, self._encoding(dest)))
         except OSError as exc:
             raise OutputError(f"{dest}: cannot write ({exc.strerror or exc})") from None
+        except Tf.ErrorException as exc:
+            raise OutputError(f"{dest}: cannot write ({' '.join(str(exc).split())})") from None
         return dest
 
     def _layer_for(self, directory: Path, suffix: str) -> Sdf.Layer:
@@ -197,7 +199,7 @@ class EditSession:
 
     def _encoding(self, dest: Path) -> str | None:
         """Encoding for a ``.usd`` destination: the input's own (``usda`` or ``usdc``)."""
-        if dest.suffix != ".usd":
+        if dest.suffix.lower() != ".usd":
             return None
         return "usda" if _is_text(self.input_path) else "usdc"
 
