@@ -124,7 +124,7 @@ paths:
               schema:
                 $ref: '#/components/schemas/ErrorBody'
         '413':
-          description: upload larger than USD_XFORM_MAX_UPLOAD_BYTES
+          description: upload larger than USD_XFORM_MAX_UPLOAD_BYTES, JSON larger than USD_XFORM_MAX_JSON_BYTES
           content:
             application/json:
               schema:
@@ -242,7 +242,7 @@ paths:
               schema:
                 $ref: '#/components/schemas/ErrorBody'
         '413':
-          description: upload larger than USD_XFORM_MAX_UPLOAD_BYTES
+          description: upload larger than USD_XFORM_MAX_UPLOAD_BYTES, JSON larger than USD_XFORM_MAX_JSON_BYTES
           content:
             application/json:
               schema:
@@ -342,7 +342,7 @@ paths:
               schema:
                 $ref: '#/components/schemas/ErrorBody'
         '413':
-          description: upload larger than USD_XFORM_MAX_UPLOAD_BYTES
+          description: upload larger than USD_XFORM_MAX_UPLOAD_BYTES, JSON larger than USD_XFORM_MAX_JSON_BYTES
           content:
             application/json:
               schema:
@@ -465,7 +465,7 @@ paths:
               schema:
                 $ref: '#/components/schemas/ErrorBody'
         '413':
-          description: upload larger than USD_XFORM_MAX_UPLOAD_BYTES
+          description: upload larger than USD_XFORM_MAX_UPLOAD_BYTES, JSON larger than USD_XFORM_MAX_JSON_BYTES
           content:
             application/json:
               schema:

@@ -82,6 +82,7 @@ def create_app(settings: Settings | None = None) -> FastAPI:
     )
     app.state.settings = settings
     app.state.pool = None
+    app.state.rules = None
     app.state.metrics = Metrics(lambda: app.state.pool)
     app.middleware("http")(app.state.metrics.middleware)
     errors.install(app)

@@ -23,8 +23,7 @@ from service.errors import RequestInvalid, UnsupportedMediaType, UploadTooLarge
 
 #: File extensions accepted for uploads.
 USD_SUFFIXES = (".usd", ".usda", ".usdc", ".usdz")
-_OPTIONS_LIMIT = 1 << 20  # bytes of the JSON options field
-_FORM_OVERHEAD = 1 << 20  # headers, boundaries and options beyond the file itself
+_FORM_OVERHEAD = 1 << 16  # headers and boundaries beyond the file and the options
 _UNSAFE = re.compile(r"[^A-Za-z0-9._-]+")
 
 
@@ -61,8 +60,10 @@ class _Part:
     headers: dict[str, bytes] = field(default_factory=dict)
 
 
-async def receive_upload(request: Request, directory: Path, max_bytes: int) -> Upload:
+async def receive_upload(request: Request, directory: Path, max_bytes: int, max_options: int) -> Upload:
     """Stream the form of ``request`` into ``directory`` and return what it held.
+
+    ``max_bytes`` bounds the file, ``max_options`` the ``options`` field.
 
     Raises
     ------
@@ -78,10 +79,10 @@ async def receive_upload(request: Request, directory: Path, max_bytes: int) -> U
     if not boundary:
         raise RequestInvalid("multipart body without a boundary")
     declared = request.headers.get("content-length")
-    if declared and declared.isdigit() and int(declared) > max_bytes + _FORM_OVERHEAD:
+    if declared and declared.isdigit() and int(declared) > max_bytes + max_options + _FORM_OVERHEAD:
         raise UploadTooLarge(f"upload of {int(declared)} bytes exceeds the limit of {max_bytes} bytes")
 
-    state = _FormState(directory, max_bytes)
+    state = _FormState(directory, max_bytes, max_options)
     parser = MultipartParser(boundary, state.callbacks())
     try:
         async for chunk in request.stream():
@@ -102,9 +103,10 @@ async def receive_upload(request: Request, directory: Path, max_bytes: int) -> U
 class _FormState:
     """Callbacks of the streaming parser: route each part's bytes where they belong."""
 
-    def __init__(self, directory: Path, max_bytes: int) -> None:
+    def __init__(self, directory: Path, max_bytes: int, max_options: int) -> None:
         self.directory = directory
         self.max_bytes = max_bytes
+        self.max_options = max_options
         self.part = _Part()
         self.header_field = b""
         self.header_value = b""
@@ -168,8 +170,8 @@ class _FormState:
             self.sink.write(data[start:end])
         elif self.part.name == "options":
             self.options += data[start:end]
-            if len(self.options) > _OPTIONS_LIMIT:
-                raise UploadTooLarge(f"the 'options' field exceeds {_OPTIONS_LIMIT} bytes")
+            if len(self.options) > self.max_options:
+                raise UploadTooLarge(f"the 'options' field exceeds {self.max_options} bytes")
 
     def _part_end(self) -> None:
         if self.sink is not None:

@@ -26,9 +26,6 @@ from service.sandbox import resolve_input
 from service.uploads import receive_upload
 from service.workers import WorkerPool
 
-_JSON_LIMIT = 1 << 20  # bytes of a JSON request body
-
-
 def get_settings(request: Request) -> Settings:
     return request.app.state.settings
 
@@ -98,11 +95,11 @@ async def _stage(
     if content_type == "multipart/form-data":
         upload_dir = workdir / "in"
         upload_dir.mkdir()
-        upload = await receive_upload(request, upload_dir, settings.max_upload_bytes)
+        upload = await receive_upload(request, upload_dir, settings.max_upload_bytes, settings.max_json_bytes)
         options = _validate(options_model, upload.options or "{}", "options")
         return StagedInput(upload.path, upload.filename, [str(upload_dir)], workdir, options, uploaded=True)
     if content_type == "application/json":
-        body = await _read_body(request, _JSON_LIMIT)
+        body = await _read_body(request, settings.max_json_bytes)
         parsed = _validate(request_model, body or b"{}", "body")
         path = resolve_input(parsed.path, settings.asset_roots)
         options = options_model.model_validate(parsed.model_dump(exclude=set(PathInput.model_fields)))
@@ -125,6 +122,6 @@ async def _read_body(request: Request, limit: int) -> bytes:
     async for chunk in request.stream():
         size += len(chunk)
         if size > limit:
-            raise UploadTooLarge(f"JSON body exceeds {limit} bytes; upload large inputs as multipart/form-data")
+            raise UploadTooLarge(f"JSON body exceeds the limit of {limit} bytes (USD_XFORM_MAX_JSON_BYTES)")
         chunks.append(chunk)
     return b"".join(chunks)

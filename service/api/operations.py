@@ -33,7 +33,7 @@ ERROR_RESPONSES: dict[int | str, dict[str, Any]] = {
         401: "missing or invalid bearer token (when USD_XFORM_TOKENS is set)",
         403: "a path, or a dependency of the input, outside the asset roots / the upload",
         404: "no such file under the asset roots",
-        413: "upload larger than USD_XFORM_MAX_UPLOAD_BYTES",
+        413: "upload larger than USD_XFORM_MAX_UPLOAD_BYTES, JSON larger than USD_XFORM_MAX_JSON_BYTES",
         415: "not a USD file, or neither multipart nor JSON",
         422: "unreadable or malformed input, a missing field, a worker that crashed on the input",
         503: "every worker busy and the queue full",

@@ -37,6 +37,9 @@ class Settings(BaseSettings):
         "empty = path inputs are refused",
     )
     max_upload_bytes: int = Field(default=256 * MIB, ge=1, description="largest accepted upload (413 beyond)")
+    max_json_bytes: int = Field(
+        default=16 * MIB, ge=1024, description="largest JSON body or multipart 'options' field (413 beyond)"
+    )
     request_timeout: float = Field(
         default=120.0, gt=0, description="seconds a worker may spend on one request (504 beyond)"
     )

@@ -9,7 +9,7 @@ staging directory (so tests can see that every request cleans up after itself).
 from __future__ import annotations
 
 import pytest
-from service_harness import SENTINEL_PRIM, SLOW_PRIMS, TOKENS, UPLOAD_LIMIT, Server, start_server, stop_server
+from service_harness import JSON_LIMIT, SENTINEL_PRIM, SLOW_PRIMS, TOKENS, UPLOAD_LIMIT, Server, start_server, stop_server
 from usd_assets import write_clean, write_many, write_quaternion, write_referencing, write_sheared
 
 
@@ -31,6 +31,7 @@ def server(tmp_path_factory) -> Server:
         "USD_XFORM_ASSET_ROOTS": str(roots),
         "USD_XFORM_TOKENS": ",".join(TOKENS),
         "USD_XFORM_MAX_UPLOAD_BYTES": str(UPLOAD_LIMIT),
+        "USD_XFORM_MAX_JSON_BYTES": str(JSON_LIMIT),
         "USD_XFORM_WORKERS": "2",
         "USD_XFORM_WORKER_MEMORY_MB": "3072",
         "USD_XFORM_REQUEST_TIMEOUT": "60",

@@ -20,6 +20,7 @@ DOCKERFILE = REPO / "Dockerfile"
 
 TOKENS = ("token-one", "token-two")
 UPLOAD_LIMIT = 300_000
+JSON_LIMIT = 65_536
 SLOW_PRIMS = 12_000
 SENTINEL_PRIM = "SentinelOutsideTheRoots"
 

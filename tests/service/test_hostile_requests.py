@@ -12,7 +12,7 @@ from concurrent.futures import ThreadPoolExecutor
 
 import httpx
 import pytest
-from service_harness import SENTINEL_PRIM, UPLOAD_LIMIT
+from service_harness import JSON_LIMIT, SENTINEL_PRIM, UPLOAD_LIMIT
 from usd_assets import cpu_ticks, export, upload, worker_pids, write_referencing, write_sheared
 
 
@@ -94,6 +94,14 @@ def test_an_oversized_upload_is_413_and_leaves_nothing(server, client, tmp_path)
     assert "exceeds the limit" in _error(streamed, 413)
     assert server.staged() == []
     _still_up(client, tmp_path)
+
+
+def test_oversized_json_and_options_are_413(client, tmp_path):
+    padding = ["x" * 64] * (JSON_LIMIT // 64)
+    body = {"path": "assets/clean.usda", "select": padding}
+    assert "USD_XFORM_MAX_JSON_BYTES" in _error(client.post("/v1/check", json=body), 413)
+    files = upload(write_sheared(tmp_path / "s.usda"))
+    assert "'options' field exceeds" in _error(client.post("/v1/check", files=files, data={"options": json.dumps(body)}), 413)
 
 
 @pytest.mark.parametrize(

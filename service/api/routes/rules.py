@@ -12,7 +12,7 @@ router = APIRouter(prefix="/rules", tags=["rules"])
 
 @router.get("", response_model=list[RuleInfo], summary="List the check rules")
 async def list_rules(request: Request, pool: PoolDep) -> list[dict]:
-    cache = request.app.state.__dict__.setdefault("rules", [])
-    if not cache:  # the registry is static: ask a worker once
-        cache.extend(await pool.run("service.jobs:rules"))
-    return cache
+    state = request.app.state
+    if state.rules is None:  # the registry is static: ask a worker once
+        state.rules = await pool.run("service.jobs:rules")
+    return state.rules
