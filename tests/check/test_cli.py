@@ -101,3 +101,17 @@ def test_rules_command_lists_every_rule():
     assert set(data[0]) == {"code", "slug", "severity", "summary", "fix", "fix_title", "doc"}
     one = run("rules", "euler-discontinuity")
     assert one.stdout.startswith("XF014 euler-discontinuity (warning, fix: unsafe)") and "## Fix safety" in one.stdout
+
+
+def test_progress_on_stderr_only_for_a_terminal(assets, tmp_path):
+    import os
+    import pty
+
+    leader, follower = pty.openpty()
+    proc = subprocess.run([sys.executable, "-m", "usd_xform", "check", str(tmp_path / "assets"), "--format", "json"],
+                          stdout=subprocess.PIPE, stderr=follower, text=True, timeout=120)
+    os.close(follower)
+    progress = os.read(leader, 65536).decode()
+    os.close(leader)
+    assert "[3/3]" in progress and str(assets["shear"]) in progress
+    assert json.loads(proc.stdout)["summary"]["files"] == 3  # stdout stays clean

@@ -48,6 +48,13 @@ def check_stage(stage: Usd.Stage, file: str, options: CheckOptions | None = None
 def _attach_layers(stage: Usd.Stage, findings: Iterable[Finding]) -> None:
     """Set ``finding.layer`` to the identifier of the layer with the strongest value
     opinion for ``finding.attr`` (looked up once per prim and attribute)."""
+    layers = [layer for layer in stage.GetUsedLayers() if not layer.anonymous]
+    if len(layers) == 1:  # one file holds every opinion (the session layer is anonymous)
+        only = layers[0].identifier
+        for finding in findings:
+            if finding.attr is not None:  # every finding's attr is an authored one
+                finding.layer = only
+        return
     found: dict[tuple[str, str], str | None] = {}
     for finding in findings:
         if finding.attr is None:

@@ -24,7 +24,7 @@ def _prim_attribute(stage: Usd.Stage, finding: Finding, name: str | None = None)
     if finding.joint is not None:
         return None  # skeleton findings are reported only
     prim = stage.GetPrimAtPath(finding.prim)
-    if not prim:
+    if not prim or prim.IsInstanceProxy():  # instance proxies cannot be edited
         return None
     attr = prim.GetAttribute(name or finding.attr or "")
     return attr if attr else None

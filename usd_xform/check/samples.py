@@ -235,11 +235,18 @@ class WorldRows(MatrixRows):
     ancestor: np.ndarray | None = None
 
 
-def _propagate(flags: np.ndarray, parent: np.ndarray, depth: np.ndarray, combine) -> np.ndarray:
+def _levels(parent: np.ndarray) -> list[np.ndarray]:
+    """Rows of each tree level below the roots (level 1, 2, ...), parents first."""
+    depth = depths_from_parents(parent)
+    order = np.argsort(depth, kind="stable")
+    bounds = np.searchsorted(depth[order], np.arange(1, int(depth.max(initial=0)) + 2))
+    return [order[a:b] for a, b in zip(bounds[:-1], bounds[1:])]
+
+
+def _propagate(flags: np.ndarray, parent: np.ndarray, levels: list[np.ndarray], combine) -> np.ndarray:
     """``flags[i] = combine(flags[i], flags[parent[i]])`` top-down, one level per pass."""
     out = flags.copy()
-    for level in range(1, int(depth.max(initial=0)) + 1):
-        members = np.flatnonzero(depth == level)
+    for members in levels:
         out[members] = combine(out[members], out[parent[members]])
     return out
 
@@ -272,17 +279,17 @@ def world_rows(ctx: CheckContext) -> WorldRows:
         xf = ctx.xforms
         n = len(xf)
         parent = _effective_parents(ctx)
-        depth = depths_from_parents(parent)
+        levels = _levels(parent)
         local = local_rows(ctx)
         parts: list[tuple[float, np.ndarray]] = []
         for t, members in _by_time(local.time):
             has = np.zeros(n, dtype=bool)
             has[local.prim_index[members]] = True
             if np.isnan(t):
-                authored = _propagate(xf.default_authored, parent, depth, np.logical_and)
-                rows = np.flatnonzero(_propagate(has, parent, depth, np.logical_or) & authored)
+                authored = _propagate(xf.default_authored, parent, levels, np.logical_and)
+                rows = np.flatnonzero(_propagate(has, parent, levels, np.logical_or) & authored)
             else:
-                rows = np.flatnonzero(_propagate(has, parent, depth, np.logical_or))
+                rows = np.flatnonzero(_propagate(has, parent, levels, np.logical_or))
             parts.append((t, rows))
         rows = np.concatenate([np.zeros(0, dtype=np.int64), *(r for _, r in parts)])
         times = np.concatenate([np.zeros(0), *(np.full(len(r), t) for t, r in parts)])

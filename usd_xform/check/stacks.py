@@ -60,7 +60,8 @@ class StackGroup:
 
 def _signature(prim: Usd.Prim) -> tuple:
     order = prim.GetAttribute("xformOpOrder")
-    tokens = tuple(order.Get() or ()) if order else ()
+    # repr() of the VtTokenArray: exact (quoted tokens) and far cheaper than a tuple of it
+    tokens = repr(order.Get()) if order else ""
     names = tuple(n for n in prim.GetAuthoredPropertyNames() if n.startswith(_OP_NAMESPACE))
     return tokens, names
 

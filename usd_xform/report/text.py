@@ -4,7 +4,8 @@ Line form: ``file: prim [(joint J)] [@time]: CODE slug: message``.  Findings of
 ``sheared-world`` are grouped by the ancestor their shear comes from (``data
 ["ancestor"]``): the first :data:`GROUP_HEAD` of a group are printed, then one
 ``... and N more under /Ancestor`` line, since a non-uniformly scaled root shears
-nearly every descendant.
+nearly every descendant.  Unreadable files only count in the summary (the CLI names
+each on stderr).
 """
 
 from __future__ import annotations
@@ -49,8 +50,6 @@ def render_text(report: CheckReport) -> str:
     for (file, ancestor), group in groups.items():
         if len(group) > GROUP_HEAD:
             lines.append(f"{file}: ... and {len(group) - GROUP_HEAD} more {_GROUPED_RULE} under {ancestor}")
-    for error in report.summary.errors:
-        lines.append(f"{error.file}: error: {error.message}")
     if lines:
         lines.append("")
     lines.append(render_summary(report))

@@ -120,11 +120,8 @@ class Rule:
         joint: str | None = None,
         attr: str | None = None,
     ) -> Finding:
-        """A :class:`Finding` of this rule in ``ctx``'s file.
-
-        Built without re-validation (rules pass plain str / float / dict values; the
-        tests validate every rule's findings through the JSON round trip)."""
-        return Finding.model_construct(
+        """A :class:`Finding` of this rule in ``ctx``'s file."""
+        return Finding(
             file=ctx.file,
             prim=prim,
             rule=self.slug,
