@@ -10,7 +10,7 @@ from pathlib import Path
 import jsonschema
 import pytest
 
-from .cases import CASES, HEADER
+from .cases import CASES
 
 SCHEMA = Path("/work/shared/schemas/sarif-schema-2.1.0.json")
 BAD = {c.slug: c.bad for c in CASES}

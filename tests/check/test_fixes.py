@@ -8,7 +8,6 @@ import subprocess
 import sys
 
 import numpy as np
-import pytest
 from pxr import Sdf, Usd, UsdGeom
 
 from usd_xform.check import CheckOptions, FixOptions, check_file

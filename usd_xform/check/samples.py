@@ -86,6 +86,9 @@ class MatrixRows:
     ctx : CheckContext
     prim_index : ndarray of int, shape (R,), or None
         Row in ``ctx.xforms`` (prim sources).
+    culprit : callable, optional
+        ``(row, kind) -> attribute name``: the attribute responsible for a problem of
+        ``kind`` at a row, for sources without a per-row ``attr``.
     """
 
     what: str
@@ -115,18 +118,13 @@ class MatrixRows:
 
     @cached_property
     def regular(self) -> np.ndarray:
-        """Finite, non-singular rows (where determinant signs mean something)."""
+        """Finite, non-singular rows: where determinant signs and shear angles mean something."""
         return self.finite & ~self.singular
 
     @cached_property
     def projective(self) -> np.ndarray:
         """Rows whose last column is not (0, 0, 0, 1) beyond :data:`PROJECTIVE_TOLERANCE`."""
         return is_projective(self.matrices)
-
-    @property
-    def well_formed(self) -> np.ndarray:
-        """Rows where a shear angle is defined: finite and not singular."""
-        return self.regular
 
     def site(self, i: int, kind: str | None) -> dict:
         """The finding fields (prim, time, joint, attr) of row ``i``; ``kind`` names the
@@ -165,7 +163,7 @@ def _local_row_index(ctx: CheckContext) -> tuple[np.ndarray, np.ndarray]:
     return np.concatenate([defaults, sampled]), np.concatenate([np.full(len(defaults), np.nan), times])
 
 
-def _matrices_at(ctx: CheckContext, rows: np.ndarray, times: np.ndarray, source: Callable) -> np.ndarray:
+def _matrices_at(rows: np.ndarray, times: np.ndarray, source: Callable) -> np.ndarray:
     """``source(time)[rows]`` gathered per distinct time, shape (R, 4, 4)."""
     out = np.empty((len(rows), 4, 4))
     for t, members in _by_time(times):
@@ -195,7 +193,7 @@ def local_rows(ctx: CheckContext) -> MatrixRows:
         paths = np.array(xf.paths, dtype=object)
         result = MatrixRows(
             what="local matrix",
-            matrices=_matrices_at(ctx, rows, times, xf.local),
+            matrices=_matrices_at(rows, times, xf.local),
             prim=paths[rows] if len(rows) else np.zeros(0, dtype=object),
             time=times,
             ctx=ctx,

@@ -55,7 +55,7 @@ def check(ctx: CheckContext) -> Iterator[Finding]:
     tol = ctx.options.shear_tolerance
     for rows in samples.matrix_rows(ctx):
         m = rows.metrics
-        for i in np.flatnonzero(rows.well_formed & (m.shear_angle > tol)):
+        for i in np.flatnonzero(rows.regular & (m.shear_angle > tol)):
             angle = float(m.shear_angle[i])
             yield RULE.finding(
                 ctx,

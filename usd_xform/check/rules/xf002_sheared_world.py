@@ -55,7 +55,7 @@ def check(ctx: CheckContext) -> Iterator[Finding]:
     tol = ctx.options.shear_tolerance
     worlds = samples.world_rows(ctx)
     angle = worlds.metrics.shear_angle
-    hits = np.flatnonzero(worlds.well_formed & worlds.local_orthogonal & (angle > tol))
+    hits = np.flatnonzero(worlds.regular & worlds.local_orthogonal & (angle > tol))
     # rows come default first, then by time: the first hit of a prim is its earliest
     prims, first, counts = np.unique(worlds.prim_index[hits], return_index=True, return_counts=True)
     by_prim = hits[np.argsort(worlds.prim_index[hits], kind="stable")]
