@@ -191,16 +191,21 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--large", action="store_true", help="also run 100k Xforms")
     parser.add_argument("--repeat", type=int, default=3, help="runs per phase; the best is reported")
     parser.add_argument("--phase", nargs=2, metavar=("NAME", "PATH"), help=argparse.SUPPRESS)
+    parser.add_argument("--build", nargs=2, metavar=("PATH", "COUNT"), help=argparse.SUPPRESS)
     args = parser.parse_args(argv)
     if args.phase:
         print(json.dumps(phase(*args.phase)))
+        return 0
+    if args.build:
+        build(args.build[0], int(args.build[1]))
         return 0
 
     sizes = [10_000, 100_000] if args.large else [10_000]
     with tempfile.TemporaryDirectory() as tmp:
         for count in sizes:
             path = str(Path(tmp) / f"xforms_{count}.usdc")
-            build(path, count)
+            # in a child: Linux keeps ru_maxrss across exec, so the phases' parent stays small
+            subprocess.run([sys.executable, __file__, "--build", path, str(count)], check=True)
             results = {}
             for name in ("bare", "read", "read+t", "loop", "batched"):
                 runs = [run_phase(name, path) for _ in range(args.repeat)]
