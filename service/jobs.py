@@ -6,9 +6,9 @@ Each operation job is called with the same plain, picklable arguments:
     The real path of the input: an upload in its request directory or a file under
     the asset roots.
 ``label``
-    How the client named the input; it replaces the input's path (and its
-    directory) in every string of the answer, errors included, so no server path
-    leaks out.
+    How the client named the input; it replaces the input's path in every string
+    of the answer, errors included, and other paths are shown relative to their
+    root, so no server path leaks out.
 ``roots``
     Where the input's dependencies may live (its upload directory, or the asset
     roots); every layer it depends on is vetted before a stage is composed
@@ -31,6 +31,8 @@ import json
 import os
 from collections.abc import Callable, Sequence
 from typing import Any
+
+from pxr import Ar, Sdf, UsdUtils
 
 from service.layer_deps import vet_dependencies
 from usd_xform.check import check_file
@@ -64,7 +66,7 @@ def operation(job: Callable[..., dict]) -> Callable[..., dict]:
 
     @functools.wraps(job)
     def run(input_path: str, label: str, roots: Sequence[str], options: dict, output: dict | None = None) -> dict:
-        relabel = functools.partial(_relabel, input_path=input_path, label=label)
+        relabel = functools.partial(_relabel, input_path=input_path, label=label, roots=roots)
         options = {k: v for k, v in options.items() if k not in _SERVICE_FIELDS}
         try:
             layers = vet_dependencies(input_path, roots, label)
@@ -76,6 +78,8 @@ def operation(job: Callable[..., dict]) -> Callable[..., dict]:
                 exc.details = relabel(exc.details)
             raise
         written = result.pop("written", False)
+        if written and "beside" in output:
+            anchor_beside(output["path"], output["beside"])
         answer = relabel(result)
         answer["output"] = _describe(output) if written else None
         return answer
@@ -134,6 +138,24 @@ def rewrite(input_path: str, label: str, options: dict, output: dict) -> dict:
     return {"report": report.model_dump(mode="json"), "written": True}
 
 
+def anchor_beside(path: str, directory: str) -> None:
+    """Rewrite the relative asset paths of the layer at ``path`` so that they resolve
+    from ``directory`` to what they resolve to from ``path``'s own directory."""
+    layer = Sdf.Layer.FindOrOpen(path)
+    here = os.path.dirname(path)
+
+    def remap(asset: str) -> str:
+        outer, inner = Ar.SplitPackageRelativePathOuter(asset)
+        if not outer.startswith(("./", "../")):
+            return asset  # absolute, a search path or a URI: the same from anywhere
+        moved = os.path.relpath(os.path.normpath(os.path.join(here, outer)), directory).replace(os.sep, "/")
+        moved = moved if moved.startswith("../") else "./" + moved
+        return Ar.JoinPackageRelativePath(moved, inner) if inner else moved
+
+    UsdUtils.ModifyAssetPaths(layer, remap)
+    layer.Save()
+
+
 def _describe(output: dict) -> dict:
     """Size, digest and name of the layer written to ``output["path"]``, for
     :class:`service.models.OutputFile` (``written`` keeps the server-side path)."""
@@ -152,10 +174,18 @@ def _describe(output: dict) -> dict:
     }
 
 
-def _relabel(value: Any, input_path: str, label: str) -> Any:
-    """``value`` with the input's path shown as ``label`` and its directory left out."""
-    directory = os.path.dirname(input_path) + os.sep
-    return _map_strings(value, lambda text: text.replace(input_path, label).replace(directory, ""))
+def _relabel(value: Any, input_path: str, label: str, roots: Sequence[str]) -> Any:
+    """``value`` with the input's path shown as ``label`` and other paths shown
+    relative to their root (the upload directory or an asset root)."""
+    prefixes = sorted((root.rstrip(os.sep) + os.sep for root in roots), key=len, reverse=True)
+
+    def replace(text: str) -> str:
+        text = text.replace(input_path, label)
+        for prefix in prefixes:
+            text = text.replace(prefix, "")
+        return text
+
+    return _map_strings(value, replace)
 
 
 def _map_strings(value: Any, fn: Callable[[str], str]) -> Any:

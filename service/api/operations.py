@@ -100,8 +100,10 @@ def plan_output(
     """Where a job writes its resulting layer: ``{"path", "mode", "format"}``.
 
     With ``spec.path`` the destination is under the asset roots (403 outside); else
-    the result goes to the request directory, beside an upload (so relative asset
-    paths keep their meaning), to be returned.
+    the result goes to the request directory to be returned: beside an upload (so
+    relative asset paths keep their meaning), or, for a path input, with ``beside``
+    set to the input's directory (the job anchors its relative asset paths there, as
+    if the result were written next to the input).
 
     Raises
     ------
@@ -128,7 +130,10 @@ def plan_output(
         raise UsageError("output.path: an overlay of a path input must be written under the asset roots (set output.path)")
     fmt = spec.format.value if spec.format is not None else staged.path.suffix.lower()[1:]
     folder = staged.path.parent if staged.uploaded else staged.workdir
-    return {"path": str(folder / f"{staged.path.stem}.{operation}.{fmt}"), "mode": spec.mode, "format": fmt}
+    plan = {"path": str(folder / f"{staged.path.stem}.{operation}.{fmt}"), "mode": spec.mode, "format": fmt}
+    if not staged.uploaded and fmt != "usdz":
+        plan["beside"] = str(staged.path.parent)  # anchor its relative paths as if written next to the input
+    return plan
 
 
 def refuse_download(download: bool) -> None:

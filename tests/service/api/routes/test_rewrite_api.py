@@ -78,3 +78,28 @@ def test_bad_targets_name_the_target(client, scene, targets, status, text):
     response = client.post("/v1/rewrite", files=upload(scene), data={"options": options})
     assert response.status_code == status, response.text
     assert text in response.json()["detail"]
+
+
+def test_an_inline_result_of_a_path_input_keeps_its_relative_paths(server, client, tmp_path):
+    folder = server.roots / "assets" / "set"
+    folder.mkdir()
+    (folder / "base.usda").write_text(
+        '#usda 1.0\ndef Xform "World"\n{\n    def Xform "Lamp"\n    {\n        double3 xformOp:translate = (1, 0, 0)\n'
+        '        uniform token[] xformOpOrder = ["xformOp:translate"]\n    }\n}\n'
+    )
+    (folder / "shot.usda").write_text(
+        '#usda 1.0\n(\n    subLayers = [@./base.usda@]\n)\n\nover "World"\n{\n    asset tex = @../textures/wood.png@\n}\n'
+    )
+    options = {"path": "assets/set/shot.usda", "targets": [{"prim": "/World/Lamp", "world": TARGET}]}
+    response = client.post("/v1/rewrite?download=true", json=options)
+    assert response.status_code == 200, response.text
+    text = response.content.decode()
+    assert "@./base.usda@" in text and "@../textures/wood.png@" in text  # as if written beside the input
+    result = folder / "placed.usda"  # where a client would put it
+    result.write_bytes(response.content)
+    try:
+        assert np.abs(_world(result, "/World/Lamp") - np.array(TARGET)).max() <= 1e-9
+    finally:
+        result.unlink()
+    report = client.post("/v1/rewrite", json=options).json()["report"]
+    assert str(server.roots) not in json.dumps(report) and report["input"] == "assets/set/shot.usda"
