@@ -279,6 +279,9 @@ class WorkerPool:
         self._waiting += 1
         try:
             worker = await self._idle.get()
+            while not worker.alive():  # died while idle (killed from outside): replace it, take another
+                self._replace(worker, "exit")
+                worker = await self._idle.get()
         finally:
             self._waiting -= 1
         limit = min(timeout, self.timeout) if timeout else self.timeout

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import asyncio
 import os
+import signal
 import time
 
 import pytest
@@ -115,3 +116,14 @@ def test_a_cancelled_request_gives_its_worker_back():
 
     pid, stats = run(_with_pool(body))
     assert pid > 0 and stats.restarts == {}
+
+
+def test_a_worker_that_died_idle_is_replaced_before_it_gets_a_job():
+    async def body(pool):
+        first = await pool.run("pool_jobs:pid")
+        os.kill(first, signal.SIGKILL)
+        await asyncio.sleep(0.2)
+        return first, await pool.run("pool_jobs:pid"), pool.stats()
+
+    first, second, stats = run(_with_pool(body))
+    assert second != first and stats.restarts == {"exit": 1}
