@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import os
 import subprocess
 import sys
 from pathlib import Path
@@ -35,3 +36,15 @@ def test_serve_refuses_invalid_settings_in_one_line(tmp_path, monkeypatch, capsy
     assert capsys.readouterr().err.strip().splitlines() == [
         f"usd-xform serve: invalid setting: asset_roots: Value error, asset root {tmp_path / 'missing'} is not a directory"
     ]
+
+
+def test_serve_flags_override_the_environment_and_exec_uvicorn(monkeypatch):
+    for variable in ("USD_XFORM_HOST", "USD_XFORM_PORT", "USD_XFORM_WORKERS"):
+        monkeypatch.setenv(variable, "unset-by-test")  # restored afterwards; the flags overwrite them
+    calls = []
+    monkeypatch.setattr("os.execv", lambda path, argv: calls.append((path, argv, dict(os.environ))))
+    assert main(["serve", "--host", "0.0.0.0", "--port", "9123", "--workers", "3", "--log-level", "warning"]) == 0
+    ((path, argv, env),) = calls
+    assert path == sys.executable and argv[1:4] == ["-m", "uvicorn", "service.main:app"]
+    assert argv[4:] == ["--host", "0.0.0.0", "--port", "9123", "--log-level", "warning"]
+    assert env["USD_XFORM_WORKERS"] == "3"
