@@ -122,17 +122,20 @@ def _xformables(stage):
 
 
 def phase(name: str, path: str) -> dict:
-    """Run one phase in this process; seconds per stage and peak RSS."""
-    from pxr import Usd
+    """Run one phase in this process: seconds (imports excluded; every phase imports
+    the same modules first) and peak RSS, also after the imports alone."""
+    from pxr import Gf, Usd, UsdGeom
 
-    out: dict = {"phase": name}
+    from usd_xform.conventions import SINGULAR_TOLERANCE
+    from usd_xform.read import open_stage, read_stage
+    from usd_xform.xmath import matrix_metrics
+
+    out: dict = {"phase": name, "import_rss_mb": _peak_rss_mb()}
     start = time.perf_counter()
     if name == "bare":
         stage = Usd.Stage.Open(path)
         out["prims"] = len(_xformables(stage))
     elif name in ("read", "read+t", "batched"):
-        from usd_xform.read import open_stage, read_stage
-
         stage = open_stage(path)
         xforms = read_stage(stage)
         local, world = xforms.local(), xforms.world()
@@ -142,18 +145,13 @@ def phase(name: str, path: str) -> dict:
             out["animated"] = int(len(xforms.animated))
         out["prims"] = len(xforms)
         if name == "batched":
-            from usd_xform.xmath import matrix_metrics
-
             math_start = time.perf_counter()
+            flagged = 0
             for metrics in (matrix_metrics(local), matrix_metrics(world)):
-                out.setdefault("flagged", 0)
-                out["flagged"] += int((metrics.singular | metrics.non_finite | metrics.projective).sum())
+                flagged += int((metrics.singular | metrics.non_finite | metrics.projective).sum())
             out["math_seconds"] = time.perf_counter() - math_start
+            out["flagged"] = flagged
     elif name == "loop":
-        from pxr import Gf, UsdGeom
-
-        from usd_xform.conventions import SINGULAR_TOLERANCE
-
         stage = Usd.Stage.Open(path)
         prims = _xformables(stage)
         cache = UsdGeom.XformCache()
@@ -176,8 +174,12 @@ def phase(name: str, path: str) -> dict:
     else:
         raise ValueError(name)
     out["seconds"] = time.perf_counter() - start
-    out["peak_rss_mb"] = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0
+    out["peak_rss_mb"] = _peak_rss_mb()
     return out
+
+
+def _peak_rss_mb() -> float:
+    return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0
 
 
 def run_phase(name: str, path: str) -> dict:
@@ -212,10 +214,11 @@ def main(argv: list[str] | None = None) -> int:
                 results[name] = min(runs, key=lambda r: r["seconds"])
             n = results["bare"]["prims"]
             print(f"\n{count} Xforms ({n} Xformables incl. /World; {results['read+t']['animated']} time-sampled)")
-            print(f"{'phase':<10} {'total s':>9} {'us/prim':>9} {'math s':>9} {'peak RSS MB':>12}")
+            print(f"{'phase':<10} {'total s':>9} {'us/prim':>9} {'math s':>9} {'peak RSS MB':>12} {'(imports)':>10}")
             for name, r in results.items():
                 math = f"{r['math_seconds']:9.4f}" if "math_seconds" in r else f"{'':9}"
-                print(f"{name:<10} {r['seconds']:9.3f} {r['seconds'] / n * 1e6:9.2f} {math} {r['peak_rss_mb']:12.1f}")
+                print(f"{name:<10} {r['seconds']:9.3f} {r['seconds'] / n * 1e6:9.2f} {math} "
+                      f"{r['peak_rss_mb']:12.1f} {r['import_rss_mb']:10.1f}")
             bare, read, loop, batched = (results[k] for k in ("bare", "read", "loop", "batched"))
             ratios = [
                 ("read / bare open+traversal", read["seconds"] / bare["seconds"], "target <= 2"),
