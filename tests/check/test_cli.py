@@ -42,7 +42,7 @@ def test_text_report_lines_and_summary(assets):
     proc = run("check", assets["shear"])
     assert proc.returncode == 1
     lines = proc.stdout.splitlines()
-    assert f"{assets['shear']}: /Sheared: XF001 sheared-local: local matrix is sheared: basis rows 26.57 deg from orthogonal" in lines
+    assert f"{assets['shear']}: /Sheared: XF001 sheared-local: local matrix (xformOp:transform) is sheared: basis rows 26.57 deg from orthogonal" in lines
     assert any(line.startswith(f"{assets['shear']}: /Animated @2: XF001 sheared-local:") for line in lines)
     assert "Checked 1 file: 2 error(s)" in proc.stdout
     assert proc.stderr == ""  # not a terminal: no progress

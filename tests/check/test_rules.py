@@ -156,3 +156,16 @@ def test_batched_over_many_prims_and_times(write_usda):
     found = _findings(write_usda("many.usda", "".join(blocks)), "negative-determinant")
     assert sorted((f.prim, f.time) for f in found) == sorted((f"/P{i}", float((i // 10) % 5)) for i in range(0, 200, 10))
     assert np.all([f.attr == "xformOp:scale" for f in found])
+
+
+def test_a_failing_rule_becomes_a_file_error_not_a_traceback(write_usda, monkeypatch):
+    from usd_xform.check import get_rule
+
+    def boom(ctx):
+        raise ZeroDivisionError("boom")
+
+    # Rule is frozen: swap the check in its __dict__; monkeypatch restores it
+    monkeypatch.setitem(get_rule("unused-op").__dict__, "check", boom)
+    report = check_file(write_usda("a.usda", CASES[0].clean))
+    assert report.findings == []
+    assert report.error == "internal error while checking (ZeroDivisionError: boom); please report it"

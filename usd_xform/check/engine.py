@@ -86,7 +86,7 @@ def check_file(path: str | os.PathLike, options: CheckOptions | None = None,
     """Check one file; with ``fix``, apply the fixes and report what remains.
 
     Never raises for a bad input: an unreadable file gives a report with ``error``
-    set (the one-line reason).  The input is modified only with ``fix.mode ==
+    set (the one-line reason), and so does an unexpected failure of a rule.  The input is modified only with ``fix.mode ==
     'in_place'``, and every output is written atomically.
     """
     file = os.fspath(path)
@@ -99,6 +99,8 @@ def check_file(path: str | os.PathLike, options: CheckOptions | None = None,
         return _fix(file, findings, rules, fix)
     except UsdXformError as exc:
         return FileReport(file=file, error=_reason(exc, file))
+    except Exception as exc:  # a bug met on this input: name it, keep checking the other files
+        return FileReport(file=file, error=f"internal error while checking ({type(exc).__name__}: {exc}); please report it")
 
 
 def _fix(file: str, findings: list[Finding], rules: Sequence[Rule], fix: FixOptions) -> FileReport:

@@ -126,6 +126,14 @@ class MatrixRows:
         """Rows whose last column is not (0, 0, 0, 1) beyond :data:`PROJECTIVE_TOLERANCE`."""
         return is_projective(self.matrices)
 
+    def label(self, site: dict) -> str:
+        """How a message names the matrix of ``site``: ``what``, plus the responsible
+        attribute where it was found per finding (``local matrix (xformOp:scale)``)."""
+        attr = site["attr"]
+        if self.attr is None and attr and attr != "xformOpOrder":
+            return f"{self.what} ({attr})"
+        return self.what
+
     def site(self, i: int, kind: str | None) -> dict:
         """The finding fields (prim, time, joint, attr) of row ``i``; ``kind`` names the
         problem so that a prim finding can name the op that causes it."""

@@ -57,11 +57,12 @@ def check(ctx: CheckContext) -> Iterator[Finding]:
         m = rows.metrics
         for i in np.flatnonzero(rows.regular & (m.shear_angle > tol)):
             angle = float(m.shear_angle[i])
+            site = rows.site(i, "shear")
             yield RULE.finding(
                 ctx,
-                message=f"{rows.what} is sheared: basis rows {angle:.4g} deg from orthogonal",
+                message=f"{rows.label(site)} is sheared: basis rows {angle:.4g} deg from orthogonal",
                 data={"shear_angle": angle},
-                **rows.site(i, "shear"),
+                **site,
             )
 
 

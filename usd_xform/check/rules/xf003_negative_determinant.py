@@ -45,11 +45,12 @@ def check(ctx: CheckContext) -> Iterator[Finding]:
     for rows in samples.matrix_rows(ctx):
         det = rows.metrics.determinant
         for i in np.flatnonzero(rows.regular & (det < 0)):
+            site = rows.site(i, "reflection")
             yield RULE.finding(
                 ctx,
-                message=f"{rows.what} is a reflection (determinant {float(det[i]):.6g})",
+                message=f"{rows.label(site)} is a reflection (determinant {float(det[i]):.6g})",
                 data={"determinant": float(det[i])},
-                **rows.site(i, "reflection"),
+                **site,
             )
 
 

@@ -44,11 +44,12 @@ def check(ctx: CheckContext) -> Iterator[Finding]:
     for rows in samples.matrix_rows(ctx):
         det = rows.metrics.determinant
         for i in np.flatnonzero(rows.finite & rows.singular):
+            site = rows.site(i, "singular")
             yield RULE.finding(
                 ctx,
-                message=f"{rows.what} is singular (determinant {float(det[i]):.3g})",
+                message=f"{rows.label(site)} is singular (determinant {float(det[i]):.3g})",
                 data={"determinant": float(det[i]), "tolerance": ctx.options.singular_tolerance},
-                **rows.site(i, "singular"),
+                **site,
             )
 
 

@@ -40,10 +40,11 @@ from usd_xform.check.rules import CheckContext, Finding, Rule, Severity, registe
 def check(ctx: CheckContext) -> Iterator[Finding]:
     for rows in samples.matrix_rows(ctx):
         for i in np.flatnonzero(~rows.finite):
+            site = rows.site(i, "non-finite")
             yield RULE.finding(
                 ctx,
-                message=f"{rows.what} has NaN or Inf values",
-                **rows.site(i, "non-finite"),
+                message=f"{rows.label(site)} has NaN or Inf values",
+                **site,
             )
 
 

@@ -46,11 +46,12 @@ def check(ctx: CheckContext) -> Iterator[Finding]:
     for rows in samples.matrix_rows(ctx):
         for i in np.flatnonzero(rows.finite & rows.projective):
             column = [float(v) for v in rows.matrices[i, :, 3]]
+            site = rows.site(i, "projective")
             yield RULE.finding(
                 ctx,
-                message=f"{rows.what} is projective: last column {tuple(column)} is not (0, 0, 0, 1)",
+                message=f"{rows.label(site)} is projective: last column {tuple(column)} is not (0, 0, 0, 1)",
                 data={"last_column": column},
-                **rows.site(i, "projective"),
+                **site,
             )
 
 
