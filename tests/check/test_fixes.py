@@ -102,3 +102,25 @@ def test_fix_output_refused_before_any_work(write_usda, tmp_path):
     report = _fix(src, output=tmp_path / "missing-dir" / "o.usda")
     assert report.error and "missing-dir" in report.error
     assert not (tmp_path / "missing-dir").exists()
+
+
+def test_overlay_fix_of_some_samples_keeps_the_others(write_usda, tmp_path):
+    src = write_usda("o.usda", 'def Xform "A"\n{\n    quatf xformOp:orient.timeSamples = {1: (0, 0, 1, 0), '
+                               '2: (0, 0, 0, 2), 3: (0, 1, 0, 0)}\n'
+                               '    uniform token[] xformOpOrder = ["xformOp:orient"]\n}\n')
+    overlay = tmp_path / "fix.usda"
+    report = _fix(src, mode="overlay", output=overlay, select=["non-unit-quaternion"])
+    assert [f.time for f in report.fixed] == [2.0]
+    np.testing.assert_allclose(_locals(overlay, "/A", [1.0, 2.0, 3.0]), _locals(src, "/A", [1.0, 2.0, 3.0]), atol=1e-7)
+
+
+def test_overlay_orthonormalize_at_one_sample_keeps_the_others(write_usda, tmp_path):
+    src = write_usda("m.usda", 'def Xform "A"\n{\n    matrix4d xformOp:transform.timeSamples = {'
+                               '1: ((1, 0.5, 0, 0), (0, 1, 0, 0), (0, 0, 1, 0), (0, 0, 0, 1)), '
+                               '2: ((2, 0, 0, 0), (0, 1, 0, 0), (0, 0, 1, 0), (5, 0, 0, 1))}\n'
+                               '    uniform token[] xformOpOrder = ["xformOp:transform"]\n}\n')
+    overlay = tmp_path / "fix.usda"
+    report = _fix(src, mode="overlay", output=overlay, unsafe=True, select=["sheared-local"])
+    assert [f.time for f in report.fixed] == [1.0]
+    np.testing.assert_array_equal(_locals(overlay, "/A", [2.0]), _locals(src, "/A", [2.0]))
+    assert matrix_metrics(_locals(overlay, "/A", [1.0])[0]).shear_angle < 1e-9

@@ -30,12 +30,31 @@ def _prim_attribute(stage: Usd.Stage, finding: Finding, name: str | None = None)
     return attr if attr else None
 
 
-def _value_times(attr: Usd.Attribute) -> list[Usd.TimeCode]:
-    """The default time (if a default is authored) and every authored sample."""
-    codes = [Usd.TimeCode(t) for t in attr.GetTimeSamples()]
-    if attr.Get(Usd.TimeCode.Default()) is not None:
-        codes.insert(0, Usd.TimeCode.Default())
-    return codes
+def _rewrite_values(attr: Usd.Attribute, fix) -> None:
+    """Replace the attribute's values by ``fix(value)`` (None: keep it).
+
+    The default value is written only if it changes.  Time samples are written all
+    together once any changes: in an overlay, a layer's samples replace every sample
+    of the weaker layers, so writing only the changed ones would lose the others."""
+    default = attr.Get(Usd.TimeCode.Default())
+    if default is not None:
+        fixed = fix(default)
+        if fixed is not None:
+            attr.Set(fixed, Usd.TimeCode.Default())
+    times = attr.GetTimeSamples()
+    values = [attr.Get(t) for t in times]
+    fixed = [fix(v) for v in values]
+    if any(f is not None for f in fixed):
+        for t, value, new in zip(times, values, fixed):
+            attr.Set(value if new is None else new, Usd.TimeCode(t))
+
+
+def _unit_quaternion(q):
+    """The normalized quaternion (zero -> identity), None if it is already unit."""
+    length = q.GetLength()
+    if not np.isfinite(length) or length == 1.0:
+        return None
+    return q.GetNormalized() if length > 0 else type(q)(1.0, 0.0, 0.0, 0.0)
 
 
 def normalize_orient(stage: Usd.Stage, finding: Finding) -> bool:
@@ -44,13 +63,7 @@ def normalize_orient(stage: Usd.Stage, finding: Finding) -> bool:
     attr = _prim_attribute(stage, finding)
     if attr is None:
         return False
-    for code in _value_times(attr):
-        q = attr.Get(code)
-        if q is None:
-            continue
-        length = q.GetLength()
-        if np.isfinite(length) and abs(length - 1.0) > 0.0:
-            attr.Set(q.GetNormalized() if length > 0 else type(q)(1.0, 0.0, 0.0, 0.0), code)
+    _rewrite_values(attr, _unit_quaternion)
     return True
 
 
@@ -66,6 +79,20 @@ def drop_op_order_entry(stage: Usd.Stage, finding: Finding) -> bool:
     return True
 
 
+def _pin_samples(prim: Usd.Prim) -> None:
+    """Copy the time samples of the prim's ops into the edit target where only a weaker
+    layer holds them, so that writing one sample there (an overlay) keeps the others."""
+    target = prim.GetStage().GetEditTarget()
+    layer = target.GetLayer()
+    for op in UsdGeom.Xformable(prim).GetOrderedXformOps():
+        attr = op.GetAttr()
+        times = attr.GetTimeSamples()
+        if times and not layer.ListTimeSamplesForPath(target.MapToSpecPath(attr.GetPath())):
+            values = [attr.Get(t) for t in times]  # all read first: the first Set shadows the rest
+            for t, value in zip(times, values):
+                attr.Set(value, Usd.TimeCode(t))
+
+
 def orthonormalize_local(stage: Usd.Stage, finding: Finding) -> bool:
     """Replace the prim's local matrix at ``finding.time`` by its orthonormalized form
     (keeping each basis row's length and the translation), on its own op stack where
@@ -79,6 +106,8 @@ def orthonormalize_local(stage: Usd.Stage, finding: Finding) -> bool:
     if not prim or not prim.IsA(UsdGeom.Xformable):
         return False
     local = np.array(UsdGeom.Xformable(prim).GetLocalTransformation(_time_code(finding.time)), dtype=np.float64)
+    if finding.time is not None:
+        _pin_samples(prim)
     try:
         author_local(prim, orthonormalize(local, keep_scale=True), time=finding.time, ops="preserve")
     except TargetError:
@@ -100,19 +129,20 @@ def unroll_rotate(stage: Usd.Stage, finding: Finding) -> bool:
     attr = _prim_attribute(stage, finding)
     if attr is None:
         return False
-    op_type = UsdGeom.XformOp.GetOpTypeToken(UsdGeom.XformOp(attr).GetOpType())
     times = attr.GetTimeSamples()
     if len(times) < 2:
         return True
     values = np.array([np.array(attr.Get(t), dtype=np.float64).reshape(-1) for t in times])
     if values.shape[1] == 3:
+        op_type = UsdGeom.XformOp.GetOpTypeToken(UsdGeom.XformOp(attr).GetOpType())
         fixed = unroll_euler(values, order=str(op_type)[-3:])
     else:
         fixed = _unwrap_turns(values[:, 0])[:, None]
+    if np.array_equal(values, fixed):
+        return True
     value_type = attr.GetTypeName().type.pythonClass
-    for t, before, after in zip(times, values, fixed):
-        if not np.array_equal(before, after):
-            attr.Set(value_type(*after) if values.shape[1] == 3 else float(after[0]), t)
+    for t, after in zip(times, fixed):  # all samples: see _rewrite_values
+        attr.Set(value_type(*after) if values.shape[1] == 3 else float(after[0]), Usd.TimeCode(t))
     return True
 
 
