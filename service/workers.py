@@ -268,9 +268,16 @@ class WorkerPool:
     async def run(self, target: str, timeout: float | None = None, **kwargs: Any) -> Any:
         """Run ``target(**kwargs)`` in a worker and return its result.
 
+        ``timeout`` (seconds) shortens the pool's timeout for this job, never lengthens it.
+
         Raises
         ------
-        JobError, JobTimeout, WorkerCrashed, PoolBusy
+        JobError
+            The job raised (its ``http_status`` and class name as ``kind``), ran past
+            its timeout (504, kind ``JobTimeout``) or its worker died (422, kind
+            ``WorkerCrashed``); a worker that failed is replaced.
+        PoolBusy
+            The queue is full or the pool is closed.
         """
         if self._closed or self._idle is None:
             raise PoolBusy("the service is shutting down")
