@@ -2,11 +2,12 @@
 
 Runs in a worker.  Starting from the input's root layer, every layer-format asset
 path it authors (sublayers, references, payloads, value-clip assets, as listed by
-``UsdUtils.ExtractExternalReferences``) is resolved the way composition resolves
-it (``Ar.GetResolver().CreateIdentifier`` anchored at the authoring layer, then
+``UsdUtils.ExtractExternalReferences``, value-clip templates included) is resolved
+the way composition resolves it (``Ar.GetResolver().CreateIdentifier`` anchored at the authoring layer, then
 ``Resolve``); a dependency inside the allowed roots is walked in turn, one outside
 is recorded and never opened.  Only ``Sdf`` layers are opened here, never a stage,
-so nothing outside is read.  Non-layer assets (textures, ...) are not opened by
+so no file outside is read (expanding a clip template lists its directory, wherever
+that is, but opens nothing).  Non-layer assets (textures, ...) are not opened by
 composition and are not vetted.
 """
 
@@ -20,6 +21,7 @@ from pxr import Ar, Sdf, Tf, UsdUtils
 
 from service.sandbox import is_inside
 from usd_xform.errors import UsdXformError
+from usd_xform.read import captured_diagnostics
 
 
 @dataclass(frozen=True)
@@ -56,8 +58,9 @@ def find_outside_dependencies(path: str, roots: Sequence[str]) -> tuple[list[Ref
     while pending:
         layer_path = pending.pop()
         try:
-            layer = Sdf.Layer.FindOrOpen(layer_path)
-            sublayers, references, payloads = UsdUtils.ExtractExternalReferences(layer_path)
+            with captured_diagnostics():  # e.g. a clip template's missing directory: a warning per layer
+                layer = Sdf.Layer.FindOrOpen(layer_path)
+                sublayers, references, payloads = UsdUtils.ExtractExternalReferences(layer_path)
         except Tf.ErrorException:
             continue
         if layer is None:

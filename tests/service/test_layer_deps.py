@@ -31,6 +31,9 @@ def _layer(path, body, metadata=""):
         ("reference", "", 'def "A" (references = @../outside/secret.usda@</Secret>) {}'),
         ("payload", "", 'def "A" (payload = @../outside/secret.usda@) {}'),
         ("reference", "", 'def "A" (clips = { dictionary c = { asset[] assetPaths = [@../outside/secret.usda@] } }) {}'),
+        ("reference", "", 'def "A" (clips = { dictionary c = { string templateAssetPath = "../outside/secret.#.usda"\n'
+                          ' double templateStartTime = 1\n double templateEndTime = 2\n double templateStride = 1 } }) {}'),
+        ("reference", "", 'def "A" (clips = { dictionary c = { asset manifestAssetPath = @../outside/secret.usda@ } }) {}'),
         ("reference", "", 'def "A" (\n  variantSets = "v"\n)\n{\n  variantSet "v" = {\n    "a" {\n'
                           '      def "B" (references = @../outside/secret.usda@) {\n      }\n    }\n  }\n}'),
     ],
@@ -44,7 +47,7 @@ def test_dependencies_outside_are_found_without_opening_them(dirs, kind, metadat
     with pytest.raises(DependenciesRefused, match=r"root.usda: 1 dependencies resolve outside") as info:
         vet_dependencies(root, [str(inside)], "root.usda")
     assert info.value.http_status == 403
-    assert info.value.details["not_opened"][0]["asset_path"].endswith("secret.usda")
+    assert info.value.details["not_opened"][0]["asset_path"].startswith("../outside/secret.")
 
 
 def test_nested_layers_inside_are_walked(dirs):
