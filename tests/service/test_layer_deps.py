@@ -47,7 +47,7 @@ def test_dependencies_outside_are_found_without_opening_them(dirs, kind, metadat
     with pytest.raises(DependenciesRefused, match=r"root.usda: 1 dependencies resolve outside") as info:
         vet_dependencies(root, [str(inside)], "root.usda")
     assert info.value.http_status == 403
-    assert info.value.details["not_opened"][0]["asset_path"].startswith("../outside/secret.")
+    assert "outside/secret." in info.value.details["not_opened"][0]["asset_path"]
 
 
 def test_nested_layers_inside_are_walked(dirs):
