@@ -258,7 +258,16 @@ class WorkerPool:
         self.restarts: Counter[str] = Counter()
 
     async def start(self) -> None:
-        """Start every worker (concurrently); returns when all are ready."""
+        """Start every worker (concurrently); returns when all are ready.
+
+        The forkserver, and so every worker, starts with ``PXR_WORK_THREAD_LIMIT``
+        (usd-core's thread pool) at the cores divided among the workers and
+        ``MALLOC_ARENA_MAX`` at 4, unless the environment sets them: on a many-core
+        machine the default thread stacks and malloc arenas alone would reserve
+        gigabytes of the address space that the memory limit bounds.
+        """
+        os.environ.setdefault("PXR_WORK_THREAD_LIMIT", str(max(1, (os.cpu_count() or 1) // self.size)))
+        os.environ.setdefault("MALLOC_ARENA_MAX", "4")
         self._loop = asyncio.get_running_loop()
         self._idle = asyncio.Queue()
         workers = await asyncio.gather(*(self._loop.run_in_executor(self._executor, self._spawn) for _ in range(self.size)))

@@ -45,3 +45,7 @@ def bug() -> None:
 
 def unpicklable():
     return lambda: None
+
+
+def environment(names: list[str]) -> list[str | None]:
+    return [os.environ.get(name) for name in names]

@@ -127,3 +127,11 @@ def test_a_worker_that_died_idle_is_replaced_before_it_gets_a_job():
 
     first, second, stats = run(_with_pool(body))
     assert second != first and stats.restarts == {"exit": 1}
+
+
+def test_workers_get_a_share_of_the_cores_for_usd_threads():
+    async def body(pool):
+        return await pool.run("pool_jobs:environment", names=["PXR_WORK_THREAD_LIMIT", "MALLOC_ARENA_MAX"])
+
+    threads, arenas = run(_with_pool(body, size=2))
+    assert (threads, arenas) == (os.environ["PXR_WORK_THREAD_LIMIT"], "4") and int(threads) >= 1
