@@ -94,12 +94,13 @@ def build(path: str, count: int, seed: int = 0) -> None:
     layer.Save()
 
 
-def gf_metrics(m, Gf, tolerance: float) -> tuple:
+def gf_metrics(m, Gf, tolerance: float, zero, affine_column) -> tuple:
     """What ``xmath.matrix_metrics`` computes, for one ``Gf.Matrix4d``, with Gf calls:
     shear angle (largest deviation from 90 degrees between basis rows), 3x3
-    determinant, handedness, singular (relative volume), non-finite, projective."""
-    rows = [m.GetRow3(i) for i in range(3)]
-    lengths = [row.GetLength() for row in rows]
+    determinant, handedness, singular (relative volume), non-finite, projective.
+    ``zero`` is ``Gf.Matrix4d(0)``, ``affine_column`` ``Gf.Vec4d(0, 0, 0, 1)``."""
+    rows = (m.GetRow3(0), m.GetRow3(1), m.GetRow3(2))
+    lengths = (rows[0].GetLength(), rows[1].GetLength(), rows[2].GetLength())
     largest_cos = 0.0
     for a, b in ((0, 1), (0, 2), (1, 2)):
         norms = lengths[a] * lengths[b]
@@ -107,10 +108,10 @@ def gf_metrics(m, Gf, tolerance: float) -> tuple:
             largest_cos = max(largest_cos, abs(Gf.Dot(rows[a], rows[b])) / norms)
     shear_angle = math.degrees(math.asin(min(largest_cos, 1.0)))
     determinant = m.GetDeterminant3()
-    non_finite = not all(map(math.isfinite, (*m.GetRow(0), *m.GetRow(1), *m.GetRow(2), *m.GetRow(3))))
+    non_finite = not (m * 0.0 == zero)  # nan and inf entries give nan
     singular = not non_finite and abs(determinant) <= tolerance * max(lengths) ** 3
-    handedness = 0 if singular or non_finite else (-1 if m.IsLeftHanded() else 1)
-    projective = m.GetColumn(3) != Gf.Vec4d(0.0, 0.0, 0.0, 1.0)
+    handedness = 0 if singular or non_finite else (1 if determinant > 0 else -1)
+    projective = m.GetColumn(3) != affine_column
     return shear_angle, determinant, handedness, singular, non_finite, projective
 
 
@@ -157,14 +158,14 @@ def phase(name: str, path: str) -> dict:
         cache = UsdGeom.XformCache()
         matrices = [m for p in prims
                     for m in (UsdGeom.Xformable(p).GetLocalTransformation(), cache.GetLocalToWorldTransform(p))]
+        zero, last_column = Gf.Matrix4d(0.0), Gf.Vec4d(0.0, 0.0, 0.0, 1.0)
         math_start = time.perf_counter()
         flagged = 0
         for m in matrices:
-            _, _, _, singular, non_finite, projective = gf_metrics(m, Gf, SINGULAR_TOLERANCE)
+            _, _, _, singular, non_finite, projective = gf_metrics(m, Gf, SINGULAR_TOLERANCE, zero, last_column)
             flagged += singular + non_finite + projective
         out["math_seconds"] = time.perf_counter() - math_start
         quick_start = time.perf_counter()
-        last_column = Gf.Vec4d(0.0, 0.0, 0.0, 1.0)
         for m in matrices:  # the cheapest Gf checks: booleans at Gf's own tolerances
             flagged += (not m.HasOrthogonalRows3()) + (abs(m.GetDeterminant3()) < SINGULAR_TOLERANCE) \
                 + m.IsLeftHanded() + (m.GetColumn(3) != last_column)
