@@ -93,6 +93,8 @@ def create_app(settings: Settings | None = None) -> FastAPI:
 
 
 def _openapi(app: FastAPI) -> dict[str, Any]:
+    """FastAPI's schema plus the request models (declared through ``openapi_extra``, so
+    FastAPI does not list them) and the optional bearer scheme of ``/v1``."""
     if app.openapi_schema is None:
         schema = FastAPI.openapi(app)
         _, definitions = models_json_schema(
