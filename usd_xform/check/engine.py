@@ -120,7 +120,7 @@ def _fix(file: str, findings: list[Finding], rules: Sequence[Rule], fix: FixOpti
 
 
 def collect_files(paths: Iterable[str | os.PathLike]) -> list[str]:
-    """The files to check: each path as given, directories walked (sorted) for
+    """The files to check: each path as given, directories walked (sorted, hidden ones skipped) for
     ``.usd/.usda/.usdc/.usdz`` files.  A path that does not exist is kept, so that
     its report says so."""
     files: list[str] = []
