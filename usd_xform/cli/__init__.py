@@ -1,7 +1,9 @@
 """The ``usd-xform`` command line: one module per subcommand.
 
 Each subcommand module exposes ``register(subparsers)``, which adds its parser and
-sets ``func`` to a callable ``(args) -> int``.  Exit codes: 0 success, 1 findings at
+sets ``func`` to a callable ``(args) -> int``.  Only the module of the subcommand being
+run is imported (the others cost seconds of usd-core and numpy imports); ``--help``
+lists them from :data:`SUBCOMMANDS`.  Exit codes: 0 success, 1 findings at
 or above ``--fail-on`` (check), 2 usage error or unreadable input.  A
 :class:`usd_xform.errors.UsdXformError` is printed as one line on stderr, never as a
 traceback.
@@ -15,8 +17,15 @@ import sys
 
 from usd_xform.errors import UsdXformError
 
-#: Subcommand modules, in the order ``--help`` lists them.
-SUBCOMMANDS = ("check", "mirror", "rewrite", "decompose", "rules", "serve")
+#: Subcommand modules and their one-line summaries, in the order ``--help`` lists them.
+SUBCOMMANDS = {
+    "check": "run the transform rules on USD files (text, JSON, SARIF; safe fixes)",
+    "mirror": "mirror left/right joints of skeletons and Xform hierarchies",
+    "rewrite": "put prims on world-space targets by recomputing their local transforms",
+    "decompose": "print translate/rotate/scale/shear of prims' local transforms",
+    "rules": "list the check rules and their docs",
+    "serve": "run the HTTP service",
+}
 
 
 class _Parser(argparse.ArgumentParser):
@@ -24,20 +33,26 @@ class _Parser(argparse.ArgumentParser):
         self.exit(2, f"{self.prog}: error: {message}\n(see {self.prog} --help)\n")
 
 
-def build_parser() -> argparse.ArgumentParser:
+def build_parser(command: str | None = None) -> argparse.ArgumentParser:
+    """The ``usd-xform`` parser; only ``command``'s own module is imported and registered."""
     from usd_xform import __version__
 
     parser = _Parser(prog="usd-xform", description="Validate and fix transforms in USD assets.")
     parser.add_argument("--version", action="version", version=f"usd-xform {__version__}")
     subparsers = parser.add_subparsers(dest="command", metavar="COMMAND", parser_class=_Parser)
     subparsers.required = True
-    for name in SUBCOMMANDS:
-        importlib.import_module(f"usd_xform.cli.{name}").register(subparsers)
+    for name, summary in SUBCOMMANDS.items():
+        if name == command:
+            importlib.import_module(f"usd_xform.cli.{name}").register(subparsers)
+        else:
+            subparsers.add_parser(name, help=summary)
     return parser
 
 
 def main(argv: list[str] | None = None) -> int:
-    parser = build_parser()
+    argv = sys.argv[1:] if argv is None else argv
+    command = next((word for word in argv if not word.startswith("-")), None)
+    parser = build_parser(command if command in SUBCOMMANDS else None)
     args = parser.parse_args(argv)
     try:
         return int(args.func(args))
