@@ -142,6 +142,21 @@ def refuse_download(download: bool) -> None:
         raise UsageError("download: this request produces no layer (check needs fix; mirror without dry_run)")
 
 
+async def run_layer_job(
+    pool: WorkerPool, job: str, staged: StagedInput, settings: Settings, download: bool, *, writes: bool, label: str
+) -> Any:
+    """Run an operation that produces a layer when ``writes`` (named ``<stem>.<label>.<fmt>``)
+    and answer with :func:`respond`; without ``writes``, ``download`` is refused."""
+    spec = staged.options.output
+    if writes:
+        output = plan_output(staged, spec, settings, label, download)
+    else:
+        refuse_download(download)
+        output = None
+    result = await run_job(pool, job, staged, output=output)
+    return respond(result, staged, spec, download)
+
+
 def respond(result: dict[str, Any], staged: StagedInput, spec: OutputSpec | None, download: bool) -> Any:
     """The answer of a job: JSON (the layer inline as base64, or the path it was written
     to) or, with ``download``, the layer itself as an attachment."""

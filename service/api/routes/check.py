@@ -7,15 +7,7 @@ from typing import Annotated
 from fastapi import APIRouter, Depends, Query
 
 from service.api.deps import PoolDep, SettingsDep, StagedInput, staged_input
-from service.api.operations import (
-    DOWNLOAD_RESPONSE,
-    ERROR_RESPONSES,
-    plan_output,
-    refuse_download,
-    request_body,
-    respond,
-    run_job,
-)
+from service.api.operations import DOWNLOAD_RESPONSE, ERROR_RESPONSES, request_body, run_layer_job
 from service.models import CheckOptions, CheckRequest, CheckResponse
 
 router = APIRouter(prefix="/check", tags=["check"])
@@ -40,10 +32,4 @@ async def check(
     download: Annotated[bool, Query(description="answer with the fixed layer itself (needs fix)")] = False,
 ):
     options: CheckOptions = staged.options
-    if options.fix == "none":
-        refuse_download(download)
-        output = None
-    else:
-        output = plan_output(staged, options.output, settings, "fixed", download)
-    result = await run_job(pool, "check", staged, output=output)
-    return respond(result, staged, options.output, download)
+    return await run_layer_job(pool, "check", staged, settings, download, writes=options.fix != "none", label="fixed")

@@ -7,15 +7,7 @@ from typing import Annotated
 from fastapi import APIRouter, Depends, Query
 
 from service.api.deps import PoolDep, SettingsDep, StagedInput, staged_input
-from service.api.operations import (
-    DOWNLOAD_RESPONSE,
-    ERROR_RESPONSES,
-    plan_output,
-    refuse_download,
-    request_body,
-    respond,
-    run_job,
-)
+from service.api.operations import DOWNLOAD_RESPONSE, ERROR_RESPONSES, request_body, run_layer_job
 from service.models import MirrorOptions, MirrorRequest, OperationResponse
 
 router = APIRouter(prefix="/mirror", tags=["mirror"])
@@ -40,10 +32,4 @@ async def mirror(
     download: Annotated[bool, Query(description="answer with the mirrored layer itself")] = False,
 ):
     options: MirrorOptions = staged.options
-    if options.dry_run:
-        refuse_download(download)
-        output = None
-    else:
-        output = plan_output(staged, options.output, settings, "mirrored", download)
-    result = await run_job(pool, "mirror", staged, output=output)
-    return respond(result, staged, options.output, download)
+    return await run_layer_job(pool, "mirror", staged, settings, download, writes=not options.dry_run, label="mirrored")

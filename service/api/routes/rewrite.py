@@ -7,7 +7,7 @@ from typing import Annotated
 from fastapi import APIRouter, Depends, Query
 
 from service.api.deps import PoolDep, SettingsDep, StagedInput, staged_input
-from service.api.operations import DOWNLOAD_RESPONSE, ERROR_RESPONSES, plan_output, request_body, respond, run_job
+from service.api.operations import DOWNLOAD_RESPONSE, ERROR_RESPONSES, request_body, run_layer_job
 from service.models import OperationResponse, RewriteOptions, RewriteRequest
 
 router = APIRouter(prefix="/rewrite", tags=["rewrite"])
@@ -31,7 +31,4 @@ async def rewrite(
     settings: SettingsDep,
     download: Annotated[bool, Query(description="answer with the rewritten layer itself")] = False,
 ):
-    options: RewriteOptions = staged.options
-    output = plan_output(staged, options.output, settings, "rewritten", download)
-    result = await run_job(pool, "rewrite", staged, output=output)
-    return respond(result, staged, options.output, download)
+    return await run_layer_job(pool, "rewrite", staged, settings, download, writes=True, label="rewritten")
