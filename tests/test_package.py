@@ -40,3 +40,19 @@ def test_public_all_is_exact():
     assert len(usd_xform.__all__) == len(set(usd_xform.__all__))
     for name in usd_xform.__all__:
         assert hasattr(usd_xform, name), name
+
+
+def test_import_is_light():
+    code = (
+        "import sys, usd_xform, usd_xform.errors; "
+        "heavy = {'pxr', 'numpy'} & {m.split('.')[0] for m in sys.modules}; assert not heavy, heavy"
+    )
+    subprocess.run([sys.executable, "-c", code], check=True, timeout=60)
+
+
+def test_lazy_exports_are_the_layers_own_objects():
+    from usd_xform.check import check_file
+    from usd_xform.mirror import mirror_file
+
+    assert usd_xform.check_file is check_file
+    assert usd_xform.mirror_file is mirror_file
