@@ -18,6 +18,7 @@ from usd_xform.check import CheckOptions, FixOptions, check_paths, collect_files
 from usd_xform.conventions import SHEAR_TOLERANCE_DEG
 from usd_xform.errors import UsageError
 from usd_xform.report import Severity, render_json, render_sarif, render_text
+from usd_xform.report.text import format_file
 
 FAIL_ON = ("error", "warning", "info", "never")
 
@@ -87,7 +88,7 @@ def run(args: argparse.Namespace) -> int:
     report = check_paths(args.paths, options, fix=fix, jobs=args.jobs, progress=progress)
 
     for error in report.summary.errors:
-        print(f"usd-xform check: {error.file}: {error.message}", file=sys.stderr)
+        print(f"usd-xform check: {format_file(error.file)}: {error.message}", file=sys.stderr)
     if args.format == "json":
         sys.stdout.write(render_json(report))
     elif args.format == "sarif":

@@ -10,6 +10,7 @@ each on stderr).
 
 from __future__ import annotations
 
+import re
 from collections import defaultdict
 
 from usd_xform.report.models import CheckReport, Finding
@@ -17,6 +18,13 @@ from usd_xform.report.models import CheckReport, Finding
 #: Findings shown per sheared-world ancestor group before the "... and N more" line.
 GROUP_HEAD = 3
 _GROUPED_RULE = "sheared-world"
+_CONTROL = re.compile(r"[\x00-\x1f\x7f]")
+
+
+def format_file(file: str) -> str:
+    """``file`` with control characters escaped (``\\n``, ``\\t``, ``\\x1b``): a newline in a
+    file name must not split a report line."""
+    return _CONTROL.sub(lambda m: repr(m.group())[1:-1], file)
 
 
 def format_time(time: float | None) -> str:
@@ -31,7 +39,7 @@ def format_finding(finding: Finding) -> str:
     where = finding.prim
     if finding.joint:
         where += f" (joint {finding.joint})"
-    return f"{finding.file}: {where}{format_time(finding.time)}: {finding.code} {finding.rule}: {finding.message}"
+    return f"{format_file(finding.file)}: {where}{format_time(finding.time)}: {finding.code} {finding.rule}: {finding.message}"
 
 
 def render_text(report: CheckReport) -> str:
@@ -49,7 +57,7 @@ def render_text(report: CheckReport) -> str:
             lines.append(format_finding(finding))
     for (file, ancestor), group in groups.items():
         if len(group) > GROUP_HEAD:
-            lines.append(f"{file}: ... and {len(group) - GROUP_HEAD} more {_GROUPED_RULE} under {ancestor}")
+            lines.append(f"{format_file(file)}: ... and {len(group) - GROUP_HEAD} more {_GROUPED_RULE} under {ancestor}")
     if lines:
         lines.append("")
     lines.append(render_summary(report))
