@@ -243,7 +243,8 @@ class StageXforms:
         sub_parent = np.where(parent >= 0, position[parent], -1)
         local = self.local(time)[rows]  # a copy
         static_parent = (parent >= 0) & (sub_parent < 0) & ~self.resets[rows]
-        local[static_parent] = local[static_parent] @ base[parent[static_parent]]
+        with np.errstate(invalid="ignore", over="ignore"):  # NaN/Inf locals propagate, silently
+            local[static_parent] = local[static_parent] @ base[parent[static_parent]]
         world = base.copy()
         world[rows] = worlds_from_locals(local, sub_parent, self.resets[rows])
         return world

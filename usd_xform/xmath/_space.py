@@ -234,7 +234,8 @@ def worlds_from_locals(locals_, parent_index, resets=None) -> np.ndarray:
         return worlds
     order = np.argsort(depth, kind="stable")
     bounds = np.searchsorted(depth[order], np.arange(1, depth.max() + 2))
-    for start, stop in zip(bounds[:-1], bounds[1:]):
-        level = order[start:stop]
-        worlds[level] = locals_[level] @ worlds[parent[level]]
+    with np.errstate(invalid="ignore", over="ignore"):  # NaN/Inf locals propagate, silently
+        for start, stop in zip(bounds[:-1], bounds[1:]):
+            level = order[start:stop]
+            worlds[level] = locals_[level] @ worlds[parent[level]]
     return worlds
