@@ -59,8 +59,11 @@ def _measures(ctx: CheckContext):
     from usd_xform.mirror.api import MirrorOptions, find_rigs, measure_rig
 
     options = MirrorOptions(angle_tolerance=ANGLE_TOLERANCE_DEG)
-    rigs = [(rig, options) for rig in find_rigs(ctx.stage, options, xforms=ctx.xforms, skeletons=list(ctx.skeletons or []))
-            if rig.kind == "skeleton"]
+    try:
+        found = find_rigs(ctx.stage, options, xforms=ctx.xforms, skeletons=list(ctx.skeletons or []))
+    except TargetError:
+        found = []  # no skeleton and no Xformable at all
+    rigs = [(rig, options) for rig in found if rig.kind == "skeleton"]
     try:
         xform = find_rigs(ctx.stage, options, xforms=ctx.xforms, skeletons=[])
     except TargetError:
