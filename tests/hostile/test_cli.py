@@ -137,6 +137,15 @@ def test_asymmetric_pair_on_deep_nesting_is_linear(tmp_path):
     assert report.error is None and report.findings == []
 
 
+def test_valid_files_without_any_xformable_are_clean(tmp_path):
+    """An empty layer, a Scope-only layer, a material library: nothing to check, exit 0."""
+    (tmp_path / "empty-layer.usda").write_text("#usda 1.0\n")
+    (tmp_path / "scopes.usda").write_text('#usda 1.0\ndef Scope "Looks"\n{\n    def Material "M"\n    {\n    }\n}\n')
+    result = cli("check", "empty-layer.usda", "scopes.usda", cwd=tmp_path)
+    assert result.returncode == 0, result.stderr
+    assert result.stderr == ""
+
+
 def test_odd_file_names(tree: Tree):
     """Spaces, unicode, a leading dash (after ``--``), shell metacharacters, a tab and a
     newline: each file is found and reported under its own name."""
