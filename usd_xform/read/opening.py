@@ -55,7 +55,10 @@ def captured_diagnostics(into: list[str] | None = None) -> Iterator[None]:
 
 def _why(exc: Exception, file: Path) -> str:
     """The reason in a ``Tf.ErrorException``, without C++ names, shortened to one line."""
-    text = str(exc)
+    try:
+        text = str(exc)
+    except UnicodeDecodeError:  # usd-core quotes bytes of the file that are not UTF-8
+        return "usd-core cannot parse it: it holds bytes that are not UTF-8 text"
     messages = [_PXR_NAMESPACE.sub("", m).strip() for m in _TF_ERROR.findall(text)] or [text.strip()]
     specific = [m for m in messages if not _GENERIC.match(m)]
     if not specific:
