@@ -112,6 +112,13 @@ def syntax_error_usda(path: Path) -> Path:
     return path
 
 
+def not_utf8_usda(path: Path) -> Path:
+    """A usda whose prim name holds a byte sequence that is not UTF-8 (usd-core's error
+    message then quotes it, and cannot be turned into a Python string)."""
+    path.write_bytes(b'#usda 1.0\ndef Xform "A\xe4(B"\n{\n}\n')
+    return path
+
+
 def bad_header_usda(path: Path) -> Path:
     """Text that is not usda at all (no ``#usda`` header)."""
     path.write_text('def Xform "A" {}\n')
@@ -184,6 +191,7 @@ MALFORMED: tuple[Malformed, ...] = (
     Malformed("random-crate.usdc", random_bytes_usdc, r"corrupt|truncated|cannot read|crate|bootstrap|version"),
     Malformed("syntax.usda", syntax_error_usda, r"line 5, column 1: parse error"),
     Malformed("crate-named.usda", usdc_named_usda, r"not a valid usda"),
+    Malformed("not-utf8.usda", not_utf8_usda, r"not UTF-8"),
     Malformed("no-header.usda", bad_header_usda, r"not a valid usda|cannot read|header|parse"),
     Malformed("empty.usda", empty_usda, r"empty file"),
     Malformed("deflated.usdz", deflated_usdz, r"compressed files are not supported"),
