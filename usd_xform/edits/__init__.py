@@ -1,13 +1,16 @@
 """numpy -> USD: author op stacks and write edits (output, overlay, in place; atomically).
 
 :class:`EditSession` opens an input for editing and writes the result;
-:func:`author_local` puts a local matrix on a prim's op stack.  Both are shared by
-rewrite, mirror and ``check --fix``.
+:func:`author_local` puts a local matrix on a prim's op stack; :func:`set_value`
+writes one attribute value at one time without changing any other time (every
+transform writer goes through it).  All are shared by rewrite, mirror and
+``check --fix``.
 """
 
 from __future__ import annotations
 
 from usd_xform.edits.author import OP_FORMS, AuthorResult, author_local
 from usd_xform.edits.session import EditMode, EditSession
+from usd_xform.edits.values import set_value
 
-__all__ = ["OP_FORMS", "AuthorResult", "EditMode", "EditSession", "author_local"]
+__all__ = ["OP_FORMS", "AuthorResult", "EditMode", "EditSession", "author_local", "set_value"]

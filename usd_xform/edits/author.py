@@ -36,11 +36,19 @@ reported in :attr:`AuthorResult.float_error`); added ops are double unless the
 stack already used float; ``transform`` is always double.
 
 Time: ``time=None`` writes default values; a number writes a time sample and leaves
-every other sample alone.  A static attribute that must change at one time code is
-first given samples holding its old value at the prim's other sample times, so that
-those frames are unchanged.  When the stack changes shape (``common``/``matrix`` on a
-differently shaped stack, or a fallback) every existing sample, and the authored
-default, is baked into the new shape (:attr:`AuthorResult.baked_times`).
+every other time alone.  Values go through :func:`usd_xform.edits.set_value`: on a
+layer above the one that holds the ops' samples (an overlay, a root layer over a
+sublayer or reference) the samples are first copied into the edit layer, so that
+neither the new sample nor a default written there hides them; a static attribute
+that must change at one time code is first given samples holding its old value at
+the prim's other sample times and at ``times``, so that those frames are unchanged.
+A caller writing a prim time by time passes every time it will write as ``times``:
+each then keeps its own value until written, and no sample written at one time
+stands in for another (a static prim keyed at its first time would otherwise take
+that value at every frame).  When the stack changes shape (``common``/``matrix`` on a
+differently shaped stack, or a fallback) every existing sample, the authored
+default and ``times`` are baked into the new shape (:attr:`AuthorResult.baked_times`
+lists the existing ones).
 
 Conventions: row vectors, xformOpOrder ``[A, B, C]`` evaluates to ``C @ B @ A``
 (see :mod:`usd_xform.conventions`).
@@ -53,6 +61,7 @@ from dataclasses import dataclass, field
 import numpy as np
 from pxr import Gf, Sdf, Usd, UsdGeom
 
+from usd_xform.edits.values import set_value
 from usd_xform.errors import TargetError, UsageError
 from usd_xform.read import OpStack, read_op_stack
 from usd_xform.xmath import (
@@ -153,7 +162,7 @@ class _Op:
 
 
 def author_local(prim: Usd.Prim, local, time: float | None = None, ops: str = "preserve",
-                 order: str | None = None) -> AuthorResult:
+                 order: str | None = None, times=()) -> AuthorResult:
     """Author ``local`` as the local transform of ``prim`` at ``time``.
 
     Parameters
@@ -168,6 +177,10 @@ def author_local(prim: Usd.Prim, local, time: float | None = None, ops: str = "p
         The op form (see the module docstring).
     order : str, optional
         Rotation order for the ``common`` form when the prim has no ``rotateABC`` op.
+    times : iterable of float
+        Every time the caller writes on this prim in the same batch (``time`` may be
+        among them): they keep their current local until written (see the module
+        docstring).  Unused for ``time=None``.
 
     Returns
     -------
@@ -194,6 +207,7 @@ def author_local(prim: Usd.Prim, local, time: float | None = None, ops: str = "p
 
     xformable = UsdGeom.Xformable(prim)
     stack = read_op_stack(prim)
+    times = () if time is None else tuple(sorted({float(t) for t in times} - {float(time)}))
     current = _ops_of(stack, time)
     notes = []
     if time is None and len(stack.sample_times()):
@@ -210,10 +224,10 @@ def author_local(prim: Usd.Prim, local, time: float | None = None, ops: str = "p
                 fallback = str(why)
             else:
                 if not added:
-                    written = _write_values(xformable, stack, current, values, time)
+                    written = _write_values(xformable, stack, current, values, time, times)
                     return _result("preserve", xformable, [(time, local)], written, notes=notes)
                 notes.append(f"added {', '.join(added)} for what the stack could not hold")
-                return _reshape(xformable, stack, shape, local, time, "preserve", None, notes)
+                return _reshape(xformable, stack, shape, local, time, times, "preserve", None, notes)
         shape = None
     elif ops == "common":
         shape = _common_shape(current, order)
@@ -225,9 +239,9 @@ def author_local(prim: Usd.Prim, local, time: float | None = None, ops: str = "p
         except _Unrepresentable as why:
             fallback, shape = str(why), None
         else:
-            written = _write_values(xformable, stack, current, values, time)
+            written = _write_values(xformable, stack, current, values, time, times)
             return _result(ops, xformable, [(time, local)], written, notes=notes)
-    return _reshape(xformable, stack, shape, local, time, ops, fallback, notes)
+    return _reshape(xformable, stack, shape, local, time, times, ops, fallback, notes)
 
 
 # ---------------------------------------------------------------------------------------
@@ -598,26 +612,22 @@ def _time_code(time: float | None) -> Usd.TimeCode:
 
 
 def _write_values(xformable: UsdGeom.Xformable, stack: OpStack, ops: list[_Op],
-                  values: dict[int, np.ndarray], time: float | None) -> bool:
-    """Set the solved op values at ``time`` (only those that change); returns whether a
-    float/half value was written."""
+                  values: dict[int, np.ndarray], time: float | None, times: tuple[float, ...]) -> bool:
+    """Set the solved op values at ``time`` (only those that change), keeping ``times``;
+    returns whether a float/half value was written."""
     prim = xformable.GetPrim()
-    other_times = [float(t) for t in stack.sample_times() if time is None or t != time]
+    sample_times = tuple(float(t) for t in stack.sample_times())
     reduced = False
     for i, value in values.items():
         op = ops[i]
         if op.current is not None and _same_value(op.current, value):
             continue
         attr = prim.GetAttribute(op.attr_name)
-        if time is not None and attr.GetNumTimeSamples() == 0:
-            # A static attribute keyed at one time: keep the other frames as they were
-            # (an op without a value evaluates as the identity).
-            old = attr.Get(Usd.TimeCode.Default())
-            if old is None:
-                old = _gf_value(op.op_type, op.precision, _IDENTITY_VALUES[op.op_type])
-            for t in other_times:
-                attr.Set(old, Usd.TimeCode(t))
-        attr.Set(_gf_value(op.op_type, op.precision, value), _time_code(time))
+        # A static attribute keyed at one time also keeps the frames of the prim's
+        # other samples (an op without a value evaluates as the identity).
+        keep = times if attr.GetNumTimeSamples() else times + sample_times
+        set_value(attr, _gf_value(op.op_type, op.precision, value), time, keep,
+                  fallback=_gf_value(op.op_type, op.precision, _IDENTITY_VALUES[op.op_type]))
         reduced |= op.precision != "double"
     return reduced
 
@@ -629,12 +639,15 @@ def _same_value(a, b) -> bool:
 
 
 def _reshape(xformable: UsdGeom.Xformable, stack: OpStack, shape: list[_Op] | None, local: np.ndarray,
-             time: float | None, form: str, fallback: str | None, notes: list[str]) -> AuthorResult:
+             time: float | None, keep: tuple[float, ...], form: str, fallback: str | None,
+             notes: list[str]) -> AuthorResult:
     """Give the prim a new stack ``shape`` (None: a single transform op), baking every
-    existing sample and the authored default into it, plus ``local`` at ``time``."""
-    times: list[float | None] = [float(t) for t in stack.sample_times()]
+    existing sample, the authored default and the times ``keep`` into it, plus
+    ``local`` at ``time``."""
+    existing: list[float | None] = [float(t) for t in stack.sample_times()]
     if stack.has_default() and stack.ops and any(info.has_default() for info in stack.ops):
-        times.insert(0, None)
+        existing.insert(0, None)
+    times = existing + sorted(set(keep) - set(existing) - {time})
     if time not in times:
         times.append(time)
     targets = [(t, local if t == time else _usd_local(xformable, t)) for t in times]
@@ -671,11 +684,11 @@ def _reshape(xformable: UsdGeom.Xformable, stack: OpStack, shape: list[_Op] | No
     for (t, _), values in zip(targets, solved):
         for i, value in values.items():
             op = shape[i]
-            attrs[op.attr_name].Set(_gf_value(op.op_type, op.precision, value), _time_code(t))
+            set_value(attrs[op.attr_name], _gf_value(op.op_type, op.precision, value), t)
             reduced |= op.precision != "double"
     for name in sorted(old_names - set(attrs)):
         prim.RemoveProperty(name)  # only the edit target's spec; weaker opinions stay unused
-    baked = tuple(t for t, _ in targets if t != time)
+    baked = tuple(t for t in existing if t != time)
     if baked:
         notes.append(f"the stack changed shape: {len(baked)} existing sample(s) baked into it")
     return _result(form, xformable, targets, reduced, fallback=fallback, baked=baked, notes=notes)
