@@ -29,6 +29,8 @@ __all__ = ["OpValue", "OpValues", "StageXforms", "read_stage"]
 
 #: How many times' locals (and worlds) a StageXforms keeps.
 _CACHED_TIMES = 8
+#: Prims read per batch (bounds the Gf objects and XformCache queries alive at once).
+_CHUNK = 4096
 
 _IDENTITY = Gf.Matrix4d(1.0)
 _NO_TIMES = np.zeros(0)
@@ -388,24 +390,29 @@ def read_stage(stage: Usd.Stage, times=None) -> StageXforms:
         index[path] = i
 
     n = len(prims)
-    local_of = UsdGeom.XformCache().GetLocalTransformation
-    results: list[tuple | None] = []
+    local = np.empty((n, 4, 4))
+    resets = np.zeros(n, dtype=bool)
+    failed = np.zeros(n, dtype=bool)
+    cache = UsdGeom.XformCache()
     with captured_diagnostics():
-        for prim in prims:
-            try:
-                results.append(local_of(prim))  # (Gf.Matrix4d, resets)
-            except Tf.ErrorException:
-                results.append(None)
-    failed = np.array([r is None for r in results], dtype=bool).reshape(n)
-    resets = np.array([r is not None and r[1] for r in results], dtype=bool).reshape(n)
-    matrices = [_IDENTITY if r is None else r[0] for r in results]
+        for start in range(0, n, _CHUNK):
+            chunk = slice(start, min(n, start + _CHUNK))
+            results = []
+            for prim in prims[chunk]:
+                try:
+                    results.append(cache.GetLocalTransformation(prim))  # (Gf.Matrix4d, resets)
+                except Tf.ErrorException:
+                    results.append(None)
+            cache.Clear()  # its per-prim queries are not needed again: bounded memory
+            failed[chunk] = [r is None for r in results]
+            resets[chunk] = [r is not None and r[1] for r in results]
+            matrices = Vt.Matrix4dArray([_IDENTITY if r is None else r[0] for r in results])
+            local[chunk] = np.asarray(matrices).reshape(-1, 4, 4)
 
     stacks = _Stacks(prims)
-    for i in np.flatnonzero(failed):
-        resets[i] = stacks[int(i)].reset
-    local = np.asarray(Vt.Matrix4dArray(matrices)).reshape(n, 4, 4).copy()
-    for i in np.flatnonzero(failed):
-        local[i] = evaluate_stack(stacks[int(i)], None)
+    for i in np.flatnonzero(failed).tolist():  # usd-core refused: numpy from the ops it would use
+        resets[i] = stacks[i].reset
+        local[i] = evaluate_stack(stacks[i], None)
     local.flags.writeable = False
     xforms = StageXforms(
         stage=stage,
