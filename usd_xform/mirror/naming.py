@@ -12,12 +12,17 @@ The side of a path is the side of its first (outermost) token: in
 
 Patterns are tried in order (user patterns first); a path is paired by the first
 pattern that finds its partner.
+
+Only paths with a side token are looked at: :func:`side_token_paths` finds them with
+one combined regex over the distinct path components (a stage of 100k prims has
+about as many distinct names, and few or none of them carry a side token), so the
+per-pattern work is done on those few paths only.
 """
 
 from __future__ import annotations
 
 import re
-from collections.abc import Sequence
+from collections.abc import Iterable, Sequence
 from dataclasses import dataclass
 
 from usd_xform.errors import UsageError
@@ -87,6 +92,42 @@ BUILTIN_PATTERNS: tuple[SidePattern, ...] = (
 )
 
 
+def _combined(patterns: Sequence[SidePattern]) -> list[re.Pattern]:
+    """Regexes that together match a component iff some pattern matches it: one
+    alternation of every pattern without capture groups (so without backreferences)
+    per set of regex flags, and each pattern with groups on its own."""
+    sources: dict[int, list[str]] = {}
+    alone = []
+    for pattern in patterns:
+        if pattern.regex.groups:
+            alone.append(pattern.regex)
+        else:
+            sources.setdefault(pattern.regex.flags, []).append(f"(?:{pattern.regex.pattern})")
+    return [re.compile("|".join(body), flags) for flags, body in sources.items()] + alone
+
+
+def sided_names(names: Iterable[str], patterns: Sequence[SidePattern] = BUILTIN_PATTERNS) -> set[str]:
+    """The distinct ``names`` (single path components) in which some pattern finds a
+    side token."""
+    unique = set(names)
+    found: set[str] = set()
+    for regex in _combined(patterns):
+        found.update(filter(regex.search, unique))
+    return found
+
+
+def side_token_paths(paths: Sequence[str], patterns: Sequence[SidePattern] = BUILTIN_PATTERNS) -> list[int]:
+    """Indices (ascending) of the ``paths`` with a side token of some pattern in any
+    component: every other path has no side under any of ``patterns``."""
+    components: set[str] = set()
+    for path in paths:
+        components.update(path.split("/"))
+    sided = sided_names(components, patterns)
+    if not sided:
+        return []
+    return [i for i, path in enumerate(paths) if not sided.isdisjoint(path.split("/"))]
+
+
 def builtin_pattern(name: str) -> SidePattern:
     """The built-in pattern called ``name`` (as listed in :data:`BUILTIN_PATTERNS`)."""
     for pattern in BUILTIN_PATTERNS:
@@ -135,7 +176,11 @@ class NamePair:
     pattern: str
 
 
-def pair_by_name(paths: Sequence[str], patterns: Sequence[SidePattern] = BUILTIN_PATTERNS) -> list[NamePair]:
+def pair_by_name(
+    paths: Sequence[str],
+    patterns: Sequence[SidePattern] = BUILTIN_PATTERNS,
+    candidates: Sequence[int] | None = None,
+) -> list[NamePair]:
     """Pair ``paths`` by swapping side tokens on the whole path.
 
     Parameters
@@ -144,16 +189,23 @@ def pair_by_name(paths: Sequence[str], patterns: Sequence[SidePattern] = BUILTIN
         Joint paths (``Hips/LeftUpLeg``) or prim paths; ``/``-separated.
     patterns : sequence of SidePattern
         Tried in order; a path is paired by the first that finds an existing partner.
+    candidates : sequence of int, optional
+        ``side_token_paths(paths, patterns)`` when the caller has it already.
 
     Returns
     -------
     list of NamePair
         Each path in at most one pair, ordered by the left path's index.
     """
+    if candidates is None:
+        candidates = side_token_paths(paths, patterns)
+    if not candidates:
+        return []
     index = {p: i for i, p in enumerate(paths)}
     partner: dict[int, NamePair] = {}
     for pattern in patterns:
-        for i, path in enumerate(paths):
+        for i in candidates:
+            path = paths[i]
             if i in partner or pattern.side(path) != LEFT:
                 continue
             j = index.get(pattern.swapped(path))
@@ -182,18 +234,26 @@ def pair_by_leaf_name(
         With pattern ``leaf:<pattern name>``.
     """
     leaf = {i: paths[i].rsplit("/", 1)[-1] for i in candidates}
+    sided = sided_names(leaf.values(), patterns)
+    lefts = [i for i in candidates if leaf[i] in sided]  # the others have no side
+    if not lefts:
+        return []
+    by_leaf: dict[str, list[int]] = {}
+    for i in candidates:
+        by_leaf.setdefault(leaf[i], []).append(i)
     used: set[int] = set()
     pairs = []
     for pattern in patterns:
-        by_leaf: dict[str, list[int]] = {}
-        for i in candidates:
-            if i not in used:
-                by_leaf.setdefault(leaf[i], []).append(i)
-        for i in candidates:
+        taken = frozenset(used)  # the candidates by leaf name are those free as the pattern starts
+
+        def named(name: str) -> list[int]:
+            return [j for j in by_leaf.get(name, ()) if j not in taken]
+
+        for i in lefts:
             if i in used or pattern.side(leaf[i]) != LEFT:
                 continue
-            found = [j for j in by_leaf.get(pattern.swapped(leaf[i]), ()) if j not in used and j != i]
-            if len(found) == 1 and len(by_leaf[leaf[i]]) == 1 and compatible(i, found[0]):
+            found = [j for j in named(pattern.swapped(leaf[i])) if j not in used and j != i]
+            if len(found) == 1 and len(named(leaf[i])) == 1 and compatible(i, found[0]):
                 used.update((i, found[0]))
                 pairs.append(NamePair(i, found[0], f"leaf:{pattern.name}"))
     return sorted(pairs, key=lambda p: p.left)

@@ -22,7 +22,7 @@ import numpy as np
 from usd_xform.conventions import Plane
 from usd_xform.errors import UsageError
 from usd_xform.mirror.geometric import pair_by_position
-from usd_xform.mirror.naming import SidePattern, pair_by_leaf_name, pair_by_name, side_of
+from usd_xform.mirror.naming import SidePattern, pair_by_leaf_name, pair_by_name, side_of, side_token_paths
 from usd_xform.mirror.plane import PlaneFit, fit_offset, fit_plane, plane_errors, rig_size
 
 #: Default geometric tolerance, as a fraction of the rig size (bounding-box diagonal).
@@ -70,21 +70,23 @@ class Pairing:
     tolerance: float
 
 
-def _pair_by_structure(paths, parent_index, candidates, mate: dict, patterns) -> list[tuple[int, int]]:
+def _pair_by_structure(paths, parent_index, candidates, mate: dict, patterns, sided) -> list[tuple[int, int]]:
     """Pair, top-down, a left-named and a right-named joint when they are the only
     such unpaired children of two mirrored parents (HumanIK's ``Fight_LeftFoot`` and
     ``Fight_s_genrig_RightFoot`` under the paired legs, whatever their positions).
-    ``mate`` is updated with the new pairs."""
+    ``mate`` is updated with the new pairs; ``sided`` (shape (N,) bool) marks the paths
+    with a side token (only those can have a sided leaf)."""
     free = set(candidates)
-    sides = {i: side_of(paths[i].rsplit("/", 1)[-1], patterns) for i in free}
+    sides = {i: side_of(paths[i].rsplit("/", 1)[-1], patterns) for i in free if sided[i]}
+    sides = {i: side for i, side in sides.items() if side is not None and parent_index[i] >= 0}
     found: list[tuple[int, int]] = []
     changed = True
     while changed:
         changed = False
         by_parent: dict[tuple[int, str], list[int]] = {}
-        for i in free:
-            if sides[i] is not None and parent_index[i] >= 0:
-                by_parent.setdefault((int(parent_index[i]), sides[i]), []).append(i)
+        for i, side in sides.items():
+            if i in free:
+                by_parent.setdefault((int(parent_index[i]), side), []).append(i)
         for (parent, side), lefts in sorted(by_parent.items()):
             partner = mate.get(parent)
             if side != "left" or partner is None or partner == parent or len(lefts) != 1:
@@ -167,9 +169,11 @@ def find_pairs(
     size = rig_size(positions)
     tolerance = position_tolerance * size
     where = where or "rig"
-    named = pair_by_name(paths, patterns)
+    candidates = side_token_paths(paths, patterns)
+    named = pair_by_name(paths, patterns, candidates)
     left, right = _positions(positions, [(p.left, p.right) for p in named])
-    sided = np.array([side_of(p, patterns) is not None for p in paths], dtype=bool)
+    sided = np.zeros(len(paths), dtype=bool)  # a side token under some pattern
+    sided[candidates] = True
     mates = {p.left: p.right for p in named} | {p.right: p.left for p in named}
     fitted = plane is None or str(plane) == "auto"
     if not fitted:
@@ -196,7 +200,7 @@ def find_pairs(
         paired = {i for p in pairs for i in (p.left, p.right)}
         center, remaining = [], [i for i in range(len(paths)) if i not in paired]
     mate = {i: i for i in center} | {p.left: p.right for p in pairs} | {p.right: p.left for p in pairs}
-    structural = _pair_by_structure(paths, parent_index, remaining, mate, patterns)
+    structural = _pair_by_structure(paths, parent_index, remaining, mate, patterns, sided)
     pairs += [Pair(i, j, "structure", 0.0) for i, j in structural]
     remaining = [i for i in remaining if i not in mate]
 
