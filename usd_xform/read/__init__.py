@@ -23,24 +23,29 @@ from usd_xform.read.skeletons import AnimationData, SkeletonData, read_skeletons
 from usd_xform.read.xforms import OpValue, OpValues, StageXforms, read_stage
 
 __all__ = [
+    # constants
     "ISSUE_KINDS",
     "OP_TYPES",
-    "AnimationData",
     "USD_SUFFIXES",
-    "OpInfo",
-    "OpStack",
-    "OpValue",
-    "OpValues",
-    "SkeletonData",
-    "StackIssue",
-    "StageXforms",
+    # opening
     "captured_diagnostics",
     "composition_errors",
+    "open_stage",
+    # op stacks
+    "OpInfo",
+    "OpStack",
+    "StackIssue",
     "evaluate_stack",
     "iter_op_matrices",
     "op_value",
-    "open_stage",
     "read_op_stack",
-    "read_skeletons",
+    # a whole stage
+    "OpValue",
+    "OpValues",
+    "StageXforms",
     "read_stage",
+    # UsdSkel
+    "AnimationData",
+    "SkeletonData",
+    "read_skeletons",
 ]
