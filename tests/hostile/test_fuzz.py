@@ -1,0 +1,54 @@
+"""Hypothesis-driven byte mutation of valid usda/usdc/usdz files over ``open_stage`` and
+``check_file`` (read in a child process, see :mod:`fuzzing`).  Short and derandomized
+in CI; ``bench/fuzz_read.py`` runs the same target for longer with fresh randomness."""
+
+from __future__ import annotations
+
+import itertools
+
+import pytest
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
+
+from .fuzzing import KINDS, IsolatedReader, mutate, problems, seeds
+
+EXAMPLES = 400
+_numbers = itertools.count()
+
+
+@pytest.fixture(scope="module")
+def corpus(tmp_path_factory):
+    folder = tmp_path_factory.mktemp("fuzz")
+    return folder, seeds(folder / "seeds")
+
+
+@pytest.fixture(scope="module")
+def reader():
+    isolated = IsolatedReader()
+    yield isolated
+    isolated.close()
+
+
+operations = st.lists(
+    st.tuples(st.sampled_from(KINDS), st.floats(0, 1, exclude_max=True), st.integers(0, 255)), min_size=1, max_size=4
+)
+
+
+@settings(max_examples=EXAMPLES, deadline=None, derandomize=True, database=None,
+          suppress_health_check=[HealthCheck.function_scoped_fixture, HealthCheck.too_slow])
+@given(seed=st.sampled_from(["seed.usda", "seed.usdc", "seed.usdz"]), ops=operations)
+def test_mutated_files_are_reported_never_crash(corpus, reader, seed, ops):
+    folder, originals = corpus
+    data = mutate(originals[seed], ops)
+    path = folder / f"case{next(_numbers)}{seed[4:]}"  # a new name each time: no layer cached by path
+    path.write_bytes(data)
+    outcome = reader.read(path)
+    assert problems(outcome, data, path.read_bytes()) == [], (seed, ops, outcome)
+    path.unlink()
+
+
+def test_the_seeds_themselves_read_cleanly(corpus, reader):
+    folder, originals = corpus
+    for name in originals:
+        outcome = reader.read(folder / "seeds" / name)
+        assert outcome["open"] == "ok" and outcome["error"] is None and outcome["findings"] > 0, (name, outcome)
