@@ -209,10 +209,12 @@ def main(argv: list[str] | None = None) -> int:
             path = str(Path(tmp) / f"xforms_{count}.usdc")
             # in a child: Linux keeps ru_maxrss across exec, so the phases' parent stays small
             subprocess.run([sys.executable, __file__, "--build", path, str(count)], check=True)
-            results = {}
-            for name in ("bare", "read", "read+t", "loop", "batched"):
-                runs = [run_phase(name, path) for _ in range(args.repeat)]
-                results[name] = min(runs, key=lambda r: r["seconds"])
+            names = ("bare", "read", "read+t", "loop", "batched")
+            runs: dict[str, list[dict]] = {name: [] for name in names}
+            for _ in range(args.repeat):  # interleaved, so that load from elsewhere hits every phase alike
+                for name in names:
+                    runs[name].append(run_phase(name, path))
+            results = {name: min(found, key=lambda r: r["seconds"]) for name, found in runs.items()}
             n = results["bare"]["prims"]
             print(f"\n{count} Xforms ({n} Xformables incl. /World; {results['read+t']['animated']} time-sampled)")
             print(f"{'phase':<10} {'total s':>9} {'us/prim':>9} {'math s':>9} {'peak RSS MB':>12} {'(imports)':>10}")
