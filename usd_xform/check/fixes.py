@@ -3,7 +3,9 @@
 returns True when the finding is fixed afterwards.  They never save.
 
 Safe fixes keep every evaluated transform; unsafe ones change the look and run only
-with ``--unsafe-fixes`` (see each rule's doc).
+with ``--unsafe-fixes`` (see each rule's doc).  Every value is written with
+:func:`usd_xform.edits.set_value`, which keeps the values of the times not fixed (in an
+overlay too, where one sample or a default would otherwise hide the input's samples).
 """
 
 from __future__ import annotations
@@ -13,7 +15,9 @@ from pxr import Usd, UsdGeom, Vt
 
 from usd_xform.errors import TargetError
 from usd_xform.report.models import Finding
-from usd_xform.xmath import unroll_euler
+from usd_xform.xmath import orthonormalize, unroll_euler
+
+# usd_xform.edits is imported where a fix runs: checking without --fix never loads it.
 
 
 def _time_code(time: float | None) -> Usd.TimeCode:
@@ -31,22 +35,15 @@ def _prim_attribute(stage: Usd.Stage, finding: Finding, name: str | None = None)
 
 
 def _rewrite_values(attr: Usd.Attribute, fix) -> None:
-    """Replace the attribute's values by ``fix(value)`` (None: keep it).
+    """Replace the attribute's default value and time samples by ``fix(value)`` (None:
+    keep it); only the values that change are written."""
+    from usd_xform.edits import set_value
 
-    The default value is written only if it changes.  Time samples are written all
-    together once any changes: in an overlay, a layer's samples replace every sample
-    of the weaker layers, so writing only the changed ones would lose the others."""
     default = attr.Get(Usd.TimeCode.Default())
-    if default is not None:
-        fixed = fix(default)
-        if fixed is not None:
-            attr.Set(fixed, Usd.TimeCode.Default())
-    times = attr.GetTimeSamples()
-    values = [attr.Get(t) for t in times]
-    fixed = [fix(v) for v in values]
-    if any(f is not None for f in fixed):
-        for t, value, new in zip(times, values, fixed):
-            attr.Set(value if new is None else new, Usd.TimeCode(t))
+    values = ([(None, default)] if default is not None else []) + [(t, attr.Get(t)) for t in attr.GetTimeSamples()]
+    changes = [(t, fixed) for t, fixed in ((t, fix(v)) for t, v in values) if fixed is not None]
+    for t, fixed in changes:
+        set_value(attr, fixed, t)
 
 
 def _unit_quaternion(q):
@@ -69,28 +66,16 @@ def normalize_orient(stage: Usd.Stage, finding: Finding) -> bool:
 
 def drop_op_order_entry(stage: Usd.Stage, finding: Finding) -> bool:
     """Remove the dangling entry ``finding.data['token']`` from the prim's xformOpOrder."""
+    from usd_xform.edits import set_value
+
     attr = _prim_attribute(stage, finding, "xformOpOrder")
     if attr is None:
         return False
     token = finding.data.get("token")
     order = [str(t) for t in attr.Get() or []]
     if token in order:
-        attr.Set(Vt.TokenArray([t for t in order if t != token]))
+        set_value(attr, Vt.TokenArray([t for t in order if t != token]))
     return True
-
-
-def _pin_samples(prim: Usd.Prim) -> None:
-    """Copy the time samples of the prim's ops into the edit target where only a weaker
-    layer holds them, so that writing one sample there (an overlay) keeps the others."""
-    target = prim.GetStage().GetEditTarget()
-    layer = target.GetLayer()
-    for op in UsdGeom.Xformable(prim).GetOrderedXformOps():
-        attr = op.GetAttr()
-        times = attr.GetTimeSamples()
-        if times and not layer.ListTimeSamplesForPath(target.MapToSpecPath(attr.GetPath())):
-            values = [attr.Get(t) for t in times]  # all read first: the first Set shadows the rest
-            for t, value in zip(times, values):
-                attr.Set(value, Usd.TimeCode(t))
 
 
 def orthonormalize_local(stage: Usd.Stage, finding: Finding) -> bool:
@@ -98,7 +83,6 @@ def orthonormalize_local(stage: Usd.Stage, finding: Finding) -> bool:
     (keeping each basis row's length and the translation), on its own op stack where
     possible."""
     from usd_xform.edits import author_local
-    from usd_xform.xmath import orthonormalize
 
     if finding.joint is not None:
         return False
@@ -106,8 +90,6 @@ def orthonormalize_local(stage: Usd.Stage, finding: Finding) -> bool:
     if not prim or not prim.IsA(UsdGeom.Xformable):
         return False
     local = np.array(UsdGeom.Xformable(prim).GetLocalTransformation(_time_code(finding.time)), dtype=np.float64)
-    if finding.time is not None:
-        _pin_samples(prim)
     try:
         author_local(prim, orthonormalize(local, keep_scale=True), time=finding.time, ops="preserve")
     except TargetError:
@@ -126,6 +108,8 @@ def _unwrap_turns(angles: np.ndarray) -> np.ndarray:
 def unroll_rotate(stage: Usd.Stage, finding: Finding) -> bool:
     """Euler-filter the samples of the rotate op ``finding.attr`` (each sample keeps
     its rotation; jumps over 180 degrees disappear)."""
+    from usd_xform.edits import set_value
+
     attr = _prim_attribute(stage, finding)
     if attr is None:
         return False
@@ -141,8 +125,9 @@ def unroll_rotate(stage: Usd.Stage, finding: Finding) -> bool:
     if np.array_equal(values, fixed):
         return True
     value_type = attr.GetTypeName().type.pythonClass
-    for t, after in zip(times, fixed):  # all samples: see _rewrite_values
-        attr.Set(value_type(*after) if values.shape[1] == 3 else float(after[0]), Usd.TimeCode(t))
+    for t, before, after in zip(times, values, fixed):
+        if not np.array_equal(before, after):
+            set_value(attr, value_type(*after) if values.shape[1] == 3 else float(after[0]), t)
     return True
 
 

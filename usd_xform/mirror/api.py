@@ -478,16 +478,6 @@ def mirror_file(input_path, options: MirrorOptions | None = None, output=None, m
 
     options = options or MirrorOptions()
     session = EditSession.open(input_path, mode, output)
-    try:
-        return _mirror_session(session, input_path, options, mode)
-    finally:
-        if session.edit_layer is not None and session.edit_layer.dirty and session.mode.value != "overlay":
-            # The edits went into the input's root layer in memory; give it back its
-            # on-disk content so that other stages sharing the layer never see them.
-            session.edit_layer.Reload()
-
-
-def _mirror_session(session, input_path, options: MirrorOptions, mode: str) -> MirrorReport:
     stage = session.stage
     measures, skipped = measure_stage(stage, options)
     if not measures:

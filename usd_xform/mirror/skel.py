@@ -24,6 +24,7 @@ import numpy as np
 from pxr import Usd, UsdSkel, Vt
 
 from usd_xform.conventions import MirrorMode, Plane
+from usd_xform.edits import set_value
 from usd_xform.mirror.pose import mirror_targets, repose
 from usd_xform.xmath import compose_matrix, decompose_matrix, mirror_matrix, worlds_from_locals
 
@@ -164,23 +165,24 @@ def _vt_array(attr: Usd.Attribute, values: np.ndarray):
 
 def _write_samples(attr: Usd.Attribute, times: list, values: np.ndarray) -> int:
     """Write ``values`` (T, K, n) at ``times`` (T,) keeping the attribute's shape of
-    data (time samples vs default); returns the number of values written."""
+    data (time samples vs default); returns the number of values written.  Samples
+    the animation has at other times (in any layer) keep their values."""
     if times == [None]:
-        attr.Set(_vt_array(attr, values[0]))
+        set_value(attr, _vt_array(attr, values[0]))
         return 1
     authored = set(attr.GetTimeSamples())
     if authored:
         count = 0
         for t, value in zip(times, values):
             if float(t) in authored:
-                attr.Set(_vt_array(attr, value), Usd.TimeCode(float(t)))
+                set_value(attr, _vt_array(attr, value), float(t))
                 count += 1
         return count
     if len(values) and np.allclose(values, values[:1], rtol=0, atol=1e-9):
-        attr.Set(_vt_array(attr, values[0]))
+        set_value(attr, _vt_array(attr, values[0]))
         return 1
     for t, value in zip(times, values):
-        attr.Set(_vt_array(attr, value), Usd.TimeCode(float(t)))
+        set_value(attr, _vt_array(attr, value), float(t))
     return len(values)
 
 
@@ -189,9 +191,9 @@ def write_skeleton(stage: Usd.Stage, skel, result: SkeletonMirror) -> int:
     the number of animation samples written."""
     skeleton = UsdSkel.Skeleton(stage.GetPrimAtPath(skel.path))
     if result.bind is not None:
-        skeleton.GetBindTransformsAttr().Set(_matrix_array(result.bind))
+        set_value(skeleton.GetBindTransformsAttr(), _matrix_array(result.bind))
     if result.rest is not None:
-        skeleton.GetRestTransformsAttr().Set(_matrix_array(result.rest))
+        set_value(skeleton.GetRestTransformsAttr(), _matrix_array(result.rest))
     samples = 0
     anim_result, anim = result.animation, skel.animation
     if anim_result is not None and anim_result.written:

@@ -6,9 +6,9 @@ mirrored space matrix; their locals are recomputed against their parents' new sp
 matrices (:func:`usd_xform.mirror.pose.repose`) and authored with
 :func:`usd_xform.edits.author_local`, keeping each prim's op stack shape where it
 can.  A target is written at every time sample of itself, its source or any of their
-ancestors (the times at which the result can change), or at the default time when
-none of them is animated (its ops are first keyed at those times with their current
-values, so that each frame gets its own sample).
+ancestors (the times at which the result can change; each ``author_local`` call is
+given all of them, so that every frame keeps its own value until written), or at the
+default time when none of them is animated.
 """
 
 from __future__ import annotations
@@ -119,20 +119,6 @@ def _relevant_times(xforms, rig: XformRig, sources: np.ndarray, targets: np.ndar
     return [np.union1d(chain[rig.rows[t]], chain[rig.rows[s]]) for s, t in zip(sources, targets)]
 
 
-def _key_times(prim, times: list[float]) -> None:
-    """Give every op attribute of ``prim`` a sample at each of ``times`` holding the
-    value it evaluates to there (evaluation is unchanged), so that writing the
-    mirrored local time by time never lets one sample stand in for another frame."""
-    from pxr import Usd, UsdGeom
-
-    for op in UsdGeom.Xformable(prim).GetOrderedXformOps():
-        attr = op.GetAttr()
-        values = [(t, attr.Get(Usd.TimeCode(t))) for t in times]
-        for t, value in values:
-            if value is not None:
-                attr.Set(value, Usd.TimeCode(t))
-
-
 @dataclass
 class XformMirror:
     """What was authored: per target, the new space matrix at the measuring time
@@ -202,8 +188,6 @@ def mirror_xforms(
         if not prim:
             raise TargetError(f"{xforms.paths[rig.rows[target]]}: prim not found in the stage being edited")
         times = [float(t) for t in relevant[k]] or [None]
-        if times != [None]:
-            _key_times(prim, times)
-        results.append([author_local(prim, solved[t][target], time=t, ops=ops) for t in times])
+        results.append([author_local(prim, solved[t][target], time=t, ops=ops, times=relevant[k]) for t in times])
         written.append(times)
     return XformMirror(spaces[targets], new_spaces[targets], results, written)

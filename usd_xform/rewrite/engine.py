@@ -14,6 +14,10 @@ target under another target sees its parent's new place; ties go by path.  Child
 of a rewritten prim follow it, or with ``keep_children`` keep their world transforms
 (their locals are recomputed against the parent's new place).
 
+Time: a prim written at several times (by one target or several, or as a kept child)
+is given all of them (:func:`usd_xform.edits.author_local`'s ``times``), so that each
+keeps its value until it is written and no sample stands in for another time.
+
 Every check (unknown or non-Xformable prims, instance proxies, a reference to the
 prim itself or one of the descendants that move with it, a singular parent world, a cycle, a prim
 targeted twice at one time) raises :class:`usd_xform.errors.TargetError` before
@@ -137,6 +141,7 @@ def rewrite_stage(stage: Usd.Stage, spec: TargetsSpec | Mapping, *, ops: str = "
     _check_parents(jobs)
     moved = {job.index for job in jobs if not job.reset
              and any(p in targeted for p in _movers_of(job.prim, include_self=False))}
+    batch = _batch_times(jobs, kept)
 
     results: list[TargetResult] = []
     children: list[ChildResult] = []
@@ -148,7 +153,8 @@ def rewrite_stage(stage: Usd.Stage, spec: TargetsSpec | Mapping, *, ops: str = "
             parent = np.eye(4) if job.reset else _parent_world(job.prim, t)
             if job.index in moved and _singular(parent[None])[0]:  # a target above it moved
                 raise TargetError(f"{job.name}: the parent world at time {_time_text(t)} is singular")
-            outcome = author_local(job.prim, local_from_world(world, parent), t, ops)
+            outcome = author_local(job.prim, local_from_world(world, parent), t, ops,
+                                   times=batch[job.prim.GetPath()])
             requested.append((job, t, world))
             results.append(TargetResult(
                 prim=str(job.prim.GetPath()), kind=job.target.kind, time=t, requested_world=world.tolist(),
@@ -158,7 +164,8 @@ def rewrite_stage(stage: Usd.Stage, spec: TargetsSpec | Mapping, *, ops: str = "
                 notes=list(outcome.notes)))
         for child, worlds in kept.get(job.index, {}).items():
             for t, world in worlds.items():
-                outcome = author_local(child, local_from_world(world, _parent_world(child, t)), t, ops)
+                outcome = author_local(child, local_from_world(world, _parent_world(child, t)), t, ops,
+                                       times=batch[child.GetPath()])
                 children.append(ChildResult(prim=str(child.GetPath()), parent_target=str(job.prim.GetPath()),
                                             time=t, op_form=outcome.op_form, fallback=outcome.fallback,
                                             float_error=outcome.float_error, residual_world_error=0.0))
@@ -364,6 +371,17 @@ def _children_worlds(job: _Job, targeted: set[Sdf.Path]) -> dict[Usd.Prim, dict[
 
 def _kept_world(kept, prim: Usd.Prim, t: float | None) -> np.ndarray:
     for worlds in kept.values():
-        if prim in worlds:
+        if t in worlds.get(prim, {}):
             return worlds[prim][t]
-    raise KeyError(prim.GetPath())
+    raise KeyError((prim.GetPath(), t))
+
+
+def _batch_times(jobs: list[_Job], kept) -> dict[Sdf.Path, list[float]]:
+    """Per prim written (targets and kept children), every time it is written at, over
+    all its targets: what :func:`author_local` keeps until written."""
+    batch: dict[Sdf.Path, set[float]] = {}
+    for job in jobs:
+        written = [(job.prim, job.times)] + [(child, list(w)) for child, w in kept.get(job.index, {}).items()]
+        for prim, times in written:
+            batch.setdefault(prim.GetPath(), set()).update(t for t in times if t is not None)
+    return {path: sorted(times) for path, times in batch.items()}
