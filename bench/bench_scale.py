@@ -1,0 +1,258 @@
+"""Scale benchmark: check, mirror and rewrite on a generated 1M-Xform stage next to the
+bare usd-core open, and ``usd-xform check DIR --jobs N`` over 1,000 generated files.
+
+Stage: ``/World/G<g>/{Left,Right}<i>`` pairs (translate, rotateXYZ, scale; 1 in 100
+with a sheared matrix op, 1 in 20 time-sampled), written as usdc with Sdf.  Every
+operation runs in its own fresh process, so that each peak RSS (``ru_maxrss``) is that
+operation's alone:
+
+(a) ``bare``:    ``Usd.Stage.Open`` + a traversal collecting the Xformables (the baseline)
+(b) ``check``:   ``usd_xform.check.check_file``, every rule
+(c) ``mirror``:  ``usd_xform.mirror.mirror_file`` (left onto right, plane yz, behavior), written as usdc
+(d) ``rewrite``: ``usd_xform.rewrite.rewrite_file`` of 1,000 world targets, written as usdc
+
+then ``usd-xform check DIR --jobs N`` (stderr on a pseudo-terminal, so the progress line
+is drawn; its updates are counted) next to ``--jobs 1``.  Prints seconds, peak RSS and
+the ratio to (a); target: check within 2x of the bare open.
+
+    python bench/bench_scale.py                       # 1,000,000 Xforms, 1,000 files, --jobs 2
+    python bench/bench_scale.py --count 100000 --files 200 --jobs 2
+    python bench/bench_scale.py --profile check       # also print the top of a cProfile of check
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import pty
+import resource
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+GROUP = 1000  # prims per group
+REWRITE_TARGETS = 1000
+
+
+def build(path: str, count: int, seed: int = 0) -> None:
+    """Write ``count`` Xforms (``count // 2`` left/right pairs) to the usdc ``path``."""
+    import numpy as np
+    from pxr import Gf, Sdf, Vt
+
+    rng = np.random.default_rng(seed)
+    layer = Sdf.Layer.CreateNew(path)
+    types = Sdf.ValueTypeNames
+    order_tokens = Vt.TokenArray(["xformOp:translate", "xformOp:rotateXYZ", "xformOp:scale"])
+    shear_tokens = Vt.TokenArray(["xformOp:transform"])
+    translations = rng.normal(size=(count, 3)) * 10
+    rotations = rng.normal(size=(count, 3)) * 30
+    with Sdf.ChangeBlock():
+        world = Sdf.PrimSpec(layer, "World", Sdf.SpecifierDef, "Xform")
+        group = world
+        for i in range(count // 2):
+            if i % (GROUP // 2) == 0:
+                group = Sdf.PrimSpec(world, f"G{i // (GROUP // 2)}", Sdf.SpecifierDef, "Xform")
+            t, r = translations[i], rotations[i]
+            for side, sign in (("Left", 1.0), ("Right", -1.0)):
+                spec = Sdf.PrimSpec(group, f"{side}{i}", Sdf.SpecifierDef, "Xform")
+                order = Sdf.AttributeSpec(spec, "xformOpOrder", types.TokenArray, variability=Sdf.VariabilityUniform)
+                if i % 100 == 7:
+                    attr = Sdf.AttributeSpec(spec, "xformOp:transform", types.Matrix4d)
+                    attr.default = Gf.Matrix4d(1, 0, 0, 0, 0.3, 1, 0, 0, 0, 0, 1, 0, sign * t[0], t[1], t[2], 1)
+                    order.default = shear_tokens
+                    continue
+                translate = Sdf.AttributeSpec(spec, "xformOp:translate", types.Double3)
+                value = Gf.Vec3d(sign * t[0], t[1], t[2])
+                if i % 20 == 3:
+                    for frame in (1.0, 12.0, 24.0):
+                        layer.SetTimeSample(translate.path, frame, value + Gf.Vec3d(0, frame, 0))
+                else:
+                    translate.default = value
+                Sdf.AttributeSpec(spec, "xformOp:rotateXYZ", types.Float3).default = Gf.Vec3f(r[0], sign * r[1], sign * r[2])
+                Sdf.AttributeSpec(spec, "xformOp:scale", types.Float3).default = Gf.Vec3f(1, 1, 1)
+                order.default = order_tokens
+    layer.Save()
+
+
+def phase(name: str, path: str, out_dir: str, count: int) -> dict:
+    """Run one operation in this process; seconds and peak RSS."""
+    from pxr import Usd, UsdGeom
+
+    from usd_xform.check import check_file
+    from usd_xform.mirror.api import MirrorOptions, mirror_file
+    from usd_xform.rewrite import rewrite_file
+
+    result: dict = {"phase": name, "rss_after_imports_mb": _rss()}
+    start = time.perf_counter()
+    if name == "bare":
+        stage = Usd.Stage.Open(path)
+        result["xformables"] = sum(1 for p in stage.Traverse() if p.IsA(UsdGeom.Xformable))
+    elif name == "check":
+        report = check_file(path)
+        if report.error:
+            raise SystemExit(f"check: {report.error}")
+        result["findings"] = len(report.findings)
+    elif name == "mirror":
+        options = MirrorOptions(plane="yz", mode="behavior", source="left", geometric=False)
+        report = mirror_file(path, options, output=os.path.join(out_dir, "mirrored.usdc"), mode="output")
+        result["report"] = _brief(report)
+    elif name == "rewrite":
+        pairs = count // 2
+        picks = range(0, pairs, max(1, pairs // REWRITE_TARGETS))[:REWRITE_TARGETS]
+        targets = [{"prim": f"/World/G{i // (GROUP // 2)}/Left{i}", "world": _shifted(i)} for i in picks]
+        result["targets"] = len(targets)
+        report = rewrite_file(path, {"targets": targets}, output=os.path.join(out_dir, "rewritten.usdc"), mode="output")
+        result["report"] = _brief(report)
+    else:
+        raise ValueError(name)
+    result["seconds"] = time.perf_counter() - start
+    result["peak_rss_mb"] = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0
+    return result
+
+
+def _shifted(i: int) -> list[list[float]]:
+    return [[1, 0, 0, 0], [0, 1, 0, 0], [0, 0, 1, 0], [float(i), 1.0, 2.0, 1]]
+
+
+def _brief(report) -> dict:
+    data = report.model_dump(mode="json")
+    return {k: (len(v) if isinstance(v, list) else v) for k, v in data.items() if not isinstance(v, dict)}
+
+
+def _rss() -> float:
+    return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0
+
+
+def run_phase(name: str, path: str, out_dir: str, count: int, profile: bool = False, timeout: float = 1800) -> dict:
+    """One phase in a fresh process; past ``timeout`` seconds it is stopped and reported as such."""
+    command = [sys.executable, __file__, "--phase", name, "--stage", path, "--out", out_dir, "--count", str(count)]
+    if profile:
+        command.append("--profile-phase")
+    try:
+        done = subprocess.run(command, capture_output=True, text=True, check=False, timeout=timeout)
+    except subprocess.TimeoutExpired:
+        return {"phase": name, "seconds": float("inf"), "peak_rss_mb": float("nan"), "stopped": f"after {timeout:g} s"}
+    if done.returncode != 0:
+        raise SystemExit(f"{name} failed ({done.returncode}):\n{done.stderr[-3000:]}")
+    if profile:
+        print(done.stderr)
+    return json.loads(done.stdout.strip().splitlines()[-1])
+
+
+def build_files(folder: Path, count: int) -> None:
+    """``count`` small usda files (20 Xforms each, one in ten with a sheared matrix)."""
+    folder.mkdir(parents=True, exist_ok=True)
+    for n in range(count):
+        prims = "".join(
+            f'    def Xform "P{i}"\n    {{\n        double3 xformOp:translate = ({n}, {i}, 0)\n'
+            f'        float3 xformOp:rotateXYZ = (0, {i * 7 % 360}, 0)\n'
+            '        uniform token[] xformOpOrder = ["xformOp:translate", "xformOp:rotateXYZ"]\n    }\n'
+            for i in range(20)
+        )
+        sheared = ('    def Xform "Sheared"\n    {\n        matrix4d xformOp:transform = ( (1, 0, 0, 0), (0.5, 1, 0, 0), '
+                   '(0, 0, 1, 0), (0, 0, 0, 1) )\n        uniform token[] xformOpOrder = ["xformOp:transform"]\n    }\n'
+                   if n % 10 == 0 else "")
+        sub = folder / f"d{n // 100:02d}"
+        sub.mkdir(exist_ok=True)
+        (sub / f"asset{n:04d}.usda").write_text(f'#usda 1.0\n\ndef Xform "Root"\n{{\n{prims}{sheared}}}\n')
+
+
+def check_dir(folder: Path, jobs: int) -> dict:
+    """``usd-xform check DIR --jobs N`` with stderr on a pseudo-terminal (progress drawn)."""
+    master, slave = pty.openpty()
+    start = time.perf_counter()
+    process = subprocess.Popen([sys.executable, "-m", "usd_xform", "check", "--format", "json", "--jobs", str(jobs),
+                                str(folder)], stdout=subprocess.PIPE, stderr=slave)
+    os.close(slave)
+    progress = b""
+    while True:
+        try:
+            chunk = os.read(master, 65536)
+        except OSError:
+            break
+        if not chunk:
+            break
+        progress += chunk
+    out, _ = process.communicate()
+    seconds = time.perf_counter() - start
+    os.close(master)
+    summary = json.loads(out)["summary"]
+    return {"jobs": jobs, "seconds": seconds, "exit": process.returncode, "files": summary["files"],
+            "findings": summary["findings"], "progress_updates": progress.count(b"\r\x1b[K"),
+            "last_progress": progress.decode(errors="replace").rsplit("\r\x1b[K", 1)[-1].strip()}
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    parser.add_argument("--count", type=int, default=1_000_000, help="Xforms in the stage (default 1,000,000)")
+    parser.add_argument("--files", type=int, default=1000, help="files for check DIR (default 1,000)")
+    parser.add_argument("--jobs", type=int, default=2, help="--jobs of check DIR (default 2)")
+    parser.add_argument("--only", nargs="*", default=["bare", "check", "mirror", "rewrite", "dir"])
+    parser.add_argument("--profile", nargs="*", default=[], help="phases to profile (cProfile top 25 by cumtime)")
+    parser.add_argument("--phase-timeout", type=float, default=1800, help="seconds a phase may run (default 1800)")
+    parser.add_argument("--keep", metavar="DIR", help="build in DIR and keep it (reused when present)")
+    parser.add_argument("--phase", help=argparse.SUPPRESS)
+    parser.add_argument("--stage", help=argparse.SUPPRESS)
+    parser.add_argument("--out", help=argparse.SUPPRESS)
+    parser.add_argument("--profile-phase", action="store_true", help=argparse.SUPPRESS)
+    args = parser.parse_args()
+
+    if args.phase:
+        if args.profile_phase:
+            import cProfile
+            import io
+            import pstats
+
+            profiler = cProfile.Profile()
+            result = profiler.runcall(phase, args.phase, args.stage, args.out, args.count)
+            text = io.StringIO()
+            pstats.Stats(profiler, stream=text).sort_stats("cumulative").print_stats(25)
+            sys.stderr.write(text.getvalue())
+        else:
+            result = phase(args.phase, args.stage, args.out, args.count)
+        print(json.dumps(result))
+        return
+
+    work = Path(args.keep) if args.keep else Path(tempfile.mkdtemp(prefix="usd-xform-scale-"))
+    work.mkdir(parents=True, exist_ok=True)
+    stage = work / f"scale{args.count}.usdc"
+    if not stage.exists():
+        start = time.perf_counter()
+        build(str(stage), args.count)
+        print(f"built {stage.name}: {args.count} Xforms, {stage.stat().st_size / 2**20:.0f} MiB, "
+              f"{time.perf_counter() - start:.1f} s")
+    results = {}
+    for name in ("bare", "check", "mirror", "rewrite"):
+        if name in args.only:
+            results[name] = run_phase(name, str(stage), str(work), args.count, profile=name in args.profile,
+                                      timeout=args.phase_timeout)
+    base = results.get("bare")
+    print(f"\n{'operation':<10}{'seconds':>10}{'peak RSS MiB':>14}{'x bare time':>13}{'x bare RSS':>12}  details")
+    for name, r in results.items():
+        ratio = f"{r['seconds'] / base['seconds']:.2f}" if base else "-"
+        rss = f"{r['peak_rss_mb'] / base['peak_rss_mb']:.2f}" if base else "-"
+        details = {k: v for k, v in r.items() if k not in ("phase", "seconds", "peak_rss_mb")}
+        print(f"{name:<10}{r['seconds']:>10.2f}{r['peak_rss_mb']:>14.0f}{ratio:>13}{rss:>12}  {details}")
+    if base and "check" in results:
+        ratio = results["check"]["seconds"] / base["seconds"]
+        print(f"check / bare open: {ratio:.2f}x (target <= 2): {'met' if ratio <= 2 else 'MISSED'}")
+
+    if "dir" in args.only:
+        folder = work / f"files{args.files}"
+        if not folder.exists():
+            build_files(folder, args.files)
+        serial, parallel = check_dir(folder, 1), check_dir(folder, args.jobs)
+        for r in (serial, parallel):
+            print(f"check DIR --jobs {r['jobs']}: {r['files']} files in {r['seconds']:.1f} s "
+                  f"({r['files'] / r['seconds']:.0f} files/s), exit {r['exit']}, {r['findings']} findings, "
+                  f"{r['progress_updates']} progress updates, last: {r['last_progress']!r}")
+        print(f"speed-up with --jobs {args.jobs}: {serial['seconds'] / parallel['seconds']:.2f}x")
+    if not args.keep:
+        print(f"(work files in {work}; remove when done)")
+
+
+if __name__ == "__main__":
+    main()
