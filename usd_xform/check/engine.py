@@ -10,12 +10,13 @@ from collections.abc import Callable, Iterable, Sequence
 from concurrent.futures import ProcessPoolExecutor, as_completed
 from pathlib import Path
 
-from pxr import Usd
+from pxr import Tf, Usd
 
 from usd_xform.check.options import CheckOptions, FixOptions
 from usd_xform.check.rules import CheckContext, FixSafety, Rule, select_rules
 from usd_xform.errors import UsdXformError
 from usd_xform.read import USD_SUFFIXES, open_stage, read_skeletons, read_stage
+from usd_xform.read.opening import usd_error_reason
 from usd_xform.report.models import CheckReport, FileReport, Finding
 
 __all__ = ["check_file", "check_paths", "check_stage", "collect_files"]
@@ -99,8 +100,11 @@ def check_file(path: str | os.PathLike, options: CheckOptions | None = None,
         return _fix(file, findings, rules, fix)
     except UsdXformError as exc:
         return FileReport(file=file, error=_reason(exc, file))
+    except Tf.ErrorException as exc:  # corrupt values, read lazily after the open succeeded
+        return FileReport(file=file, error=f"corrupt data met while reading it: {usd_error_reason(exc, file)}")
     except Exception as exc:  # a bug met on this input: name it, keep checking the other files
-        return FileReport(file=file, error=f"internal error while checking ({type(exc).__name__}: {exc}); please report it")
+        why = " ".join(f"{type(exc).__name__}: {exc}".split())
+        return FileReport(file=file, error=f"internal error while checking ({why}); please report it")
 
 
 def _fix(file: str, findings: list[Finding], rules: Sequence[Rule], fix: FixOptions) -> FileReport:

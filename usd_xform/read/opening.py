@@ -19,7 +19,7 @@ from pxr import Tf, Usd
 
 from usd_xform.errors import InputError
 
-__all__ = ["USD_SUFFIXES", "captured_diagnostics", "composition_errors", "open_stage"]
+__all__ = ["USD_SUFFIXES", "captured_diagnostics", "composition_errors", "open_stage", "usd_error_reason"]
 
 #: File name suffixes usd-core reads as USD.
 USD_SUFFIXES = (".usd", ".usda", ".usdc", ".usdz")
@@ -60,7 +60,7 @@ def _why(exc: Exception, file: Path) -> str:
     except UnicodeDecodeError:  # usd-core quotes bytes of the file that are not UTF-8
         return "usd-core cannot parse it: it holds bytes that are not UTF-8 text"
     messages = [_PXR_NAMESPACE.sub("", m).strip() for m in _TF_ERROR.findall(text)] or [text.strip()]
-    specific = [m for m in messages if not _GENERIC.match(m)]
+    specific = list(dict.fromkeys(m for m in messages if not _GENERIC.match(m)))  # each reason once
     if not specific:
         return _UNREADABLE_USDZ if file.suffix.lower() == ".usdz" else _UNREADABLE
     why = " ".join("; ".join(specific).split())  # one line
@@ -71,6 +71,13 @@ def _why(exc: Exception, file: Path) -> str:
     if len(why) > _MAX_WHY:
         why = why[: _MAX_WHY - 3] + "..."
     return why or _UNREADABLE
+
+
+def usd_error_reason(exc: Exception, path: str | os.PathLike) -> str:
+    """The one-line reason of a ``Tf.ErrorException`` usd-core raised on ``path`` (also
+    after opening: a crate file's values are read lazily, so corruption can surface
+    while reading them)."""
+    return _why(exc, Path(path))
 
 
 def open_stage(path: str | os.PathLike, *, diagnostics: list[str] | None = None) -> Usd.Stage:
