@@ -47,6 +47,26 @@ def test_mutated_files_are_reported_never_crash(corpus, reader, seed, ops):
     path.unlink()
 
 
+#: Mutations the long run (bench/fuzz_read.py) found: crate files that open, whose
+#: values then raise Tf.ErrorException while being read (reported as multi-line
+#: "internal errors" before check_file named them corrupt).
+FOUND = [
+    ("seed.usdc", [("flip", 0.50703522462452, 124)]),
+    ("seed.usdc", [("flip", 0.49867232912628656, 12), ("ff-run", 0.34919697940421335, 15)]),
+]
+
+
+@pytest.mark.parametrize(("seed", "ops"), FOUND)
+def test_cases_found_by_the_long_run(corpus, reader, seed, ops):
+    folder, originals = corpus
+    data = mutate(originals[seed], ops)
+    path = folder / f"found{next(_numbers)}{seed[4:]}"
+    path.write_bytes(data)
+    outcome = reader.read(path)
+    assert problems(outcome, data, path.read_bytes()) == [], outcome
+    assert outcome["error"].startswith("corrupt data met while reading it: "), outcome
+
+
 def test_the_seeds_themselves_read_cleanly(corpus, reader):
     folder, originals = corpus
     for name in originals:
