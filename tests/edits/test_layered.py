@@ -155,3 +155,52 @@ def test_the_prim_in_a_sublayer_keeps_its_other_samples(tmp_path, mode):
     before = [_local(prim, t) for t in TIMES]
     author_local(prim, _trs(20.0, 0.0), time=3.0)
     np.testing.assert_allclose([_local(prim, t) for t in TIMES[:2]], before[:2], atol=1e-12)
+
+
+def _sheared() -> np.ndarray:
+    M = _trs(30.0, 4.0)
+    M[1, 0] += 0.7
+    return M
+
+
+@pytest.mark.parametrize("animated", [False, True])
+def test_a_fallback_over_a_weaker_stack_keeps_its_ops(tmp_path, animated):
+    """The overlay cannot remove the input's ops: rather than leave them authored but
+    unused, the stack keeps them and an innermost transform op takes the rest."""
+    from usd_xform.read import read_op_stack
+
+    src, session = _session(tmp_path, _animated if animated else _static, "overlay")
+    prim = session.stage.GetPrimAtPath("/A")
+    time = 2.0 if animated else None
+    others = {t: _local(prim, t) for t in (1.0, 3.0)}
+    result = author_local(prim, _sheared(), time=time)
+    assert result.op_form == "matrix" and "shear" in result.fallback and result.residual < 1e-9
+    assert any("ops are kept" in n for n in result.notes)
+    order = ["xformOp:translate", "xformOp:rotateXYZ", "xformOp:scale", "xformOp:transform"]
+    assert list(result.ops) == order
+    np.testing.assert_allclose(_local(prim, time), _sheared(), atol=1e-9)
+    if animated:
+        for t, old in others.items():
+            np.testing.assert_allclose(_local(prim, t), old, atol=1e-12)
+    saved = Usd.Stage.Open(str(session.save()))
+    stack = read_op_stack(saved.GetPrimAtPath("/A"))
+    assert stack.unused == [] and [op.token for op in stack.ops] == order
+    np.testing.assert_allclose(_local(saved.GetPrimAtPath("/A"), time), _sheared(), atol=1e-9)
+
+
+def test_an_explicit_form_over_a_weaker_stack_says_what_stays(tmp_path):
+    src, session = _session(tmp_path, _static, "overlay")
+    prim = session.stage.GetPrimAtPath("/A")
+    result = author_local(prim, _trs(10.0, 1.0), ops="matrix")
+    assert result.ops == ("xformOp:transform",) and result.residual < 1e-9
+    assert any("xformOp:rotateXYZ, xformOp:scale, xformOp:translate stay authored in a weaker layer" in n
+               for n in result.notes)
+
+
+def test_a_fallback_on_the_layer_holding_the_stack_replaces_it(tmp_path):
+    src, session = _session(tmp_path, _static, "output")
+    prim = session.stage.GetPrimAtPath("/A")
+    result = author_local(prim, _sheared())
+    assert result.op_form == "matrix" and result.ops == ("xformOp:transform",)
+    assert not any("weaker layer" in n for n in result.notes)
+    assert [p.GetName() for p in prim.GetAuthoredPropertiesInNamespace("xformOp")] == ["xformOp:transform"]

@@ -8,7 +8,8 @@ import numpy as np
 import pytest
 from pxr import Sdf, Usd
 
-from tests.rewrite.scenes import animated_scene, rigid, world, worlds
+from tests.rewrite.scenes import animated_scene, rigid, sheared_scene, world, worlds
+from usd_xform.check import CheckOptions, check_file
 from usd_xform.errors import TargetError
 from usd_xform.rewrite import rewrite_file
 
@@ -71,3 +72,21 @@ def test_the_input_layer_shared_with_another_stage_is_untouched(tmp_path):
     after = worlds(held, 5.0)
     for path, old in before.items():
         np.testing.assert_array_equal(after[path], old)
+
+
+def test_an_overlay_fallback_leaves_no_unused_op(tmp_path):
+    """Shear under a non-uniform parent: the overlay keeps the input's ops (it cannot
+    remove them) and adds a transform op, so the composed result has no unused op."""
+    sheared_scene(tmp_path / "s.usda")
+    target = np.eye(4)
+    c, s = np.cos(np.radians(30)), np.sin(np.radians(30))
+    target[:2, :2] = [[c, s], [-s, c]]
+    target[3, :3] = (2, 2, 2)
+    overlay = tmp_path / "fix.usda"
+    report = rewrite_file(tmp_path / "s.usda", {"targets": [{"prim": "/Parent/Child", "world": target.tolist()}]},
+                          output=overlay, mode="overlay")
+    (result,) = report.targets
+    assert "shear" in result.fallback and result.ops[-1] == "xformOp:transform"
+    assert result.ops[:3] == ["xformOp:translate", "xformOp:rotateXYZ", "xformOp:scale"]
+    assert np.max(np.abs(world(Usd.Stage.Open(str(overlay)), "/Parent/Child") - target)) <= TOL
+    assert check_file(overlay, CheckOptions(select=["unused-op"])).findings == []

@@ -30,6 +30,17 @@ rotation, the stack is malformed or of a shape the solver does not know), the pr
 gets a single ``xformOp:transform`` and :attr:`AuthorResult.fallback` says why.
 Shear is never dropped.  ``!resetXformStack!`` is always kept.
 
+Layers: a stronger layer (an overlay, or a root layer over the sublayer or reference
+that defines the prim) cannot remove an op attribute that a weaker layer holds; a
+stack replaced there would leave the old ops authored but unused.  So when a
+``preserve`` fallback meets such a stack, the stack keeps its ops (with their values)
+and gets an innermost ``xformOp:transform`` (``xformOp:transform:remainder`` if that
+name is taken) holding what they cannot; only when that op cannot reach the matrix
+either (singular or projective ops) is the stack replaced.  An explicitly requested
+``common`` or ``matrix`` form is written as asked; the weaker layers' ops it drops
+stay authored, unused (``unused-op`` reports them), and :attr:`AuthorResult.notes`
+names them.
+
 Precision: values are solved in double and written in the precision of the
 attribute (``float``/``half`` attributes stay so, and the error that introduces is
 reported in :attr:`AuthorResult.float_error`); added ops are double unless the
@@ -56,7 +67,7 @@ Conventions: row vectors, xformOpOrder ``[A, B, C]`` evaluates to ``C @ B @ A``
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 from pxr import Gf, Sdf, Usd, UsdGeom
@@ -98,12 +109,15 @@ class AuthorResult:
     Attributes
     ----------
     op_form : str
-        The form written: ``preserve``, ``common`` or ``matrix`` (a fallback is ``matrix``).
+        The form written: ``preserve``, ``common`` or ``matrix`` (a fallback is ``matrix``:
+        a single transform op, or one after a stack that weaker layers hold; ``ops``
+        tells which).
     ops : tuple of str
         xformOpOrder after authoring (``!resetXformStack!`` included when present).
     fallback : str or None
         Why the requested form could not hold the matrix, when it fell back to a
-        single transform op.
+        transform op (a single one, or one added after a stack that weaker layers
+        hold; see the module docstring).
     float_error : float or None
         Largest absolute matrix-element error introduced by float/half attributes
         (None when every written value is double).
@@ -652,10 +666,22 @@ def _reshape(xformable: UsdGeom.Xformable, stack: OpStack, shape: list[_Op] | No
         times.append(time)
     targets = [(t, local if t == time else _usd_local(xformable, t)) for t in times]
 
+    prim = xformable.GetPrim()
+    old_names = {info.attr_name for info in stack.ops}
     solved = None
-    if shape is not None:
+    if shape is None and form == "preserve" and not stack.issues and _held_elsewhere(prim, old_names):
+        remainder = _with_remainder(prim, _ops_of(stack, time))
         try:
-            solved = [_solve(_with_fixed(shape, _ops_of(stack, t)), m) for t, m in targets]
+            solved, shape = (_solve_all(remainder, stack, targets), remainder) if remainder else (None, None)
+        except _Unrepresentable:
+            pass  # replaced by a single transform op below
+        if solved is not None:
+            form = "matrix"
+            notes.append(f"its ops are kept (a weaker layer holds them, which this layer cannot remove) "
+                         f"and {shape[-1].token} added for what they cannot hold")
+    elif shape is not None:
+        try:
+            solved = _solve_all(shape, stack, targets)
         except _Unrepresentable as why:
             fallback = str(why)
     if solved is None:
@@ -663,8 +689,6 @@ def _reshape(xformable: UsdGeom.Xformable, stack: OpStack, shape: list[_Op] | No
         shape = [_matrix_op()]
         solved = [{0: m} for _, m in targets]
 
-    prim = xformable.GetPrim()
-    old_names = {info.attr_name for info in stack.ops}
     new_ops = []
     attrs = {}
     for op in shape:
@@ -687,11 +711,39 @@ def _reshape(xformable: UsdGeom.Xformable, stack: OpStack, shape: list[_Op] | No
             set_value(attrs[op.attr_name], _gf_value(op.op_type, op.precision, value), t)
             reduced |= op.precision != "double"
     for name in sorted(old_names - set(attrs)):
-        prim.RemoveProperty(name)  # only the edit target's spec; weaker opinions stay unused
+        prim.RemoveProperty(name)  # only the edit target's spec
+    stale = sorted(name for name in old_names - set(attrs) if prim.HasAttribute(name))
+    if stale:
+        notes.append(f"{', '.join(stale)} stay authored in a weaker layer, unused (this layer cannot remove them)")
     baked = tuple(t for t in existing if t != time)
     if baked:
         notes.append(f"the stack changed shape: {len(baked)} existing sample(s) baked into it")
     return _result(form, xformable, targets, reduced, fallback=fallback, baked=baked, notes=notes)
+
+
+def _solve_all(shape: list[_Op], stack: OpStack, targets) -> list[dict[int, np.ndarray]]:
+    """The values of ``shape``'s free ops for each ``(time, local)`` of ``targets``
+    (its fixed ops as ``stack`` has them then); raises :class:`_Unrepresentable`."""
+    return [_solve(_with_fixed(shape, _ops_of(stack, t)), m) for t, m in targets]
+
+
+def _held_elsewhere(prim: Usd.Prim, names) -> bool:
+    """Whether a layer other than the edit target holds one of the attributes ``names``."""
+    return any(not _only_in_edit_target(prim.GetAttribute(name)) for name in names)
+
+
+#: Names for the transform op added after a stack that weaker layers hold.
+_REMAINDER_NAMES = ("xformOp:transform", "xformOp:transform:remainder")
+
+
+def _with_remainder(prim: Usd.Prim, current: list[_Op]) -> list[_Op] | None:
+    """``current`` with every op fixed, plus an innermost free transform op (None when
+    both names are taken)."""
+    name = next((n for n in _REMAINDER_NAMES if not prim.HasAttribute(n)), None)
+    if name is None:
+        return None
+    suffix = name.removeprefix("xformOp:transform").removeprefix(":")
+    return [replace(op, free=False) for op in current] + [_Op(name, "transform", suffix, False, "double", free=True)]
 
 
 def _precision_of(attr: Usd.Attribute) -> str:

@@ -27,6 +27,10 @@ whose edit target is the layer that receives the edits) and writes the result wi
     (``upAxis``, ``metersPerUnit``, ``timeCodesPerSecond``, ...) so that the
     overlay composes to the same stage.  The stage is opened on the overlay and
     its edit target is the overlay.  ``OUT`` must be ``.usda``, ``.usdc`` or ``.usd``.
+    An overlay cannot remove what the input authors, and its opinion on an attribute
+    answers for every time: write with :func:`usd_xform.edits.set_value` and
+    :func:`usd_xform.edits.author_local`, which keep the input's other samples and
+    its op stacks (see there).
 
 ``in_place`` (``--in-place``)
     The input's root layer with the edits replaces the input (same encoding; a

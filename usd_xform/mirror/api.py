@@ -425,9 +425,14 @@ def _apply_xform(stage, measure: RigMeasure, mode: MirrorMode, sources, targets,
     report.residual = max((r.residual for per_target in result.results for r in per_target), default=0.0)
     for target, per_target in zip(targets, result.results):
         label = measure.rig.labels[target]
-        fallbacks = sorted({r.fallback for r in per_target if r.fallback})
-        if fallbacks:
-            report.notes.append(f"{label}: written as one xformOp:transform ({'; '.join(fallbacks)})")
+        fallbacks: dict[str, set] = {}
+        for r in per_target:
+            if r.fallback:
+                kept = len([op for op in r.ops if op != "!resetXformStack!"]) > 1
+                how = f"{r.ops[-1]} added after its ops" if kept else "written as one xformOp:transform"
+                fallbacks.setdefault(how, set()).add(r.fallback)
+        for how, reasons in sorted(fallbacks.items()):
+            report.notes.append(f"{label}: {how} ({'; '.join(sorted(reasons))})")
         report.notes.extend(sorted({f"{label}: {note}" for r in per_target for note in r.notes}))
 
 

@@ -21,7 +21,8 @@ class TargetResult(BaseModel):
     new_local: Matrix
     op_form: str = Field(description="preserve, common or matrix (what was written)")
     ops: list[str] = Field(description="xformOpOrder after the rewrite")
-    fallback: str | None = Field(None, description="why a single transform op was written instead")
+    fallback: str | None = Field(None, description="why a transform op was written instead (a single one, or one after "
+                                   "the prim's ops where a weaker layer holds them: see ops)")
     float_error: float | None = Field(None, description="largest matrix error from float/half attributes")
     residual_world_error: float = Field(description="max |usd-core world - requested world|, elementwise")
     baked_times: list[float | None] = Field(default_factory=list)
