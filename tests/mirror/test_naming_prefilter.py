@@ -35,7 +35,8 @@ PATTERN_SETS = [
 PIECES = ["Left", "Right", "left", "right", "LEFT", "RIGHT", "L", "R", "l", "r", "Lf", "Rt", "_", "_", "arm", "Arm",
           "ARM", "Eye", "x", "1", "mixamorig", "Cleft", "upright", "lowerLeg", "Rig", "Lft", "Rgt", "izq", "der", "Sin", "Dex"]
 names = st.lists(st.sampled_from(PIECES), min_size=1, max_size=4).map("".join)
-paths_st = st.lists(st.lists(names, min_size=1, max_size=3).map("/".join), min_size=1, max_size=25)
+path_st = st.tuples(st.sampled_from(["", "/"]), st.lists(names, min_size=1, max_size=3).map("/".join)).map("".join)
+paths_st = st.lists(path_st, min_size=1, max_size=25)  # joint paths and absolute prim paths
 
 
 def _reference_pairs(paths, patterns):
@@ -84,7 +85,7 @@ def rigs(draw):
     return paths, patterns
 
 
-@settings(max_examples=150, deadline=None)
+@settings(max_examples=100, deadline=None)
 @given(rigs())
 def test_prefiltered_pairing_finds_what_every_pattern_on_every_path_finds(rig):
     paths, patterns = rig

@@ -118,14 +118,38 @@ def sided_names(names: Iterable[str], patterns: Sequence[SidePattern] = BUILTIN_
 
 def side_token_paths(paths: Sequence[str], patterns: Sequence[SidePattern] = BUILTIN_PATTERNS) -> list[int]:
     """Indices (ascending) of the ``paths`` with a side token of some pattern in any
-    component: every other path has no side under any of ``patterns``."""
-    components: set[str] = set()
-    for path in paths:
-        components.update(path.split("/"))
-    sided = sided_names(components, patterns)
+    component: every other path has no side under any of ``patterns``.
+
+    A path's components are its leaf and its parent path's components, so each
+    distinct name is searched once and each path's answer is its leaf's or its
+    parent's; prefixes are visited only where a parent path is not itself one of
+    ``paths`` (a Scope above Xforms, a rig root).
+    """
+    split: dict[str, tuple] = {}  # every path and prefix (but "") -> (parent prefix, "/", leaf)
+    pending = set(paths) - {""}
+    while pending:
+        found = {path: path.rpartition("/") for path in pending}
+        split.update(found)
+        pending = {parent for parent, _, _ in found.values() if parent and parent not in split}
+    sided = sided_names({leaf for _, _, leaf in split.values()} | {""}, patterns)
     if not sided:
         return []
-    return [i for i, path in enumerate(paths) if not sided.isdisjoint(path.split("/"))]
+    if "" in sided:  # a pattern that matches an empty component: no shortcut
+        return [i for i, path in enumerate(paths) if not sided.isdisjoint(path.split("/"))]
+    has_side: dict[str, bool] = {"": False}
+
+    def lookup(path: str) -> bool:
+        chain = []
+        while path not in has_side:
+            chain.append(path)
+            path = split[path][0]
+        flag = has_side[path]
+        for prefix in reversed(chain):
+            flag = flag or split[prefix][2] in sided
+            has_side[prefix] = flag
+        return flag
+
+    return [i for i, path in enumerate(paths) if lookup(path)]
 
 
 def builtin_pattern(name: str) -> SidePattern:

@@ -38,12 +38,28 @@ def reflect_points(points: np.ndarray, plane: Plane, offset: float = 0.0) -> np.
 
 def rig_size(points: np.ndarray) -> float:
     """The diagonal of the bounding box of ``points`` (shape (N, 3)); 1.0 for fewer
-    than two distinct points, so that relative tolerances stay meaningful."""
+    than two distinct points, so that relative tolerances stay meaningful.
+
+    Computed scaled by the largest extent, so that coordinates near the float limit
+    (1e300) give their finite diagonal rather than an overflow; an extent beyond the
+    float range gives ``inf``.
+    """
     points = np.asarray(points, dtype=np.float64).reshape(-1, 3)
     if len(points) == 0:
         return 1.0
-    size = float(np.linalg.norm(points.max(axis=0) - points.min(axis=0)))
+    with np.errstate(over="ignore"):  # an extent beyond the float range is inf
+        extent = points.max(axis=0) - points.min(axis=0)
+    top = float(np.max(extent))
+    if _SCALED_NORM_ABOVE < top < np.inf:  # the squares would overflow
+        size = top * float(np.linalg.norm(extent / top))
+    else:  # inf and NaN extents give inf and NaN
+        size = float(np.linalg.norm(extent))
     return size if size > 0 else 1.0
+
+
+#: Extents above which :func:`rig_size` scales before squaring (their squares overflow
+#: near 1e154).
+_SCALED_NORM_ABOVE = 1e150
 
 
 @dataclass(frozen=True)
