@@ -268,12 +268,12 @@ def _nearest_flagged_ancestor(flags: np.ndarray, parent: np.ndarray) -> np.ndarr
     return anc
 
 
-def _nonuniform_or_sheared(local: np.ndarray, ctx: CheckContext) -> np.ndarray:
+def _nonuniform_or_sheared(local: np.ndarray, sheared: np.ndarray) -> np.ndarray:
+    """Per matrix of ``local`` (N, 4, 4): non-uniform scale, or ``sheared`` (N,) bool."""
     norms = np.linalg.norm(local[:, :3, :3], axis=-1)
     top = norms.max(axis=-1)
     with np.errstate(invalid="ignore", divide="ignore"):
         spread = (top - norms.min(axis=-1)) / top
-    sheared = _metrics(local, ctx).shear_angle > ctx.options.shear_tolerance
     return (spread > NONUNIFORM_TOLERANCE) | sheared
 
 
@@ -307,10 +307,11 @@ def world_rows(ctx: CheckContext) -> WorldRows:
             stop = start + len(members)
             time = _time(t)
             lm = xf.local(time)
-            flags = _nonuniform_or_sheared(lm, ctx)
+            m = _metrics(lm, ctx)  # every prim's local at this time, once (the metrics are per matrix)
+            sheared = m.shear_angle > ctx.options.shear_tolerance
+            flags = _nonuniform_or_sheared(lm, sheared)
             worlds[start:stop] = xf.world(time)[members]
-            m = _metrics(lm[members], ctx)
-            orthogonal[start:stop] = ~(m.shear_angle > ctx.options.shear_tolerance) & ~m.non_finite
+            orthogonal[start:stop] = ~sheared[members] & ~m.non_finite[members]
             ancestor[start:stop] = _nearest_flagged_ancestor(flags, parent)[members]
             start = stop
         paths = np.array(xf.paths, dtype=object)

@@ -13,14 +13,20 @@ prims.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from operator import methodcaller
 
 import numpy as np
-from pxr import Usd, UsdGeom
+from pxr import Gf, Usd, UsdGeom, Vt
 
 from usd_xform.check.rules._base import CheckContext
 from usd_xform.read import OpStack, captured_diagnostics, op_value, read_op_stack
 
 _OP_NAMESPACE = "xformOp:"
+_is_op_name = methodcaller("startswith", _OP_NAMESPACE)
+
+#: Gf quaternion types and the Vt arrays that convert a list of them in one call;
+#: the arrays' memory holds ``(x, y, z, w)`` per quaternion.
+_QUATERNION_ARRAYS = {Gf.Quatf: Vt.QuatfArray, Gf.Quatd: Vt.QuatdArray, Gf.Quath: Vt.QuathArray}
 
 #: Rotate op types whose values are euler angles (degrees, packed x, y, z).
 ROTATE_OPS = frozenset(
@@ -62,7 +68,7 @@ def _signature(prim: Usd.Prim) -> tuple:
     order = prim.GetAttribute("xformOpOrder")
     # repr() of the VtTokenArray: exact (quoted tokens) and far cheaper than a tuple of it
     tokens = repr(order.Get()) if order else ""
-    names = tuple(n for n in prim.GetAuthoredPropertyNames() if n.startswith(_OP_NAMESPACE))
+    names = tuple(filter(_is_op_name, prim.GetAuthoredPropertyNames()))
     return tokens, names
 
 
@@ -106,24 +112,41 @@ def stack_issue_findings(ctx: CheckContext, rule, kind: str):
 
 def _iter_op_samples(ctx: CheckContext, wanted, members_of, with_default: bool):
     """``(prim row, op, time or None, value)`` for the ops of types ``wanted`` of the
-    prims ``members_of(group)``, by prim, op, then time (default first)."""
+    prims ``members_of(group)``, by group, prim, op, then time (default first);
+    ``value`` as usd-core gives it (a Gf value)."""
     prims = ctx.xforms.prims
+    default = Usd.TimeCode.Default()
     for group in stack_groups(ctx):
         ops = [op for op in group.stack.ops if op.op_type in wanted]
         if not ops:
             continue
-        for i in members_of(group):
+        for i in members_of(group).tolist():
             prim = prims[i]
             for op in ops:
                 attr = prim.GetAttribute(op.attr_name)
                 if with_default:
-                    value = attr.Get(Usd.TimeCode.Default())
+                    value = attr.Get(default)
                     if value is not None:
-                        yield int(i), op, None, op_value(value)
+                        yield i, op, None, value
                 for t in attr.GetTimeSamples():
                     value = attr.Get(t)
                     if value is not None:
-                        yield int(i), op, float(t), op_value(value)
+                        yield i, op, float(t), value
+
+
+def _quaternions(values: list) -> np.ndarray:
+    """Gf quaternions -> shape (K, 4) float64 ``(w, x, y, z)``, one Vt conversion per
+    quaternion type (:func:`usd_xform.read.op_value` per value otherwise)."""
+    out = np.empty((len(values), 4))
+    by_type: dict[type, list[int]] = {}
+    for k, value in enumerate(values):
+        by_type.setdefault(type(value), []).append(k)
+    if not by_type.keys() <= _QUATERNION_ARRAYS.keys():  # not a quaternion: as the reader converts it
+        return np.array([op_value(v) for v in values], dtype=np.float64).reshape(-1, 4)
+    for kind, rows in by_type.items():
+        xyzw = np.asarray(_QUATERNION_ARRAYS[kind]([values[k] for k in rows]), dtype=np.float64).reshape(-1, 4)
+        out[rows] = xyzw[:, [3, 0, 1, 2]]
+    return out
 
 
 @dataclass
@@ -147,7 +170,7 @@ def orient_samples(ctx: CheckContext) -> OrientSamples:
             np.array([r[0] for r in found], dtype=np.int64),
             np.array([r[1].attr_name for r in found], dtype=object),
             np.array([np.nan if r[2] is None else r[2] for r in found], dtype=np.float64),
-            np.array([r[3] for r in found], dtype=np.float64).reshape(-1, 4),
+            _quaternions([r[3] for r in found]),
         )
 
     return ctx.shared("orient_samples", compute)
@@ -172,7 +195,7 @@ def rotate_tracks(ctx: CheckContext) -> list[RotateTrack]:
     for i, op, t, value in _iter_op_samples(ctx, ROTATE_OPS, lambda g: g.members[animated[g.members]], False):
         runs.setdefault((i, op.attr_name), [op.op_type, [], []])
         runs[(i, op.attr_name)][1].append(t)
-        runs[(i, op.attr_name)][2].append(value.reshape(-1))
+        runs[(i, op.attr_name)][2].append(op_value(value).reshape(-1))
     return [
         RotateTrack(ctx.xforms.paths[i], attr, op_type, np.array(times), np.array(values))
         for (i, attr), (op_type, times, values) in runs.items()

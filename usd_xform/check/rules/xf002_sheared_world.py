@@ -61,16 +61,23 @@ def check(ctx: CheckContext) -> Iterator[Finding]:
     by_prim = hits[np.argsort(worlds.prim_index[hits], kind="stable")]
     largest = np.maximum.reduceat(angle[by_prim], np.concatenate([[0], np.cumsum(counts)[:-1]])) if len(hits) else []
     paths = ctx.xforms.paths
-    for i, count, top in sorted(zip(hits[first], counts, largest)):
-        anc = int(worlds.ancestor[i])
+    rows = hits[first]
+    order = np.argsort(rows, kind="stable")
+    rows, counts, largest = rows[order], counts[order], np.asarray(largest, dtype=np.float64)[order]
+    ancestors = worlds.ancestor[rows].tolist()
+    shears = angle[rows].tolist()
+    times = worlds.time[rows]
+    for i, anc, shear, time, count, top in zip(
+        rows.tolist(), ancestors, shears, np.where(np.isnan(times), None, times).tolist(), counts.tolist(), largest.tolist()
+    ):
         ancestor = paths[anc] if anc >= 0 else None
         cause = f" inherited from the non-uniform scale of {ancestor}" if ancestor else ""
-        shear = float(angle[i])
         yield RULE.finding(
             ctx,
-            message=f"world matrix is sheared ({shear:.4g} deg){cause}",
-            data={"shear_angle": shear, "ancestor": ancestor, "sheared_samples": int(count), "max_shear_angle": float(top)},
-            **worlds.site(i, None),
+            worlds.prim[i],
+            f"world matrix is sheared ({shear:.4g} deg){cause}",
+            time=time,
+            data={"shear_angle": shear, "ancestor": ancestor, "sheared_samples": count, "max_shear_angle": top},
         )
 
 

@@ -59,10 +59,9 @@ def _measures(ctx: CheckContext):
     from usd_xform.mirror.api import MirrorOptions, find_rigs, measure_rig
 
     options = MirrorOptions(angle_tolerance=ANGLE_TOLERANCE_DEG)
-    try:
-        found = find_rigs(ctx.stage, options, xforms=ctx.xforms, skeletons=list(ctx.skeletons or []))
-    except TargetError:
-        found = []  # no skeleton and no Xformable at all
+    skeletons = list(ctx.skeletons or [])
+    # without skeletons, find_rigs gives the Xform rig: measured (without geometry) below
+    found = find_rigs(ctx.stage, options, xforms=ctx.xforms, skeletons=skeletons) if skeletons else []
     rigs = [(rig, options) for rig in found if rig.kind == "skeleton"]
     try:
         xform = find_rigs(ctx.stage, options, xforms=ctx.xforms, skeletons=[])
