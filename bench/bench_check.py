@@ -6,7 +6,8 @@ non-uniform scales shear most descendants), then times, each in a fresh process:
 
 (a) ``bare``:   ``Usd.Stage.Open`` + a traversal collecting the Xformables
 (b) ``check``:  ``usd_xform.check.check_file`` with every rule (findings built, layers
-                attached), and the time of each rule inside it
+                attached), and inside it the time of the reading (open, ``read_stage``,
+                ``read_skeletons``) and of each rule
 
 and prints both, the findings, and the ratio (b)/(a) (target <= 2).
 
@@ -43,9 +44,15 @@ def phase(name: str, path: str) -> dict:
         from usd_xform.check import check_file
         from usd_xform.check import rules as registry
 
+        import usd_xform.mirror.api  # noqa: F401  (imported by asymmetric-pair on first use: a constant)
+        from usd_xform.check import engine
+
         timings: Counter = Counter()
         for rule in registry.all_rules():  # time each rule's check inside the real run
             object.__setattr__(rule, "check", _timed(rule.code, rule.check, timings))
+        reading: Counter = Counter()
+        for name in ("open_stage", "read_stage", "read_skeletons"):  # and the reading before the rules
+            setattr(engine, name, _timed_call(name, getattr(engine, name), reading))
         out["import_seconds"] = time.perf_counter() - start  # constant, not per prim: reported apart
         start = time.perf_counter()
         report = check_file(path)
@@ -54,6 +61,7 @@ def phase(name: str, path: str) -> dict:
         out["findings"] = len(report.findings)
         out["by_rule"] = dict(Counter(f.rule for f in report.findings))
         out["rule_seconds"] = dict(timings)
+        out["read_seconds"] = dict(reading)
     else:
         raise ValueError(name)
     out["seconds"] = time.perf_counter() - start
@@ -69,6 +77,17 @@ def _timed(code, check, timings):
         return found
 
     run.__module__ = check.__module__
+    return run
+
+
+def _timed_call(name, call, timings):
+    def run(*args, **kwargs):
+        start = time.perf_counter()
+        try:
+            return call(*args, **kwargs)
+        finally:
+            timings[name] += time.perf_counter() - start
+
     return run
 
 
@@ -101,7 +120,13 @@ def main(argv: list[str] | None = None) -> int:
     print(f"  check_file            : {check['seconds']:.2f} s ({check['seconds'] / n * 1e6:.1f} us/prim), "
           f"peak {check['peak_rss_mb']:.0f} MB, {check['findings']} findings")
     print("    findings by rule    : " + ", ".join(f"{k} {v}" for k, v in sorted(check["by_rule"].items())))
-    print("    seconds per rule    : " + ", ".join(f"{k} {v:.2f}" for k, v in sorted(check["rule_seconds"].items())))
+    read = check["read_seconds"]
+    rules = sum(check["rule_seconds"].values())
+    print(f"    reading             : open_stage {read['open_stage']:.2f}, read_stage {read['read_stage']:.2f}, "
+          f"read_skeletons {read['read_skeletons']:.2f} s (time samples are found lazily, inside the first rule)")
+    print("    seconds per rule    : " + ", ".join(f"{k} {v:.2f}" for k, v in sorted(check["rule_seconds"].items()))
+          + f"; all rules {rules:.2f}")
+    print(f"    rest (sort, layers) : {check['seconds'] - rules - sum(read.values()):.2f} s")
     print(f"    (importing usd_xform.check and the rules, not included: {check['import_seconds']:.2f} s)")
     without = check["seconds"] - check["rule_seconds"].get("XF020", 0.0)
     print(f"  ratio check / bare    : {check['seconds'] / bare['seconds']:.2f}  (target <= 2); "
