@@ -227,7 +227,9 @@ def read_op_stack(prim: Usd.Prim) -> OpStack:
     """
     path = prim.GetPath().pathString
     order_attr = prim.GetAttribute("xformOpOrder")
-    tokens = list(order_attr.Get() or ()) if order_attr else []
+    order = order_attr.Get() if order_attr else None
+    # a value of a type usd-core does not know (``tokeo[] xformOpOrder``) is no order, as for usd-core
+    tokens = [str(t) for t in order] if order is not None and hasattr(order, "__iter__") else []
     attributes = {a.GetName(): a for a in prim.GetAuthoredPropertiesInNamespace("xformOp")
                   if isinstance(a, Usd.Attribute)}
 
