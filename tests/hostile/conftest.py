@@ -36,6 +36,21 @@ if str(SERVICE_TESTS) not in sys.path:
 
 from service_harness import start_server, stop_server  # noqa: E402  (tests/service, shared harness)
 
+HERE = Path(__file__).resolve().parent
+
+
+def pytest_collection_modifyitems(config, items):
+    """Hostile tests marked ``slow`` (the CLI on ten million joints: 10-70 s) run only
+    with ``USD_XFORM_SLOW=1`` or when ``-m`` names markers; the rest stays within the
+    suite's 60 s budget."""
+    if os.environ.get("USD_XFORM_SLOW") == "1" or config.getoption("-m"):
+        return
+    skip = pytest.mark.skip(reason="slow: run with USD_XFORM_SLOW=1 (or -m slow)")
+    for item in items:
+        if "slow" in item.keywords and HERE in Path(str(item.fspath)).resolve().parents:
+            item.add_marker(skip)
+
+
 #: Worker address-space limit and request timeout of the hostile server.
 WORKER_MEMORY_MB = 2560
 REQUEST_TIMEOUT = 30

@@ -74,7 +74,8 @@ VALID_HOSTILE = ("assets/unaligned.usdz", "assets/sheared.usdz", "assets/nan-flo
 @pytest.fixture(scope="module")
 def valid_run(tree: Tree) -> tuple[subprocess.CompletedProcess, dict]:
     """One ``check --jobs 2 --format json`` over the valid but hostile files (one run
-    keeps the suite fast; asymmetric-pair is left out for the deep file, see the xfail below)."""
+    keeps the suite fast; asymmetric-pair, slow on deep nesting, is timed apart on 2,000
+    levels by test_asymmetric_pair_on_deep_nesting_is_linear)."""
     result = cli("check", "--jobs", "2", "--format", "json", "--ignore", "asymmetric-pair", *VALID_HOSTILE, cwd=tree.roots)
     return result, json.loads(result.stdout)
 
@@ -113,11 +114,9 @@ def test_ten_thousand_deep_nesting(valid_run):
     assert _of(report, "assets/deep.usda", severity=None) == []
 
 
-@pytest.mark.xfail(strict=True, reason=(
-    "XF020 asymmetric-pair is quadratic in nesting depth: usd_xform.mirror.naming.SidePattern.side "
-    "splits and regex-searches every component of every path (10 patterns, twice per path), "
-    "so 2,000 levels take ~180 s and 10,000 levels hours; side should be memoized by parent path"))
 def test_asymmetric_pair_on_deep_nesting_is_linear(tmp_path):
+    """asymmetric-pair names sides per path component: on 2,000 nested Xforms it must
+    not look at every component of every path (that took ~180 s)."""
     import signal as signals
 
     from usd_xform.check import CheckOptions, check_file
@@ -210,6 +209,7 @@ def test_escaping_dependencies_compose_like_usd_core_in_the_cli(tree: Tree):
     assert summary["files"] == len(names) and summary["errors"] == []
 
 
+@pytest.mark.slow
 def test_ten_million_joints_past_the_memory_given_is_one_line(tree: Tree, giant: Path):
     """Under a 4 GiB address-space limit the check of 10M joint matrices runs out of
     memory: one line naming the file and the memory error, exit 2."""
@@ -221,6 +221,7 @@ def test_ten_million_joints_past_the_memory_given_is_one_line(tree: Tree, giant:
     assert (after.st_size, after.st_mtime_ns, after.st_ctime_ns) == (before.st_size, before.st_mtime_ns, before.st_ctime_ns)
 
 
+@pytest.mark.slow
 @pytest.mark.xfail(strict=True, reason=(
     "usd-core 26.11 segfaults in Usd.Stage.Open when the crate file's mapping cannot be made "
     "under RLIMIT_AS (2 GiB, 1.3 GB file): the CLI dies with SIGSEGV instead of one line; the "

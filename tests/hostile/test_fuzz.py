@@ -47,12 +47,14 @@ def test_mutated_files_are_reported_never_crash(corpus, reader, seed, ops):
     path.unlink()
 
 
-#: Mutations the long run (bench/fuzz_read.py) found: crate files that open, whose
-#: values then raise Tf.ErrorException while being read (reported as multi-line
-#: "internal errors" before check_file named them corrupt).
+#: Mutations fuzzing found: crate files that open, whose values then raise
+#: Tf.ErrorException while being read (multi-line "internal errors" before check_file
+#: named them corrupt), and ``tokeo[] xformOpOrder`` (a value of an unknown type, which
+#: read_op_stack tried to iterate).
 FOUND = [
     ("seed.usdc", [("flip", 0.50703522462452, 124)]),
     ("seed.usdc", [("flip", 0.49867232912628656, 12), ("ff-run", 0.34919697940421335, 15)]),
+    ("seed.usda", [("flip", 0.4453125, 0)]),
 ]
 
 
@@ -64,7 +66,10 @@ def test_cases_found_by_the_long_run(corpus, reader, seed, ops):
     path.write_bytes(data)
     outcome = reader.read(path)
     assert problems(outcome, data, path.read_bytes()) == [], outcome
-    assert outcome["error"].startswith("corrupt data met while reading it: "), outcome
+    if seed.endswith(".usdc"):
+        assert outcome["error"].startswith("corrupt data met while reading it: "), outcome
+    else:
+        assert outcome["error"] is None and outcome["findings"] > 0, outcome
 
 
 def test_the_seeds_themselves_read_cleanly(corpus, reader):
