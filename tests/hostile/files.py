@@ -9,6 +9,7 @@ million joint matrices, odd names) or that try to escape the asset roots.
 
 from __future__ import annotations
 
+import hashlib
 import os
 import random
 import struct
@@ -312,8 +313,6 @@ def usdz_with_escape(path: Path, asset: str) -> Path:
 
 def digests(folder: Path) -> dict[str, str]:
     """sha256 of every file below ``folder`` (links not followed), by relative path."""
-    import hashlib
-
     found = {}
     for root, _, names in os.walk(folder):
         for name in names:
@@ -327,5 +326,3 @@ def digests(folder: Path) -> dict[str, str]:
             found[str(file.relative_to(folder))] = digest.hexdigest()
     return found
 
-
-__all__ = [name for name in dir() if not name.startswith("_") and name not in {"annotations"}]
