@@ -72,7 +72,7 @@ from dataclasses import dataclass, field, replace
 import numpy as np
 from pxr import Gf, Sdf, Usd, UsdGeom
 
-from usd_xform.edits.values import set_value
+from usd_xform.edits.values import set_value, times_array
 from usd_xform.errors import TargetError, UsageError
 from usd_xform.read import OpStack, read_op_stack
 from usd_xform.xmath import (
@@ -221,7 +221,8 @@ def author_local(prim: Usd.Prim, local, time: float | None = None, ops: str = "p
 
     xformable = UsdGeom.Xformable(prim)
     stack = read_op_stack(prim)
-    times = () if time is None else tuple(sorted({float(t) for t in times} - {float(time)}))
+    times = np.unique(times_array(() if time is None else times))
+    times = times[times != time]
     current = _ops_of(stack, time)
     notes = []
     if time is None and len(stack.sample_times()):
@@ -626,11 +627,10 @@ def _time_code(time: float | None) -> Usd.TimeCode:
 
 
 def _write_values(xformable: UsdGeom.Xformable, stack: OpStack, ops: list[_Op],
-                  values: dict[int, np.ndarray], time: float | None, times: tuple[float, ...]) -> bool:
+                  values: dict[int, np.ndarray], time: float | None, times: np.ndarray) -> bool:
     """Set the solved op values at ``time`` (only those that change), keeping ``times``;
     returns whether a float/half value was written."""
     prim = xformable.GetPrim()
-    sample_times = tuple(float(t) for t in stack.sample_times())
     reduced = False
     for i, value in values.items():
         op = ops[i]
@@ -639,7 +639,7 @@ def _write_values(xformable: UsdGeom.Xformable, stack: OpStack, ops: list[_Op],
         attr = prim.GetAttribute(op.attr_name)
         # A static attribute keyed at one time also keeps the frames of the prim's
         # other samples (an op without a value evaluates as the identity).
-        keep = times if attr.GetNumTimeSamples() else times + sample_times
+        keep = times if time is None or attr.GetNumTimeSamples() else np.union1d(times, stack.sample_times())
         set_value(attr, _gf_value(op.op_type, op.precision, value), time, keep,
                   fallback=_gf_value(op.op_type, op.precision, _IDENTITY_VALUES[op.op_type]))
         reduced |= op.precision != "double"
@@ -653,7 +653,7 @@ def _same_value(a, b) -> bool:
 
 
 def _reshape(xformable: UsdGeom.Xformable, stack: OpStack, shape: list[_Op] | None, local: np.ndarray,
-             time: float | None, keep: tuple[float, ...], form: str, fallback: str | None,
+             time: float | None, keep: np.ndarray, form: str, fallback: str | None,
              notes: list[str]) -> AuthorResult:
     """Give the prim a new stack ``shape`` (None: a single transform op), baking every
     existing sample, the authored default and the times ``keep`` into it, plus
@@ -661,7 +661,7 @@ def _reshape(xformable: UsdGeom.Xformable, stack: OpStack, shape: list[_Op] | No
     existing: list[float | None] = [float(t) for t in stack.sample_times()]
     if stack.has_default() and stack.ops and any(info.has_default() for info in stack.ops):
         existing.insert(0, None)
-    times = existing + sorted(set(keep) - set(existing) - {time})
+    times = existing + sorted(set(keep.tolist()) - set(existing) - {time})
     if time not in times:
         times.append(time)
     targets = [(t, local if t == time else _usd_local(xformable, t)) for t in times]

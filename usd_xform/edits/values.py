@@ -22,9 +22,15 @@ from __future__ import annotations
 
 from collections.abc import Iterable
 
+import numpy as np
 from pxr import Usd
 
-__all__ = ["set_value"]
+__all__ = ["set_value", "times_array"]
+
+
+def times_array(times: Iterable[float]) -> np.ndarray:
+    """``times`` (any iterable of numbers) as a float64 array, shape (T,)."""
+    return np.asarray(times if isinstance(times, (np.ndarray, list, tuple)) else list(times), dtype=np.float64)
 
 
 def _time_code(time: float | None) -> Usd.TimeCode:
@@ -72,13 +78,14 @@ def set_value(attr: Usd.Attribute, value, time: float | None = None, times: Iter
     the value the attribute had there (for a linear, held or slerped track, adding a
     sample at the value it evaluates to leaves its evaluation everywhere unchanged).
     """
-    composed = [float(t) for t in attr.GetTimeSamples()]
-    pin = composed and not _edit_layer_samples(attr)
+    composed = attr.GetTimeSamples()
+    pin = bool(composed) and not _edit_layer_samples(attr)
     pinned = [(t, attr.Get(Usd.TimeCode(t))) for t in composed] if pin else []
     keys = []
-    if time is not None:
-        sampled = set(composed)
-        for t in sorted({float(t) for t in times} - sampled - {float(time)}):
+    times = times_array(times)
+    if time is not None and len(times):
+        missing = np.setdiff1d(times, np.asarray(composed, dtype=np.float64))
+        for t in missing[missing != time].tolist():
             current = attr.Get(Usd.TimeCode(t))
             current = fallback if current is None else current
             if current is not None:
