@@ -11,7 +11,8 @@ from pxr import Sdf, Usd, UsdGeom
 from usd_xform.errors import UsageError
 from usd_xform.mirror import MirrorOptions, mirror_file
 
-from .rigs import STACKS, Layout, _author_ops, frames, locals_from_spaces, reference_mirror, world_matrices, write_xform_rig
+from .rigs import (STACKS, Layout, _author_ops, frames, locals_from_spaces, reference_mirror, world_matrices,
+                   write_xform_rig)
 
 OPTIONS = MirrorOptions(root="/World/Root", plane="yz", mode="behavior")
 
@@ -64,7 +65,7 @@ def test_the_input_layer_shared_with_another_stage_is_untouched(tmp_path):
     with pytest.raises(UsageError):  # refused: no convention fits the scrambled pairs
         mirror_file(path, MirrorOptions(root="/World/Root", plane="yz", min_fit_fraction=1.0),
                     output=tmp_path / "refused.usda")
-    assert Sdf.Layer.Find(str(path)) is layer or Sdf.Layer.Find(str(path)) == layer
+    assert Sdf.Layer.Find(str(path)) == layer
     assert not layer.dirty and layer.ExportToString() == text
     np.testing.assert_array_equal(np.array(UsdGeom.Xformable(shoulder).GetLocalTransformation()), before)
     assert not (tmp_path / "refused.usda").exists()

@@ -67,6 +67,7 @@ Conventions: row vectors, xformOpOrder ``[A, B, C]`` evaluates to ``C @ B @ A``
 
 from __future__ import annotations
 
+from collections.abc import Iterable
 from dataclasses import dataclass, field, replace
 
 import numpy as np
@@ -176,7 +177,7 @@ class _Op:
 
 
 def author_local(prim: Usd.Prim, local, time: float | None = None, ops: str = "preserve",
-                 order: str | None = None, times=()) -> AuthorResult:
+                 order: str | None = None, times: Iterable[float] = ()) -> AuthorResult:
     """Author ``local`` as the local transform of ``prim`` at ``time``.
 
     Parameters
@@ -672,11 +673,11 @@ def _reshape(xformable: UsdGeom.Xformable, stack: OpStack, shape: list[_Op] | No
     if shape is None and form == "preserve" and not stack.issues and _held_elsewhere(prim, old_names):
         remainder = _with_remainder(prim, _ops_of(stack, time))
         try:
-            solved, shape = (_solve_all(remainder, stack, targets), remainder) if remainder else (None, None)
+            solved = _solve_all(remainder, stack, targets) if remainder else None
         except _Unrepresentable:
-            pass  # replaced by a single transform op below
+            solved = None  # replaced by a single transform op below
         if solved is not None:
-            form = "matrix"
+            shape, form = remainder, "matrix"
             notes.append(f"its ops are kept (a weaker layer holds them, which this layer cannot remove) "
                          f"and {shape[-1].token} added for what they cannot hold")
     elif shape is not None:

@@ -188,6 +188,7 @@ def mirror_xforms(
         if not prim:
             raise TargetError(f"{xforms.paths[rig.rows[target]]}: prim not found in the stage being edited")
         times = [float(t) for t in relevant[k]] or [None]
-        results.append([author_local(prim, solved[t][target], time=t, ops=ops, times=relevant[k]) for t in times])
+        results.append([author_local(prim, solved[t][target], time=t, ops=ops, times=relevant[k])
+                        for t in times])
         written.append(times)
     return XformMirror(spaces[targets], new_spaces[targets], results, written)
