@@ -95,15 +95,28 @@ BUILTIN_PATTERNS: tuple[SidePattern, ...] = (
 def _combined(patterns: Sequence[SidePattern]) -> list[re.Pattern]:
     """Regexes that together match a component iff some pattern matches it: one
     alternation of every pattern without capture groups (so without backreferences)
-    per set of regex flags, and each pattern with groups on its own."""
-    sources: dict[int, list[str]] = {}
+    per set of regex flags, and each pattern with groups on its own.
+
+    An alternation starts with a lookahead for the first letters of the tokens: a
+    match's text is a token (a key of ``swap``), so it can only start there, and the
+    alternatives are not tried at every other position of every name.
+    """
+    groups: dict[int, list[SidePattern]] = {}
     alone = []
     for pattern in patterns:
         if pattern.regex.groups:
             alone.append(pattern.regex)
         else:
-            sources.setdefault(pattern.regex.flags, []).append(f"(?:{pattern.regex.pattern})")
-    return [re.compile("|".join(body), flags) for flags, body in sources.items()] + alone
+            groups.setdefault(pattern.regex.flags, []).append(pattern)
+    combined = []
+    for flags, members in groups.items():
+        body = "|".join(f"(?:{p.regex.pattern})" for p in members)
+        tokens = [token for p in members for token in p.swap]
+        if tokens and all(tokens):
+            starts = "".join(sorted({token[0] for token in tokens}))
+            body = f"(?=[{re.escape(starts)}])(?:{body})"
+        combined.append(re.compile(body, flags))
+    return combined + alone
 
 
 def sided_names(names: Iterable[str], patterns: Sequence[SidePattern] = BUILTIN_PATTERNS) -> set[str]:
