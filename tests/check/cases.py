@@ -124,6 +124,12 @@ CASES = [
         [("/Glued", None, "xformOpOrder")],
     ),
     Case(
+        "op-wrong-value-type",
+        xform("Scalar", 'float xformOp:translate = 5\nuniform token[] xformOpOrder = ["xformOp:translate"]'),
+        xform("Vector", 'double3 xformOp:translate = (5, 0, 0)\nuniform token[] xformOpOrder = ["xformOp:translate"]'),
+        [("/Scalar", None, "xformOpOrder")],
+    ),
+    Case(
         "invert-missing-op",
         xform("Pivotless", 'double3 xformOp:translate = (1, 0, 0)\n'
                            'uniform token[] xformOpOrder = ["xformOp:translate", "!invert!xformOp:translate:pivot"]'),

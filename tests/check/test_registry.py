@@ -29,6 +29,7 @@ STABLE = {
     "XF012": "unused-op",
     "XF013": "xform-common-api-incompatible",
     "XF014": "euler-discontinuity",
+    "XF015": "op-wrong-value-type",
     "XF020": "asymmetric-pair",
 }
 
