@@ -152,5 +152,19 @@ def test_ten_million_joints_hit_the_worker_memory_limit(client, tree: Tree, gian
     _still_serving(client, tree)
 
 
+def test_a_crate_file_that_makes_usd_core_open_forever_is_stopped(client, tree: Tree, tmp_path):
+    """Found by bench/fuzz_read.py: one changed byte makes Usd.Stage.Open of this 2 KB
+    usdc run for minutes and take gigabytes (bare usd-core too).  The request timeout
+    (or the memory limit) stops it; the service stays up."""
+    from .fuzzing import mutate, seeds
+
+    data = mutate(seeds(tmp_path)["seed.usdc"], [("byte", 0.8820537927402398, 234)])
+    response = client.post("/v1/check", files={"file": ("forever.usdc", data, "application/octet-stream")},
+                           data={"options": '{"timeout": 3}'})
+    assert response.status_code in (422, 504), response.text[:300]
+    _one_line_detail(response, response.status_code)
+    _still_serving(client, tree)
+
+
 def test_inputs_are_byte_identical_afterwards(tree: Tree, digests_before):
     assert input_digests(tree) == digests_before
