@@ -230,7 +230,8 @@ def main() -> None:
             results[name] = run_phase(name, str(stage), str(work), args.count, profile=name in args.profile,
                                       timeout=args.phase_timeout)
     base = results.get("bare")
-    print(f"\n{'operation':<10}{'seconds':>10}{'peak RSS MiB':>14}{'x bare time':>13}{'x bare RSS':>12}  details")
+    if results:
+        print(f"\n{'operation':<10}{'seconds':>10}{'peak RSS MiB':>14}{'x bare time':>13}{'x bare RSS':>12}  details")
     for name, r in results.items():
         ratio = f"{r['seconds'] / base['seconds']:.2f}" if base else "-"
         rss = f"{r['peak_rss_mb'] / base['peak_rss_mb']:.2f}" if base else "-"
