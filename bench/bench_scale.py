@@ -163,9 +163,10 @@ def build_files(folder: Path, count: int) -> None:
 def check_dir(folder: Path, jobs: int) -> dict:
     """``usd-xform check DIR --jobs N`` with stderr on a pseudo-terminal (progress drawn)."""
     master, slave = pty.openpty()
+    report = tempfile.TemporaryFile()  # not a pipe: the report must not block while progress is read
     start = time.perf_counter()
     process = subprocess.Popen([sys.executable, "-m", "usd_xform", "check", "--format", "json", "--jobs", str(jobs),
-                                str(folder)], stdout=subprocess.PIPE, stderr=slave)
+                                str(folder)], stdout=report, stderr=slave)
     os.close(slave)
     progress = b""
     while True:
@@ -176,10 +177,11 @@ def check_dir(folder: Path, jobs: int) -> dict:
         if not chunk:
             break
         progress += chunk
-    out, _ = process.communicate()
+    process.wait()
     seconds = time.perf_counter() - start
     os.close(master)
-    summary = json.loads(out)["summary"]
+    report.seek(0)
+    summary = json.loads(report.read())["summary"]
     return {"jobs": jobs, "seconds": seconds, "exit": process.returncode, "files": summary["files"],
             "findings": summary["findings"], "progress_updates": progress.count(b"\r\x1b[K"),
             "last_progress": progress.decode(errors="replace").rsplit("\r\x1b[K", 1)[-1].strip()}
