@@ -8,6 +8,8 @@ import sys
 from pathlib import Path
 
 import jsonschema
+
+from usd_xform.check import all_rules
 import pytest
 
 from .cases import CASES
@@ -91,7 +93,7 @@ def test_sarif_output_validates(assets):
     log = json.loads(proc.stdout)
     jsonschema.validate(log, json.loads(SCHEMA.read_text()))
     run_ = log["runs"][0]
-    assert len(run_["tool"]["driver"]["rules"]) == 15
+    assert [r["id"] for r in run_["tool"]["driver"]["rules"]] == [r.code for r in all_rules()]
     assert {r["ruleId"] for r in run_["results"]} >= {"XF001", "XF003"}
 
 
