@@ -8,9 +8,9 @@ import sys
 from pathlib import Path
 
 import jsonschema
+import pytest
 
 from usd_xform.check import all_rules
-import pytest
 
 from .cases import CASES
 
