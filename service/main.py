@@ -14,34 +14,24 @@ from typing import Any
 from fastapi import FastAPI
 from pydantic.json_schema import models_json_schema
 
-from service import errors
+from service import errors, models
 from service.api.main import api_router, operation_id
 from service.api.routes import health
 from service.core.config import Settings, get_settings
 from service.metrics import Metrics
-from service.models import (
-    CheckOptions,
-    CheckRequest,
-    DecomposeOptions,
-    DecomposeRequest,
-    MirrorOptions,
-    MirrorRequest,
-    RewriteOptions,
-    RewriteRequest,
-)
 from service.workers import WorkerPool
 from usd_xform import __version__
 
 #: Request models declared through ``openapi_extra`` (both JSON and multipart bodies).
 REQUEST_MODELS = (
-    CheckOptions,
-    CheckRequest,
-    DecomposeOptions,
-    DecomposeRequest,
-    MirrorOptions,
-    MirrorRequest,
-    RewriteOptions,
-    RewriteRequest,
+    models.CheckOptions,
+    models.CheckRequest,
+    models.DecomposeOptions,
+    models.DecomposeRequest,
+    models.MirrorOptions,
+    models.MirrorRequest,
+    models.RewriteOptions,
+    models.RewriteRequest,
 )
 
 DESCRIPTION = """\
