@@ -347,7 +347,7 @@ def _solve(stack: list[_Op], local: np.ndarray) -> dict[int, np.ndarray]:
 
     values: dict[int, np.ndarray] = {}
     matrices = {i: stack[i].matrix for i in live}
-    linear = {i: (np.eye(3) if i in free else stack[i].matrix[:3, :3]) for i in live}
+    linear = {i: stack[i].matrix[:3, :3] for i in live if i not in free}  # free ops: solved below
     R, S = _solve_linear(local[:3, :3], linear, live, rotate, scale[0] if scale else None, stack)
     if rotate:
         for i, value in _rotation_values(stack, rotate, R).items():
@@ -360,9 +360,11 @@ def _solve(stack: list[_Op], local: np.ndarray) -> dict[int, np.ndarray]:
         matrices[i] = op_matrix("scale", values[i], inverse=stack[i].inverse)
     if translate:
         i = translate[0]
-        before = compose_ops([matrices[j] for j in live if j < i])
-        after = compose_ops([matrices[j] for j in live if j > i])
-        needed = np.linalg.inv(after) @ local @ np.linalg.inv(before)
+        before = [matrices[j] for j in live if j < i]
+        after = [matrices[j] for j in live if j > i]
+        needed = local if not after else np.linalg.inv(compose_ops(after)) @ local
+        if before:
+            needed = needed @ np.linalg.inv(compose_ops(before))
         values[i] = -needed[3, :3] if stack[i].inverse else needed[3, :3]
         matrices[i] = op_matrix("translate", values[i], inverse=stack[i].inverse)
     result = compose_ops([matrices[i] for i in live])
@@ -404,18 +406,28 @@ def _product(linear: dict[int, np.ndarray], indices) -> np.ndarray:
     return result
 
 
+def _fixed_product(linear: dict[int, np.ndarray], indices) -> np.ndarray | None:
+    """:func:`_product` of the fixed ops among ``indices`` (those in ``linear``; a free
+    op's linear part is the identity); None when there is none."""
+    fixed = [i for i in indices if i in linear]
+    return _product(linear, fixed) if fixed else None
+
+
 def _solve_linear(L, linear, live, rotate, scale, stack) -> tuple[np.ndarray, np.ndarray]:
     """Rotation ``R`` and diagonal scale ``S`` such that the stack's linear part, with
-    the free rotation and scale set to them, equals ``L`` (3x3)."""
+    the free rotation and scale set to them, equals ``L`` (3x3).  ``linear`` holds the
+    linear parts of the live fixed ops."""
     if _singular(L):
         raise _Unrepresentable("the matrix is singular")
     pivots = [i for i in ([rotate[0], rotate[-1]] if rotate else []) + ([scale] if scale is not None else [])]
     lo, hi = (min(pivots), max(pivots)) if pivots else (len(stack), len(stack))
-    outer = _product(linear, [i for i in live if i < lo])
-    inner = _product(linear, [i for i in live if i > hi])
-    if _singular(outer) or _singular(inner):
+    outer = _fixed_product(linear, [i for i in live if i < lo])
+    inner = _fixed_product(linear, [i for i in live if i > hi])
+    if (outer is not None and _singular(outer)) or (inner is not None and _singular(inner)):
         raise _Unrepresentable("the stack's fixed ops are singular")
-    X = np.linalg.inv(inner) @ L @ np.linalg.inv(outer)
+    X = L if inner is None else np.linalg.inv(inner) @ L
+    if outer is not None:
+        X = X @ np.linalg.inv(outer)
     current_R = _current_rotation(stack, rotate)
     if not rotate and scale is None:
         if np.max(np.abs(X - np.eye(3))) > _tolerance(L):
@@ -431,12 +443,13 @@ def _solve_linear(L, linear, live, rotate, scale, stack) -> tuple[np.ndarray, np
             _raise_missing(X, ("scale",))
         return X, np.eye(3)
     scale_inner = scale > rotate[-1]
-    between = _product(linear, [i for i in live if min(scale, rotate[0]) < i < max(scale, rotate[-1])
-                                and not (rotate[0] <= i <= rotate[-1])])
+    between = _fixed_product(linear, [i for i in live if min(scale, rotate[0]) < i < max(scale, rotate[-1])
+                                      and not (rotate[0] <= i <= rotate[-1])])
     # X = S @ B @ R (scale more local) or X = R @ B @ S; the transpose turns the second
     # into the first.
     if not scale_inner:
-        X, between, current_R = X.T, between.T, current_R.T
+        X, current_R = X.T, current_R.T
+        between = None if between is None else between.T
     current_s = stack[scale].current
     if current_s is not None and stack[scale].inverse:
         current_s = 1.0 / np.where(current_s == 0, 1.0, current_s)
@@ -449,31 +462,46 @@ def _current_rotation(stack: list[_Op], rotate: list[int]) -> np.ndarray:
 
 
 def _scale_rotation(X, B, current_R, current_s) -> tuple[np.ndarray, np.ndarray]:
-    """Solve ``X = diag(s) @ B @ R`` for a proper rotation ``R`` and scale ``s``.
+    """Solve ``X = diag(s) @ B @ R`` for a proper rotation ``R`` and scale ``s``
+    (``B=None``: the identity, no fixed op between the scale and the rotation).
 
     ``|s|`` follows from ``X X^T = S B B^T S``; of the sign patterns that give
     ``det(R) = +1``, the one whose rotation is closest to ``current_R`` wins (ties: the
     pattern of ``current_s``, then fewer negative components, then earlier axes).
     """
-    magnitude = np.sqrt(np.einsum("ij,ij->i", X, X) / np.einsum("ij,ij->i", B, B))
-    parity = np.sign(np.linalg.det(X) * np.linalg.det(B))
-    patterns = _SIGN_PATTERNS[np.prod(_SIGN_PATTERNS, axis=1) == parity]  # (4, 3)
+    rows = np.einsum("ij,ij->i", X, X)
+    if B is None:
+        magnitude = np.sqrt(rows)
+        parity = np.sign(np.linalg.det(X))
+    else:
+        magnitude = np.sqrt(rows / np.einsum("ij,ij->i", B, B))
+        parity = np.sign(np.linalg.det(X) * np.linalg.det(B))
+    if not (parity > 0 or parity < 0):
+        raise _Unrepresentable(_rotation_or_shear(X, "the matrix needs shear"))
+    patterns = _SIGN_PATTERNS_OF_PARITY[bool(parity > 0)]  # (4, 3)
     scales = magnitude * patterns
-    R = np.linalg.inv(B) @ (X / scales[:, :, None])  # (4, 3, 3)
-    error = np.max(np.abs(R @ np.swapaxes(R, -1, -2) - np.eye(3)), axis=(-2, -1))
+    R = X / scales[:, :, None]  # (4, 3, 3)
+    if B is not None:
+        R = np.linalg.inv(B) @ R
+    error = np.max(np.abs(R @ np.swapaxes(R, -1, -2) - _EYE3), axis=(-2, -1))
     valid = (error <= EXACT_TOLERANCE) & (np.linalg.det(R) > 0)
     if not np.any(valid):
         raise _Unrepresentable(_rotation_or_shear(X, "the matrix needs shear"))
     same_signs = np.all(patterns == np.sign(current_s), axis=1) if current_s is not None else np.zeros(4, bool)
-    distance = np.round(np.sum((R - current_R) ** 2, axis=(-2, -1)), 9)
-    keys = [(distance[i], not same_signs[i], int(np.sum(patterns[i] < 0)), tuple(patterns[i]))
-            for i in np.flatnonzero(valid)]
-    best = np.flatnonzero(valid)[min(range(len(keys)), key=keys.__getitem__)]
+    distance = np.round(np.sum((R - current_R) ** 2, axis=(-2, -1)), 9).tolist()
+    same, negative = same_signs.tolist(), np.sum(patterns < 0, axis=1).tolist()
+    signs = [tuple(p) for p in patterns.tolist()]
+    best = min(np.flatnonzero(valid).tolist(), key=lambda i: (distance[i], not same[i], negative[i], signs[i]))
     return R[best], scales[best]
 
 
 #: The eight sign patterns of a 3-vector, (8, 3).
 _SIGN_PATTERNS = np.array(np.meshgrid([1, -1], [1, -1], [1, -1], indexing="ij")).reshape(3, -1).T.astype(np.float64)
+#: The four patterns of each product sign: ``[False]`` negative, ``[True]`` positive, (4, 3) each.
+_SIGN_PATTERNS_OF_PARITY = {parity > 0: _SIGN_PATTERNS[np.prod(_SIGN_PATTERNS, axis=1) == parity]
+                            for parity in (-1.0, 1.0)}
+_EYE3 = np.eye(3)
+_EYE3.setflags(write=False)
 
 
 def _is_rotation(R: np.ndarray, tolerance: float = EXACT_TOLERANCE) -> bool:
@@ -650,7 +678,7 @@ def _write_values(xformable: UsdGeom.Xformable, stack: OpStack, ops: list[_Op],
 def _same_value(a, b) -> bool:
     """Whether two op values are equal to ~1e-12 (relative): not worth writing."""
     a, b = np.asarray(a, dtype=np.float64), np.asarray(b, dtype=np.float64)
-    return bool(np.max(np.abs(a - b), initial=0.0) <= 1e-12 * max(1.0, float(np.max(np.abs(b), initial=0.0))))
+    return bool(np.abs(a - b).max(initial=0.0) <= 1e-12 * max(1.0, float(np.abs(b).max(initial=0.0))))
 
 
 def _reshape(xformable: UsdGeom.Xformable, stack: OpStack, shape: list[_Op] | None, local: np.ndarray,

@@ -53,6 +53,9 @@ _SINGLE_AXIS = {"X": 0, "Y": 1, "Z": 2}
 
 
 def _identity(batch: tuple[int, ...]) -> np.ndarray:
+    """Fresh (writable) identity matrices of shape ``batch + (4, 4)``."""
+    if not batch:
+        return np.eye(4)
     return np.broadcast_to(np.eye(4), batch + (4, 4)).copy()
 
 
