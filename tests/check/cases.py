@@ -130,6 +130,41 @@ CASES = [
         [("/Scalar", None, "xformOpOrder")],
     ),
     Case(
+        "skel-array-mismatch",
+        '''def Skeleton "Skel" (prepend apiSchemas = ["SkelBindingAPI"])
+{
+    uniform token[] joints = ["Hips", "Hips/L"]
+    uniform matrix4d[] bindTransforms = [((1,0,0,0),(0,1,0,0),(0,0,1,0),(0,0,0,1))]
+    uniform token[] restTransforms = ["a", "b"]
+    rel skel:animationSource = </Anim>
+}
+def SkelAnimation "Anim"
+{
+    uniform token[] joints = ["Hips", "Hips/L"]
+    float3[] translations = [(0, 0, 0), (1, 0, 0)]
+    quatf[] rotations.timeSamples = {1: [(1, 0, 0, 0), (1, 0, 0, 0)], 2: [(1, 0, 0, 0)]}
+    float3[] scales = [(1, 1, 1), (1, 1, 1)]
+}
+''',
+        '''def Skeleton "Skel" (prepend apiSchemas = ["SkelBindingAPI"])
+{
+    uniform token[] joints = ["Hips", "Hips/L"]
+    uniform matrix4d[] bindTransforms = [((1,0,0,0),(0,1,0,0),(0,0,1,0),(0,0,0,1)), ((1,0,0,0),(0,1,0,0),(0,0,1,0),(1,0,0,1))]
+    uniform matrix4d[] restTransforms = [((1,0,0,0),(0,1,0,0),(0,0,1,0),(0,0,0,1)), ((1,0,0,0),(0,1,0,0),(0,0,1,0),(1,0,0,1))]
+    rel skel:animationSource = </Anim>
+}
+def SkelAnimation "Anim"
+{
+    uniform token[] joints = ["Hips", "Hips/L"]
+    float3[] translations = [(0, 0, 0), (1, 0, 0)]
+    quatf[] rotations.timeSamples = {1: [(1, 0, 0, 0), (1, 0, 0, 0)], 2: [(1, 0, 0, 0), (1, 0, 0, 0)]}
+    half3[] scales = [(1, 1, 1), (1, 1, 1)]
+}
+''',
+        [("/Anim", None, "scales"), ("/Anim", 2.0, "rotations"), ("/Skel", None, "bindTransforms"),
+         ("/Skel", None, "restTransforms")],
+    ),
+    Case(
         "invert-missing-op",
         xform("Pivotless", 'double3 xformOp:translate = (1, 0, 0)\n'
                            'uniform token[] xformOpOrder = ["xformOp:translate", "!invert!xformOp:translate:pivot"]'),

@@ -30,6 +30,7 @@ STABLE = {
     "XF013": "xform-common-api-incompatible",
     "XF014": "euler-discontinuity",
     "XF015": "op-wrong-value-type",
+    "XF016": "skel-array-mismatch",
     "XF020": "asymmetric-pair",
 }
 

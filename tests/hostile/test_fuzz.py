@@ -47,27 +47,37 @@ def test_mutated_files_are_reported_never_crash(corpus, reader, seed, ops):
     path.unlink()
 
 
-#: Mutations fuzzing found: crate files that open, whose values then raise
+#: Mutations fuzzing found, with the start of the error each must give (None: no
+#: error, some findings): crate files that open, whose values then raise
 #: Tf.ErrorException while being read (multi-line "internal errors" before check_file
-#: named them corrupt), and ``tokeo[] xformOpOrder`` (a value of an unknown type, which
-#: read_op_stack tried to iterate).
+#: named them corrupt); ``tokeo[] xformOpOrder`` (a value of an unknown type, which
+#: read_op_stack tried to iterate); op attributes whose value is of another type or
+#: shape than declared (a scalar translate, a 2x2 transform, a Payload where a matrix
+#: should be: "internal errors" from the op math); an xformOpOrder token whose bytes
+#: are not UTF-8 (a UnicodeDecodeError, now an unknown-op-token finding).
+CORRUPT = "corrupt data met while reading it: "
 FOUND = [
-    ("seed.usdc", [("flip", 0.50703522462452, 124)]),
-    ("seed.usdc", [("flip", 0.49867232912628656, 12), ("ff-run", 0.34919697940421335, 15)]),
-    ("seed.usda", [("flip", 0.4453125, 0)]),
+    ("seed.usdc", [("flip", 0.50703522462452, 124)], CORRUPT),
+    ("seed.usdc", [("flip", 0.49867232912628656, 12), ("ff-run", 0.34919697940421335, 15)], CORRUPT),
+    ("seed.usda", [("flip", 0.4453125, 0)], None),
+    ("seed.usdz", [("flip", 0.5323629145280534, 28)], CORRUPT + "/World.xformOp:translate holds a value of shape ()"),
+    ("seed.usdc", [("flip", 0.7870280601118396, 17)], CORRUPT + "/World/Child.xformOp:transform holds a value of shape (2, 2)"),
+    ("seed.usdz", [("zero-run", 0.39686750925891534, 247), ("flip", 0.7598994094758956, 245)],
+     CORRUPT + "/World/Child.xformOp:transform holds a Payload value"),
+    ("seed.usdc", [("ff-run", 0.6824870969893998, 5)], None),
 ]
 
 
-@pytest.mark.parametrize(("seed", "ops"), FOUND)
-def test_cases_found_by_the_long_run(corpus, reader, seed, ops):
+@pytest.mark.parametrize(("seed", "ops", "error"), FOUND)
+def test_cases_found_by_the_long_run(corpus, reader, seed, ops, error):
     folder, originals = corpus
     data = mutate(originals[seed], ops)
     path = folder / f"found{next(_numbers)}{seed[4:]}"
     path.write_bytes(data)
     outcome = reader.read(path)
     assert problems(outcome, data, path.read_bytes()) == [], outcome
-    if seed.endswith(".usdc"):
-        assert outcome["error"].startswith("corrupt data met while reading it: "), outcome
+    if error is not None:
+        assert outcome["error"].startswith(error), outcome
     else:
         assert outcome["error"] is None and outcome["findings"] > 0, outcome
 

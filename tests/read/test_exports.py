@@ -5,7 +5,7 @@ from __future__ import annotations
 import usd_xform.read as read
 
 CONTRACT = {"open_stage", "read_op_stack", "OpStack", "OpInfo", "StackIssue", "read_stage", "StageXforms",
-            "read_skeletons", "SkeletonData", "AnimationData"}
+            "read_skeletons", "SkeletonData", "AnimationData", "ArrayIssue"}
 
 
 def test_all_is_complete_and_unique():

@@ -176,3 +176,76 @@ def test_empty_skeleton():
     assert data.joints == [] and data.bind.shape == (0, 4, 4) and data.parent is None
     assert data.animation is None and any("no joints" in i for i in data.issues)
     assert data.joint_skel_transforms().shape == (0, 4, 4)
+
+
+#: Arrays authored with another value type than the schema's (crafted hostile input):
+#: usd-core reads none of them; the reader reports each and keeps its shapes.
+WRONG_TYPES = '''#usda 1.0
+def SkelRoot "Root"
+{
+    def Skeleton "Skel" (prepend apiSchemas = ["SkelBindingAPI"])
+    {
+        uniform token[] joints = ["A", "A/B"]
+        uniform token[] bindTransforms = ["a", "b"]
+        uniform float restTransforms = 3
+        rel skel:animationSource = </Root/Anim>
+    }
+    def SkelAnimation "Anim"
+    {
+        uniform token[] joints = ["A", "A/B"]
+        matrix4d[] rotations = [((1, 0, 0, 0), (0, 1, 0, 0), (0, 0, 1, 0), (0, 0, 0, 1))]
+        double3[] translations.timeSamples = {1: [(1, 2, 3), (4, 5, 6)], 2: [(1, 2, 3), (4, 5, 6)]}
+        float3[] scales = [(1, 2, 3), (1, 1, 1)]
+    }
+    def Skeleton "Floats" (prepend apiSchemas = ["SkelBindingAPI"])
+    {
+        uniform float joints = 2
+        uniform double[] bindTransforms = [1, 2, 3]
+    }
+}
+'''
+
+
+def test_wrong_value_types_are_reported_like_usd_core_reads_them():
+    layer = Sdf.Layer.CreateAnonymous(".usda")
+    layer.ImportFromString(WRONG_TYPES)
+    stage = Usd.Stage.Open(layer)
+    skel, floats = read_skeletons(stage)
+    assert skel.bind.shape == skel.rest.shape == (2, 4, 4) and (skel.bind == np.eye(4)).all()
+    assert [(i.prim, i.attr, i.kind, i.time, i.data) for i in skel.array_issues] == [
+        ("/Root/Skel", "bindTransforms", "type", None, {"type": "token[]", "expected": "matrix4d[]"}),
+        ("/Root/Skel", "restTransforms", "type", None, {"type": "float", "expected": "matrix4d[]"}),
+    ]
+    anim = skel.animation
+    assert [(i.attr, i.kind, i.time, i.data) for i in anim.array_issues] == [
+        ("translations", "type", 1.0, {"type": "double3[]", "expected": "float3[]", "times": 2}),
+        ("rotations", "type", None, {"type": "matrix4d[]", "expected": "quatf[]"}),
+        ("scales", "type", None, {"type": "float3[]", "expected": "half3[]"}),
+    ]
+    assert not anim.valid.any() and anim.default_rotations is None and anim.default_scales is None
+    assert (anim.translations == 0).all() and (anim.rotations == [1, 0, 0, 0]).all()
+    query = UsdSkel.Cache().GetSkelQuery(UsdSkel.Skeleton(stage.GetPrimAtPath("/Root/Skel")))
+    for t in (1.0, 2.0):  # usd-core cannot read the animation either: the rest pose, as ours
+        assert not query.ComputeJointLocalTransforms(Usd.TimeCode(t))
+        assert_close(skel.joint_locals(t), skel.rest)
+    assert floats.joints == [] and [(i.attr, i.data["type"]) for i in floats.array_issues] == [
+        ("joints", "float"), ("bindTransforms", "double[]")]
+    for message in skel.issues + anim.issues + floats.issues:
+        assert "\n" not in message and message.startswith("/Root/")
+
+
+def test_mismatched_lengths_are_array_issues_without_reading_the_excess():
+    stage = Usd.Stage.CreateInMemory()
+    skel = make_skeleton(stage, joints=("A", "A/B"))
+    skel.GetBindTransformsAttr().Set(Vt.Matrix4dArray(100_000, Gf.Matrix4d(2.0)))
+    anim = make_animation(stage, skel, ["A", "A/B"], times=(1.0, 2.0, 3.0))
+    anim.GetRotationsAttr().Set(Vt.QuatfArray([Gf.Quatf(1.0)] * 5), 2.0)
+    anim.GetRotationsAttr().Set(Vt.QuatfArray([Gf.Quatf(1.0)]), 3.0)
+    (data,) = read_skeletons(stage)
+    assert data.bind.shape == (2, 4, 4) and (data.bind == np.diag([2.0, 2, 2, 2])).all()
+    assert [(i.attr, i.kind, i.time, i.data) for i in data.array_issues] == [
+        ("bindTransforms", "length", None, {"entries": 100_000, "joints": 2})]
+    assert [(i.attr, i.kind, i.time, i.data) for i in data.animation.array_issues] == [
+        ("rotations", "length", 2.0, {"entries": 5, "joints": 2, "times": 2})]
+    assert data.animation.valid.tolist() == [True, False, False]
+    assert data.array_issues[0].message in data.issues

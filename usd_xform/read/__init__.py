@@ -19,7 +19,7 @@ from usd_xform.read.opstack import (
     op_value,
     read_op_stack,
 )
-from usd_xform.read.skeletons import AnimationData, SkeletonData, read_skeletons
+from usd_xform.read.skeletons import AnimationData, ArrayIssue, SkeletonData, read_skeletons
 from usd_xform.read.xforms import OpValue, OpValues, StageXforms, read_stage
 
 __all__ = [
@@ -46,6 +46,7 @@ __all__ = [
     "read_stage",
     # UsdSkel
     "AnimationData",
+    "ArrayIssue",
     "SkeletonData",
     "read_skeletons",
 ]

@@ -19,7 +19,7 @@ from pxr import Tf, Usd
 
 from usd_xform.errors import InputError
 
-__all__ = ["USD_SUFFIXES", "captured_diagnostics", "composition_errors", "open_stage", "usd_error_reason"]
+__all__ = ["USD_SUFFIXES", "captured_diagnostics", "composition_errors", "open_stage", "token_strings", "usd_error_reason"]
 
 #: File name suffixes usd-core reads as USD.
 USD_SUFFIXES = (".usd", ".usda", ".usdc", ".usdz")
@@ -51,6 +51,26 @@ def captured_diagnostics(into: list[str] | None = None) -> Iterator[None]:
             if into is not None:
                 into.extend(d.commentary for d in (*trap.GetWarnings(), *trap.GetStatuses()))
             trap.Clear()
+
+
+#: Stands for a token whose bytes are not UTF-8 (Python cannot hold it as a str).
+UNDECODABLE_TOKEN = "<token not valid UTF-8>"
+
+
+def token_strings(value) -> list[str] | None:
+    """A token array value as a list of str; None when ``value`` is not an array
+    (None, a scalar, a value of a type usd-core does not know).  A token whose bytes
+    are not UTF-8 (a corrupt file) becomes :data:`UNDECODABLE_TOKEN` instead of
+    raising ``UnicodeDecodeError``."""
+    if value is None or isinstance(value, (str, bytes)) or not hasattr(value, "__len__"):
+        return None
+    out = []
+    for i in range(len(value)):
+        try:
+            out.append(str(value[i]))
+        except UnicodeDecodeError:
+            out.append(UNDECODABLE_TOKEN)
+    return out
 
 
 def _why(exc: Exception, file: Path) -> str:

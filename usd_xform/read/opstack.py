@@ -28,7 +28,9 @@ from functools import lru_cache
 import numpy as np
 from pxr import Gf, Sdf, Usd, UsdGeom
 
-from usd_xform.xmath import compose_ops, op_matrix
+from usd_xform.errors import InputError
+from usd_xform.read.opening import token_strings
+from usd_xform.xmath import OP_VALUE_SHAPES, compose_ops, op_matrix
 
 __all__ = [
     "ISSUE_KINDS",
@@ -143,7 +145,7 @@ class OpInfo:
     def value(self, time: float | None = None) -> np.ndarray | None:
         """The op's value at ``time`` (None = the default time) as float64, or None if
         it has no value there (see the module docstring for the shapes)."""
-        return op_value(self.attribute.Get(_time_code(time)))
+        return op_value(self.attribute.Get(_time_code(time)), self.op_type, self.attribute.GetPath().pathString)
 
     def time_samples(self) -> list[float]:
         """The op's authored time samples (sorted), or its spline's knot times."""
@@ -229,7 +231,7 @@ def read_op_stack(prim: Usd.Prim) -> OpStack:
     order_attr = prim.GetAttribute("xformOpOrder")
     order = order_attr.Get() if order_attr else None
     # a value of a type usd-core does not know (``tokeo[] xformOpOrder``) is no order, as for usd-core
-    tokens = [str(t) for t in order] if order is not None and hasattr(order, "__iter__") else []
+    tokens = token_strings(order) or []
     attributes = {a.GetName(): a for a in prim.GetAuthoredPropertiesInNamespace("xformOp")
                   if isinstance(a, Usd.Attribute)}
 
@@ -277,17 +279,41 @@ def read_op_stack(prim: Usd.Prim) -> OpStack:
     return OpStack(path, tokens, ops, reset, issues, unused)
 
 
-def op_value(value) -> np.ndarray | None:
+def op_value(value, op_type: str | None = None, where: str = "") -> np.ndarray | None:
     """Convert a Gf/Python op value to float64 numpy (None stays None).
 
     Quaternions become ``(w, x, y, z)``; vectors, scalars and matrices keep their shape.
+
+    Parameters
+    ----------
+    value
+        The attribute's value as usd-core returns it.
+    op_type : str, optional
+        When given, the value must have that op type's shape
+        (:data:`usd_xform.xmath.OP_VALUE_SHAPES`).
+    where : str
+        The attribute path, for the error message.
+
+    Raises
+    ------
+    InputError
+        ``value`` is not numbers (a corrupt crate file can hold a value of another type
+        than its attribute declares, even a ``Payload``), or not of ``op_type``'s shape.
     """
     if value is None:
         return None
     if isinstance(value, (Gf.Quatd, Gf.Quatf, Gf.Quath)):
         imaginary = value.GetImaginary()
         return np.array([value.GetReal(), imaginary[0], imaginary[1], imaginary[2]], dtype=np.float64)
-    return np.array(value, dtype=np.float64)
+    try:
+        array = np.array(value, dtype=np.float64)
+    except (TypeError, ValueError):
+        raise InputError(f"corrupt data met while reading it: {where or 'an xformOp'} holds a {type(value).__name__} value, "
+                         "not numbers") from None
+    if op_type is not None and array.shape != OP_VALUE_SHAPES[op_type]:
+        raise InputError(f"corrupt data met while reading it: {where or 'an xformOp'} holds a value of shape {array.shape}, "
+                         f"not {OP_VALUE_SHAPES[op_type]} as {op_type} needs")
+    return array
 
 
 def _time_code(time: float | None) -> Usd.TimeCode:

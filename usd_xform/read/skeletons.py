@@ -9,10 +9,15 @@ are joint-local (``skel_space[j] = rest[j] @ skel_space[parent[j]]``).  A
 SkelAnimation's joint-local transform is ``scale @ rotate @ translate`` (row vectors),
 its quaternions ``(w, x, y, z)`` exactly as authored (quatf, not normalized).
 
-Malformed data (missing attributes, arrays of the wrong length, an invalid joint
-topology) is reported in ``issues`` with one line each, never raised: the arrays are
-then filled with identity values (zero translation, unit quaternion, unit scale,
-identity matrix) so that their shapes always hold.
+Malformed data (missing attributes, arrays of the wrong length or of the wrong value
+type, an invalid joint topology) is reported in ``issues`` with one line each, never
+raised: the arrays are then filled with identity values (zero translation, unit
+quaternion, unit scale, identity matrix) so that their shapes always hold.  The
+wrong-length and wrong-type arrays are also in ``array_issues`` as
+:class:`ArrayIssue` (prim, attribute, time, measured values), for the checks.
+A value is of the right type only when it is the schema's (``matrix4d[]``,
+``float3[]``, ``quatf[]``, ``half3[]``, ``token[]``): usd-core reads nothing else
+(a ``double3[] translations`` is no animation for it, whatever its values).
 """
 
 from __future__ import annotations
@@ -20,14 +25,72 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 
 import numpy as np
-from pxr import Usd, UsdGeom, UsdSkel
+from pxr import Sdf, Usd, UsdGeom, UsdSkel, Vt
 
-from usd_xform.read.opening import captured_diagnostics
+from usd_xform.read.opening import captured_diagnostics, token_strings
 from usd_xform.xmath import worlds_from_locals
 
-__all__ = ["AnimationData", "SkeletonData", "read_skeletons"]
+__all__ = ["AnimationData", "ArrayIssue", "SkeletonData", "read_skeletons"]
 
 _IDENTITY_QUATERNION = np.array([1.0, 0.0, 0.0, 0.0])
+
+
+@dataclass(frozen=True)
+class ArrayIssue:
+    """A skeleton or animation array that does not fit its joints.
+
+    Attributes
+    ----------
+    prim : str
+        The Skeleton or SkelAnimation path.
+    attr : str
+        The attribute (``bindTransforms``, ``rotations``, ...).
+    kind : str
+        ``"length"`` (an entry count other than the joint count) or ``"type"`` (a
+        value of another type than the schema's).
+    message : str
+        One line, starting with ``prim`` (the same line is in ``issues``).
+    time : float or None
+        The (first) time sample concerned; None for the default value.
+    data : dict
+        Measured values: ``entries`` and ``joints`` for a length, ``type`` and
+        ``expected`` for a type; ``times`` when more sample times share the problem.
+    """
+
+    prim: str
+    attr: str
+    kind: str
+    message: str
+    time: float | None = None
+    data: dict = field(default_factory=dict)
+
+
+def _report(issues: list[str], array_issues: list[ArrayIssue], issue: ArrayIssue) -> None:
+    issues.append(issue.message)
+    array_issues.append(issue)
+
+
+def _type_name(attribute: Usd.Attribute, value) -> str:
+    """The value type the strongest spec of ``attribute`` declares (``token[]``); else
+    that of ``value`` as read, or its Python type."""
+    for spec in attribute.GetPropertyStack(Usd.TimeCode.Default()):
+        if isinstance(spec, Sdf.AttributeSpec) and spec.typeName:
+            return str(spec.typeName)
+    name = Sdf.GetValueTypeNameForValue(value)
+    return str(name) if name else type(value).__name__
+
+
+def _at(time: float | None, more: int) -> str:
+    return "" if time is None else f" at time {time:g}" + (f" (and {more} more times)" if more else "")
+
+
+def _type_issue(where: str, attribute: Usd.Attribute, value, expected: str, time: float | None = None,
+                more: int = 0) -> ArrayIssue:
+    attr = attribute.GetName()
+    found = _type_name(attribute, value)
+    data = {"type": found, "expected": expected} | ({"times": more + 1} if more else {})
+    return ArrayIssue(where, attr, "type", f"{where}: {attr} holds a {found} value{_at(time, more)}, not {expected}; "
+                      f"usd-core reads it as not authored", time, data)
 
 
 @dataclass(eq=False)
@@ -53,8 +116,10 @@ class AnimationData:
         filled with identity values).
     default_translations, default_scales : ndarray, shape (K, 3), or None
     default_rotations : ndarray, shape (K, 4), or None
-        The values at the default time (None where not authored).
+        The values at the default time (None where not authored or of the wrong type).
     issues : list of str
+    array_issues : list of ArrayIssue
+        The wrong-length and wrong-type arrays among ``issues``.
     """
 
     path: str
@@ -69,6 +134,7 @@ class AnimationData:
     default_rotations: np.ndarray | None
     default_scales: np.ndarray | None
     issues: list[str] = field(default_factory=list)
+    array_issues: list[ArrayIssue] = field(default_factory=list)
 
 
 @dataclass(eq=False)
@@ -96,6 +162,9 @@ class SkeletonData:
         The skeleton prim's local-to-world matrix at the default time: joint world
         matrices are ``skel_space[j] @ world``.
     issues : list of str
+    array_issues : list of ArrayIssue
+        The wrong-length and wrong-type arrays among ``issues`` (the animation's are in
+        ``animation.array_issues``).
     """
 
     path: str
@@ -108,6 +177,7 @@ class SkeletonData:
     parent: str | None
     world: np.ndarray
     issues: list[str] = field(default_factory=list)
+    array_issues: list[ArrayIssue] = field(default_factory=list)
 
     def joint_locals(self, time: float | None = None, at_rest: bool = False) -> np.ndarray:
         """Joint-local matrices, shape (J, 4, 4), as ``UsdSkel.SkeletonQuery.ComputeJointLocalTransforms``.
@@ -177,53 +247,85 @@ def _skel_local_matrices(translations: np.ndarray, rotations: np.ndarray, scales
     return M
 
 
-def _matrices(attribute: Usd.Attribute, count: int, what: str, where: str, issues: list[str]) -> np.ndarray:
-    """A matrix4d[] attribute as (count, 4, 4), identity-filled and reported if missing/short."""
+def _length_issue(where: str, attr: str, entries: int, count: int, time: float | None = None,
+                  more: int = 0) -> ArrayIssue:
+    data = {"entries": entries, "joints": count} | ({"times": more + 1} if more else {})
+    return ArrayIssue(where, attr, "length", f"{where}: {attr} has {entries} entries for {count} joints{_at(time, more)}",
+                      time, data)
+
+
+def _matrices(attribute: Usd.Attribute, count: int, what: str, where: str, issues: list[str],
+              array_issues: list[ArrayIssue]) -> np.ndarray:
+    """A matrix4d[] attribute as (count, 4, 4), identity-filled and reported if missing,
+    of another type or of another length than ``count``."""
     value = attribute.Get() if attribute else None
     out = np.broadcast_to(np.eye(4), (count, 4, 4)).copy()
     if value is None:
         if count:
             issues.append(f"{where}: {what} not authored ({count} joints)")
         return out
-    array = np.asarray(value, dtype=np.float64).reshape(-1, 4, 4)
-    if len(array) != count:
-        issues.append(f"{where}: {what} has {len(array)} entries for {count} joints")
-    out[: min(count, len(array))] = array[:count]
+    if not isinstance(value, Vt.Matrix4dArray):
+        _report(issues, array_issues, _type_issue(where, attribute, value, "matrix4d[]"))
+        return out
+    if len(value) != count:
+        _report(issues, array_issues, _length_issue(where, what, len(value), count))
+    n = min(count, len(value))
+    if n:
+        out[:n] = np.asarray(value[:n] if n < len(value) else value, dtype=np.float64).reshape(n, 4, 4)
     return out
 
 
-def _channel(attribute: Usd.Attribute, codes: list[Usd.TimeCode | float], count: int, width: int,
-             fill: np.ndarray) -> tuple[np.ndarray, list[int | None]]:
+@dataclass(frozen=True)
+class _Channel:
+    """One SkelAnimation array: schema getter, value class and type name, width, identity."""
+
+    getter: str
+    array_type: type
+    type_name: str
+    width: int
+    fill: np.ndarray
+    name: str
+
+
+_CHANNELS = (
+    _Channel("GetTranslationsAttr", Vt.Vec3fArray, "float3[]", 3, np.zeros(3), "translations"),
+    _Channel("GetRotationsAttr", Vt.QuatfArray, "quatf[]", 4, _IDENTITY_QUATERNION, "rotations"),
+    _Channel("GetScalesAttr", Vt.Vec3hArray, "half3[]", 3, np.ones(3), "scales"),
+)
+
+
+def _channel(attribute: Usd.Attribute, codes: list[Usd.TimeCode | float], count: int,
+             channel: _Channel) -> tuple[np.ndarray, list[int | None], list[tuple[int, object]]]:
     """One animation array at each time as (T, count, width), identity-filled where
-    absent or short, with the authored lengths (None: no value at that time)."""
+    absent, short or of the wrong type; with the authored lengths (None: no usable
+    value at that time) and the ``(time index, value)`` of the wrong-typed values."""
     query = Usd.AttributeQuery(attribute) if attribute else None
-    out = np.empty((len(codes), count, width))
-    out[...] = fill
+    out = np.empty((len(codes), count, channel.width))
+    out[...] = channel.fill
     lengths: list[int | None] = []
+    wrong: list[tuple[int, object]] = []
     for k, code in enumerate(codes):
         value = query.Get(code) if query else None
+        if value is not None and not isinstance(value, channel.array_type):
+            wrong.append((k, value))
+            value = None
         if value is None:
             lengths.append(None)
             continue
-        array = np.asarray(value, dtype=np.float64).reshape(-1, width)
-        n = min(count, len(array))
-        out[k, :n] = array[:n, [3, 0, 1, 2]] if width == 4 else array[:n]  # Gf quats are (x, y, z, w)
-        lengths.append(len(array))
-    return out, lengths
-
-
-_CHANNELS = (  # attribute getter, width, identity value, name
-    ("GetTranslationsAttr", 3, np.zeros(3), "translations"),
-    ("GetRotationsAttr", 4, _IDENTITY_QUATERNION, "rotations"),
-    ("GetScalesAttr", 3, np.ones(3), "scales"),
-)
+        n = min(count, len(value))
+        if n:
+            array = np.asarray(value[:n] if n < len(value) else value, dtype=np.float64).reshape(n, channel.width)
+            out[k, :n] = array[:, [3, 0, 1, 2]] if channel.width == 4 else array  # Gf quats are (x, y, z, w)
+        lengths.append(len(value))
+    return out, lengths, wrong
 
 
 def _read_animation(prim: Usd.Prim, skeleton_joints: list[str]) -> AnimationData:
     anim = UsdSkel.Animation(prim)
     where = prim.GetPath().pathString
     issues: list[str] = []
-    joints = [str(j) for j in (anim.GetJointsAttr().Get() or [])]
+    array_issues: list[ArrayIssue] = []
+    joints = _joints(anim.GetJointsAttr(), where, issues, array_issues)
     if not joints:
         issues.append(f"{where}: SkelAnimation has no joints")
     rows = {joint: i for i, joint in enumerate(skeleton_joints)}
@@ -231,25 +333,33 @@ def _read_animation(prim: Usd.Prim, skeleton_joints: list[str]) -> AnimationData
     if (joint_index < 0).any():
         missing = [j for j, i in zip(joints, joint_index) if i < 0]
         issues.append(f"{where}: {len(missing)} animation joints are not in the skeleton (e.g. {missing[0]!r})")
-    attributes = [getattr(anim, getter)() for getter, *_ in _CHANNELS]
+    attributes = [getattr(anim, c.getter)() for c in _CHANNELS]
     times = sorted({t for a in attributes if a for t in a.GetTimeSamples()})
     count = len(joints)
 
     defaults = []
     stacked = []
     valid = np.ones(len(times), dtype=bool)
-    for attribute, (_, width, fill, name) in zip(attributes, _CHANNELS):
-        default, (length,) = _channel(attribute, [Usd.TimeCode.Default()], count, width, fill)
+    for attribute, channel in zip(attributes, _CHANNELS):
+        name = channel.name
+        default, (length,), wrong_default = _channel(attribute, [Usd.TimeCode.Default()], count, channel)
         defaults.append(None if length is None else default[0])
+        if wrong_default:
+            _report(issues, array_issues, _type_issue(where, attribute, wrong_default[0][1], channel.type_name))
         if length is not None and length != count:
-            issues.append(f"{where}: {name} has {length} entries for {count} joints at the default time")
-        if length is None and not (attribute and attribute.GetNumTimeSamples()):
+            _report(issues, array_issues, ArrayIssue(
+                where, name, "length", f"{where}: {name} has {length} entries for {count} joints at the default time",
+                None, {"entries": length, "joints": count}))
+        if length is None and not wrong_default and not (attribute and attribute.GetNumTimeSamples()):
             issues.append(f"{where}: {name} not authored")
-        values, lengths = _channel(attribute, times, count, width, fill)
+        values, lengths, wrong = _channel(attribute, times, count, channel)
+        sampled = bool(attribute and attribute.GetNumTimeSamples())  # else the times hold the default
+        if wrong and sampled:
+            _report(issues, array_issues, _type_issue(where, attribute, wrong[0][1], channel.type_name,
+                                                      times[wrong[0][0]], len(wrong) - 1))
         short = [(t, n) for t, n in zip(times, lengths) if n is not None and n != count]
-        if short:
-            issues.append(f"{where}: {name} has {short[0][1]} entries for {count} joints at time {short[0][0]:g}"
-                          + (f" (and {len(short) - 1} more times)" if len(short) > 1 else ""))
+        if short and sampled:
+            _report(issues, array_issues, _length_issue(where, name, short[0][1], count, short[0][0], len(short) - 1))
         valid &= np.array([n == count for n in lengths], dtype=bool).reshape(len(times))
         stacked.append(values)
     return AnimationData(
@@ -265,7 +375,19 @@ def _read_animation(prim: Usd.Prim, skeleton_joints: list[str]) -> AnimationData
         default_rotations=defaults[1],
         default_scales=defaults[2],
         issues=issues,
+        array_issues=array_issues,
     )
+
+
+def _joints(attribute: Usd.Attribute, where: str, issues: list[str], array_issues: list[ArrayIssue]) -> list[str]:
+    """The ``joints`` tokens; none (reported) when the value is not a token[]."""
+    value = attribute.Get() if attribute else None
+    if value is None:
+        return []
+    if not isinstance(value, Vt.TokenArray):
+        _report(issues, array_issues, _type_issue(where, attribute, value, "token[]"))
+        return []
+    return token_strings(value) or []
 
 
 def _nearest_xformable(prim: Usd.Prim) -> Usd.Prim | None:
@@ -306,7 +428,8 @@ def _read_skeleton(prim: Usd.Prim, skel_cache: UsdSkel.Cache, xform_cache: UsdGe
     skeleton = UsdSkel.Skeleton(prim)
     where = prim.GetPath().pathString
     issues: list[str] = []
-    joints = [str(j) for j in (skeleton.GetJointsAttr().Get() or [])]
+    array_issues: list[ArrayIssue] = []
+    joints = _joints(skeleton.GetJointsAttr(), where, issues, array_issues)
     if not joints:
         issues.append(f"{where}: Skeleton has no joints")
     topology = UsdSkel.Topology(joints)
@@ -315,8 +438,8 @@ def _read_skeleton(prim: Usd.Prim, skel_cache: UsdSkel.Cache, xform_cache: UsdGe
         issues.append(f"{where}: invalid joint topology: {' '.join(reason.split())}")
     parent_index = np.asarray(topology.GetParentIndices(), dtype=np.int64).reshape(len(joints))
 
-    bind = _matrices(skeleton.GetBindTransformsAttr(), len(joints), "bindTransforms", where, issues)
-    rest = _matrices(skeleton.GetRestTransformsAttr(), len(joints), "restTransforms", where, issues)
+    bind = _matrices(skeleton.GetBindTransformsAttr(), len(joints), "bindTransforms", where, issues, array_issues)
+    rest = _matrices(skeleton.GetRestTransformsAttr(), len(joints), "restTransforms", where, issues, array_issues)
 
     query = skel_cache.GetSkelQuery(skeleton)
     anim_query = query.GetAnimQuery() if query else None
@@ -333,4 +456,5 @@ def _read_skeleton(prim: Usd.Prim, skel_cache: UsdSkel.Cache, xform_cache: UsdGe
         parent=parent.GetPath().pathString if parent else None,
         world=np.array(xform_cache.GetLocalToWorldTransform(prim), dtype=np.float64),
         issues=issues,
+        array_issues=array_issues,
     )
