@@ -222,8 +222,11 @@ def author_local(prim: Usd.Prim, local, time: float | None = None, ops: str = "p
 
     xformable = UsdGeom.Xformable(prim)
     stack = read_op_stack(prim)
-    times = np.unique(times_array(() if time is None else times))
-    times = times[times != time]
+    if time is None:
+        times = np.zeros(0)
+    else:
+        times = np.unique(times_array(times))
+        times = times[times != time]
     current = _ops_of(stack, time)
     notes = []
     if time is None and len(stack.sample_times()):

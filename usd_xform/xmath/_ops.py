@@ -52,11 +52,15 @@ OP_VALUE_SHAPES: dict[str, tuple[int, ...]] = {
 _SINGLE_AXIS = {"X": 0, "Y": 1, "Z": 2}
 
 
+_EYE4 = np.eye(4)
+_EYE4.setflags(write=False)
+
+
 def _identity(batch: tuple[int, ...]) -> np.ndarray:
     """Fresh (writable) identity matrices of shape ``batch + (4, 4)``."""
     if not batch:
-        return np.eye(4)
-    return np.broadcast_to(np.eye(4), batch + (4, 4)).copy()
+        return _EYE4.copy()
+    return np.broadcast_to(_EYE4, batch + (4, 4)).copy()
 
 
 def _with_upper(R: np.ndarray) -> np.ndarray:
