@@ -15,6 +15,7 @@ import argparse
 import sys
 
 from usd_xform.check import CheckOptions, FixOptions, check_paths, collect_files, select_rules
+from usd_xform.cli._output import add_output_options, output_mode
 from usd_xform.conventions import SHEAR_TOLERANCE_DEG
 from usd_xform.errors import UsageError
 from usd_xform.report import Severity, render_json, render_sarif, render_text
@@ -51,23 +52,20 @@ def register(subparsers) -> None:
     fixing.add_argument("--fix", action="store_true", help="apply the safe fixes")
     fixing.add_argument("--unsafe-fixes", action="store_true", help="with --fix, also apply fixes that change the look")
     where = fixing.add_mutually_exclusive_group()
-    where.add_argument("-o", "--output", metavar="OUT", help="write the fixed file to OUT (one input file)")
-    where.add_argument("--overlay", metavar="OUT", help="write only the fixes to OUT, a layer sublayering the input (one input file)")
-    where.add_argument("--in-place", action="store_true", help="rewrite each input file atomically")
+    add_output_options(where, "the fixes (one input file for -o and --overlay)")
     parser.set_defaults(func=run)
 
 
 def _fix_options(args: argparse.Namespace, files: list[str]) -> FixOptions | None:
-    destination = args.output or args.overlay
+    mode, destination = output_mode(args)
     if not args.fix:
-        if destination or args.in_place or args.unsafe_fixes:
+        if mode or args.unsafe_fixes:
             raise UsageError("-o/--overlay/--in-place/--unsafe-fixes need --fix")
         return None
-    if not (destination or args.in_place):
+    if mode is None:
         raise UsageError("--fix needs where to write: -o OUT, --overlay OUT or --in-place")
     if destination and len(files) != 1:
         raise UsageError(f"-o/--overlay take one input file, got {len(files)}; use --in-place for several")
-    mode = "output" if args.output else "overlay" if args.overlay else "in_place"
     return FixOptions(mode=mode, output=destination, unsafe=args.unsafe_fixes)
 
 

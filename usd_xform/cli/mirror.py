@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import argparse
 
+from usd_xform.cli._output import add_output_options, output_mode
 from usd_xform.mirror.api import MirrorOptions, MirrorReport, RigReport, measure_file, mirror_file
 from usd_xform.mirror.naming import BUILTIN_PATTERNS
 
@@ -31,9 +32,7 @@ def register(subparsers) -> None:
     )
     parser.add_argument("file", metavar="FILE", help="USD file (.usda, .usdc, .usd, .usdz)")
     out = parser.add_mutually_exclusive_group(required=True)
-    out.add_argument("-o", "--output", metavar="OUT", help="write the input with the mirrored rig to OUT")
-    out.add_argument("--overlay", metavar="OUT", help="write only the edits to OUT, a layer over the input")
-    out.add_argument("--in-place", action="store_true", help="rewrite the input (atomically)")
+    add_output_options(out, "the mirrored rig")
     out.add_argument("--dry-run", action="store_true", help="only measure: pairs, plane, every mode's fit")
     rig = parser.add_mutually_exclusive_group()
     rig.add_argument("--skeleton", metavar="PRIM", help="mirror only this Skeleton")
@@ -99,12 +98,9 @@ def run(args) -> int:
     options = options_from(args)
     if args.dry_run:
         report = measure_file(args.file, options)
-    elif args.in_place:
-        report = mirror_file(args.file, options, mode="in_place")
-    elif args.overlay:
-        report = mirror_file(args.file, options, output=args.overlay, mode="overlay")
     else:
-        report = mirror_file(args.file, options, output=args.output, mode="output")
+        mode, output = output_mode(args)
+        report = mirror_file(args.file, options, output=output, mode=mode)
     print(report.model_dump_json(indent=2) if args.format == "json" else render_text(report))
     return 0
 

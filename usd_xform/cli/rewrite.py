@@ -24,6 +24,8 @@ from __future__ import annotations
 import argparse
 import sys
 
+from usd_xform.cli._output import add_output_options, output_mode
+
 
 def register(subparsers) -> None:
     parser = subparsers.add_parser(
@@ -40,9 +42,7 @@ def register(subparsers) -> None:
     parser.add_argument("file", metavar="FILE", help="USD file (.usda, .usdc, .usd, .usdz)")
     parser.add_argument("--targets", required=True, metavar="T.json", help="targets JSON file")
     out = parser.add_mutually_exclusive_group(required=True)
-    out.add_argument("-o", "--output", metavar="OUT", help="write the input with the edits to OUT (.usda/.usdc/.usd/.usdz)")
-    out.add_argument("--overlay", metavar="OUT", help="write only the edits to OUT, a layer that sublayers the input")
-    out.add_argument("--in-place", action="store_true", help="replace the input (atomically)")
+    add_output_options(out, "the edits")
     parser.add_argument("--ops", choices=["preserve", "common", "matrix"], default="preserve",
                         help="op stack form: keep the prim's shape (default), XformCommonAPI, or one matrix op")
     parser.add_argument("--keep-children", action="store_true",
@@ -54,12 +54,7 @@ def register(subparsers) -> None:
 def run(args: argparse.Namespace) -> int:
     from usd_xform.rewrite import render_text, rewrite_file  # here, so other subcommands start faster
 
-    if args.in_place:
-        mode, output = "in_place", None
-    elif args.overlay:
-        mode, output = "overlay", args.overlay
-    else:
-        mode, output = "output", args.output
+    mode, output = output_mode(args)
     report = rewrite_file(args.file, args.targets, output=output, mode=mode, ops=args.ops,
                           keep_children=args.keep_children)
     if args.format == "json":
