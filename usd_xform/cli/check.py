@@ -52,7 +52,7 @@ def register(subparsers) -> None:
     fixing.add_argument("--fix", action="store_true", help="apply the safe fixes")
     fixing.add_argument("--unsafe-fixes", action="store_true", help="with --fix, also apply fixes that change the look")
     where = fixing.add_mutually_exclusive_group()
-    add_output_options(where, "the fixes (one input file for -o and --overlay)")
+    add_output_options(where, "the fixes (one input file)")
     parser.set_defaults(func=run)
 
 
