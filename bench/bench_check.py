@@ -19,7 +19,6 @@ from __future__ import annotations
 
 import argparse
 import json
-import resource
 import subprocess
 import sys
 import tempfile
@@ -28,7 +27,7 @@ from collections import Counter
 from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-from bench_read import _xformables, build  # noqa: E402  (the shared stage generator)
+from bench_read import _xformables, build, peak_rss_mb  # noqa: E402  (the shared stage generator)
 
 
 def phase(name: str, path: str) -> dict:
@@ -65,7 +64,7 @@ def phase(name: str, path: str) -> dict:
     else:
         raise ValueError(name)
     out["seconds"] = time.perf_counter() - start
-    out["peak_rss_mb"] = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0
+    out["peak_rss_mb"] = peak_rss_mb()
     return out
 
 

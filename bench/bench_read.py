@@ -131,7 +131,7 @@ def phase(name: str, path: str) -> dict:
     from usd_xform.read import open_stage, read_stage
     from usd_xform.xmath import matrix_metrics
 
-    out: dict = {"phase": name, "import_rss_mb": _peak_rss_mb()}
+    out: dict = {"phase": name, "import_rss_mb": peak_rss_mb()}
     start = time.perf_counter()
     if name == "bare":
         stage = Usd.Stage.Open(path)
@@ -175,11 +175,21 @@ def phase(name: str, path: str) -> dict:
     else:
         raise ValueError(name)
     out["seconds"] = time.perf_counter() - start
-    out["peak_rss_mb"] = _peak_rss_mb()
+    out["peak_rss_mb"] = peak_rss_mb()
     return out
 
 
-def _peak_rss_mb() -> float:
+def peak_rss_mb() -> float:
+    """This process's peak resident set, MiB: ``VmHWM`` of ``/proc/self/status`` (per
+    address space, so a fresh exec starts from zero; ``ru_maxrss`` survives fork + exec and
+    would report at least the parent's peak)."""
+    try:
+        with open("/proc/self/status") as status:
+            for line in status:
+                if line.startswith("VmHWM:"):
+                    return int(line.split()[1]) / 1024.0
+    except OSError:
+        pass
     return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0
 
 
@@ -207,7 +217,7 @@ def main(argv: list[str] | None = None) -> int:
     with tempfile.TemporaryDirectory() as tmp:
         for count in sizes:
             path = str(Path(tmp) / f"xforms_{count}.usdc")
-            # in a child: Linux keeps ru_maxrss across exec, so the phases' parent stays small
+            # in a child, so that the parent stays small
             subprocess.run([sys.executable, __file__, "--build", path, str(count)], check=True)
             names = ("bare", "read", "read+t", "loop", "batched")
             runs: dict[str, list[dict]] = {name: [] for name in names}

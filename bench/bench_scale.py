@@ -3,7 +3,7 @@ bare usd-core open, and ``usd-xform check DIR --jobs N`` over 1,000 generated fi
 
 Stage: ``/World/G<g>/{Left,Right}<i>`` pairs (translate, rotateXYZ, scale; 1 in 100
 with a sheared matrix op, 1 in 20 time-sampled), written as usdc with Sdf.  Every
-operation runs in its own fresh process, so that each peak RSS (``ru_maxrss``) is that
+operation runs in its own fresh process, so that each peak RSS (``VmHWM``) is that
 operation's alone:
 
 (a) ``bare``:    ``Usd.Stage.Open`` + a traversal collecting the Xformables (the baseline)
@@ -26,12 +26,14 @@ import argparse
 import json
 import os
 import pty
-import resource
 import subprocess
 import sys
 import tempfile
 import time
 from pathlib import Path
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from bench_read import peak_rss_mb  # noqa: E402
 
 GROUP = 1000  # prims per group
 REWRITE_TARGETS = 1000
@@ -85,7 +87,7 @@ def phase(name: str, path: str, out_dir: str, count: int) -> dict:
     from usd_xform.mirror.api import MirrorOptions, mirror_file
     from usd_xform.rewrite import rewrite_file
 
-    result: dict = {"phase": name, "rss_after_imports_mb": _rss()}
+    result: dict = {"phase": name, "rss_after_imports_mb": peak_rss_mb()}
     start = time.perf_counter()
     if name == "bare":
         stage = Usd.Stage.Open(path)
@@ -109,7 +111,7 @@ def phase(name: str, path: str, out_dir: str, count: int) -> dict:
     else:
         raise ValueError(name)
     result["seconds"] = time.perf_counter() - start
-    result["peak_rss_mb"] = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0
+    result["peak_rss_mb"] = peak_rss_mb()
     return result
 
 
@@ -120,10 +122,6 @@ def _shifted(i: int) -> list[list[float]]:
 def _brief(report) -> dict:
     data = report.model_dump(mode="json")
     return {k: (len(v) if isinstance(v, list) else v) for k, v in data.items() if not isinstance(v, dict)}
-
-
-def _rss() -> float:
-    return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0
 
 
 def run_phase(name: str, path: str, out_dir: str, count: int, profile: bool = False, timeout: float = 1800) -> dict:
