@@ -73,33 +73,20 @@ from dataclasses import dataclass, field, replace
 import numpy as np
 from pxr import Gf, Sdf, Usd, UsdGeom
 
+from usd_xform.edits.solve import EXACT_TOLERANCE, FREE_TYPES, ROTATE_ABC, ROTATE_AXIS, Unrepresentable, solve_stack
 from usd_xform.edits.values import set_value, times_array
 from usd_xform.errors import TargetError, UsageError
 from usd_xform.read import OpStack, read_op_stack
-from usd_xform.xmath import (
-    cancelled_inverse_pairs,
-    compose_ops,
-    euler_from_matrix,
-    matrix_metrics,
-    op_matrix,
-    quaternion_from_matrix,
-)
+from usd_xform.xmath import op_matrix
 
-__all__ = ["AuthorResult", "OP_FORMS", "author_local"]
+__all__ = ["AuthorResult", "EXACT_TOLERANCE", "OP_FORMS", "author_local"]
 
 #: The forms :func:`author_local` can write.
 OP_FORMS = ("preserve", "common", "matrix")
-#: Relative tolerance for "exactly representable": the solved stack must evaluate to
-#: the requested matrix within ``EXACT_TOLERANCE * max(1, max|local|)``.
-EXACT_TOLERANCE = 1e-9
-
-_ROTATE_ABC = {"rotateXYZ", "rotateXZY", "rotateYXZ", "rotateYZX", "rotateZXY", "rotateZYX"}
-_ROTATE_AXIS = {"rotateX": 0, "rotateY": 1, "rotateZ": 2}
-_FREE_TYPES = {"translate", "scale", "orient", "transform"} | _ROTATE_ABC | set(_ROTATE_AXIS)
 #: The value of each free op type that evaluates to the identity.
 _IDENTITY_VALUES = {
     "translate": np.zeros(3), "scale": np.ones(3), "orient": np.array([1.0, 0.0, 0.0, 0.0]),
-    "transform": np.eye(4), **{t: np.zeros(3) for t in _ROTATE_ABC}, **{t: np.float64(0.0) for t in _ROTATE_AXIS},
+    "transform": np.eye(4), **{t: np.zeros(3) for t in ROTATE_ABC}, **{t: np.float64(0.0) for t in ROTATE_AXIS},
 }
 
 
@@ -139,15 +126,6 @@ class AuthorResult:
     residual: float = 0.0
     baked_times: tuple[float | None, ...] = ()
     notes: tuple[str, ...] = field(default_factory=tuple)
-
-
-class _Unrepresentable(Exception):
-    """The form cannot hold the matrix; ``str()`` says why, ``missing`` names the free
-    ops (``translate``, ``rotate``, ``scale``) whose absence is the reason."""
-
-    def __init__(self, message: str, missing: tuple[str, ...] = ()) -> None:
-        super().__init__(message)
-        self.missing = missing
 
 
 @dataclass
@@ -239,7 +217,7 @@ def author_local(prim: Usd.Prim, local, time: float | None = None, ops: str = "p
         else:
             try:
                 shape, values, added = _solve_augmenting(current, local)
-            except _Unrepresentable as why:
+            except Unrepresentable as why:
                 fallback = str(why)
             else:
                 if not added:
@@ -255,7 +233,7 @@ def author_local(prim: Usd.Prim, local, time: float | None = None, ops: str = "p
     if shape is not None and not stack.issues and [o.shape_key() for o in shape] == [o.shape_key() for o in current]:
         try:
             values = _solve(_with_fixed(shape, current), local)
-        except _Unrepresentable as why:
+        except Unrepresentable as why:
             fallback, shape = str(why), None
         else:
             written = _write_values(xformable, stack, current, values, time, times)
@@ -277,7 +255,7 @@ def _ops_of(stack: OpStack, time: float | None) -> list[_Op]:
     for info in stack.ops:
         value = info.value(time)
         matrix = np.eye(4) if value is None else op_matrix(info.op_type, value, inverse=info.inverse)
-        free = info.op_type in _FREE_TYPES and not info.suffix and counts[info.attr_name] == 1
+        free = info.op_type in FREE_TYPES and not info.suffix and counts[info.attr_name] == 1
         result.append(_Op(info.token, info.op_type, info.suffix, info.inverse, info.precision,
                           free, matrix, value))
     return result
@@ -301,9 +279,9 @@ def _with_fixed(shape: list[_Op], current: list[_Op]) -> list[_Op]:
 
 def _common_shape(current: list[_Op], order: str | None) -> list[_Op]:
     """The XformCommonAPI stack for a prim whose ops are ``current``."""
-    rotate = next((op.op_type for op in current if op.op_type in _ROTATE_ABC and not op.suffix), None)
+    rotate = next((op.op_type for op in current if op.op_type in ROTATE_ABC and not op.suffix), None)
     rotate = rotate or f"rotate{(order or 'XYZ').upper()}"
-    if rotate not in _ROTATE_ABC:
+    if rotate not in ROTATE_ABC:
         raise UsageError(f"unknown rotation order {order!r} (expected XYZ, XZY, YXZ, YZX, ZXY or ZYX)")
 
     def op(name: str, op_type: str, suffix: str = "", inverse: bool = False, free: bool = True) -> _Op:
@@ -328,208 +306,13 @@ def _common_shape(current: list[_Op], order: str | None) -> list[_Op]:
 
 def _solve(stack: list[_Op], local: np.ndarray) -> dict[int, np.ndarray]:
     """Values of the free ops of ``stack`` (index -> op value) that make it evaluate to
-    ``local``; raises :class:`_Unrepresentable` when no values do."""
-    tokens = [op.token for op in stack]
-    skipped = cancelled_inverse_pairs(tokens)
-    live = [i for i in range(len(stack)) if not skipped[i]]
-    for i in live:
-        if not stack[i].free and np.any(stack[i].matrix[:, 3] != (0, 0, 0, 1)):
-            raise _Unrepresentable(f"the op {stack[i].token} is projective")
-    free = [i for i in live if stack[i].free]
-    transforms = [i for i in free if stack[i].op_type == "transform"]
-    if transforms:
-        return _solve_sandwich(stack, live, transforms[0], local)
-    translate = [i for i in free if stack[i].op_type == "translate"]
-    scale = [i for i in free if stack[i].op_type == "scale"]
-    rotate = [i for i in free if stack[i].op_type not in ("translate", "scale")]
-    if len(rotate) > 1 and (any(stack[i].op_type not in _ROTATE_AXIS for i in rotate)
-                            or rotate != list(range(rotate[0], rotate[-1] + 1))
-                            or any(skipped[rotate[0]:rotate[-1] + 1])):
-        raise _Unrepresentable("the stack's rotate ops are not one rotation the solver knows "
-                               f"({', '.join(stack[i].token for i in rotate)})")
-
-    values: dict[int, np.ndarray] = {}
-    matrices = {i: stack[i].matrix for i in live}
-    linear = {i: stack[i].matrix[:3, :3] for i in live if i not in free}  # free ops: solved below
-    R, S = _solve_linear(local[:3, :3], linear, live, rotate, scale[0] if scale else None, stack)
-    if rotate:
-        for i, value in _rotation_values(stack, rotate, R).items():
-            values[i] = value
-            matrices[i] = op_matrix(stack[i].op_type, value, inverse=stack[i].inverse)
-    if scale:
-        i = scale[0]
-        s = np.diag(S)
-        values[i] = 1.0 / s if stack[i].inverse else s
-        matrices[i] = op_matrix("scale", values[i], inverse=stack[i].inverse)
-    if translate:
-        i = translate[0]
-        before = [matrices[j] for j in live if j < i]
-        after = [matrices[j] for j in live if j > i]
-        needed = local if not after else np.linalg.inv(compose_ops(after)) @ local
-        if before:
-            needed = needed @ np.linalg.inv(compose_ops(before))
-        values[i] = -needed[3, :3] if stack[i].inverse else needed[3, :3]
-        matrices[i] = op_matrix("translate", values[i], inverse=stack[i].inverse)
-    result = compose_ops([matrices[i] for i in live])
-    error = float(np.max(np.abs(result - local)))
-    if error > _tolerance(local):
-        if not translate and np.max(np.abs(result[3, :3] - local[3, :3])) > _tolerance(local):
-            raise _Unrepresentable("the stack has no translate op for the translation", ("translate",))
-        raise _Unrepresentable(f"the stack cannot reach the matrix (residual {error:.3g})")
-    return values
-
-
-def _tolerance(local: np.ndarray) -> float:
-    return EXACT_TOLERANCE * max(1.0, float(np.max(np.abs(local))))
-
-
-def _solve_sandwich(stack: list[_Op], live: list[int], i: int, local: np.ndarray) -> dict[int, np.ndarray]:
-    """A free transform op between fixed ops: it takes ``inv(after) @ local @ inv(before)``."""
-    before = compose_ops([stack[j].matrix for j in live if j < i])
-    after = compose_ops([stack[j].matrix for j in live if j > i])
-    if _singular(before[:3, :3]) or _singular(after[:3, :3]):
-        raise _Unrepresentable("the fixed ops around the transform op are singular")
-    needed = np.linalg.inv(after) @ local @ np.linalg.inv(before)
-    if stack[i].inverse:
-        if _singular(needed[:3, :3]):
-            raise _Unrepresentable("an inverted transform op cannot hold a singular matrix")
-        needed = np.linalg.inv(needed)
-    return {i: needed}
-
-
-def _singular(A: np.ndarray) -> bool:
-    return abs(np.linalg.det(A)) <= 1e-12 * max(1.0, float(np.max(np.abs(A)))) ** 3
-
-
-def _product(linear: dict[int, np.ndarray], indices) -> np.ndarray:
-    """Linear parts of ops ``indices`` (outermost first) composed: last @ ... @ first."""
-    result = np.eye(3)
-    for i in indices:
-        result = linear[i] @ result
-    return result
-
-
-def _fixed_product(linear: dict[int, np.ndarray], indices) -> np.ndarray | None:
-    """:func:`_product` of the fixed ops among ``indices`` (those in ``linear``; a free
-    op's linear part is the identity); None when there is none."""
-    fixed = [i for i in indices if i in linear]
-    return _product(linear, fixed) if fixed else None
-
-
-def _solve_linear(L, linear, live, rotate, scale, stack) -> tuple[np.ndarray, np.ndarray]:
-    """Rotation ``R`` and diagonal scale ``S`` such that the stack's linear part, with
-    the free rotation and scale set to them, equals ``L`` (3x3).  ``linear`` holds the
-    linear parts of the live fixed ops."""
-    if _singular(L):
-        raise _Unrepresentable("the matrix is singular")
-    pivots = [i for i in ([rotate[0], rotate[-1]] if rotate else []) + ([scale] if scale is not None else [])]
-    lo, hi = (min(pivots), max(pivots)) if pivots else (len(stack), len(stack))
-    outer = _fixed_product(linear, [i for i in live if i < lo])
-    inner = _fixed_product(linear, [i for i in live if i > hi])
-    if (outer is not None and _singular(outer)) or (inner is not None and _singular(inner)):
-        raise _Unrepresentable("the stack's fixed ops are singular")
-    X = L if inner is None else np.linalg.inv(inner) @ L
-    if outer is not None:
-        X = X @ np.linalg.inv(outer)
-    current_R = _current_rotation(stack, rotate)
-    if not rotate and scale is None:
-        if np.max(np.abs(X - np.eye(3))) > _tolerance(L):
-            _raise_missing(X, ("rotate",) if _is_rotation(X) else ("scale",) if _is_diagonal(X, _tolerance(L))
-                           else ("rotate", "scale"))
-        return np.eye(3), np.eye(3)
-    if not rotate:
-        if not _is_diagonal(X, _tolerance(L)):
-            _raise_missing(X, ("rotate",))
-        return np.eye(3), np.diag(np.diag(X))
-    if scale is None:
-        if not _is_rotation(X):
-            _raise_missing(X, ("scale",))
-        return X, np.eye(3)
-    scale_inner = scale > rotate[-1]
-    between = _fixed_product(linear, [i for i in live if min(scale, rotate[0]) < i < max(scale, rotate[-1])
-                                      and not (rotate[0] <= i <= rotate[-1])])
-    # X = S @ B @ R (scale more local) or X = R @ B @ S; the transpose turns the second
-    # into the first.
-    if not scale_inner:
-        X, current_R = X.T, current_R.T
-        between = None if between is None else between.T
-    current_s = stack[scale].current
-    if current_s is not None and stack[scale].inverse:
-        current_s = 1.0 / np.where(current_s == 0, 1.0, current_s)
-    R, s = _scale_rotation(X, between, current_R, current_s)
-    return (R if scale_inner else R.T), np.diag(s)
-
-
-def _current_rotation(stack: list[_Op], rotate: list[int]) -> np.ndarray:
-    return _product({i: stack[i].matrix[:3, :3] for i in rotate}, rotate) if rotate else np.eye(3)
-
-
-def _scale_rotation(X, B, current_R, current_s) -> tuple[np.ndarray, np.ndarray]:
-    """Solve ``X = diag(s) @ B @ R`` for a proper rotation ``R`` and scale ``s``
-    (``B=None``: the identity, no fixed op between the scale and the rotation).
-
-    ``|s|`` follows from ``X X^T = S B B^T S``; of the sign patterns that give
-    ``det(R) = +1``, the one whose rotation is closest to ``current_R`` wins (ties: the
-    pattern of ``current_s``, then fewer negative components, then earlier axes).
-    """
-    rows = np.einsum("ij,ij->i", X, X)
-    if B is None:
-        magnitude = np.sqrt(rows)
-        parity = np.sign(np.linalg.det(X))
-    else:
-        magnitude = np.sqrt(rows / np.einsum("ij,ij->i", B, B))
-        parity = np.sign(np.linalg.det(X) * np.linalg.det(B))
-    if not (parity > 0 or parity < 0):
-        raise _Unrepresentable(_rotation_or_shear(X, "the matrix needs shear"))
-    patterns = _SIGN_PATTERNS_OF_PARITY[bool(parity > 0)]  # (4, 3)
-    scales = magnitude * patterns
-    R = X / scales[:, :, None]  # (4, 3, 3)
-    if B is not None:
-        R = np.linalg.inv(B) @ R
-    error = np.max(np.abs(R @ np.swapaxes(R, -1, -2) - _EYE3), axis=(-2, -1))
-    valid = (error <= EXACT_TOLERANCE) & (np.linalg.det(R) > 0)
-    if not np.any(valid):
-        raise _Unrepresentable(_rotation_or_shear(X, "the matrix needs shear"))
-    same_signs = np.all(patterns == np.sign(current_s), axis=1) if current_s is not None else np.zeros(4, bool)
-    distance = np.round(np.sum((R - current_R) ** 2, axis=(-2, -1)), 9).tolist()
-    same, negative = same_signs.tolist(), np.sum(patterns < 0, axis=1).tolist()
-    signs = [tuple(p) for p in patterns.tolist()]
-    best = min(np.flatnonzero(valid).tolist(), key=lambda i: (distance[i], not same[i], negative[i], signs[i]))
-    return R[best], scales[best]
-
-
-#: The eight sign patterns of a 3-vector, (8, 3).
-_SIGN_PATTERNS = np.array(np.meshgrid([1, -1], [1, -1], [1, -1], indexing="ij")).reshape(3, -1).T.astype(np.float64)
-#: The four patterns of each product sign: ``[False]`` negative, ``[True]`` positive, (4, 3) each.
-_SIGN_PATTERNS_OF_PARITY = {parity > 0: _SIGN_PATTERNS[np.prod(_SIGN_PATTERNS, axis=1) == parity]
-                            for parity in (-1.0, 1.0)}
-_EYE3 = np.eye(3)
-_EYE3.setflags(write=False)
-
-
-def _is_rotation(R: np.ndarray, tolerance: float = EXACT_TOLERANCE) -> bool:
-    return bool(np.max(np.abs(R @ R.T - np.eye(3))) <= tolerance and np.linalg.det(R) > 0)
-
-
-def _is_diagonal(X: np.ndarray, tolerance: float) -> bool:
-    return bool(np.max(np.abs(X - np.diag(np.diag(X)))) <= tolerance)
-
-
-def _rotation_or_shear(X: np.ndarray, otherwise: str) -> str:
-    M = np.eye(4)
-    M[:3, :3] = X
-    shear = float(matrix_metrics(M).shear_angle)
-    if shear > 1e-7:
-        return f"the new local needs shear ({shear:.4g} degrees between basis rows), which the stack cannot hold"
-    return otherwise
-
-
-def _raise_missing(X: np.ndarray, missing: tuple[str, ...]):
-    """Raise for a 3x3 part the stack cannot hold: shear, or the ``missing`` free ops."""
-    shear = _rotation_or_shear(X, "")
-    if shear:
-        raise _Unrepresentable(shear)
-    raise _Unrepresentable(f"the stack has no {' or '.join(missing)} op for the matrix", missing)
+    ``local``: :func:`usd_xform.edits.solve.solve_stack` on a batch of one; raises
+    :class:`Unrepresentable` when no values do."""
+    matrices = np.stack([op.matrix for op in stack])[None] if stack else np.zeros((1, 0, 4, 4))
+    currents = [None if op.current is None else np.asarray(op.current, dtype=np.float64)[None] for op in stack]
+    solution = solve_stack(stack, matrices, currents, local[None])
+    solution.raise_for(0)
+    return {i: value[0] for i, value in solution.values.items()}
 
 
 def _solve_augmenting(stack: list[_Op], local: np.ndarray) -> tuple[list[_Op], dict[int, np.ndarray], list[str]]:
@@ -539,7 +322,7 @@ def _solve_augmenting(stack: list[_Op], local: np.ndarray) -> tuple[list[_Op], d
     while True:
         try:
             return stack, _solve(stack, local), added
-        except _Unrepresentable as why:
+        except Unrepresentable as why:
             if not why.missing:
                 raise
             grown = _augment(stack, why.missing)
@@ -571,58 +354,6 @@ def _augment(stack: list[_Op], missing: tuple[str, ...]) -> list[_Op] | None:
     return result
 
 
-def _rotation_values(stack: list[_Op], rotate: list[int], R: np.ndarray) -> dict[int, np.ndarray]:
-    """Op values of the rotate ops ``rotate`` (adjacent, outermost first) whose product is ``R``."""
-    first = stack[rotate[0]]
-    if first.op_type in _ROTATE_ABC or first.op_type == "orient":
-        effective = R.T if first.inverse else R
-        if first.op_type == "orient":
-            q = quaternion_from_matrix(effective)
-            if first.current is not None and float(np.dot(q, first.current)) < 0:
-                q = -q
-            return {rotate[0]: q}
-        order = first.op_type[len("rotate"):]
-        reference = first.current
-        return {rotate[0]: euler_from_matrix(effective, order, reference=reference)}
-    # Single-axis rotates: ops listed g0..gk (outermost first) evaluate to Rk @ ... @ R0.
-    axes = [_ROTATE_AXIS[stack[i].op_type] for i in reversed(rotate)]
-    angles = _axis_angles(R, axes)  # effective angle per axis, multiplication order
-    values = {}
-    for i, angle in zip(reversed(rotate), angles):
-        op = stack[i]
-        value = -angle if op.inverse else angle
-        if op.current is not None:
-            value += 360.0 * np.round((float(op.current) - value) / 360.0)
-        values[i] = np.float64(value)
-    check = _product({i: op_matrix(stack[i].op_type, values[i], stack[i].inverse)[:3, :3] for i in rotate},
-                     rotate)
-    error = float(np.max(np.abs(check - R)))
-    if error > EXACT_TOLERANCE:
-        names = "".join("XYZ"[a] for a in axes)
-        raise _Unrepresentable(f"the rotation is not a rotation about {names} only "
-                               f"(rotate ops {', '.join(stack[i].token for i in rotate)})")
-    return values
-
-
-def _axis_angles(R: np.ndarray, axes: list[int]) -> list[float]:
-    """Angles (degrees) about ``axes`` (multiplication order) whose product is closest to ``R``."""
-    if len(axes) == 1:
-        a = axes[0]
-        j, k = (a + 1) % 3, (a + 2) % 3
-        return [float(np.degrees(np.arctan2(R[j, k], R[j, j])))]
-    missing = [a for a in range(3) if a not in axes]
-    order = "".join("XYZ"[a] for a in axes + missing)
-    euler = euler_from_matrix(R, order)
-    if missing:
-        other = euler.copy()
-        i, j, k = axes + missing
-        other[i] += 180.0
-        other[j] = 180.0 - euler[j]
-        other[k] += 180.0
-        euler = min((euler, other), key=lambda e: abs((e[k] + 180.0) % 360.0 - 180.0))
-    return [float(euler[a]) for a in axes]
-
-
 # ---------------------------------------------------------------------------------------
 # writing
 # ---------------------------------------------------------------------------------------
@@ -637,7 +368,7 @@ def _gf_value(op_type: str, precision: str, value: np.ndarray):
         quat = {"double": Gf.Quatd, "float": Gf.Quatf, "half": Gf.Quath}[precision]
         vec = {"double": Gf.Vec3d, "float": Gf.Vec3f, "half": Gf.Vec3h}[precision]
         return quat(w, vec(x, y, z))
-    if op_type in _ROTATE_AXIS:
+    if op_type in ROTATE_AXIS:
         return float(value)
     vec = {"double": Gf.Vec3d, "float": Gf.Vec3f, "half": Gf.Vec3h}[precision]
     return vec(*(float(v) for v in value))
@@ -649,7 +380,7 @@ def _value_type(op_type: str, precision: str) -> Sdf.ValueTypeName:
         return names.Matrix4d
     if op_type == "orient":
         return {"double": names.Quatd, "float": names.Quatf, "half": names.Quath}[precision]
-    if op_type in _ROTATE_AXIS:
+    if op_type in ROTATE_AXIS:
         return {"double": names.Double, "float": names.Float, "half": names.Half}[precision]
     return {"double": names.Double3, "float": names.Float3, "half": names.Half3}[precision]
 
@@ -705,7 +436,7 @@ def _reshape(xformable: UsdGeom.Xformable, stack: OpStack, shape: list[_Op] | No
         remainder = _with_remainder(prim, _ops_of(stack, time))
         try:
             solved = _solve_all(remainder, stack, targets) if remainder else None
-        except _Unrepresentable:
+        except Unrepresentable:
             solved = None  # replaced by a single transform op below
         if solved is not None:
             shape, form = remainder, "matrix"
@@ -714,7 +445,7 @@ def _reshape(xformable: UsdGeom.Xformable, stack: OpStack, shape: list[_Op] | No
     elif shape is not None:
         try:
             solved = _solve_all(shape, stack, targets)
-        except _Unrepresentable as why:
+        except Unrepresentable as why:
             fallback = str(why)
     if solved is None:
         form = "matrix"
@@ -755,7 +486,7 @@ def _reshape(xformable: UsdGeom.Xformable, stack: OpStack, shape: list[_Op] | No
 
 def _solve_all(shape: list[_Op], stack: OpStack, targets) -> list[dict[int, np.ndarray]]:
     """The values of ``shape``'s free ops for each ``(time, local)`` of ``targets``
-    (its fixed ops as ``stack`` has them then); raises :class:`_Unrepresentable`."""
+    (its fixed ops as ``stack`` has them then); raises :class:`Unrepresentable`."""
     return [_solve(_with_fixed(shape, _ops_of(stack, t)), m) for t, m in targets]
 
 
