@@ -19,7 +19,7 @@ from pxr import Tf, Usd
 
 from usd_xform.errors import InputError
 
-__all__ = ["USD_SUFFIXES", "captured_diagnostics", "composition_errors", "open_stage", "token_strings", "usd_error_reason"]
+__all__ = ["USD_SUFFIXES", "captured_diagnostics", "check_usd_file", "composition_errors", "open_stage", "token_strings", "usd_error_reason"]
 
 #: File name suffixes usd-core reads as USD.
 USD_SUFFIXES = (".usd", ".usda", ".usdc", ".usdz")
@@ -100,7 +100,30 @@ def usd_error_reason(exc: Exception, path: str | os.PathLike) -> str:
     return _why(exc, Path(path))
 
 
-def open_stage(path: str | os.PathLike, *, diagnostics: list[str] | None = None) -> Usd.Stage:
+def check_usd_file(path: str | os.PathLike) -> None:
+    """Refuse what cannot be a readable USD file, before usd-core reads it.
+
+    Raises
+    ------
+    InputError
+        ``"<path>: <why>"`` for a missing file, a directory, a name without a USD
+        suffix, an unreadable or an empty file.
+    """
+    file = Path(path)
+    if not file.exists():
+        raise InputError(f"{path}: no such file")
+    if file.is_dir():
+        raise InputError(f"{path}: is a directory, not a USD file")
+    if file.suffix.lower() not in USD_SUFFIXES:
+        raise InputError(f"{path}: not a USD file name (expected one of {', '.join(USD_SUFFIXES)})")
+    if not os.access(file, os.R_OK):
+        raise InputError(f"{path}: permission denied")
+    if file.stat().st_size == 0:
+        raise InputError(f"{path}: empty file")
+
+
+def open_stage(path: str | os.PathLike, *, diagnostics: list[str] | None = None,
+               mask: Usd.StagePopulationMask | None = None) -> Usd.Stage:
     """Open a USD file (usda, usdc or usdz) as a stage, loading every payload.
 
     Parameters
@@ -109,6 +132,9 @@ def open_stage(path: str | os.PathLike, *, diagnostics: list[str] | None = None)
     diagnostics : list of str, optional
         Receives usd-core's warnings while opening (deprecated crate version,
         unresolvable references, ...) instead of their going to stderr.
+    mask : Usd.StagePopulationMask, optional
+        Compose only these prims (with their ancestors and descendants); the
+        root layer is still read whole.  None composes the whole stage.
 
     Returns
     -------
@@ -123,20 +149,14 @@ def open_stage(path: str | os.PathLike, *, diagnostics: list[str] | None = None)
         suffix, an unreadable file, or one usd-core cannot parse (random bytes, a
         truncated crate file, a usda syntax error, a broken usdz).
     """
+    check_usd_file(path)
     file = Path(path)
-    if not file.exists():
-        raise InputError(f"{path}: no such file")
-    if file.is_dir():
-        raise InputError(f"{path}: is a directory, not a USD file")
-    if file.suffix.lower() not in USD_SUFFIXES:
-        raise InputError(f"{path}: not a USD file name (expected one of {', '.join(USD_SUFFIXES)})")
-    if not os.access(file, os.R_OK):
-        raise InputError(f"{path}: permission denied")
-    if file.stat().st_size == 0:
-        raise InputError(f"{path}: empty file")
     with captured_diagnostics(diagnostics):
         try:
-            stage = Usd.Stage.Open(str(file), Usd.Stage.LoadAll)
+            if mask is None:
+                stage = Usd.Stage.Open(str(file), Usd.Stage.LoadAll)
+            else:
+                stage = Usd.Stage.OpenMasked(str(file), mask, Usd.Stage.LoadAll)
         except Tf.ErrorException as exc:
             raise InputError(f"{path}: {_why(exc, file)}") from None
     if not stage:
