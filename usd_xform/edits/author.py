@@ -189,15 +189,7 @@ def author_local(prim: Usd.Prim, local, time: float | None = None, ops: str = "p
     """
     if ops not in OP_FORMS:
         raise UsageError(f"unknown op form {ops!r} (expected one of {', '.join(OP_FORMS)})")
-    path = prim.GetPath().pathString
-    if not prim.IsA(UsdGeom.Xformable):
-        raise TargetError(f"{path}: not an Xformable prim ({prim.GetTypeName() or 'untyped'})")
-    if prim.IsInstanceProxy():
-        raise TargetError(f"{path}: is an instance proxy and cannot be edited")
-    local = np.asarray(local, dtype=np.float64)
-    if local.shape != (4, 4) or not np.all(np.isfinite(local)) or np.any(local[:, 3] != (0, 0, 0, 1)):
-        raise TargetError(f"{path}: the local matrix must be a finite affine 4x4 (last column 0, 0, 0, 1)")
-
+    local = checked_local(prim, local)
     xformable = UsdGeom.Xformable(prim)
     stack = read_op_stack(prim)
     if time is None:
@@ -246,19 +238,48 @@ def author_local(prim: Usd.Prim, local, time: float | None = None, ops: str = "p
 # ---------------------------------------------------------------------------------------
 
 
+def checked_local(prim: Usd.Prim, local) -> np.ndarray:
+    """``local`` as a float64 (4, 4) array; raises TargetError unless ``prim`` is an
+    editable Xformable and ``local`` a finite affine matrix."""
+    path = prim.GetPath().pathString
+    if not prim.IsA(UsdGeom.Xformable):
+        raise TargetError(f"{path}: not an Xformable prim ({prim.GetTypeName() or 'untyped'})")
+    if prim.IsInstanceProxy():
+        raise TargetError(f"{path}: is an instance proxy and cannot be edited")
+    local = np.asarray(local, dtype=np.float64)
+    if local.shape != (4, 4) or not affine_rows(local[None])[0]:
+        raise TargetError(f"{path}: the local matrix must be a finite affine 4x4 (last column 0, 0, 0, 1)")
+    return local
+
+
+def editable(prim: Usd.Prim) -> bool:
+    """Whether :func:`author_local` can edit ``prim``: an Xformable, not an instance proxy."""
+    return prim.IsA(UsdGeom.Xformable) and not prim.IsInstanceProxy()
+
+
+def affine_rows(local: np.ndarray) -> np.ndarray:
+    """Per matrix of ``local`` (M, 4, 4): finite and affine (last column 0, 0, 0, 1); (M,) bool."""
+    return np.isfinite(local).all(axis=(1, 2)) & np.all(local[:, :, 3] == (0, 0, 0, 1), axis=1)
+
+
 def _ops_of(stack: OpStack, time: float | None) -> list[_Op]:
     """The stack's ops with their matrices and values at ``time``, free ones marked."""
-    counts: dict[str, int] = {}
-    for info in stack.ops:
-        counts[info.attr_name] = counts.get(info.attr_name, 0) + 1
     result = []
-    for info in stack.ops:
+    for info, free in zip(stack.ops, free_flags(stack.ops)):
         value = info.value(time)
         matrix = np.eye(4) if value is None else op_matrix(info.op_type, value, inverse=info.inverse)
-        free = info.op_type in FREE_TYPES and not info.suffix and counts[info.attr_name] == 1
         result.append(_Op(info.token, info.op_type, info.suffix, info.inverse, info.precision,
                           free, matrix, value))
     return result
+
+
+def free_flags(ops) -> list[bool]:
+    """Which of ``ops`` (objects with ``attr_name``, ``op_type`` and ``suffix``) are free:
+    an unsuffixed op of a type the solver can choose, whose attribute is named once."""
+    counts: dict[str, int] = {}
+    for op in ops:
+        counts[op.attr_name] = counts.get(op.attr_name, 0) + 1
+    return [op.op_type in FREE_TYPES and not op.suffix and counts[op.attr_name] == 1 for op in ops]
 
 
 def _matrix_op() -> _Op:
@@ -411,8 +432,14 @@ def _write_values(xformable: UsdGeom.Xformable, stack: OpStack, ops: list[_Op],
 
 def _same_value(a, b) -> bool:
     """Whether two op values are equal to ~1e-12 (relative): not worth writing."""
-    a, b = np.asarray(a, dtype=np.float64), np.asarray(b, dtype=np.float64)
-    return bool(np.abs(a - b).max(initial=0.0) <= 1e-12 * max(1.0, float(np.abs(b).max(initial=0.0))))
+    return bool(same_values(np.asarray(a, dtype=np.float64)[None], np.asarray(b, dtype=np.float64)[None])[0])
+
+
+def same_values(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """Per row of two batches of op values (M, ...), whether they are equal to ~1e-12
+    (relative to ``b``): not worth writing.  Shape (M,) bool."""
+    a, b = a.reshape(len(a), -1), b.reshape(len(b), -1)
+    return np.abs(a - b).max(axis=1, initial=0.0) <= 1e-12 * np.maximum(1.0, np.abs(b).max(axis=1, initial=0.0))
 
 
 def _reshape(xformable: UsdGeom.Xformable, stack: OpStack, shape: list[_Op] | None, local: np.ndarray,

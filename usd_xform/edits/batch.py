@@ -1,0 +1,273 @@
+"""Author local matrices on many prims at once: :func:`author_locals`.
+
+The result, and every value written, is what :func:`usd_xform.edits.author_local`
+gives prim by prim (see it for the forms, precision and time handling); the work is
+batched instead:
+
+1. every prim's op stack and op values are read (usd-core reads, before any write);
+2. the (prim, time) rows are grouped by stack shape (the xformOpOrder tokens, and
+   which ops have a value there) and each group is solved at once in numpy
+   (:func:`usd_xform.edits.solve.solve_stack`);
+3. the values are written through the Sdf specs of the edit layer inside one
+   ``Sdf.ChangeBlock`` per chunk of prims, with the samples that
+   :func:`usd_xform.edits.set_value` would copy or key (an overlay's copy of the
+   weaker layers' samples, a static op keyed at the other times written);
+4. usd-core evaluates every written stack for the residual.
+
+A prim the batch cannot write as ``author_local`` would in its plain case goes
+through ``author_local`` itself: a stack whose shape cannot hold the matrix
+(``preserve`` adds ops or falls back to a transform op; ``common``/``matrix`` on a
+stack of another shape), a malformed stack, a default-time write on an animated
+stack, a prim written at several times whose ops lack a value at one of them, an
+edit target that maps paths, and every invalid request (which raises there).
+
+Prims are processed in chunks (:data:`CHUNK` prims), so memory stays bounded
+whatever the number of prims.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import numpy as np
+from pxr import Sdf, Usd, UsdGeom, Vt
+
+from usd_xform.edits.author import (
+    _IDENTITY_VALUES,
+    OP_FORMS,
+    AuthorResult,
+    _common_shape,
+    _gf_value,
+    _matrix_op,
+    _Op,
+    affine_rows,
+    author_local,
+    editable,
+    free_flags,
+    same_values,
+)
+from usd_xform.edits.solve import solve_stack
+from usd_xform.errors import UsageError
+from usd_xform.read import OpStack, read_op_stack
+from usd_xform.xmath import op_matrix
+
+__all__ = ["CHUNK", "author_locals"]
+
+#: Prims read, solved and written together.
+CHUNK = 8192
+
+
+@dataclass
+class _Plan:
+    """One prim to write in the batch."""
+
+    index: int  # into the caller's prims
+    prim: Usd.Prim
+    stack: OpStack
+    times: list  # the times written, in order (None = default)
+    rows: slice  # its rows of the local array
+    values: list  # per time, per op: the op value there (float64) or None
+    solved: list | None = None  # per time: {op index: value} of the values that change
+
+
+def author_locals(prims: Sequence[Usd.Prim], times: Sequence[Sequence[float]], local, ops: str = "preserve",
+                  order: str | None = None) -> list[list[AuthorResult]]:
+    """Author local matrices on many prims: for each prim, the same results and
+    edits as ``[author_local(prim, m, time=t, ops=ops, order=order, times=its_times)
+    for t, m in ...]``.
+
+    Parameters
+    ----------
+    prims : sequence of Usd.Prim
+        Distinct Xformable prims of the stage whose edit target receives the edits.
+    times : sequence of sequences of float
+        Per prim, the times to write (in the order to write them); empty: the
+        default time only.
+    local : array-like, shape (R, 4, 4)
+        The local matrices, prim by prim and time by time (one row for a prim
+        written at the default time): ``R = sum(max(1, len(t)) for t in times)``.
+    ops, order :
+        As for :func:`usd_xform.edits.author_local`.
+
+    Returns
+    -------
+    list of list of AuthorResult
+        Per prim, one result per time written.
+
+    Raises
+    ------
+    TargetError, UsageError
+        As ``author_local`` (for the first prim in error; the prims before it in
+        its chunk are written).
+    """
+    local = np.asarray(local, dtype=np.float64).reshape(-1, 4, 4)
+    counts = np.array([max(1, len(t)) for t in times], dtype=np.int64)
+    if len(counts) != len(prims) or int(counts.sum()) != len(local):
+        raise ValueError(f"{len(prims)} prims with {int(counts.sum())} times but {len(local)} local matrices")
+    starts = np.concatenate([[0], np.cumsum(counts)]).tolist()
+    valid = affine_rows(local)
+    target = prims[0].GetStage().GetEditTarget() if len(prims) else None
+    layer = target.GetLayer() if target is not None and target.GetMapFunction().isIdentity else None
+    results: list[list[AuthorResult] | None] = [None] * len(prims)
+    for begin in range(0, len(prims), CHUNK):
+        chunk = range(begin, min(len(prims), begin + CHUNK))
+        plans = []
+        for k in chunk:
+            written = [float(t) for t in times[k]] or [None]
+            rows = slice(starts[k], starts[k + 1])
+            usable = layer is not None and ops in OP_FORMS and bool(valid[rows].all())
+            plan = _plan(k, prims[k], written, rows) if usable else None
+            if plan is not None:
+                plans.append(plan)
+        done = _solve_plans(plans, local, ops, order)
+        _write(layer, done)
+        for plan, result in zip(done, _results(done, local, ops)):
+            results[plan.index] = result
+        for k in chunk:
+            if results[k] is None:
+                written = [float(t) for t in times[k]]
+                results[k] = [author_local(prims[k], local[starts[k] + j], time=t, ops=ops, order=order, times=written)
+                              for j, t in enumerate(written or [None])]
+    return results
+
+
+def _plan(k: int, prim: Usd.Prim, written: list, rows: slice) -> _Plan | None:
+    """The prim's plan, or None when ``author_local`` must write it."""
+    if not editable(prim):
+        return None
+    stack = read_op_stack(prim)
+    if stack.issues or (written == [None] and len(stack.sample_times())):
+        return None
+    values = [[info.value(t) for info in stack.ops] for t in written]
+    if len(written) > 1 and any(v is None for per_time in values for v in per_time):
+        return None  # an op given a value at one time would have one at the next
+    return _Plan(k, prim, stack, written, rows, values)
+
+
+def _shape_of(stack: OpStack, ops: str, order) -> list[_Op] | None:
+    """The ops to solve for ``stack`` in form ``ops`` (fixed and free as
+    ``author_local`` marks them), or None when the form has another shape."""
+    shape = [_Op(info.token, info.op_type, info.suffix, info.inverse, info.precision, free)
+             for info, free in zip(stack.ops, free_flags(stack.ops))]
+    if ops == "preserve":
+        return shape
+    try:
+        wanted = _common_shape(shape, order) if ops == "common" else [_matrix_op()]
+    except UsageError:
+        return None
+    return shape if [o.shape_key() for o in wanted] == [o.shape_key() for o in shape] else None
+
+
+def _solve_plans(plans: list[_Plan], local: np.ndarray, ops: str, order) -> list[_Plan]:
+    """Solve every (plan, time) row, grouped by shape; returns the plans all of whose
+    rows solved (the others are left to ``author_local``)."""
+    groups: dict[tuple, list[tuple[_Plan, int]]] = {}
+    for plan in plans:
+        tokens = tuple(plan.stack.order)
+        for j, values in enumerate(plan.values):
+            groups.setdefault((tokens, tuple(v is not None for v in values)), []).append((plan, j))
+    failed: set[int] = set()
+    for (tokens, has_value), members in groups.items():
+        shape = _shape_of(members[0][0].stack, ops, order)
+        if shape is None:
+            failed.update(plan.index for plan, _ in members)
+            continue
+        m = len(members)
+        currents = [np.stack([plan.values[j][i] for plan, j in members]) if has else None
+                    for i, has in enumerate(has_value)]
+        matrices = np.empty((m, len(shape), 4, 4))
+        for i, (op, current) in enumerate(zip(shape, currents)):
+            matrices[:, i] = np.eye(4) if current is None else op_matrix(op.op_type, current, inverse=op.inverse)
+        wanted = local[[plan.rows.start + j for plan, j in members]]
+        solution = solve_stack(shape, matrices, currents, wanted)
+        changed = {i: np.ones(m, dtype=bool) if currents[i] is None else ~same_values(v, currents[i])
+                   for i, v in solution.values.items()}
+        for r, (plan, j) in enumerate(members):
+            if solution.failed[r]:
+                failed.add(plan.index)
+                continue
+            if plan.solved is None:
+                plan.solved = [None] * len(plan.times)
+            plan.solved[j] = {i: v[r] for i, v in solution.values.items() if changed[i][r]}
+    return [plan for plan in plans if plan.index not in failed]
+
+
+def _write(layer: Sdf.Layer, plans: list[_Plan]) -> None:
+    """Write the plans' changed values on ``layer`` (every Usd read done first, then
+    one change block), with the samples ``set_value`` would copy or key."""
+    edits = []
+    for plan in plans:
+        by_op: dict[int, dict] = {}
+        for j, t in enumerate(plan.times):
+            for i, value in plan.solved[j].items():
+                info = plan.stack.ops[i]
+                by_op.setdefault(i, {})[t] = _gf_value(info.op_type, info.precision, value)
+        for i, written in by_op.items():
+            info = plan.stack.ops[i]
+            attr = info.attribute
+            entries = {}
+            if plan.times != [None]:
+                entries = _kept_samples(layer, attr, plan, info)
+            entries.update(written)
+            edits.append((attr.GetPath(), attr.GetTypeName(), entries))
+    with Sdf.ChangeBlock():
+        for path, type_name, entries in edits:
+            spec = layer.GetAttributeAtPath(path)
+            if spec is None:
+                owner = Sdf.CreatePrimInLayer(layer, path.GetPrimPath())
+                spec = Sdf.AttributeSpec(owner, path.name, type_name)
+            for t, value in entries.items():
+                if t is None:
+                    spec.default = value
+                else:
+                    layer.SetTimeSample(path, t, value)
+
+
+def _kept_samples(layer: Sdf.Layer, attr: Usd.Attribute, plan: _Plan, info) -> dict:
+    """The samples ``set_value`` authors on ``layer`` before an op's first timed
+    write, so that every other time keeps its value: the weaker layers' samples
+    copied (when ``layer`` holds none), and the written times the op has no sample
+    at (for a static op, also the stack's other sample times), keyed with their
+    current value."""
+    composed = attr.GetTimeSamples()
+    if composed:
+        have = set(composed)
+        copied = [] if layer.GetNumTimeSamplesForPath(attr.GetPath()) else composed
+        keyed = list(copied) + [t for t in plan.times if t not in have]
+    else:
+        keyed = sorted(set(plan.times) | set(plan.stack.sample_times().tolist()))
+    identity = _gf_value(info.op_type, info.precision, _IDENTITY_VALUES[info.op_type])
+    entries = {}
+    for t in keyed:
+        value = attr.Get(Usd.TimeCode(t))
+        entries[t] = identity if value is None else value
+    return entries
+
+
+def _results(plans: list[_Plan], local: np.ndarray, ops: str) -> list[list[AuthorResult]]:
+    """Per plan, its results: usd-core's evaluation of each written time against the
+    request."""
+    if not plans:
+        return []
+    matrices = []
+    for plan in plans:
+        xformable = UsdGeom.Xformable(plan.prim)
+        for t in plan.times:
+            matrices.append(xformable.GetLocalTransformation(Usd.TimeCode.Default() if t is None else Usd.TimeCode(t)))
+    evaluated = np.asarray(Vt.Matrix4dArray(matrices)).reshape(-1, 4, 4)
+    rows = np.concatenate([np.arange(p.rows.start, p.rows.stop) for p in plans])
+    residuals = np.abs(evaluated - local[rows]).reshape(len(rows), -1).max(axis=1, initial=0.0).tolist()
+    results, r = [], 0
+    orders: dict[tuple, tuple] = {}  # one tuple per distinct xformOpOrder
+    for plan in plans:
+        order = tuple(plan.stack.order)
+        order = orders.setdefault(order, order)
+        per_time = []
+        for j in range(len(plan.times)):
+            reduced = any(plan.stack.ops[i].precision != "double" for i in plan.solved[j])
+            residual = residuals[r]
+            r += 1
+            per_time.append(AuthorResult(ops, order, None, residual if reduced else None, residual))
+        results.append(per_time)
+    return results
