@@ -21,7 +21,7 @@ a scalar for single-axis ops (``rotateX``, ``translateX``, ...), shape (3,) for
 
 from __future__ import annotations
 
-from collections.abc import Iterator
+from collections.abc import Iterable, Iterator
 from dataclasses import dataclass, field
 from functools import lru_cache
 
@@ -42,6 +42,7 @@ __all__ = [
     "iter_op_matrices",
     "op_value",
     "read_op_stack",
+    "sample_info",
 ]
 
 RESET_TOKEN = "!resetXformStack!"
@@ -149,10 +150,7 @@ class OpInfo:
 
     def time_samples(self) -> list[float]:
         """The op's authored time samples (sorted), or its spline's knot times."""
-        times = list(self.attribute.GetTimeSamples())
-        if not times and self.attribute.HasSpline():
-            times = sorted(self.attribute.GetSpline().GetKnots().keys())
-        return times
+        return attribute_times(self.attribute)
 
     def has_default(self) -> bool:
         """Whether the op has a value at the default time (an authored default)."""
@@ -189,15 +187,36 @@ class OpStack:
 
     def sample_times(self) -> np.ndarray:
         """Sorted union of the ops' authored time samples, shape (T,) float64."""
-        times: set[float] = set()
-        for op in self.ops:
-            times.update(op.time_samples())
-        return np.array(sorted(times), dtype=np.float64)
+        return sample_info(op.attribute for op in self.ops)[0]
 
     def has_default(self) -> bool:
         """False when some op has time samples but no default: usd-core then evaluates
         that op as identity at the default time, a matrix nobody authored."""
-        return all(op.has_default() or not op.time_samples() for op in self.ops)
+        return sample_info(op.attribute for op in self.ops)[1]
+
+
+def attribute_times(attribute: Usd.Attribute) -> list[float]:
+    """An attribute's authored time samples (sorted), or its spline's knot times."""
+    times = list(attribute.GetTimeSamples())
+    if not times and attribute.HasSpline():
+        times = sorted(attribute.GetSpline().GetKnots().keys())
+    return times
+
+
+def sample_info(attributes: Iterable[Usd.Attribute]) -> tuple[np.ndarray, bool]:
+    """Of the op attributes of one stack: the sorted union of their time samples (or
+    spline knots), shape (T,) float64, and whether every animated one also has a
+    default value (False: usd-core evaluates that op as identity at the default time,
+    a matrix nobody authored)."""
+    times: set[float] = set()
+    has_default = True
+    default = Usd.TimeCode.Default()
+    for attribute in attributes:
+        own = attribute_times(attribute)
+        if own:
+            times.update(own)
+            has_default = has_default and attribute.Get(default) is not None
+    return np.array(sorted(times), dtype=np.float64), has_default
 
 
 @lru_cache(maxsize=4096)

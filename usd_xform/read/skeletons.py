@@ -22,6 +22,7 @@ A value is of the right type only when it is the schema's (``matrix4d[]``,
 
 from __future__ import annotations
 
+from collections.abc import Iterable
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -399,12 +400,15 @@ def _nearest_xformable(prim: Usd.Prim) -> Usd.Prim | None:
     return None
 
 
-def read_skeletons(stage: Usd.Stage) -> list[SkeletonData]:
+def read_skeletons(stage: Usd.Stage, prims: Iterable[Usd.Prim] | None = None) -> list[SkeletonData]:
     """Every UsdSkel.Skeleton of ``stage`` (instance proxies included), in stage order.
 
     Parameters
     ----------
     stage : Usd.Stage
+    prims : iterable of Usd.Prim, optional
+        The Skeleton prims, when already known (``StageXforms.skeleton_prims``: saves
+        a traversal of the stage).
 
     Returns
     -------
@@ -417,10 +421,12 @@ def read_skeletons(stage: Usd.Stage) -> list[SkeletonData]:
     skeletons = []
     skel_cache = UsdSkel.Cache()
     xform_cache = UsdGeom.XformCache()
+    if prims is None:
+        prims = (p for p in Usd.PrimRange(stage.GetPseudoRoot(), Usd.TraverseInstanceProxies())
+                 if p.IsA(UsdSkel.Skeleton))
     with captured_diagnostics():
-        for prim in Usd.PrimRange(stage.GetPseudoRoot(), Usd.TraverseInstanceProxies()):
-            if prim.IsA(UsdSkel.Skeleton):
-                skeletons.append(_read_skeleton(prim, skel_cache, xform_cache))
+        for prim in prims:
+            skeletons.append(_read_skeleton(prim, skel_cache, xform_cache))
     return skeletons
 
 

@@ -19,10 +19,10 @@ from dataclasses import dataclass, field
 from typing import NamedTuple, overload
 
 import numpy as np
-from pxr import Gf, Tf, Usd, UsdGeom, Vt
+from pxr import Gf, Tf, Usd, UsdGeom, UsdSkel, Vt
 
 from usd_xform.read.opening import captured_diagnostics
-from usd_xform.read.opstack import OpInfo, OpStack, StackIssue, evaluate_stack, read_op_stack
+from usd_xform.read.opstack import OpInfo, OpStack, StackIssue, evaluate_stack, read_op_stack, sample_info
 from usd_xform.xmath import worlds_from_locals
 
 __all__ = ["OpValue", "OpValues", "StageXforms", "read_stage"]
@@ -121,6 +121,9 @@ class StageXforms:
         ``!resetXformStack!``: the prim's world is its local.
     stacks : Sequence of OpStack
         ``stacks[i]`` is prim ``i``'s op stack, read on first access.
+    skeleton_prims : list of Usd.Prim
+        The ``UsdSkel.Skeleton`` prims among ``prims`` (for
+        :func:`usd_xform.read.read_skeletons`), in stage order.
     """
 
     stage: Usd.Stage
@@ -129,6 +132,7 @@ class StageXforms:
     parent_index: np.ndarray
     resets: np.ndarray
     stacks: Sequence[OpStack]
+    skeleton_prims: list[Usd.Prim]
     _default_local: np.ndarray = field(repr=False)
     _failed: np.ndarray = field(repr=False)
     _sample_times: list[np.ndarray] | None = field(default=None, repr=False)
@@ -170,10 +174,12 @@ class StageXforms:
         if _stage_has_time_samples(self.stage):
             with captured_diagnostics():
                 for i, prim in enumerate(self.prims):
-                    if self._failed[i] or UsdGeom.Xformable(prim).GetTimeSamples():
-                        stack = self.stacks[i]
-                        times[i] = stack.sample_times()  # with the knots of spline-valued ops
-                        authored[i] = stack.has_default()
+                    if self._failed[i]:  # usd-core refused the stack: the ops it would use
+                        times[i], authored[i] = sample_info(op.attribute for op in self.stacks[i].ops)
+                        continue
+                    xformable = UsdGeom.Xformable(prim)
+                    if xformable.GetTimeSamples():  # with the knots of spline-valued ops
+                        times[i], authored[i] = sample_info(op.GetAttr() for op in xformable.GetOrderedXformOps())
         self._sample_times, self._default_authored = times, authored
         self._animated = np.array([i for i, t in enumerate(times) if len(t)], dtype=np.int64)
         self._times = np.unique(np.concatenate([np.zeros(0), *(times[i] for i in self._animated)]))
@@ -361,6 +367,37 @@ def _stage_has_time_samples(stage: Usd.Stage) -> bool:
     return any(layer.ListAllTimeSamples() for layer in stage.GetUsedLayers())
 
 
+#: Type name -> (is an Xformable, is a Skeleton); None: ask each prim (a type unknown
+#: to the schema registry may still be one through the layer's ``fallbackPrimTypes``).
+_KINDS: dict[str, tuple[bool, bool] | None] = {"": (False, False)}
+
+
+def _kind_of(type_name: str) -> tuple[bool, bool] | None:
+    kind = _KINDS.get(type_name, _KINDS)
+    if kind is _KINDS:
+        schema = Usd.SchemaRegistry.GetTypeFromName(type_name)
+        kind = _KINDS[type_name] = None if schema.isUnknown else (
+            schema.IsA(UsdGeom.Xformable), schema.IsA(UsdSkel.Skeleton))
+    return kind
+
+
+def _xformables(stage: Usd.Stage) -> tuple[list[Usd.Prim], list[Usd.Prim]]:
+    """The Xformables of ``stage`` (instance proxies included) in traversal order, and
+    the Skeletons among them: one usd-core call per prim (its type name), as
+    ``Usd.Prim.IsA`` decides from it."""
+    xformables: list[Usd.Prim] = []
+    skeletons: list[Usd.Prim] = []
+    for prim in Usd.PrimRange(stage.GetPseudoRoot(), Usd.TraverseInstanceProxies()):
+        kind = _kind_of(prim.GetTypeName())
+        if kind is None:
+            kind = (prim.IsA(UsdGeom.Xformable), prim.IsA(UsdSkel.Skeleton))
+        if kind[0]:
+            xformables.append(prim)
+            if kind[1]:
+                skeletons.append(prim)
+    return xformables, skeletons
+
+
 def read_stage(stage: Usd.Stage, times=None) -> StageXforms:
     """Read every Xformable of ``stage``: hierarchy, resets, sample times and locals.
 
@@ -377,8 +414,7 @@ def read_stage(stage: Usd.Stage, times=None) -> StageXforms:
         Agrees with ``UsdGeom.Xformable.GetLocalTransformation`` and
         ``UsdGeom.XformCache.GetLocalToWorldTransform`` at every time.
     """
-    xformable = UsdGeom.Xformable
-    prims = [p for p in Usd.PrimRange(stage.GetPseudoRoot(), Usd.TraverseInstanceProxies()) if p.IsA(xformable)]
+    prims, skeletons = _xformables(stage)
     paths = [prim.GetPath().pathString for prim in prims]
     index: dict[str, int] = {}
     parents = []
@@ -421,6 +457,7 @@ def read_stage(stage: Usd.Stage, times=None) -> StageXforms:
         parent_index=np.array(parents, dtype=np.int64),
         resets=resets,
         stacks=stacks,
+        skeleton_prims=skeletons,
         _default_local=local,
         _failed=failed,
         _index=index,
