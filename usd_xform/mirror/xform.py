@@ -4,8 +4,8 @@ The rig is every Xformable below the root (the whole stage without one).  Its
 *space* matrices are ``world @ inv(root_world)``.  Targets get their source's
 mirrored space matrix; their locals are recomputed against their parents' new space
 matrices (:func:`usd_xform.mirror.pose.repose`) and authored with
-:func:`usd_xform.edits.author_local`, keeping each prim's op stack shape where it
-can.  A target is written at every time sample of itself, its source or any of their
+:func:`usd_xform.edits.batch.author_locals` (what :func:`usd_xform.edits.author_local`
+writes, batched), keeping each prim's op stack shape where it can.  A target is written at every time sample of itself, its source or any of their
 ancestors (the times at which the result can change; each ``author_local`` call is
 given all of them, so that every frame keeps its own value until written), or at the
 default time when none of them is animated.
@@ -159,7 +159,7 @@ def mirror_xforms(
     time : float or None
         The measuring time, for :attr:`XformMirror.before` / ``after``.
     """
-    from usd_xform.edits import author_local
+    from usd_xform.edits.batch import author_locals
 
     sources = np.asarray(sources, dtype=np.int64)
     targets = np.asarray(targets, dtype=np.int64)
@@ -177,18 +177,20 @@ def mirror_xforms(
 
     spaces, new_spaces, _ = solve(time)
     relevant = _relevant_times(xforms, rig, sources, targets)
-    all_times = sorted({float(t) for times in relevant for t in times})
-    solved = {t: solve(t)[2] for t in all_times}
-    static = [k for k, times in enumerate(relevant) if not len(times)]
-    if static:
-        solved[None] = solve(None)[2]
-    results, written = [], []
-    for k, target in enumerate(targets):
+    written = [[float(t) for t in times] for times in relevant]
+    # one row per (target, time written), target by target; a static target's row is its default
+    row_target = np.repeat(np.arange(len(targets)), [max(1, len(times)) for times in written])
+    row_time = np.array([t for times in written for t in (times or [np.nan])], dtype=np.float64)
+    local = np.empty((len(row_target), 4, 4))
+    for t in [None, *sorted(set(row_time[~np.isnan(row_time)].tolist()))]:
+        rows = np.isnan(row_time) if t is None else row_time == t
+        if np.any(rows):
+            local[rows] = solve(t)[2][targets[row_target[rows]]]
+    prims = []
+    for target in targets.tolist():
         prim = stage.GetPrimAtPath(xforms.paths[rig.rows[target]])
         if not prim:
             raise TargetError(f"{xforms.paths[rig.rows[target]]}: prim not found in the stage being edited")
-        times = [float(t) for t in relevant[k]] or [None]
-        results.append([author_local(prim, solved[t][target], time=t, ops=ops, times=relevant[k])
-                        for t in times])
-        written.append(times)
-    return XformMirror(spaces[targets], new_spaces[targets], results, written)
+        prims.append(prim)
+    results = author_locals(prims, written, local, ops=ops)
+    return XformMirror(spaces[targets], new_spaces[targets], results, [times or [None] for times in written])
