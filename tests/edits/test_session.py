@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import hashlib
 import os
+import shutil
 import zipfile
 from pathlib import Path
 
@@ -241,12 +242,14 @@ def test_missing_input_is_an_input_error(tmp_path):
         EditSession.open(tmp_path / "nope.usda", "output", tmp_path / "out.usda")
 
 
-def test_failed_write_leaves_the_destination_alone(tmp_path):
+@pytest.mark.parametrize("suffix", [".usda", ".usdc"])  # a work file, an in-memory copy
+def test_failed_write_leaves_the_destination_alone(tmp_path, suffix):
     src = _scene(tmp_path / "in")
     out_dir = tmp_path / "out"
     out_dir.mkdir()
-    session = EditSession.open(src, "output", out_dir / "shot.usda")
-    out_dir.rmdir()  # the destination vanished between open and save
+    session = EditSession.open(src, "output", out_dir / f"shot{suffix}")
+    _edit(session)
+    shutil.rmtree(out_dir)  # the destination vanished between open and save
     with pytest.raises(OutputError, match="cannot write"):
         session.save()
     assert not out_dir.exists()
@@ -254,6 +257,8 @@ def test_failed_write_leaves_the_destination_alone(tmp_path):
 
 def test_unwritable_destination_is_an_output_error(tmp_path):
     src = _scene(tmp_path)
-    session = EditSession.open(src, "output", "/proc/shot.usda")
-    with pytest.raises(OutputError, match="/proc/shot.usda"):
+    with pytest.raises(OutputError, match="/proc/shot.usda: cannot write"):
+        EditSession.open(src, "output", "/proc/shot.usda")  # its work file cannot be made there
+    session = EditSession.open(src, "output", "/proc/shot.usdc")  # an in-memory copy: refused on save
+    with pytest.raises(OutputError, match="/proc/shot.usdc"):
         session.save()

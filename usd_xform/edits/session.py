@@ -40,10 +40,27 @@ Whatever the mode, :meth:`EditSession.save` writes to a temporary file in the
 destination directory and moves it over the destination with :func:`os.replace`,
 so a reader never sees a half-written file; on failure nothing is left behind.  The
 input file is never written unless the mode is ``in_place``, and the input's layer is
-not modified even in memory (other stages sharing it are unaffected): the stage of
-``output`` and ``in_place`` sessions is opened on an unsaved copy of the input's root
-layer, identified as a file beside the input so that relative paths resolve alike.  Invalid destinations
-are refused by :meth:`EditSession.open`, before any work is done.
+not modified even in memory (other stages sharing it are unaffected).  Invalid
+destinations are refused by :meth:`EditSession.open`, before any work is done.
+
+The stage of ``output`` and ``in_place`` sessions is opened on a copy of the input's
+root layer, made in one of two ways:
+
+* a *work file*, when the destination keeps the input's encoding (text to ``.usda``,
+  crate to ``.usdc``, either to ``.usd``): the input file is copied byte for byte to a
+  hidden temporary file beside the destination, the layer is read from there, and
+  :meth:`EditSession.save` saves that layer in place (usd-core's own save: a crate
+  layer appends what changed and rewrites its tables, without first copying every
+  value in memory) and renames it over the destination.  The layer is read once and
+  held once; the work file is removed by :meth:`EditSession.close` (or leaving a
+  ``with`` block, or when the session is garbage-collected) if it was not saved;
+* otherwise (a package, or a change of encoding) an unsaved in-memory copy of the
+  input's root layer, identified as a file beside the input, exported on save.
+
+Either way relative asset paths resolve as from the input.  ``mask`` (prim paths)
+limits the composed stage to those prims with their ancestors and descendants
+(``Usd.StagePopulationMask``): the layer is still read and written whole, but an
+edit that touches a few prims of a large stage composes only those.
 
 Examples
 --------
@@ -55,16 +72,21 @@ Examples
 
 from __future__ import annotations
 
+import errno
 import os
+import shutil
 import tempfile
 import uuid
+import weakref
+from collections.abc import Iterable
 from enum import Enum
 from pathlib import Path
 
 from pxr import Ar, Sdf, Tf, Usd, UsdUtils
 
-from usd_xform.errors import OutputError, UsageError
-from usd_xform.read import open_stage
+from usd_xform.errors import InputError, OutputError, UsageError
+from usd_xform.read import captured_diagnostics, open_stage
+from usd_xform.read.opening import check_usd_file
 
 __all__ = ["EditMode", "EditSession", "LAYER_SUFFIXES", "OUTPUT_SUFFIXES"]
 
@@ -99,8 +121,9 @@ class EditMode(str, Enum):
 class EditSession:
     """A stage opened for editing and the rule for writing it back.
 
-    Create with :meth:`open`; author on :attr:`stage` (its edit target is
-    :attr:`edit_layer`); write with :meth:`save`.
+    Create with :meth:`open` (also a context manager: leaving the block calls
+    :meth:`close`); author on :attr:`stage` (its edit target is :attr:`edit_layer`);
+    write with :meth:`save`.
 
     Attributes
     ----------
@@ -112,24 +135,41 @@ class EditSession:
     stage : Usd.Stage
         The stage to author on.
     edit_layer : Sdf.Layer
-        The layer receiving the edits (the stage's root layer): an unsaved copy of the
-        input's root layer (``output``, ``in_place``) or the overlay (``overlay``).
+        The layer receiving the edits (the stage's root layer): a copy of the input's
+        root layer (``output``, ``in_place``; read from the work file, or in memory)
+        or the overlay (``overlay``).
     """
 
     def __init__(self, mode: EditMode, input_path: Path, destination: Path, stage: Usd.Stage,
-                 input_layer: Sdf.Layer) -> None:
+                 package: bool, work: Path | None = None) -> None:
         self.mode = mode
         self.input_path = input_path
         self.destination = destination
         self.stage = stage
         self.edit_layer = stage.GetRootLayer()
-        self._package = _is_package(input_layer)
+        self._package = package
+        self._work = work
+        self._discard = weakref.finalize(self, _remove, work) if work is not None else None
+
+    def __enter__(self) -> EditSession:
+        return self
+
+    def __exit__(self, *exc_info) -> None:
+        self.close()
+
+    def close(self) -> None:
+        """Remove the work file if it was not saved (nothing else is written).  The
+        stage stays readable; a later :meth:`save` exports its layer."""
+        if self._discard is not None:
+            self._discard()
+        self._work = self._discard = None
 
     # -- opening -------------------------------------------------------------------
 
     @classmethod
     def open(cls, input_path: str | os.PathLike, mode: EditMode | str,
-             output_path: str | os.PathLike | None = None) -> EditSession:
+             output_path: str | os.PathLike | None = None, *,
+             mask: Iterable[str | Sdf.Path] | None = None) -> EditSession:
         """Open ``input_path`` for editing in ``mode``.
 
         Parameters
@@ -140,6 +180,10 @@ class EditSession:
         output_path : path-like, optional
             Required for ``output`` and ``overlay``; must be absent (or the input
             itself) for ``in_place``.
+        mask : iterable of prim paths, optional
+            Compose only these prims, their ancestors and their descendants (strings
+            that are not absolute prim paths are left out, so a missing prim is simply
+            absent from the stage).  None composes the whole stage.
 
         Raises
         ------
@@ -147,7 +191,8 @@ class EditSession:
             Unknown mode, a missing ``output_path``, or an ``output_path`` with ``in_place``.
         OutputError
             The destination is the input (outside ``in_place``), has an unsupported
-            extension, is a directory, or its directory is missing or not writable.
+            extension, is a directory, or its directory is missing or not writable
+            (also when the work file cannot be made there).
         InputError
             The input cannot be opened (from :func:`usd_xform.read.open_stage`).
         """
@@ -157,15 +202,20 @@ class EditSession:
             raise UsageError(f"unknown edit mode {mode!r} (expected output, overlay or in_place)") from None
         source = Path(os.path.abspath(input_path))
         destination = _destination(mode, source, output_path)
-        base = open_stage(str(source))
+        population = _population(mask)
+        check_usd_file(source)
+        suffix = _work_suffix(mode, source, destination)
+        if suffix is not None:
+            work, stage = _open_work_file(source, destination, suffix, population)
+            return cls(mode, source, destination, stage, False, work)
+        # the input's layer stack only (nothing composed): errors as usd-core reports them
+        base = open_stage(str(source), mask=Usd.StagePopulationMask())
         input_layer = base.GetRootLayer()
         if mode is EditMode.OVERLAY:
             root = _overlay_layer(input_layer, destination.suffix)
         else:
             root = _editable_copy(input_layer, source)
-        stage = Usd.Stage.Open(root, Usd.Stage.LoadAll)
-        stage.SetEditTarget(Usd.EditTarget(stage.GetRootLayer()))
-        return cls(mode, source, destination, stage, input_layer)
+        return cls(mode, source, destination, _compose(root, population), _is_package(input_layer))
 
     # -- saving --------------------------------------------------------------------
 
@@ -179,7 +229,9 @@ class EditSession:
         """
         dest = self.destination
         try:
-            if dest.suffix.lower() == ".usdz":
+            if self._work is not None:
+                self._save_work_file(dest)
+            elif dest.suffix.lower() == ".usdz":
                 self._save_package(dest)
             else:
                 layer = self._layer_for(dest.parent, dest.suffix)
@@ -190,14 +242,36 @@ class EditSession:
             raise OutputError(f"{dest}: cannot write ({' '.join(str(exc).split())})") from None
         return dest
 
+    def _save_work_file(self, dest: Path) -> None:
+        """Save the edit layer into its work file and move that over ``dest``."""
+        work, discard = self._work, self._discard
+        self._work = self._discard = None
+        try:
+            if not work.is_file():  # usd-core would make the folders again, or append to nothing
+                raise OSError(errno.ENOENT, f"its work file {work.name} was removed")
+            with captured_diagnostics():
+                saved = self.edit_layer.Save()
+            if not saved:
+                raise OSError(0, "saving the layer failed")
+            os.chmod(work, _file_mode(dest))
+            os.replace(work, dest)
+            discard.detach()
+        except BaseException:
+            discard()
+            raise
+
     def _layer_for(self, directory: Path, suffix: str) -> Sdf.Layer:
-        """The layer to write into ``directory``: a copy of the edit layer whose
-        relative asset paths resolve from there."""
+        """The layer to write into ``directory``: the edit layer itself where its
+        relative asset paths already resolve from there, else a copy of it whose paths
+        do (re-anchored; an overlay's sublayer path to the input)."""
+        overlay = self.mode is EditMode.OVERLAY
+        if not overlay and directory == Path(self.edit_layer.identifier).parent:
+            return self.edit_layer
         layer = Sdf.Layer.CreateAnonymous(suffix)
         layer.TransferContent(self.edit_layer)
-        if self.mode is EditMode.OVERLAY:
+        if overlay:
             layer.subLayerPaths = [_relative_path(str(self.input_path), directory)]
-        elif directory != self.input_path.parent:
+        else:
             _reanchor(layer, self.edit_layer, directory)
         return layer
 
@@ -266,6 +340,78 @@ def _same_file(a: Path, b: Path) -> bool:
 
 
 # -- layers ----------------------------------------------------------------------------
+
+
+def _population(mask: Iterable[str | Sdf.Path] | None) -> Usd.StagePopulationMask | None:
+    """The population mask of ``mask``'s absolute prim paths (None: the whole stage)."""
+    if mask is None:
+        return None
+    paths = [str(p) for p in mask]
+    return Usd.StagePopulationMask([Sdf.Path(p) for p in paths if Sdf.Path.IsValidPathString(p)
+                                    and Sdf.Path(p).IsAbsolutePath() and Sdf.Path(p).IsPrimPath()])
+
+
+def _compose(root: Sdf.Layer, population: Usd.StagePopulationMask | None) -> Usd.Stage:
+    """A stage on ``root`` (masked to ``population`` if given), editing ``root``."""
+    with captured_diagnostics():
+        if population is None:
+            stage = Usd.Stage.Open(root, Usd.Stage.LoadAll)
+        else:
+            stage = Usd.Stage.OpenMasked(root, population, Usd.Stage.LoadAll)
+    stage.SetEditTarget(Usd.EditTarget(root))
+    return stage
+
+
+def _work_suffix(mode: EditMode, source: Path, destination: Path) -> str | None:
+    """The extension of a work file for this edit (``.usda`` or ``.usdc``, the input's
+    encoding), or None when the edit needs the in-memory copy: an overlay, a package, a
+    change of encoding, or an input whose name does not say how it is encoded."""
+    if mode is EditMode.OVERLAY:
+        return None
+    with open(source, "rb") as f:
+        magic = f.read(8)
+    encoding = ".usda" if magic.startswith(b"#usda") else ".usdc" if magic == b"PXR-USDC" else None
+    keeps = {source.suffix.lower(), destination.suffix.lower()} <= {".usd", encoding}
+    return encoding if encoding and keeps else None
+
+
+def _open_work_file(source: Path, destination: Path, suffix: str,
+                    population: Usd.StagePopulationMask | None) -> tuple[Path, Usd.Stage]:
+    """Copy ``source`` to a new hidden file beside ``destination`` and open a stage on
+    it, its relative asset paths re-anchored to resolve from there as from ``source``.
+    Nothing is left behind when this fails."""
+    try:
+        fd, name = tempfile.mkstemp(dir=destination.parent, prefix=f".{destination.stem}.", suffix=suffix)
+    except OSError as exc:
+        raise OutputError(f"{destination}: cannot write ({exc.strerror or exc})") from None
+    os.close(fd)
+    work = Path(name)
+    try:
+        try:
+            shutil.copyfile(source, work)
+        except OSError as exc:
+            if exc.filename == str(source):
+                raise InputError(f"{source}: cannot read ({exc.strerror or exc})") from None
+            raise OutputError(f"{destination}: cannot write ({exc.strerror or exc})") from None
+        with captured_diagnostics():
+            try:
+                layer = Sdf.Layer.FindOrOpen(str(work))
+            except Tf.ErrorException:
+                layer = None
+        if not layer:
+            open_stage(str(source), mask=Usd.StagePopulationMask())  # raises the input's own error
+            raise InputError(f"{source}: usd-core cannot read a copy of it")
+        if destination.parent != source.parent:
+            anchor = Sdf.Layer.New(layer.GetFileFormat(), str(source.parent / f".{source.name}.{uuid.uuid4().hex[:12]}{suffix}"))
+            _reanchor(layer, anchor, destination.parent)
+        return work, _compose(layer, population)
+    except BaseException:
+        _remove(work)
+        raise
+
+
+def _remove(path: Path) -> None:
+    path.unlink(missing_ok=True)
 
 
 def _overlay_layer(input_layer: Sdf.Layer, suffix: str) -> Sdf.Layer:

@@ -94,15 +94,26 @@ def rewrite_file(input_path: str | os.PathLike, targets: TargetsSpec | Mapping |
     spec = _spec(targets)
     if ops not in OP_FORMS:
         raise UsageError(f"unknown op form {ops!r} (expected one of {', '.join(OP_FORMS)})")
-    session = EditSession.open(input_path, mode, output)
-    results, children = rewrite_stage(session.stage, spec, ops=ops, keep_children=keep_children)
-    written = session.save()
+    with EditSession.open(input_path, mode, output, mask=_prims_named(spec)) as session:
+        results, children = rewrite_stage(session.stage, spec, ops=ops, keep_children=keep_children)
+        written = session.save()
     return RewriteReport(
         input=str(session.input_path), output=str(written), mode=session.mode.value, ops=ops,
         keep_children=keep_children, targets=results, children=children,
         max_residual_world_error=max([r.residual_world_error for r in results]
                                      + [c.residual_world_error for c in children]),
     )
+
+
+def _prims_named(spec: TargetsSpec) -> list[str]:
+    """The prim paths ``spec`` names (targets, match and aim prims, up objects): with
+    their ancestors and descendants, all of the stage a rewrite reads or writes."""
+    paths = []
+    for target in spec.targets:
+        paths += [target.prim, target.match]
+        if target.aim is not None:
+            paths += [target.aim.at if isinstance(target.aim.at, str) else None, target.aim.up.object]
+    return [p for p in paths if p is not None]
 
 
 def _spec(targets) -> TargetsSpec:
