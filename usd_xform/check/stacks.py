@@ -66,10 +66,17 @@ class StackGroup:
 
 def _signature(prim: Usd.Prim) -> tuple:
     order = prim.GetAttribute("xformOpOrder")
-    # repr() of the VtTokenArray: exact (quoted tokens) and far cheaper than a tuple of it
-    tokens = repr(order.Get()) if order else ""
-    names = tuple(filter(_is_op_name, prim.GetAuthoredPropertyNames()))
-    return tokens, names
+    return _order_key(order.Get() if order else None), tuple(filter(_is_op_name, prim.GetAuthoredPropertyNames()))
+
+
+def _order_key(tokens) -> tuple | str:
+    """An exact, hashable key of an xformOpOrder value (a VtTokenArray hashes by
+    identity).  ``str()`` joins the tokens with ", ", far cheaper than a tuple of them
+    or ``repr()``; it is exact when no token holds ", " itself, which the count shows."""
+    if not isinstance(tokens, Vt.TokenArray):
+        return repr(tokens)
+    text = str(tokens)
+    return (len(tokens), text) if text.count(", ") == max(len(tokens) - 1, 0) else repr(tokens)
 
 
 def stack_groups(ctx: CheckContext) -> list[StackGroup]:
