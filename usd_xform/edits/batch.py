@@ -49,8 +49,8 @@ from usd_xform.edits.author import (
 )
 from usd_xform.edits.solve import solve_stack
 from usd_xform.errors import UsageError
-from usd_xform.read import OpStack, read_op_stack
-from usd_xform.xmath import op_matrix
+from usd_xform.read import OpStack, op_value, read_op_stack
+from usd_xform.xmath import OP_VALUE_SHAPES, op_matrix
 
 __all__ = ["CHUNK", "author_locals"]
 
@@ -67,12 +67,13 @@ class _Plan:
     stack: OpStack
     times: list  # the times written, in order (None = default)
     rows: slice  # its rows of the local array
-    values: list  # per time, per op: the op value there (float64) or None
+    values: list  # per time, per op: the attribute's value there (as usd-core gives it) or None
+    sample_times: np.ndarray  # the sorted union of its ops' sample times
     solved: list | None = None  # per time: {op index: value} of the values that change
 
 
 def author_locals(prims: Sequence[Usd.Prim], times: Sequence[Sequence[float]], local, ops: str = "preserve",
-                  order: str | None = None) -> list[list[AuthorResult]]:
+                  order: str | None = None, sample_times: Sequence[np.ndarray] | None = None) -> list[list[AuthorResult]]:
     """Author local matrices on many prims: for each prim, the same results and
     edits as ``[author_local(prim, m, time=t, ops=ops, order=order, times=its_times)
     for t, m in ...]``.
@@ -89,6 +90,10 @@ def author_locals(prims: Sequence[Usd.Prim], times: Sequence[Sequence[float]], l
         written at the default time): ``R = sum(max(1, len(t)) for t in times)``.
     ops, order :
         As for :func:`usd_xform.edits.author_local`.
+    sample_times : sequence of array-like, optional
+        Per prim, the sorted union of its ops' authored sample times, when the caller
+        has it (:attr:`usd_xform.read.StageXforms.sample_times` of the same stage);
+        read from each op stack otherwise.
 
     Returns
     -------
@@ -117,7 +122,8 @@ def author_locals(prims: Sequence[Usd.Prim], times: Sequence[Sequence[float]], l
             written = [float(t) for t in times[k]] or [None]
             rows = slice(starts[k], starts[k + 1])
             usable = layer is not None and ops in OP_FORMS and bool(valid[rows].all())
-            plan = _plan(k, prims[k], written, rows) if usable else None
+            known = None if sample_times is None else sample_times[k]
+            plan = _plan(k, prims[k], written, rows, known) if usable else None
             if plan is not None:
                 plans.append(plan)
         done = _solve_plans(plans, local, ops, order)
@@ -132,17 +138,45 @@ def author_locals(prims: Sequence[Usd.Prim], times: Sequence[Sequence[float]], l
     return results
 
 
-def _plan(k: int, prim: Usd.Prim, written: list, rows: slice) -> _Plan | None:
+def _plan(k: int, prim: Usd.Prim, written: list, rows: slice, sample_times) -> _Plan | None:
     """The prim's plan, or None when ``author_local`` must write it."""
     if not editable(prim):
         return None
     stack = read_op_stack(prim)
-    if stack.issues or (written == [None] and len(stack.sample_times())):
+    if stack.issues:
         return None
-    values = [[info.value(t) for info in stack.ops] for t in written]
+    sample_times = stack.sample_times() if sample_times is None else np.asarray(sample_times, dtype=np.float64)
+    if written == [None] and len(sample_times):
+        return None
+    values = [[info.attribute.Get(_time_code(t)) for info in stack.ops] for t in written]
     if len(written) > 1 and any(v is None for per_time in values for v in per_time):
         return None  # an op given a value at one time would have one at the next
-    return _Plan(k, prim, stack, written, rows, values)
+    return _Plan(k, prim, stack, written, rows, values, sample_times)
+
+
+def _time_code(time: float | None) -> Usd.TimeCode:
+    return Usd.TimeCode.Default() if time is None else Usd.TimeCode(time)
+
+
+#: Vt array types that convert a column of op values to numpy at once, by (op type
+#: kind, precision); other values are converted one by one (:func:`usd_xform.read.op_value`).
+_VT_ARRAYS = {
+    ("vector", "double"): Vt.Vec3dArray, ("vector", "float"): Vt.Vec3fArray, ("vector", "half"): Vt.Vec3hArray,
+    ("transform", "double"): Vt.Matrix4dArray,
+}
+
+
+def _column(op, values: list) -> np.ndarray:
+    """The op values ``values`` (usd-core's, one per row) as float64, shape (M, *value shape)."""
+    shape = OP_VALUE_SHAPES[op.op_type]
+    kind = "transform" if op.op_type == "transform" else "vector" if shape == (3,) else ""
+    array_type = _VT_ARRAYS.get((kind, op.precision))
+    if array_type is not None:
+        try:
+            return np.asarray(array_type(values), dtype=np.float64).reshape((len(values), *shape))
+        except (TypeError, ValueError):
+            pass  # a corrupt value: op_value names it
+    return np.stack([op_value(v, op.op_type, op.attr_name) for v in values]).reshape((len(values), *shape))
 
 
 def _shape_of(stack: OpStack, ops: str, order) -> list[_Op] | None:
@@ -164,18 +198,18 @@ def _solve_plans(plans: list[_Plan], local: np.ndarray, ops: str, order) -> list
     rows solved (the others are left to ``author_local``)."""
     groups: dict[tuple, list[tuple[_Plan, int]]] = {}
     for plan in plans:
-        tokens = tuple(plan.stack.order)
+        key = (tuple(plan.stack.order), tuple(info.precision for info in plan.stack.ops))
         for j, values in enumerate(plan.values):
-            groups.setdefault((tokens, tuple(v is not None for v in values)), []).append((plan, j))
+            groups.setdefault((key, tuple(v is not None for v in values)), []).append((plan, j))
     failed: set[int] = set()
-    for (tokens, has_value), members in groups.items():
+    for (_, has_value), members in groups.items():
         shape = _shape_of(members[0][0].stack, ops, order)
         if shape is None:
             failed.update(plan.index for plan, _ in members)
             continue
         m = len(members)
-        currents = [np.stack([plan.values[j][i] for plan, j in members]) if has else None
-                    for i, has in enumerate(has_value)]
+        currents = [_column(op, [plan.values[j][i] for plan, j in members]) if has else None
+                    for i, (op, has) in enumerate(zip(shape, has_value))]
         matrices = np.empty((m, len(shape), 4, 4))
         for i, (op, current) in enumerate(zip(shape, currents)):
             matrices[:, i] = np.eye(4) if current is None else op_matrix(op.op_type, current, inverse=op.inverse)
@@ -236,7 +270,7 @@ def _kept_samples(layer: Sdf.Layer, attr: Usd.Attribute, plan: _Plan, info) -> d
         copied = [] if layer.GetNumTimeSamplesForPath(attr.GetPath()) else composed
         keyed = list(copied) + [t for t in plan.times if t not in have]
     else:
-        keyed = sorted(set(plan.times) | set(plan.stack.sample_times().tolist()))
+        keyed = sorted(set(plan.times) | set(plan.sample_times.tolist()))
     identity = _gf_value(info.op_type, info.precision, _IDENTITY_VALUES[info.op_type])
     entries = {}
     for t in keyed:

@@ -111,12 +111,21 @@ def rig_spaces(xforms, rig: XformRig, time: float | None = None) -> tuple[np.nda
 
 def _relevant_times(xforms, rig: XformRig, sources: np.ndarray, targets: np.ndarray) -> list[np.ndarray]:
     """Per target, the sample times of itself, its source and all their ancestors."""
-    parents = np.asarray(xforms.parent_index, dtype=np.int64)
+    parents = np.asarray(xforms.parent_index, dtype=np.int64).tolist()
     chain: list[np.ndarray] = []
     for i, own in enumerate(xforms.sample_times):
-        up = chain[parents[i]] if parents[i] >= 0 else np.zeros(0)
-        chain.append(np.union1d(own, up) if len(own) or len(up) else own)
-    return [np.union1d(chain[rig.rows[t]], chain[rig.rows[s]]) for s, t in zip(sources, targets)]
+        up = chain[parents[i]] if parents[i] >= 0 else _NO_TIMES
+        chain.append(own if not len(up) else up if not len(own) else np.union1d(own, up))
+    rows = rig.rows.tolist()
+    result = []
+    for s, t in zip(sources.tolist(), targets.tolist()):
+        a, b = chain[rows[t]], chain[rows[s]]
+        result.append(a if not len(b) else b if not len(a) else np.union1d(a, b))
+    return result
+
+
+_NO_TIMES = np.zeros(0)
+_NO_TIMES.setflags(write=False)
 
 
 @dataclass
@@ -192,5 +201,6 @@ def mirror_xforms(
         if not prim:
             raise TargetError(f"{xforms.paths[rig.rows[target]]}: prim not found in the stage being edited")
         prims.append(prim)
-    results = author_locals(prims, written, local, ops=ops)
+    own_times = [xforms.sample_times[rig.rows[target]] for target in targets.tolist()]
+    results = author_locals(prims, written, local, ops=ops, sample_times=own_times)
     return XformMirror(spaces[targets], new_spaces[targets], results, [times or [None] for times in written])
