@@ -1,0 +1,319 @@
+"""Worker processes that a hostile file cannot take down with the caller.
+
+usd-core runs in C++: on some corrupt or extreme files ``Usd.Stage.Open`` loops for
+minutes, allocates without bound, or crashes (a 60,000-deep usda overflows the
+stack).  None of that can be caught in the process that made the call, so the CLI
+reads every file in a worker process of an :class:`IsolatedPool`:
+
+* a job that runs past ``Limits.timeout`` seconds has its worker killed and becomes
+  a one-line failure; the next job gets a fresh worker;
+* a worker runs under ``Limits.memory_mb`` of data memory (``RLIMIT_DATA``: heap and
+  anonymous mappings, not the libraries or the memory-mapped crate files), so an
+  allocation past it fails (``MemoryError`` in Python, ``std::bad_alloc`` in
+  usd-core, which reports it as an error) instead of exhausting the machine;
+* a worker that dies (segfault, abort, the kernel's OOM killer) fails only its job.
+
+Workers are forked from the caller, so they start in milliseconds already holding
+every module the caller imported; their stderr goes to ``/dev/null`` (usd-core
+prints some diagnostics straight to file descriptor 2, e.g. ``failed call to
+posix_madvise`` on corrupt crate files), so a command line shows only its own
+messages.  Jobs are ``(function, args)`` with a module-level function and picklable
+arguments and results.  An exception raised by a job travels back and is raised by
+:meth:`Outcome.result` (with the worker's traceback as its cause).
+
+This module does not know about USD: the check engine and the CLI decide what a
+job is.  (The HTTP service has its own asynchronous pool in ``service/workers.py``
+with the same limits, under ``RLIMIT_AS``.)
+"""
+
+from __future__ import annotations
+
+import multiprocessing
+import os
+import resource
+import signal
+import time
+import traceback
+from collections import deque
+from collections.abc import Callable, Iterable, Iterator
+from dataclasses import dataclass
+from multiprocessing.connection import wait
+from typing import Any
+
+from usd_xform.errors import InputError, UsdXformError
+
+__all__ = ["IsolatedPool", "Limits", "Outcome", "default_memory_mb", "own_memory_mb", "run_isolated"]
+
+#: Seconds a worker asked to stop (after a Ctrl-C, or at the end) may take to exit.
+_STOP_GRACE = 1.0
+
+
+@dataclass(frozen=True)
+class Limits:
+    """Per-job limits of an :class:`IsolatedPool`.
+
+    Attributes
+    ----------
+    timeout : float or None
+        Seconds one job may run; None = no limit.
+    memory_mb : int or None
+        Data memory (``RLIMIT_DATA``) of each worker process in MiB, the ~0.2 GB
+        that Python, numpy and usd-core take before any file is read included;
+        None = no limit.
+    """
+
+    timeout: float | None = None
+    memory_mb: int | None = None
+
+
+@dataclass(frozen=True)
+class Outcome:
+    """What one job did: its return value, the exception it raised, or why it gave
+    neither (``error``: one line, e.g. ``"stopped after the 2 s time limit"``)."""
+
+    value: Any = None
+    exception: BaseException | None = None
+    error: str | None = None
+
+    @property
+    def ok(self) -> bool:
+        return self.error is None and self.exception is None
+
+    def result(self, subject: str) -> Any:
+        """The job's value; raises its exception, or ``InputError("<subject>: <error>")``."""
+        if self.exception is not None:
+            raise self.exception
+        if self.error is not None:
+            raise InputError(f"{subject}: {self.error}")
+        return self.value
+
+
+def own_memory_mb() -> int:
+    """Data memory (``VmData``) of this process in MiB: what a worker forked now starts with."""
+    with open("/proc/self/status") as status:
+        for line in status:
+            if line.startswith("VmData:"):
+                return int(line.split()[1]) // 1024
+    return 0
+
+
+def default_memory_mb(workers: int) -> int:
+    """A memory limit per worker that keeps ``workers`` of them within 80 % of the
+    machine's physical memory (so one runaway file cannot make the whole machine
+    swap or wake the OOM killer)."""
+    total = os.sysconf("SC_PAGE_SIZE") * os.sysconf("SC_PHYS_PAGES")
+    return max(1, int(0.8 * total / max(1, workers)) >> 20)
+
+
+def _serve(conn, memory_mb: int | None, threads: int) -> None:
+    """Body of a worker: run ``(function, args)`` jobs until told to stop (None or EOF)."""
+    devnull = os.open(os.devnull, os.O_WRONLY)
+    os.dup2(devnull, 2)
+    os.close(devnull)
+    if memory_mb:
+        _, hard = resource.getrlimit(resource.RLIMIT_DATA)
+        resource.setrlimit(resource.RLIMIT_DATA, (memory_mb << 20, hard))
+    _limit_usd_threads(threads)
+    while True:
+        try:
+            job = conn.recv()
+        except (EOFError, OSError, KeyboardInterrupt):
+            return
+        if job is None:
+            return
+        function, args = job
+        try:
+            reply: tuple = ("ok", function(*args))
+        except MemoryError:
+            reply = ("memory",)
+        except KeyboardInterrupt:
+            return
+        except BaseException as exc:  # noqa: BLE001 - every failure goes back to the caller
+            reply = ("raised", exc, traceback.format_exc())
+        recycle = reply[0] == "memory" or bool(memory_mb and own_memory_mb() > memory_mb // 2)
+        try:
+            conn.send((*reply, recycle))
+        except Exception as exc:  # noqa: BLE001 - e.g. an unpicklable result or exception
+            conn.send(("raised", RuntimeError(f"the result could not be sent back: {type(exc).__name__}: {exc}"), "", recycle))
+        if recycle:  # a heap that grew near the limit stays fragmented: start the next job afresh
+            return
+
+
+def _limit_usd_threads(threads: int) -> None:
+    """usd-core's thread pool at ``threads`` (each thread's stack counts against the memory limit)."""
+    try:
+        from pxr import Work
+    except ImportError:  # the pool itself does not need usd-core
+        return
+    Work.SetConcurrencyLimit(threads)
+
+
+class _RemoteTraceback(Exception):
+    """The traceback of an exception raised in a worker, shown as its cause."""
+
+    def __init__(self, text: str) -> None:
+        super().__init__(text)
+
+    def __str__(self) -> str:
+        return "\n\nIn the worker process:\n" + self.args[0]
+
+
+def _signal_name(code: int) -> str:
+    try:
+        return signal.Signals(-code).name
+    except ValueError:
+        return f"signal {-code}"
+
+
+class _Worker:
+    """One forked worker and the parent's end of its pipe."""
+
+    def __init__(self, ctx, limits: Limits, threads: int) -> None:
+        self.conn, child = ctx.Pipe(duplex=True)
+        self.process = ctx.Process(target=_serve, args=(child, limits.memory_mb, threads),
+                                   name="usd-xform-worker", daemon=True)
+        self.process.start()
+        child.close()
+        self.index: int | None = None  #: the job it runs
+        self.deadline: float | None = None
+
+    def submit(self, index: int, function: Callable, args: tuple, timeout: float | None) -> None:
+        self.conn.send((function, args))
+        self.index = index
+        self.deadline = None if timeout is None else time.monotonic() + timeout
+
+    def death(self) -> str:
+        """Why the process ended, once it has (one line)."""
+        self.process.join(_STOP_GRACE)
+        code = self.process.exitcode
+        if code is None:
+            return "the worker stopped answering"
+        if code == -signal.SIGKILL:
+            return "the worker reading it was killed (SIGKILL), perhaps by the kernel for want of memory"
+        if code < 0:
+            return f"the worker reading it crashed ({_signal_name(code)}), most likely inside usd-core: the file is probably malformed"
+        return f"the worker reading it exited with status {code}"
+
+    def kill(self) -> None:
+        if self.process.is_alive():
+            self.process.kill()
+        self.process.join(_STOP_GRACE)
+        self.conn.close()
+
+    def stop(self) -> None:
+        try:
+            self.conn.send(None)
+        except (OSError, EOFError):
+            pass
+        self.process.join(_STOP_GRACE)
+        self.kill()
+
+
+class IsolatedPool:
+    """Up to ``size`` worker processes, started on demand and replaced after a
+    timeout, a crash or a memory blow-up.  Use as a context manager.
+
+    Parameters
+    ----------
+    size : int
+        Most jobs run at once.
+    limits : Limits, optional
+        Per-job time and per-worker memory limits (default: none).
+    """
+
+    def __init__(self, size: int, limits: Limits | None = None) -> None:
+        if size < 1:
+            raise ValueError(f"size must be >= 1, got {size}")
+        self.size = size
+        self.limits = limits or Limits()
+        self._ctx = multiprocessing.get_context("fork")
+        self._threads = max(1, (os.cpu_count() or 1) // size)
+        self._idle: list[_Worker] = []
+        self._busy: list[_Worker] = []
+
+    def __enter__(self) -> IsolatedPool:
+        return self
+
+    def __exit__(self, kind, *_) -> None:
+        self.close(kill=kind is not None)
+
+    def imap(self, function: Callable, jobs: Iterable[tuple]) -> Iterator[tuple[int, Outcome]]:
+        """Run ``function(*args)`` for each ``args`` of ``jobs``; yield ``(index, Outcome)``
+        as jobs finish (not in order: sort by index where order matters)."""
+        pending = deque(enumerate(jobs))
+        while pending or self._busy:
+            while pending and len(self._busy) < self.size:
+                index, args = pending.popleft()
+                self._start(index, function, args)
+            yield from self._collect()
+
+    def _start(self, index: int, function: Callable, args: tuple) -> None:
+        worker = self._idle.pop() if self._idle else _Worker(self._ctx, self.limits, self._threads)
+        try:
+            worker.submit(index, function, args, self.limits.timeout)
+        except (OSError, EOFError):  # died while idle: a fresh one
+            worker.kill()
+            worker = _Worker(self._ctx, self.limits, self._threads)
+            worker.submit(index, function, args, self.limits.timeout)
+        self._busy.append(worker)
+
+    def _collect(self) -> Iterator[tuple[int, Outcome]]:
+        """Wait until a busy worker answers, dies or runs out of time; yield what ended."""
+        deadlines = [w.deadline for w in self._busy if w.deadline is not None]
+        timeout = max(0.0, min(deadlines) - time.monotonic()) if deadlines else None
+        ready = set(wait([w.conn for w in self._busy] + [w.process.sentinel for w in self._busy], timeout))
+        now = time.monotonic()
+        for worker in list(self._busy):
+            if worker.conn in ready or worker.process.sentinel in ready:
+                outcome = self._reply(worker)
+            elif worker.deadline is not None and now >= worker.deadline:
+                worker.kill()
+                outcome = Outcome(error=f"stopped after the {self.limits.timeout:g} s time limit")
+            else:
+                continue
+            self._busy.remove(worker)
+            yield worker.index, outcome
+
+    def _reply(self, worker: _Worker) -> Outcome:
+        try:
+            reply = worker.conn.recv()
+        except (EOFError, OSError):
+            why = worker.death()
+            worker.kill()
+            return Outcome(error=why)
+        kind, *rest, recycle = reply
+        if recycle:
+            worker.kill()
+        else:
+            self._idle.append(worker)
+        if kind == "ok":
+            return Outcome(value=rest[0])
+        if kind == "memory":
+            return Outcome(error=f"ran out of memory (the {self.limits.memory_mb} MB limit per file)"
+                           if self.limits.memory_mb else "ran out of memory")
+        exc, text = rest
+        if text and not isinstance(exc, UsdXformError):  # a bug, not a user error: keep where it happened
+            exc.__cause__ = _RemoteTraceback(text)
+        return Outcome(exception=exc)
+
+    def close(self, kill: bool = False) -> None:
+        """Stop every worker: idle ones are told to exit; busy ones (only after an
+        error or a Ctrl-C) get SIGINT, a grace period, then SIGKILL."""
+        for worker in self._busy:
+            if worker.process.is_alive() and worker.process.pid:
+                os.kill(worker.process.pid, signal.SIGINT)
+        for worker in self._busy:
+            worker.process.join(_STOP_GRACE)
+            worker.kill()
+        for worker in self._idle:
+            (worker.kill if kill else worker.stop)()
+        self._busy, self._idle = [], []
+
+
+def run_isolated(function: Callable, args: tuple, limits: Limits | None, subject: str) -> Any:
+    """``function(*args)`` in one isolated worker; its value, or its exception raised
+    here, or ``InputError("<subject>: <why>")`` when it timed out, crashed or ran out
+    of memory."""
+    with IsolatedPool(1, limits) as pool:
+        [(_, outcome)] = list(pool.imap(function, [args]))
+    return outcome.result(subject)
