@@ -6,17 +6,19 @@ in parallel worker processes.
 from __future__ import annotations
 
 import os
+import warnings
 from collections.abc import Callable, Iterable, Sequence
-from concurrent.futures import ProcessPoolExecutor, as_completed
 from pathlib import Path
 
+import numpy as np
 from pxr import Tf, Usd
 
 from usd_xform.check.options import CheckOptions, FixOptions
 from usd_xform.check.rules import CheckContext, FixSafety, Rule, select_rules
 from usd_xform.errors import UsdXformError
+from usd_xform.isolation import IsolatedPool, Limits
 from usd_xform.read import USD_SUFFIXES, open_stage, read_skeletons, read_stage
-from usd_xform.read.opening import usd_error_reason
+from usd_xform.read.opening import OUT_OF_MEMORY, captured_diagnostics, usd_error_reason
 from usd_xform.report.models import CheckReport, FileReport, Finding
 
 __all__ = ["check_file", "check_paths", "check_stage", "collect_files"]
@@ -87,21 +89,30 @@ def check_file(path: str | os.PathLike, options: CheckOptions | None = None,
     """Check one file; with ``fix``, apply the fixes and report what remains.
 
     Never raises for a bad input: an unreadable file gives a report with ``error``
-    set (the one-line reason), and so does an unexpected failure of a rule.  The input is modified only with ``fix.mode ==
-    'in_place'``, and every output is written atomically.
+    set (the one-line reason), and so do running out of memory and an unexpected
+    failure of a rule.  Prints nothing: usd-core's warnings while reading values and
+    numpy's floating-point warnings on poisoned values (the findings name them) are
+    dropped.  The input is modified only with ``fix.mode == 'in_place'``, and every
+    output is written atomically.  A crash or hang inside usd-core cannot be caught
+    here: :func:`check_paths` with ``limits`` reads files in isolated workers.
     """
     file = os.fspath(path)
     options = options or CheckOptions()
     try:
-        rules = select_rules(options.select, options.ignore)
-        findings = check_stage(open_stage(file), file, options, rules)
-        if fix is None:
-            return FileReport(file=file, findings=findings)
-        return _fix(file, findings, rules, fix)
+        with captured_diagnostics(), np.errstate(all="ignore"), warnings.catch_warnings():
+            warnings.simplefilter("ignore", RuntimeWarning)
+            rules = select_rules(options.select, options.ignore)
+            findings = check_stage(open_stage(file), file, options, rules)
+            if fix is None:
+                return FileReport(file=file, findings=findings)
+            return _fix(file, findings, rules, fix)
     except UsdXformError as exc:
         return FileReport(file=file, error=_reason(exc, file))
     except Tf.ErrorException as exc:  # corrupt values, read lazily after the open succeeded
-        return FileReport(file=file, error=f"corrupt data met while reading it: {usd_error_reason(exc, file)}")
+        reason = usd_error_reason(exc, file)
+        return FileReport(file=file, error=reason if reason == OUT_OF_MEMORY else f"corrupt data met while reading it: {reason}")
+    except MemoryError:
+        return FileReport(file=file, error=OUT_OF_MEMORY)
     except Exception as exc:  # a bug met on this input: name it, keep checking the other files
         why = " ".join(f"{type(exc).__name__}: {exc}".split())
         return FileReport(file=file, error=f"internal error while checking ({why}); please report it")
@@ -140,7 +151,8 @@ def collect_files(paths: Iterable[str | os.PathLike]) -> list[str]:
 
 def check_paths(paths: Iterable[str | os.PathLike], options: CheckOptions | None = None, *,
                 fix: FixOptions | None = None, jobs: int = 1,
-                progress: Callable[[int, int, str], None] | None = None) -> CheckReport:
+                progress: Callable[[int, int, str], None] | None = None,
+                limits: Limits | None = None) -> CheckReport:
     """Check files and directories (see :func:`collect_files`).
 
     Parameters
@@ -149,26 +161,39 @@ def check_paths(paths: Iterable[str | os.PathLike], options: CheckOptions | None
     options : CheckOptions, optional
     fix : FixOptions, optional
     jobs : int, default 1
-        Worker processes; files are checked in parallel when > 1 and there are
-        several files.  Reports keep the input order either way.
+        Files checked at once, each in a worker process.
     progress : callable, optional
         ``progress(done, total, file)`` after each file.
+    limits : Limits, optional
+        Read each file in an isolated worker process (:mod:`usd_xform.isolation`)
+        under these limits, so that a hang, a memory blow-up or a crash inside
+        usd-core becomes that file's one-line ``error`` and the other files are still
+        checked.  Files are always isolated with ``jobs > 1``; with ``jobs == 1`` and
+        no ``limits`` they are checked in this process.
+
+    Returns
+    -------
+    CheckReport
+        One :class:`FileReport` per file, in the order of ``paths`` (directories
+        walked in sorted order), whatever order the workers finish in.
     """
     options = options or CheckOptions()
     select_rules(options.select, options.ignore)  # unknown names fail before any work
     files = collect_files(paths)
     reports: list[FileReport | None] = [None] * len(files)
-    if jobs > 1 and len(files) > 1:
-        with ProcessPoolExecutor(max_workers=min(jobs, len(files))) as pool:
-            futures = {pool.submit(check_file, f, options, fix): i for i, f in enumerate(files)}
-            for done, future in enumerate(as_completed(futures), 1):
-                i = futures[future]
-                reports[i] = future.result()
-                if progress:
-                    progress(done, len(files), files[i])
-    else:
+    if limits is None and (jobs == 1 or len(files) < 2):
         for i, f in enumerate(files):
             reports[i] = check_file(f, options, fix)
             if progress:
                 progress(i + 1, len(files), f)
-    return CheckReport.of([r for r in reports if r is not None])
+        return CheckReport.of(reports)
+    with IsolatedPool(max(1, min(jobs, len(files))), limits) as pool:
+        for done, (i, outcome) in enumerate(pool.imap(check_file, [(f, options, fix) for f in files]), 1):
+            if outcome.exception is not None:  # check_file reports every failure: only a bug gets here
+                raise outcome.exception
+            reports[i] = outcome.value if outcome.ok else FileReport(file=files[i], error=outcome.error)
+            if reports[i].error == OUT_OF_MEMORY and pool.limits.memory_mb:
+                reports[i].error += f" (the {pool.limits.memory_mb} MB limit per file)"
+            if progress:
+                progress(done, len(files), files[i])
+    return CheckReport.of(reports)

@@ -1,12 +1,16 @@
 """``usd-xform check PATH... [--format text|json|sarif] [--fail-on LEVEL] [--select RULE,...]
-[--ignore RULE,...] [--shear-tolerance DEG] [--time T] [--jobs N]
-[--fix [--unsafe-fixes] (-o OUT | --overlay OUT | --in-place)]``.
+[--ignore RULE,...] [--shear-tolerance DEG] [--time T] [--jobs N] [--timeout SECONDS]
+[--max-memory MB] [--fix [--unsafe-fixes] (-o OUT | --overlay OUT | --in-place)]``.
 
 Checks the transforms of every prim, joint and time sample of USD files; directories
 are walked for .usd/.usda/.usdc/.usdz files.  Exit status: 0 when no finding is at
 or above --fail-on (default error), 1 when one is, 2 on a usage error or when an
 input cannot be read (each such file is named on stderr; the others are still
 checked).  Rules are named by slug or code (see `usd-xform rules`).
+
+Each file is read in a worker process: a file on which usd-core hangs (stopped
+after --timeout, default 600 s), runs out of memory (--max-memory) or crashes is
+reported as that file's one-line error, and the other files are still checked.
 """
 
 from __future__ import annotations
@@ -15,6 +19,7 @@ import argparse
 import sys
 
 from usd_xform.check import CheckOptions, FixOptions, check_paths, collect_files, select_rules
+from usd_xform.cli._limits import CHECK_TIMEOUT, add_limit_options, limits_from
 from usd_xform.cli._output import add_output_options, output_mode
 from usd_xform.conventions import SHEAR_TOLERANCE_DEG
 from usd_xform.errors import UsageError
@@ -48,6 +53,7 @@ def register(subparsers) -> None:
     parser.add_argument("--time", type=float, metavar="T",
                         help="check only time code T (default: the default value and every authored sample)")
     parser.add_argument("--jobs", "-j", type=int, default=1, metavar="N", help="check N files in parallel (default 1)")
+    add_limit_options(parser, CHECK_TIMEOUT)
     fixing = parser.add_argument_group("fixes")
     fixing.add_argument("--fix", action="store_true", help="apply the safe fixes")
     fixing.add_argument("--unsafe-fixes", action="store_true", help="with --fix, also apply fixes that change the look")
@@ -81,9 +87,11 @@ def run(args: argparse.Namespace) -> int:
         raise UsageError(f"--jobs must be >= 1, got {args.jobs}")
     options = CheckOptions(select=args.select, ignore=args.ignore, shear_tolerance=args.shear_tolerance, time=args.time)
     rules = select_rules(options.select, options.ignore)
-    fix = _fix_options(args, collect_files(args.paths))
+    files = collect_files(args.paths)
+    fix = _fix_options(args, files)
+    limits = limits_from(args, workers=min(args.jobs, max(1, len(files))))
     progress = _progress if sys.stderr.isatty() else None
-    report = check_paths(args.paths, options, fix=fix, jobs=args.jobs, progress=progress)
+    report = check_paths(files, options, fix=fix, jobs=args.jobs, progress=progress, limits=limits)
 
     for error in report.summary.errors:
         print(f"usd-xform check: {format_file(error.file)}: {error.message}", file=sys.stderr)

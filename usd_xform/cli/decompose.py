@@ -1,8 +1,10 @@
-"""``usd-xform decompose FILE [--prim PATH ...] [--time T] [--order XYZ] [--format text|json]``.
+"""``usd-xform decompose FILE [--prim PATH ...] [--time T] [--order XYZ] [--format text|json]
+[--timeout SECONDS] [--max-memory MB]``.
 
 Prints, per Xformable prim, its local and world matrices and the local matrix's
 translate / rotate / scale / shear.  JSON is a list of the records of
-:func:`usd_xform.decompose.decompose_stage`.
+:func:`usd_xform.decompose.decompose_stage`.  The file is read in a worker process
+(see ``--timeout`` and ``--max-memory``).
 """
 
 from __future__ import annotations
@@ -10,8 +12,10 @@ from __future__ import annotations
 import argparse
 import json
 
+from usd_xform.cli._limits import add_limit_options, limits_from
 from usd_xform.conventions import RotationOrder
 from usd_xform.decompose import decompose_stage
+from usd_xform.isolation import run_isolated
 from usd_xform.read import open_stage
 
 
@@ -31,12 +35,17 @@ def register(subparsers) -> None:
         help="euler order for rotate (default: the prim's own rotate op order, else XYZ)",
     )
     parser.add_argument("--format", choices=("text", "json"), default="text")
+    add_limit_options(parser, timeout=None)
     parser.set_defaults(func=run)
 
 
+def decompose_file(file: str, prims: list[str] | None, time: float | None, order: str | None) -> list[dict]:
+    """The records of :func:`usd_xform.decompose.decompose_stage` for ``file`` (run in the worker)."""
+    return decompose_stage(open_stage(file), prims=prims, time=time, order=order)
+
+
 def run(args: argparse.Namespace) -> int:
-    stage = open_stage(args.file)
-    records = decompose_stage(stage, prims=args.prim, time=args.time, order=args.order)
+    records = run_isolated(decompose_file, (args.file, args.prim, args.time, args.order), limits_from(args), args.file)
     if args.format == "json":
         print(json.dumps(records, indent=2))
     else:

@@ -11,8 +11,11 @@ Examples::
 from __future__ import annotations
 
 import argparse
+from functools import partial
 
+from usd_xform.cli._limits import add_limit_options, limits_from
 from usd_xform.cli._output import add_output_options, output_mode
+from usd_xform.isolation import run_isolated
 from usd_xform.mirror.api import MirrorOptions, MirrorReport, RigReport, measure_file, mirror_file
 from usd_xform.mirror.naming import BUILTIN_PATTERNS
 
@@ -60,6 +63,7 @@ def register(subparsers) -> None:
     parser.add_argument("--time", type=float, default=None, metavar="T",
                         help="time at which Xform rigs are measured (default: the default value)")
     parser.add_argument("--format", choices=["text", "json"], default="text")
+    add_limit_options(parser, timeout=None)
     parser.set_defaults(func=run)
 
 
@@ -97,10 +101,11 @@ def options_from(args) -> MirrorOptions:
 def run(args) -> int:
     options = options_from(args)
     if args.dry_run:
-        report = measure_file(args.file, options)
+        job = partial(measure_file, args.file, options)
     else:
         mode, output = output_mode(args)
-        report = mirror_file(args.file, options, output=output, mode=mode)
+        job = partial(mirror_file, args.file, options, output=output, mode=mode)
+    report = run_isolated(job, (), limits_from(args), args.file)
     print(report.model_dump_json(indent=2) if args.format == "json" else render_text(report))
     return 0
 

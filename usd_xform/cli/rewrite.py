@@ -23,8 +23,11 @@ from __future__ import annotations
 
 import argparse
 import sys
+from functools import partial
 
+from usd_xform.cli._limits import add_limit_options, limits_from
 from usd_xform.cli._output import add_output_options, output_mode
+from usd_xform.isolation import run_isolated
 
 
 def register(subparsers) -> None:
@@ -48,6 +51,7 @@ def register(subparsers) -> None:
     parser.add_argument("--keep-children", action="store_true",
                         help="children keep their world transforms (default: they follow the rewritten prim)")
     parser.add_argument("--format", choices=["text", "json"], default="text", help="report format (default text)")
+    add_limit_options(parser, timeout=None)
     parser.set_defaults(func=run)
 
 
@@ -55,8 +59,9 @@ def run(args: argparse.Namespace) -> int:
     from usd_xform.rewrite import render_text, rewrite_file  # here, so other subcommands start faster
 
     mode, output = output_mode(args)
-    report = rewrite_file(args.file, args.targets, output=output, mode=mode, ops=args.ops,
-                          keep_children=args.keep_children)
+    job = partial(rewrite_file, args.file, args.targets, output=output, mode=mode, ops=args.ops,
+                  keep_children=args.keep_children)
+    report = run_isolated(job, (), limits_from(args), args.file)
     if args.format == "json":
         sys.stdout.write(report.model_dump_json(indent=2) + "\n")
     else:

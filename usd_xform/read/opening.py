@@ -19,7 +19,7 @@ from pxr import Tf, Usd
 
 from usd_xform.errors import InputError
 
-__all__ = ["USD_SUFFIXES", "captured_diagnostics", "check_usd_file", "composition_errors", "open_stage", "token_strings", "usd_error_reason"]
+__all__ = ["OUT_OF_MEMORY", "USD_SUFFIXES", "captured_diagnostics", "check_usd_file", "composition_errors", "open_stage", "token_strings", "usd_error_reason"]
 
 #: File name suffixes usd-core reads as USD.
 USD_SUFFIXES = (".usd", ".usda", ".usdc", ".usdz")
@@ -31,6 +31,9 @@ _TF_ERROR = re.compile(r"Error in '[^']*' at line \d+ in file [^\n]* : '(.*?)'\s
 _PXR_NAMESPACE = re.compile(r"pxrInternal_v[0-9_]+__pxrReserved__::")
 _GENERIC = re.compile(r"^Failed to open layer @.*@$")
 _UNREADABLE = "usd-core cannot read it as a USD layer"
+#: The reason given when reading a file ran out of memory (usd-core's ``std::bad_alloc``,
+#: Python's ``MemoryError``): under a memory limit, or a file whose sizes are corrupt.
+OUT_OF_MEMORY = "ran out of memory while reading it"
 _UNREADABLE_USDZ = "usd-core cannot read it as a usdz package (a zip archive whose first file is a USD layer)"
 
 
@@ -79,6 +82,8 @@ def _why(exc: Exception, file: Path) -> str:
         text = str(exc)
     except UnicodeDecodeError:  # usd-core quotes bytes of the file that are not UTF-8
         return "usd-core cannot parse it: it holds bytes that are not UTF-8 text"
+    if "std::bad_alloc" in text:
+        return OUT_OF_MEMORY
     messages = [_PXR_NAMESPACE.sub("", m).strip() for m in _TF_ERROR.findall(text)] or [text.strip()]
     specific = list(dict.fromkeys(m for m in messages if not _GENERIC.match(m)))  # each reason once
     if not specific:
