@@ -64,3 +64,20 @@ def test_choose_mode_refuses_with_every_fit():
     assert all(m.value in message for m in MirrorMode) and "\n" not in message
     with pytest.raises(UsageError, match="needs left/right pairs"):
         choose_mode(fit_modes(np.zeros((0, 4, 4)), np.zeros((0, 4, 4)), Plane.YZ))
+
+
+@pytest.mark.parametrize("plane", [p.value for p in Plane])
+def test_fit_modes_equals_frame_angles_of_each_mirrored_source(plane):
+    """fit_modes orthonormalises each side once; the angles are frame_angles of every
+    mode's mirrored sources (scaled, sheared, reflected, singular frames)."""
+    rng = np.random.default_rng(11)
+    source = frames(rng, rng.normal(size=(60, 3)) * 5)
+    target = frames(rng, rng.normal(size=(60, 3)) * 5)
+    for m in (source, target):
+        m[:, :3, :3] = m[:, :3, :3] @ (np.eye(3) + 0.3 * rng.normal(size=(60, 3, 3)))  # scale and shear
+        m[::7, 0, :3] *= -1.0  # reflections
+    source[5, :3, :3] = 0.0  # singular
+    for fit in fit_modes(source, target, plane, offset=1.5):
+        expected, mismatch = frame_angles(mirror_matrix(source, plane, fit.mode.value, 1.5), target)
+        np.testing.assert_allclose(fit.angles, expected, atol=1e-9, equal_nan=True)
+        np.testing.assert_array_equal(fit.mismatch, mismatch)

@@ -44,20 +44,48 @@ def frame_angles(a: np.ndarray, b: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     mismatch : ndarray of bool, shape (...)
         Where the two determinants have opposite signs.
     """
-    a = np.asarray(a, dtype=np.float64)[..., :3, :3]
-    b = np.asarray(b, dtype=np.float64)[..., :3, :3]
-    det_a, det_b = np.linalg.det(a), np.linalg.det(b)
-    sign_a = np.where(det_a < 0, -1.0, 1.0)[..., None, None]
-    sign_b = np.where(det_b < 0, -1.0, 1.0)[..., None, None]
-    singular = (np.abs(det_a) < 1e-12) | (np.abs(det_b) < 1e-12)
-    safe_a = np.where(singular[..., None, None], np.eye(3), a * sign_a)
-    safe_b = np.where(singular[..., None, None], np.eye(3), b * sign_b)
-    ra, rb = nearest_rotation(safe_a), nearest_rotation(safe_b)
-    rel = ra @ np.swapaxes(rb, -1, -2)
+    return _angles_between(_Frames.of(a), _Frames.of(b))
+
+
+@dataclass(frozen=True)
+class _Frames:
+    """Orthonormalised frames: ``rotation`` (..., 3, 3), the nearest rotation of the
+    frame with its handedness taken out (identity where singular); ``det`` (...), the
+    frame's determinant; ``singular`` (...)."""
+
+    rotation: np.ndarray
+    det: np.ndarray
+    singular: np.ndarray
+
+    @classmethod
+    def of(cls, frames) -> "_Frames":
+        a = np.asarray(frames, dtype=np.float64)[..., :3, :3]
+        det = np.linalg.det(a)
+        singular = np.abs(det) < 1e-12
+        sign = np.where(det < 0, -1.0, 1.0)[..., None, None]
+        return cls(nearest_rotation(np.where(singular[..., None, None], np.eye(3), a * sign)), det, singular)
+
+    def mirrored(self, plane: Plane, mode: MirrorMode) -> "_Frames":
+        """The frames of ``mirror_matrix(frames, plane, mode)``, without a new
+        orthonormalisation: every mode maps the 3x3 to ``Q1 @ A @ Q2`` with ``Q1``,
+        ``Q2`` orthogonal, whose nearest rotation (handedness taken out) is
+        ``Q1 @ R @ Q2`` times the sign of ``det(Q1 @ Q2)``."""
+        rotation = np.zeros((*self.rotation.shape[:-2], 4, 4))
+        rotation[..., :3, :3] = self.rotation
+        rotation[..., 3, 3] = 1.0
+        mirrored = mirror_matrix(rotation, Plane(plane).value, MirrorMode(mode).value)[..., :3, :3]
+        sign = np.where(np.linalg.det(mirrored) < 0, -1.0, 1.0)
+        return _Frames(mirrored * sign[..., None, None], self.det * sign, self.singular)
+
+
+def _angles_between(a: _Frames, b: _Frames) -> tuple[np.ndarray, np.ndarray]:
+    """:func:`frame_angles` of two orthonormalised frame sets."""
+    rel = a.rotation @ np.swapaxes(b.rotation, -1, -2)
     cos = (np.trace(rel, axis1=-2, axis2=-1) - 1.0) / 2.0
     sin = np.linalg.norm(rel - np.swapaxes(rel, -1, -2), axis=(-2, -1)) / (2.0 * np.sqrt(2.0))
     angles = np.degrees(np.arctan2(sin, cos))  # accurate near 0 and 180, unlike arccos
-    mismatch = (det_a < 0) != (det_b < 0)
+    mismatch = (a.det < 0) != (b.det < 0)
+    singular = a.singular | b.singular
     angles = np.where(mismatch, 180.0, angles)
     return np.where(singular, np.nan, angles), mismatch & ~singular
 
@@ -130,6 +158,7 @@ def fit_modes(
         root's space).  Every mode is its own inverse, so the direction does not
         matter.
     plane, offset : Plane, float
+        The plane (frames do not depend on its offset).
     tolerance : float
         Degrees.
 
@@ -141,10 +170,10 @@ def fit_modes(
     source = np.asarray(source, dtype=np.float64).reshape(-1, 4, 4)
     target = np.asarray(target, dtype=np.float64).reshape(-1, 4, 4)
     fits = []
+    sources, targets = _Frames.of(source), _Frames.of(target)  # orthonormalised once for every mode
     for mode in modes:
         mode = MirrorMode(mode)
-        expected = mirror_matrix(source, Plane(plane).value, mode.value, offset) if len(source) else source
-        angles, mismatch = frame_angles(expected, target)
+        angles, mismatch = _angles_between(sources.mirrored(plane, mode), targets)
         fits.append(ModeFit(mode, angles, mismatch, tolerance))
     return sorted(fits, key=lambda f: (-f.count, np.nan_to_num(f.median, nan=np.inf)))
 
