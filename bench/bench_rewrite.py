@@ -1,18 +1,34 @@
 """Benchmark: rewrite K targets on a stage of N Xforms.
 
-Times (CPU time of this process, so that other load on the machine does not count)
-:func:`usd_xform.rewrite.rewrite_stage` (preserve op form: exact solve of each
-prim's stack, verification by usd-core, report) against a bare usd-core loop doing the
-least a rewrite can do (parent world from an XformCache, ``world * parent^-1`` with Gf,
-one ``xformOp:transform`` per prim), both on fresh in-memory copies of the same stage,
-and prints both and the ratio.
+In memory (the default): times (CPU time of this process, so that other load on the
+machine does not count) :func:`usd_xform.rewrite.rewrite_stage` (preserve op form:
+exact solve of each prim's stack, verification by usd-core, report) against a bare
+usd-core loop doing the least a rewrite can do (parent world from an XformCache,
+``world * parent^-1`` with Gf, one ``xformOp:transform`` per prim), both on fresh
+in-memory copies of the same stage, and prints both and the ratio.
 
     .venv/bin/python bench/bench_rewrite.py [N] [K]      (defaults 10000 and 1000)
+
+On a file (``--file``, e.g. the usdc ``bench_scale.py --keep`` builds): runs, each in a
+fresh process, the bare usd-core open (``Usd.Stage.Open`` + traversal, the baseline),
+what any edit of the file costs in usd-core whatever the edit (reading the root layer;
+saving it in place after one edit; exporting it to a new file), and
+:func:`usd_xform.rewrite.rewrite_file` of K world targets (``bench_scale.py``'s: the
+``Left`` prims spread over the stage) in each edit mode, and prints wall and CPU
+seconds and the peak resident memory (VmHWM) of each, with ratios to the bare open.
+
+    .venv/bin/python bench/bench_rewrite.py --file STAGE.usdc [--targets K] [--modes output overlay in_place]
 """
 
 from __future__ import annotations
 
+import argparse
+import json
+import os
+import shutil
+import subprocess
 import sys
+import tempfile
 import time
 
 import numpy as np
@@ -78,9 +94,7 @@ def baseline(stage: Usd.Stage, spec: dict) -> None:
         UsdGeom.Xformable(prim).MakeMatrixXform().Set(local)
 
 
-def main() -> None:
-    n = int(sys.argv[1]) if len(sys.argv) > 1 else 10000
-    k = int(sys.argv[2]) if len(sys.argv) > 2 else 1000
+def in_memory(n: int, k: int) -> None:
     layer = build(n)  # kept alive: its in-memory layer is copied for each run
     spec = targets(fresh(layer), k)
     stage = fresh(layer)
@@ -99,6 +113,102 @@ def main() -> None:
     print(f"usd-core loop (matrix op, no checks): {base:8.3f} s  {base / k * 1e6:8.1f} us/target")
     print(f"rewrite_stage (preserve, verified):   {ours:8.3f} s  {ours / k * 1e6:8.1f} us/target")
     print(f"ratio rewrite / loop: {ours / base:.2f}x; forms {forms}; max residual world error {worst:.2g}")
+
+
+# -- on a file, one phase per process ---------------------------------------------------
+
+
+def scale_targets(stage_path: str, k: int) -> dict:
+    """``bench_scale.py``'s rewrite targets: K ``Left`` prims spread over the stage,
+    each moved to x = its index (the stage's prim count is read from its name)."""
+    count = int("".join(c for c in os.path.basename(stage_path) if c.isdigit()))
+    pairs, group = count // 2, 500
+    picks = range(0, pairs, max(1, pairs // k))[:k]
+    return {"targets": [{"prim": f"/World/G{i // group}/Left{i}",
+                         "world": [[1, 0, 0, 0], [0, 1, 0, 0], [0, 0, 1, 0], [float(i), 1.0, 2.0, 1]]}
+                        for i in picks]}
+
+
+def _peak_mb() -> float:
+    """Peak resident memory of this process (VmHWM), MiB."""
+    with open("/proc/self/status") as f:
+        for line in f:
+            if line.startswith("VmHWM:"):
+                return int(line.split()[1]) / 1024.0
+    return float("nan")
+
+
+def run_phase(name: str, stage_path: str, work: str, k: int) -> dict:
+    """One phase in this process: wall and CPU seconds, peak memory."""
+    from usd_xform.rewrite import rewrite_file
+
+    copy = os.path.join(work, "copy" + os.path.splitext(stage_path)[1])
+    if name in ("layer-save", "in_place"):
+        shutil.copyfile(stage_path, copy)  # not timed
+    result = {"phase": name}
+    wall, cpu = time.perf_counter(), time.process_time()
+    if name == "bare":
+        stage = Usd.Stage.Open(stage_path)
+        result["xformables"] = sum(1 for p in stage.Traverse() if p.IsA(UsdGeom.Xformable))
+    elif name == "layer-open":
+        Sdf.Layer.FindOrOpen(stage_path)
+    elif name == "layer-save":
+        layer = Sdf.Layer.FindOrOpen(copy)
+        layer.GetPrimAtPath("/World").SetInfo("comment", "edited")
+        layer.Save()
+    elif name == "layer-export":
+        Sdf.Layer.FindOrOpen(stage_path).Export(os.path.join(work, "exported" + os.path.splitext(stage_path)[1]))
+    else:
+        spec = scale_targets(stage_path, k)
+        if name == "in_place":
+            report = rewrite_file(copy, spec, mode="in_place")
+        else:
+            out = os.path.join(work, f"rewritten.{name}" + os.path.splitext(stage_path)[1])
+            report = rewrite_file(stage_path, spec, output=out, mode=name)
+        result["targets"] = len(report.targets)
+        result["max_residual"] = report.max_residual_world_error
+    result["seconds"] = time.perf_counter() - wall
+    result["cpu"] = time.process_time() - cpu
+    result["peak_mb"] = _peak_mb()
+    return result
+
+
+def on_file(stage_path: str, k: int, modes: list[str]) -> None:
+    phases = ["bare", "layer-open", "layer-save", "layer-export", *modes]
+    size = os.path.getsize(stage_path) / 2**20
+    print(f"stage {stage_path} ({size:.0f} MiB), {k} world targets; each phase in a fresh process")
+    print(f"{'phase':<14}{'wall s':>9}{'cpu s':>9}{'peak MiB':>10}{'x bare cpu':>12}{'x bare MiB':>12}")
+    base = None
+    with tempfile.TemporaryDirectory(prefix="bench-rewrite-", dir=os.path.dirname(os.path.abspath(stage_path))) as work:
+        for name in phases:
+            done = subprocess.run([sys.executable, __file__, "--phase", name, "--file", stage_path, "--work", work,
+                                   "--targets", str(k)], capture_output=True, text=True, check=False)
+            if done.returncode != 0:
+                raise SystemExit(f"{name} failed ({done.returncode}):\n{done.stderr[-3000:]}")
+            r = json.loads(done.stdout.strip().splitlines()[-1])
+            base = base or r
+            extra = f"  max residual {r['max_residual']:.2g}" if "max_residual" in r else ""
+            print(f"{name:<14}{r['seconds']:>9.2f}{r['cpu']:>9.2f}{r['peak_mb']:>10.0f}"
+                  f"{r['cpu'] / base['cpu']:>12.2f}{r['peak_mb'] / base['peak_mb']:>12.2f}{extra}")
+            for leftover in os.listdir(work):
+                os.remove(os.path.join(work, leftover))
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    parser.add_argument("sizes", nargs="*", type=int, help="N and K of the in-memory run (10000 1000)")
+    parser.add_argument("--file", help="a USD file to run the file phases on")
+    parser.add_argument("--targets", type=int, default=1000, help="K world targets on --file (default 1000)")
+    parser.add_argument("--modes", nargs="*", default=["output", "overlay", "in_place"])
+    parser.add_argument("--phase", help=argparse.SUPPRESS)
+    parser.add_argument("--work", help=argparse.SUPPRESS)
+    args = parser.parse_args()
+    if args.phase:
+        print(json.dumps(run_phase(args.phase, args.file, args.work, args.targets)))
+    elif args.file:
+        on_file(args.file, args.targets, args.modes)
+    else:
+        in_memory(*(args.sizes + [10000, 1000][len(args.sizes):]))
 
 
 if __name__ == "__main__":

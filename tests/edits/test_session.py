@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import gc
 import hashlib
 import os
 import shutil
@@ -262,3 +263,156 @@ def test_unwritable_destination_is_an_output_error(tmp_path):
     session = EditSession.open(src, "output", "/proc/shot.usdc")  # an in-memory copy: refused on save
     with pytest.raises(OutputError, match="/proc/shot.usdc"):
         session.save()
+
+
+# -- work files, masks ---------------------------------------------------------------
+
+
+def _crate_scene(path: Path, groups: int = 6, per_group: int = 20) -> None:
+    """Groups of Xforms with translate / rotateXYZ / scale, every fifth one animated."""
+    stage = Usd.Stage.CreateNew(str(path))
+    UsdGeom.SetStageUpAxis(stage, UsdGeom.Tokens.z)
+    for g in range(groups):
+        UsdGeom.Xform.Define(stage, f"/World/G{g}").AddTranslateOp().Set(Gf.Vec3d(g, 0, 0))
+        for i in range(per_group):
+            xf = UsdGeom.Xform.Define(stage, f"/World/G{g}/P{i}")
+            translate = xf.AddTranslateOp()
+            if i % 5 == 0:
+                for frame in (1.0, 12.0):
+                    translate.Set(Gf.Vec3d(i, frame, 0), frame)
+            else:
+                translate.Set(Gf.Vec3d(i, 0, g))
+            xf.AddRotateXYZOp().Set(Gf.Vec3f(10.0 * i, 0, 5.0 * g))
+            xf.AddScaleOp().Set(Gf.Vec3f(1, 1, 1))
+    stage.GetRootLayer().Save()
+
+
+def _many_edits(stage: Usd.Stage) -> None:
+    """New values, a new sample, a removed op, a new prim: what edits do to a layer."""
+    for g in range(0, 6, 2):
+        for i in range(0, 20, 3):
+            xf = UsdGeom.Xformable(stage.GetPrimAtPath(f"/World/G{g}/P{i}"))
+            ops = xf.GetOrderedXformOps()
+            ops[0].Set(Gf.Vec3d(-i, g, 7), 12.0 if i % 5 == 0 else Usd.TimeCode.Default())
+            ops[1].Set(Gf.Vec3f(1, 2, 3))
+    prim = stage.GetPrimAtPath("/World/G1/P4")
+    UsdGeom.Xformable(prim).SetXformOpOrder(UsdGeom.Xformable(prim).GetOrderedXformOps()[:2])
+    prim.RemoveProperty("xformOp:scale")
+    UsdGeom.Xform.Define(stage, "/World/G1/P4/Added").AddTranslateOp().Set(Gf.Vec3d(1, 1, 1))
+
+
+def _text(path_or_layer) -> str:
+    layer = path_or_layer if isinstance(path_or_layer, Sdf.Layer) else Sdf.Layer.OpenAsAnonymous(str(path_or_layer))
+    text = layer.ExportToString()
+    return text[text.index("\n"):]  # past the header line (the layer's own doc string differs)
+
+
+@pytest.mark.parametrize("src_name, out_name, magic", [
+    ("s.usdc", "o.usdc", b"PXR-USDC"), ("s.usdc", "o.usd", b"PXR-USDC"), ("s.usd", "o.usdc", b"PXR-USDC"),
+    ("s.usda", "o.usda", b"#usda"), ("s.usda", "o.usd", b"#usda"),
+])
+def test_a_work_file_saved_in_place_holds_exactly_the_edited_layer(tmp_path, src_name, out_name, magic):
+    """The input copied by file, read once and saved in place (a crate appends) equals
+    the same edits made on an in-memory copy and exported: every spec, value and sample."""
+    src = tmp_path / src_name
+    if src.suffix == ".usd":
+        _crate_scene(tmp_path / "s.usdc")
+        (tmp_path / "s.usdc").rename(src)
+    else:
+        _crate_scene(src)
+    digest = _digest(src)
+    reference = Usd.Stage.Open(Sdf.Layer.OpenAsAnonymous(str(src)))
+    _many_edits(reference)
+    session = EditSession.open(src, "output", tmp_path / out_name)
+    assert [p.name for p in tmp_path.iterdir() if p.name.startswith(".")] != [], "the work file, beside the output"
+    _many_edits(session.stage)
+    assert session.save() == tmp_path / out_name
+    assert (tmp_path / out_name).read_bytes()[:len(magic)] == magic
+    assert _text(tmp_path / out_name) == _text(reference.GetRootLayer())
+    assert _digest(src) == digest
+    assert not [p for p in tmp_path.iterdir() if p.name.startswith(".")]
+    out = Usd.Stage.Open(str(tmp_path / out_name))
+    assert out.GetPrimAtPath("/World/G1/P4/Added") and UsdGeom.GetStageUpAxis(out) == UsdGeom.Tokens.z
+    for prim in reference.Traverse():  # usd-core's worlds, at the default time and a sample
+        for time in (Usd.TimeCode.Default(), Usd.TimeCode(12.0)):
+            want = UsdGeom.XformCache(time).GetLocalToWorldTransform(prim)
+            got = UsdGeom.XformCache(time).GetLocalToWorldTransform(out.GetPrimAtPath(prim.GetPath()))
+            assert Gf.IsClose(got, want, 1e-12), prim.GetPath()
+
+
+def test_in_place_with_a_work_file_replaces_a_crate_input(tmp_path):
+    src = tmp_path / "s.usdc"
+    _crate_scene(src)
+    reference = Usd.Stage.Open(Sdf.Layer.OpenAsAnonymous(str(src)))
+    _many_edits(reference)
+    with EditSession.open(src, "in_place") as session:
+        _many_edits(session.stage)
+        session.save()
+    assert _text(src) == _text(reference.GetRootLayer())
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["s.usdc"]
+
+
+def _hidden(directory: Path) -> list[str]:
+    return [p.name for p in directory.iterdir() if p.name.startswith(".")]
+
+
+def test_an_unsaved_work_file_is_removed(tmp_path):
+    src = _scene(tmp_path / "in")
+    out_dir = tmp_path / "out"
+    out_dir.mkdir()
+    session = EditSession.open(src, "output", out_dir / "shot.usda")
+    (work,) = _hidden(out_dir)
+    assert work.startswith(".shot.") and work.endswith(".usda")
+    session.close()
+    assert _hidden(out_dir) == [] and not (out_dir / "shot.usda").exists()
+    assert _translate_of(session.stage) == Gf.Vec3d(1, 2, 3), "the stage stays readable"
+
+    with pytest.raises(RuntimeError):
+        with EditSession.open(src, "output", out_dir / "shot.usda") as session:
+            _edit(session)
+            raise RuntimeError("the edit failed")
+    assert list(out_dir.iterdir()) == []
+
+    session = EditSession.open(src, "output", out_dir / "shot.usda")
+    assert _hidden(out_dir)
+    del session
+    gc.collect()
+    assert list(out_dir.iterdir()) == []
+
+
+def test_a_change_of_encoding_makes_no_work_file(tmp_path):
+    src = _scene(tmp_path)
+    session = EditSession.open(src, "output", tmp_path / "out.usdc")
+    assert _hidden(tmp_path) == []
+    _edit(session)
+    session.save()
+    assert (tmp_path / "out.usdc").read_bytes()[:8] == b"PXR-USDC" and _translate(tmp_path / "out.usdc") == Gf.Vec3d(7, 8, 9)
+
+
+def test_a_second_save_writes_the_same_layer_again(tmp_path):
+    src = _scene(tmp_path)
+    out = tmp_path / "out.usda"
+    session = EditSession.open(src, "output", out)
+    _edit(session)
+    session.save()
+    first = out.read_text()
+    out.unlink()
+    session.save()
+    assert out.read_text() == first and _hidden(tmp_path) == []
+
+
+@pytest.mark.parametrize("mode", ["output", "overlay", "in_place"])
+def test_a_mask_composes_only_the_named_prims_and_the_whole_layer_is_written(tmp_path, mode):
+    src = tmp_path / "s.usdc"
+    _crate_scene(src)
+    out = None if mode == "in_place" else tmp_path / "o.usdc"
+    session = EditSession.open(src, mode, out, mask=["/World/G2/P3", "/World/G4", "not a path", "/World/G1.attr"])
+    composed = {str(p.GetPath()) for p in session.stage.Traverse()}
+    assert composed == {"/World", "/World/G2", "/World/G2/P3", "/World/G4"} | {f"/World/G4/P{i}" for i in range(20)}
+    ops = UsdGeom.Xformable(session.stage.GetPrimAtPath("/World/G2/P3")).GetOrderedXformOps()
+    ops[0].Set(Gf.Vec3d(9, 9, 9))
+    written = session.save()
+    stage = Usd.Stage.Open(str(written))
+    assert len([p for p in stage.Traverse()]) == 1 + 6 * 21
+    assert UsdGeom.Xformable(stage.GetPrimAtPath("/World/G2/P3")).GetOrderedXformOps()[0].Get() == Gf.Vec3d(9, 9, 9)
+    assert UsdGeom.Xformable(stage.GetPrimAtPath("/World/G5/P3")).GetOrderedXformOps()[0].Get() == Gf.Vec3d(3, 0, 5)
