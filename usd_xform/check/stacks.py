@@ -13,6 +13,7 @@ prims.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import partial
 from operator import methodcaller
 
 import numpy as np
@@ -79,13 +80,22 @@ def _order_key(tokens) -> tuple | str:
     return (len(tokens), text) if text.count(", ") == max(len(tokens) - 1, 0) else repr(tokens)
 
 
+def _group_rows(prims: list[Usd.Prim], start: int, stop: int) -> dict[tuple, list[int]]:
+    """The rows ``start:stop`` by op-stack signature, keys in order of first row."""
+    groups: dict[tuple, list[int]] = {}
+    for i in range(start, stop):
+        groups.setdefault(_signature(prims[i]), []).append(i)
+    return groups
+
+
 def stack_groups(ctx: CheckContext) -> list[StackGroup]:
     """Every Xformable grouped by op-stack shape (cached on the context)."""
 
     def compute(ctx: CheckContext) -> list[StackGroup]:
         groups: dict[tuple, list[int]] = {}
-        for i, prim in enumerate(ctx.xforms.prims):
-            groups.setdefault(_signature(prim), []).append(i)
+        for part in ctx.xforms.map_ranges(partial(_group_rows, ctx.xforms.prims)):  # rows in order
+            for key, rows in part.items():
+                groups.setdefault(key, []).extend(rows)
         return [
             StackGroup(read_op_stack(ctx.xforms.prims[rows[0]]), np.array(rows, dtype=np.int64))
             for rows in groups.values()

@@ -14,18 +14,22 @@ Row ``i`` of every array is prim ``paths[i]``; ``parent_index[i] < i`` always.
 from __future__ import annotations
 
 from collections import OrderedDict
-from collections.abc import Iterator, Sequence
+from collections.abc import Callable, Iterator, Sequence
 from dataclasses import dataclass, field
-from typing import NamedTuple, overload
+from functools import partial
+from typing import NamedTuple, TypeVar, overload
 
 import numpy as np
 from pxr import Gf, Tf, Usd, UsdGeom, UsdSkel, Vt
 
+from usd_xform.read.forked import map_ranges
 from usd_xform.read.opening import captured_diagnostics
 from usd_xform.read.opstack import OpInfo, OpStack, StackIssue, evaluate_stack, read_op_stack, sample_info
 from usd_xform.xmath import worlds_from_locals
 
 __all__ = ["OpValue", "OpValues", "StageXforms", "read_stage"]
+
+T = TypeVar("T")
 
 #: How many times' locals (and worlds) a StageXforms keeps.
 _CACHED_TIMES = 8
@@ -124,6 +128,8 @@ class StageXforms:
     skeleton_prims : list of Usd.Prim
         The ``UsdSkel.Skeleton`` prims among ``prims`` (for
         :func:`usd_xform.read.read_skeletons`), in stage order.
+    jobs : int
+        Processes the per-prim passes use (:meth:`map_ranges`).
     """
 
     stage: Usd.Stage
@@ -135,6 +141,7 @@ class StageXforms:
     skeleton_prims: list[Usd.Prim]
     _default_local: np.ndarray = field(repr=False)
     _failed: np.ndarray = field(repr=False)
+    jobs: int = 1
     _sample_times: list[np.ndarray] | None = field(default=None, repr=False)
     _default_authored: np.ndarray | None = field(default=None, repr=False)
     _animated: np.ndarray | None = field(default=None, repr=False)
@@ -172,18 +179,32 @@ class StageXforms:
         times = [_NO_TIMES] * n
         authored = np.ones(n, dtype=bool)
         if _stage_has_time_samples(self.stage):
-            with captured_diagnostics():
-                for i, prim in enumerate(self.prims):
-                    if self._failed[i]:  # usd-core refused the stack: the ops it would use
-                        times[i], authored[i] = sample_info(op.attribute for op in self.stacks[i].ops)
-                        continue
-                    xformable = UsdGeom.Xformable(prim)
-                    if xformable.GetTimeSamples():  # with the knots of spline-valued ops
-                        times[i], authored[i] = sample_info(op.GetAttr() for op in xformable.GetOrderedXformOps())
+            for part in self.map_ranges(self._samples_of):
+                for i, own, default in part:
+                    times[i], authored[i] = own, default
         self._sample_times, self._default_authored = times, authored
         self._animated = np.array([i for i, t in enumerate(times) if len(t)], dtype=np.int64)
         self._times = np.unique(np.concatenate([np.zeros(0), *(times[i] for i in self._animated)]))
         self._animated.flags.writeable = self._times.flags.writeable = False
+
+    def _samples_of(self, start: int, stop: int) -> list[tuple[int, np.ndarray, bool]]:
+        """``(row, sample times, default authored)`` of the rows ``start:stop`` whose
+        ops have time samples (or spline knots)."""
+        found = []
+        with captured_diagnostics():
+            for i in range(start, stop):
+                if self._failed[i]:  # usd-core refused the stack: the ops it would use
+                    found.append((i, *sample_info(op.attribute for op in self.stacks[i].ops)))
+                    continue
+                xformable = UsdGeom.Xformable(self.prims[i])
+                if xformable.GetTimeSamples():
+                    found.append((i, *sample_info(op.GetAttr() for op in xformable.GetOrderedXformOps())))
+        return [(i, times, default) for i, times, default in found if len(times)]
+
+    def map_ranges(self, read: Callable[[int, int], T]) -> list[T]:
+        """``read(start, stop)`` over ranges of the rows, split over :attr:`jobs`
+        processes (:func:`usd_xform.read.forked.map_ranges`); results in row order."""
+        return map_ranges(read, len(self.prims), self.jobs)
 
     def __len__(self) -> int:
         return len(self.paths)
@@ -398,7 +419,7 @@ def _xformables(stage: Usd.Stage) -> tuple[list[Usd.Prim], list[Usd.Prim]]:
     return xformables, skeletons
 
 
-def read_stage(stage: Usd.Stage, times=None) -> StageXforms:
+def read_stage(stage: Usd.Stage, times=None, jobs: int = 1) -> StageXforms:
     """Read every Xformable of ``stage``: hierarchy, resets, sample times and locals.
 
     Parameters
@@ -407,6 +428,9 @@ def read_stage(stage: Usd.Stage, times=None) -> StageXforms:
     times : iterable of float, optional
         Times whose locals to read now (they are otherwise read on the first
         ``local(time)``/``world(time)``).
+    jobs : int, default 1
+        Processes that read the prims (this one included; see
+        :mod:`usd_xform.read.forked`), for this and the later per-prim passes.
 
     Returns
     -------
@@ -415,7 +439,9 @@ def read_stage(stage: Usd.Stage, times=None) -> StageXforms:
         ``UsdGeom.XformCache.GetLocalToWorldTransform`` at every time.
     """
     prims, skeletons = _xformables(stage)
-    paths = [prim.GetPath().pathString for prim in prims]
+    parts = map_ranges(partial(_read_locals, prims), len(prims), jobs)
+    paths = [path for part in parts for path in part[0]]
+    local, resets, failed = (np.concatenate([part[k] for part in parts]) for k in (1, 2, 3))
     index: dict[str, int] = {}
     parents = []
     for i, path in enumerate(paths):  # nearest Xformable ancestor: listed before, by path
@@ -424,26 +450,6 @@ def read_stage(stage: Usd.Stage, times=None) -> StageXforms:
             parent = parent.rpartition("/")[0]
         parents.append(index.get(parent, -1))
         index[path] = i
-
-    n = len(prims)
-    local = np.empty((n, 4, 4))
-    resets = np.zeros(n, dtype=bool)
-    failed = np.zeros(n, dtype=bool)
-    cache = UsdGeom.XformCache()
-    with captured_diagnostics():
-        for start in range(0, n, _CHUNK):
-            chunk = slice(start, min(n, start + _CHUNK))
-            results = []
-            for prim in prims[chunk]:
-                try:
-                    results.append(cache.GetLocalTransformation(prim))  # (Gf.Matrix4d, resets)
-                except Tf.ErrorException:
-                    results.append(None)
-            cache.Clear()  # its per-prim queries are not needed again: bounded memory
-            failed[chunk] = [r is None for r in results]
-            resets[chunk] = [r is not None and r[1] for r in results]
-            matrices = Vt.Matrix4dArray([_IDENTITY if r is None else r[0] for r in results])
-            local[chunk] = np.asarray(matrices).reshape(-1, 4, 4)
 
     stacks = _Stacks(prims)
     for i in np.flatnonzero(failed).tolist():  # usd-core refused: numpy from the ops it would use
@@ -458,6 +464,7 @@ def read_stage(stage: Usd.Stage, times=None) -> StageXforms:
         resets=resets,
         stacks=stacks,
         skeleton_prims=skeletons,
+        jobs=jobs,
         _default_local=local,
         _failed=failed,
         _index=index,
@@ -466,3 +473,28 @@ def read_stage(stage: Usd.Stage, times=None) -> StageXforms:
         xforms.local(time)
     return xforms
 
+
+def _read_locals(prims: list[Usd.Prim], start: int, stop: int) -> tuple[list[str], np.ndarray, np.ndarray, np.ndarray]:
+    """Of ``prims[start:stop]``: paths, default-time locals (K, 4, 4) float64, resets (K,)
+    bool, and where usd-core refused the stack (K,) bool (their locals: identity)."""
+    n = stop - start
+    local = np.empty((n, 4, 4))
+    resets = np.zeros(n, dtype=bool)
+    failed = np.zeros(n, dtype=bool)
+    paths = [prim.GetPath().pathString for prim in prims[start:stop]]
+    cache = UsdGeom.XformCache()
+    with captured_diagnostics():
+        for offset in range(0, n, _CHUNK):
+            chunk = slice(offset, min(n, offset + _CHUNK))
+            results = []
+            for prim in prims[start + chunk.start:start + chunk.stop]:
+                try:
+                    results.append(cache.GetLocalTransformation(prim))  # (Gf.Matrix4d, resets)
+                except Tf.ErrorException:
+                    results.append(None)
+            cache.Clear()  # its per-prim queries are not needed again: bounded memory
+            failed[chunk] = [r is None for r in results]
+            resets[chunk] = [r is not None and r[1] for r in results]
+            matrices = Vt.Matrix4dArray([_IDENTITY if r is None else r[0] for r in results])
+            local[chunk] = np.asarray(matrices).reshape(-1, 4, 4)
+    return paths, local, resets, failed

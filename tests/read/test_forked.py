@@ -1,0 +1,94 @@
+"""Reads split over forked processes: the same results as in one process, whatever
+happens to a child."""
+
+from __future__ import annotations
+
+import os
+import signal
+import sys
+
+import numpy as np
+import pytest
+from pxr import Usd
+
+from usd_xform.read import forked, open_stage, read_stage
+
+from .stages import assert_close, gf_locals, gf_worlds, random_hierarchy
+
+pytestmark = pytest.mark.skipif(not sys.platform.startswith("linux"), reason="reads are forked on Linux only")
+
+
+@pytest.fixture
+def small_ranges(monkeypatch):
+    """Fork for ranges of 50 rows, so that small test stages are split."""
+    monkeypatch.setattr(forked, "MIN_ROWS_PER_JOB", 50)
+
+
+def test_usable_jobs():
+    assert forked.usable_jobs(1, 10**6) == 1
+    assert forked.usable_jobs(4, 10**6) == 4
+    assert forked.usable_jobs(4, 3 * forked.MIN_ROWS_PER_JOB) == 3
+    assert forked.usable_jobs(8, 10) == 1
+
+
+def test_ranges_cover_the_rows_in_order_and_run_in_children(small_ranges):
+    here = os.getpid()
+    parts = forked.map_ranges(lambda start, stop: (start, stop, os.getpid()), 230, jobs=3)
+    assert [(start, stop) for start, stop, _ in parts] == [(0, 76), (76, 153), (153, 230)]
+    assert parts[0][2] == here and len({pid for _, _, pid in parts} - {here}) == 2
+
+
+@pytest.mark.parametrize("how", ["raise", "exit", "kill"])
+def test_a_failing_child_has_its_range_read_here(small_ranges, how):
+    here = os.getpid()
+
+    def read(start, stop):
+        if os.getpid() != here and start > 0:
+            if how == "raise":
+                raise RuntimeError("child failure")
+            if how == "exit":
+                os._exit(3)
+            os.kill(os.getpid(), signal.SIGKILL)
+        return list(range(start, stop)), os.getpid()
+
+    parts = forked.map_ranges(read, 200, jobs=2)
+    assert [row for rows, _ in parts for row in rows] == list(range(200))
+    assert {pid for _, pid in parts} == {here}
+
+
+def test_an_error_here_stops_the_children(small_ranges):
+    here = os.getpid()
+
+    def read(start, stop):
+        if os.getpid() == here:
+            raise ValueError("failure in this process")
+        return start
+
+    with pytest.raises(ValueError):
+        forked.map_ranges(read, 200, jobs=2)
+    with pytest.raises(ChildProcessError):  # every child was waited for
+        os.waitpid(-1, os.WNOHANG)
+
+
+def _stage(tmp_path, count: int = 400) -> Usd.Stage:
+    stage = Usd.Stage.CreateNew(str(tmp_path / "many.usdc"))
+    random_hierarchy(stage, np.random.default_rng(7), count)
+    stage.Save()
+    return open_stage(tmp_path / "many.usdc")
+
+
+def test_read_stage_with_jobs_equals_one_process_and_usd_core(small_ranges, tmp_path):
+    stage = _stage(tmp_path)
+    one, split = read_stage(stage), read_stage(stage, jobs=3)
+    assert split.paths == one.paths
+    np.testing.assert_array_equal(split.parent_index, one.parent_index)
+    np.testing.assert_array_equal(split.resets, one.resets)
+    np.testing.assert_array_equal(split.local(), one.local())
+    np.testing.assert_array_equal(split.animated, one.animated)
+    np.testing.assert_array_equal(split.times, one.times)
+    np.testing.assert_array_equal(split.default_authored, one.default_authored)
+    assert all(np.array_equal(a, b) for a, b in zip(split.sample_times, one.sample_times, strict=True))
+    assert len(split.animated) > 0
+    for time in (None, *split.times[:3].tolist()):
+        assert_close(split.local(time), gf_locals(split.prims, time), what=f"local at {time}")
+        assert_close(split.world(time), gf_worlds(split.prims, time), what=f"world at {time}")

@@ -1,0 +1,116 @@
+"""Per-prim usd-core reads split over forked processes.
+
+Reading a stage from Python costs a few usd-core calls per prim, a few microseconds
+each, and each holds the GIL: threads do not help.  :func:`map_ranges` splits the rows
+``range(n)`` into ``jobs`` contiguous ranges; this process reads the first one and a
+forked child reads each of the others.  Children inherit everything this process has
+(the open stage and its prims included), send their result back pickled through a
+pipe and leave with ``os._exit``.  Results are the same whatever ``jobs`` is: a child
+that fails or dies has its range read again here.
+
+Only on Linux, and only for ranges of at least :data:`MIN_ROWS_PER_JOB` rows; the
+functions run in children must only read (a write in a child is lost).
+"""
+
+from __future__ import annotations
+
+import gc
+import os
+import pickle
+import signal
+import sys
+from collections.abc import Callable
+from typing import TypeVar
+
+__all__ = ["MIN_ROWS_PER_JOB", "map_ranges", "usable_jobs"]
+
+T = TypeVar("T")
+
+#: Fewer rows than this per process are read in one process: a fork costs more.
+MIN_ROWS_PER_JOB = 20_000
+
+
+def usable_jobs(jobs: int, n: int) -> int:
+    """How many processes :func:`map_ranges` uses for ``n`` rows: ``jobs``, fewer when
+    the ranges would be short, 1 where ``fork`` is not available."""
+    if jobs <= 1 or not sys.platform.startswith("linux"):
+        return 1
+    return max(1, min(jobs, n // MIN_ROWS_PER_JOB))
+
+
+def map_ranges(read: Callable[[int, int], T], n: int, jobs: int = 1) -> list[T]:
+    """``[read(start, stop) for each range]`` over ``range(n)`` split into
+    :func:`usable_jobs` contiguous ranges, in order.
+
+    Parameters
+    ----------
+    read : callable
+        ``read(start, stop)`` reads rows ``start:stop`` and returns a picklable result.
+    n : int
+        Number of rows.
+    jobs : int
+        Processes to use at most (this one included).
+    """
+    jobs = usable_jobs(jobs, n)
+    bounds = [n * k // jobs for k in range(jobs + 1)]
+    if jobs == 1:
+        return [read(0, n)]
+    gc.freeze()  # children must not touch (and so copy) every object for a collection
+    try:
+        children = [_fork(read, bounds[k], bounds[k + 1]) for k in range(1, jobs)]
+    finally:
+        gc.unfreeze()
+    try:
+        results = [read(bounds[0], bounds[1])]
+        for k, child in enumerate(children, 1):
+            result = _collect(*child)
+            results.append(read(bounds[k], bounds[k + 1]) if result is _FAILED else result)
+    finally:  # interrupted or failed here: no child outlives the call
+        for pid, readable in children:
+            _reap(pid, readable)
+    return results
+
+
+_FAILED = object()
+
+
+def _fork(read: Callable, start: int, stop: int) -> tuple[int, int]:
+    """Start a child reading ``start:stop``; returns (pid, read end of its pipe)."""
+    readable, writable = os.pipe()
+    pid = os.fork()
+    if pid == 0:  # the child: never returns
+        os.close(readable)
+        status = 1
+        try:
+            data = pickle.dumps(read(start, stop), protocol=pickle.HIGHEST_PROTOCOL)
+            with os.fdopen(writable, "wb") as pipe:
+                pipe.write(data)
+            status = 0
+        finally:
+            os._exit(status)
+    os.close(writable)
+    return pid, readable
+
+
+def _collect(pid: int, readable: int):
+    """The result of the child ``pid``, or ``_FAILED`` if it failed or died."""
+    with os.fdopen(readable, "rb", closefd=False) as pipe:
+        data = pipe.read()
+    _, status = os.waitpid(pid, 0)
+    if status != 0:
+        return _FAILED
+    try:
+        return pickle.loads(data)
+    except Exception:  # a truncated pickle: the child died while writing
+        return _FAILED
+
+
+def _reap(pid: int, readable: int) -> None:
+    """Close the pipe of child ``pid`` and, if it still runs, stop and wait for it."""
+    os.close(readable)
+    try:
+        if os.waitpid(pid, os.WNOHANG) == (0, 0):
+            os.kill(pid, signal.SIGKILL)
+            os.waitpid(pid, 0)
+    except ChildProcessError:  # already waited for
+        pass
