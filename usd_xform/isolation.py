@@ -28,9 +28,11 @@ with the same limits, under ``RLIMIT_AS``.)
 
 from __future__ import annotations
 
+import faulthandler
 import multiprocessing
 import os
 import resource
+import shutil
 import signal
 import time
 import traceback
@@ -38,11 +40,12 @@ from collections import deque
 from collections.abc import Callable, Iterable, Iterator
 from dataclasses import dataclass
 from multiprocessing.connection import wait
+from pathlib import Path
 from typing import Any
 
 from usd_xform.errors import InputError, UsdXformError
 
-__all__ = ["IsolatedPool", "Limits", "Outcome", "default_memory_mb", "own_memory_mb", "run_isolated"]
+__all__ = ["IsolatedPool", "Leftovers", "Limits", "Outcome", "default_memory_mb", "own_memory_mb", "run_isolated"]
 
 #: Seconds a worker asked to stop (after a Ctrl-C, or at the end) may take to exit.
 _STOP_GRACE = 1.0
@@ -110,6 +113,7 @@ def _serve(conn, memory_mb: int | None, threads: int) -> None:
     devnull = os.open(os.devnull, os.O_WRONLY)
     os.dup2(devnull, 2)
     os.close(devnull)
+    faulthandler.disable()  # its own copy of the caller's stderr would print a crash's traceback there
     if memory_mb:
         _, hard = resource.getrlimit(resource.RLIMIT_DATA)
         resource.setrlimit(resource.RLIMIT_DATA, (memory_mb << 20, hard))
@@ -310,10 +314,52 @@ class IsolatedPool:
         self._busy, self._idle = [], []
 
 
-def run_isolated(function: Callable, args: tuple, limits: Limits | None, subject: str) -> Any:
+class Leftovers:
+    """The temporaries a killed worker may leave beside the files it was writing.
+
+    :class:`usd_xform.edits.EditSession` writes through hidden files beside the
+    destination, named ``.<stem>.<random>`` (a work file, a temporary, a package
+    folder), and removes them itself on any Python-level failure; a worker killed
+    for its timeout or crashed inside usd-core cannot.  A snapshot taken before the
+    jobs run lets the caller remove, after a job's failure, the entries that were not
+    there before.
+
+    Parameters
+    ----------
+    destinations : iterable of path-like
+        The files the jobs may write.
+    """
+
+    def __init__(self, destinations: Iterable[str | os.PathLike]) -> None:
+        self._before = {Path(d): set(self._entries(Path(d))) for d in destinations}
+
+    @staticmethod
+    def _entries(destination: Path) -> list[Path]:
+        try:
+            return list(destination.parent.glob(f".{destination.stem}.*"))
+        except OSError:
+            return []
+
+    def remove(self, destination: str | os.PathLike) -> None:
+        """Remove what appeared beside ``destination`` since the snapshot (call once
+        no job writing there still runs)."""
+        destination = Path(destination)
+        for entry in set(self._entries(destination)) - self._before.get(destination, set()):
+            if entry.is_dir() and not entry.is_symlink():
+                shutil.rmtree(entry, ignore_errors=True)
+            else:
+                entry.unlink(missing_ok=True)
+
+
+def run_isolated(function: Callable, args: tuple, limits: Limits | None, subject: str,
+                 writes: str | os.PathLike | None = None) -> Any:
     """``function(*args)`` in one isolated worker; its value, or its exception raised
     here, or ``InputError("<subject>: <why>")`` when it timed out, crashed or ran out
-    of memory."""
+    of memory (then the temporaries it left beside ``writes``, the file it was
+    writing, are removed: see :class:`Leftovers`)."""
+    leftovers = Leftovers([writes] if writes is not None else [])
     with IsolatedPool(1, limits) as pool:
         [(_, outcome)] = list(pool.imap(function, [args]))
+    if outcome.error is not None and writes is not None:
+        leftovers.remove(writes)
     return outcome.result(subject)

@@ -16,7 +16,7 @@ from pxr import Tf, Usd
 from usd_xform.check.options import CheckOptions, FixOptions
 from usd_xform.check.rules import CheckContext, FixSafety, Rule, select_rules
 from usd_xform.errors import UsdXformError
-from usd_xform.isolation import IsolatedPool, Limits
+from usd_xform.isolation import IsolatedPool, Leftovers, Limits
 from usd_xform.read import USD_SUFFIXES, open_stage, read_skeletons, read_stage
 from usd_xform.read.opening import OUT_OF_MEMORY, captured_diagnostics, usd_error_reason
 from usd_xform.report.models import CheckReport, FileReport, Finding
@@ -187,13 +187,20 @@ def check_paths(paths: Iterable[str | os.PathLike], options: CheckOptions | None
             if progress:
                 progress(i + 1, len(files), f)
         return CheckReport.of(reports)
+    written = {f: fix.output or f for f in files} if fix is not None else {}
+    leftovers = Leftovers(written.values())
+    failed: list[str] = []
     with IsolatedPool(max(1, min(jobs, len(files))), limits) as pool:
         for done, (i, outcome) in enumerate(pool.imap(check_file, [(f, options, fix) for f in files]), 1):
             if outcome.exception is not None:  # check_file reports every failure: only a bug gets here
                 raise outcome.exception
+            if outcome.error is not None and files[i] in written:
+                failed.append(written[files[i]])
             reports[i] = outcome.value if outcome.ok else FileReport(file=files[i], error=outcome.error)
             if reports[i].error == OUT_OF_MEMORY and pool.limits.memory_mb:
                 reports[i].error += f" (the {pool.limits.memory_mb} MB limit per file)"
             if progress:
                 progress(done, len(files), files[i])
+    for destination in failed:  # every job has ended: what is left there is the failed ones'
+        leftovers.remove(destination)
     return CheckReport.of(reports)

@@ -28,3 +28,9 @@ def output_mode(args: argparse.Namespace) -> tuple[str | None, str | None]:
     if args.output:
         return "output", args.output
     return None, None
+
+
+def written_file(args: argparse.Namespace, input_file: str) -> str | None:
+    """The file the options given write: OUT, ``input_file`` for ``--in-place``, or None."""
+    mode, path = output_mode(args)
+    return input_file if mode == "in_place" else path

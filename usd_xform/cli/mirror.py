@@ -14,7 +14,7 @@ import argparse
 from functools import partial
 
 from usd_xform.cli._limits import add_limit_options, limits_from
-from usd_xform.cli._output import add_output_options, output_mode
+from usd_xform.cli._output import add_output_options, output_mode, written_file
 from usd_xform.isolation import run_isolated
 from usd_xform.mirror.api import MirrorOptions, MirrorReport, RigReport, measure_file, mirror_file
 from usd_xform.mirror.naming import BUILTIN_PATTERNS
@@ -105,7 +105,7 @@ def run(args) -> int:
     else:
         mode, output = output_mode(args)
         job = partial(mirror_file, args.file, options, output=output, mode=mode)
-    report = run_isolated(job, (), limits_from(args), args.file)
+    report = run_isolated(job, (), limits_from(args), args.file, writes=written_file(args, args.file))
     print(report.model_dump_json(indent=2) if args.format == "json" else render_text(report))
     return 0
 

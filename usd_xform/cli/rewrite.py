@@ -26,7 +26,7 @@ import sys
 from functools import partial
 
 from usd_xform.cli._limits import add_limit_options, limits_from
-from usd_xform.cli._output import add_output_options, output_mode
+from usd_xform.cli._output import add_output_options, output_mode, written_file
 from usd_xform.isolation import run_isolated
 
 
@@ -61,7 +61,7 @@ def run(args: argparse.Namespace) -> int:
     mode, output = output_mode(args)
     job = partial(rewrite_file, args.file, args.targets, output=output, mode=mode, ops=args.ops,
                   keep_children=args.keep_children)
-    report = run_isolated(job, (), limits_from(args), args.file)
+    report = run_isolated(job, (), limits_from(args), args.file, writes=written_file(args, args.file))
     if args.format == "json":
         sys.stdout.write(report.model_dump_json(indent=2) + "\n")
     else:
