@@ -158,22 +158,32 @@ def digests_before(tree: Tree) -> dict[str, str]:
     return input_digests(tree)
 
 
+#: Stack size of the processes the tests start (Linux's usual default), so that
+#: :func:`files.stack_overflow_usda` overflows usd-core's stack wherever the suite runs.
+STACK_MB = 8
+
+
+def limit_process(memory_mb: int | None = None) -> None:
+    """In a child before exec: the stack at :data:`STACK_MB`; with ``memory_mb``, an
+    address-space limit."""
+    import resource
+
+    _, hard = resource.getrlimit(resource.RLIMIT_STACK)
+    stack = STACK_MB << 20 if hard == resource.RLIM_INFINITY else min(STACK_MB << 20, hard)
+    resource.setrlimit(resource.RLIMIT_STACK, (stack, hard))
+    if memory_mb:
+        resource.setrlimit(resource.RLIMIT_AS, (memory_mb << 20, memory_mb << 20))
+
+
 def cli(*args: str, cwd: Path | None = None, memory_mb: int | None = None, timeout: float = 300) -> subprocess.CompletedProcess:
     """``python -m usd_xform *args`` in a subprocess (optionally under an address-space limit)."""
-
-    def limit() -> None:
-        import resource
-
-        size = memory_mb << 20
-        resource.setrlimit(resource.RLIMIT_AS, (size, size))
-
     return subprocess.run(
         [sys.executable, "-m", "usd_xform", *args],
         capture_output=True,
         text=True,
         cwd=cwd,
         timeout=timeout,
-        preexec_fn=limit if memory_mb else None,
+        preexec_fn=lambda: limit_process(memory_mb),
     )
 
 

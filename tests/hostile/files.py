@@ -249,6 +249,12 @@ def deep_usda(path: Path, depth: int = 10_000) -> Path:
     return path
 
 
+def stack_overflow_usda(path: Path, depth: int = 100_000) -> Path:
+    """Xforms nested ``depth`` deep (12 MB of usda): past about 50,000 levels
+    ``Usd.Stage.Open`` overflows an 8 MiB stack and the process dies with SIGSEGV."""
+    return deep_usda(path, depth)
+
+
 #: Joints of :func:`giant_skeleton_usdc`.
 GIANT_JOINTS = 10_000_000
 

@@ -183,6 +183,24 @@ class IsolatedReader:
             self.process.kill()
 
 
+#: Mutations the long run found that make usd-core misbehave outside Python's reach,
+#: as ``(seed file, ops)``: ``forever`` makes ``Usd.Stage.Open`` of a 2 KB usdc run for
+#: minutes, allocating about 250 MB a second; ``madvise`` makes usd-core print
+#: ``failed call to posix_madvise(...)`` on stderr, and ``converter`` a Python
+#: ``TypeError: No to_python (by-value) converter ...`` line, both straight to file
+#: descriptor 2 while the file is read.
+FOREVER = ("seed.usdc", [("byte", 0.8820537927402398, 234)])
+STRAY_MADVISE = ("seed.usdc", [("duplicate", 0.8262955117986266, 233)])
+STRAY_CONVERTER = ("seed.usdz", [("zero-run", 0.5223162444315796, 67)])
+
+
+def write_case(originals: dict[str, bytes], case: tuple[str, list], path: Path) -> Path:
+    """Write the mutated seed of ``case`` (one of the constants above) to ``path``."""
+    seed, ops = case
+    path.write_bytes(mutate(originals[seed], ops))
+    return path
+
+
 @dataclass
 class Case:
     """One mutated file and what reading it did."""

@@ -222,14 +222,13 @@ def test_ten_million_joints_past_the_memory_given_is_one_line(tree: Tree, giant:
 
 
 @pytest.mark.slow
-@pytest.mark.xfail(strict=True, reason=(
-    "usd-core 26.11 segfaults in Usd.Stage.Open when the crate file's mapping cannot be made "
-    "under RLIMIT_AS (2 GiB, 1.3 GB file): the CLI dies with SIGSEGV instead of one line; the "
-    "service survives it (worker replaced, 422)"))
 def test_ten_million_joints_under_a_tight_limit_is_one_line(tree: Tree, giant: Path):
+    """usd-core 26.11 segfaults in Usd.Stage.Open when the crate file's mapping cannot be
+    made under RLIMIT_AS (2 GiB, 1.3 GB file); the file is read in a worker, so the
+    CLI survives it with one line (a MemoryError where the mapping fits)."""
     result = cli("check", str(giant.relative_to(tree.roots)), cwd=tree.roots, memory_mb=2048)
     assert result.returncode != -signal.SIGSEGV
-    _assert_one_line_error(result, "giant/giant.usdc", "memory")
+    _assert_one_line_error(result, "giant/giant.usdc", r"memory|crashed \(SIGSEGV\)")
 
 
 def test_inputs_are_byte_identical_afterwards(tree: Tree, digests_before):

@@ -156,9 +156,10 @@ def test_a_crate_file_that_makes_usd_core_open_forever_is_stopped(client, tree: 
     """Found by bench/fuzz_read.py: one changed byte makes Usd.Stage.Open of this 2 KB
     usdc run for minutes and take gigabytes (bare usd-core too).  The request timeout
     (or the memory limit) stops it; the service stays up."""
-    from .fuzzing import mutate, seeds
+    from .fuzzing import FOREVER, mutate, seeds
 
-    data = mutate(seeds(tmp_path)["seed.usdc"], [("byte", 0.8820537927402398, 234)])
+    seed, ops = FOREVER
+    data = mutate(seeds(tmp_path)[seed], ops)
     response = client.post("/v1/check", files={"file": ("forever.usdc", data, "application/octet-stream")},
                            data={"options": '{"timeout": 3}'})
     assert response.status_code in (422, 504), response.text[:300]
