@@ -12,7 +12,8 @@ batched instead:
    ``Sdf.ChangeBlock`` per chunk of prims, with the samples that
    :func:`usd_xform.edits.set_value` would copy or key (an overlay's copy of the
    weaker layers' samples, a static op keyed at the other times written);
-4. usd-core evaluates every written stack for the residual.
+4. the residual is the numpy evaluation of each stack as written (the values rounded
+   to their attributes' precision), which agrees with usd-core's to ~1e-12.
 
 A prim the batch cannot write as ``author_local`` would in its plain case goes
 through ``author_local`` itself: a stack whose shape cannot hold the matrix
@@ -31,7 +32,7 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
-from pxr import Sdf, Usd, UsdGeom, Vt
+from pxr import Sdf, Usd, Vt
 
 from usd_xform.edits.author import (
     _IDENTITY_VALUES,
@@ -50,7 +51,7 @@ from usd_xform.edits.author import (
 from usd_xform.edits.solve import solve_stack
 from usd_xform.errors import UsageError
 from usd_xform.read import OpStack, op_value, read_op_stack
-from usd_xform.xmath import OP_VALUE_SHAPES, op_matrix
+from usd_xform.xmath import OP_VALUE_SHAPES, compose_ops, op_matrix
 
 __all__ = ["CHUNK", "author_locals"]
 
@@ -70,6 +71,8 @@ class _Plan:
     values: list  # per time, per op: the attribute's value there (as usd-core gives it) or None
     sample_times: np.ndarray  # the sorted union of its ops' sample times
     solved: list | None = None  # per time: {op index: value} of the values that change
+    residual: list | None = None  # per time: largest |evaluated - requested| of the stack as written
+    reduced: list | None = None  # per time: whether a float/half value is written
 
 
 def author_locals(prims: Sequence[Usd.Prim], times: Sequence[Sequence[float]], local, ops: str = "preserve",
@@ -115,6 +118,7 @@ def author_locals(prims: Sequence[Usd.Prim], times: Sequence[Sequence[float]], l
     target = prims[0].GetStage().GetEditTarget() if len(prims) else None
     layer = target.GetLayer() if target is not None and target.GetMapFunction().isIdentity else None
     results: list[list[AuthorResult] | None] = [None] * len(prims)
+    orders: dict[tuple, tuple] = {}
     for begin in range(0, len(prims), CHUNK):
         chunk = range(begin, min(len(prims), begin + CHUNK))
         plans = []
@@ -128,7 +132,7 @@ def author_locals(prims: Sequence[Usd.Prim], times: Sequence[Sequence[float]], l
                 plans.append(plan)
         done = _solve_plans(plans, local, ops, order)
         _write(layer, done)
-        for plan, result in zip(done, _results(done, local, ops)):
+        for plan, result in zip(done, _results(done, ops, orders)):
             results[plan.index] = result
         for k in chunk:
             if results[k] is None:
@@ -217,14 +221,46 @@ def _solve_plans(plans: list[_Plan], local: np.ndarray, ops: str, order) -> list
         solution = solve_stack(shape, matrices, currents, wanted)
         changed = {i: np.ones(m, dtype=bool) if currents[i] is None else ~same_values(v, currents[i])
                    for i, v in solution.values.items()}
+        residual = _max_abs(_evaluated(shape, matrices, currents, solution.values, changed) - wanted).tolist()
+        reduced = np.zeros(m, dtype=bool)
+        for i, rows in changed.items():
+            if shape[i].precision != "double":
+                reduced |= rows
         for r, (plan, j) in enumerate(members):
             if solution.failed[r]:
                 failed.add(plan.index)
                 continue
             if plan.solved is None:
-                plan.solved = [None] * len(plan.times)
+                plan.solved, plan.residual, plan.reduced = [None] * len(plan.times), [0.0] * len(plan.times), [False] * len(plan.times)
             plan.solved[j] = {i: v[r] for i, v in solution.values.items() if changed[i][r]}
+            plan.residual[j], plan.reduced[j] = residual[r], bool(reduced[r])
     return [plan for plan in plans if plan.index not in failed]
+
+
+def _evaluated(shape, matrices, currents, values, changed) -> np.ndarray:
+    """The local matrices (M, 4, 4) of the stacks as written: each changed free op with
+    its solved value rounded to the attribute's precision, every other op as it is
+    (the numpy evaluation of :func:`usd_xform.xmath.op_matrix`, usd-core's to ~1e-12)."""
+    matrices = matrices.copy()
+    for i, value in values.items():
+        stored = _stored(value, shape[i].precision)
+        if currents[i] is not None:
+            stored = np.where(changed[i].reshape(-1, *[1] * (value.ndim - 1)), stored, currents[i])
+        matrices[:, i] = op_matrix(shape[i].op_type, stored, inverse=shape[i].inverse)
+    return compose_ops([matrices[:, i] for i in range(len(shape))], [op.token for op in shape])
+
+
+def _stored(value: np.ndarray, precision: str) -> np.ndarray:
+    """``value`` as an attribute of ``precision`` holds it (a half is rounded from the
+    float, as Gf converts a Python number)."""
+    if precision == "double":
+        return value
+    value = value.astype(np.float32)
+    return (value.astype(np.float16) if precision == "half" else value).astype(np.float64)
+
+
+def _max_abs(A: np.ndarray) -> np.ndarray:
+    return np.abs(A).reshape(len(A), -1).max(axis=1, initial=0.0)
 
 
 def _write(layer: Sdf.Layer, plans: list[_Plan]) -> None:
@@ -279,29 +315,12 @@ def _kept_samples(layer: Sdf.Layer, attr: Usd.Attribute, plan: _Plan, info) -> d
     return entries
 
 
-def _results(plans: list[_Plan], local: np.ndarray, ops: str) -> list[list[AuthorResult]]:
-    """Per plan, its results: usd-core's evaluation of each written time against the
-    request."""
-    if not plans:
-        return []
-    matrices = []
-    for plan in plans:
-        xformable = UsdGeom.Xformable(plan.prim)
-        for t in plan.times:
-            matrices.append(xformable.GetLocalTransformation(Usd.TimeCode.Default() if t is None else Usd.TimeCode(t)))
-    evaluated = np.asarray(Vt.Matrix4dArray(matrices)).reshape(-1, 4, 4)
-    rows = np.concatenate([np.arange(p.rows.start, p.rows.stop) for p in plans])
-    residuals = np.abs(evaluated - local[rows]).reshape(len(rows), -1).max(axis=1, initial=0.0).tolist()
-    results, r = [], 0
-    orders: dict[tuple, tuple] = {}  # one tuple per distinct xformOpOrder
+def _results(plans: list[_Plan], ops: str, orders: dict) -> list[list[AuthorResult]]:
+    """Per plan, its results (``orders``: one tuple per distinct xformOpOrder, shared)."""
+    results = []
     for plan in plans:
         order = tuple(plan.stack.order)
         order = orders.setdefault(order, order)
-        per_time = []
-        for j in range(len(plan.times)):
-            reduced = any(plan.stack.ops[i].precision != "double" for i in plan.solved[j])
-            residual = residuals[r]
-            r += 1
-            per_time.append(AuthorResult(ops, order, None, residual if reduced else None, residual))
-        results.append(per_time)
+        results.append([AuthorResult(ops, order, None, residual if reduced else None, residual)
+                        for residual, reduced in zip(plan.residual, plan.reduced)])
     return results

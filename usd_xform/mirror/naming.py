@@ -65,14 +65,57 @@ class SidePattern:
     def side(self, path: str) -> str | None:
         """``"left"``/``"right"`` from the first token in ``path``, or ``None``."""
         for component in path.split("/"):
-            match = self.regex.search(component)
-            if match:
-                return LEFT if match.group(0) in self.left else RIGHT
+            side = self.component_side(component)
+            if side is not None:
+                return side
+        return None
+
+    def component_side(self, component: str) -> str | None:
+        """The side of one path component's first token, or ``None``."""
+        match = self.regex.search(component)
+        if match:
+            return LEFT if match.group(0) in self.left else RIGHT
         return None
 
     def swapped(self, path: str) -> str:
         """``path`` with every side token of this pattern swapped."""
-        return "/".join(self.regex.sub(lambda m: self.swap[m.group(0)], c) for c in path.split("/"))
+        return "/".join(self.swapped_component(c) for c in path.split("/"))
+
+    def swapped_component(self, component: str) -> str:
+        """One path component with every side token of this pattern swapped."""
+        return self.regex.sub(lambda m: self.swap[m.group(0)], component)
+
+
+class _PathSides:
+    """:meth:`SidePattern.side` and :meth:`SidePattern.swapped` of many paths, each
+    computed from its parent path's (memoised) and its leaf: the components above a
+    leaf (a rig's groups, a limb's chain) are searched once, not once per path.  A
+    token is never empty, so an empty component has no side and swaps to itself."""
+
+    def __init__(self, pattern: SidePattern) -> None:
+        self.pattern = pattern
+        self.sides: dict[str, str | None] = {"": None}
+        self.swaps: dict[str, str] = {"": ""}
+
+    def side(self, path: str) -> str | None:
+        side = self.sides.get(path, _UNKNOWN)
+        if side is _UNKNOWN:
+            parent, _, leaf = path.rpartition("/")
+            side = self.side(parent)
+            if side is None:
+                side = self.pattern.component_side(leaf)
+            self.sides[path] = side
+        return side
+
+    def swapped(self, path: str) -> str:
+        swapped = self.swaps.get(path)
+        if swapped is None:
+            parent, sep, leaf = path.rpartition("/")
+            swapped = self.swaps[path] = self.swapped(parent) + sep + self.pattern.swapped_component(leaf)
+        return swapped
+
+
+_UNKNOWN = object()
 
 
 #: The built-in conventions, in the order they are tried.
@@ -241,11 +284,14 @@ def pair_by_name(
     index = {p: i for i, p in enumerate(paths)}
     partner: dict[int, NamePair] = {}
     for pattern in patterns:
+        sides = _PathSides(pattern)
         for i in candidates:
-            path = paths[i]
-            if i in partner or pattern.side(path) != LEFT:
+            if i in partner:
                 continue
-            j = index.get(pattern.swapped(path))
+            path = paths[i]
+            if sides.side(path) != LEFT:
+                continue
+            j = index.get(sides.swapped(path))
             if j is None or j == i or j in partner:
                 continue
             partner[i] = partner[j] = NamePair(i, j, pattern.name)
