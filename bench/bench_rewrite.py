@@ -28,7 +28,6 @@ import os
 import shutil
 import subprocess
 import sys
-import tempfile
 import time
 
 import numpy as np
@@ -138,13 +137,20 @@ def _peak_mb() -> float:
     return float("nan")
 
 
-def run_phase(name: str, stage_path: str, work: str, k: int) -> dict:
+def _work_files(stage_path: str) -> dict[str, str]:
+    """The files the phases write, beside the stage (as ``bench_scale.py`` writes its
+    outputs: no asset path needs re-anchoring)."""
+    stem, suffix = os.path.splitext(stage_path)
+    return {name: f"{stem}.bench-{name}{suffix}" for name in ("copy", "exported", "output", "overlay")}
+
+
+def run_phase(name: str, stage_path: str, k: int) -> dict:
     """One phase in this process: wall and CPU seconds, peak memory."""
     from usd_xform.rewrite import rewrite_file
 
-    copy = os.path.join(work, "copy" + os.path.splitext(stage_path)[1])
+    files = _work_files(stage_path)
     if name in ("layer-save", "in_place"):
-        shutil.copyfile(stage_path, copy)  # not timed
+        shutil.copyfile(stage_path, files["copy"])  # not timed
     result = {"phase": name}
     wall, cpu = time.perf_counter(), time.process_time()
     if name == "bare":
@@ -153,18 +159,17 @@ def run_phase(name: str, stage_path: str, work: str, k: int) -> dict:
     elif name == "layer-open":
         Sdf.Layer.FindOrOpen(stage_path)
     elif name == "layer-save":
-        layer = Sdf.Layer.FindOrOpen(copy)
+        layer = Sdf.Layer.FindOrOpen(files["copy"])
         layer.GetPrimAtPath("/World").SetInfo("comment", "edited")
         layer.Save()
     elif name == "layer-export":
-        Sdf.Layer.FindOrOpen(stage_path).Export(os.path.join(work, "exported" + os.path.splitext(stage_path)[1]))
+        Sdf.Layer.FindOrOpen(stage_path).Export(files["exported"])
     else:
         spec = scale_targets(stage_path, k)
         if name == "in_place":
-            report = rewrite_file(copy, spec, mode="in_place")
+            report = rewrite_file(files["copy"], spec, mode="in_place")
         else:
-            out = os.path.join(work, f"rewritten.{name}" + os.path.splitext(stage_path)[1])
-            report = rewrite_file(stage_path, spec, output=out, mode=name)
+            report = rewrite_file(stage_path, spec, output=files[name], mode=name)
         result["targets"] = len(report.targets)
         result["max_residual"] = report.max_residual_world_error
     result["seconds"] = time.perf_counter() - wall
@@ -179,9 +184,9 @@ def on_file(stage_path: str, k: int, modes: list[str]) -> None:
     print(f"stage {stage_path} ({size:.0f} MiB), {k} world targets; each phase in a fresh process")
     print(f"{'phase':<14}{'wall s':>9}{'cpu s':>9}{'peak MiB':>10}{'x bare cpu':>12}{'x bare MiB':>12}")
     base = None
-    with tempfile.TemporaryDirectory(prefix="bench-rewrite-", dir=os.path.dirname(os.path.abspath(stage_path))) as work:
+    try:
         for name in phases:
-            done = subprocess.run([sys.executable, __file__, "--phase", name, "--file", stage_path, "--work", work,
+            done = subprocess.run([sys.executable, __file__, "--phase", name, "--file", stage_path,
                                    "--targets", str(k)], capture_output=True, text=True, check=False)
             if done.returncode != 0:
                 raise SystemExit(f"{name} failed ({done.returncode}):\n{done.stderr[-3000:]}")
@@ -189,9 +194,11 @@ def on_file(stage_path: str, k: int, modes: list[str]) -> None:
             base = base or r
             extra = f"  max residual {r['max_residual']:.2g}" if "max_residual" in r else ""
             print(f"{name:<14}{r['seconds']:>9.2f}{r['cpu']:>9.2f}{r['peak_mb']:>10.0f}"
-                  f"{r['cpu'] / base['cpu']:>12.2f}{r['peak_mb'] / base['peak_mb']:>12.2f}{extra}")
-            for leftover in os.listdir(work):
-                os.remove(os.path.join(work, leftover))
+                  f"{r['cpu'] / base['cpu']:>12.2f}{r['peak_mb'] / base['peak_mb']:>12.2f}{extra}", flush=True)
+    finally:
+        for path in _work_files(stage_path).values():
+            if os.path.exists(path):
+                os.remove(path)
 
 
 def main() -> None:
@@ -201,10 +208,9 @@ def main() -> None:
     parser.add_argument("--targets", type=int, default=1000, help="K world targets on --file (default 1000)")
     parser.add_argument("--modes", nargs="*", default=["output", "overlay", "in_place"])
     parser.add_argument("--phase", help=argparse.SUPPRESS)
-    parser.add_argument("--work", help=argparse.SUPPRESS)
     args = parser.parse_args()
     if args.phase:
-        print(json.dumps(run_phase(args.phase, args.file, args.work, args.targets)))
+        print(json.dumps(run_phase(args.phase, args.file, args.targets)))
     elif args.file:
         on_file(args.file, args.targets, args.modes)
     else:
