@@ -71,10 +71,11 @@ def xform_rig(xforms, root: str | None = None) -> XformRig:
     rows = np.array([i for i, p in enumerate(xforms.paths) if p.startswith(prefix) and p != root], dtype=np.int64)
     if not len(rows):
         raise TargetError(f"--root {root}: no Xformable prims below it")
-    local_row = {int(r): k for k, r in enumerate(rows)}
+    local_row = np.full(len(xforms.paths), -1, dtype=np.int64)
+    local_row[rows] = np.arange(len(rows))
     parents = np.asarray(xforms.parent_index, dtype=np.int64)[rows]
     resets = np.asarray(xforms.resets, dtype=bool)[rows]
-    parent_index = np.array([local_row.get(int(p), -1) for p in parents], dtype=np.int64)
+    parent_index = np.where(parents >= 0, local_row[np.maximum(parents, 0)], -1)
     parent_index[resets] = -1
     outer = np.where((parent_index < 0) & ~resets, parents, -1)
     root_row = -1
