@@ -280,10 +280,11 @@ def _write(layer: Sdf.Layer, plans: list[_Plan]) -> None:
             if plan.times != [None]:
                 entries = _kept_samples(layer, attr, plan, info)
             entries.update(written)
-            edits.append((attr.GetPath(), attr.GetTypeName(), entries))
-    with Sdf.ChangeBlock():
-        for path, type_name, entries in edits:
+            path = attr.GetPath()
             spec = layer.GetAttributeAtPath(path)
+            edits.append((path, spec, attr.GetTypeName() if spec is None else None, entries))
+    with Sdf.ChangeBlock():
+        for path, spec, type_name, entries in edits:
             if spec is None:
                 owner = Sdf.CreatePrimInLayer(layer, path.GetPrimPath())
                 spec = Sdf.AttributeSpec(owner, path.name, type_name)
