@@ -19,8 +19,9 @@ A prim the batch cannot write as ``author_local`` would in its plain case goes
 through ``author_local`` itself: a stack whose shape cannot hold the matrix
 (``preserve`` adds ops or falls back to a transform op; ``common``/``matrix`` on a
 stack of another shape), a malformed stack, a default-time write on an animated
-stack, a prim written at several times whose ops lack a value at one of them, an
-edit target that maps paths, and every invalid request (which raises there).
+stack, a prim written at several times whose ops lack a value at one of them or
+at the same time twice, an edit target that maps paths, and every invalid request
+(which raises there).
 
 Prims are processed in chunks (:data:`CHUNK` prims), so memory stays bounded
 whatever the number of prims.
@@ -144,8 +145,8 @@ def author_locals(prims: Sequence[Usd.Prim], times: Sequence[Sequence[float]], l
 
 def _plan(k: int, prim: Usd.Prim, written: list, rows: slice, sample_times) -> _Plan | None:
     """The prim's plan, or None when ``author_local`` must write it."""
-    if not editable(prim):
-        return None
+    if not editable(prim) or len(set(written)) != len(written):
+        return None  # a time written twice solves the second time from the first
     stack = read_op_stack(prim)
     if stack.issues:
         return None
