@@ -298,3 +298,22 @@ def test_any_stack_agrees_with_usd_core(ops, seed, reset):
     assert xforms.paths == ["/P", "/P/S/X"] and xforms.parent_index.tolist() == [-1, 0]
     assert [op.op_type for op in xforms.stacks[1].ops] == [op_type for op_type, *_ in ops]
     check_against_usd(xforms, [None, 0.0, 1.0, 2.0, 3.0])
+
+
+def test_cached_times_stay_within_the_byte_budget(monkeypatch):
+    """Many times read in turn: at most the budget's worth of them is kept (the
+    default time always), and every re-read still agrees with usd-core."""
+    from usd_xform.read import xforms as module
+
+    stage = Usd.Stage.CreateInMemory()
+    rng = np.random.default_rng(3)
+    random_hierarchy(stage, rng, 60)
+    xforms = read_stage(stage)
+    one_time = xforms.local().nbytes
+    monkeypatch.setattr(module, "_CACHED_BYTES", 2 * one_time)
+    times = [float(t) for t in range(1, 7)]
+    for time in times + times[:2]:
+        assert_close(xforms.world(time), gf_worlds(xforms.prims, time), what=f"world at {time}")
+        assert_close(xforms.local(time), gf_locals(xforms.prims, time), what=f"local at {time}")
+        for cache in (xforms._locals, xforms._worlds):
+            assert None in cache and sum(cache[k].nbytes for k in cache if k is not None) <= 2 * one_time

@@ -21,7 +21,7 @@ Which rows exist (DESIGN: report only what someone authored):
 from __future__ import annotations
 
 from collections.abc import Callable
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, fields
 from functools import cached_property
 
 import numpy as np
@@ -30,7 +30,7 @@ from pxr import Usd
 from usd_xform.check.rules._base import CheckContext
 from usd_xform.check.stacks import group_of, orient_samples
 from usd_xform.read import op_value
-from usd_xform.xmath import depths_from_parents, matrix_metrics, op_matrix
+from usd_xform.xmath import Metrics, depths_from_parents, matrix_metrics, op_matrix
 
 #: Relative spread of a basis's row lengths above which its scale counts as non-uniform.
 NONUNIFORM_TOLERANCE = 1e-6
@@ -57,8 +57,19 @@ def is_projective(matrices: np.ndarray) -> np.ndarray:
 _AFFINE_COLUMN = np.array([0.0, 0.0, 0.0, 1.0])
 
 
-def _metrics(matrices: np.ndarray, ctx: CheckContext):
-    return matrix_metrics(matrices, singular_tolerance=ctx.options.singular_tolerance)
+#: Matrices per :func:`usd_xform.xmath.matrix_metrics` call: bounds its temporaries
+#: (a few times the input) on million-prim stages.
+METRICS_CHUNK = 1 << 16
+
+
+def _metrics(matrices: np.ndarray, ctx: CheckContext) -> Metrics:
+    """:func:`usd_xform.xmath.matrix_metrics` of (R, 4, 4) ``matrices``, in chunks."""
+    tolerance = ctx.options.singular_tolerance
+    if len(matrices) <= METRICS_CHUNK:
+        return matrix_metrics(matrices, singular_tolerance=tolerance)
+    parts = [matrix_metrics(matrices[k:k + METRICS_CHUNK], singular_tolerance=tolerance)
+             for k in range(0, len(matrices), METRICS_CHUNK)]
+    return Metrics(**{f.name: np.concatenate([getattr(p, f.name) for p in parts]) for f in fields(Metrics)})
 
 
 def _time(value: float) -> float | None:
@@ -277,6 +288,24 @@ def _nonuniform_or_sheared(local: np.ndarray, sheared: np.ndarray) -> np.ndarray
     return (spread > NONUNIFORM_TOLERANCE) | sheared
 
 
+def _local_flags(local: np.ndarray, ctx: CheckContext) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Per matrix of ``local`` (N, 4, 4): sheared, non-finite, and non-uniform or
+    sheared (a parent like that shears its children's worlds), each (N,) bool."""
+    m = _metrics(local, ctx)
+    sheared = m.shear_angle > ctx.options.shear_tolerance
+    return sheared, m.non_finite, _nonuniform_or_sheared(local, sheared)
+
+
+def _local_flags_at(xf, time: float, default: tuple, ctx: CheckContext) -> tuple:
+    """:func:`_local_flags` of the locals at ``time``: the default time's, with only
+    the time-sampled prims' recomputed (the others' locals are the same)."""
+    rows = xf.animated
+    out = tuple(flag.copy() for flag in default)
+    for flag, at in zip(out, _local_flags(xf.local(time)[rows], ctx)):
+        flag[rows] = at
+    return out
+
+
 def world_rows(ctx: CheckContext) -> WorldRows:
     """Every prim world matrix to check, with its local's orthogonality and the
     ancestor a shear would come from."""
@@ -303,15 +332,13 @@ def world_rows(ctx: CheckContext) -> WorldRows:
         orthogonal = np.empty(len(rows), dtype=bool)
         ancestor = np.empty(len(rows), dtype=np.int64)
         start = 0
+        default = _local_flags(xf.local(), ctx)
         for t, members in parts:
             stop = start + len(members)
             time = _time(t)
-            lm = xf.local(time)
-            m = _metrics(lm, ctx)  # every prim's local at this time, once (the metrics are per matrix)
-            sheared = m.shear_angle > ctx.options.shear_tolerance
-            flags = _nonuniform_or_sheared(lm, sheared)
+            sheared, non_finite, flags = default if time is None else _local_flags_at(xf, time, default, ctx)
             worlds[start:stop] = xf.world(time)[members]
-            orthogonal[start:stop] = ~sheared[members] & ~m.non_finite[members]
+            orthogonal[start:stop] = ~sheared[members] & ~non_finite[members]
             ancestor[start:stop] = _nearest_flagged_ancestor(flags, parent)[members]
             start = stop
         paths = np.array(xf.paths, dtype=object)

@@ -31,8 +31,11 @@ __all__ = ["OpValue", "OpValues", "StageXforms", "read_stage"]
 
 T = TypeVar("T")
 
-#: How many times' locals (and worlds) a StageXforms keeps.
+#: How many times' locals (and worlds) a StageXforms keeps besides the default time's,
+#: and how many bytes of them at most (the newest is always kept): on a million-prim
+#: stage one time's matrices are 128 MB.
 _CACHED_TIMES = 8
+_CACHED_BYTES = 512 << 20
 #: Prims read per batch (bounds the Gf objects and XformCache queries alive at once).
 _CHUNK = 4096
 
@@ -362,10 +365,18 @@ class StageXforms:
         return found
 
 
-def _remember(cache: OrderedDict, key, value) -> None:
+def _remember(cache: OrderedDict, key, value: np.ndarray) -> None:
+    """Keep ``value`` for ``key``; forget the least recently used times beyond the
+    :data:`_CACHED_TIMES` / :data:`_CACHED_BYTES` budget (the default time, None, is
+    always kept: the other times are computed from it)."""
     cache[key] = value
-    while len(cache) > _CACHED_TIMES:
-        cache.popitem(last=False)
+    timed = [k for k in cache if k is not None]
+    held = sum(cache[k].nbytes for k in timed)
+    for old in timed[:-1]:
+        if len(timed) <= _CACHED_TIMES and held <= _CACHED_BYTES:
+            break
+        held -= cache.pop(old).nbytes
+        timed.remove(old)
 
 
 def _gather(values: Iterator[OpValue]) -> dict[str, OpValues]:
