@@ -21,6 +21,7 @@ from pxr import Gf, Usd, UsdGeom, Vt
 
 from usd_xform.check.rules._base import CheckContext
 from usd_xform.read import OpStack, captured_diagnostics, op_value, read_op_stack
+from usd_xform.read.forked import map_ranges
 
 _OP_NAMESPACE = "xformOp:"
 _is_op_name = methodcaller("startswith", _OP_NAMESPACE)
@@ -127,28 +128,36 @@ def stack_issue_findings(ctx: CheckContext, rule, kind: str):
                 yield rule.finding(ctx, paths[i], message, attr="xformOpOrder", data={"token": token})
 
 
-def _iter_op_samples(ctx: CheckContext, wanted, members_of, with_default: bool):
-    """``(prim row, op, time or None, value)`` for the ops of types ``wanted`` of the
-    prims ``members_of(group)``, by group, prim, op, then time (default first);
-    ``value`` as usd-core gives it (a Gf value)."""
-    prims = ctx.xforms.prims
-    default = Usd.TimeCode.Default()
+def _op_samples(ctx: CheckContext, wanted, members_of, with_default: bool, convert) -> tuple[list, list, list, object]:
+    """Every value of the ops of types ``wanted`` of the prims ``members_of(group)``:
+    per value its prim row, op, time (None = default), in order of group, prim, op,
+    then time (default first), and ``convert(values)`` of the Gf values usd-core gives.
+    Read over ``ctx.xforms.jobs`` processes."""
+    reads = []  # (row, op), in report order
     for group in stack_groups(ctx):
         ops = [op for op in group.stack.ops if op.op_type in wanted]
-        if not ops:
-            continue
-        for i in members_of(group).tolist():
-            prim = prims[i]
-            for op in ops:
-                attr = prim.GetAttribute(op.attr_name)
-                if with_default:
-                    value = attr.Get(default)
-                    if value is not None:
-                        yield i, op, None, value
-                for t in attr.GetTimeSamples():
-                    value = attr.Get(t)
-                    if value is not None:
-                        yield i, op, float(t), value
+        if ops:
+            reads += [(i, op) for i in members_of(group).tolist() for op in ops]
+    prims, names = ctx.xforms.prims, [op.attr_name for _, op in reads]
+    default = Usd.TimeCode.Default()
+
+    def read(start: int, stop: int) -> tuple[list[int], list[float | None], object]:
+        which, times, values = [], [], []
+        for k in range(start, stop):
+            attr = prims[reads[k][0]].GetAttribute(names[k])
+            found = [(None, attr.Get(default))] if with_default else []
+            found += [(float(t), attr.Get(t)) for t in attr.GetTimeSamples()]
+            for t, value in found:
+                if value is not None:
+                    which.append(k)
+                    times.append(t)
+                    values.append(value)
+        return which, times, convert(values)
+
+    parts = map_ranges(read, len(reads), ctx.xforms.jobs)
+    which = [k for part in parts for k in part[0]]
+    return ([reads[k][0] for k in which], [reads[k][1] for k in which], [t for part in parts for t in part[1]],
+            [part[2] for part in parts])
 
 
 def _quaternions(values: list) -> np.ndarray:
@@ -182,12 +191,12 @@ def orient_samples(ctx: CheckContext) -> OrientSamples:
     """Every orient op value (default and samples) of the stage."""
 
     def compute(ctx: CheckContext) -> OrientSamples:
-        found = list(_iter_op_samples(ctx, {"orient"}, lambda g: g.members, True))
+        rows, ops, times, values = _op_samples(ctx, {"orient"}, lambda g: g.members, True, _quaternions)
         return OrientSamples(
-            np.array([r[0] for r in found], dtype=np.int64),
-            np.array([r[1].attr_name for r in found], dtype=object),
-            np.array([np.nan if r[2] is None else r[2] for r in found], dtype=np.float64),
-            _quaternions([r[3] for r in found]),
+            np.array(rows, dtype=np.int64),
+            np.array([op.attr_name for op in ops], dtype=object),
+            np.array([np.nan if t is None else t for t in times], dtype=np.float64),
+            np.concatenate(values),
         )
 
     return ctx.shared("orient_samples", compute)
@@ -209,10 +218,12 @@ def rotate_tracks(ctx: CheckContext) -> list[RotateTrack]:
     animated = np.zeros(len(ctx.xforms), dtype=bool)
     animated[ctx.xforms.animated] = True
     runs: dict[tuple[int, str], list] = {}
-    for i, op, t, value in _iter_op_samples(ctx, ROTATE_OPS, lambda g: g.members[animated[g.members]], False):
+    rows, ops, times, values = _op_samples(ctx, ROTATE_OPS, lambda g: g.members[animated[g.members]], False,
+                                           lambda found: [op_value(value).reshape(-1) for value in found])
+    for i, op, t, value in zip(rows, ops, times, (v for part in values for v in part), strict=True):
         runs.setdefault((i, op.attr_name), [op.op_type, [], []])
         runs[(i, op.attr_name)][1].append(t)
-        runs[(i, op.attr_name)][2].append(op_value(value).reshape(-1))
+        runs[(i, op.attr_name)][2].append(value)
     return [
         RotateTrack(ctx.xforms.paths[i], attr, op_type, np.array(times), np.array(values))
         for (i, attr), (op_type, times, values) in runs.items()
