@@ -1,5 +1,7 @@
 # usd-xform as a pre-commit hook (https://pre-commit.com).  pre-commit's `identify`
-# knows no USD file types, hence the `files` pattern instead of `types`.
+# knows no USD file types, hence the `files` pattern instead of `types`.  Each file is read in
+# a worker process and stopped after 600 s (`args: [--timeout, "120"]` for less; --max-memory MB):
+# a file on which usd-core hangs or crashes fails the hook with one line instead of stalling it.
 - id: usd-xform-check
   name: usd-xform check
   description: "Check the transforms of USD assets (shear, reflections, singular scales, broken xformOp stacks, ...)"
