@@ -31,16 +31,19 @@ def _sort_key(f: Finding) -> tuple:
 
 
 def check_stage(stage: Usd.Stage, file: str, options: CheckOptions | None = None,
-                rules: Sequence[Rule] | None = None) -> list[Finding]:
+                rules: Sequence[Rule] | None = None, jobs: int = 1) -> list[Finding]:
     """Every finding of ``rules`` (default: those ``options`` select) on ``stage``.
 
     Findings are sorted by prim, joint, time (default first) and code, and carry the
-    layer holding the strongest opinion for their attribute.
+    layer holding the strongest opinion for their attribute.  ``jobs`` processes read
+    the prims of a large stage (:func:`usd_xform.read.read_stage`); the findings are
+    the same whatever it is.
     """
     options = options or CheckOptions()
     if rules is None:
         rules = select_rules(options.select, options.ignore)
-    ctx = CheckContext(file=file, stage=stage, xforms=read_stage(stage), skeletons=read_skeletons(stage),
+    xforms = read_stage(stage, jobs=jobs)
+    ctx = CheckContext(file=file, stage=stage, xforms=xforms, skeletons=read_skeletons(stage, xforms.skeleton_prims),
                        options=options)
     findings = [finding for rule in rules for finding in rule.check(ctx)]
     findings.sort(key=_sort_key)
@@ -85,7 +88,7 @@ def _reason(exc: UsdXformError, path: str) -> str:
 
 
 def check_file(path: str | os.PathLike, options: CheckOptions | None = None,
-               fix: FixOptions | None = None) -> FileReport:
+               fix: FixOptions | None = None, jobs: int = 1) -> FileReport:
     """Check one file; with ``fix``, apply the fixes and report what remains.
 
     Never raises for a bad input: an unreadable file gives a report with ``error``
@@ -95,6 +98,7 @@ def check_file(path: str | os.PathLike, options: CheckOptions | None = None,
     dropped.  The input is modified only with ``fix.mode == 'in_place'``, and every
     output is written atomically.  A crash or hang inside usd-core cannot be caught
     here: :func:`check_paths` with ``limits`` reads files in isolated workers.
+    ``jobs``: processes reading the prims of the stage (see :func:`check_stage`).
     """
     file = os.fspath(path)
     options = options or CheckOptions()
@@ -102,7 +106,7 @@ def check_file(path: str | os.PathLike, options: CheckOptions | None = None,
         with captured_diagnostics(), np.errstate(all="ignore"), warnings.catch_warnings():
             warnings.simplefilter("ignore", RuntimeWarning)
             rules = select_rules(options.select, options.ignore)
-            findings = check_stage(open_stage(file), file, options, rules)
+            findings = check_stage(open_stage(file), file, options, rules, jobs)
             if fix is None:
                 return FileReport(file=file, findings=findings)
             return _fix(file, findings, rules, fix)
@@ -161,7 +165,8 @@ def check_paths(paths: Iterable[str | os.PathLike], options: CheckOptions | None
     options : CheckOptions, optional
     fix : FixOptions, optional
     jobs : int, default 1
-        Files checked at once, each in a worker process.
+        Files checked at once, each in a worker process; a single file's prims are
+        read by that many processes instead (:func:`check_stage`).
     progress : callable, optional
         ``progress(done, total, file)`` after each file.
     limits : Limits, optional
@@ -181,9 +186,10 @@ def check_paths(paths: Iterable[str | os.PathLike], options: CheckOptions | None
     select_rules(options.select, options.ignore)  # unknown names fail before any work
     files = collect_files(paths)
     reports: list[FileReport | None] = [None] * len(files)
+    per_file = jobs if len(files) == 1 else 1
     if limits is None and (jobs == 1 or len(files) < 2):
         for i, f in enumerate(files):
-            reports[i] = check_file(f, options, fix)
+            reports[i] = check_file(f, options, fix, per_file)
             if progress:
                 progress(i + 1, len(files), f)
         return CheckReport.of(reports)
@@ -191,7 +197,7 @@ def check_paths(paths: Iterable[str | os.PathLike], options: CheckOptions | None
     leftovers = Leftovers(written.values())
     failed: list[str] = []
     with IsolatedPool(max(1, min(jobs, len(files))), limits) as pool:
-        for done, (i, outcome) in enumerate(pool.imap(check_file, [(f, options, fix) for f in files]), 1):
+        for done, (i, outcome) in enumerate(pool.imap(check_file, [(f, options, fix, per_file) for f in files]), 1):
             if outcome.exception is not None:  # check_file reports every failure: only a bug gets here
                 raise outcome.exception
             if outcome.error is not None and files[i] in written:

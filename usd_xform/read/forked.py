@@ -14,6 +14,7 @@ functions run in children must only read (a write in a child is lost).
 
 from __future__ import annotations
 
+import ctypes
 import gc
 import os
 import pickle
@@ -82,6 +83,7 @@ def _fork(read: Callable, start: int, stop: int) -> tuple[int, int]:
         os.close(readable)
         status = 1
         try:
+            _die_with_parent()
             data = pickle.dumps(read(start, stop), protocol=pickle.HIGHEST_PROTOCOL)
             with os.fdopen(writable, "wb") as pipe:
                 pipe.write(data)
@@ -90,6 +92,17 @@ def _fork(read: Callable, start: int, stop: int) -> tuple[int, int]:
             os._exit(status)
     os.close(writable)
     return pid, readable
+
+
+def _die_with_parent() -> None:
+    """Have the kernel stop this child if its parent dies first (a worker killed for
+    a timeout takes its readers with it)."""
+    ctypes.CDLL(None, use_errno=True).prctl(_PR_SET_PDEATHSIG, signal.SIGKILL)
+    if os.getppid() == 1:  # the parent died before prctl
+        os._exit(1)
+
+
+_PR_SET_PDEATHSIG = 1
 
 
 def _collect(pid: int, readable: int):
