@@ -78,12 +78,13 @@ _FAILED = object()
 def _fork(read: Callable, start: int, stop: int) -> tuple[int, int]:
     """Start a child reading ``start:stop``; returns (pid, read end of its pipe)."""
     readable, writable = os.pipe()
+    parent = os.getpid()
     pid = os.fork()
     if pid == 0:  # the child: never returns
         os.close(readable)
         status = 1
         try:
-            _die_with_parent()
+            _die_with_parent(parent)
             data = pickle.dumps(read(start, stop), protocol=pickle.HIGHEST_PROTOCOL)
             with os.fdopen(writable, "wb") as pipe:
                 pipe.write(data)
@@ -94,11 +95,11 @@ def _fork(read: Callable, start: int, stop: int) -> tuple[int, int]:
     return pid, readable
 
 
-def _die_with_parent() -> None:
+def _die_with_parent(parent: int) -> None:
     """Have the kernel stop this child if its parent dies first (a worker killed for
     a timeout takes its readers with it)."""
     ctypes.CDLL(None, use_errno=True).prctl(_PR_SET_PDEATHSIG, signal.SIGKILL)
-    if os.getppid() == 1:  # the parent died before prctl
+    if os.getppid() != parent:  # the parent died before prctl
         os._exit(1)
 
 
