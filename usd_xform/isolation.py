@@ -118,6 +118,7 @@ def _serve(conn, memory_mb: int | None, threads: int) -> None:
         _, hard = resource.getrlimit(resource.RLIMIT_DATA)
         resource.setrlimit(resource.RLIMIT_DATA, (memory_mb << 20, hard))
     _limit_usd_threads(threads)
+    start = own_memory_mb()
     while True:
         try:
             job = conn.recv()
@@ -134,12 +135,13 @@ def _serve(conn, memory_mb: int | None, threads: int) -> None:
             return
         except BaseException as exc:  # noqa: BLE001 - every failure goes back to the caller
             reply = ("raised", exc, traceback.format_exc())
-        recycle = reply[0] == "memory" or bool(memory_mb and own_memory_mb() > memory_mb // 2)
+        # a heap that grew more than halfway to the limit stays fragmented: start the next job afresh
+        recycle = reply[0] == "memory" or bool(memory_mb and own_memory_mb() - start > (memory_mb - start) // 2)
         try:
             conn.send((*reply, recycle))
         except Exception as exc:  # noqa: BLE001 - e.g. an unpicklable result or exception
             conn.send(("raised", RuntimeError(f"the result could not be sent back: {type(exc).__name__}: {exc}"), "", recycle))
-        if recycle:  # a heap that grew near the limit stays fragmented: start the next job afresh
+        if recycle:
             return
 
 
