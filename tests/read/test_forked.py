@@ -6,6 +6,7 @@ from __future__ import annotations
 import os
 import signal
 import sys
+import time
 
 import numpy as np
 import pytest
@@ -92,3 +93,17 @@ def test_read_stage_with_jobs_equals_one_process_and_usd_core(small_ranges, tmp_
     for time in (None, *split.times[:3].tolist()):
         assert_close(split.local(time), gf_locals(split.prims, time), what=f"local at {time}")
         assert_close(split.world(time), gf_worlds(split.prims, time), what=f"world at {time}")
+
+
+def test_a_stuck_child_is_stopped_and_its_range_read_here(small_ranges, monkeypatch):
+    monkeypatch.setattr(forked, "STUCK_SECONDS", 1.0)
+    here = os.getpid()
+
+    def read(start, stop):
+        if os.getpid() != here:
+            signal.pause()  # never returns
+        return start, stop
+
+    started = time.monotonic()
+    assert forked.map_ranges(read, 200, jobs=2) == [(0, 100), (100, 200)]
+    assert time.monotonic() - started < 30

@@ -6,7 +6,7 @@ each, and each holds the GIL: threads do not help.  :func:`map_ranges` splits th
 forked child reads each of the others.  Children inherit everything this process has
 (the open stage and its prims included), send their result back pickled through a
 pipe and leave with ``os._exit``.  Results are the same whatever ``jobs`` is: a child
-that fails or dies has its range read again here.
+that fails, dies or is stuck has its range read again here.
 
 Only on Linux, and only for ranges of at least :data:`MIN_ROWS_PER_JOB` rows; the
 functions run in children must only read (a write in a child is lost).
@@ -18,8 +18,10 @@ import ctypes
 import gc
 import os
 import pickle
+import select
 import signal
 import sys
+import time
 from collections.abc import Callable
 from typing import TypeVar
 
@@ -29,6 +31,12 @@ T = TypeVar("T")
 
 #: Fewer rows than this per process are read in one process: a fork costs more.
 MIN_ROWS_PER_JOB = 20_000
+
+#: A child still reading this long after this process read its own range (at least
+#: ``STUCK_SECONDS``, else ``STUCK_FACTOR`` times as long) is taken for stuck: it is
+#: stopped and its range read here.
+STUCK_SECONDS = 60.0
+STUCK_FACTOR = 10.0
 
 
 def usable_jobs(jobs: int, n: int) -> int:
@@ -62,9 +70,12 @@ def map_ranges(read: Callable[[int, int], T], n: int, jobs: int = 1) -> list[T]:
     finally:
         gc.unfreeze()
     try:
+        started = time.monotonic()
         results = [read(bounds[0], bounds[1])]
+        # a child far slower than this process on a range of the same size is stuck
+        deadline = time.monotonic() + max(STUCK_SECONDS, STUCK_FACTOR * (time.monotonic() - started))
         for k, child in enumerate(children, 1):
-            result = _collect(*child)
+            result = _collect(*child, deadline)
             results.append(read(bounds[k], bounds[k + 1]) if result is _FAILED else result)
     finally:  # interrupted or failed here: no child outlives the call
         for pid, readable in children:
@@ -106,10 +117,21 @@ def _die_with_parent(parent: int) -> None:
 _PR_SET_PDEATHSIG = 1
 
 
-def _collect(pid: int, readable: int):
-    """The result of the child ``pid``, or ``_FAILED`` if it failed or died."""
-    with os.fdopen(readable, "rb", closefd=False) as pipe:
-        data = pipe.read()
+def _collect(pid: int, readable: int, deadline: float):
+    """The result of the child ``pid``, or ``_FAILED`` if it failed, died or has not
+    finished by ``deadline`` (``time.monotonic()``; it is then stopped)."""
+    chunks = []
+    while True:
+        ready, _, _ = select.select([readable], [], [], max(0.0, deadline - time.monotonic()))
+        if not ready:
+            os.kill(pid, signal.SIGKILL)
+            os.waitpid(pid, 0)
+            return _FAILED
+        chunk = os.read(readable, 1 << 20)
+        if not chunk:
+            break
+        chunks.append(chunk)
+    data = b"".join(chunks)
     _, status = os.waitpid(pid, 0)
     if status != 0:
         return _FAILED
