@@ -7,7 +7,8 @@ operation runs in its own fresh process, so that each peak RSS (``VmHWM``) is th
 operation's alone:
 
 (a) ``bare``:    ``Usd.Stage.Open`` + a traversal collecting the Xformables (the baseline)
-(b) ``check``:   ``usd_xform.check.check_file``, every rule
+(b) ``check``:   ``usd_xform.check.check_file``, every rule; ``check-j2`` the same with
+                 ``jobs=2`` (the prims read by two processes)
 (c) ``mirror``:  ``usd_xform.mirror.mirror_file`` (left onto right, plane yz, behavior), written as usdc
 (d) ``rewrite``: ``usd_xform.rewrite.rewrite_file`` of 1,000 world targets, written as usdc
 
@@ -92,10 +93,10 @@ def phase(name: str, path: str, out_dir: str, count: int) -> dict:
     if name == "bare":
         stage = Usd.Stage.Open(path)
         result["xformables"] = sum(1 for p in stage.Traverse() if p.IsA(UsdGeom.Xformable))
-    elif name == "check":
-        report = check_file(path)
+    elif name in ("check", "check-j2"):
+        report = check_file(path, jobs=2 if name == "check-j2" else 1)
         if report.error:
-            raise SystemExit(f"check: {report.error}")
+            raise SystemExit(f"{name}: {report.error}")
         result["findings"] = len(report.findings)
     elif name == "mirror":
         options = MirrorOptions(plane="yz", mode="behavior", source="left", geometric=False)
@@ -190,7 +191,7 @@ def main() -> None:
     parser.add_argument("--count", type=int, default=1_000_000, help="Xforms in the stage (default 1,000,000)")
     parser.add_argument("--files", type=int, default=1000, help="files for check DIR (default 1,000)")
     parser.add_argument("--jobs", type=int, default=2, help="--jobs of check DIR (default 2)")
-    parser.add_argument("--only", nargs="*", default=["bare", "check", "mirror", "rewrite", "dir"])
+    parser.add_argument("--only", nargs="*", default=["bare", "check", "check-j2", "mirror", "rewrite", "dir"])
     parser.add_argument("--profile", nargs="*", default=[], help="phases to profile (cProfile top 25 by cumtime)")
     parser.add_argument("--phase-timeout", type=float, default=1800, help="seconds a phase may run (default 1800)")
     parser.add_argument("--keep", metavar="DIR", help="build in DIR and keep it (reused when present)")
@@ -225,7 +226,7 @@ def main() -> None:
         print(f"built {stage.name}: {args.count} Xforms, {stage.stat().st_size / 2**20:.0f} MiB, "
               f"{time.perf_counter() - start:.1f} s")
     results = {}
-    for name in ("bare", "check", "mirror", "rewrite"):
+    for name in ("bare", "check", "check-j2", "mirror", "rewrite"):
         if name in args.only:
             results[name] = run_phase(name, str(stage), str(work), args.count, profile=name in args.profile,
                                       timeout=args.phase_timeout)
@@ -237,9 +238,10 @@ def main() -> None:
         rss = f"{r['peak_rss_mb'] / base['peak_rss_mb']:.2f}" if base else "-"
         details = {k: v for k, v in r.items() if k not in ("phase", "seconds", "peak_rss_mb")}
         print(f"{name:<10}{r['seconds']:>10.2f}{r['peak_rss_mb']:>14.0f}{ratio:>13}{rss:>12}  {details}")
-    if base and "check" in results:
-        ratio = results["check"]["seconds"] / base["seconds"]
-        print(f"check / bare open: {ratio:.2f}x (target <= 2): {'met' if ratio <= 2 else 'MISSED'}")
+    for name in ("check", "check-j2"):
+        if base and name in results:
+            ratio = results[name]["seconds"] / base["seconds"]
+            print(f"{name} / bare open: {ratio:.2f}x (target <= 2): {'met' if ratio <= 2 else 'MISSED'}")
 
     if "dir" in args.only:
         folder = work / f"files{args.files}"
