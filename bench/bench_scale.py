@@ -27,6 +27,7 @@ import argparse
 import json
 import os
 import pty
+import resource
 import subprocess
 import sys
 import tempfile
@@ -113,6 +114,8 @@ def phase(name: str, path: str, out_dir: str, count: int) -> dict:
         raise ValueError(name)
     result["seconds"] = time.perf_counter() - start
     result["peak_rss_mb"] = peak_rss_mb()
+    if name == "check-j2":  # the forked reader's own peak, pages shared with this process included
+        result["reader_peak_rss_mb"] = resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss / 1024.0
     return result
 
 
