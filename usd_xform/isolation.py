@@ -28,6 +28,7 @@ with the same limits, under ``RLIMIT_AS``.)
 
 from __future__ import annotations
 
+import ctypes
 import faulthandler
 import multiprocessing
 import os
@@ -45,7 +46,8 @@ from typing import Any
 
 from usd_xform.errors import InputError, UsdXformError
 
-__all__ = ["IsolatedPool", "Leftovers", "Limits", "Outcome", "default_memory_mb", "own_memory_mb", "run_isolated"]
+__all__ = ["IsolatedPool", "Leftovers", "Limits", "Outcome", "default_memory_mb", "die_with_parent", "own_memory_mb",
+           "run_isolated"]
 
 #: Seconds a worker asked to stop (after a Ctrl-C, or at the end) may take to exit.
 _STOP_GRACE = 1.0
@@ -108,8 +110,21 @@ def default_memory_mb(workers: int) -> int:
     return max(1, int(0.8 * total / max(1, workers)) >> 20)
 
 
-def _serve(conn, memory_mb: int | None, threads: int) -> None:
+_PR_SET_PDEATHSIG = 1
+
+
+def die_with_parent(parent: int) -> None:
+    """In a child of ``parent``: have Linux kill this process (SIGKILL) when the parent
+    dies, so that no worker stuck inside usd-core outlives a command killed from
+    outside (a cancelled CI job)."""
+    ctypes.CDLL(None, use_errno=True).prctl(_PR_SET_PDEATHSIG, signal.SIGKILL)
+    if os.getppid() != parent:  # it died before prctl
+        os._exit(1)
+
+
+def _serve(conn, parent: int, memory_mb: int | None, threads: int) -> None:
     """Body of a worker: run ``(function, args)`` jobs until told to stop (None or EOF)."""
+    die_with_parent(parent)
     devnull = os.open(os.devnull, os.O_WRONLY)
     os.dup2(devnull, 2)
     os.close(devnull)
@@ -176,7 +191,7 @@ class _Worker:
 
     def __init__(self, ctx, limits: Limits, threads: int) -> None:
         self.conn, child = ctx.Pipe(duplex=True)
-        self.process = ctx.Process(target=_serve, args=(child, limits.memory_mb, threads),
+        self.process = ctx.Process(target=_serve, args=(child, os.getpid(), limits.memory_mb, threads),
                                    name="usd-xform-worker", daemon=True)
         self.process.start()
         child.close()
