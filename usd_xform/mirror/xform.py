@@ -185,7 +185,8 @@ def mirror_xforms(
         new_spaces, new_local = repose(local, rig.parent_index, mirror_targets(spaces, sources, targets, mirror), is_target, outer)
         return spaces, new_spaces, new_local
 
-    spaces, new_spaces, _ = solve(time)
+    measured = solve(time)
+    spaces, new_spaces = measured[0][targets], measured[1][targets]
     relevant = _relevant_times(xforms, rig, sources, targets)
     written = [[float(t) for t in times] for times in relevant]
     # one row per (target, time written), target by target; a static target's row is its default
@@ -195,7 +196,9 @@ def mirror_xforms(
     for t in [None, *sorted(set(row_time[~np.isnan(row_time)].tolist()))]:
         rows = np.isnan(row_time) if t is None else row_time == t
         if np.any(rows):
-            local[rows] = solve(t)[2][targets[row_target[rows]]]
+            solved = measured if t == time else solve(t)
+            local[rows] = solved[2][targets[row_target[rows]]]
+    measured = solved = None  # the rig-wide arrays are not needed while authoring
     prims = []
     for target in targets.tolist():
         prim = stage.GetPrimAtPath(xforms.paths[rig.rows[target]])
@@ -204,4 +207,4 @@ def mirror_xforms(
         prims.append(prim)
     own_times = [xforms.sample_times[rig.rows[target]] for target in targets.tolist()]
     results = author_locals(prims, written, local, ops=ops, sample_times=own_times)
-    return XformMirror(spaces[targets], new_spaces[targets], results, [times or [None] for times in written])
+    return XformMirror(spaces, new_spaces, results, [times or [None] for times in written])
