@@ -87,32 +87,34 @@ class SidePattern:
 
 
 class _PathSides:
-    """:meth:`SidePattern.side` and :meth:`SidePattern.swapped` of many paths, each
-    computed from its parent path's (memoised) and its leaf: the components above a
-    leaf (a rig's groups, a limb's chain) are searched once, not once per path.  A
-    token is never empty, so an empty component has no side and swaps to itself."""
+    """:meth:`SidePattern.side` and :meth:`SidePattern.swapped` of many paths, from the
+    (memoised) answer for the path's parent and its leaf: the components above a leaf
+    (a rig's groups, a limb's chain) are searched once, not once per path.  A token is
+    never empty, so an empty component has no side and swaps to itself."""
 
     def __init__(self, pattern: SidePattern) -> None:
         self.pattern = pattern
         self.sides: dict[str, str | None] = {"": None}
         self.swaps: dict[str, str] = {"": ""}
 
-    def side(self, path: str) -> str | None:
-        side = self.sides.get(path, _UNKNOWN)
+    def side(self, parent: str, leaf: str) -> str | None:
+        """The side of ``parent + "/" + leaf`` (``parent`` may be empty)."""
+        side = self.sides.get(parent, _UNKNOWN)
         if side is _UNKNOWN:
-            parent, _, leaf = path.rpartition("/")
-            side = self.side(parent)
-            if side is None:
-                side = self.pattern.component_side(leaf)
-            self.sides[path] = side
-        return side
+            side = self.sides[parent] = self.side(*_split(parent))
+        return side if side is not None else self.pattern.component_side(leaf)
 
-    def swapped(self, path: str) -> str:
-        swapped = self.swaps.get(path)
+    def swapped(self, parent: str, sep: str, leaf: str) -> str:
+        """The swapped path of ``parent + sep + leaf``."""
+        swapped = self.swaps.get(parent)
         if swapped is None:
-            parent, sep, leaf = path.rpartition("/")
-            swapped = self.swaps[path] = self.swapped(parent) + sep + self.pattern.swapped_component(leaf)
-        return swapped
+            swapped = self.swaps[parent] = self.swapped(*parent.rpartition("/"))
+        return swapped + sep + self.pattern.swapped_component(leaf)
+
+
+def _split(path: str) -> tuple[str, str]:
+    parent, _, leaf = path.rpartition("/")
+    return parent, leaf
 
 
 _UNKNOWN = object()
@@ -288,10 +290,10 @@ def pair_by_name(
         for i in candidates:
             if i in partner:
                 continue
-            path = paths[i]
-            if sides.side(path) != LEFT:
+            parent, sep, leaf = paths[i].rpartition("/")
+            if sides.side(parent, leaf) != LEFT:
                 continue
-            j = index.get(sides.swapped(path))
+            j = index.get(sides.swapped(parent, sep, leaf))
             if j is None or j == i or j in partner:
                 continue
             partner[i] = partner[j] = NamePair(i, j, pattern.name)
