@@ -22,6 +22,7 @@ from pxr import Gf, Usd, UsdGeom, Vt
 from usd_xform.check.rules._base import CheckContext
 from usd_xform.read import OpStack, captured_diagnostics, op_value, read_op_stack
 from usd_xform.read.forked import map_ranges
+from usd_xform.read.opening import token_strings
 
 _OP_NAMESPACE = "xformOp:"
 _is_op_name = methodcaller("startswith", _OP_NAMESPACE)
@@ -77,7 +78,10 @@ def _order_key(tokens) -> tuple | str:
     or ``repr()``; it is exact when no token holds ", " itself, which the count shows."""
     if not isinstance(tokens, Vt.TokenArray):
         return repr(tokens)
-    text = str(tokens)
+    try:
+        text = str(tokens)
+    except UnicodeDecodeError:  # a corrupt file's token that is not UTF-8
+        return tuple(token_strings(tokens))
     return (len(tokens), text) if text.count(", ") == max(len(tokens) - 1, 0) else repr(tokens)
 
 
