@@ -131,7 +131,8 @@ def _serve(conn, parent: int, memory_mb: int | None, threads: int) -> None:
     faulthandler.disable()  # its own copy of the caller's stderr would print a crash's traceback there
     if memory_mb:
         _, hard = resource.getrlimit(resource.RLIMIT_DATA)
-        resource.setrlimit(resource.RLIMIT_DATA, (memory_mb << 20, hard))
+        wanted = memory_mb << 20
+        resource.setrlimit(resource.RLIMIT_DATA, (wanted if hard == resource.RLIM_INFINITY else min(wanted, hard), hard))
     _limit_usd_threads(threads)
     start = own_memory_mb()
     while True:
