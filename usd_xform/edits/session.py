@@ -50,10 +50,11 @@ root layer, made in one of two ways:
   crate to ``.usdc``, either to ``.usd``): the input file is copied byte for byte to a
   hidden temporary file beside the destination, the layer is read from there, and
   :meth:`EditSession.save` saves that layer in place (usd-core's own save: a crate
-  layer appends what changed and rewrites its tables, without first copying every
-  value in memory) and renames it over the destination.  The layer is read once and
-  held once; the work file is removed by :meth:`EditSession.close` (or leaving a
-  ``with`` block, or when the session is garbage-collected) if it was not saved;
+  layer keeps the values already in the file, appends what changed and rewrites its
+  tables) and renames it over the destination.  The layer is read once and held
+  once, with no in-memory copy to export.  A work file that is not saved is removed
+  by :meth:`EditSession.close` (or on leaving a ``with`` block, or when the session
+  is garbage-collected); only a process killed outright leaves it (``.OUT.*``);
 * otherwise (a package, or a change of encoding) an unsaved in-memory copy of the
   input's root layer, identified as a file beside the input, exported on save.
 
