@@ -416,3 +416,23 @@ def test_a_mask_composes_only_the_named_prims_and_the_whole_layer_is_written(tmp
     assert len([p for p in stage.Traverse()]) == 1 + 6 * 21
     assert UsdGeom.Xformable(stage.GetPrimAtPath("/World/G2/P3")).GetOrderedXformOps()[0].Get() == Gf.Vec3d(9, 9, 9)
     assert UsdGeom.Xformable(stage.GetPrimAtPath("/World/G5/P3")).GetOrderedXformOps()[0].Get() == Gf.Vec3d(3, 0, 5)
+
+
+@pytest.mark.parametrize("name, content, match", [
+    ("in.usda", None, "no such file"),
+    ("in.txt", b"#usda 1.0\n", "not a USD file name"),
+    ("in.usdc", b"", "empty file"),
+    ("in.usdc", b"PXR-USDC" + bytes(40), r"in\.usdc: "),  # a truncated crate: read from the work file
+    ("in.usda", b"#usda 1.0\ndef Xform \"A\" {\n", r"in\.usda: .*line"),  # a usda syntax error, likewise
+])
+def test_unreadable_inputs_are_named_and_leave_nothing(tmp_path, name, content, match):
+    src = tmp_path / "src" / name
+    src.parent.mkdir()
+    if content is not None:
+        src.write_bytes(content)
+    out_dir = tmp_path / "out"
+    out_dir.mkdir()
+    with pytest.raises(InputError, match=match) as raised:
+        EditSession.open(src, "output", out_dir / f"o{src.suffix if src.suffix != '.txt' else '.usda'}")
+    assert str(raised.value).startswith(str(src)) and ".o." not in str(raised.value), "named after the input"
+    assert list(out_dir.iterdir()) == []
