@@ -43,6 +43,7 @@ from usd_xform.edits.author import (
     _gf_value,
     _matrix_op,
     _Op,
+    _time_code,
     affine_rows,
     author_local,
     editable,
@@ -157,10 +158,6 @@ def _plan(k: int, prim: Usd.Prim, written: list, rows: slice, sample_times) -> _
     if len(written) > 1 and any(v is None for per_time in values for v in per_time):
         return None  # an op given a value at one time would have one at the next
     return _Plan(k, prim, stack, written, rows, values, sample_times)
-
-
-def _time_code(time: float | None) -> Usd.TimeCode:
-    return Usd.TimeCode.Default() if time is None else Usd.TimeCode(time)
 
 
 #: Vt array types that convert a column of op values to numpy at once, by (op type
