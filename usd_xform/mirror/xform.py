@@ -183,10 +183,10 @@ def mirror_xforms(
         spaces, outer = rig_spaces(xforms, rig, t)
         local = xforms.local(t)[rig.rows]
         new_spaces, new_local = repose(local, rig.parent_index, mirror_targets(spaces, sources, targets, mirror), is_target, outer)
-        return spaces, new_spaces, new_local
+        return spaces[targets], new_spaces[targets], new_local[targets]  # the rig-wide arrays go
 
     measured = solve(time)
-    spaces, new_spaces = measured[0][targets], measured[1][targets]
+    spaces, new_spaces = measured[0], measured[1]
     relevant = _relevant_times(xforms, rig, sources, targets)
     written = [[float(t) for t in times] for times in relevant]
     # one row per (target, time written), target by target; a static target's row is its default
@@ -196,9 +196,8 @@ def mirror_xforms(
     for t in [None, *sorted(set(row_time[~np.isnan(row_time)].tolist()))]:
         rows = np.isnan(row_time) if t is None else row_time == t
         if np.any(rows):
-            solved = measured if t == time else solve(t)
-            local[rows] = solved[2][targets[row_target[rows]]]
-    measured = solved = None  # the rig-wide arrays are not needed while authoring
+            local[rows] = (measured if t == time else solve(t))[2][row_target[rows]]
+    measured = None
     prims = []
     for target in targets.tolist():
         prim = stage.GetPrimAtPath(xforms.paths[rig.rows[target]])
