@@ -373,11 +373,14 @@ def run_isolated(function: Callable, args: tuple, limits: Limits | None, subject
                  writes: str | os.PathLike | None = None) -> Any:
     """``function(*args)`` in one isolated worker; its value, or its exception raised
     here, or ``InputError("<subject>: <why>")`` when it timed out, crashed or ran out
-    of memory (then the temporaries it left beside ``writes``, the file it was
-    writing, are removed: see :class:`Leftovers`)."""
+    of memory.  When it did not succeed, the temporaries it left beside ``writes``,
+    the file it was writing, are removed (see :class:`Leftovers`): also after an
+    exception, since the worker leaves with ``os._exit`` and runs no finalizer (an
+    :class:`usd_xform.edits.EditSession` that its caller did not close keeps its
+    work file until one runs)."""
     leftovers = Leftovers([writes] if writes is not None else [])
     with IsolatedPool(1, limits) as pool:
         [(_, outcome)] = list(pool.imap(function, [args]))
-    if outcome.error is not None and writes is not None:
+    if not outcome.ok and writes is not None:
         leftovers.remove(writes)
     return outcome.result(subject)
