@@ -6,6 +6,8 @@ import gc
 import hashlib
 import os
 import shutil
+import subprocess
+import sys
 import zipfile
 from pathlib import Path
 
@@ -436,3 +438,15 @@ def test_unreadable_inputs_are_named_and_leave_nothing(tmp_path, name, content, 
         EditSession.open(src, "output", out_dir / f"o{src.suffix if src.suffix != '.txt' else '.usda'}")
     assert str(raised.value).startswith(str(src)) and ".o." not in str(raised.value), "named after the input"
     assert list(out_dir.iterdir()) == []
+
+
+def test_a_command_failing_after_the_open_leaves_no_work_file(tmp_path):
+    """``mirror`` opens its session before it finds nothing to mirror; its worker process
+    leaves without finalizers, and the work file beside the output goes all the same."""
+    stage = Usd.Stage.CreateNew(str(tmp_path / "a.usda"))
+    UsdGeom.Xform.Define(stage, "/A")
+    stage.GetRootLayer().Save()
+    proc = subprocess.run([sys.executable, "-m", "usd_xform", "mirror", "a.usda", "-o", "out.usda"],
+                          cwd=tmp_path, capture_output=True, text=True, timeout=120)
+    assert proc.returncode == 2 and "nothing to mirror" in proc.stderr
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["a.usda"]
