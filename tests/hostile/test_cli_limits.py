@@ -27,10 +27,11 @@ from .conftest import cli, limit_process
 from .fuzzing import FOREVER, STRAY_CONVERTER, STRAY_MADVISE, seeds, write_case
 
 EXIT_UNREADABLE = 2
-TIMEOUT = "2"  #: --timeout of the runs that meet the never-ending open
-#: --timeout where the crashing file is read too: it crashes after 1-2 s of parsing
-#: (more on a loaded machine), which must come before the timeout.
-MIXED_TIMEOUT = "4"
+TIMEOUT = "1"  #: --timeout of the runs that meet the never-ending open
+#: --max-memory that stops the never-ending open within a second or two (it allocates
+#: about 250 MB a second), where a timeout would also have to outlast the crashing
+#: file's 1-2 s of parsing (more on a loaded machine).
+MEMORY = "400"
 
 
 @dataclass
@@ -90,9 +91,9 @@ def test_a_memory_blow_up_stops_at_max_memory(files: Files):
     """The never-ending open allocates about 250 MB a second: under --max-memory 400 it
     fails within a second or two, long before the timeout."""
     started = time.monotonic()
-    result = cli("check", "--max-memory", "400", "--timeout", "60", files.forever, cwd=files.folder)
+    result = cli("check", "--max-memory", MEMORY, "--timeout", "60", files.forever, cwd=files.folder)
     assert time.monotonic() - started < 30
-    _one_line(result, "check", files.forever, "ran out of memory while reading it (the 400 MB limit per file)")
+    _one_line(result, "check", files.forever, f"ran out of memory while reading it (the {MEMORY} MB limit per file)")
 
 
 def test_stray_usd_core_output_is_not_printed(files: Files):
@@ -133,13 +134,13 @@ def _check_on_a_terminal(folder: Path, *args: str) -> tuple[int, dict, str]:
 
 
 def test_good_and_bad_files_with_jobs_2(files: Files):
-    """A hang, a segfault, stray output and good files, two at a time: the good files'
-    reports are those of a check of them alone, in the input order; each bad file has
-    its one line; the progress counts every file."""
+    """A blow-up, a segfault, stray output and good files, two at a time: the good
+    files' reports are those of a check of them alone, in the input order; each bad
+    file has its one line; the progress counts every file."""
     from usd_xform.check import check_paths
 
     order = [files.good[0], files.forever, files.good[1], files.overflow, files.madvise, files.good[2], files.converter]
-    status, report, shown = _check_on_a_terminal(files.folder, "--jobs", "2", "--timeout", MIXED_TIMEOUT, *order)
+    status, report, shown = _check_on_a_terminal(files.folder, "--jobs", "2", "--max-memory", MEMORY, *order)
     assert status == EXIT_UNREADABLE
 
     alone = check_paths([files.folder / name for name in files.good])  # in this process, one by one
@@ -156,7 +157,8 @@ def test_good_and_bad_files_with_jobs_2(files: Files):
     last, *errors = progress[-1].splitlines()
     assert last.startswith(f"[{len(order)}/{len(order)}] ")
     assert [line.split(": ")[1] for line in errors] == bad
-    assert f"stopped after the {MIXED_TIMEOUT} s time limit" in errors[0] and "crashed (SIGSEGV)" in errors[1]
+    assert f"ran out of memory while reading it (the {MEMORY} MB limit per file)" in errors[0], errors
+    assert "crashed (SIGSEGV)" in errors[1], errors
     assert all(line.startswith("usd-xform check: ") for line in errors), errors
 
 
