@@ -90,6 +90,13 @@ def rewrite_file(input_path: str | os.PathLike, targets: TargetsSpec | Mapping |
     ------
     UsageError, InputError, OutputError, TargetError
         Nothing is written when any is raised.
+
+    Notes
+    -----
+    Only the prims the targets name (targets, match and aim prims, up objects) are
+    composed, with their ancestors and descendants (:meth:`EditSession.open`'s
+    ``mask``): past reading and writing the layer, which usd-core does whole, the
+    cost follows the targets, not the stage.
     """
     spec = _spec(targets)
     if ops not in OP_FORMS:
