@@ -188,7 +188,8 @@ def _signal_name(code: int) -> str:
 
 
 class _Worker:
-    """One forked worker and the parent's end of its pipe."""
+    """One forked worker, the parent's end of its pipe, and the jobs sent to it (the
+    first one running, the others waiting in the pipe)."""
 
     def __init__(self, ctx, limits: Limits, threads: int) -> None:
         self.conn, child = ctx.Pipe(duplex=True)
@@ -196,13 +197,18 @@ class _Worker:
                                    name="usd-xform-worker", daemon=True)
         self.process.start()
         child.close()
-        self.index: int | None = None  #: the job it runs
-        self.deadline: float | None = None
+        self.jobs: deque[tuple[int, tuple]] = deque()  #: (index, args) sent, oldest (running) first
+        self.deadline: float | None = None  #: when the running job runs out of time
 
     def submit(self, index: int, function: Callable, args: tuple, timeout: float | None) -> None:
         self.conn.send((function, args))
-        self.index = index
-        self.deadline = None if timeout is None else time.monotonic() + timeout
+        self.jobs.append((index, args))
+        if len(self.jobs) == 1:
+            self.started(timeout)
+
+    def started(self, timeout: float | None) -> None:
+        """The oldest job runs from now (its predecessor just answered)."""
+        self.deadline = None if timeout is None or not self.jobs else time.monotonic() + timeout
 
     def death(self) -> str:
         """Why the process ended, once it has (one line)."""
@@ -235,6 +241,10 @@ class IsolatedPool:
     """Up to ``size`` worker processes, started on demand and replaced after a
     timeout, a crash or a memory blow-up.  Use as a context manager.
 
+    Each worker holds one job waiting behind the one it runs, so that it never waits
+    for this process between jobs; when a worker dies or is killed, the job it ran
+    fails and the one waiting is given to another worker.
+
     Parameters
     ----------
     size : int
@@ -243,6 +253,9 @@ class IsolatedPool:
         Per-job time and per-worker memory limits (default: none).
     """
 
+    #: Jobs sent to a worker at once: the one it runs and the next.
+    DEPTH = 2
+
     def __init__(self, size: int, limits: Limits | None = None) -> None:
         if size < 1:
             raise ValueError(f"size must be >= 1, got {size}")
@@ -250,8 +263,8 @@ class IsolatedPool:
         self.limits = limits or Limits()
         self._ctx = multiprocessing.get_context("fork")
         self._threads = max(1, (os.cpu_count() or 1) // size)
-        self._idle: list[_Worker] = []
-        self._busy: list[_Worker] = []
+        self._workers: list[_Worker] = []
+        self._pending: deque[tuple[int, tuple]] = deque()
 
     def __enter__(self) -> IsolatedPool:
         return self
@@ -262,52 +275,70 @@ class IsolatedPool:
     def imap(self, function: Callable, jobs: Iterable[tuple]) -> Iterator[tuple[int, Outcome]]:
         """Run ``function(*args)`` for each ``args`` of ``jobs``; yield ``(index, Outcome)``
         as jobs finish (not in order: sort by index where order matters)."""
-        pending = deque(enumerate(jobs))
-        while pending or self._busy:
-            while pending and len(self._busy) < self.size:
-                index, args = pending.popleft()
-                self._start(index, function, args)
+        self._pending = deque(enumerate(jobs))
+        while self._pending or any(w.jobs for w in self._workers):
+            self._dispatch(function)
             yield from self._collect()
 
-    def _start(self, index: int, function: Callable, args: tuple) -> None:
-        worker = self._idle.pop() if self._idle else _Worker(self._ctx, self.limits, self._threads)
-        try:
-            worker.submit(index, function, args, self.limits.timeout)
-        except (OSError, EOFError):  # died while idle: a fresh one
-            worker.kill()
-            worker = _Worker(self._ctx, self.limits, self._threads)
-            worker.submit(index, function, args, self.limits.timeout)
-        self._busy.append(worker)
+    def _dispatch(self, function: Callable) -> None:
+        """Send pending jobs: first one to each worker (starting workers up to ``size``),
+        then one more to each."""
+        while len(self._workers) < min(self.size, len(self._pending) + sum(len(w.jobs) for w in self._workers)):
+            self._workers.append(_Worker(self._ctx, self.limits, self._threads))
+        for depth in range(1, self.DEPTH + 1):
+            for worker in self._workers:
+                if self._pending and len(worker.jobs) < depth:
+                    index, args = self._pending.popleft()
+                    try:
+                        worker.submit(index, function, args, self.limits.timeout)
+                    except (OSError, EOFError):  # it died while idle: the job waits for another one
+                        self._pending.appendleft((index, args))
 
     def _collect(self) -> Iterator[tuple[int, Outcome]]:
         """Wait until a busy worker answers, dies or runs out of time; yield what ended."""
-        deadlines = [w.deadline for w in self._busy if w.deadline is not None]
+        busy = [w for w in self._workers if w.jobs]
+        deadlines = [w.deadline for w in busy if w.deadline is not None]
         timeout = max(0.0, min(deadlines) - time.monotonic()) if deadlines else None
-        ready = set(wait([w.conn for w in self._busy] + [w.process.sentinel for w in self._busy], timeout))
-        now = time.monotonic()
-        for worker in list(self._busy):
+        ready = set(wait([w.conn for w in busy] + [w.process.sentinel for w in busy], timeout))
+        for worker in busy:
             if worker.conn in ready or worker.process.sentinel in ready:
-                outcome = self._reply(worker)
-            elif worker.deadline is not None and now >= worker.deadline:
-                worker.kill()
-                outcome = Outcome(error=f"stopped after the {self.limits.timeout:g} s time limit")
-            else:
-                continue
-            self._busy.remove(worker)
-            yield worker.index, outcome
+                yield from self._replies(worker)
+            elif worker.deadline is not None and time.monotonic() >= worker.deadline:
+                yield self._retire(worker, Outcome(error=f"stopped after the {self.limits.timeout:g} s time limit"))
 
-    def _reply(self, worker: _Worker) -> Outcome:
-        try:
-            reply = worker.conn.recv()
-        except (EOFError, OSError):
-            why = worker.death()
-            worker.kill()
-            return Outcome(error=why)
-        kind, *rest, recycle = reply
-        if recycle:
-            worker.kill()
-        else:
-            self._idle.append(worker)
+    def _replies(self, worker: _Worker) -> Iterator[tuple[int, Outcome]]:
+        """Every answer the worker has sent; its end when it died or left."""
+        while worker.jobs:
+            try:
+                if not worker.conn.poll():
+                    if worker.process.is_alive():
+                        return
+                    raise EOFError
+                reply = worker.conn.recv()
+            except (EOFError, OSError):
+                yield self._retire(worker, Outcome(error=worker.death()))
+                return
+            kind, *rest, recycle = reply
+            index, _ = worker.jobs.popleft()
+            if recycle:  # it leaves after this job: its waiting job goes to another worker
+                self._retire(worker, None)
+            else:
+                worker.started(self.limits.timeout)
+            yield index, self._outcome(kind, rest)
+            if recycle:
+                return
+
+    def _retire(self, worker: _Worker, outcome: Outcome | None) -> tuple[int, Outcome] | None:
+        """Kill ``worker``; its running job ends with ``outcome`` (when given), the jobs
+        waiting behind it go back to the front of the queue."""
+        worker.kill()
+        self._workers.remove(worker)
+        running = worker.jobs.popleft() if outcome is not None and worker.jobs else None
+        self._pending.extendleft(reversed(worker.jobs))
+        worker.jobs.clear()
+        return None if running is None else (running[0], outcome)
+
+    def _outcome(self, kind: str, rest: list) -> Outcome:
         if kind == "ok":
             return Outcome(value=rest[0])
         if kind == "memory":
@@ -321,15 +352,17 @@ class IsolatedPool:
     def close(self, kill: bool = False) -> None:
         """Stop every worker: idle ones are told to exit; busy ones (only after an
         error or a Ctrl-C) get SIGINT, a grace period, then SIGKILL."""
-        for worker in self._busy:
+        busy = [w for w in self._workers if w.jobs]
+        for worker in busy:
             if worker.process.is_alive() and worker.process.pid:
                 os.kill(worker.process.pid, signal.SIGINT)
-        for worker in self._busy:
+        for worker in busy:
             worker.process.join(_STOP_GRACE)
             worker.kill()
-        for worker in self._idle:
-            (worker.kill if kill else worker.stop)()
-        self._busy, self._idle = [], []
+        for worker in self._workers:
+            if not worker.jobs:
+                (worker.kill if kill else worker.stop)()
+        self._workers, self._pending = [], deque()
 
 
 class Leftovers:

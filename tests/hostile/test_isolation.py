@@ -51,8 +51,16 @@ def test_memory_limit_is_a_one_line_error_and_a_new_worker():
 
 def test_results_carry_their_index_whatever_order_they_finish_in():
     with IsolatedPool(2) as pool:
-        done = list(pool.imap(time.sleep, [(0.6,), (0.0,), (0.0,)]))
-    assert [i for i, _ in done][-1] == 0 and sorted(i for i, _ in done) == [0, 1, 2]
+        done = [i for i, _ in pool.imap(time.sleep, [(0.6,), (0.0,), (0.0,), (0.0,)])]
+    assert done[0] != 0 and sorted(done) == [0, 1, 2, 3]
+
+
+def test_the_job_waiting_behind_a_crash_or_timeout_runs_elsewhere(tmp_path):
+    """Each worker holds the next job while it runs one: when it is killed, that job
+    is given to another worker, and every job gets its own outcome."""
+    with IsolatedPool(1, Limits(timeout=0.5)) as pool:
+        done = dict(pool.imap(time.sleep, [(30,), (0.0,), (30,), (0.0,)]))
+    assert [done[i].error for i in range(4)] == ["stopped after the 0.5 s time limit", None] * 2
 
 
 def test_leftovers_are_only_the_new_hidden_files_beside_the_destination(tmp_path):
