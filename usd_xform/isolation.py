@@ -21,8 +21,9 @@ messages.  Jobs are ``(function, args)`` with a module-level function and pickla
 arguments and results.  An exception raised by a job travels back and is raised by
 :meth:`Outcome.result` (with the worker's traceback as its cause).
 
-This module does not know about USD: the check engine and the CLI decide what a
-job is.  (The HTTP service has its own asynchronous pool in ``service/workers.py``
+Each worker holds the next job while it runs one, so it never waits for the caller
+between jobs.  This module knows nothing of USD files (it only caps usd-core's thread
+pool in each worker): the check engine and the CLI decide what a job is.  (The HTTP service has its own asynchronous pool in ``service/workers.py``
 with the same limits, under ``RLIMIT_AS``.)
 """
 
