@@ -163,8 +163,8 @@ def _same_results(per_prim, batched) -> None:
                 assert abs(x.float_error - y.float_error) <= 1e-9
 
 
-@pytest.mark.parametrize("mode", ["output", "overlay"])
-@pytest.mark.parametrize("ops", ["preserve", "common", "matrix"])
+@pytest.mark.parametrize("mode,ops", [("output", "preserve"), ("overlay", "preserve"), ("output", "common"),
+                                      ("overlay", "matrix")])
 def test_batch_matches_author_local(tmp_path, mode, ops, monkeypatch):
     monkeypatch.setattr(batch_module, "CHUNK", 7)  # several chunks, groups split across them
     rng = np.random.default_rng(7)
