@@ -14,7 +14,6 @@ functions run in children must only read (a write in a child is lost).
 
 from __future__ import annotations
 
-import ctypes
 import gc
 import os
 import pickle
@@ -24,6 +23,8 @@ import sys
 import time
 from collections.abc import Callable
 from typing import TypeVar
+
+from usd_xform.isolation import die_with_parent
 
 __all__ = ["MIN_ROWS_PER_JOB", "map_ranges", "usable_jobs"]
 
@@ -95,7 +96,7 @@ def _fork(read: Callable, start: int, stop: int) -> tuple[int, int]:
         os.close(readable)
         status = 1
         try:
-            _die_with_parent(parent)
+            die_with_parent(parent)  # a worker killed for a timeout takes its readers with it
             data = pickle.dumps(read(start, stop), protocol=pickle.HIGHEST_PROTOCOL)
             with os.fdopen(writable, "wb") as pipe:
                 pipe.write(data)
@@ -104,17 +105,6 @@ def _fork(read: Callable, start: int, stop: int) -> tuple[int, int]:
             os._exit(status)
     os.close(writable)
     return pid, readable
-
-
-def _die_with_parent(parent: int) -> None:
-    """Have the kernel stop this child if its parent dies first (a worker killed for
-    a timeout takes its readers with it)."""
-    ctypes.CDLL(None, use_errno=True).prctl(_PR_SET_PDEATHSIG, signal.SIGKILL)
-    if os.getppid() != parent:  # the parent died before prctl
-        os._exit(1)
-
-
-_PR_SET_PDEATHSIG = 1
 
 
 def _collect(pid: int, readable: int, deadline: float):
