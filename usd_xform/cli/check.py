@@ -52,7 +52,9 @@ def register(subparsers) -> None:
                         help=f"largest deviation from 90 degrees between basis rows that is not shear (default {SHEAR_TOLERANCE_DEG:g})")
     parser.add_argument("--time", type=float, metavar="T",
                         help="check only time code T (default: the default value and every authored sample)")
-    parser.add_argument("--jobs", "-j", type=int, default=1, metavar="N", help="check N files in parallel (default 1)")
+    parser.add_argument("--jobs", "-j", type=int, default=1, metavar="N",
+                        help="check N files in parallel; a single large file has its prims read by N processes "
+                             "(default 1)")
     add_limit_options(parser, CHECK_TIMEOUT)
     fixing = parser.add_argument_group("fixes")
     fixing.add_argument("--fix", action="store_true", help="apply the safe fixes")
