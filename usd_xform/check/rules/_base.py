@@ -120,18 +120,24 @@ class Rule:
         joint: str | None = None,
         attr: str | None = None,
     ) -> Finding:
-        """A :class:`Finding` of this rule in ``ctx``'s file."""
-        return Finding(
+        """A :class:`Finding` of this rule in ``ctx``'s file.
+
+        Built without pydantic's validation (a check can make a finding per prim of
+        a million-prim stage): the fields are this signature's, with ``time`` made a
+        Python float.
+        """
+        return Finding.model_construct(
             file=ctx.file,
-            prim=prim,
+            prim=str(prim),
             rule=self.slug,
             code=self.code,
             severity=self.severity,
-            time=time,
+            time=None if time is None else float(time),
             message=message,
             data=data or {},
             joint=joint,
             attr=attr,
+            layer=None,
         )
 
     def metadata(self) -> dict[str, Any]:
