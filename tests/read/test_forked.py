@@ -65,10 +65,19 @@ def test_an_error_here_stops_the_children(small_ranges):
             raise ValueError("failure in this process")
         return start
 
+    before = _children()
     with pytest.raises(ValueError):
         forked.map_ranges(read, 200, jobs=2)
-    with pytest.raises(ChildProcessError):  # every child was waited for
-        os.waitpid(-1, os.WNOHANG)
+    assert _children() <= before  # every child was stopped and waited for
+
+
+def _children() -> set[int]:
+    """This process's live (or unreaped) children, from /proc."""
+    found: set[int] = set()
+    for task in os.listdir("/proc/self/task"):
+        with open(f"/proc/self/task/{task}/children") as listed:
+            found.update(int(pid) for pid in listed.read().split())
+    return found
 
 
 def _stage(tmp_path, count: int = 400) -> Usd.Stage:
