@@ -174,7 +174,10 @@ def test_sample_times_default_authored_and_rereads():
     with pytest.raises(ValueError):
         xforms.local()[0, 0, 0] = 2.0  # read-only
     check_against_usd(xforms, [None, 0.0, 3.0, 4.0, 6.0])
-    assert np.shares_memory(xforms.local(3.0)[0], xforms.local(3.0)[0])
+    again = xforms.local(3.0)  # built anew from the kept animated rows, equal and read-only
+    assert again is not xforms.local(3.0) and np.array_equal(again, xforms.local(3.0))
+    assert not again.flags.writeable and not xforms.world(3.0).flags.writeable
+    np.testing.assert_array_equal(again[[0, 3]], xforms.local()[[0, 3]])  # static prims: their default
 
 
 def test_static_stage_skips_sample_discovery():
@@ -301,19 +304,20 @@ def test_any_stack_agrees_with_usd_core(ops, seed, reset):
 
 
 def test_cached_times_stay_within_the_byte_budget(monkeypatch):
-    """Many times read in turn: at most the budget's worth of them is kept (the
-    default time always), and every re-read still agrees with usd-core."""
+    """Many times read in turn: only the animated prims' rows are kept per time, at
+    most the budget's worth of them, and every re-read still agrees with usd-core."""
     from usd_xform.read import xforms as module
 
     stage = Usd.Stage.CreateInMemory()
-    rng = np.random.default_rng(3)
-    random_hierarchy(stage, rng, 60)
+    random_hierarchy(stage, np.random.default_rng(3), 60)
     xforms = read_stage(stage)
-    one_time = xforms.local().nbytes
+    assert 0 < len(xforms.animated) < len(xforms)
+    one_time = len(xforms.animated) * 16 * 8
     monkeypatch.setattr(module, "_CACHED_BYTES", 2 * one_time)
     times = [float(t) for t in range(1, 7)]
     for time in times + times[:2]:
         assert_close(xforms.world(time), gf_worlds(xforms.prims, time), what=f"world at {time}")
         assert_close(xforms.local(time), gf_locals(xforms.prims, time), what=f"local at {time}")
-        for cache in (xforms._locals, xforms._worlds):
-            assert None in cache and sum(cache[k].nbytes for k in cache if k is not None) <= 2 * one_time
+        assert sum(v.nbytes for v in xforms._locals.values()) <= 2 * one_time
+        assert all(len(v) == len(xforms.animated) for v in xforms._locals.values())
+        assert all(len(v) < len(xforms) for v in xforms._worlds.values())

@@ -31,11 +31,11 @@ __all__ = ["OpValue", "OpValues", "StageXforms", "read_stage"]
 
 T = TypeVar("T")
 
-#: How many times' locals (and worlds) a StageXforms keeps besides the default time's,
-#: and how many bytes of them at most (the newest is always kept): on a million-prim
-#: stage one time's matrices are 128 MB.
-_CACHED_TIMES = 8
-_CACHED_BYTES = 512 << 20
+#: How many times' locals (and worlds) of the animated prims (and their descendants) a
+#: StageXforms keeps besides the default time's, and how many bytes of them at most
+#: (the newest is always kept).
+_CACHED_TIMES = 64
+_CACHED_BYTES = 256 << 20
 #: Prims read per batch (bounds the Gf objects and XformCache queries alive at once).
 _CHUNK = 4096
 
@@ -155,6 +155,7 @@ class StageXforms:
     _op_values: dict[str, OpValues] | None = field(default=None, repr=False)
     _animated_cache: UsdGeom.XformCache | None = field(default=None, repr=False)
     _affected: np.ndarray | None = field(default=None, repr=False)
+    _default_world: np.ndarray | None = field(default=None, repr=False)
 
     @property
     def sample_times(self) -> list[np.ndarray]:
@@ -240,27 +241,25 @@ class StageXforms:
 
         Only the prims with time samples are re-read for a time other than the default;
         the others keep their default-time matrix (which is their value at every time).
+        Only those rows are kept per time: each call for another time builds a new array.
         """
-        key = None if time is None else float(time)
-        cached = self._locals.get(key)
-        if cached is not None:
-            self._locals.move_to_end(key)
-            return cached
-        if key is None:
-            local = self._default_local
-        else:
-            local = self._default_local.copy()
-            rows = self.animated
-            if len(rows):
-                local[rows] = self._read_animated(rows, key)
-            local.flags.writeable = False
-        _remember(self._locals, key, local)
-        return local
+        if time is None:
+            return self._default_local
+        return _with_rows(self._default_local, self.animated, self._animated_locals(float(time)))
 
-    def _world_of_affected(self, time: float) -> np.ndarray:
-        """World matrices at ``time``: the default-time worlds, with only the animated
-        prims and their descendants (up to a reset) recomputed."""
-        base = self.world(None)
+    def _animated_locals(self, time: float) -> np.ndarray:
+        """Locals of the :attr:`animated` rows at ``time``, shape (A, 4, 4) (kept)."""
+        cached = self._locals.get(time)
+        if cached is None:
+            rows = self.animated
+            cached = self._read_animated(rows, time) if len(rows) else np.zeros((0, 4, 4))
+            _remember(self._locals, time, cached)
+        else:
+            self._locals.move_to_end(time)
+        return cached
+
+    def _affected_rows(self) -> np.ndarray:
+        """Rows of the animated prims and their descendants up to a reset, sorted."""
         if self._affected is None:
             affected = np.zeros(len(self), dtype=bool)
             affected[self.animated] = True
@@ -268,18 +267,29 @@ class StageXforms:
                 if parent >= 0 and not self.resets[i] and affected[parent]:
                     affected[i] = True
             self._affected = np.flatnonzero(affected)
-        rows = self._affected
+        return self._affected
+
+    def _affected_worlds(self, time: float) -> np.ndarray:
+        """Worlds of the :meth:`_affected_rows` at ``time``, shape (B, 4, 4) (kept): the
+        default-time worlds of their static ancestors times their locals at ``time``."""
+        cached = self._worlds.get(time)
+        if cached is not None:
+            self._worlds.move_to_end(time)
+            return cached
+        base = self.world(None)
+        rows = self._affected_rows()
         position = np.full(len(self), -1, dtype=np.int64)
         position[rows] = np.arange(len(rows))
         parent = self.parent_index[rows]
         sub_parent = np.where(parent >= 0, position[parent], -1)
-        local = self.local(time)[rows]  # a copy
+        local = self._default_local[rows]  # a copy
+        local[position[self.animated]] = self._animated_locals(time)
         static_parent = (parent >= 0) & (sub_parent < 0) & ~self.resets[rows]
         with np.errstate(invalid="ignore", over="ignore"):  # NaN/Inf locals propagate, silently
             local[static_parent] = local[static_parent] @ base[parent[static_parent]]
-        world = base.copy()
-        world[rows] = worlds_from_locals(local, sub_parent, self.resets[rows])
-        return world
+        cached = worlds_from_locals(local, sub_parent, self.resets[rows])
+        _remember(self._worlds, time, cached)
+        return cached
 
     def _read_animated(self, rows: np.ndarray, time: float) -> np.ndarray:
         """usd-core's local matrices of prims ``rows`` at ``time``, shape (len(rows), 4, 4).
@@ -311,19 +321,15 @@ class StageXforms:
 
     def world(self, time: float | None = None) -> np.ndarray:
         """World matrices at ``time`` (None = default), shape (N, 4, 4) float64, read-only:
-        ``world[i] = local[i] @ world[parent_index[i]]``, or ``local[i]`` at a reset or root."""
-        key = None if time is None else float(time)
-        cached = self._worlds.get(key)
-        if cached is not None:
-            self._worlds.move_to_end(key)
-            return cached
-        if key is None or not len(self.animated):
-            world = worlds_from_locals(self.local(time), self.parent_index, self.resets)
-        else:
-            world = self._world_of_affected(key)
-        world.flags.writeable = False
-        _remember(self._worlds, key, world)
-        return world
+        ``world[i] = local[i] @ world[parent_index[i]]``, or ``local[i]`` at a reset or root.
+        For another time than the default, only the animated prims and their descendants
+        are recomputed (and kept); each call builds a new array."""
+        if self._default_world is None:
+            self._default_world = worlds_from_locals(self._default_local, self.parent_index, self.resets)
+            self._default_world.flags.writeable = False
+        if time is None or not len(self.animated):
+            return self._default_world
+        return _with_rows(self._default_world, self._affected_rows(), self._affected_worlds(float(time)))
 
     def iter_op_values(self, samples: bool = True) -> Iterator[OpValue]:
         """Every authored op value: for each prim, each op, its default value (if
@@ -365,18 +371,21 @@ class StageXforms:
         return found
 
 
-def _remember(cache: OrderedDict, key, value: np.ndarray) -> None:
+def _remember(cache: OrderedDict, key: float, value: np.ndarray) -> None:
     """Keep ``value`` for ``key``; forget the least recently used times beyond the
-    :data:`_CACHED_TIMES` / :data:`_CACHED_BYTES` budget (the default time, None, is
-    always kept: the other times are computed from it)."""
+    :data:`_CACHED_TIMES` / :data:`_CACHED_BYTES` budget (the newest is always kept)."""
     cache[key] = value
-    timed = [k for k in cache if k is not None]
-    held = sum(cache[k].nbytes for k in timed)
-    for old in timed[:-1]:
-        if len(timed) <= _CACHED_TIMES and held <= _CACHED_BYTES:
-            break
-        held -= cache.pop(old).nbytes
-        timed.remove(old)
+    held = sum(v.nbytes for v in cache.values())
+    while len(cache) > 1 and (len(cache) > _CACHED_TIMES or held > _CACHED_BYTES):
+        held -= cache.popitem(last=False)[1].nbytes
+
+
+def _with_rows(base: np.ndarray, rows: np.ndarray, values: np.ndarray) -> np.ndarray:
+    """A read-only copy of ``base`` with ``values`` in ``rows``."""
+    out = base.copy()
+    out[rows] = values
+    out.flags.writeable = False
+    return out
 
 
 def _gather(values: Iterator[OpValue]) -> dict[str, OpValues]:
