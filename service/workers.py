@@ -44,6 +44,8 @@ from dataclasses import dataclass
 from multiprocessing.connection import Connection, wait
 from typing import Any
 
+from usd_xform.isolation import WorkerProcess
+
 log = logging.getLogger("usd_xform.service.workers")
 
 _READY_TIMEOUT = 60.0  # seconds a new worker may take to import its preload modules
@@ -145,8 +147,10 @@ def _resolve(target: str):
     return getattr(importlib.import_module(module), function)
 
 
-class _Worker:
+class _Worker(WorkerProcess):
     """One worker process and the parent's end of its pipe (used by one thread at a time)."""
+
+    grace = _STOP_GRACE
 
     def __init__(self, ctx, memory_limit: int, preload: tuple[str, ...]) -> None:
         self.conn, child = ctx.Pipe(duplex=True)
@@ -199,20 +203,6 @@ class _Worker:
                 return f"killed by signal {-code}"
         return f"exit status {code}"
 
-    def kill(self) -> None:
-        if self.process.is_alive():
-            self.process.kill()
-        self.process.join(_STOP_GRACE)
-        self.conn.close()
-
-    def stop(self) -> None:
-        try:
-            self.conn.send(None)
-        except (OSError, EOFError):
-            pass
-        self.process.join(_STOP_GRACE)
-        self.kill()
-
 
 class WorkerPool:
     """``size`` worker processes and the queue of requests waiting for one.
@@ -264,13 +254,20 @@ class WorkerPool:
         (usd-core's thread pool) at the cores divided among the workers and
         ``MALLOC_ARENA_MAX`` at 4, unless the environment sets them: on a many-core
         machine the default thread stacks and malloc arenas alone would reserve
-        gigabytes of the address space that the memory limit bounds.
+        gigabytes of the address space that the memory limit bounds.  This process's
+        own environment is left as it was.
         """
-        os.environ.setdefault("PXR_WORK_THREAD_LIMIT", str(max(1, (os.cpu_count() or 1) // self.size)))
-        os.environ.setdefault("MALLOC_ARENA_MAX", "4")
+        wanted = {"PXR_WORK_THREAD_LIMIT": str(max(1, (os.cpu_count() or 1) // self.size)), "MALLOC_ARENA_MAX": "4"}
+        added = [name for name in wanted if name not in os.environ]
+        os.environ.update({name: wanted[name] for name in added})
         self._loop = asyncio.get_running_loop()
         self._idle = asyncio.Queue()
-        workers = await asyncio.gather(*(self._loop.run_in_executor(self._executor, self._spawn) for _ in range(self.size)))
+        try:  # the forkserver starts with the first worker; later workers fork from it
+            workers = await asyncio.gather(*(self._loop.run_in_executor(self._executor, self._spawn)
+                                             for _ in range(self.size)))
+        finally:
+            for name in added:
+                os.environ.pop(name, None)
         for worker in workers:
             self._idle.put_nowait(worker)
 

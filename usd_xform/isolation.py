@@ -41,14 +41,14 @@ import traceback
 from collections import deque
 from collections.abc import Callable, Iterable, Iterator
 from dataclasses import dataclass
-from multiprocessing.connection import wait
+from multiprocessing.connection import Connection, wait
 from pathlib import Path
 from typing import Any
 
 from usd_xform.errors import InputError, UsdXformError
 
-__all__ = ["IsolatedPool", "Leftovers", "Limits", "Outcome", "default_memory_mb", "die_with_parent", "own_memory_mb",
-           "run_isolated"]
+__all__ = ["IsolatedPool", "Leftovers", "Limits", "Outcome", "WorkerProcess", "default_memory_mb", "die_with_parent",
+           "own_memory_mb", "run_isolated"]
 
 #: Seconds a worker asked to stop (after a Ctrl-C, or at the end) may take to exit.
 _STOP_GRACE = 1.0
@@ -188,7 +188,31 @@ def _signal_name(code: int) -> str:
         return f"signal {-code}"
 
 
-class _Worker:
+class WorkerProcess:
+    """A worker process (``process``) and the parent's end of its pipe (``conn``),
+    stopped politely (:meth:`stop`: ``None`` tells it to leave) or not (:meth:`kill`),
+    waiting ``grace`` seconds for it to go.  Shared with the service's worker pool."""
+
+    process: multiprocessing.Process
+    conn: Connection
+    grace: float = _STOP_GRACE
+
+    def kill(self) -> None:
+        if self.process.is_alive():
+            self.process.kill()
+        self.process.join(self.grace)
+        self.conn.close()
+
+    def stop(self) -> None:
+        try:
+            self.conn.send(None)
+        except (OSError, EOFError):
+            pass
+        self.process.join(self.grace)
+        self.kill()
+
+
+class _Worker(WorkerProcess):
     """One forked worker, the parent's end of its pipe, and the jobs sent to it (the
     first one running, the others waiting in the pipe)."""
 
@@ -222,20 +246,6 @@ class _Worker:
         if code < 0:
             return f"the worker reading it crashed ({_signal_name(code)}), most likely inside usd-core: the file is probably malformed"
         return f"the worker reading it exited with status {code}"
-
-    def kill(self) -> None:
-        if self.process.is_alive():
-            self.process.kill()
-        self.process.join(_STOP_GRACE)
-        self.conn.close()
-
-    def stop(self) -> None:
-        try:
-            self.conn.send(None)
-        except (OSError, EOFError):
-            pass
-        self.process.join(_STOP_GRACE)
-        self.kill()
 
 
 class IsolatedPool:

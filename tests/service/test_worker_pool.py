@@ -133,5 +133,9 @@ def test_workers_get_a_share_of_the_cores_for_usd_threads():
     async def body(pool):
         return await pool.run("pool_jobs:environment", names=["PXR_WORK_THREAD_LIMIT", "MALLOC_ARENA_MAX"])
 
+    before = {name: os.environ.get(name) for name in ("PXR_WORK_THREAD_LIMIT", "MALLOC_ARENA_MAX")}
     threads, arenas = run(_with_pool(body, size=2))
-    assert (threads, arenas) == (os.environ["PXR_WORK_THREAD_LIMIT"], "4") and int(threads) >= 1
+    expected = before["PXR_WORK_THREAD_LIMIT"] or str(max(1, (os.cpu_count() or 1) // 2))
+    assert (threads, arenas) == (expected, before["MALLOC_ARENA_MAX"] or "4") and int(threads) >= 1
+    # this process keeps its own environment (usd-core here, and in the CLIs it starts, would print a banner)
+    assert {name: os.environ.get(name) for name in before} == before
