@@ -113,7 +113,7 @@ class ModeFit:
     @property
     def fits(self) -> np.ndarray:
         """Per pair, whether it follows the mode within tolerance (shape (K,))."""
-        return np.nan_to_num(self.angles, nan=np.inf) <= self.tolerance
+        return self.angles <= self.tolerance  # NaN (no frame to compare) is never within
 
     @property
     def count(self) -> int:

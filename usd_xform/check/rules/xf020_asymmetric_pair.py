@@ -81,6 +81,7 @@ def check(ctx: CheckContext) -> Iterable[Finding]:
         if not pairing.pairs:
             continue
         fit = measure.fits[0]
+        follow = f"{fit.count}/{len(fit.angles)}"  # once: counting is a pass over every pair
         position_limit = POSITION_TOLERANCE * pairing.size
         plane = pairing.plane
         for k, pair in enumerate(pairing.pairs):
@@ -97,7 +98,7 @@ def check(ctx: CheckContext) -> Iterable[Finding]:
                 parts.append(f"positions {pair.position_error:.3g} apart (rig size {pairing.size:.3g})")
             message = (
                 f"{left} and {right} are not mirror images under the rig's {fit.mode.value} convention "
-                f"({fit.count}/{len(fit.angles)} pairs follow it; {plane.plane.value} plane at {plane.offset:.4g}): "
+                f"({follow} pairs follow it; {plane.plane.value} plane at {plane.offset:.4g}): "
                 + ", ".join(parts)
             )
             data = {
@@ -105,7 +106,7 @@ def check(ctx: CheckContext) -> Iterable[Finding]:
                 "right": right,
                 "method": pair.method,
                 "mode": fit.mode.value,
-                "mode_fit": f"{fit.count}/{len(fit.angles)}",
+                "mode_fit": follow,
                 "plane": plane.plane.value,
                 "offset": plane.offset,
                 "angle": angle if np.isfinite(angle) else None,
