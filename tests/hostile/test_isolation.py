@@ -50,8 +50,8 @@ def test_memory_limit_is_a_one_line_error_and_a_new_worker():
 
 
 def test_results_carry_their_index_whatever_order_they_finish_in():
-    with IsolatedPool(2) as pool:
-        done = [i for i, _ in pool.imap(time.sleep, [(0.6,), (0.0,), (0.0,), (0.0,)])]
+    with IsolatedPool(2) as pool:  # the first job outlasts the other worker's start even on a loaded machine
+        done = [i for i, _ in pool.imap(time.sleep, [(2.0,), (0.0,), (0.0,), (0.0,)])]
     assert done[0] != 0 and sorted(done) == [0, 1, 2, 3]
 
 
