@@ -17,24 +17,15 @@ from __future__ import annotations
 import argparse
 import json
 import os
-import subprocess
 import sys
 import time
 from pathlib import Path
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+from bench_read import peak_rss_mb, run_phase_command  # noqa: E402
 from bench_scale import build  # noqa: E402
 
 PHASES = ("bare", "mirror", "per-prim", "measure", "check")
-
-
-def vm_hwm_mb() -> float:
-    """Peak resident set of this process (``VmHWM``), MiB."""
-    with open("/proc/self/status") as status:
-        for line in status:
-            if line.startswith("VmHWM:"):
-                return int(line.split()[1]) / 1024
-    return float("nan")
 
 
 def phase(name: str, path: str, out_dir: str) -> dict:
@@ -73,19 +64,13 @@ def phase(name: str, path: str, out_dir: str) -> dict:
     else:
         raise ValueError(name)
     result["seconds"] = time.perf_counter() - start
-    result["peak_rss_mb"] = vm_hwm_mb()
+    result["peak_rss_mb"] = peak_rss_mb()
     return result
 
 
 def run_phase(name: str, path: str, out_dir: str, timeout: float) -> dict:
     command = [sys.executable, __file__, "--phase", name, "--stage", path, "--out", out_dir]
-    try:
-        done = subprocess.run(command, capture_output=True, text=True, check=False, timeout=timeout)
-    except subprocess.TimeoutExpired:
-        return {"phase": name, "seconds": float("inf"), "peak_rss_mb": float("nan"), "stopped": f"after {timeout:g} s"}
-    if done.returncode != 0:
-        raise SystemExit(f"{name} failed ({done.returncode}):\n{done.stderr[-3000:]}")
-    return json.loads(done.stdout.strip().splitlines()[-1])
+    return run_phase_command(name, command, timeout)
 
 
 def main() -> None:

@@ -35,7 +35,7 @@ import time
 from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-from bench_read import peak_rss_mb  # noqa: E402
+from bench_read import peak_rss_mb, run_phase_command  # noqa: E402
 
 GROUP = 1000  # prims per group
 REWRITE_TARGETS = 1000
@@ -133,15 +133,7 @@ def run_phase(name: str, path: str, out_dir: str, count: int, profile: bool = Fa
     command = [sys.executable, __file__, "--phase", name, "--stage", path, "--out", out_dir, "--count", str(count)]
     if profile:
         command.append("--profile-phase")
-    try:
-        done = subprocess.run(command, capture_output=True, text=True, check=False, timeout=timeout)
-    except subprocess.TimeoutExpired:
-        return {"phase": name, "seconds": float("inf"), "peak_rss_mb": float("nan"), "stopped": f"after {timeout:g} s"}
-    if done.returncode != 0:
-        raise SystemExit(f"{name} failed ({done.returncode}):\n{done.stderr[-3000:]}")
-    if profile:
-        print(done.stderr)
-    return json.loads(done.stdout.strip().splitlines()[-1])
+    return run_phase_command(name, command, timeout, show_stderr=profile)
 
 
 def build_files(folder: Path, count: int) -> None:
