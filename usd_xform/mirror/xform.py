@@ -169,7 +169,7 @@ def mirror_xforms(
     time : float or None
         The measuring time, for :attr:`XformMirror.before` / ``after``.
     """
-    from usd_xform.edits.batch import author_locals
+    from usd_xform.edits import author_locals
 
     sources = np.asarray(sources, dtype=np.int64)
     targets = np.asarray(targets, dtype=np.int64)
