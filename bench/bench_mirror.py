@@ -22,7 +22,7 @@ import time
 from pathlib import Path
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
-from bench_read import peak_rss_mb, run_phase_command  # noqa: E402
+from bench_read import peak_rss_mb, print_phase_table, run_phase_command  # noqa: E402
 from bench_scale import build  # noqa: E402
 
 PHASES = ("bare", "mirror", "per-prim", "measure", "check")
@@ -95,13 +95,7 @@ def main() -> None:
     if not stage.exists():
         build(str(stage), args.count)
     results = {name: run_phase(name, str(stage), str(work), args.phase_timeout) for name in PHASES if name in args.only}
-    base = results.get("bare")
-    print(f"{'phase':<10}{'seconds':>10}{'VmHWM MiB':>12}{'x bare time':>13}{'x bare RSS':>12}  details")
-    for name, r in results.items():
-        ratio = f"{r['seconds'] / base['seconds']:.2f}" if base else "-"
-        rss = f"{r['peak_rss_mb'] / base['peak_rss_mb']:.2f}" if base else "-"
-        details = {k: v for k, v in r.items() if k not in ("phase", "seconds", "peak_rss_mb")}
-        print(f"{name:<10}{r['seconds']:>10.2f}{r['peak_rss_mb']:>12.0f}{ratio:>13}{rss:>12}  {details}")
+    print_phase_table(results)
     if "mirror" in results and "per-prim" in results:
         print(f"batched mirror speed-up over per-prim: {results['per-prim']['seconds'] / results['mirror']['seconds']:.1f}x")
     if not args.keep:

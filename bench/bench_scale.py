@@ -35,7 +35,7 @@ import time
 from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-from bench_read import peak_rss_mb, run_phase_command  # noqa: E402
+from bench_read import peak_rss_mb, print_phase_table, run_phase_command  # noqa: E402
 
 GROUP = 1000  # prims per group
 REWRITE_TARGETS = 1000
@@ -227,12 +227,8 @@ def main() -> None:
                                       timeout=args.phase_timeout)
     base = results.get("bare")
     if results:
-        print(f"\n{'operation':<10}{'seconds':>10}{'peak RSS MiB':>14}{'x bare time':>13}{'x bare RSS':>12}  details")
-    for name, r in results.items():
-        ratio = f"{r['seconds'] / base['seconds']:.2f}" if base else "-"
-        rss = f"{r['peak_rss_mb'] / base['peak_rss_mb']:.2f}" if base else "-"
-        details = {k: v for k, v in r.items() if k not in ("phase", "seconds", "peak_rss_mb")}
-        print(f"{name:<10}{r['seconds']:>10.2f}{r['peak_rss_mb']:>14.0f}{ratio:>13}{rss:>12}  {details}")
+        print()
+        print_phase_table(results, "operation")
     for name in ("check", "check-j2"):
         if base and name in results:
             ratio = results[name]["seconds"] / base["seconds"]
