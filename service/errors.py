@@ -47,13 +47,35 @@ class Unauthorized(UsdXformError):
     http_status = 401
 
 
+class JobNotFound(UsdXformError):
+    """No such job for this token (never created, removed, expired, or another token's)."""
+
+    http_status = 404
+
+
+class JobNotFinished(UsdXformError):
+    """The job's result was asked for before it succeeded (queued, running, cancelled)."""
+
+    http_status = 409
+
+
+class TooManyJobs(UsdXformError):
+    """The token already has USD_XFORM_MAX_JOBS_PER_TOKEN unfinished jobs."""
+
+    http_status = 429
+
+
+#: Seconds a client should wait before retrying, for the statuses that say "later".
+RETRY_AFTER = {429: "5", 503: "1"}
+
+
 def error_response(status: int, kind: str, message: str, details: Any = None) -> JSONResponse:
     body = ErrorBody(detail=message, error=kind)
     if isinstance(details, dict):
         body.not_opened = details.get("not_opened")
     headers = {"WWW-Authenticate": "Bearer"} if status == 401 else None
-    if status == 503:
-        headers = {"Retry-After": "1"}
+    if status in RETRY_AFTER:
+        headers = {"Retry-After": RETRY_AFTER[status]}
     return JSONResponse(body.model_dump(exclude_none=True), status_code=status, headers=headers)
 
 

@@ -19,8 +19,10 @@ Each operation job is called with the same plain, picklable arguments:
     For operations that produce a layer: ``{"path", "mode", "format"}`` with ``path``
     the real destination; None otherwise.
 
-and returns a JSON-ready dict ``{"report": ..., "output": ... | None, ...}``.  This
-module is imported only by workers: it is the one place the service reaches usd-core.
+and returns a JSON-ready dict ``{"report": ..., "output": ... | None, ...}``.
+A check of a directory (a job of :mod:`service.executor`) is :func:`list_files`,
+then :func:`check_one` per file, then :func:`check_summary`.  This module is
+imported only by workers: it is the one place the service reaches usd-core.
 """
 
 from __future__ import annotations
@@ -35,7 +37,8 @@ from typing import Any
 from pxr import Ar, Sdf, UsdUtils
 
 from service.layer_deps import vet_dependencies
-from usd_xform.check import check_file
+from service.sandbox import PathRefused, is_inside
+from usd_xform.check import check_file, collect_files
 from usd_xform.check.options import CheckOptions, FixOptions
 from usd_xform.check.rules import all_rules, select_rules
 from usd_xform.decompose import decompose_stage
@@ -43,11 +46,13 @@ from usd_xform.errors import InputError, UsdXformError
 from usd_xform.mirror.api import MirrorOptions, measure_file, mirror_file
 from usd_xform.read import open_stage
 from usd_xform.rewrite import parse_targets, rewrite_file
-from usd_xform.report import CheckReport, render_sarif
+from usd_xform.report import CheckReport, FileReport, render_sarif
 
 _FAIL_RANK = {"info": 0, "warning": 1, "error": 2}
 #: Request fields that are the service's, not the library operation's.
 _SERVICE_FIELDS = ("timeout", "output")
+#: Check options that shape the answer, not the check of one file.
+_ANSWER_FIELDS = ("fail_on", "format", "fix")
 
 
 def rules() -> list[dict[str, Any]]:
@@ -69,6 +74,8 @@ def operation(job: Callable[..., dict]) -> Callable[..., dict]:
         relabel = functools.partial(_relabel, input_path=input_path, label=label, roots=roots)
         options = {k: v for k, v in options.items() if k not in _SERVICE_FIELDS}
         try:
+            if not is_inside(input_path, roots):  # a directory check's file may be a symlink
+                raise PathRefused(f"{label}: a symlink leads outside the allowed roots")
             layers = vet_dependencies(input_path, roots, label)
             result = job(input_path, label, options, output)
             del layers
@@ -100,14 +107,46 @@ def check(input_path: str, label: str, options: dict, output: dict | None) -> di
     file_report = check_file(input_path, settings, fixing)
     if file_report.error is not None:
         raise InputError(f"{input_path}: {file_report.error}")
-    report = CheckReport.of([file_report])
+    return {**_check_answer(CheckReport.of([file_report]), fail_on, report_format), "written": fixing is not None}
+
+
+def list_files(directory: str, options: dict) -> list[str]:
+    """The USD files below ``directory`` that a directory check visits (as
+    ``usd-xform check DIR`` does: sorted, hidden directories skipped).
+
+    Raises
+    ------
+    UsageError
+        ``options`` select or ignore an unknown rule (before anything is listed).
+    """
+    select_rules(options.get("select"), options.get("ignore", ()))
+    return collect_files([directory])
+
+
+@operation
+def check_one(input_path: str, label: str, options: dict, output: dict | None) -> dict:
+    """One file of a directory check: its :class:`usd_xform.report.FileReport` as a
+    dict (an unreadable file is the report's ``error``, not an exception)."""
+    settings = CheckOptions(**{k: v for k, v in options.items() if k not in _ANSWER_FIELDS})
+    return check_file(input_path, settings).model_dump(mode="json")
+
+
+def check_summary(label: str, reports: list[dict], options: dict) -> dict:
+    """The answer of a directory check from its files' reports (in file order),
+    shaped as :func:`check`'s."""
+    report = CheckReport.of([FileReport.model_validate(r) for r in reports])
+    return {**_check_answer(report, options["fail_on"], options["format"]), "file": label, "output": None}
+
+
+def _check_answer(report: CheckReport, fail_on: str, report_format: str) -> dict:
+    """``report`` as JSON (or SARIF) and whether a finding reaches ``fail_on``."""
     worst = report.worst()
     failed = fail_on != "never" and worst is not None and worst.rank >= _FAIL_RANK[fail_on]
     if report_format == "sarif":
         body: Any = json.loads(render_sarif(report, all_rules()))
     else:
         body = report.model_dump(mode="json")
-    return {"report": body, "failed": failed, "written": fixing is not None}
+    return {"report": body, "failed": failed}
 
 
 @operation

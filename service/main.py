@@ -1,8 +1,9 @@
 """The FastAPI app: ``uvicorn service.main:app`` (or ``usd-xform serve``).
 
 :func:`create_app` builds an app from :class:`service.core.config.Settings`; its
-lifespan starts the worker pool (and stops it on shutdown).  ``app`` is the app of
-this process's environment.
+lifespan starts the worker pool and the job runner over the job store (and stops
+them on shutdown: running jobs go back to the queue).  ``app`` is the app of this
+process's environment.
 """
 
 from __future__ import annotations
@@ -18,6 +19,9 @@ from service import errors, models
 from service.api.main import api_router, operation_id
 from service.api.routes import health
 from service.core.config import Settings, get_settings
+from service.executor import make_executor
+from service.jobrunner import JobRunner
+from service.jobstore import JobStore
 from service.metrics import Metrics
 from service.workers import WorkerPool
 from usd_xform import __version__
@@ -28,6 +32,7 @@ REQUEST_MODELS = (
     models.CheckRequest,
     models.DecomposeOptions,
     models.DecomposeRequest,
+    models.JobRequest,
     models.MirrorOptions,
     models.MirrorRequest,
     models.RewriteOptions,
@@ -39,6 +44,8 @@ Validate and fix transforms in USD assets over HTTP: the `usd-xform` operations,
 on one file sent as a multipart upload (field `file`, options as JSON in `options`) or
 named by a JSON body (`path` under the configured asset roots, plus the options).
 Every file is opened in a worker process with a timeout and a memory limit.
+The same operations run as jobs (`/v1/jobs`): queued, kept in a database across
+restarts, polled for progress, their results fetched later.
 """
 
 
@@ -57,10 +64,19 @@ def create_app(settings: Settings | None = None) -> FastAPI:
         )
         await pool.start()
         app.state.pool = pool
+        store = JobStore(settings.state_dir, settings.job_ttl)
+        executor = make_executor(settings, pool)
+        runner = JobRunner(store, executor, concurrency=settings.job_workers, max_result_bytes=settings.max_result_bytes)
+        await executor.start()
+        await runner.start()
+        app.state.runner = runner
         try:
             yield
         finally:
+            await runner.close()
+            await executor.close()
             await pool.close()
+            await store.close()
 
     app = FastAPI(
         title="usd-xform",
@@ -72,6 +88,7 @@ def create_app(settings: Settings | None = None) -> FastAPI:
     )
     app.state.settings = settings
     app.state.pool = None
+    app.state.runner = None
     app.state.rules = None
     app.state.metrics = Metrics(lambda: app.state.pool)
     app.middleware("http")(app.state.metrics.middleware)

@@ -3,7 +3,7 @@
 * ``usd_xform_requests_total{method, route, status}``
 * ``usd_xform_request_duration_seconds{method, route}`` (histogram)
 * ``usd_xform_worker_restarts_total{reason}``: workers replaced after a crash,
-  timeout, memory-limit hit or unexpected exit
+  timeout, memory-limit hit, unexpected exit or a cancelled job
 * ``usd_xform_workers{state}``: configured, alive and busy workers
 * ``usd_xform_queue_waiting``: requests waiting for a worker
 
@@ -38,7 +38,7 @@ class _PoolCollector:
         workers = GaugeMetricFamily("usd_xform_workers", "Worker processes, per state", labels=["state"])
         waiting = GaugeMetricFamily("usd_xform_queue_waiting", "Requests waiting for a worker")
         if stats is not None:
-            for reason in ("crash", "timeout", "memory", "exit"):
+            for reason in ("crash", "timeout", "memory", "exit", "cancel"):
                 restarts.add_metric([reason], stats.restarts.get(reason, 0))
             workers.add_metric(["configured"], stats.size)
             workers.add_metric(["alive"], stats.ready)

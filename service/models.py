@@ -12,6 +12,7 @@ the asset roots, or (with ``?download=true``) as the whole response body.
 
 from __future__ import annotations
 
+from datetime import datetime
 from enum import Enum
 from typing import Any, Literal
 
@@ -219,6 +220,77 @@ class CheckResponse(OperationResponse):
     failed: bool = Field(description="a finding is at or above fail_on")
 
 
+#: The operations a job may run, and the model of each one's options.
+JOB_OPTIONS: dict[str, type[OperationOptions]] = {
+    "check": CheckOptions,
+    "mirror": MirrorOptions,
+    "rewrite": RewriteOptions,
+    "decompose": DecomposeOptions,
+}
+JobOperation = Literal["check", "mirror", "rewrite", "decompose"]
+
+
+class JobRequest(PathInput):
+    """``POST /v1/jobs`` as JSON: an operation on a file under the asset roots (for
+    ``check``, also a directory: every USD file below it)."""
+
+    model_config = ConfigDict(
+        extra="forbid",
+        json_schema_extra={
+            "examples": [
+                {"operation": "check", "path": "library/props", "options": {"fail_on": "warning"}},
+                {"operation": "mirror", "path": "assets/rig.usda", "options": {"output": {"path": "assets/rig.mirrored.usda"}}},
+            ]
+        },
+    )
+
+    operation: JobOperation = Field(description="what to run: the synchronous endpoint of that name")
+    options: dict[str, Any] = Field(
+        default_factory=dict,
+        description="the operation's options, as the synchronous endpoint takes them (without `path`)",
+        json_schema_extra={"anyOf": [{"$ref": f"#/components/schemas/{model.__name__}"} for model in JOB_OPTIONS.values()]},
+    )
+
+
+class JobProgress(BaseModel):
+    """How far a job is: files done of the total (a directory check), else 0 or 1 of 1."""
+
+    done: int
+    total: int | None = Field(description="null until known (a directory is being listed)")
+    unit: Literal["files"] = "files"
+
+
+class JobFailure(BaseModel):
+    """Why a job failed: what the synchronous endpoint would have answered."""
+
+    status: int = Field(description="the HTTP status of the failure (422 unreadable input, 504 timeout, 413 result too large, ...)")
+    error: str = Field(description="kind of error, e.g. InputError, JobTimeout, ResultTooLarge")
+    detail: str = Field(description="one line naming what went wrong and where")
+
+
+class Job(BaseModel):
+    """A job: what it runs, where it is, and when."""
+
+    id: str
+    operation: JobOperation
+    file: str = Field(description="the input as the client named it (upload name or path)")
+    state: Literal["queued", "running", "succeeded", "failed", "cancelled"]
+    progress: JobProgress
+    created: datetime
+    started: datetime | None = Field(description="when it last started running (a job interrupted by a restart runs again)")
+    finished: datetime | None
+    expires: datetime | None = Field(description="when a finished job and its result are removed (USD_XFORM_JOB_TTL)")
+    attempts: int = Field(description="times it was started")
+    error: JobFailure | None = Field(default=None, description="why it failed (state failed)")
+    result: str | None = Field(default=None, description="where its result is (state succeeded)")
+
+
+class JobList(BaseModel):
+    """The caller's jobs, newest first."""
+
+    jobs: list[Job]
+
+
 class RuleInfo(BaseModel):
     """One rule of the registry (``usd-xform rules --format json``)."""
 
@@ -241,4 +313,4 @@ class Readiness(BaseModel):
     alive: int
     busy: int
     waiting: int = Field(description="requests queued for a worker")
-    restarts: dict[str, int] = Field(description="workers replaced, per reason (crash, timeout, memory, exit)")
+    restarts: dict[str, int] = Field(description="workers replaced, per reason (crash, timeout, memory, exit, cancel)")

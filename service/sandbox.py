@@ -43,8 +43,9 @@ def _below(path: str, root: str) -> bool:
     return path == root or path.startswith(root.rstrip(os.sep) + os.sep)
 
 
-def resolve_input(path: str, roots: Sequence[Path]) -> Path:
-    """The real path of an existing input file named by a request.
+def resolve_input(path: str, roots: Sequence[Path], directories: bool = False) -> Path:
+    """The real path of an existing input file (or, with ``directories``, directory)
+    named by a request.
 
     A relative ``path`` is looked up under each root in turn (the first that has it
     wins); an absolute one must lie under a root.
@@ -56,12 +57,13 @@ def resolve_input(path: str, roots: Sequence[Path]) -> Path:
     PathNotFound
         No root holds such a file.
     """
+    what = "file or directory" if directories else "file"
     for candidate in _candidates(path, roots):
-        if candidate.is_file():
+        if candidate.is_file() or (directories and candidate.is_dir()):
             return candidate
         if candidate.exists():
-            raise UsageError(f"{path}: not a file")
-    raise PathNotFound(f"{path}: no such file under the asset roots")
+            raise UsageError(f"{path}: not a {what}")
+    raise PathNotFound(f"{path}: no such {what} under the asset roots")
 
 
 def resolve_output(path: str, roots: Sequence[Path]) -> Path:

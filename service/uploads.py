@@ -1,7 +1,8 @@
 """Receive a ``multipart/form-data`` upload, streaming it to disk under a size limit.
 
 The form has the USD file in the field ``file`` and, optionally, the operation's
-options as a JSON object in the field ``options``.  The body is parsed as it
+options as a JSON object in the field ``options`` (a job's form also names its
+``operation``).  The body is parsed as it
 arrives (python-multipart's streaming parser): the file goes straight to the
 request's own directory, and the request is refused with 413 as soon as it
 exceeds the limit (or at once when ``Content-Length`` says it will), with 415 as
@@ -29,11 +30,16 @@ _UNSAFE = re.compile(r"[^A-Za-z0-9._-]+")
 
 @dataclass
 class Upload:
-    """What a form carried: the saved file, its name as sent, and the options text."""
+    """What a form carried: the saved file, its name as sent, and its text fields."""
 
     path: Path
     filename: str
-    options: str | None
+    fields: dict[str, str] = field(default_factory=dict)
+
+    @property
+    def options(self) -> str | None:
+        """The ``options`` field's text, if sent."""
+        return self.fields.get("options")
 
 
 def usd_suffix(name: str) -> str | None:
@@ -60,10 +66,13 @@ class _Part:
     headers: dict[str, bytes] = field(default_factory=dict)
 
 
-async def receive_upload(request: Request, directory: Path, max_bytes: int, max_options: int) -> Upload:
+async def receive_upload(
+    request: Request, directory: Path, max_bytes: int, max_options: int, fields: tuple[str, ...] = ("options",)
+) -> Upload:
     """Stream the form of ``request`` into ``directory`` and return what it held.
 
-    ``max_bytes`` bounds the file, ``max_options`` the ``options`` field.
+    ``fields`` are the text fields the form may have besides ``file``;
+    ``max_bytes`` bounds the file, ``max_options`` each text field.
 
     Raises
     ------
@@ -82,7 +91,7 @@ async def receive_upload(request: Request, directory: Path, max_bytes: int, max_
     if declared and declared.isdigit() and int(declared) > max_bytes + max_options + _FORM_OVERHEAD:
         raise UploadTooLarge(f"upload of {int(declared)} bytes exceeds the limit of {max_bytes} bytes")
 
-    state = _FormState(directory, max_bytes, max_options)
+    state = _FormState(directory, max_bytes, max_options, fields)
     parser = MultipartParser(boundary, state.callbacks())
     try:
         async for chunk in request.stream():
@@ -96,17 +105,18 @@ async def receive_upload(request: Request, directory: Path, max_bytes: int, max_
         state.close()
     if state.upload_path is None:
         raise RequestInvalid("the form has no 'file' field (the USD file to process)")
-    options = state.options.decode("utf-8", "replace") if state.options is not None else None
-    return Upload(path=state.upload_path, filename=state.filename, options=options)
+    texts = {name: value.decode("utf-8", "replace") for name, value in state.fields.items()}
+    return Upload(path=state.upload_path, filename=state.filename, fields=texts)
 
 
 class _FormState:
     """Callbacks of the streaming parser: route each part's bytes where they belong."""
 
-    def __init__(self, directory: Path, max_bytes: int, max_options: int) -> None:
+    def __init__(self, directory: Path, max_bytes: int, max_options: int, fields: tuple[str, ...]) -> None:
         self.directory = directory
         self.max_bytes = max_bytes
         self.max_options = max_options
+        self.allowed = fields
         self.part = _Part()
         self.header_field = b""
         self.header_value = b""
@@ -114,7 +124,7 @@ class _FormState:
         self.size = 0
         self.upload_path: Path | None = None
         self.filename = ""
-        self.options: bytearray | None = None
+        self.fields: dict[str, bytearray] = {}
 
     def callbacks(self) -> dict:
         return {
@@ -146,12 +156,14 @@ class _FormState:
             if self.upload_path is not None:
                 raise RequestInvalid("the form has more than one 'file' field; send one file per request")
             self._open_file(self.part.filename or "")
-        elif self.part.name == "options":
-            if self.options is not None:
-                raise RequestInvalid("the form has more than one 'options' field")
-            self.options = bytearray()
+        elif self.part.name in self.allowed:
+            if self.part.name in self.fields:
+                raise RequestInvalid(f"the form has more than one '{self.part.name}' field")
+            self.fields[self.part.name] = bytearray()
         else:
-            raise RequestInvalid(f"unknown form field '{self.part.name}' (expected 'file' and 'options')")
+            *others, last = [f"'{name}'" for name in ("file", *self.allowed)]
+            expected = f"{', '.join(others)} and {last}" if others else last
+            raise RequestInvalid(f"unknown form field '{self.part.name}' (expected {expected})")
 
     def _open_file(self, filename: str) -> None:
         if not filename:
@@ -168,10 +180,11 @@ class _FormState:
             if self.size > self.max_bytes:
                 raise UploadTooLarge(f"{self.filename}: upload exceeds the limit of {self.max_bytes} bytes")
             self.sink.write(data[start:end])
-        elif self.part.name == "options":
-            self.options += data[start:end]
-            if len(self.options) > self.max_options:
-                raise UploadTooLarge(f"the 'options' field exceeds {self.max_options} bytes")
+        elif self.part.name in self.fields:
+            value = self.fields[self.part.name]
+            value += data[start:end]
+            if len(value) > self.max_options:
+                raise UploadTooLarge(f"the '{self.part.name}' field exceeds {self.max_options} bytes")
 
     def _part_end(self) -> None:
         if self.sink is not None:

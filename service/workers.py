@@ -14,7 +14,8 @@ Requests wait in a queue when every worker is busy (at most ``max_queue`` of the
 :class:`PoolBusy` beyond).  The asyncio side never blocks: the blocking pipe
 round trip of a job runs in a thread of the pool's own executor, and a request
 that is cancelled (client gone) leaves its job to finish and its worker to come
-back to the pool.
+back to the pool; a call made with ``stop_on_cancel`` (the service's jobs) has its
+worker killed and replaced instead.
 
 Workers come from a ``forkserver`` that imports the ``preload`` modules once, so a
 replacement starts in milliseconds, already holding usd-core.  Jobs are named
@@ -151,6 +152,7 @@ class _Worker(WorkerProcess):
     """One worker process and the parent's end of its pipe (used by one thread at a time)."""
 
     grace = _STOP_GRACE
+    cancelled = False  #: killed because its caller was cancelled (see WorkerPool.run)
 
     def __init__(self, ctx, memory_limit: int, preload: tuple[str, ...]) -> None:
         self.conn, child = ctx.Pipe(duplex=True)
@@ -271,10 +273,22 @@ class WorkerPool:
         for worker in workers:
             self._idle.put_nowait(worker)
 
-    async def run(self, target: str, timeout: float | None = None, **kwargs: Any) -> Any:
+    async def run(
+        self,
+        target: str,
+        timeout: float | None = None,
+        *,
+        ceiling: float | None = None,
+        stop_on_cancel: bool = False,
+        **kwargs: Any,
+    ) -> Any:
         """Run ``target(**kwargs)`` in a worker and return its result.
 
-        ``timeout`` (seconds) shortens the pool's timeout for this job, never lengthens it.
+        ``timeout`` (seconds) shortens this job's limit, never lengthens it; the limit
+        is ``ceiling`` when given (the service's jobs), else the pool's timeout.
+        With ``stop_on_cancel``, cancelling the caller kills the worker (it is
+        replaced) and returns once it is gone; without, the job runs on and its
+        worker comes back to the pool.
 
         Raises
         ------
@@ -297,14 +311,27 @@ class WorkerPool:
                 worker = await self._idle.get()
         finally:
             self._waiting -= 1
-        limit = min(timeout, self.timeout) if timeout else self.timeout
+        ceiling = ceiling or self.timeout
+        limit = min(timeout, ceiling) if timeout else ceiling
         self._busy += 1
         future = self._loop.run_in_executor(self._executor, self._execute, worker, target, kwargs, limit)
-        reply = await asyncio.shield(future)
+        try:
+            reply = await asyncio.shield(future)
+        except asyncio.CancelledError:
+            if stop_on_cancel:
+                worker.cancelled = True
+                worker.process.kill()  # the executor thread sees it die and replaces it
+                await asyncio.wait([future])
+            raise
         if reply[0] == "ok":
             return reply[1]
         _, kind, message, status, details = reply
         raise JobError(message, kind=kind, http_status=status, details=details)
+
+    @property
+    def closed(self) -> bool:
+        """Whether :meth:`close` was called (every call then gets :class:`PoolBusy`)."""
+        return self._closed
 
     def stats(self) -> PoolStats:
         with self._lock:
@@ -338,14 +365,14 @@ class WorkerPool:
             self._replace(worker, "timeout")
             return ("error", type(exc).__name__, str(exc), exc.http_status, None)
         except WorkerCrashed as exc:
-            self._replace(worker, "crash")
+            self._replace(worker, "cancel" if worker.cancelled else "crash")
             return ("error", type(exc).__name__, str(exc), exc.http_status, None)
         finally:
             self._loop.call_soon_threadsafe(self._job_done)
         if reply[0] == "error" and reply[1] == "MemoryError":
             self._replace(worker, "memory")  # it ends itself after such a job
         elif not worker.alive():
-            self._replace(worker, "exit")
+            self._replace(worker, "cancel" if worker.cancelled else "exit")
         else:
             self._loop.call_soon_threadsafe(self._release, worker)
         log.debug("job %s took %.3f s", target, time.monotonic() - started)

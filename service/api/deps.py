@@ -4,6 +4,8 @@
 a path under the asset roots) into a :class:`StagedInput`: a file a worker may open,
 the roots its dependencies may live in, and the validated options.  Each request
 gets its own directory (uploads, results), removed after the answer.
+:func:`stage_job` does the same for ``POST /v1/jobs`` (the operation named in the
+body, the directory the job's own, under the state dir).
 """
 
 from __future__ import annotations
@@ -21,10 +23,13 @@ from pydantic import BaseModel, ValidationError
 
 from service.core.config import Settings
 from service.errors import RequestInvalid, Unauthorized, UnsupportedMediaType, UploadTooLarge, validation_message
-from service.models import PathInput
+from service.jobrunner import OUTPUT_DIR, UPLOAD_DIR, JobRunner
+from service.jobstore import JobStore, owner_of
+from service.models import JOB_OPTIONS, JobRequest, PathInput
 from service.sandbox import resolve_input
 from service.uploads import receive_upload
 from service.workers import WorkerPool
+from usd_xform.errors import UsageError
 
 def get_settings(request: Request) -> Settings:
     return request.app.state.settings
@@ -34,8 +39,18 @@ def get_pool(request: Request) -> WorkerPool:
     return request.app.state.pool
 
 
+def get_runner(request: Request) -> JobRunner:
+    return request.app.state.runner
+
+
+def get_store(request: Request) -> JobStore:
+    return request.app.state.runner.store
+
+
 SettingsDep = Annotated[Settings, Depends(get_settings)]
 PoolDep = Annotated[WorkerPool, Depends(get_pool)]
+RunnerDep = Annotated[JobRunner, Depends(get_runner)]
+StoreDep = Annotated[JobStore, Depends(get_store)]
 
 
 def require_token(request: Request, settings: SettingsDep) -> None:
@@ -43,11 +58,25 @@ def require_token(request: Request, settings: SettingsDep) -> None:
     (no check when no tokens are configured)."""
     if not settings.tokens:
         return
-    scheme, _, token = request.headers.get("authorization", "").partition(" ")
-    if scheme.lower() != "bearer" or not token:
+    token = _bearer(request)
+    if not token:
         raise Unauthorized("missing bearer token (Authorization: Bearer <token>)")
-    if not any(hmac.compare_digest(token.strip().encode(), known.encode()) for known in settings.tokens):
+    if not any(hmac.compare_digest(token.encode(), known.encode()) for known in settings.tokens):
         raise Unauthorized("invalid bearer token")
+
+
+def _bearer(request: Request) -> str:
+    scheme, _, token = request.headers.get("authorization", "").partition(" ")
+    return token.strip() if scheme.lower() == "bearer" else ""
+
+
+def get_owner(request: Request, settings: SettingsDep) -> str:
+    """Whose jobs a request sees: the hash of its (checked) token; everyone's the
+    same (``""``) when no tokens are configured."""
+    return owner_of(_bearer(request)) if settings.tokens else ""
+
+
+OwnerDep = Annotated[str, Depends(get_owner)]
 
 
 @dataclass
@@ -91,28 +120,81 @@ async def _stage(
     options_model: type[BaseModel],
     request_model: type[BaseModel],
 ) -> StagedInput:
-    content_type = request.headers.get("content-type", "").split(";")[0].strip().lower()
-    if content_type == "multipart/form-data":
-        upload_dir = workdir / "in"
-        upload_dir.mkdir()
-        upload = await receive_upload(request, upload_dir, settings.max_upload_bytes, settings.max_json_bytes)
+    if _is_multipart(request):
+        upload, upload_dir = await _receive(request, settings, workdir, ("options",))
         options = _validate(options_model, upload.options or "{}", "options")
         return StagedInput(upload.path, upload.filename, [str(upload_dir)], workdir, options, uploaded=True)
-    if content_type == "application/json":
-        body = await _read_body(request, settings.max_json_bytes)
-        parsed = _validate(request_model, body or b"{}", "body")
-        path = resolve_input(parsed.path, settings.asset_roots)
-        options = options_model.model_validate(parsed.model_dump(exclude=set(PathInput.model_fields)))
-        roots = [str(root) for root in settings.asset_roots]
-        return StagedInput(path, parsed.path, roots, workdir, options, uploaded=False)
-    raise UnsupportedMediaType(
-        "send multipart/form-data with the USD file in 'file', or application/json with a 'path'"
-    )
+    parsed = _validate(request_model, await _read_body(request, settings.max_json_bytes) or b"{}", "body")
+    path = resolve_input(parsed.path, settings.asset_roots)
+    options = options_model.model_validate(parsed.model_dump(exclude=set(PathInput.model_fields)))
+    return _path_input(path, parsed.path, settings, workdir, options)
 
 
-def _validate(model: type[BaseModel], text: str | bytes, where: str) -> BaseModel:
+@dataclass
+class StagedJob:
+    """The input of a job and the operation to run on it (``directory``: a check of
+    every USD file below ``staged.path``)."""
+
+    operation: str
+    staged: StagedInput
+    directory: bool
+
+
+async def stage_job(request: Request, settings: Settings, directory: Path) -> StagedJob:
+    """The input of ``POST /v1/jobs``: an upload (fields ``operation``, ``file``,
+    ``options``) kept in ``directory/in``, or a JSON :class:`JobRequest` naming a
+    file or, for ``check``, a directory under the asset roots.  The job's working
+    directory (where a path input's resulting layer goes) is ``directory/out``."""
+    workdir = directory / OUTPUT_DIR
+    if _is_multipart(request):
+        upload, upload_dir = await _receive(request, settings, directory, ("operation", "options"))
+        operation = _job_operation(upload.fields.get("operation"))
+        options = _validate(JOB_OPTIONS[operation], upload.options or "{}", "options")
+        return StagedJob(operation, StagedInput(upload.path, upload.filename, [str(upload_dir)], workdir, options, uploaded=True), False)
+    parsed: JobRequest = _validate(JobRequest, await _read_body(request, settings.max_json_bytes) or b"{}", "body")
+    options = _validate(JOB_OPTIONS[parsed.operation], parsed.options, "options")
+    path = resolve_input(parsed.path, settings.asset_roots, directories=True)
+    directory = path.is_dir()
+    if directory and parsed.operation != "check":
+        raise UsageError(f"path: {parsed.path} is a directory; only a check job takes a directory")
+    if directory and (options.fix != "none" or options.output is not None):
+        raise UsageError(f"options.fix: a check of a directory ({parsed.path}) does not fix; send its files one by one")
+    return StagedJob(parsed.operation, _path_input(path, parsed.path, settings, workdir, options), directory)
+
+
+def _job_operation(value: str | None) -> str:
+    if value is None:
+        raise RequestInvalid(f"the form has no 'operation' field (one of {', '.join(JOB_OPTIONS)})")
+    if value.strip() not in JOB_OPTIONS:
+        raise RequestInvalid(f"operation: unknown operation '{value}' (expected one of {', '.join(JOB_OPTIONS)})")
+    return value.strip()
+
+
+def _is_multipart(request: Request) -> bool:
+    """True for a form, False for JSON; 415 for anything else."""
+    content_type = request.headers.get("content-type", "").split(";")[0].strip().lower()
+    if content_type not in ("multipart/form-data", "application/json"):
+        raise UnsupportedMediaType(
+            "send multipart/form-data with the USD file in 'file', or application/json with a 'path'"
+        )
+    return content_type == "multipart/form-data"
+
+
+async def _receive(request: Request, settings: Settings, workdir: Path, fields: tuple[str, ...]):
+    """The form's upload, streamed into ``workdir/in``, and that directory."""
+    upload_dir = workdir / UPLOAD_DIR
+    upload_dir.mkdir()
+    upload = await receive_upload(request, upload_dir, settings.max_upload_bytes, settings.max_json_bytes, fields)
+    return upload, upload_dir
+
+
+def _path_input(path: Path, label: str, settings: Settings, workdir: Path, options: Any) -> StagedInput:
+    return StagedInput(path, label, [str(root) for root in settings.asset_roots], workdir, options, uploaded=False)
+
+
+def _validate(model: type[BaseModel], value: str | bytes | dict, where: str) -> Any:
     try:
-        return model.model_validate_json(text)
+        return model.model_validate(value) if isinstance(value, dict) else model.model_validate_json(value)
     except ValidationError as exc:
         raise RequestInvalid(f"{where}: {validation_message(exc.errors())}") from None
 

@@ -170,12 +170,22 @@ def respond(result: dict[str, Any], staged: StagedInput, spec: OutputSpec | None
     if download:
         folder = Path(tempfile.mkdtemp(prefix="usd-xform-download-", dir=staged.workdir.parent))
         kept = Path(shutil.move(written, folder / output["filename"]))
-        return FileResponse(
-            kept,
-            media_type=MEDIA_TYPES.get(output["format"], "application/octet-stream"),
-            filename=output["filename"],
-            headers={"X-Usd-Xform-Sha256": output["sha256"]},
-            background=BackgroundTask(shutil.rmtree, folder, ignore_errors=True),
-        )
-    output["content_base64"] = base64.b64encode(written.read_bytes()).decode("ascii")
+        return layer_download(kept, output, BackgroundTask(shutil.rmtree, folder, ignore_errors=True))
+    return with_layer_inline(result, written)
+
+
+def layer_download(path: Path, output: dict[str, Any], background: BackgroundTask | None = None) -> FileResponse:
+    """The layer at ``path`` as the whole answer (an attachment), described by ``output``."""
+    return FileResponse(
+        path,
+        media_type=MEDIA_TYPES.get(output["format"], "application/octet-stream"),
+        filename=output["filename"],
+        headers={"X-Usd-Xform-Sha256": output["sha256"]},
+        background=background,
+    )
+
+
+def with_layer_inline(result: dict[str, Any], path: Path) -> dict[str, Any]:
+    """``result`` with the layer at ``path`` inline as ``output.content_base64``."""
+    result["output"]["content_base64"] = base64.b64encode(path.read_bytes()).decode("ascii")
     return result

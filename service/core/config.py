@@ -50,6 +50,26 @@ class Settings(BaseSettings):
         default=64, ge=0, description="requests that may wait for a busy worker (503 beyond)"
     )
     tmp_dir: Path | None = Field(default=None, description="where uploads are staged (default: the system's)")
+    state_dir: Path = Field(
+        default_factory=lambda: default_state_dir(),
+        description="where jobs are kept: their SQLite database, uploads and results "
+        "(default: $XDG_STATE_HOME/usd-xform, else ~/.local/state/usd-xform)",
+    )
+    job_timeout: float = Field(
+        default=3600.0, gt=0, description="seconds a job may spend on one file in its worker (the job fails beyond)"
+    )
+    job_workers: int = Field(
+        default=1, ge=1, le=64, description="workers jobs may hold at once (the rest serve synchronous requests)"
+    )
+    job_ttl: float = Field(
+        default=86400.0, gt=0, description="seconds a finished job and its result are kept (404 after)"
+    )
+    max_jobs_per_token: int = Field(
+        default=16, ge=1, description="unfinished (queued or running) jobs one token may have (429 beyond)"
+    )
+    max_result_bytes: int = Field(
+        default=256 * MIB, ge=1024, description="largest result of a job, report and layer (the job fails with 413 beyond)"
+    )
 
     @field_validator("tokens", mode="before")
     @classmethod
@@ -75,6 +95,14 @@ class Settings(BaseSettings):
                 raise ValueError(f"asset root {root} is not a directory")
             resolved.append(real)
         return resolved
+
+
+def default_state_dir() -> Path:
+    """``$XDG_STATE_HOME/usd-xform``, else ``~/.local/state/usd-xform`` (the XDG default)."""
+    base = os.environ.get("XDG_STATE_HOME", "")
+    if not os.path.isabs(base):  # unset, empty or relative: the spec says to ignore it
+        base = os.path.join(os.path.expanduser("~"), ".local", "state")
+    return Path(base) / "usd-xform"
 
 
 @lru_cache

@@ -65,6 +65,12 @@ def run(args: argparse.Namespace) -> int:
         settings = Settings()
     except ValidationError as exc:
         raise UsageError(f"invalid setting: {validation_message(exc.errors())}") from None
+    try:  # where jobs are kept: refused here in one line rather than by the server's start-up
+        settings.state_dir.mkdir(parents=True, exist_ok=True)
+        if not os.access(settings.state_dir, os.W_OK | os.X_OK):
+            raise PermissionError(13, "Permission denied")
+    except OSError as exc:
+        raise UsageError(f"invalid setting: state_dir: {settings.state_dir}: {exc.strerror} (USD_XFORM_STATE_DIR)") from None
     # A fresh interpreter runs the server: this one has imported every subcommand
     # (usd-core, numpy), which the server process must not hold.
     command = [
