@@ -28,11 +28,18 @@ def write_clean(path: Path) -> Path:
     return path
 
 
-def write_many(path: Path, count: int) -> Path:
+def write_many(path: Path, count: int, samples: int = 0) -> Path:
     """``count`` Xforms with a translate each under /Root (written as text, then in
-    ``path``'s format by usd-core)."""
+    ``path``'s format by usd-core); with ``samples``, the translates are animated over
+    that many time codes (a check then reads every one: seconds for a few thousand prims)."""
+
+    def translate(i: int) -> str:
+        if not samples:
+            return f"double3 xformOp:translate = ({i}, 0, 0)"
+        return "double3 xformOp:translate.timeSamples = {" + ", ".join(f"{t}: ({i}, {t}, 0)" for t in range(samples)) + "}"
+
     prims = "".join(
-        f'    def Xform "P{i}"\n    {{\n        double3 xformOp:translate = ({i}, 0, 0)\n'
+        f'    def Xform "P{i}"\n    {{\n        {translate(i)}\n'
         f'        uniform token[] xformOpOrder = ["xformOp:translate"]\n    }}\n'
         for i in range(count)
     )

@@ -10,7 +10,6 @@ the token that created it: any other token gets 404.
 from __future__ import annotations
 
 import asyncio
-import json
 import shutil
 import time
 import uuid
@@ -28,7 +27,7 @@ from service.errors import ErrorBody, JobNotFinished, JobNotFound, TooManyJobs
 from service.executor import JobSpec
 from service.jobrunner import OUTPUT_DIR, read_result
 from service.jobstore import UNFINISHED, JobRecord, JobStore
-from service.models import JOB_OPTIONS, Job, JobList, JobRequest, OperationResponse
+from service.models import JOB_OPTIONS, CheckResponse, Job, JobList, JobRequest, OperationResponse
 from service.workers import JobError
 from usd_xform.errors import UsageError
 
@@ -179,12 +178,16 @@ async def get_job_result(
             raise UsageError("download: this job produced no layer" if output is None else
                              "download: the layer was written to output.path")
         return layer_download(layer, output)
-    return Response(await asyncio.to_thread(_answer, result, layer), media_type="application/json")
+    model = CheckResponse if record.operation == "check" else OperationResponse
+    return Response(await asyncio.to_thread(_answer, model, result, layer), media_type="application/json")
 
 
-def _answer(result: dict[str, Any], layer: Path | None) -> bytes:
-    """The JSON of a job's answer, its layer inline when it kept one."""
-    return json.dumps(with_layer_inline(result, layer) if layer is not None else result).encode()
+def _answer(model: type[OperationResponse], result: dict[str, Any], layer: Path | None) -> bytes:
+    """The JSON of a job's answer, shaped by the synchronous endpoint's response model,
+    its layer inline when it kept one."""
+    if layer is not None:
+        with_layer_inline(result, layer)
+    return model.model_validate(result).model_dump_json().encode()
 
 
 @router.delete(
