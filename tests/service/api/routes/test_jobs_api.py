@@ -12,10 +12,11 @@ import base64
 import hashlib
 import json
 import shutil
+import subprocess
 import threading
 import time
-from dataclasses import dataclass, field
-from datetime import datetime
+from dataclasses import dataclass
+from datetime import datetime, timedelta
 from pathlib import Path
 
 import httpx
@@ -35,35 +36,33 @@ TERMINAL = ("succeeded", "failed", "cancelled")
 
 @dataclass
 class JobServer:
-    """The module's server; :meth:`restart` stops it (SIGTERM) and starts it again on
-    the same state dir, with some settings changed if asked."""
+    """A server of these tests; :meth:`restart` stops it (SIGTERM) and starts it again
+    on the same state dir."""
 
     base: Path
     env: dict[str, str]
     url: str = ""
-    process: object = None
+    process: subprocess.Popen | None = None
     starts: int = 0
-    overrides: dict[str, str] = field(default_factory=dict)
 
     @property
     def roots(self) -> Path:
-        return self.base / "roots"
+        return Path(self.env["USD_XFORM_ASSET_ROOTS"])
 
     @property
     def state(self) -> Path:
-        return self.base / "state"
+        return Path(self.env["USD_XFORM_STATE_DIR"])
 
-    def start(self, **overrides: str) -> None:
-        self.overrides = overrides
+    def start(self) -> None:
         self.starts += 1
-        self.url, self.process = start_server({**self.env, **overrides}, self.base, self.base / f"server-{self.starts}.log")
+        self.url, self.process = start_server(self.env, self.base, self.base / f"server-{self.starts}.log")
 
     def stop(self) -> None:
         stop_server(self.process)
 
-    def restart(self, **overrides: str) -> None:
+    def restart(self) -> None:
         self.stop()
-        self.start(**overrides)
+        self.start()
 
     def client(self, token: str | None = TOKENS[0]) -> httpx.Client:
         headers = {"Authorization": f"Bearer {token}"} if token else {}
@@ -369,20 +368,23 @@ def test_concurrent_requests_share_the_database(jobs_server, jobs):
     assert wait(jobs, job["id"])["state"] == "succeeded"
 
 
-def test_finished_jobs_expire_after_the_ttl(jobs_server, jobs):
-    old = submit(jobs, operation="check", path="assets/clean.usda")
-    wait(jobs, old["id"])
+def test_finished_jobs_expire_after_the_ttl(jobs_server, tmp_path):
+    """A server of its own (one worker) whose jobs are kept 1 s."""
+    env = {**jobs_server.env, "USD_XFORM_JOB_TTL": "1", "USD_XFORM_WORKERS": "1", "USD_XFORM_STATE_DIR": str(tmp_path / "state")}
+    server = JobServer(tmp_path, env)
+    server.start()
     try:
-        jobs_server.restart(USD_XFORM_JOB_TTL="1")
-        with jobs_server.client() as http:
-            assert http.get(f"/v1/jobs/{old['id']}").status_code == 404  # swept at start-up
-            assert not (jobs_server.state / "jobs" / old["id"]).exists()
-            fresh = submit(http, operation="check", path="assets/clean.usda")
-            done = wait(http, fresh["id"])
-            assert done["expires"] is not None and done["state"] == "succeeded"
-            time.sleep(2.5)
-            assert "no such job" in _error(http.get(f"/v1/jobs/{fresh['id']}/result"), 404)
-            assert fresh["id"] not in {j["id"] for j in http.get("/v1/jobs").json()["jobs"]}
-            assert not (jobs_server.state / "jobs" / fresh["id"]).exists()  # and its files are gone
+        with server.client() as http:
+            job = submit(http, operation="check", path="assets/clean.usda")
+            done = wait(http, job["id"])
+            assert done["state"] == "succeeded" and (server.state / "jobs" / job["id"] / "result.json").is_file()
+            assert datetime.fromisoformat(done["expires"]) == datetime.fromisoformat(done["finished"]) + timedelta(seconds=1)
+            time.sleep(1.2)
+            assert "no such job" in _error(http.get(f"/v1/jobs/{job['id']}/result"), 404)
+            assert http.get("/v1/jobs").json() == {"jobs": []}
+            end = time.monotonic() + 10
+            while (server.state / "jobs" / job["id"]).exists() and time.monotonic() < end:
+                time.sleep(0.1)
+            assert not (server.state / "jobs" / job["id"]).exists()  # the sweeper removed its files
     finally:
-        jobs_server.restart()
+        server.stop()
