@@ -6,6 +6,8 @@ info:
     on one file sent as a multipart upload (field `file`, options as JSON in `options`) or
     named by a JSON body (`path` under the configured asset roots, plus the options).
     Every file is opened in a worker process with a timeout and a memory limit.
+    The same operations run as jobs (`/v1/jobs`): queued, kept in a database across
+    restarts, polled for progress, their results fetched later.
   license:
     name: Apache-2.0
     identifier: Apache-2.0
@@ -271,6 +273,301 @@ paths:
             application/json:
               schema:
                 $ref: '#/components/schemas/ErrorBody'
+      security:
+      - bearer: []
+      - {}
+  /v1/jobs:
+    post:
+      tags:
+      - jobs
+      summary: Queue an operation as a job
+      description: 'The operation (`check`, `mirror`, `rewrite`, `decompose`) with its input and options,
+        as JSON (`operation`, `path` under the asset roots, `options`; for `check` the path may be a directory:
+        every USD file below it) or as a multipart form (`operation`, `file`, `options`). Answers 202
+        with the job and `Location: /v1/jobs/{id}`; the job runs in a worker under USD_XFORM_JOB_TIMEOUT
+        (per file) and survives a restart of the service.'
+      operationId: jobs-submit_job
+      responses:
+        '202':
+          description: Successful Response
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/Job'
+        '400':
+          description: options that do not make sense together
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/ErrorBody'
+        '401':
+          description: missing or invalid bearer token (when USD_XFORM_TOKENS is set)
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/ErrorBody'
+        '403':
+          description: a path, or a dependency of the input, outside the asset roots / the upload
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/ErrorBody'
+        '404':
+          description: no such file under the asset roots
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/ErrorBody'
+        '413':
+          description: upload larger than USD_XFORM_MAX_UPLOAD_BYTES, JSON larger than USD_XFORM_MAX_JSON_BYTES
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/ErrorBody'
+        '415':
+          description: not a USD file, or neither multipart nor JSON
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/ErrorBody'
+        '422':
+          description: unreadable or malformed input, a missing field, a worker that crashed on the input
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/ErrorBody'
+        '503':
+          description: every worker busy and the queue full
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/ErrorBody'
+        '504':
+          description: the request ran past its timeout (its worker was replaced)
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/ErrorBody'
+        '429':
+          description: the token has USD_XFORM_MAX_JOBS_PER_TOKEN unfinished jobs
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/ErrorBody'
+      requestBody:
+        required: true
+        content:
+          application/json:
+            schema:
+              $ref: '#/components/schemas/JobRequest'
+          multipart/form-data:
+            schema:
+              type: object
+              required:
+              - operation
+              - file
+              properties:
+                operation:
+                  type: string
+                  enum:
+                  - check
+                  - mirror
+                  - rewrite
+                  - decompose
+                  description: one of check, mirror, rewrite, decompose
+                file:
+                  type: string
+                  format: binary
+                  description: a .usda/.usdc/.usdz/.usd file
+                options:
+                  type: string
+                  description: 'JSON object: the operation''s options (CheckOptions, MirrorOptions, ...)'
+                  contentMediaType: application/json
+            encoding:
+              options:
+                contentType: application/json
+      security:
+      - bearer: []
+      - {}
+    get:
+      tags:
+      - jobs
+      summary: List the caller's jobs
+      operationId: jobs-list_jobs
+      parameters:
+      - name: limit
+        in: query
+        required: false
+        schema:
+          type: integer
+          maximum: 1000
+          minimum: 1
+          description: at most this many, newest first
+          default: 100
+          title: Limit
+        description: at most this many, newest first
+      responses:
+        '200':
+          description: Successful Response
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/JobList'
+        '422':
+          description: Validation Error
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/HTTPValidationError'
+      security:
+      - bearer: []
+      - {}
+  /v1/jobs/{job_id}:
+    get:
+      tags:
+      - jobs
+      summary: A job's state, progress and timestamps
+      operationId: jobs-get_job
+      parameters:
+      - name: job_id
+        in: path
+        required: true
+        schema:
+          type: string
+          title: Job Id
+      responses:
+        '200':
+          description: Successful Response
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/Job'
+        '404':
+          description: no such job for this token (never created, removed or expired)
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/ErrorBody'
+        '422':
+          description: Validation Error
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/HTTPValidationError'
+      security:
+      - bearer: []
+      - {}
+    delete:
+      tags:
+      - jobs
+      summary: Cancel a job, or remove a finished one
+      description: 'A queued or running job is cancelled (a running one''s worker is stopped) and its
+        files removed; the answer is the job, now `cancelled` (kept, without its files, until it expires).  A
+        finished job is removed with its result: 204.'
+      operationId: jobs-delete_job
+      parameters:
+      - name: job_id
+        in: path
+        required: true
+        schema:
+          type: string
+          title: Job Id
+      responses:
+        '200':
+          description: Successful Response
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/Job'
+        '404':
+          description: no such job for this token (never created, removed or expired)
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/ErrorBody'
+        '204':
+          description: the finished job and its result were removed
+        '422':
+          description: Validation Error
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/HTTPValidationError'
+      security:
+      - bearer: []
+      - {}
+  /v1/jobs/{job_id}/result:
+    get:
+      tags:
+      - jobs
+      summary: A finished job's answer
+      description: 'What the synchronous endpoint answers: the report as JSON, with the resulting layer
+        inline as base64 (or, with `download=true`, the layer itself; or its `output.path`).  409 while
+        the job is queued or running, or once cancelled; a failed job answers its error and status.'
+      operationId: jobs-get_job_result
+      parameters:
+      - name: job_id
+        in: path
+        required: true
+        schema:
+          type: string
+          title: Job Id
+      - name: download
+        in: query
+        required: false
+        schema:
+          type: boolean
+          description: answer with the resulting layer itself
+          default: false
+          title: Download
+        description: answer with the resulting layer itself
+      responses:
+        '200':
+          description: the answer (check adds `failed`), or with `download=true` the layer
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/OperationResponse'
+            model/vnd.usdz+zip:
+              schema:
+                type: string
+                format: binary
+            model/vnd.usda:
+              schema:
+                type: string
+                format: binary
+            model/vnd.usdc:
+              schema:
+                type: string
+                format: binary
+            model/vnd.usd:
+              schema:
+                type: string
+                format: binary
+        '404':
+          description: no such job for this token (never created, removed or expired)
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/ErrorBody'
+        '409':
+          description: the job is queued, running or cancelled
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/ErrorBody'
+        '413':
+          description: the result was larger than USD_XFORM_MAX_RESULT_BYTES
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/ErrorBody'
+        '422':
+          description: Validation Error
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/HTTPValidationError'
       security:
       - bearer: []
       - {}
@@ -590,6 +887,15 @@ components:
       - error
       title: ErrorBody
       description: The body of every 4xx/5xx answer.
+    HTTPValidationError:
+      properties:
+        detail:
+          items:
+            $ref: '#/components/schemas/ValidationError'
+          type: array
+          title: Detail
+      type: object
+      title: HTTPValidationError
     Health:
       properties:
         status:
@@ -604,6 +910,143 @@ components:
       required:
       - version
       title: Health
+    Job:
+      properties:
+        id:
+          type: string
+          title: Id
+        operation:
+          type: string
+          enum:
+          - check
+          - mirror
+          - rewrite
+          - decompose
+          title: Operation
+        file:
+          type: string
+          title: File
+          description: the input as the client named it (upload name or path)
+        state:
+          type: string
+          enum:
+          - queued
+          - running
+          - succeeded
+          - failed
+          - cancelled
+          title: State
+        progress:
+          $ref: '#/components/schemas/JobProgress'
+        created:
+          type: string
+          format: date-time
+          title: Created
+        started:
+          anyOf:
+          - type: string
+            format: date-time
+          - type: 'null'
+          title: Started
+          description: when it last started running (a job interrupted by a restart runs again)
+        finished:
+          anyOf:
+          - type: string
+            format: date-time
+          - type: 'null'
+          title: Finished
+        expires:
+          anyOf:
+          - type: string
+            format: date-time
+          - type: 'null'
+          title: Expires
+          description: when a finished job and its result are removed (USD_XFORM_JOB_TTL)
+        attempts:
+          type: integer
+          title: Attempts
+          description: times it was started
+        error:
+          anyOf:
+          - $ref: '#/components/schemas/JobFailure'
+          - type: 'null'
+          description: why it failed (state failed)
+        result:
+          anyOf:
+          - type: string
+          - type: 'null'
+          title: Result
+          description: where its result is (state succeeded)
+      type: object
+      required:
+      - id
+      - operation
+      - file
+      - state
+      - progress
+      - created
+      - started
+      - finished
+      - expires
+      - attempts
+      title: Job
+      description: 'A job: what it runs, where it is, and when.'
+    JobFailure:
+      properties:
+        status:
+          type: integer
+          title: Status
+          description: the HTTP status of the failure (422 unreadable input, 504 timeout, 413 result too
+            large, ...)
+        error:
+          type: string
+          title: Error
+          description: kind of error, e.g. InputError, JobTimeout, ResultTooLarge
+        detail:
+          type: string
+          title: Detail
+          description: one line naming what went wrong and where
+      type: object
+      required:
+      - status
+      - error
+      - detail
+      title: JobFailure
+      description: 'Why a job failed: what the synchronous endpoint would have answered.'
+    JobList:
+      properties:
+        jobs:
+          items:
+            $ref: '#/components/schemas/Job'
+          type: array
+          title: Jobs
+      type: object
+      required:
+      - jobs
+      title: JobList
+      description: The caller's jobs, newest first.
+    JobProgress:
+      properties:
+        done:
+          type: integer
+          title: Done
+        total:
+          anyOf:
+          - type: integer
+          - type: 'null'
+          title: Total
+          description: null until known (a directory is being listed)
+        unit:
+          type: string
+          const: files
+          title: Unit
+          default: files
+      type: object
+      required:
+      - done
+      - total
+      title: JobProgress
+      description: 'How far a job is: files done of the total (a directory check), else 0 or 1 of 1.'
     OperationResponse:
       properties:
         file:
@@ -697,7 +1140,7 @@ components:
             type: integer
           type: object
           title: Restarts
-          description: workers replaced, per reason (crash, timeout, memory, exit)
+          description: workers replaced, per reason (crash, timeout, memory, exit, cancel)
       type: object
       required:
       - ready
@@ -730,6 +1173,32 @@ components:
       - summary
       title: RuleInfo
       description: One rule of the registry (``usd-xform rules --format json``).
+    ValidationError:
+      properties:
+        loc:
+          items:
+            anyOf:
+            - type: string
+            - type: integer
+          type: array
+          title: Location
+        msg:
+          type: string
+          title: Message
+        type:
+          type: string
+          title: Error Type
+        input:
+          title: Input
+        ctx:
+          type: object
+          title: Context
+      type: object
+      required:
+      - loc
+      - msg
+      - type
+      title: ValidationError
     CheckOptions:
       additionalProperties: false
       description: The ``usd-xform check`` flags.
@@ -1003,6 +1472,52 @@ components:
       required:
       - path
       title: DecomposeRequest
+      type: object
+    JobRequest:
+      additionalProperties: false
+      description: |-
+        ``POST /v1/jobs`` as JSON: an operation on a file under the asset roots (for
+        ``check``, also a directory: every USD file below it).
+      examples:
+      - operation: check
+        options:
+          fail_on: warning
+        path: library/props
+      - operation: mirror
+        options:
+          output:
+            path: assets/rig.mirrored.usda
+        path: assets/rig.usda
+      properties:
+        path:
+          description: relative to an asset root, or absolute under one
+          examples:
+          - assets/rig.usda
+          title: Path
+          type: string
+        operation:
+          description: 'what to run: the synchronous endpoint of that name'
+          enum:
+          - check
+          - mirror
+          - rewrite
+          - decompose
+          title: Operation
+          type: string
+        options:
+          additionalProperties: true
+          anyOf:
+          - $ref: '#/components/schemas/CheckOptions'
+          - $ref: '#/components/schemas/MirrorOptions'
+          - $ref: '#/components/schemas/RewriteOptions'
+          - $ref: '#/components/schemas/DecomposeOptions'
+          description: the operation's options, as the synchronous endpoint takes them (without `path`)
+          title: Options
+          type: object
+      required:
+      - path
+      - operation
+      title: JobRequest
       type: object
     MirrorOptions:
       additionalProperties: false

@@ -51,7 +51,6 @@ class JobRunner:
         self.concurrency = concurrency
         self.max_result_bytes = max_result_bytes
         self._running: dict[str, asyncio.Task] = {}
-        self._cancelled: set[str] = set()
         self._wakeup = asyncio.Event()
         self._closing = False
         self._loops: list[asyncio.Task] = []
@@ -71,13 +70,16 @@ class JobRunner:
 
     async def cancel(self, job_id: str) -> None:
         """Stop the job if it runs here (its record is already ``cancelled``); returns
-        once its worker is stopped."""
-        self._cancelled.add(job_id)
+        once its worker is stopped.
+
+        A job claimed just before it was cancelled has its task already: the store's
+        calls complete in order on its one thread, so the dispatch loop resumes from
+        the claim (and registers the task, without awaiting) before the cancel's own
+        store call returns."""
         task = self._running.get(job_id)
         if task is not None:
             task.cancel()
             await asyncio.wait([task])
-        self._cancelled.discard(job_id)
 
     async def close(self) -> None:
         """Stop the loops and the running jobs; those go back to the queue."""
@@ -97,8 +99,6 @@ class JobRunner:
                 record = await self.store.claim()
                 if record is None:
                     break
-                if record.id in self._cancelled:  # cancelled between the claim and now
-                    continue
                 task = asyncio.create_task(self._run(record), name=f"job-{record.id}")
                 self._running[record.id] = task
                 task.add_done_callback(lambda _, job_id=record.id: self._ended(job_id))
