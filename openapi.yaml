@@ -374,14 +374,15 @@ paths:
                   - mirror
                   - rewrite
                   - decompose
-                  description: one of check, mirror, rewrite, decompose
+                  description: the operation to run
                 file:
                   type: string
                   format: binary
                   description: a .usda/.usdc/.usdz/.usd file
                 options:
                   type: string
-                  description: 'JSON object: the operation''s options (CheckOptions, MirrorOptions, ...)'
+                  description: 'JSON object: the operation''s options (CheckOptions, MirrorOptions, RewriteOptions
+                    or DecomposeOptions)'
                   contentMediaType: application/json
             encoding:
               options:

@@ -60,8 +60,13 @@ DOWNLOAD_RESPONSE: dict[int | str, dict[str, Any]] = {
 }
 
 
-def request_body(options_model: type[BaseModel], request_model: type[BaseModel]) -> dict[str, Any]:
-    """``openapi_extra`` declaring both ways to send an operation's input."""
+def request_body(
+    options_model: type[BaseModel] | str, request_model: type[BaseModel], fields: dict[str, Any] | None = None
+) -> dict[str, Any]:
+    """``openapi_extra`` declaring both ways to send an operation's input: JSON
+    (``request_model``) or a form with ``file``, the options as JSON (described by
+    ``options_model`` or its name) and the required text ``fields`` given."""
+    options = options_model if isinstance(options_model, str) else options_model.__name__
     return {
         "requestBody": {
             "required": True,
@@ -70,12 +75,13 @@ def request_body(options_model: type[BaseModel], request_model: type[BaseModel])
                 "multipart/form-data": {
                     "schema": {
                         "type": "object",
-                        "required": ["file"],
+                        "required": [*(fields or {}), "file"],
                         "properties": {
+                            **(fields or {}),
                             "file": {"type": "string", "format": "binary", "description": "a .usda/.usdc/.usdz/.usd file"},
                             "options": {
                                 "type": "string",
-                                "description": f"JSON object: {options_model.__name__}",
+                                "description": f"JSON object: {options}",
                                 "contentMediaType": "application/json",
                             },
                         },

@@ -38,3 +38,14 @@ def test_operations_document_both_bodies_examples_and_errors():
         assert operation["security"] == [{"bearer": []}, {}]
     ids = [op["operationId"] for item in schema["paths"].values() for op in item.values()]
     assert len(ids) == len(set(ids)) and "check-check" in ids
+
+
+def test_the_jobs_endpoints_document_both_bodies_and_their_answers():
+    paths = create_app().openapi()["paths"]
+    submit = paths["/v1/jobs"]["post"]
+    content = submit["requestBody"]["content"]
+    assert content["application/json"]["schema"]["$ref"].endswith("/JobRequest")
+    assert content["multipart/form-data"]["schema"]["required"] == ["operation", "file"]
+    assert {"202", "401", "403", "404", "413", "415", "422", "429"} <= set(submit["responses"])
+    assert {"200", "404", "409", "413"} <= set(paths["/v1/jobs/{job_id}/result"]["get"]["responses"])
+    assert set(paths["/v1/jobs/{job_id}"]) == {"get", "delete"} and "get" in paths["/v1/jobs"]

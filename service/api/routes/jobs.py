@@ -21,7 +21,7 @@ from fastapi import APIRouter, Query, Request, Response
 from fastapi.responses import JSONResponse
 
 from service.api.deps import OwnerDep, RunnerDep, SettingsDep, StoreDep, stage_job
-from service.api.operations import ERROR_RESPONSES, MEDIA_TYPES, layer_download, plan_output, with_layer_inline
+from service.api.operations import ERROR_RESPONSES, MEDIA_TYPES, layer_download, plan_output, request_body, with_layer_inline
 from service.core.config import Settings
 from service.errors import ErrorBody, JobNotFinished, JobNotFound, TooManyJobs
 from service.executor import JobSpec
@@ -41,34 +41,6 @@ _JOB_ERRORS: dict[int | str, dict[str, Any]] = {
 }
 
 
-def _request_body() -> dict[str, Any]:
-    operations = ", ".join(JOB_OPTIONS)
-    return {
-        "requestBody": {
-            "required": True,
-            "content": {
-                "application/json": {"schema": {"$ref": f"#/components/schemas/{JobRequest.__name__}"}},
-                "multipart/form-data": {
-                    "schema": {
-                        "type": "object",
-                        "required": ["operation", "file"],
-                        "properties": {
-                            "operation": {"type": "string", "enum": list(JOB_OPTIONS), "description": f"one of {operations}"},
-                            "file": {"type": "string", "format": "binary", "description": "a .usda/.usdc/.usdz/.usd file"},
-                            "options": {
-                                "type": "string",
-                                "description": "JSON object: the operation's options (CheckOptions, MirrorOptions, ...)",
-                                "contentMediaType": "application/json",
-                            },
-                        },
-                    },
-                    "encoding": {"options": {"contentType": "application/json"}},
-                },
-            },
-        }
-    }
-
-
 @router.post(
     "",
     status_code=202,
@@ -83,7 +55,11 @@ def _request_body() -> dict[str, Any]:
         **ERROR_RESPONSES,
         429: {"model": ErrorBody, "description": "the token has USD_XFORM_MAX_JOBS_PER_TOKEN unfinished jobs"},
     },
-    openapi_extra=_request_body(),
+    openapi_extra=request_body(
+        "the operation's options (CheckOptions, MirrorOptions, RewriteOptions or DecomposeOptions)",
+        JobRequest,
+        {"operation": {"type": "string", "enum": list(JOB_OPTIONS), "description": "the operation to run"}},
+    ),
 )
 async def submit_job(request: Request, settings: SettingsDep, store: StoreDep, runner: RunnerDep, owner: OwnerDep):
     job_id = uuid.uuid4().hex
