@@ -66,7 +66,8 @@ def create_app(settings: Settings | None = None) -> FastAPI:
         app.state.pool = pool
         store = JobStore(settings.state_dir, settings.job_ttl)
         executor = make_executor(settings, pool)
-        runner = JobRunner(store, executor, concurrency=settings.job_workers, max_result_bytes=settings.max_result_bytes)
+        concurrency = min(settings.job_workers, settings.workers)  # a running job holds a worker
+        runner = JobRunner(store, executor, concurrency=concurrency, max_result_bytes=settings.max_result_bytes)
         await executor.start()
         await runner.start()
         app.state.runner = runner

@@ -279,6 +279,14 @@ def test_a_directory_check_reports_every_file_with_progress(jobs_server, jobs):
     assert str(jobs_server.base) not in json.dumps(body)
 
 
+def test_a_directory_check_answers_sarif_too(jobs):
+    job = submit(jobs, operation="check", path="library", options={"format": "sarif", "select": ["XF006"]})
+    assert wait(jobs, job["id"])["state"] == "succeeded"
+    (sarif_run,) = jobs.get(f"/v1/jobs/{job['id']}/result").json()["report"]["runs"]
+    located = {(r["ruleId"], r["locations"][0]["physicalLocation"]["artifactLocation"]["uri"]) for r in sarif_run["results"]}
+    assert located == {("XF006", "library/nested/spin.usda")}
+
+
 def test_uploads_and_paths_give_the_synchronous_answers(jobs_server, jobs):
     form = {"operation": "mirror", "options": json.dumps({"plane": "yz", "mode": "behavior"})}
     response = jobs.post("/v1/jobs", files=upload(RIG), data=form)
