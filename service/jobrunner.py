@@ -96,7 +96,12 @@ class JobRunner:
             await self._wakeup.wait()
             self._wakeup.clear()
             while len(self._running) < self.concurrency:
-                record = await self.store.claim()
+                try:
+                    record = await self.store.claim()
+                except Exception:  # noqa: BLE001 - e.g. a locked or full disk: try again soon
+                    log.exception("taking the next queued job failed; retrying")
+                    asyncio.get_running_loop().call_later(1.0, self.wake)
+                    break
                 if record is None:
                     break
                 task = asyncio.create_task(self._run(record), name=f"job-{record.id}")

@@ -150,16 +150,17 @@ async def stage_job(request: Request, settings: Settings, directory: Path) -> St
         upload, upload_dir = await _receive(request, settings, directory, ("operation", "options"))
         operation = _job_operation(upload.fields.get("operation"))
         options = _validate(JOB_OPTIONS[operation], upload.options or "{}", "options")
-        return StagedJob(operation, StagedInput(upload.path, upload.filename, [str(upload_dir)], workdir, options, uploaded=True), False)
+        staged = StagedInput(upload.path, upload.filename, [str(upload_dir)], workdir, options, uploaded=True)
+        return StagedJob(operation, staged, directory=False)
     parsed: JobRequest = _validate(JobRequest, await _read_body(request, settings.max_json_bytes) or b"{}", "body")
     options = _validate(JOB_OPTIONS[parsed.operation], parsed.options, "options")
     path = resolve_input(parsed.path, settings.asset_roots, directories=True)
-    directory = path.is_dir()
-    if directory and parsed.operation != "check":
+    whole_directory = path.is_dir()
+    if whole_directory and parsed.operation != "check":
         raise UsageError(f"path: {parsed.path} is a directory; only a check job takes a directory")
-    if directory and (options.fix != "none" or options.output is not None):
+    if whole_directory and (options.fix != "none" or options.output is not None):
         raise UsageError(f"options.fix: a check of a directory ({parsed.path}) does not fix; send its files one by one")
-    return StagedJob(parsed.operation, _path_input(path, parsed.path, settings, workdir, options), directory)
+    return StagedJob(parsed.operation, _path_input(path, parsed.path, settings, workdir, options), whole_directory)
 
 
 def _job_operation(value: str | None) -> str:
