@@ -17,38 +17,64 @@ from usd_xform.check.options import CheckOptions, FixOptions
 from usd_xform.check.rules import CheckContext, FixSafety, Rule, select_rules
 from usd_xform.errors import UsdXformError
 from usd_xform.isolation import IsolatedPool, Leftovers, Limits
-from usd_xform.read import USD_SUFFIXES, open_stage, read_skeletons, read_stage
+from usd_xform.check.instances import instance_checks
+from usd_xform.read import USD_SUFFIXES, open_stage, read_geom_binds, read_instancers, read_skeletons, read_stage
 from usd_xform.read.opening import OUT_OF_MEMORY, captured_diagnostics, usd_error_reason
-from usd_xform.report.models import CheckReport, FileReport, Finding
+from usd_xform.report.models import Checked, CheckReport, FileReport, Finding
 
 __all__ = ["check_file", "check_paths", "check_stage", "collect_files"]
 
 _NO_TIME = float("-inf")
+_NO_INSTANCE = float("inf")
 
 
 def _sort_key(f: Finding) -> tuple:
-    return (f.prim, f.joint or "", _NO_TIME if f.time is None else f.time, f.code, f.attr or "")
+    # an instancer's findings by instance; the one counting the left-out ones after them
+    instance = _NO_INSTANCE if f.instance is None else f.instance
+    return (f.prim, f.joint or "", _NO_TIME if f.time is None else f.time, f.code, f.attr or "", instance)
 
 
 def check_stage(stage: Usd.Stage, file: str, options: CheckOptions | None = None,
                 rules: Sequence[Rule] | None = None, jobs: int = 1) -> list[Finding]:
     """Every finding of ``rules`` (default: those ``options`` select) on ``stage``.
 
-    Findings are sorted by prim, joint, time (default first) and code, and carry the
-    layer holding the strongest opinion for their attribute.  ``jobs`` processes read
-    the prims of a large stage (:func:`usd_xform.read.read_stage`); the findings are
-    the same whatever it is.
+    Findings are sorted by prim, joint, time (default first), code, attribute and
+    instance, and carry the layer holding the strongest opinion for their attribute.
+    ``jobs`` processes read the prims of a large stage
+    (:func:`usd_xform.read.read_stage`); the findings are the same whatever it is.
     """
+    return _check_stage(stage, file, options, rules, jobs)[0]
+
+
+def _check_stage(stage: Usd.Stage, file: str, options: CheckOptions | None, rules: Sequence[Rule] | None,
+                 jobs: int) -> tuple[list[Finding], Checked]:
+    """:func:`check_stage`, and what it checked."""
     options = options or CheckOptions()
     if rules is None:
         rules = select_rules(options.select, options.ignore)
     xforms = read_stage(stage, jobs=jobs)
     ctx = CheckContext(file=file, stage=stage, xforms=xforms, skeletons=read_skeletons(stage, xforms.skeleton_prims),
-                       options=options)
+                       options=options, instancers=read_instancers(stage, xforms.instancer_prims),
+                       geom_binds=read_geom_binds(stage, xforms.skel_root_prims))
     findings = [finding for rule in rules for finding in rule.check(ctx)]
     findings.sort(key=_sort_key)
     _attach_layers(stage, findings)
-    return findings
+    return findings, _checked(ctx)
+
+
+def _checked(ctx: CheckContext) -> Checked:
+    """What the rules of ``ctx`` looked at: every Xformable, joint and instance, and
+    the distinct authored time codes (prims, skeleton animations, skinning binds,
+    instancer arrays; with ``--time``, that one)."""
+    instances = instance_checks(ctx)
+    if ctx.options.time is not None:
+        times = {float(ctx.options.time)}
+    else:
+        binds = ctx.geom_binds.time
+        times = {*ctx.xforms.times.tolist(), *binds[~np.isnan(binds)].tolist(), *instances.times}
+        times.update(t for skel in ctx.skeletons if skel.animation for t in skel.animation.times.tolist())
+    return Checked(prims=len(ctx.xforms), joints=sum(len(skel.joints) for skel in ctx.skeletons),
+                   instances=instances.instances, time_samples=len(times))
 
 
 def _attach_layers(stage: Usd.Stage, findings: Iterable[Finding]) -> None:
@@ -106,10 +132,10 @@ def check_file(path: str | os.PathLike, options: CheckOptions | None = None,
         with captured_diagnostics(), np.errstate(all="ignore"), warnings.catch_warnings():
             warnings.simplefilter("ignore", RuntimeWarning)
             rules = select_rules(options.select, options.ignore)
-            findings = check_stage(open_stage(file), file, options, rules, jobs)
+            findings, checked = _check_stage(open_stage(file), file, options, rules, jobs)
             if fix is None:
-                return FileReport(file=file, findings=findings)
-            return _fix(file, findings, rules, fix)
+                return FileReport(file=file, findings=findings, checked=checked)
+            return _fix(file, findings, rules, fix).model_copy(update={"checked": checked})
     except UsdXformError as exc:
         return FileReport(file=file, error=_reason(exc, file))
     except Tf.ErrorException as exc:  # corrupt values, read lazily after the open succeeded

@@ -4,6 +4,9 @@ from __future__ import annotations
 
 from pydantic import BaseModel, Field
 
+#: Default cap on the findings of one rule on one PointInstancer array.
+MAX_INSTANCE_FINDINGS = 100
+
 from usd_xform.conventions import QUATERNION_TOLERANCE, SHEAR_TOLERANCE_DEG, SINGULAR_TOLERANCE
 
 
@@ -12,7 +15,9 @@ class CheckOptions(BaseModel):
 
     ``select`` / ``ignore`` hold rule slugs or codes (``None`` select = every rule);
     ``time`` restricts the check to one time code instead of the default value plus
-    every authored time sample.
+    every authored time sample.  ``max_instance_findings`` caps the findings of one
+    rule on one PointInstancer array (``None``: no cap); what is left out is counted in
+    one more finding of that rule (see :mod:`usd_xform.check.instances`).
     """
 
     select: list[str] | None = None
@@ -21,6 +26,7 @@ class CheckOptions(BaseModel):
     singular_tolerance: float = Field(default=SINGULAR_TOLERANCE, ge=0)
     quaternion_tolerance: float = Field(default=QUATERNION_TOLERANCE, ge=0)
     time: float | None = None
+    max_instance_findings: int | None = Field(default=MAX_INSTANCE_FINDINGS, ge=0)
 
 
 class FixOptions(BaseModel):

@@ -14,8 +14,11 @@ Which rows exist (DESIGN: report only what someone authored):
 * prim worlds: ``(prim, t)`` where the prim or an ancestor (up to a reset) has a
   local row at ``t``; for the default time, only where the prim and all those
   ancestors have an authored default;
+* skinned prims: ``primvars:skel:geomBindTransform``, default value and samples;
 * skeletons: ``bindTransforms`` and ``restTransforms`` (default value) per joint,
   and every SkelAnimation sample per animated joint.
+
+PointInstancer instances are checked apart, in chunks (:mod:`usd_xform.check.instances`).
 """
 
 from __future__ import annotations
@@ -29,7 +32,7 @@ from pxr import Usd
 
 from usd_xform.check.rules._base import CheckContext
 from usd_xform.check.stacks import group_of, orient_samples
-from usd_xform.read import op_value
+from usd_xform.read import GEOM_BIND_TRANSFORM, op_value
 from usd_xform.xmath import Metrics, depths_from_parents, matrix_metrics, op_matrix
 
 #: Relative spread of a basis's row lengths above which its scale counts as non-uniform.
@@ -434,12 +437,27 @@ def _animation_rows(ctx: CheckContext) -> MatrixRows:
     )
 
 
+def _geom_bind_rows(ctx: CheckContext) -> MatrixRows:
+    """Every authored ``primvars:skel:geomBindTransform`` (:func:`usd_xform.read.read_geom_binds`)."""
+    binds = ctx.geom_binds
+    return MatrixRows(
+        what="geom bind transform",
+        matrices=binds.matrices,
+        prim=np.array(binds.prims, dtype=object),
+        time=binds.time,
+        ctx=ctx,
+        attr=np.full(len(binds), GEOM_BIND_TRANSFORM, dtype=object),
+    )
+
+
 def matrix_rows(ctx: CheckContext) -> list[MatrixRows]:
-    """Every matrix source a matrix rule checks: prim locals, then joint bind, rest and
-    animated transforms."""
+    """Every matrix source a matrix rule checks: prim locals, skinned prims' geom bind
+    transforms, then joint bind, rest and animated transforms."""
 
     def compute(ctx: CheckContext) -> list[MatrixRows]:
         sources = [local_rows(ctx)]
+        if ctx.geom_binds is not None:
+            sources.append(_geom_bind_rows(ctx))
         if ctx.skeletons:
             sources += [
                 _joint_rows(ctx, "bind transform", "bindTransforms", lambda s: s.bind),
@@ -457,13 +475,15 @@ def matrix_rows(ctx: CheckContext) -> list[MatrixRows]:
 @dataclass
 class QuaternionRows:
     """Quaternions ``(w, x, y, z)`` as authored (not normalized), one per row, with
-    where each comes from."""
+    where each comes from and the precision it was stored at (``half``, ``float``,
+    ``double``; the tolerances follow it, :mod:`usd_xform.check.precision`)."""
 
     what: str
     values: np.ndarray
     prim: np.ndarray
     time: np.ndarray
     attr: np.ndarray
+    precision: np.ndarray
     joint: np.ndarray | None = None
 
     def site(self, i: int) -> dict:
@@ -481,7 +501,8 @@ def quaternion_rows(ctx: CheckContext) -> list[QuaternionRows]:
     orient = orient_samples(ctx)
     if len(orient.prim_index):
         paths = np.array(ctx.xforms.paths, dtype=object)
-        found.append(QuaternionRows("orient op", orient.values, paths[orient.prim_index], orient.time, orient.attr))
+        found.append(QuaternionRows("orient op", orient.values, paths[orient.prim_index], orient.time, orient.attr,
+                                    orient.precision))
     for skel in ctx.skeletons:
         anim = skel.animation
         if anim is None:
@@ -499,6 +520,7 @@ def quaternion_rows(ctx: CheckContext) -> list[QuaternionRows]:
                 np.full(t_count * k_count, anim.path, dtype=object),
                 np.repeat(t, k_count),
                 np.full(t_count * k_count, "rotations", dtype=object),
+                np.full(t_count * k_count, "float", dtype=object),  # quatf[]
                 joint=np.array([str(j) for j in anim.joints] * t_count, dtype=object),
             )
         )

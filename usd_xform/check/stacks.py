@@ -183,12 +183,14 @@ def _quaternions(values: list) -> np.ndarray:
 class OrientSamples:
     """Every authored orient op value, one row per (op, time): ``prim_index`` (R,),
     ``attr`` (R,) object, ``time`` (R,) (NaN = default value), ``values`` (R, 4)
-    ``(w, x, y, z)`` as authored."""
+    ``(w, x, y, z)`` as authored, ``precision`` (R,) object (``half``, ``float``,
+    ``double``: the op's)."""
 
     prim_index: np.ndarray
     attr: np.ndarray
     time: np.ndarray
     values: np.ndarray
+    precision: np.ndarray
 
 
 def orient_samples(ctx: CheckContext) -> OrientSamples:
@@ -201,6 +203,7 @@ def orient_samples(ctx: CheckContext) -> OrientSamples:
             np.array([op.attr_name for op in ops], dtype=object),
             np.array([np.nan if t is None else t for t in times], dtype=np.float64),
             np.concatenate(values),
+            np.array([op.precision for op in ops], dtype=object),
         )
 
     return ctx.shared("orient_samples", compute)

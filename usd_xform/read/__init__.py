@@ -1,4 +1,5 @@
-"""USD -> numpy: op stacks, local and world matrices per time, UsdSkel skeletons.
+"""USD -> numpy: op stacks, local and world matrices per time, UsdSkel skeletons,
+PointInstancer arrays and skinning binds.
 
 The only layer besides ``edits`` that reads USD; everything downstream works on the
 arrays it returns.  Conventions: :mod:`usd_xform.conventions` (row vectors,
@@ -7,6 +8,8 @@ arrays it returns.  Conventions: :mod:`usd_xform.conventions` (row vectors,
 
 from __future__ import annotations
 
+from usd_xform.read.binds import GEOM_BIND_TRANSFORM, GeomBinds, read_geom_binds
+from usd_xform.read.instancers import InstancerData, InstancerSample, read_instancers
 from usd_xform.read.opening import USD_SUFFIXES, captured_diagnostics, composition_errors, open_stage
 from usd_xform.read.opstack import (
     ISSUE_KINDS,
@@ -24,6 +27,7 @@ from usd_xform.read.xforms import OpValue, OpValues, StageXforms, read_stage
 
 __all__ = [
     # constants
+    "GEOM_BIND_TRANSFORM",
     "ISSUE_KINDS",
     "OP_TYPES",
     "USD_SUFFIXES",
@@ -49,4 +53,10 @@ __all__ = [
     "ArrayIssue",
     "SkeletonData",
     "read_skeletons",
+    # point instancers, skinning binds
+    "GeomBinds",
+    "InstancerData",
+    "InstancerSample",
+    "read_geom_binds",
+    "read_instancers",
 ]

@@ -131,6 +131,12 @@ class StageXforms:
     skeleton_prims : list of Usd.Prim
         The ``UsdSkel.Skeleton`` prims among ``prims`` (for
         :func:`usd_xform.read.read_skeletons`), in stage order.
+    instancer_prims : list of Usd.Prim
+        The ``UsdGeom.PointInstancer`` prims among ``prims`` (for
+        :func:`usd_xform.read.read_instancers`), in stage order.
+    skel_root_prims : list of Usd.Prim
+        The ``UsdSkel.Root`` prims among ``prims`` (for
+        :func:`usd_xform.read.read_geom_binds`), in stage order.
     jobs : int
         Processes the per-prim passes use (:meth:`map_ranges`).
     """
@@ -144,6 +150,8 @@ class StageXforms:
     skeleton_prims: list[Usd.Prim]
     _default_local: np.ndarray = field(repr=False)
     _failed: np.ndarray = field(repr=False)
+    instancer_prims: list[Usd.Prim] = field(default_factory=list)
+    skel_root_prims: list[Usd.Prim] = field(default_factory=list)
     jobs: int = 1
     _sample_times: list[np.ndarray] | None = field(default=None, repr=False)
     _default_authored: np.ndarray | None = field(default=None, repr=False)
@@ -408,35 +416,51 @@ def _stage_has_time_samples(stage: Usd.Stage) -> bool:
     return any(layer.ListAllTimeSamples() for layer in stage.GetUsedLayers())
 
 
-#: Type name -> (is an Xformable, is a Skeleton); None: ask each prim (a type unknown
-#: to the schema registry may still be one through the layer's ``fallbackPrimTypes``).
-_KINDS: dict[str, tuple[bool, bool] | None] = {"": (False, False)}
+#: The schemas :func:`_xformables` sorts prims by: Xformable first, then the kinds
+#: among Xformables that have their own readers.
+_SCHEMAS = (UsdGeom.Xformable, UsdSkel.Skeleton, UsdGeom.PointInstancer, UsdSkel.Root)
+
+#: Type name -> per schema of :data:`_SCHEMAS`, whether the type is one; None: ask each
+#: prim (a type unknown to the schema registry may still be one through the layer's
+#: ``fallbackPrimTypes``).
+_KINDS: dict[str, tuple[bool, ...] | None] = {"": (False,) * len(_SCHEMAS)}
 
 
-def _kind_of(type_name: str) -> tuple[bool, bool] | None:
+def _kind_of(type_name: str) -> tuple[bool, ...] | None:
     kind = _KINDS.get(type_name, _KINDS)
     if kind is _KINDS:
         schema = Usd.SchemaRegistry.GetTypeFromName(type_name)
-        kind = _KINDS[type_name] = None if schema.isUnknown else (
-            schema.IsA(UsdGeom.Xformable), schema.IsA(UsdSkel.Skeleton))
+        kind = _KINDS[type_name] = None if schema.isUnknown else tuple(schema.IsA(s) for s in _SCHEMAS)
     return kind
 
 
-def _xformables(stage: Usd.Stage) -> tuple[list[Usd.Prim], list[Usd.Prim]]:
-    """The Xformables of ``stage`` (instance proxies included) in traversal order, and
-    the Skeletons among them: one usd-core call per prim (its type name), as
-    ``Usd.Prim.IsA`` decides from it."""
-    xformables: list[Usd.Prim] = []
-    skeletons: list[Usd.Prim] = []
+@dataclass
+class _Traversal:
+    """The Xformables of a stage in traversal order, and the Skeletons, PointInstancers
+    and SkelRoots among them."""
+
+    xformables: list[Usd.Prim] = field(default_factory=list)
+    skeletons: list[Usd.Prim] = field(default_factory=list)
+    instancers: list[Usd.Prim] = field(default_factory=list)
+    skel_roots: list[Usd.Prim] = field(default_factory=list)
+
+
+def _xformables(stage: Usd.Stage) -> _Traversal:
+    """One pass over ``stage`` (instance proxies included): one usd-core call per prim
+    (its type name), as ``Usd.Prim.IsA`` decides from it."""
+    found = _Traversal()
+    kinds = (found.skeletons, found.instancers, found.skel_roots)
     for prim in Usd.PrimRange(stage.GetPseudoRoot(), Usd.TraverseInstanceProxies()):
         kind = _kind_of(prim.GetTypeName())
         if kind is None:
-            kind = (prim.IsA(UsdGeom.Xformable), prim.IsA(UsdSkel.Skeleton))
+            kind = tuple(prim.IsA(s) for s in _SCHEMAS)
         if kind[0]:
-            xformables.append(prim)
-            if kind[1]:
-                skeletons.append(prim)
-    return xformables, skeletons
+            found.xformables.append(prim)
+            if kind[1] or kind[2] or kind[3]:
+                for into, flag in zip(kinds, kind[1:]):
+                    if flag:
+                        into.append(prim)
+    return found
 
 
 def read_stage(stage: Usd.Stage, times=None, jobs: int = 1) -> StageXforms:
@@ -458,7 +482,8 @@ def read_stage(stage: Usd.Stage, times=None, jobs: int = 1) -> StageXforms:
         Agrees with ``UsdGeom.Xformable.GetLocalTransformation`` and
         ``UsdGeom.XformCache.GetLocalToWorldTransform`` at every time.
     """
-    prims, skeletons = _xformables(stage)
+    traversal = _xformables(stage)
+    prims = traversal.xformables
     parts = map_ranges(partial(_read_locals, prims), len(prims), jobs)
     paths = [path for part in parts for path in part[0]]
     local, resets, failed = (np.concatenate([part[k] for part in parts]) for k in (1, 2, 3))
@@ -483,7 +508,9 @@ def read_stage(stage: Usd.Stage, times=None, jobs: int = 1) -> StageXforms:
         parent_index=np.array(parents, dtype=np.int64),
         resets=resets,
         stacks=stacks,
-        skeleton_prims=skeletons,
+        skeleton_prims=traversal.skeletons,
+        instancer_prims=traversal.instancers,
+        skel_root_prims=traversal.skel_roots,
         jobs=jobs,
         _default_local=local,
         _failed=failed,

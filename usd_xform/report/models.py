@@ -38,7 +38,9 @@ class Finding(BaseModel):
     fixes, what they need.  ``attr`` names the offending attribute where one can
     be named, ``joint`` the UsdSkel joint path for skeleton findings, ``layer`` the
     identifier of the layer holding the strongest opinion for ``attr`` (the file
-    to edit), filled in by the check engine.
+    to edit), filled in by the check engine.  ``instance`` is the index into a
+    PointInstancer's arrays (``prim`` is the instancer, ``attr`` the array) for a
+    finding on one instance.
     """
 
     file: str
@@ -52,6 +54,20 @@ class Finding(BaseModel):
     joint: str | None = None
     attr: str | None = None
     layer: str | None = None
+    instance: int | None = None
+
+
+class Checked(BaseModel):
+    """What a check looked at: Xformable prims, skeleton joints, PointInstancer
+    instances, and distinct authored time codes (a file's count; summed over files)."""
+
+    prims: int = 0
+    joints: int = 0
+    instances: int = 0
+    time_samples: int = 0
+
+    def __add__(self, other: "Checked") -> "Checked":
+        return Checked(**{name: getattr(self, name) + getattr(other, name) for name in Checked.model_fields})
 
 
 class FileError(BaseModel):
@@ -69,6 +85,7 @@ class FileReport(BaseModel):
     error: str | None = None
     fixed: list[Finding] = Field(default_factory=list, description="findings whose fix was applied")
     output: str | None = Field(default=None, description="where the fixed stage was written")
+    checked: Checked = Field(default_factory=Checked, description="what was checked (zero for an unreadable file)")
 
 
 class Summary(BaseModel):
@@ -81,6 +98,7 @@ class Summary(BaseModel):
     by_severity: dict[str, int] = Field(default_factory=dict)
     by_rule: dict[str, int] = Field(default_factory=dict)
     fixed: int = 0
+    checked: Checked = Field(default_factory=Checked, description="the files' checked counts, summed")
 
     @classmethod
     def of(cls, files: list[FileReport]) -> "Summary":
@@ -94,6 +112,7 @@ class Summary(BaseModel):
             by_severity={s.value: severities.get(s.value, 0) for s in reversed(Severity)},
             by_rule=dict(sorted(Counter(f.rule for f in findings).items())),
             fixed=sum(len(r.fixed) for r in files),
+            checked=sum((r.checked for r in files), Checked()),
         )
 
 

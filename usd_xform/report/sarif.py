@@ -4,7 +4,9 @@ One run; ``tool.driver.rules`` lists the rules that ran with their docs
 (``help.markdown``); each result names its rule by code (``ruleId``, with
 ``ruleIndex``), the file as ``artifactLocation`` (a relative URI for a relative
 path, ``file://`` otherwise), and the prim (and joint) as logical locations.
-Measured values, time, attribute and layer go to the result's ``properties``.
+Measured values, time, attribute, layer and instance go to the result's ``properties``
+(an instance is also a logical location, ``/Instancer.positions[7]``); what was
+checked (:class:`~usd_xform.report.models.Checked`) goes to the run's ``properties``.
 Unreadable files become ``toolExecutionNotifications`` of the invocation.
 """
 
@@ -68,8 +70,17 @@ def _result(finding: Finding, rule_index: dict[str, int], artifact_index: dict[s
                 "parentIndex": 0,
             }
         )
+    if finding.instance is not None:
+        logical.append(
+            {
+                "fullyQualifiedName": f"{finding.prim}.{finding.attr or 'instances'}[{finding.instance}]",
+                "name": f"{finding.attr or 'instances'}[{finding.instance}]",
+                "kind": "member",
+                "parentIndex": 0,
+            }
+        )
     properties: dict[str, Any] = {"rule": finding.rule, "time": finding.time, "data": finding.data}
-    for key in ("attr", "joint", "layer"):
+    for key in ("attr", "joint", "layer", "instance"):
         if getattr(finding, key) is not None:
             properties[key] = getattr(finding, key)
     result: dict[str, Any] = {
@@ -127,6 +138,7 @@ def sarif_log(report: CheckReport, rules: Sequence[RuleLike], version: str) -> d
                 ],
                 "artifacts": [{"location": {"uri": artifact_uri(f)}} for f in files],
                 "results": [_result(f, rule_index, artifact_index) for f in report.findings],
+                "properties": {"checked": report.summary.checked.model_dump()},
             }
         ],
     }

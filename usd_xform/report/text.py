@@ -1,6 +1,6 @@
 """Plain-text rendering: one line per finding, then a summary.
 
-Line form: ``file: prim [(joint J)] [@time]: CODE slug: message``.  Findings of
+Line form: ``file: prim [(joint J)] [(instance I)] [@time]: CODE slug: message``.  Findings of
 ``sheared-world`` are grouped by the ancestor their shear comes from (``data
 ["ancestor"]``): the first :data:`GROUP_HEAD` of a group are printed, then one
 ``... and N more under /Ancestor`` line, since a non-uniformly scaled root shears
@@ -13,7 +13,7 @@ from __future__ import annotations
 import re
 from collections import defaultdict
 
-from usd_xform.report.models import CheckReport, Finding
+from usd_xform.report.models import Checked, CheckReport, Finding
 
 #: Findings shown per sheared-world ancestor group before the "... and N more" line.
 GROUP_HEAD = 3
@@ -39,6 +39,8 @@ def format_finding(finding: Finding) -> str:
     where = finding.prim
     if finding.joint:
         where += f" (joint {finding.joint})"
+    if finding.instance is not None:
+        where += f" (instance {finding.instance})"
     return f"{format_file(finding.file)}: {where}{format_time(finding.time)}: {finding.code} {finding.rule}: {finding.message}"
 
 
@@ -64,8 +66,16 @@ def render_text(report: CheckReport) -> str:
     return "\n".join(lines) + "\n"
 
 
+def render_checked(checked: Checked) -> str:
+    """``checked 1,204 prims, 88 joints, 1,000,000 instances, 48 time samples``."""
+    counts = [(checked.prims, "prim"), (checked.joints, "joint"), (checked.instances, "instance"),
+              (checked.time_samples, "time sample")]
+    return "checked " + ", ".join(f"{n:,} {what}{'s' if n != 1 else ''}" for n, what in counts)
+
+
 def render_summary(report: CheckReport) -> str:
-    """``Checked N files: E errors, W warnings, I info (...)`` plus per-rule counts."""
+    """``Checked N files: E errors, W warnings, I info (...)``, what was checked (so that
+    an empty check shows), then per-rule counts."""
     s = report.summary
     sev = s.by_severity
     head = (
@@ -76,7 +86,7 @@ def render_summary(report: CheckReport) -> str:
         head += f"; {len(s.errors)} file(s) could not be read"
     if s.fixed:
         head += f"; {s.fixed} fixed"
-    parts = [head]
+    parts = [head, "  " + render_checked(s.checked)]
     if s.by_rule:
         parts.append("  " + ", ".join(f"{rule}: {n}" for rule, n in s.by_rule.items()))
     return "\n".join(parts)

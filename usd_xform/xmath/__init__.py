@@ -27,7 +27,7 @@ from __future__ import annotations
 from ._aim import AIM_PARALLEL_TOLERANCE, WORLD_UP_MODES, aim_matrix
 from ._decompose import Decomposition, compose_matrix, decompose_matrix, shear_matrix
 from ._euler import GIMBAL_TOLERANCE, axis_rotation, euler_from_matrix, matrix_from_euler, unroll_euler
-from ._metrics import PROJECTIVE_TOLERANCE, Metrics, matrix_metrics
+from ._metrics import PROJECTIVE_TOLERANCE, Metrics, matrix_metrics, shear_angle
 from ._mirror import mirror_matrix, reflection_matrix
 from ._ops import OP_VALUE_SHAPES, cancelled_inverse_pairs, compose_ops, op_matrix, orient_matrix
 from ._polar import nearest_rotation, orthonormalize
@@ -68,6 +68,7 @@ __all__ = [
     "PROJECTIVE_TOLERANCE",
     "Metrics",
     "matrix_metrics",
+    "shear_angle",
     # fixes
     "nearest_rotation",
     "orthonormalize",

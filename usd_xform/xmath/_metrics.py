@@ -78,21 +78,9 @@ def matrix_metrics(
     M = as_array(M, (4, 4), "M")
     non_finite = ~np.all(np.isfinite(M), axis=(-2, -1))
     A = M[..., :3, :3]
-    r0, r1, r2 = A[..., 0, :], A[..., 1, :], A[..., 2, :]
     with np.errstate(invalid="ignore", divide="ignore"):
-        n0 = np.sqrt(np.einsum("...i,...i->...", r0, r0))
-        n1 = np.sqrt(np.einsum("...i,...i->...", r1, r1))
-        n2 = np.sqrt(np.einsum("...i,...i->...", r2, r2))
-        largest_cos = np.maximum.reduce(
-            [
-                _abs_cos(np.einsum("...i,...i->...", r0, r1), n0 * n1),
-                _abs_cos(np.einsum("...i,...i->...", r0, r2), n0 * n2),
-                _abs_cos(np.einsum("...i,...i->...", r1, r2), n1 * n2),
-            ]
-        )
-        shear_angle = np.degrees(np.arcsin(np.minimum(largest_cos, 1.0)))
+        shear_angle, longest = _shear_and_longest(A)
         determinant = det3(A)
-        longest = np.maximum(np.maximum(n0, n1), n2)
         singular = np.abs(determinant) <= singular_tolerance * longest**3
     singular &= ~non_finite
     handedness = np.where(singular | non_finite, 0, np.sign(determinant)).astype(np.int8)
@@ -104,6 +92,31 @@ def matrix_metrics(
         non_finite=non_finite,
         projective=~is_affine(M, projective_tolerance),
     )
+
+
+def shear_angle(A) -> np.ndarray:
+    """Degrees: the largest deviation from 90 degrees between two basis rows of
+    ``A`` (..., 3, 3) (:attr:`Metrics.shear_angle`, without the non-finite masking;
+    rows may have any length: scaling a row does not change it)."""
+    with np.errstate(invalid="ignore", divide="ignore"):
+        return _shear_and_longest(as_array(A, (3, 3), "A"))[0]
+
+
+def _shear_and_longest(A: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Shear angle (degrees) of the basis rows of ``A`` (..., 3, 3) and the length of
+    the longest row."""
+    r0, r1, r2 = A[..., 0, :], A[..., 1, :], A[..., 2, :]
+    n0 = np.sqrt(np.einsum("...i,...i->...", r0, r0))
+    n1 = np.sqrt(np.einsum("...i,...i->...", r1, r1))
+    n2 = np.sqrt(np.einsum("...i,...i->...", r2, r2))
+    largest_cos = np.maximum.reduce(
+        [
+            _abs_cos(np.einsum("...i,...i->...", r0, r1), n0 * n1),
+            _abs_cos(np.einsum("...i,...i->...", r0, r2), n0 * n2),
+            _abs_cos(np.einsum("...i,...i->...", r1, r2), n1 * n2),
+        ]
+    )
+    return np.degrees(np.arcsin(np.minimum(largest_cos, 1.0))), np.maximum(np.maximum(n0, n1), n2)
 
 
 def _abs_cos(dot: np.ndarray, norms: np.ndarray) -> np.ndarray:

@@ -50,6 +50,10 @@ class CheckContext:
         Every Xformable's op stack, parents, locals and worlds (see :mod:`usd_xform.read`).
     skeletons : list of usd_xform.read.SkeletonData
         Every skeleton's joints, bind/rest transforms and animation.
+    instancers : list of usd_xform.read.InstancerData
+        Every PointInstancer (arrays read per time, see :mod:`usd_xform.check.instances`).
+    geom_binds : usd_xform.read.GeomBinds or None
+        The skinned prims' ``primvars:skel:geomBindTransform`` values.
     options : CheckOptions
         Tolerances and the time restriction.
     cache : dict
@@ -62,6 +66,8 @@ class CheckContext:
     xforms: Any
     skeletons: list
     options: CheckOptions = field(default_factory=CheckOptions)
+    instancers: list = field(default_factory=list)
+    geom_binds: Any = None
     cache: dict = field(default_factory=dict)
 
     def shared(self, key: str, compute: Callable[["CheckContext"], Any]) -> Any:
@@ -119,6 +125,7 @@ class Rule:
         data: dict[str, Any] | None = None,
         joint: str | None = None,
         attr: str | None = None,
+        instance: int | None = None,
     ) -> Finding:
         """A :class:`Finding` of this rule in ``ctx``'s file.
 
@@ -138,6 +145,7 @@ class Rule:
             joint=joint,
             attr=attr,
             layer=None,
+            instance=None if instance is None else int(instance),
         )
 
     def metadata(self) -> dict[str, Any]:

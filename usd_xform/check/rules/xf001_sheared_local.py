@@ -5,7 +5,9 @@ Flags every prim whose local transform (at the default value or at any authored 
 sample), and every skeleton joint whose bind or rest transform or animated pose, has
 basis rows (rows 0-2 of the upper 3x3) that deviate from 90 degrees to each other by
 more than the shear tolerance (`--shear-tolerance`, degrees).  `data.shear_angle` is
-the largest deviation, in degrees.
+the largest deviation, in degrees.  Skinned prims' `primvars:skel:geomBindTransform`
+is checked the same way.  (A PointInstancer instance is sheared only by a non-unit
+orientation, which XF006 reports.)
 
 ## Why is this bad?
 Shear cannot be expressed by translate / rotate / scale: exporters to engines,

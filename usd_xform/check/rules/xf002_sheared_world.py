@@ -10,6 +10,17 @@ findings by it.  Each prim is reported once, at the first time its world is shea
 (the default value first); `data.sheared_samples` counts the times it is and
 `data.max_shear_angle` is the largest angle among them.
 
+PointInstancer instances are checked the same way: an instance whose own transform
+(`scales @ rotation @ translate` of its entries) is orthogonal but whose world
+(that times the instancer's world) is sheared, reported on the instancer with
+`instance` set, `attr` the orientation array, `data.ancestor` the instancer or the
+ancestor with the non-uniform scale.  The shear tolerance there follows the
+orientations' precision (usd-core uses the quaternions unnormalized): the larger of
+`--shear-tolerance` and 16 units of roundoff in radians, **half** 0.448 deg, **float**
+5.5e-5 deg, so that unit quaternions rounded to half give no finding.  At most
+`--max-instance-findings` instances are listed per instancer; one more finding counts
+the rest (`data.left_out`).
+
 ## Why is this bad?
 The prim looks sheared in the scene although nothing on it says so.  Engines and
 formats that store translate / rotate / scale per node (glTF, game engines, most
@@ -48,6 +59,7 @@ from collections.abc import Iterator
 import numpy as np
 
 from usd_xform.check import samples
+from usd_xform.check.instances import ShearedInstances, instance_checks
 from usd_xform.check.rules import CheckContext, Finding, Rule, Severity, register
 
 
@@ -78,6 +90,38 @@ def check(ctx: CheckContext) -> Iterator[Finding]:
             f"world matrix is sheared ({shear:.4g} deg){cause}",
             time=time,
             data={"shear_angle": shear, "ancestor": ancestor, "sheared_samples": count, "max_shear_angle": top},
+        )
+    for sheared in instance_checks(ctx).sheared:
+        yield from _instance_findings(ctx, sheared)
+
+
+def _instance_findings(ctx: CheckContext, sheared: ShearedInstances) -> Iterator[Finding]:
+    """One finding per sheared instance (at its first sheared time), capped."""
+    inst = sheared.instancer
+    hits = np.flatnonzero(sheared.first >= 0)
+    limit = ctx.options.max_instance_findings
+    kept = hits if limit is None else hits[:limit]
+    for i in kept.tolist():
+        k = int(sheared.first[i])
+        ancestor = sheared.ancestor[k]
+        shear = float(sheared.first_angle[i])
+        cause = f" inherited from the non-uniform scale of {ancestor}" if ancestor else ""
+        yield RULE.finding(
+            ctx, inst.path, f"instance world matrix is sheared ({shear:.4g} deg){cause}",
+            time=sheared.times[k], attr=inst.orientation_attr, instance=i,
+            data={"shear_angle": shear, "ancestor": ancestor, "sheared_samples": int(sheared.count[i]),
+                  "max_shear_angle": float(sheared.largest[i]), "tolerance": sheared.tolerance},
+        )
+    if len(kept) < len(hits):
+        first = int(hits[len(kept)])
+        k = int(sheared.first[first])
+        yield RULE.finding(
+            ctx, inst.path,
+            f"... and {len(hits) - len(kept):,} more instances with a sheared world (findings past the first "
+            f"{limit} of this rule on this instancer are counted, not listed; --max-instance-findings)",
+            time=sheared.times[k], attr=inst.orientation_attr,
+            data={"left_out": int(len(hits) - len(kept)), "total": int(len(hits)), "limit": limit,
+                  "first_left_out": first, "ancestor": sheared.ancestor[k]},
         )
 
 

@@ -4,6 +4,11 @@
 Flags every local transform, and every joint bind / rest transform or animated pose,
 whose upper 3x3 has a negative determinant (an odd number of negative scale axes),
 at the default value and every authored time sample.  `data.determinant` is the value.
+Skinned prims' `primvars:skel:geomBindTransform` is checked the same way, and so is
+every PointInstancer instance whose `scales` entry has an odd number of negative
+components (`attr` `scales`, `instance` the index, `data.value` the determinant of
+`scales @ rotation`; at most `--max-instance-findings` listed, one more finding
+counts the rest).
 
 ## Why is this bad?
 A reflected frame flips triangle winding and normals (back faces render, lighting
@@ -38,6 +43,7 @@ from collections.abc import Iterator
 import numpy as np
 
 from usd_xform.check import samples
+from usd_xform.check.instances import instance_checks, instance_findings
 from usd_xform.check.rules import CheckContext, Finding, Rule, Severity, register
 
 
@@ -52,6 +58,9 @@ def check(ctx: CheckContext) -> Iterator[Finding]:
                 data={"determinant": float(det[i])},
                 **site,
             )
+    for hits in instance_checks(ctx).of("reflection"):
+        yield from instance_findings(RULE, ctx, hits,
+                                     lambda det: f"instance transform is a reflection (determinant {det:.6g}): a negative scale")
 
 
 RULE = register(

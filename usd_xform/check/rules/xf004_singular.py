@@ -5,7 +5,11 @@ Flags every local transform, joint bind / rest transform and animated joint pose
 upper 3x3 determinant is, in absolute value, below the singular tolerance: a zero
 scale on some axis, or basis rows that collapse onto a plane or line.  Every authored
 time sample is checked, so a single collapsed frame in an animation is found.
-`data.determinant` is the value.
+`data.determinant` is the value.  Skinned prims' `primvars:skel:geomBindTransform` is
+checked the same way, and so is every PointInstancer instance (`scales @ rotation` of
+its entries; `attr` is `scales` for a zero scale, the orientation array for a
+degenerate non-unit quaternion, `instance` the index, `data.value` the determinant;
+at most `--max-instance-findings` listed per array, one more finding counts the rest).
 
 ## Why is this bad?
 A singular matrix has no inverse: children cannot be re-parented or constrained,
@@ -37,6 +41,7 @@ from collections.abc import Iterator
 import numpy as np
 
 from usd_xform.check import samples
+from usd_xform.check.instances import instance_checks, instance_findings
 from usd_xform.check.rules import CheckContext, Finding, Rule, Severity, register
 
 
@@ -51,6 +56,10 @@ def check(ctx: CheckContext) -> Iterator[Finding]:
                 data={"determinant": float(det[i]), "tolerance": ctx.options.singular_tolerance},
                 **site,
             )
+    for hits in instance_checks(ctx).of("singular"):
+        cause = "a zero scale" if hits.attr == "scales" else "a degenerate non-unit orientation"
+        yield from instance_findings(RULE, ctx, hits,
+                                     lambda det, cause=cause: f"instance transform is singular (determinant {det:.3g}): {cause}")
 
 
 RULE = register(

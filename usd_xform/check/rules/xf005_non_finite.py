@@ -4,7 +4,11 @@
 Flags every prim whose op stack yields a NaN or infinite local matrix (a NaN or Inf in
 any op value: translate, rotate angles, orient quaternion, scale, matrix), at the
 default value and every authored time sample, and every joint whose bind / rest
-transform or SkelAnimation translation, rotation or scale holds one.
+transform or SkelAnimation translation, rotation or scale holds one, every skinned
+prim whose `primvars:skel:geomBindTransform` does, and every PointInstancer instance
+with one in its `positions`, `orientations` / `orientationsf` or `scales` entry (at
+the times that array is authored; `attr` names the array, `instance` the index; at
+most `--max-instance-findings` listed per array, one more finding counts the rest).
 
 ## Why is this bad?
 One NaN propagates to every descendant's world transform and to bounds, and renderers
@@ -34,6 +38,7 @@ from collections.abc import Iterator
 import numpy as np
 
 from usd_xform.check import samples
+from usd_xform.check.instances import instance_checks, instance_findings
 from usd_xform.check.rules import CheckContext, Finding, Rule, Severity, register
 
 
@@ -46,6 +51,8 @@ def check(ctx: CheckContext) -> Iterator[Finding]:
                 message=f"{rows.label(site)} has NaN or Inf values",
                 **site,
             )
+    for hits in instance_checks(ctx).of("non-finite"):
+        yield from instance_findings(RULE, ctx, hits, lambda _, attr=hits.attr: f"instance {attr} entry has NaN or Inf values")
 
 
 RULE = register(
@@ -53,7 +60,7 @@ RULE = register(
         code="XF005",
         slug="non-finite",
         severity=Severity.ERROR,
-        summary="NaN or Inf in an op value or joint transform",
+        summary="NaN or Inf in an op value, joint transform, geom bind transform or instancer array",
         doc=__doc__,
         check=check,
     )

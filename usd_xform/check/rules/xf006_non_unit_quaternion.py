@@ -1,13 +1,23 @@
 """Orient quaternion (or joint rotation) that is not unit length.
 
 ## What it does
-Flags every `xformOp:orient` value (default and every authored time sample), and every
-SkelAnimation `rotations` sample, whose quaternion length differs from 1 by more than
-the quaternion tolerance, including the zero quaternion.  `data.length` is |q|.
+Flags every `xformOp:orient` value (default and every authored time sample), every
+SkelAnimation `rotations` sample, and every PointInstancer instance's `orientations`
+(quath) or `orientationsf` (quatf) entry, whose quaternion length differs from 1 by
+more than the quaternion tolerance, including the zero quaternion.  `data.length` is
+|q| (`data.value` for an instance, whose finding has `instance` set).
+
+The tolerance follows the precision the value is stored at: the larger of
+`--quaternion-tolerance` (1e-4) and 4 units of roundoff of that precision, so that a
+unit quaternion rounded to it is never flagged: **half** (`quath`, instancer
+`orientations`) 4 * 2^-11 = 1.95e-3, **float** (`quatf`) 4 * 2^-24 = 2.4e-7, **double**
+4 * 2^-53 (with the default, 1e-4 for float and double).  A quaternion 1% off unit
+length, or zero, is always flagged.
 
 ## Why is this bad?
 usd-core normalizes the quaternion when it evaluates the op, and evaluates the zero
-quaternion as identity without a warning; other consumers (engines, shaders,
+quaternion as identity without a warning.  It does *not* normalize PointInstancer
+orientations: `(0, 2, 0, 0)` places its instance with `diag(1, -7, -7)`; other consumers (engines, shaders,
 UsdSkel skinning in some renderers, hand-written importers) build the matrix
 straight from the components and get a scaled, sheared or collapsed transform.
 Interpolation between non-unit samples also differs between tools.
@@ -28,7 +38,9 @@ Use instead:
 ## Fix
 With `--fix`: every sample of the orient op is normalized; a zero quaternion becomes
 the identity (1, 0, 0, 0), which is what usd-core already evaluates it to.
-SkelAnimation rotations are reported only.
+SkelAnimation rotations and instancer orientations are reported only.  On an
+instancer, at most `--max-instance-findings` (100) instances are listed per array;
+one more finding counts the others (`data.left_out`).
 
 ## Fix safety
 Safe: usd-core evaluates the normalized quaternion to the same matrix.
@@ -41,13 +53,15 @@ from collections.abc import Iterator
 import numpy as np
 
 from usd_xform.check import fixes, samples
+from usd_xform.check.instances import instance_checks, instance_findings
+from usd_xform.check.precision import quaternion_tolerance
 from usd_xform.check.rules import CheckContext, Finding, FixSafety, Rule, Severity, register
 
 
 def check(ctx: CheckContext) -> Iterator[Finding]:
-    tol = ctx.options.quaternion_tolerance
     for quats in samples.quaternion_rows(ctx):
         length = np.linalg.norm(quats.values, axis=-1)
+        tol = np.array([quaternion_tolerance(ctx.options, p) for p in quats.precision.tolist()])
         bad = np.isfinite(length) & (np.abs(length - 1.0) > tol)
         for i in np.flatnonzero(bad):
             q = [float(v) for v in quats.values[i]]
@@ -58,6 +72,14 @@ def check(ctx: CheckContext) -> Iterator[Finding]:
                 data={"length": float(length[i]), "quaternion": q},
                 **quats.site(i),
             )
+    for hits in instance_checks(ctx).of("non-unit"):
+        yield from instance_findings(RULE, ctx, hits, lambda length: _instance_message(length, hits))
+
+
+def _instance_message(length: float, hits) -> str:
+    zero = " (the zero quaternion)" if length == 0 else ""
+    return (f"instance orientation has length {length:.6g}, not 1{zero}: usd-core does not normalize it "
+            f"({hits.data['precision']} tolerance {hits.data['tolerance']:.3g})")
 
 
 RULE = register(
@@ -65,7 +87,7 @@ RULE = register(
         code="XF006",
         slug="non-unit-quaternion",
         severity=Severity.ERROR,
-        summary="An orient op or joint rotation whose quaternion is not unit length (zero included)",
+        summary="An orient op, joint rotation or instancer orientation whose quaternion is not unit length (zero included)",
         doc=__doc__,
         check=check,
         fix=FixSafety.SAFE,

@@ -2,7 +2,8 @@
 
 ## What it does
 Flags every `xformOp:transform` matrix (at the default value and every authored time
-sample), and every joint bind / rest transform, whose last column differs from
+sample), every joint bind / rest transform and skinned prim's
+`primvars:skel:geomBindTransform`, whose last column differs from
 (0, 0, 0, 1) (beyond rounding: 1e-9), i.e. a projective, non-affine matrix.  `data.last_column` holds it.
 
 ## Why is this bad?
