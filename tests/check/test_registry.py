@@ -31,6 +31,8 @@ STABLE = {
     "XF014": "euler-discontinuity",
     "XF015": "op-wrong-value-type",
     "XF016": "skel-array-mismatch",
+    "XF017": "instancer-array-mismatch",
+    "XF018": "instancer-proto-index",
     "XF020": "asymmetric-pair",
 }
 

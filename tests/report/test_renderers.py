@@ -8,7 +8,7 @@ from pathlib import Path
 import jsonschema
 import pytest
 
-from usd_xform.report import CheckReport, FileReport, Finding, Severity, render_json, render_sarif, render_text
+from usd_xform.report import Checked, CheckReport, FileReport, Finding, Severity, render_json, render_sarif, render_text
 from usd_xform.report.sarif import artifact_uri
 
 SCHEMA = Path("/work/shared/schemas/sarif-schema-2.1.0.json")
@@ -38,9 +38,12 @@ def _report():
         for i in range(5)
     ]
     files = [
-        FileReport(file="a.usda", findings=[_finding("/R", time=None, attr="xformOp:transform", layer="a.usda"), *sheared]),
+        FileReport(file="a.usda", findings=[_finding("/R", time=None, attr="xformOp:transform", layer="a.usda"), *sheared],
+                   checked=Checked(prims=1200, joints=0, instances=1_000_000, time_samples=48)),
         FileReport(file="dir with space/b.usdc", findings=[
-            _finding("/Skel", joint="Hips/LLeg", attr="bindTransforms", time=2.5, file="dir with space/b.usdc")]),
+            _finding("/Skel", joint="Hips/LLeg", attr="bindTransforms", time=2.5, file="dir with space/b.usdc"),
+            _finding("/Inst", attr="scales", instance=7, time=1.0, file="dir with space/b.usdc")],
+            checked=Checked(prims=4, joints=88, instances=0, time_samples=1)),
         FileReport(file="missing.usda", error="no such file"),
     ]
     return CheckReport.of(files)
@@ -54,20 +57,31 @@ def test_text_one_line_per_finding_groups_sheared_world_and_summarizes():
     assert not any("/A/c3" in line for line in lines)
     assert "a.usda: ... and 2 more sheared-world under /A" in lines
     assert "dir with space/b.usdc: /Skel (joint Hips/LLeg) @2.5: XF003 negative-determinant: det -1" in lines
+    assert "dir with space/b.usdc: /Inst (instance 7) @1: XF003 negative-determinant: det -1" in lines
     assert not any("no such file" in line for line in lines)
-    assert "Checked 3 files: 2 error(s), 5 warning(s), 0 info; 1 file(s) could not be read" in text
+    summary = lines[lines.index("Checked 3 files: 3 error(s), 5 warning(s), 0 info; 1 file(s) could not be read"):]
+    assert summary[1] == "  checked 1,204 prims, 88 joints, 1,000,000 instances, 49 time samples"
+    assert summary[2] == "  negative-determinant: 3, sheared-world: 5"
+
+
+def test_text_shows_an_empty_check():
+    text = render_text(CheckReport.of([FileReport(file="empty.usda")]))
+    assert text == "Checked 1 file: 0 error(s), 0 warning(s), 0 info\n  checked 0 prims, 0 joints, 0 instances, 0 time samples\n"
 
 
 def test_json_has_findings_and_summary():
     data = json.loads(render_json(_report()))
     assert set(data) == {"findings", "summary"}
-    assert len(data["findings"]) == 7
+    assert len(data["findings"]) == 8
     assert data["findings"][0] == {
         "file": "a.usda", "prim": "/R", "rule": "negative-determinant", "code": "XF003", "severity": "error",
         "time": None, "message": "det -1", "data": {}, "joint": None, "attr": "xformOp:transform", "layer": "a.usda",
+        "instance": None,
     }
-    assert data["summary"]["by_severity"] == {"error": 2, "warning": 5, "info": 0}
-    assert data["summary"]["by_rule"] == {"negative-determinant": 2, "sheared-world": 5}
+    assert data["findings"][-1]["instance"] == 7
+    assert data["summary"]["by_severity"] == {"error": 3, "warning": 5, "info": 0}
+    assert data["summary"]["by_rule"] == {"negative-determinant": 3, "sheared-world": 5}
+    assert data["summary"]["checked"] == {"prims": 1204, "joints": 88, "instances": 1_000_000, "time_samples": 49}
     assert data["summary"]["errors"] == [{"file": "missing.usda", "message": "no such file"}]
     assert CheckReport.model_validate(data).findings[1].time == 0.0
 
@@ -78,7 +92,11 @@ def test_sarif_validates_against_the_schema_and_carries_locations():
     run = log["runs"][0]
     assert [r["id"] for r in run["tool"]["driver"]["rules"]] == ["XF002", "XF003"]
     assert run["tool"]["driver"]["rules"][1]["help"]["markdown"].startswith("## What it does")
-    skel = run["results"][-1]
+    assert run["properties"]["checked"] == {"prims": 1204, "joints": 88, "instances": 1_000_000, "time_samples": 49}
+    inst = run["results"][-1]
+    assert inst["properties"]["instance"] == 7
+    assert inst["locations"][0]["logicalLocations"][1]["fullyQualifiedName"] == "/Inst.scales[7]"
+    skel = run["results"][-2]
     assert skel["ruleId"] == "XF003" and skel["ruleIndex"] == 1 and skel["level"] == "error"
     loc = skel["locations"][0]
     assert loc["physicalLocation"]["artifactLocation"]["uri"] == "dir%20with%20space/b.usdc"
