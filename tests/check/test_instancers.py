@@ -3,6 +3,10 @@ ComputeInstanceTransformsAtTime, on usda and usdc stages written by usd-core."""
 
 from __future__ import annotations
 
+import json
+import subprocess
+import sys
+
 import numpy as np
 import pytest
 from pxr import Gf, Usd, UsdGeom
@@ -244,3 +248,30 @@ def test_instancer_is_read_in_the_one_traversal(tmp_path):
     path = write_instancer(tmp_path / "t.usda", {"positions": np.zeros((2, 3)), "protoIndices": np.zeros(2)})
     xforms = read_stage(open_stage(str(path)))
     assert [p.GetPath().pathString for p in xforms.instancer_prims] == ["/World/Inst"]
+
+
+def test_cli_reports_instance_findings_in_text_and_json(tmp_path):
+    n = 300
+    scales = np.ones((n, 3))
+    scales[[5, 7, *range(100, 300)]] = 0.0
+    path = write_instancer(tmp_path / "cli.usdc", {"positions": np.zeros((n, 3)), "scales": scales,
+                                                  "protoIndices": np.zeros(n)})
+
+    def run(*args):
+        return subprocess.run([sys.executable, "-m", "usd_xform", "check", str(path), "--select", "singular", *args],
+                              capture_output=True, text=True, timeout=120)
+
+    text = run("--max-instance-findings", "3")
+    assert text.returncode == 1, text.stderr
+    lines = text.stdout.splitlines()
+    assert lines[0] == (f"{path}: /World/Inst (instance 5): XF004 singular: instance transform is singular "
+                        "(determinant 0): a zero scale")
+    assert lines[3].startswith(f"{path}: /World/Inst: XF004 singular: ... and 199 more instances of scales")
+    assert "  checked 3 prims, 0 joints, 300 instances, 0 time samples" in lines
+    data = json.loads(run("--format", "json").stdout)
+    assert [f["instance"] for f in data["findings"]] == [5, 7, *range(100, 198), None]
+    assert data["findings"][0]["attr"] == "scales" and data["findings"][0]["prim"] == "/World/Inst"
+    assert data["summary"]["checked"] == {"prims": 3, "joints": 0, "instances": 300, "time_samples": 0}
+    assert len(json.loads(run("--format", "json", "--max-instance-findings", "0").stdout)["findings"]) == 202
+    bad = run("--max-instance-findings", "-1")
+    assert bad.returncode == 2 and "--max-instance-findings must be >= 0" in bad.stderr

@@ -19,6 +19,7 @@ import argparse
 import sys
 
 from usd_xform.check import CheckOptions, FixOptions, check_paths, collect_files, select_rules
+from usd_xform.check.options import MAX_INSTANCE_FINDINGS
 from usd_xform.cli._limits import CHECK_TIMEOUT, add_limit_options, limits_from
 from usd_xform.cli._output import add_output_options, output_mode
 from usd_xform.conventions import SHEAR_TOLERANCE_DEG
@@ -50,6 +51,9 @@ def register(subparsers) -> None:
                         help="skip these rules (slugs or codes; repeatable)")
     parser.add_argument("--shear-tolerance", type=float, default=SHEAR_TOLERANCE_DEG, metavar="DEG",
                         help=f"largest deviation from 90 degrees between basis rows that is not shear (default {SHEAR_TOLERANCE_DEG:g})")
+    parser.add_argument("--max-instance-findings", type=int, default=MAX_INSTANCE_FINDINGS, metavar="N",
+                        help="list at most N findings of a rule per PointInstancer array, and count the others in one "
+                             f"more finding (0: no limit; default {MAX_INSTANCE_FINDINGS})")
     parser.add_argument("--time", type=float, metavar="T",
                         help="check only time code T (default: the default value and every authored sample)")
     parser.add_argument("--jobs", "-j", type=int, default=1, metavar="N",
@@ -87,7 +91,10 @@ def run(args: argparse.Namespace) -> int:
         raise UsageError(f"--shear-tolerance must be >= 0, got {args.shear_tolerance:g}")
     if args.jobs < 1:
         raise UsageError(f"--jobs must be >= 1, got {args.jobs}")
-    options = CheckOptions(select=args.select, ignore=args.ignore, shear_tolerance=args.shear_tolerance, time=args.time)
+    if args.max_instance_findings < 0:
+        raise UsageError(f"--max-instance-findings must be >= 0, got {args.max_instance_findings}")
+    options = CheckOptions(select=args.select, ignore=args.ignore, shear_tolerance=args.shear_tolerance, time=args.time,
+                           max_instance_findings=args.max_instance_findings or None)
     rules = select_rules(options.select, options.ignore)
     files = collect_files(args.paths)
     fix = _fix_options(args, files)
