@@ -49,8 +49,10 @@ from usd_xform.xmath import det3, matrix_from_quaternion, shear_angle
 
 __all__ = ["CHUNK", "Hits", "InstanceChecks", "Mismatch", "ShearedInstances", "instance_checks", "instance_findings"]
 
-#: Instances checked at once: bounds the float64 temporaries (~100 bytes per instance).
-CHUNK = 1 << 20
+#: Instances checked at once: keeps the float64 temporaries (~30 columns of CHUNK
+#: values) in the CPU caches; measured 2-3x faster than chunks of 1M, whose every
+#: elementwise pass goes to memory.  Memory stays bounded whatever the instance count.
+CHUNK = 1 << 14
 
 
 @dataclass
@@ -252,12 +254,18 @@ def _world_shear_source(ctx: CheckContext, chain: list[int], time: float | None)
 
 
 def _non_finite_rows(values: np.ndarray) -> np.ndarray | None:
-    """Rows of ``values`` (K, C) holding NaN or Inf, or None when there are none
-    (one float64 sum decides that for the whole chunk: float32 and half values cannot
-    overflow it)."""
-    if np.isfinite(values.sum(dtype=np.float64)):
+    """Rows of ``values`` (K, C) holding NaN or Inf, or None when there are none (one
+    sum in the array's own precision decides that for the chunk; an overflow of that
+    sum only costs the exact test)."""
+    if np.isfinite(values.sum()):
         return None
     return ~np.isfinite(values).all(axis=1)
+
+
+def _columns(values: np.ndarray | None, rows: slice) -> np.ndarray | None:
+    """``values[rows]`` as float64 columns, shape (C, K), each contiguous (elementwise
+    work on contiguous columns is ~10x faster than on strided ones)."""
+    return None if values is None else np.ascontiguousarray(values[rows].T, dtype=np.float64)
 
 
 def _scan(ctx: CheckContext, inst: InstancerData, found: InstanceChecks) -> None:
@@ -302,52 +310,43 @@ def _check_chunk(ctx: CheckContext, inst: InstancerData, sample: InstancerSample
     qtol, stol, precision = tolerances
     time = sample.time
     orient = sample.orientation_attr
-    q, s = sample.arrays.get(orient) if orient else None, sample.arrays.get("scales")
     n = rows.stop - rows.start
-    finite = np.ones(n, dtype=bool)  # orientation and scale: what the matrix rules need
-    finite_q = np.ones(n, dtype=bool)
-    for name in ("positions", orient, "scales"):
-        values = sample.arrays.get(name) if name else None
-        if values is None:
-            continue
-        bad = _non_finite_rows(values[rows])
-        if bad is None:
-            continue
-        if name != "positions":
-            finite &= ~bad
-        if name == orient:
-            finite_q = ~bad
-        if _authored(ctx, inst, name, time):
+    q = _columns(sample.arrays.get(orient) if orient else None, rows)  # x, y, z, w
+    s = _columns(sample.arrays.get("scales"), rows)
+    # a quaternion or scale is finite exactly where |q|^2 or det S is (no float64 overflow
+    # from float32 or half values; inf * 0 is NaN)
+    n2 = np.ones(n) if q is None else q[0] * q[0] + q[1] * q[1] + q[2] * q[2] + q[3] * q[3]
+    det_scale = np.ones(n) if s is None else s[0] * s[1] * s[2]
+    finite_q, finite_s = np.isfinite(n2), np.isfinite(det_scale)
+    finite = finite_q & finite_s  # what the matrix rules need (positions do not enter them)
+    bad_positions = None if "positions" not in sample.arrays else _non_finite_rows(sample.arrays["positions"][rows])
+    for name, bad in (("positions", bad_positions), (orient, ~finite_q), ("scales", ~finite_s)):
+        if bad is not None and bad.any() and _authored(ctx, inst, name, time):
             hit = np.flatnonzero(bad)
             found.hits_for("non-finite", inst, name).add(time, rows.start + hit, np.full(len(hit), np.nan))
 
-    q64 = None if q is None else q[rows].astype(np.float64)  # (x, y, z, w)
-    s64 = None if s is None else s[rows].astype(np.float64)
-    n2 = np.ones(n) if q64 is None else np.einsum("ij,ij->i", q64, q64)
-    if q64 is not None and _authored(ctx, inst, orient, time):
-        length = np.sqrt(n2)
-        hit = np.flatnonzero(finite_q & (np.abs(length - 1.0) > qtol))
-        found.hits_for("non-unit", inst, orient, precision=precision, tolerance=qtol).add(time, rows.start + hit, length[hit])
+    if q is not None and _authored(ctx, inst, orient, time):
+        hit = np.flatnonzero((n2 < (1.0 - qtol) ** 2) | (n2 > (1.0 + qtol) ** 2))  # NaN: neither
+        found.hits_for("non-unit", inst, orient, precision=precision, tolerance=qtol).add(
+            time, rows.start + hit, np.sqrt(n2[hit]))
 
-    # det L = det S * det R, both in closed form; det R >= 0 for every quaternion
-    det_scale = np.ones(n) if s64 is None else s64[:, 0] * s64[:, 1] * s64[:, 2]
+    # det L = det S * det R in closed form; det R >= 0 for every quaternion
     det_rot = np.ones(n)
-    if q64 is not None:
-        w2 = q64[:, 3] ** 2
+    if q is not None:
+        w2 = q[3] * q[3]
         v2 = n2 - w2
         det_rot = (1.0 - 2.0 * v2) ** 2 + 4.0 * w2 * v2
     det = det_scale * det_rot
-    largest_scale = np.ones(n) if s64 is None else np.abs(s64).max(axis=1)
+    largest_scale = np.ones(n) if s is None else np.maximum(np.maximum(np.abs(s[0]), np.abs(s[1])), np.abs(s[2]))
     # |row of R| <= |1 - |q|^2| + |q|^2: a superset of the singular rows, then exactly
     tol = ctx.options.singular_tolerance
     candidate = np.flatnonzero(finite & (np.abs(det) <= tol * (largest_scale * (np.abs(1.0 - n2) + n2)) ** 3))
     singular = np.zeros(n, dtype=bool)
     if len(candidate):
-        linear = _linear(q64, s64, candidate)
+        linear = _linear(q, s, candidate)
         longest = np.linalg.norm(linear, axis=-1).max(axis=-1)
         singular[candidate] = np.abs(det3(linear)) <= tol * longest**3
-    combined = _authored(ctx, inst, orient, time) or _authored(ctx, inst, "scales", time)
-    if combined:
+    if _authored(ctx, inst, orient, time) or _authored(ctx, inst, "scales", time):
         hit = np.flatnonzero(singular)
         by_scale = np.abs(det_scale[hit]) <= tol * largest_scale[hit] ** 3
         for mask, attr in ((by_scale, "scales"), (~by_scale, orient)):
@@ -358,26 +357,26 @@ def _check_chunk(ctx: CheckContext, inst: InstancerData, sample: InstancerSample
     if world is not None:
         w3, sheared = world
         regular = np.flatnonzero(finite & ~singular)
-        rotation = np.broadcast_to(np.eye(3), (len(regular), 3, 3)) if q64 is None else \
-            matrix_from_quaternion(q64[regular][:, [3, 0, 1, 2]], normalize=False)
-        local = rotation if s64 is None else rotation * s64[regular][:, :, None]
-        local_shear = shear_angle(rotation)
+        rotation = _linear(q, None, regular)
+        local = rotation if s is None else rotation * s.T[regular][:, :, None]
         world_shear = shear_angle(local @ w3)
-        keep = (local_shear <= stol) & (world_shear > stol)
+        keep = (shear_angle(rotation) <= stol) & (world_shear > stol)  # scaling rows keeps the angles
         sheared.add(len(sheared.times) - 1, rows.start + regular[keep], world_shear[keep])
 
     indices = sample.arrays.get("protoIndices")
     if indices is not None and _authored(ctx, inst, "protoIndices", time):
         chunk = indices[rows]
         hit = np.flatnonzero((chunk < 0) | (chunk >= len(inst.prototypes)))
-        found.hits_for("proto-index", inst, "protoIndices", prototypes=len(inst.prototypes)).add(time, rows.start + hit, chunk[hit])
+        found.hits_for("proto-index", inst, "protoIndices", prototypes=len(inst.prototypes)).add(
+            time, rows.start + hit, chunk[hit])
 
 
-def _linear(q64: np.ndarray | None, s64: np.ndarray | None, rows: np.ndarray) -> np.ndarray:
-    """``S @ R`` of instances ``rows``, shape (len(rows), 3, 3) (quaternions as authored)."""
-    linear = np.broadcast_to(np.eye(3), (len(rows), 3, 3)).copy() if q64 is None else \
-        matrix_from_quaternion(q64[rows][:, [3, 0, 1, 2]], normalize=False)
-    return linear if s64 is None else linear * s64[rows][:, :, None]
+def _linear(q: np.ndarray | None, s: np.ndarray | None, rows: np.ndarray) -> np.ndarray:
+    """``S @ R`` of instances ``rows`` of the columns ``q`` (4, K) ``(x, y, z, w)`` and
+    ``s`` (3, K), shape (len(rows), 3, 3), the quaternions as authored (not normalized)."""
+    linear = np.tile(np.eye(3), (len(rows), 1, 1)) if q is None else \
+        matrix_from_quaternion(q[[3, 0, 1, 2]][:, rows].T, normalize=False)
+    return linear if s is None else linear * s.T[rows][:, :, None]
 
 
 def instance_findings(rule: Rule, ctx: CheckContext, hits: Hits, message) -> Iterator[Finding]:
