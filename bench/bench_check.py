@@ -19,7 +19,6 @@ from __future__ import annotations
 
 import argparse
 import json
-import subprocess
 import sys
 import tempfile
 import time
@@ -27,7 +26,7 @@ from collections import Counter
 from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-from bench_read import _xformables, build, peak_rss_mb  # noqa: E402  (the shared stage generator)
+from bench_read import _xformables, add_phase_arguments, build, peak_rss_mb, run_phase  # noqa: E402  (shared)
 
 
 def phase(name: str, path: str) -> dict:
@@ -90,16 +89,10 @@ def _timed_call(name, call, timings):
     return run
 
 
-def run_phase(name: str, path: str) -> dict:
-    done = subprocess.run([sys.executable, __file__, "--phase", name, path], capture_output=True, text=True, check=True)
-    return json.loads(done.stdout.strip().splitlines()[-1])
-
-
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--count", type=int, default=100_000, help="Xforms in the stage (default 100000)")
-    parser.add_argument("--repeat", type=int, default=2, help="runs per phase; the best is reported")
-    parser.add_argument("--phase", nargs=2, metavar=("NAME", "PATH"), help=argparse.SUPPRESS)
+    add_phase_arguments(parser)
     args = parser.parse_args(argv)
     if args.phase:
         print(json.dumps(phase(*args.phase)))
@@ -110,7 +103,7 @@ def main(argv: list[str] | None = None) -> int:
         build(path, args.count)
         results = {}
         for name in ("bare", "check"):
-            results[name] = min((run_phase(name, path) for _ in range(args.repeat)), key=lambda r: r["seconds"])
+            results[name] = min((run_phase(__file__, name, path) for _ in range(args.repeat)), key=lambda r: r["seconds"])
     bare, check = results["bare"], results["check"]
     n = bare["prims"]
     print(f"{n} Xformables, usdc")

@@ -24,14 +24,13 @@ from __future__ import annotations
 
 import argparse
 import json
-import subprocess
 import sys
 import tempfile
 import time
 from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-from bench_read import peak_rss_mb  # noqa: E402
+from bench_read import add_phase_arguments, peak_rss_mb, run_phase  # noqa: E402  (shared)
 
 ARRAYS = ("positions", "orientations", "scales", "protoIndices")
 
@@ -102,18 +101,12 @@ def phase(name: str, path: str) -> dict:
     return out
 
 
-def run_phase(name: str, path: str) -> dict:
-    done = subprocess.run([sys.executable, __file__, "--phase", name, path], capture_output=True, text=True, check=True)
-    return json.loads(done.stdout.strip().splitlines()[-1])
-
-
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--count", type=int, action="append", help="instances (repeatable; default 1M and 10M)")
     parser.add_argument("--parent", choices=("plain", "stretched"), action="append",
                         help="instancer parent (repeatable; default both)")
-    parser.add_argument("--repeat", type=int, default=2, help="runs per phase; the best is reported")
-    parser.add_argument("--phase", nargs=2, metavar=("NAME", "PATH"), help=argparse.SUPPRESS)
+    add_phase_arguments(parser)
     args = parser.parse_args(argv)
     if args.phase:
         print(json.dumps(phase(*args.phase)))
@@ -123,7 +116,7 @@ def main(argv: list[str] | None = None) -> int:
             with tempfile.TemporaryDirectory() as tmp:
                 path = str(Path(tmp) / f"instancer_{count}.usdc")
                 build(path, count, parent)
-                best = {name: min((run_phase(name, path) for _ in range(args.repeat)), key=lambda r: r["seconds"])
+                best = {name: min((run_phase(__file__, name, path) for _ in range(args.repeat)), key=lambda r: r["seconds"])
                         for name in ("read", "touch", "check")}
             read, touch, check = best["read"], best["touch"], best["check"]
             assert check["instances"] == count and check["hits"] == 0 and check["findings"] == 0, check
