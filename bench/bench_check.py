@@ -26,7 +26,7 @@ from collections import Counter
 from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-from bench_read import _xformables, add_phase_arguments, build, peak_rss_mb, run_phase  # noqa: E402  (shared)
+from bench_read import _xformables, add_phase_arguments, build, peak_rss_mb, run_phase_command  # noqa: E402  (shared)
 
 
 def phase(name: str, path: str) -> dict:
@@ -103,7 +103,7 @@ def main(argv: list[str] | None = None) -> int:
         build(path, args.count)
         results = {}
         for name in ("bare", "check"):
-            results[name] = min((run_phase(__file__, name, path) for _ in range(args.repeat)), key=lambda r: r["seconds"])
+            results[name] = min((run_phase_command(name, [sys.executable, __file__, "--phase", name, path]) for _ in range(args.repeat)), key=lambda r: r["seconds"])
     bare, check = results["bare"], results["check"]
     n = bare["prims"]
     print(f"{n} Xformables, usdc")

@@ -30,7 +30,7 @@ import time
 from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-from bench_read import add_phase_arguments, peak_rss_mb, run_phase  # noqa: E402  (shared)
+from bench_read import add_phase_arguments, peak_rss_mb, run_phase_command  # noqa: E402  (shared)
 
 ARRAYS = ("positions", "orientations", "scales", "protoIndices")
 
@@ -116,7 +116,7 @@ def main(argv: list[str] | None = None) -> int:
             with tempfile.TemporaryDirectory() as tmp:
                 path = str(Path(tmp) / f"instancer_{count}.usdc")
                 build(path, count, parent)
-                best = {name: min((run_phase(__file__, name, path) for _ in range(args.repeat)), key=lambda r: r["seconds"])
+                best = {name: min((run_phase_command(name, [sys.executable, __file__, "--phase", name, path]) for _ in range(args.repeat)), key=lambda r: r["seconds"])
                         for name in ("read", "touch", "check")}
             read, touch, check = best["read"], best["touch"], best["check"]
             assert check["instances"] == count and check["hits"] == 0 and check["findings"] == 0, check

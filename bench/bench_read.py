@@ -179,13 +179,6 @@ def phase(name: str, path: str) -> dict:
     return out
 
 
-def run_phase(script: str, name: str, path: str) -> dict:
-    """Phase ``name`` of benchmark ``script`` (``script --phase NAME PATH``) in a fresh
-    process: the JSON of its last output line."""
-    done = subprocess.run([sys.executable, script, "--phase", name, path], capture_output=True, text=True, check=True)
-    return json.loads(done.stdout.strip().splitlines()[-1])
-
-
 def add_phase_arguments(parser: argparse.ArgumentParser) -> None:
     """``--repeat`` (runs per phase, the best reported) and the hidden ``--phase NAME PATH``."""
     parser.add_argument("--repeat", type=int, default=2, help="runs per phase; the best is reported")
