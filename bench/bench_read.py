@@ -179,6 +179,12 @@ def phase(name: str, path: str) -> dict:
     return out
 
 
+def add_phase_arguments(parser: argparse.ArgumentParser) -> None:
+    """``--repeat`` (runs per phase, the best reported) and the hidden ``--phase NAME PATH``."""
+    parser.add_argument("--repeat", type=int, default=2, help="runs per phase; the best is reported")
+    parser.add_argument("--phase", nargs=2, metavar=("NAME", "PATH"), help=argparse.SUPPRESS)
+
+
 def peak_rss_mb() -> float:
     """This process's peak resident set, MiB: ``VmHWM`` of ``/proc/self/status`` (per
     address space, so a fresh exec starts from zero; ``ru_maxrss`` survives fork + exec and
