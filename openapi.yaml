@@ -721,6 +721,10 @@ components:
         summary:
           type: string
           title: Summary
+        default:
+          type: boolean
+          title: Default
+          description: in the default selection (runs without `select`)
       additionalProperties: true
       type: object
       required:
@@ -728,6 +732,7 @@ components:
       - slug
       - severity
       - summary
+      - default
       title: RuleInfo
       description: One rule of the registry (``usd-xform rules --format json``).
     CheckOptions:
@@ -754,8 +759,15 @@ components:
             type: array
           - type: 'null'
           default: null
-          description: 'rule slugs or codes to run (default: all)'
+          description: 'rule slugs or codes to run, ALL for every rule (default: the default selection,
+            the rules whose `default` is true in GET /v1/rules)'
           title: Select
+        extend_select:
+          description: rule slugs or codes added to the selection
+          items:
+            type: string
+          title: Extend Select
+          type: array
         ignore:
           description: rule slugs or codes to skip
           items:
@@ -849,8 +861,15 @@ components:
             type: array
           - type: 'null'
           default: null
-          description: 'rule slugs or codes to run (default: all)'
+          description: 'rule slugs or codes to run, ALL for every rule (default: the default selection,
+            the rules whose `default` is true in GET /v1/rules)'
           title: Select
+        extend_select:
+          description: rule slugs or codes added to the selection
+          items:
+            type: string
+          title: Extend Select
+          type: array
         ignore:
           description: rule slugs or codes to skip
           items:

@@ -37,9 +37,9 @@ from pxr import Ar, Sdf, UsdUtils
 from service.layer_deps import vet_dependencies
 from usd_xform.check import check_file
 from usd_xform.check.options import CheckOptions, FixOptions
-from usd_xform.check.rules import all_rules, select_rules
+from usd_xform.check.rules import ALL, all_rules, get_rule
 from usd_xform.decompose import decompose_stage
-from usd_xform.errors import InputError, UsdXformError
+from usd_xform.errors import InputError, UsageError, UsdXformError
 from usd_xform.mirror.api import MirrorOptions, measure_file, mirror_file
 from usd_xform.read import open_stage
 from usd_xform.rewrite import parse_targets, rewrite_file
@@ -48,6 +48,24 @@ from usd_xform.report import CheckReport, render_sarif
 _FAIL_RANK = {"info": 0, "warning": 1, "error": 2}
 #: Request fields that are the service's, not the library operation's.
 _SERVICE_FIELDS = ("timeout", "output")
+
+
+class RuleNameInvalid(UsdXformError):
+    """A ``select``, ``extend_select`` or ``ignore`` entry that names no rule."""
+
+    http_status = 422
+
+
+def _validate_rule_names(settings: CheckOptions) -> None:
+    """Raise :class:`RuleNameInvalid` naming the field of the first unknown rule name
+    (before any file is read: a bad name is the request's fault, not the input's)."""
+    for field in ("select", "extend_select", "ignore"):
+        for name in getattr(settings, field) or ():
+            if name.upper() != ALL:
+                try:
+                    get_rule(name)
+                except UsageError as exc:
+                    raise RuleNameInvalid(f"{field}: {exc}") from None
 
 
 def rules() -> list[dict[str, Any]]:
@@ -96,7 +114,7 @@ def check(input_path: str, label: str, options: dict, output: dict | None) -> di
     if fix != "none" and output is not None:
         fixing = FixOptions(mode=output["mode"], output=output["path"], unsafe=fix == "unsafe")
     settings = CheckOptions(**options)
-    select_rules(settings.select, settings.ignore)  # an unknown rule is a usage error, not a bad file
+    _validate_rule_names(settings)
     file_report = check_file(input_path, settings, fixing)
     if file_report.error is not None:
         raise InputError(f"{input_path}: {file_report.error}")

@@ -85,7 +85,12 @@ class CheckOptions(OperationOptions):
         json_schema_extra={"examples": [{"select": ["sheared-local", "XF003"], "fail_on": "warning"}]},
     )
 
-    select: list[str] | None = Field(default=None, description="rule slugs or codes to run (default: all)")
+    select: list[str] | None = Field(
+        default=None,
+        description="rule slugs or codes to run, ALL for every rule (default: the default selection, "
+        "the rules whose `default` is true in GET /v1/rules)",
+    )
+    extend_select: list[str] = Field(default_factory=list, description="rule slugs or codes added to the selection")
     ignore: list[str] = Field(default_factory=list, description="rule slugs or codes to skip")
     shear_tolerance: float = Field(default=SHEAR_TOLERANCE_DEG, ge=0, description="degrees")
     singular_tolerance: float = Field(default=SINGULAR_TOLERANCE, ge=0)
@@ -228,6 +233,7 @@ class RuleInfo(BaseModel):
     slug: str
     severity: str
     summary: str
+    default: bool = Field(description="in the default selection (runs without `select`)")
 
 
 class Health(BaseModel):

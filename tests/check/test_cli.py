@@ -10,7 +10,7 @@ from pathlib import Path
 import jsonschema
 import pytest
 
-from usd_xform.check import all_rules
+from usd_xform.check import all_rules, select_rules
 
 from .cases import CASES
 
@@ -93,16 +93,35 @@ def test_sarif_output_validates(assets):
     log = json.loads(proc.stdout)
     jsonschema.validate(log, json.loads(SCHEMA.read_text()))
     run_ = log["runs"][0]
-    assert [r["id"] for r in run_["tool"]["driver"]["rules"]] == [r.code for r in all_rules()]
+    assert [r["id"] for r in run_["tool"]["driver"]["rules"]] == [r.code for r in select_rules()]
     assert {r["ruleId"] for r in run_["results"]} >= {"XF001", "XF003"}
 
 
 def test_rules_command_lists_every_rule():
     data = json.loads(run("rules", "--format", "json").stdout)
     assert [r["code"] for r in data][:3] == ["XF001", "XF002", "XF003"]
-    assert set(data[0]) == {"code", "slug", "severity", "summary", "fix", "fix_title", "doc"}
+    assert set(data[0]) == {"code", "slug", "severity", "summary", "fix", "fix_title", "default", "doc"}
+    assert {r["code"] for r in data if not r["default"]} == {"XF013"}
     one = run("rules", "euler-discontinuity")
-    assert one.stdout.startswith("XF014 euler-discontinuity (warning, fix: unsafe)") and "## Fix safety" in one.stdout
+    assert one.stdout.startswith("XF014 euler-discontinuity (warning, fix: unsafe, default: on)") and "## Fix safety" in one.stdout
+    assert run("rules", "XF013").stdout.startswith("XF013 xform-common-api-incompatible (info, fix: none, default: off)")
+    table = run("rules").stdout.splitlines()
+    assert [line.split()[4] for line in table if line.startswith("XF")] == ["on" if r.default else "off" for r in all_rules()]
+
+
+def test_default_selection_is_quiet_and_xf013_can_be_selected(write_usda):
+    path = write_usda("m.usda", BAD["xform-common-api-incompatible"])
+    quiet = run("check", path, "--format", "json", "--fail-on", "info")
+    assert (quiet.returncode, json.loads(quiet.stdout)["findings"]) == (0, [])
+    for flags in (("--select", "XF013"), ("--extend-select", "XF013"), ("--select", "ALL"),
+                  ("--select", "XF001", "--extend-select", "xform-common-api-incompatible")):
+        proc = run("check", path, "--format", "json", "--fail-on", "info", *flags)
+        assert proc.returncode == 1, flags
+        assert [f["code"] for f in json.loads(proc.stdout)["findings"]] == ["XF013"], flags
+    ignored = run("check", path, "--select", "ALL", "--ignore", "XF013", "--fail-on", "info")
+    assert ignored.returncode == 0
+    bad = run("check", path, "--extend-select", "XF0133")
+    assert bad.returncode == 2 and bad.stderr.startswith("usd-xform check: unknown rule 'XF0133'")
 
 
 def test_progress_on_stderr_only_for_a_terminal(assets, tmp_path):

@@ -90,7 +90,7 @@ def test_cli_in_place_is_atomic_and_reports_what_remains(write_usda, tmp_path):
                           capture_output=True, text=True, timeout=120)
     data = json.loads(proc.stdout)
     assert proc.returncode == 0  # the remaining finding is a warning
-    assert {f["rule"] for f in data["findings"]} == {"negative-determinant", "xform-common-api-incompatible"}
+    assert {f["rule"] for f in data["findings"]} == {"negative-determinant"}  # XF013 is off by default
     assert data["summary"]["fixed"] == 2
     assert f"fixed 2 finding(s) in {src}" in proc.stderr
     assert sorted(p.name for p in tmp_path.iterdir()) == ["i.usda"]  # no temporary left behind

@@ -6,7 +6,7 @@ from pathlib import Path
 
 import pytest
 
-from usd_xform.check import all_rules, get_rule, select_rules
+from usd_xform.check import CheckOptions, all_rules, get_rule, select_rules, selected_rules
 from usd_xform.check.docs import rules_markdown
 from usd_xform.check.rules import DOC_SECTIONS, FixSafety, Rule, Severity, register
 from usd_xform.errors import UsageError
@@ -65,9 +65,37 @@ def test_fix_safety_of_the_fixable_rules():
 def test_lookup_by_slug_or_code_and_selection():
     assert get_rule("sheared-local") is get_rule("XF001") is get_rule("xf001")
     assert [r.code for r in select_rules(["singular", "XF001"], ["xf001"])] == ["XF004"]
-    assert len(select_rules(None, ["unused-op"])) == len(STABLE) - 1
+    assert len(select_rules(None, ["unused-op"])) == len(STABLE) - 1 - len(OFF_BY_DEFAULT)
     with pytest.raises(UsageError, match=r"unknown rule 'sheared'; valid rules: XF001 sheared-local, .*XF020 asymmetric-pair"):
         get_rule("sheared")
+
+
+#: Rules outside the default selection (noise on ordinary assets).
+OFF_BY_DEFAULT = {"XF013"}
+
+
+def test_default_selection_leaves_out_the_noisy_rules():
+    assert {r.code for r in all_rules() if not r.default} == OFF_BY_DEFAULT
+    default = [r.code for r in select_rules()]
+    assert default == sorted(set(STABLE) - OFF_BY_DEFAULT)
+    assert [r.code for r in selected_rules(CheckOptions())] == default
+    assert [r.code for r in select_rules(["ALL"])] == sorted(STABLE) == [r.code for r in select_rules(["all"])]
+    assert [r.code for r in select_rules(extend_select=["XF013"])] == sorted(STABLE)
+    assert [r.code for r in select_rules(["XF001"], extend_select=["xform-common-api-incompatible"])] == ["XF001", "XF013"]
+    assert [r.code for r in select_rules(["XF013"])] == ["XF013"]
+    assert [r.code for r in selected_rules(CheckOptions(select=["ALL"], ignore=["XF013", "XF001"]))] == \
+        sorted(set(STABLE) - {"XF013", "XF001"})
+    assert select_rules(ignore=["ALL"]) == []
+    for bad in ({"select": ["nope"]}, {"extend_select": ["nope"]}, {"ignore": ["nope"]}):
+        with pytest.raises(UsageError, match="unknown rule 'nope'"):
+            select_rules(**bad)
+
+
+def test_rules_markdown_marks_the_default_selection():
+    text = rules_markdown()
+    assert "| XF013 | [xform-common-api-incompatible](#xf013-xform-common-api-incompatible) | info | none | off |" in text
+    assert "| XF001 | [sheared-local](#xf001-sheared-local) | error | unsafe | on |" in text
+    assert text.count("Default: **off**") == len(OFF_BY_DEFAULT)
 
 
 def _check(ctx):

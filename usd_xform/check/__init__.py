@@ -11,9 +11,10 @@ from __future__ import annotations
 
 from usd_xform.check.engine import check_file, check_paths, check_stage, collect_files
 from usd_xform.check.options import CheckOptions, FixOptions
-from usd_xform.check.rules import Rule, all_rules, get_rule, select_rules
+from usd_xform.check.rules import ALL, Rule, all_rules, get_rule, select_rules, selected_rules
 
 __all__ = [
+    "ALL",
     "CheckOptions",
     "FixOptions",
     "Rule",
@@ -24,4 +25,5 @@ __all__ = [
     "collect_files",
     "get_rule",
     "select_rules",
+    "selected_rules",
 ]

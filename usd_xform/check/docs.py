@@ -16,7 +16,9 @@ HEADER = """# usd-xform check rules
 Generated from the rule registry by `python -m usd_xform.check.docs`; do not edit.
 `usd-xform rules` lists the same rules, `usd-xform rules SLUG` prints one.
 Codes are never reused.  Select or ignore rules by slug or code
-(`usd-xform check --select sheared-local,XF003`).  Fix safety: *safe* fixes keep every
+(`usd-xform check --select sheared-local,XF003`).  Without `--select` the *default
+selection* runs: every rule marked on by default below; `--extend-select XF013` adds a
+rule to it, `--select ALL` runs every rule.  Fix safety: *safe* fixes keep every
 evaluated transform (`--fix`); *unsafe* ones change the look (`--fix --unsafe-fixes`).
 """
 
@@ -32,7 +34,7 @@ def _section(rule: Rule) -> str:
     return (
         f"## {rule.code} {rule.slug}\n\n"
         f"{title}\n\n"
-        f"Severity: **{rule.severity.value}**. Fix: **{fix}**.\n\n"
+        f"Severity: **{rule.severity.value}**. Fix: **{fix}**. Default: **{'on' if rule.default else 'off'}**.\n\n"
         f"{body}\n"
     )
 
@@ -40,8 +42,9 @@ def _section(rule: Rule) -> str:
 def rules_markdown(rules: list[Rule] | None = None) -> str:
     """The Markdown of ``docs/rules.md``: a summary table, then each rule's doc."""
     rules = all_rules() if rules is None else rules
-    table = ["| Code | Slug | Severity | Fix | Summary |", "|---|---|---|---|---|"]
-    table += [f"| {r.code} | [{r.slug}](#{_anchor(r)}) | {r.severity.value} | {r.fix.value} | {r.summary} |" for r in rules]
+    table = ["| Code | Slug | Severity | Fix | Default | Summary |", "|---|---|---|---|---|---|"]
+    table += [f"| {r.code} | [{r.slug}](#{_anchor(r)}) | {r.severity.value} | {r.fix.value} | {'on' if r.default else 'off'} | {r.summary} |"
+              for r in rules]
     return HEADER + "\n" + "\n".join(table) + "\n\n" + "\n".join(_section(r) for r in rules)
 
 

@@ -14,7 +14,7 @@ import numpy as np
 from pxr import Tf, Usd
 
 from usd_xform.check.options import CheckOptions, FixOptions
-from usd_xform.check.rules import CheckContext, FixSafety, Rule, select_rules
+from usd_xform.check.rules import CheckContext, FixSafety, Rule, selected_rules
 from usd_xform.errors import UsdXformError
 from usd_xform.isolation import IsolatedPool, Leftovers, Limits
 from usd_xform.read import USD_SUFFIXES, open_stage, read_skeletons, read_stage
@@ -41,7 +41,7 @@ def check_stage(stage: Usd.Stage, file: str, options: CheckOptions | None = None
     """
     options = options or CheckOptions()
     if rules is None:
-        rules = select_rules(options.select, options.ignore)
+        rules = selected_rules(options)
     xforms = read_stage(stage, jobs=jobs)
     ctx = CheckContext(file=file, stage=stage, xforms=xforms, skeletons=read_skeletons(stage, xforms.skeleton_prims),
                        options=options)
@@ -105,7 +105,7 @@ def check_file(path: str | os.PathLike, options: CheckOptions | None = None,
     try:
         with captured_diagnostics(), np.errstate(all="ignore"), warnings.catch_warnings():
             warnings.simplefilter("ignore", RuntimeWarning)
-            rules = select_rules(options.select, options.ignore)
+            rules = selected_rules(options)
             findings = check_stage(open_stage(file), file, options, rules, jobs)
             if fix is None:
                 return FileReport(file=file, findings=findings)
@@ -183,7 +183,7 @@ def check_paths(paths: Iterable[str | os.PathLike], options: CheckOptions | None
         walked in sorted order), whatever order the workers finish in.
     """
     options = options or CheckOptions()
-    select_rules(options.select, options.ignore)  # unknown names fail before any work
+    selected_rules(options)  # unknown names fail before any work
     files = collect_files(paths)
     reports: list[FileReport | None] = [None] * len(files)
     per_file = jobs if len(files) == 1 else 1

@@ -10,12 +10,15 @@ from usd_xform.conventions import QUATERNION_TOLERANCE, SHEAR_TOLERANCE_DEG, SIN
 class CheckOptions(BaseModel):
     """What to check and with which tolerances.
 
-    ``select`` / ``ignore`` hold rule slugs or codes (``None`` select = every rule);
+    ``select`` / ``extend_select`` / ``ignore`` hold rule slugs or codes, or ``ALL``
+    (see :func:`usd_xform.check.select_rules`): ``None`` select is the default rule
+    selection, ``extend_select`` adds rules to it, ``ignore`` removes them;
     ``time`` restricts the check to one time code instead of the default value plus
     every authored time sample.
     """
 
     select: list[str] | None = None
+    extend_select: list[str] = Field(default_factory=list)
     ignore: list[str] = Field(default_factory=list)
     shear_tolerance: float = Field(default=SHEAR_TOLERANCE_DEG, ge=0, description="degrees")
     singular_tolerance: float = Field(default=SINGULAR_TOLERANCE, ge=0)

@@ -1,12 +1,14 @@
 """``usd-xform check PATH... [--format text|json|sarif] [--fail-on LEVEL] [--select RULE,...]
-[--ignore RULE,...] [--shear-tolerance DEG] [--time T] [--jobs N] [--timeout SECONDS]
+[--extend-select RULE,...] [--ignore RULE,...] [--shear-tolerance DEG] [--time T] [--jobs N] [--timeout SECONDS]
 [--max-memory MB] [--fix [--unsafe-fixes] (-o OUT | --overlay OUT | --in-place)]``.
 
 Checks the transforms of every prim, joint and time sample of USD files; directories
 are walked for .usd/.usda/.usdc/.usdz files.  Exit status: 0 when no finding is at
 or above --fail-on (default error), 1 when one is, 2 on a usage error or when an
 input cannot be read (each such file is named on stderr; the others are still
-checked).  Rules are named by slug or code (see `usd-xform rules`).
+checked).  Rules are named by slug or code (see `usd-xform rules`); without --select
+the default selection runs (every rule but those marked off by default), --select
+ALL runs every rule, --extend-select adds rules to the selection.
 
 Each file is read in a worker process: a file on which usd-core hangs (stopped
 after --timeout, default 600 s), runs out of memory (--max-memory) or crashes is
@@ -18,7 +20,7 @@ from __future__ import annotations
 import argparse
 import sys
 
-from usd_xform.check import CheckOptions, FixOptions, check_paths, collect_files, select_rules
+from usd_xform.check import CheckOptions, FixOptions, check_paths, collect_files, selected_rules
 from usd_xform.cli._limits import CHECK_TIMEOUT, add_limit_options, limits_from
 from usd_xform.cli._output import add_output_options, output_mode
 from usd_xform.conventions import SHEAR_TOLERANCE_DEG
@@ -45,7 +47,10 @@ def register(subparsers) -> None:
     parser.add_argument("--fail-on", choices=FAIL_ON, default="error",
                         help="exit 1 when a finding is at or above this severity (default error)")
     parser.add_argument("--select", type=_names, action="extend", metavar="RULE[,RULE]",
-                        help="only these rules (slugs or codes; repeatable)")
+                        help="only these rules (slugs or codes, ALL for every rule; repeatable; "
+                             "default: the rules on by default, see `usd-xform rules`)")
+    parser.add_argument("--extend-select", type=_names, action="extend", default=[], metavar="RULE[,RULE]",
+                        help="add these rules to the selection (slugs or codes; repeatable)")
     parser.add_argument("--ignore", type=_names, action="extend", default=[], metavar="RULE[,RULE]",
                         help="skip these rules (slugs or codes; repeatable)")
     parser.add_argument("--shear-tolerance", type=float, default=SHEAR_TOLERANCE_DEG, metavar="DEG",
@@ -87,8 +92,9 @@ def run(args: argparse.Namespace) -> int:
         raise UsageError(f"--shear-tolerance must be >= 0, got {args.shear_tolerance:g}")
     if args.jobs < 1:
         raise UsageError(f"--jobs must be >= 1, got {args.jobs}")
-    options = CheckOptions(select=args.select, ignore=args.ignore, shear_tolerance=args.shear_tolerance, time=args.time)
-    rules = select_rules(options.select, options.ignore)
+    options = CheckOptions(select=args.select, extend_select=args.extend_select, ignore=args.ignore,
+                           shear_tolerance=args.shear_tolerance, time=args.time)
+    rules = selected_rules(options)
     files = collect_files(args.paths)
     fix = _fix_options(args, files)
     limits = limits_from(args, workers=min(args.jobs, max(1, len(files))))

@@ -21,6 +21,8 @@ Adding a rule
 
    With a fix, also pass ``fix=FixSafety.SAFE`` (or ``UNSAFE``), ``fix_title`` and
    ``apply_fix=(stage, finding) -> bool``, which edits the given stage (never saves).
+   A rule that is noise on ordinary assets passes ``default=False``: it then runs
+   only when selected (``--select``, ``--extend-select``, ``ALL``).
 5. Run ``python -m usd_xform.check.docs`` to regenerate ``docs/rules.md`` (a test
    checks it is in sync), and add a bad and a clean fixture under ``tests/check``.
 
@@ -47,6 +49,7 @@ from usd_xform.errors import UsageError
 from usd_xform.report.models import Finding, Severity
 
 __all__ = [
+    "ALL",
     "DOC_SECTIONS",
     "CheckContext",
     "CheckOptions",
@@ -58,7 +61,11 @@ __all__ = [
     "get_rule",
     "register",
     "select_rules",
+    "selected_rules",
 ]
+
+#: The name that selects (or ignores) every rule, as in ruff.
+ALL = "ALL"
 
 _MODULE = re.compile(r"^xf\d{3}_[a-z0-9_]+$")
 _loaded = False
@@ -91,9 +98,31 @@ def get_rule(name: str) -> Rule:
     raise UsageError(f"unknown rule {name!r}; valid rules: {valid}")
 
 
-def select_rules(select: list[str] | None = None, ignore: list[str] | None = None) -> list[Rule]:
-    """The rules ``select`` names (all when ``None``) minus those ``ignore`` names, by code."""
-    chosen = all_rules() if select is None else [get_rule(n) for n in select]
-    ignored = {get_rule(n).code for n in ignore or ()}
+def _named(names) -> list[Rule]:
+    """The rules ``names`` names (``ALL``: every rule), each name validated."""
+    return [rule for name in names for rule in (all_rules() if name.upper() == ALL else [get_rule(name)])]
+
+
+def select_rules(select: list[str] | None = None, ignore: list[str] | None = None,
+                 extend_select: list[str] | None = None) -> list[Rule]:
+    """The rules to run, by code, as ruff chooses them.
+
+    ``select`` replaces the default selection (``None``: the rules with
+    ``default=True``; ``ALL``: every rule), ``extend_select`` adds to it, and
+    ``ignore`` removes from the result.  Names are slugs or codes (see :func:`get_rule`).
+
+    Raises
+    ------
+    UsageError
+        For an unknown name in any of the three.
+    """
+    chosen = [r for r in all_rules() if r.default] if select is None else _named(select)
+    chosen += _named(extend_select or ())
+    ignored = {rule.code for rule in _named(ignore or ())}
     unique = {r.code: r for r in chosen if r.code not in ignored}
     return [unique[c] for c in sorted(unique)]
+
+
+def selected_rules(options: CheckOptions) -> list[Rule]:
+    """:func:`select_rules` of ``options.select``, ``options.ignore`` and ``options.extend_select``."""
+    return select_rules(options.select, options.ignore, options.extend_select)

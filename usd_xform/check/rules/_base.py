@@ -97,6 +97,9 @@ class Rule:
         What the fix does, one line (required when ``fix`` is not ``none``).
     apply_fix : callable or None
         ``(Usd.Stage, Finding) -> bool`` (required when ``fix`` is not ``none``).
+    default : bool
+        Whether the rule runs when no ``select`` is given (the default selection);
+        one that is off runs only when selected by name or ``ALL``.
     """
 
     code: str
@@ -108,6 +111,7 @@ class Rule:
     fix: FixSafety = FixSafety.NONE
     fix_title: str | None = None
     apply_fix: FixFunction | None = None
+    default: bool = True
 
     def finding(
         self,
@@ -149,6 +153,7 @@ class Rule:
             "summary": self.summary,
             "fix": self.fix.value,
             "fix_title": self.fix_title,
+            "default": self.default,
             "doc": self.doc,
         }
 

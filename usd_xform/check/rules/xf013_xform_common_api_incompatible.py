@@ -1,5 +1,9 @@
 """Op stack that UsdGeomXformCommonAPI cannot edit.
 
+Off by default (the default selection leaves it out): a matrix or orient op is common
+on real assets, and this finding is not a defect.  Run it with `--select XF013`,
+`--extend-select XF013` or `--select ALL`.
+
 ## What it does
 Reports every prim with an authored op stack that `UsdGeom.XformCommonAPI` rejects:
 anything beyond `translate`, `translate:pivot`, one rotate op, `scale` and
@@ -61,5 +65,6 @@ RULE = register(
         summary="An op stack that UsdGeomXformCommonAPI cannot read or edit",
         doc=__doc__,
         check=check,
+        default=False,
     )
 )
