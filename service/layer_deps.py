@@ -3,12 +3,14 @@
 Runs in a worker.  Starting from the input's root layer, every layer-format asset
 path it authors (sublayers, references, payloads, value-clip assets, as listed by
 ``UsdUtils.ExtractExternalReferences``, value-clip templates included) is resolved
-the way composition resolves it (``Ar.GetResolver().CreateIdentifier`` anchored at the authoring layer, then
-``Resolve``); a dependency inside the allowed roots is walked in turn, one outside
+the way composition resolves it (:func:`usd_xform.read.layer_dependencies`: ``Ar``
+``CreateIdentifier`` anchored at the authoring layer, then ``Resolve``); a dependency inside the allowed roots is walked in turn, one outside
 is recorded and never opened.  Only ``Sdf`` layers are opened here, never a stage,
 so no file outside is read (expanding a clip template lists its directory, wherever
 that is, but opens nothing).  Non-layer assets (textures, ...) are not opened by
-composition and are not vetted.
+composition and are not vetted.  A dependency inside the roots that does not exist
+(a relative layer an upload did not include) is not refused here: the check reports
+it (rule ``unresolved-layer``), the other operations compose without it.
 """
 
 from __future__ import annotations
@@ -17,11 +19,11 @@ import os
 from collections.abc import Sequence
 from dataclasses import asdict, dataclass
 
-from pxr import Ar, Sdf, Tf, UsdUtils
+from pxr import Ar, Sdf, Tf
 
 from service.sandbox import is_inside
 from usd_xform.errors import UsdXformError
-from usd_xform.read import captured_diagnostics
+from usd_xform.read import captured_diagnostics, layer_dependencies
 
 
 @dataclass(frozen=True)
@@ -50,7 +52,6 @@ def find_outside_dependencies(path: str, roots: Sequence[str]) -> tuple[list[Ref
     them instead of reading the files again.  A layer that fails to open is skipped
     here (opening the stage reports it).
     """
-    resolver = Ar.GetResolver()
     refused: list[RefusedDependency] = []
     opened: list[Sdf.Layer] = []
     seen = {os.path.realpath(path)}
@@ -58,35 +59,25 @@ def find_outside_dependencies(path: str, roots: Sequence[str]) -> tuple[list[Ref
     while pending:
         layer_path = pending.pop()
         try:
-            with captured_diagnostics():  # e.g. a clip template's missing directory: a warning per layer
+            with captured_diagnostics():
                 layer = Sdf.Layer.FindOrOpen(layer_path)
-                sublayers, references, payloads = UsdUtils.ExtractExternalReferences(layer_path)
+            dependencies = layer_dependencies(layer) if layer is not None else []
         except Tf.ErrorException:
             continue
         if layer is None:
             continue
         opened.append(layer)
-        anchor = Ar.ResolvedPath(layer.resolvedPath)
-        for kind, assets in (("sublayer", sublayers), ("reference", references), ("payload", payloads)):
-            for asset in assets:
-                if not _is_layer_asset(resolver, asset):
-                    continue
-                identifier = resolver.CreateIdentifier(asset, anchor)
-                resolved = str(resolver.Resolve(identifier)) or identifier
-                outer = Ar.SplitPackageRelativePathOuter(Sdf.Layer.SplitIdentifier(resolved)[0])[0]
-                if not os.path.isabs(outer):
-                    continue  # unresolvable search path: composition cannot open it either
-                if not is_inside(outer, roots):
-                    refused.append(RefusedDependency(layer.identifier, kind, asset))
-                elif resolved not in seen:
-                    seen.add(resolved)
-                    pending.append(resolved)
+        for dependency in dependencies:
+            resolved = dependency.resolved or dependency.identifier
+            outer = Ar.SplitPackageRelativePathOuter(Sdf.Layer.SplitIdentifier(resolved)[0])[0]
+            if not os.path.isabs(outer):
+                continue  # unresolvable search path: composition cannot open it either
+            if not is_inside(outer, roots):
+                refused.append(RefusedDependency(layer.identifier, dependency.kind, dependency.asset_path))
+            elif resolved not in seen:
+                seen.add(resolved)
+                pending.append(resolved)
     return refused, opened
-
-
-def _is_layer_asset(resolver, asset: str) -> bool:
-    extension = resolver.GetExtension(asset)
-    return bool(extension) and Sdf.FileFormat.FindByExtension(extension) is not None
 
 
 def vet_dependencies(path: str, roots: Sequence[str], label: str) -> list[Sdf.Layer]:

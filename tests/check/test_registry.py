@@ -31,6 +31,7 @@ STABLE = {
     "XF014": "euler-discontinuity",
     "XF015": "op-wrong-value-type",
     "XF016": "skel-array-mismatch",
+    "XF019": "unresolved-layer",
     "XF020": "asymmetric-pair",
 }
 

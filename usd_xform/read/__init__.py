@@ -7,6 +7,7 @@ arrays it returns.  Conventions: :mod:`usd_xform.conventions` (row vectors,
 
 from __future__ import annotations
 
+from usd_xform.read.composition import LayerDependency, UnresolvedLayer, asset_identifier, layer_dependencies, unresolved_layers
 from usd_xform.read.opening import USD_SUFFIXES, captured_diagnostics, composition_errors, open_stage
 from usd_xform.read.opstack import (
     ISSUE_KINDS,
@@ -31,6 +32,12 @@ __all__ = [
     "captured_diagnostics",
     "composition_errors",
     "open_stage",
+    # composition that failed
+    "LayerDependency",
+    "UnresolvedLayer",
+    "asset_identifier",
+    "layer_dependencies",
+    "unresolved_layers",
     # op stacks
     "OpInfo",
     "OpStack",

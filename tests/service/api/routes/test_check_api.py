@@ -130,3 +130,44 @@ def test_downloads_of_no_layer_or_a_written_one_are_refused(server, client, tmp_
     response = client.post("/v1/check?download=true", json=written)
     assert response.status_code == 400 and "omit one of them" in response.json()["detail"]
     assert not (server.roots / "out" / "never.usda").exists()
+
+
+def _unresolved(report: dict) -> list[tuple[str, str, str]]:
+    return sorted((f["prim"], f["data"]["arc"], f["data"]["asset_path"]) for f in report["findings"] if f["code"] == "XF019")
+
+
+@pytest.mark.parametrize("suffix", [".usda", ".usdc"])
+def test_an_upload_without_its_dependencies_fails_with_unresolved_layers(server, client, tmp_path, suffix):
+    """The layers an upload references but did not include: HTTP 200 with XF019
+    errors (a gate on ``failed`` stops), never a clean report; no server path leaks."""
+    text = tmp_path / "shot.usda"
+    text.write_text('#usda 1.0\n(\n    subLayers = [@./layout.usda@]\n)\n\ndef Xform "World"\n{\n'
+                    '    def Xform "Set" (\n        references = @./assets/set.usda@\n    )\n    {\n    }\n'
+                    '    def Xform "Hero" (\n        payload = @hero.usdc@</Hero>\n    )\n    {\n    }\n}\n')
+    sent = text if suffix == ".usda" else export(text, tmp_path / f"shot{suffix}")
+    response = client.post("/v1/check", files=upload(sent))
+    assert response.status_code == 200, response.text
+    body = response.json()
+    assert body["failed"] is True
+    assert _unresolved(body["report"]) == [
+        ("/", "sublayer", "./layout.usda"), ("/World/Hero", "payload", "hero.usdc"), ("/World/Set", "reference", "./assets/set.usda")
+    ]
+    finding = next(f for f in body["report"]["findings"] if f["prim"] == "/World/Set")
+    assert finding["layer"] == sent.name and finding["data"]["identifier"] == "assets/set.usda"
+    assert finding["message"].startswith("reference @./assets/set.usda@ did not resolve (no such file)")
+    assert str(server.staging) not in response.text and "usd-xform-" not in response.text
+    quiet = client.post("/v1/check", files=upload(sent), data={"options": '{"ignore": ["unresolved-layer"]}'})
+    assert quiet.status_code == 200 and quiet.json()["failed"] is False
+    assert server.staged() == []
+
+
+def test_a_path_input_with_a_missing_dependency_fails_and_one_outside_is_refused(server, client):
+    (server.roots / "assets" / "shot_missing.usda").write_text(
+        '#usda 1.0\n\ndef Xform "World" (\n    references = @./gone/set.usda@\n)\n{\n}\n')
+    response = client.post("/v1/check", json={"path": "assets/shot_missing.usda"})
+    assert response.status_code == 200, response.text
+    body = response.json()
+    assert body["failed"] is True and _unresolved(body["report"]) == [("/World", "reference", "./gone/set.usda")]
+    assert body["report"]["findings"][0]["data"]["identifier"] == "assets/gone/set.usda"
+    outside = client.post("/v1/check", json={"path": "assets/escape.usda"})
+    assert outside.status_code == 403  # resolving outside the roots stays refused, unopened
