@@ -13,6 +13,7 @@ from pathlib import Path
 import numpy as np
 from pxr import Tf, Usd
 
+from usd_xform.check.instances import group_instances
 from usd_xform.check.options import CheckOptions, FixOptions
 from usd_xform.check.rules import CheckContext, FixSafety, Rule, selected_rules
 from usd_xform.errors import UsdXformError
@@ -35,7 +36,9 @@ def check_stage(stage: Usd.Stage, file: str, options: CheckOptions | None = None
     """Every finding of ``rules`` (default: those ``options`` select) on ``stage``.
 
     Findings are sorted by prim, joint, time (default first) and code, and carry the
-    layer holding the strongest opinion for their attribute.  ``jobs`` processes read
+    layer holding the strongest opinion for their attribute.  A prototype's problem
+    is one finding on its first instance, not one per instance
+    (:func:`usd_xform.check.instances.group_instances`).  ``jobs`` processes read
     the prims of a large stage (:func:`usd_xform.read.read_stage`); the findings are
     the same whatever it is.
     """
@@ -45,7 +48,7 @@ def check_stage(stage: Usd.Stage, file: str, options: CheckOptions | None = None
     xforms = read_stage(stage, jobs=jobs)
     ctx = CheckContext(file=file, stage=stage, xforms=xforms, skeletons=read_skeletons(stage, xforms.skeleton_prims),
                        options=options)
-    findings = [finding for rule in rules for finding in rule.check(ctx)]
+    findings = group_instances(stage, [finding for rule in rules for finding in rule.check(ctx)], rules)
     findings.sort(key=_sort_key)
     _attach_layers(stage, findings)
     return findings

@@ -10,7 +10,8 @@ Which rows exist (DESIGN: report only what someone authored):
 
 * prim locals: the default value where the stack's default is authored
   (``StageXforms.default_authored``), and every authored time sample of the prim;
-  with ``--time T``, every prim at ``T`` instead;
+  with ``--time T``, every prim at ``T`` instead; not the instance proxies that repeat
+  a prototype's first instance (:func:`usd_xform.check.instances.repeated_rows`);
 * prim worlds: ``(prim, t)`` where the prim or an ancestor (up to a reset) has a
   local row at ``t``; for the default time, only where the prim and all those
   ancestors have an authored default;
@@ -27,6 +28,7 @@ from functools import cached_property
 import numpy as np
 from pxr import Usd
 
+from usd_xform.check.instances import repeated_rows
 from usd_xform.check.rules._base import CheckContext
 from usd_xform.check.stacks import group_of, orient_samples
 from usd_xform.read import op_value
@@ -173,13 +175,16 @@ def _local_row_index(ctx: CheckContext) -> tuple[np.ndarray, np.ndarray]:
     """(prim rows, times) of every prim local to check; NaN time = default."""
     xf = ctx.xforms
     n = len(xf)
+    checked = ~repeated_rows(ctx)
     if ctx.options.time is not None:
-        return np.arange(n), np.full(n, float(ctx.options.time))
+        rows = np.flatnonzero(checked)
+        return rows, np.full(len(rows), float(ctx.options.time))
     counts = np.fromiter((len(t) for t in xf.sample_times), dtype=np.int64, count=n)
-    defaults = np.flatnonzero(xf.default_authored)
+    defaults = np.flatnonzero(xf.default_authored & checked)
     sampled = np.repeat(np.arange(n), counts)
     times = np.concatenate([np.zeros(0), *xf.sample_times]) if counts.any() else np.zeros(0)
-    return np.concatenate([defaults, sampled]), np.concatenate([np.full(len(defaults), np.nan), times])
+    keep = checked[sampled]
+    return np.concatenate([defaults, sampled[keep]]), np.concatenate([np.full(len(defaults), np.nan), times[keep]])
 
 
 def _matrices_at(rows: np.ndarray, times: np.ndarray, source: Callable) -> np.ndarray:

@@ -5,7 +5,8 @@ opening the prim, and a stage has few distinct stacks: a prim's stack issues, un
 ops and XformCommonAPI compatibility depend only on its ``xformOpOrder`` tokens and on
 which ``xformOp:`` attributes it authors.  :func:`stack_groups` reads those two per
 prim (two cheap usd-core calls), groups prims by them, and parses one representative
-stack per group; the rules then report per member.  Op values are read only where a
+stack per group; the rules then report per member.  The instance proxies that repeat a
+prototype's first instance are left out (:func:`usd_xform.check.instances.repeated_rows`).  Op values are read only where a
 rule needs them: orient ops (every prim that has one) and rotate ops of time-sampled
 prims.
 """
@@ -19,6 +20,7 @@ from operator import methodcaller
 import numpy as np
 from pxr import Gf, Usd, UsdGeom, Vt
 
+from usd_xform.check.instances import repeated_rows
 from usd_xform.check.rules._base import CheckContext
 from usd_xform.read import OpStack, captured_diagnostics, op_value, read_op_stack
 from usd_xform.read.forked import map_ranges
@@ -85,20 +87,22 @@ def _order_key(tokens) -> tuple | str:
     return (len(tokens), text) if text.count(", ") == max(len(tokens) - 1, 0) else repr(tokens)
 
 
-def _group_rows(prims: list[Usd.Prim], start: int, stop: int) -> dict[tuple, list[int]]:
-    """The rows ``start:stop`` by op-stack signature, keys in order of first row."""
+def _group_rows(prims: list[Usd.Prim], skip: np.ndarray, start: int, stop: int) -> dict[tuple, list[int]]:
+    """The rows ``start:stop`` but those ``skip`` (N,) bool marks, by op-stack
+    signature, keys in order of first row."""
     groups: dict[tuple, list[int]] = {}
-    for i in range(start, stop):
-        groups.setdefault(_signature(prims[i]), []).append(i)
+    for i in np.flatnonzero(~skip[start:stop]).tolist():
+        groups.setdefault(_signature(prims[start + i]), []).append(start + i)
     return groups
 
 
 def stack_groups(ctx: CheckContext) -> list[StackGroup]:
-    """Every Xformable grouped by op-stack shape (cached on the context)."""
+    """Every Xformable (but the repeated instance proxies) grouped by op-stack shape
+    (cached on the context)."""
 
     def compute(ctx: CheckContext) -> list[StackGroup]:
         groups: dict[tuple, list[int]] = {}
-        for part in ctx.xforms.map_ranges(partial(_group_rows, ctx.xforms.prims)):  # rows in order
+        for part in ctx.xforms.map_ranges(partial(_group_rows, ctx.xforms.prims, repeated_rows(ctx))):  # rows in order
             for key, rows in part.items():
                 groups.setdefault(key, []).extend(rows)
         return [
@@ -113,7 +117,7 @@ def group_of(ctx: CheckContext, row: int) -> StackGroup:
     """The group of the prim at ``row``."""
 
     def compute(ctx: CheckContext) -> np.ndarray:
-        index = np.empty(len(ctx.xforms), dtype=np.int64)
+        index = np.full(len(ctx.xforms), -1, dtype=np.int64)  # -1: a repeated instance proxy
         for g, group in enumerate(stack_groups(ctx)):
             index[group.members] = g
         return index

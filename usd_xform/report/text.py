@@ -1,6 +1,8 @@
 """Plain-text rendering: one line per finding, then a summary.
 
-Line form: ``file: prim [(joint J)] [@time]: CODE slug: message``.  Findings of
+Line form: ``file: prim [(joint J)] [@time]: CODE slug: message [(in N instances)]``;
+the last part for a finding inside a native instance's prototype, reported once on its
+first instance (``data["instances"]``).  Findings of
 ``sheared-world`` are grouped by the ancestor their shear comes from (``data
 ["ancestor"]``): the first :data:`GROUP_HEAD` of a group are printed, then one
 ``... and N more under /Ancestor`` line, since a non-uniformly scaled root shears
@@ -39,7 +41,10 @@ def format_finding(finding: Finding) -> str:
     where = finding.prim
     if finding.joint:
         where += f" (joint {finding.joint})"
-    return f"{format_file(finding.file)}: {where}{format_time(finding.time)}: {finding.code} {finding.rule}: {finding.message}"
+    instances = finding.data.get("instances")
+    shared = f" (in {instances} instance{'' if instances == 1 else 's'})" if instances else ""
+    return (f"{format_file(finding.file)}: {where}{format_time(finding.time)}: {finding.code} {finding.rule}: "
+            f"{finding.message}{shared}")
 
 
 def render_text(report: CheckReport) -> str:

@@ -100,6 +100,10 @@ class Rule:
     default : bool
         Whether the rule runs when no ``select`` is given (the default selection);
         one that is off runs only when selected by name or ``ALL``.
+    per_instance : bool
+        Whether a finding inside a native instance depends on the instance's place
+        (not only on the prototype's opinions): such findings are never folded into
+        one per prototype (:mod:`usd_xform.check.instances`).
     """
 
     code: str
@@ -112,6 +116,7 @@ class Rule:
     fix_title: str | None = None
     apply_fix: FixFunction | None = None
     default: bool = True
+    per_instance: bool = False
 
     def finding(
         self,

@@ -128,5 +128,6 @@ RULE: Rule = register(
         summary="A left/right pair whose transforms are not mirror images under the rig's convention",
         doc=__doc__,
         check=check,
+        per_instance=True,  # world matrices: an instance's place decides
     )
 )
