@@ -40,7 +40,7 @@ def phase(name: str, path: str) -> dict:
         stage = Usd.Stage.Open(path)
         out["prims"] = len(_xformables(stage))
     elif name == "check":
-        from usd_xform.check import check_file
+        from usd_xform.check import CheckOptions, check_file
         from usd_xform.check import rules as registry
 
         import usd_xform.mirror.api  # noqa: F401  (imported by asymmetric-pair on first use: a constant)
@@ -54,7 +54,7 @@ def phase(name: str, path: str) -> dict:
             setattr(engine, name, _timed_call(name, getattr(engine, name), reading))
         out["import_seconds"] = time.perf_counter() - start  # constant, not per prim: reported apart
         start = time.perf_counter()
-        report = check_file(path)
+        report = check_file(path, CheckOptions(select=["ALL"]))
         if report.error:
             raise SystemExit(report.error)
         out["findings"] = len(report.findings)

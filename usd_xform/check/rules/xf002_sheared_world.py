@@ -8,7 +8,10 @@ non-uniform scale; the finding names that ancestor (`data.ancestor`: the nearest
 ancestor whose local matrix has non-uniform scale or shear) so reports can group the
 findings by it.  Each prim is reported once, at the first time its world is sheared
 (the default value first); `data.sheared_samples` counts the times it is and
-`data.max_shear_angle` is the largest angle among them.
+`data.max_shear_angle` is the largest angle among them.  Inside native instances, a
+shear whose ancestor lies inside the prototype is reported once, on the first instance
+(`data.instances`); one whose ancestor is the instance's own (outside the prototype) is
+reported per instance.
 
 ## Why is this bad?
 The prim looks sheared in the scene although nothing on it says so.  Engines and
@@ -48,6 +51,7 @@ from collections.abc import Iterator
 import numpy as np
 
 from usd_xform.check import samples
+from usd_xform.check.instances import repeated_rows
 from usd_xform.check.rules import CheckContext, Finding, Rule, Severity, register
 
 
@@ -55,7 +59,10 @@ def check(ctx: CheckContext) -> Iterator[Finding]:
     tol = ctx.options.shear_tolerance
     worlds = samples.world_rows(ctx)
     angle = worlds.metrics.shear_angle
-    hits = np.flatnonzero(worlds.regular & worlds.local_orthogonal & (angle > tol))
+    # a repeated instance proxy sheared from inside its prototype repeats the first instance's finding
+    repeated = repeated_rows(ctx)
+    inside = repeated[worlds.prim_index] & (worlds.ancestor >= 0) & repeated[np.maximum(worlds.ancestor, 0)]
+    hits = np.flatnonzero(worlds.regular & worlds.local_orthogonal & (angle > tol) & ~inside)
     # rows come default first, then by time: the first hit of a prim is its earliest
     prims, first, counts = np.unique(worlds.prim_index[hits], return_index=True, return_counts=True)
     by_prim = hits[np.argsort(worlds.prim_index[hits], kind="stable")]
