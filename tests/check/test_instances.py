@@ -77,14 +77,15 @@ PROTOTYPE_PROBLEMS = {("/Sheared", "XF001"), ("/Flip", "XF003"), ("/Spin", "XF00
                       ("/Stretch/Rot", "XF002"), ("/Part", "XF019")}
 
 
-def write_scene(folder: Path, fmt: str = "usdc") -> Path:
+def write_scene(folder: Path, fmt: str = "usdc", groups: int = GROUPS) -> Path:
+    """``groups`` x :data:`PER_GROUP` instances of :data:`ASSET` (and one plain reference)."""
     folder.mkdir(parents=True, exist_ok=True)
     (folder / "asset.usda").write_text(ASSET)
     layer = Sdf.Layer.CreateNew(str(folder / f"scene.{fmt}"))
     with Sdf.ChangeBlock():
         world = Sdf.CreatePrimInLayer(layer, "/World")
         world.specifier, world.typeName = Sdf.SpecifierDef, "Xform"
-        for g in range(GROUPS):
+        for g in range(groups):
             group = Sdf.CreatePrimInLayer(layer, f"/World/G{g}")
             group.specifier, group.typeName = Sdf.SpecifierDef, "Xform"
             if group.name == SCALED:
