@@ -99,8 +99,9 @@ def random_ops(rng: random.Random, most: int = 4) -> list[tuple[str, float, int]
 
 
 def _read(path: str) -> dict:
-    """In the child: open_stage, then check_file; what happened, as plain data."""
-    from usd_xform.check import check_file
+    """In the child: open_stage, then check_file with every rule (the default selection
+    leaves some reads out); what happened, as plain data."""
+    from usd_xform.check import CheckOptions, check_file
     from usd_xform.errors import InputError
     from usd_xform.read import open_stage
 
@@ -113,7 +114,7 @@ def _read(path: str) -> dict:
         outcome["raised"] = f"open_stage: {type(exc).__name__}: {exc}\n{traceback.format_exc()}"
         return outcome
     try:
-        report = check_file(path)
+        report = check_file(path, CheckOptions(select=["ALL"]))
     except BaseException as exc:  # noqa: BLE001
         outcome["raised"] = f"check_file: {type(exc).__name__}: {exc}\n{traceback.format_exc()}"
         return outcome
