@@ -1165,6 +1165,10 @@ components:
         summary:
           type: string
           title: Summary
+        default:
+          type: boolean
+          title: Default
+          description: in the default selection (runs without `select`)
       additionalProperties: true
       type: object
       required:
@@ -1172,6 +1176,7 @@ components:
       - slug
       - severity
       - summary
+      - default
       title: RuleInfo
       description: One rule of the registry (``usd-xform rules --format json``).
     ValidationError:
@@ -1224,8 +1229,15 @@ components:
             type: array
           - type: 'null'
           default: null
-          description: 'rule slugs or codes to run (default: all)'
+          description: 'rule slugs or codes to run, ALL for every rule (default: the default selection,
+            the rules whose `default` is true in GET /v1/rules)'
           title: Select
+        extend_select:
+          description: rule slugs or codes added to the selection
+          items:
+            type: string
+          title: Extend Select
+          type: array
         ignore:
           description: rule slugs or codes to skip
           items:
@@ -1319,8 +1331,15 @@ components:
             type: array
           - type: 'null'
           default: null
-          description: 'rule slugs or codes to run (default: all)'
+          description: 'rule slugs or codes to run, ALL for every rule (default: the default selection,
+            the rules whose `default` is true in GET /v1/rules)'
           title: Select
+        extend_select:
+          description: rule slugs or codes added to the selection
+          items:
+            type: string
+          title: Extend Select
+          type: array
         ignore:
           description: rule slugs or codes to skip
           items:

@@ -40,9 +40,9 @@ from service.layer_deps import vet_dependencies
 from service.sandbox import PathRefused, is_inside
 from usd_xform.check import check_file, collect_files
 from usd_xform.check.options import CheckOptions, FixOptions
-from usd_xform.check.rules import all_rules, select_rules
+from usd_xform.check.rules import ALL, all_rules, get_rule
 from usd_xform.decompose import decompose_stage
-from usd_xform.errors import InputError, UsdXformError
+from usd_xform.errors import InputError, UsageError, UsdXformError
 from usd_xform.mirror.api import MirrorOptions, measure_file, mirror_file
 from usd_xform.read import open_stage
 from usd_xform.rewrite import parse_targets, rewrite_file
@@ -53,6 +53,24 @@ _FAIL_RANK = {"info": 0, "warning": 1, "error": 2}
 _SERVICE_FIELDS = ("timeout", "output")
 #: Check options that shape the answer, not the check of one file.
 _ANSWER_FIELDS = ("fail_on", "format", "fix")
+
+
+class RuleNameInvalid(UsdXformError):
+    """A ``select``, ``extend_select`` or ``ignore`` entry that names no rule."""
+
+    http_status = 422
+
+
+def _validate_rule_names(settings: CheckOptions) -> None:
+    """Raise :class:`RuleNameInvalid` naming the field of the first unknown rule name
+    (before any file is read: a bad name is the request's fault, not the input's)."""
+    for field in ("select", "extend_select", "ignore"):
+        for name in getattr(settings, field) or ():
+            if name.upper() != ALL:
+                try:
+                    get_rule(name)
+                except UsageError as exc:
+                    raise RuleNameInvalid(f"{field}: {exc}") from None
 
 
 def rules() -> list[dict[str, Any]]:
@@ -103,7 +121,7 @@ def check(input_path: str, label: str, options: dict, output: dict | None) -> di
     if fix != "none" and output is not None:
         fixing = FixOptions(mode=output["mode"], output=output["path"], unsafe=fix == "unsafe")
     settings = CheckOptions(**options)
-    select_rules(settings.select, settings.ignore)  # an unknown rule is a usage error, not a bad file
+    _validate_rule_names(settings)
     file_report = check_file(input_path, settings, fixing)
     if file_report.error is not None:
         raise InputError(f"{input_path}: {file_report.error}")
@@ -116,18 +134,23 @@ def list_files(directory: str, options: dict) -> list[str]:
 
     Raises
     ------
-    UsageError
+    RuleNameInvalid
         ``options`` select or ignore an unknown rule (before anything is listed).
     """
-    select_rules(options.get("select"), options.get("ignore", ()))
+    _validate_rule_names(_file_check_options(options))
     return collect_files([directory])
+
+
+def _file_check_options(options: dict) -> CheckOptions:
+    """The check options of a directory check's request (its answer's fields left out)."""
+    return CheckOptions(**{k: v for k, v in options.items() if k not in _ANSWER_FIELDS})
 
 
 @operation
 def check_one(input_path: str, label: str, options: dict, output: dict | None) -> dict:
     """One file of a directory check: its :class:`usd_xform.report.FileReport` as a
     dict (an unreadable file is the report's ``error``, not an exception)."""
-    settings = CheckOptions(**{k: v for k, v in options.items() if k not in _ANSWER_FIELDS})
+    settings = _file_check_options(options)
     return check_file(input_path, settings).model_dump(mode="json")
 
 

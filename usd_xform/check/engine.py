@@ -13,11 +13,12 @@ from pathlib import Path
 import numpy as np
 from pxr import Tf, Usd
 
+from usd_xform.check.instances import instance_checks
 from usd_xform.check.options import CheckOptions, FixOptions
-from usd_xform.check.rules import CheckContext, FixSafety, Rule, select_rules
+from usd_xform.check.prototypes import group_instances
+from usd_xform.check.rules import CheckContext, FixSafety, Rule, selected_rules
 from usd_xform.errors import UsdXformError
 from usd_xform.isolation import IsolatedPool, Leftovers, Limits
-from usd_xform.check.instances import instance_checks
 from usd_xform.read import USD_SUFFIXES, open_stage, read_geom_binds, read_instancers, read_skeletons, read_stage
 from usd_xform.read.opening import OUT_OF_MEMORY, captured_diagnostics, usd_error_reason
 from usd_xform.report.models import Checked, CheckReport, FileReport, Finding
@@ -40,8 +41,10 @@ def check_stage(stage: Usd.Stage, file: str, options: CheckOptions | None = None
 
     Findings are sorted by prim, joint, time (default first), code, attribute and
     instance, and carry the layer holding the strongest opinion for their attribute.
-    ``jobs`` processes read the prims of a large stage
-    (:func:`usd_xform.read.read_stage`); the findings are the same whatever it is.
+    A prototype's problem is one finding on its first instance, not one per instance
+    (:func:`usd_xform.check.prototypes.group_instances`).  ``jobs`` processes read
+    the prims of a large stage (:func:`usd_xform.read.read_stage`); the findings are
+    the same whatever it is.
     """
     return _check_stage(stage, file, options, rules, jobs)[0]
 
@@ -51,12 +54,12 @@ def _check_stage(stage: Usd.Stage, file: str, options: CheckOptions | None, rule
     """:func:`check_stage`, and what it checked."""
     options = options or CheckOptions()
     if rules is None:
-        rules = select_rules(options.select, options.ignore)
+        rules = selected_rules(options)
     xforms = read_stage(stage, jobs=jobs)
     ctx = CheckContext(file=file, stage=stage, xforms=xforms, skeletons=read_skeletons(stage, xforms.skeleton_prims),
                        options=options, instancers=read_instancers(stage, xforms.instancer_prims),
                        geom_binds=read_geom_binds(stage, xforms.skel_root_prims))
-    findings = [finding for rule in rules for finding in rule.check(ctx)]
+    findings = group_instances(stage, [finding for rule in rules for finding in rule.check(ctx)], rules)
     findings.sort(key=_sort_key)
     _attach_layers(stage, findings)
     return findings, _checked(ctx)
@@ -131,7 +134,7 @@ def check_file(path: str | os.PathLike, options: CheckOptions | None = None,
     try:
         with captured_diagnostics(), np.errstate(all="ignore"), warnings.catch_warnings():
             warnings.simplefilter("ignore", RuntimeWarning)
-            rules = select_rules(options.select, options.ignore)
+            rules = selected_rules(options)
             findings, checked = _check_stage(open_stage(file), file, options, rules, jobs)
             if fix is None:
                 return FileReport(file=file, findings=findings, checked=checked)
@@ -209,7 +212,7 @@ def check_paths(paths: Iterable[str | os.PathLike], options: CheckOptions | None
         walked in sorted order), whatever order the workers finish in.
     """
     options = options or CheckOptions()
-    select_rules(options.select, options.ignore)  # unknown names fail before any work
+    selected_rules(options)  # unknown names fail before any work
     files = collect_files(paths)
     reports: list[FileReport | None] = [None] * len(files)
     per_file = jobs if len(files) == 1 else 1

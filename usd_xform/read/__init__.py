@@ -10,6 +10,7 @@ from __future__ import annotations
 
 from usd_xform.read.binds import GEOM_BIND_TRANSFORM, GeomBinds, read_geom_binds
 from usd_xform.read.instancers import InstancerData, InstancerSample, read_instancers
+from usd_xform.read.composition import LayerDependency, UnresolvedLayer, asset_identifier, layer_dependencies, unresolved_layers
 from usd_xform.read.opening import USD_SUFFIXES, captured_diagnostics, composition_errors, open_stage
 from usd_xform.read.opstack import (
     ISSUE_KINDS,
@@ -35,6 +36,12 @@ __all__ = [
     "captured_diagnostics",
     "composition_errors",
     "open_stage",
+    # composition that failed
+    "LayerDependency",
+    "UnresolvedLayer",
+    "asset_identifier",
+    "layer_dependencies",
+    "unresolved_layers",
     # op stacks
     "OpInfo",
     "OpStack",

@@ -1,6 +1,8 @@
 """Plain-text rendering: one line per finding, then a summary.
 
-Line form: ``file: prim [(joint J)] [(instance I)] [@time]: CODE slug: message``.  Findings of
+Line form: ``file: prim [(joint J)] [(instance I)] [@time]: CODE slug: message [(in N instances)]``;
+the last part for a finding inside a native instance's prototype, reported once on its
+first instance (``data["instances"]``).  Findings of
 ``sheared-world`` are grouped by the ancestor their shear comes from (``data
 ["ancestor"]``): the first :data:`GROUP_HEAD` of a group are printed, then one
 ``... and N more under /Ancestor`` line, since a non-uniformly scaled root shears
@@ -41,7 +43,10 @@ def format_finding(finding: Finding) -> str:
         where += f" (joint {finding.joint})"
     if finding.instance is not None:
         where += f" (instance {finding.instance})"
-    return f"{format_file(finding.file)}: {where}{format_time(finding.time)}: {finding.code} {finding.rule}: {finding.message}"
+    instances = finding.data.get("instances")
+    shared = f" (in {instances} instance{'' if instances == 1 else 's'})" if instances else ""
+    return (f"{format_file(finding.file)}: {where}{format_time(finding.time)}: {finding.code} {finding.rule}: "
+            f"{finding.message}{shared}")
 
 
 def render_text(report: CheckReport) -> str:

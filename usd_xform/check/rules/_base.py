@@ -103,6 +103,13 @@ class Rule:
         What the fix does, one line (required when ``fix`` is not ``none``).
     apply_fix : callable or None
         ``(Usd.Stage, Finding) -> bool`` (required when ``fix`` is not ``none``).
+    default : bool
+        Whether the rule runs when no ``select`` is given (the default selection);
+        one that is off runs only when selected by name or ``ALL``.
+    per_instance : bool
+        Whether a finding inside a native instance depends on the instance's place
+        (not only on the prototype's opinions): such findings are never folded into
+        one per prototype (:mod:`usd_xform.check.prototypes`).
     """
 
     code: str
@@ -114,6 +121,8 @@ class Rule:
     fix: FixSafety = FixSafety.NONE
     fix_title: str | None = None
     apply_fix: FixFunction | None = None
+    default: bool = True
+    per_instance: bool = False
 
     def finding(
         self,
@@ -157,6 +166,7 @@ class Rule:
             "summary": self.summary,
             "fix": self.fix.value,
             "fix_title": self.fix_title,
+            "default": self.default,
             "doc": self.doc,
         }
 
