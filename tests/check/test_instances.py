@@ -47,7 +47,7 @@ def Xform "Model"
     def Xform "Dangling"
     {
         double3 xformOp:translate = (1, 0, 0)
-        uniform token[] xformOpOrder = ["xformOp:translate", "xformOp:rotateZ"]
+        uniform token[] xformOpOrder = ["xformOp:translate", "xformOp:rotateZ", "xformOp:scale"]
     }
     def Xform "Stretch"
     {
@@ -129,6 +129,7 @@ def test_one_finding_per_prototype_problem(scene, report):
     assert first == _first_instance()
     grouped = [f for f in report.findings if "instances" in f.data]
     assert {(f.prim[len(first):], f.code) for f in grouped} == PROTOTYPE_PROBLEMS
+    assert sorted(f.data["token"] for f in grouped if f.code == "XF008") == ["xformOp:rotateZ", "xformOp:scale"]
     for f in grouped:
         assert f.prim.startswith(first + "/")
         assert f.data["instances"] == len(instances)

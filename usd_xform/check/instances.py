@@ -5,7 +5,7 @@ a natively instanced asset has a row, and a finding, per instance.  What a rule
 computes from the prim's own opinions (its op stack, its local matrices, its arcs)
 comes from the prototype and is the same in every instance: :func:`group_instances`
 keeps one finding per (rule, prototype-relative prim, joint, attribute, time,
-PointInstancer index), placed on the first instance in sorted path order, with
+PointInstancer index, message with the instance's path taken out), placed on the first instance in sorted path order, with
 ``data["instances"]`` (how many instances of the prototype show it) and
 ``data["instance_paths"]`` (the first :data:`SHOWN_INSTANCES` of them, sorted).
 
@@ -132,7 +132,7 @@ def group_instances(stage: Usd.Stage, findings: Sequence[Finding], rules: Iterab
             out.append(finding)
             continue
         key = (finding.code, id(instances[root]), finding.prim[len(root):], finding.joint, finding.attr, finding.time,
-               getattr(finding, "instance", None))
+               getattr(finding, "instance", None), _moved(finding.message, root, ""))
         first = groups.get(key)
         if first is None:
             groups[key] = (len(out), root, finding)
