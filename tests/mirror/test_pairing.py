@@ -71,7 +71,7 @@ def test_depths():
 @pytest.mark.parametrize("plane", list(Plane))
 def test_geometric_fallback_pairs_chains_top_down(plane):
     paths, parents, positions = _arm_rig(plane, 0.2, "A{}", "B{}")  # no side tokens at all
-    result = pair_by_position(parents, positions, {}, plane, 0.2, tolerance=0.01)
+    result = pair_by_position(parents, positions, [], plane, 0.2, tolerance=0.01)
     assert sorted((i, j) for i, j, _ in result.pairs) == [(2, 5), (3, 6), (4, 7)]
     assert result.center == [0, 1] and result.unpaired == []
 
@@ -80,17 +80,17 @@ def test_geometric_fallback_needs_mirrored_parents_and_same_depth():
     paths, parents, positions = _arm_rig(Plane.YZ, 0.0, "A{}", "B{}")
     parents = parents.copy()
     parents[5] = 0  # right shoulder hangs from the hips instead of the spine
-    result = pair_by_position(parents, positions, {}, Plane.YZ, 0.0, tolerance=0.01)
+    result = pair_by_position(parents, positions, [], Plane.YZ, 0.0, tolerance=0.01)
     assert result.pairs == [] and sorted(result.unpaired) == [2, 3, 4, 5, 6, 7]
 
 
 def test_geometric_fallback_left_sign_and_sided_joints_are_not_center():
     paths, parents, positions = _arm_rig(Plane.YZ, 0.0, "A{}", "B{}")
-    flipped = pair_by_position(parents, positions, {}, Plane.YZ, 0.0, 0.01, left_sign=-1.0)
+    flipped = pair_by_position(parents, positions, [], Plane.YZ, 0.0, 0.01, left_sign=-1.0)
     assert sorted((i, j) for i, j, _ in flipped.pairs) == [(5, 2), (6, 3), (7, 4)]
     sided = np.zeros(len(paths), dtype=bool)
     sided[1] = True
-    assert 1 in pair_by_position(parents, positions, {}, Plane.YZ, 0.0, 0.01, sided=sided).unpaired
+    assert 1 in pair_by_position(parents, positions, [], Plane.YZ, 0.0, 0.01, sided=sided).unpaired
 
 
 @pytest.mark.parametrize("plane", list(Plane))

@@ -13,10 +13,47 @@ The side of a path is the side of its first (outermost) token: in
 Patterns are tried in order (user patterns first); a path is paired by the first
 pattern that finds its partner.
 
-Only paths with a side token are looked at: :func:`side_token_paths` finds them with
+What a side token is (the built-in patterns, in the order they are tried; "word
+boundary" below means the named neighbour characters, nothing else)
+
+=====================  ==============================================================
+``Left/Right``         ``Left``/``Right`` not after a capital, not before a lower-case
+                       letter: ``LeftArm``, ``mixamorig_LeftArm``, ``UpLeft``;
+                       not ``Leftover``, ``Brighton``
+``left/right``         ``left``/``right`` not after a letter, not before a lower-case
+                       letter: ``left_arm``, ``arm_left``, ``leftArm``; not ``cleft``,
+                       ``upright``
+``LEFT/RIGHT``         ``LEFT``/``RIGHT`` between non-capitals: ``LEFT_ARM``
+``_L_/_R_``            ``L R l r`` between underscores: ``leg_joint_L_1``
+``L_/R_``, ``l_/r_``   a leading letter before ``_``: ``L_arm``, ``r_arm``
+``_L/_R``, ``_l/_r``   a trailing letter after ``_``: ``arm_L``, ``upperarm_r``
+``Lf/Rt``              ``Lf``/``Rt`` not after a letter, not before a lower-case letter
+``L/R``                ``L R l r`` not after a letter or digit, before a capital:
+                       ``LEye``, ``lShldr``; not ``Rig``
+``armL/armR``          a lone capital ``L``/``R`` right after a lower-case letter and
+                       not before a letter: ``thighL``, ``armL_01``, ``footR2``,
+                       ``pelvisL``, ``ctrlR``.  Not ``URL``, ``HDR``, ``BL`` (a capital
+                       before: an acronym), not ``ball``, ``bar`` (a lower-case ``l``/``r``
+                       ending a word is never a side), not ``meshLOD``, ``setRGB``,
+                       ``isLeaf`` (a letter after), not ``arm01L`` (a digit before)
+``leftback/rightback`` ``left``/``right`` opening a lower-case token and running into
+                       more lower-case letters: ``rightback_leg_geom``, ``leftfoot``;
+                       not the English words ``leftover(s)``, ``lefty``, ``leftist``,
+                       ``righteous``, ``rightful``, ``rightly``, ``rightness``
+=====================  ==============================================================
+
+Such a side is a side like any other: the name pairs when its swapped twin exists
+(``thighL`` with ``thighR``), and a prim whose name has a side is never a center prim.
+A name like ``rightback_leg_geom`` whose twin (``leftback_leg_geom``) does not exist is
+paired through the hierarchy instead (:mod:`usd_xform.mirror.geometric`), where
+:func:`placement_keys` (every side token removed) lets it prefer the twin
+``back_leg_geom`` over a neighbour at the same place.
+
+Only paths with a side token are looked at: :func:`side_token_masks` finds them with
 one combined regex over the distinct path components (a stage of 100k prims has
-about as many distinct names, and few or none of them carry a side token), so the
-per-pattern work is done on those few paths only.
+about as many distinct names, and few or none of them carry a side token), then says
+for each such path which patterns find a token in it, so that each pattern visits only
+its own paths.
 """
 
 from __future__ import annotations
@@ -134,6 +171,15 @@ BUILTIN_PATTERNS: tuple[SidePattern, ...] = (
     SidePattern.of("Lf/Rt", [("Lf", "Rt")], r"(?<![A-Za-z])", r"(?![a-z])"),
     # LEye/REye, LShldr (a lone letter before a capital), lShldr/rShldr
     SidePattern.of("L/R", [("L", "R"), ("l", "r")], r"(?<![A-Za-z0-9])", r"(?=[A-Z])"),
+    # thighL, armL_01, footR2: a lone capital after a lower-case word (not URL, ball, meshLOD)
+    SidePattern.of("armL/armR", [("L", "R")], r"(?<=[a-z])", r"(?![A-Za-z])"),
+    # rightback_leg_geom, leftfoot: a side word run into a lower-case word (not leftover)
+    SidePattern.of(
+        "leftback/rightback",
+        [("left", "right")],
+        r"(?<![A-Za-z])",
+        r"(?=[a-z])(?!(?:over|y|ist|eous|ful|ly|ness)s?(?![a-z]))",
+    ),
 )
 
 
@@ -176,12 +222,19 @@ def sided_names(names: Iterable[str], patterns: Sequence[SidePattern] = BUILTIN_
 
 def side_token_paths(paths: Sequence[str], patterns: Sequence[SidePattern] = BUILTIN_PATTERNS) -> list[int]:
     """Indices (ascending) of the ``paths`` with a side token of some pattern in any
-    component: every other path has no side under any of ``patterns``.
+    component: every other path has no side under any of ``patterns``."""
+    return [i for i, mask in enumerate(side_token_masks(paths, patterns)) if mask]
+
+
+def side_token_masks(paths: Sequence[str], patterns: Sequence[SidePattern] = BUILTIN_PATTERNS) -> list[int]:
+    """For each of the ``paths``, the patterns that find a side token in some component
+    of it, as bits (bit ``k`` = ``patterns[k]``; 0 = no side under any pattern).
 
     A path's components are its leaf and its parent path's components, so each
-    distinct name is searched once and each path's answer is its leaf's or its
-    parent's; prefixes are visited only where a parent path is not itself one of
-    ``paths`` (a Scope above Xforms, a rig root).
+    distinct name is searched once (one combined regex over all names, then each
+    pattern over the names that matched it) and each path's mask is its leaf's or'ed
+    with its parent's; prefixes are visited only where a parent path is not itself one
+    of ``paths`` (a Scope above Xforms, a rig root).
     """
     split: dict[str, tuple] = {}  # every path and prefix (but "") -> (parent prefix, "/", leaf)
     pending = set(paths) - {""}
@@ -191,23 +244,38 @@ def side_token_paths(paths: Sequence[str], patterns: Sequence[SidePattern] = BUI
         pending = {parent for parent, _, _ in found.values() if parent and parent not in split}
     sided = sided_names({leaf for _, _, leaf in split.values()} | {""}, patterns)
     if not sided:
-        return []
-    if "" in sided:  # a pattern that matches an empty component: no shortcut
-        return [i for i, path in enumerate(paths) if not sided.isdisjoint(path.split("/"))]
-    has_side: dict[str, bool] = {"": False}
+        return [0] * len(paths)
+    name_mask = dict.fromkeys(sided, 0)
+    for bit, pattern in enumerate(patterns):
+        for name in filter(pattern.regex.search, sided):
+            name_mask[name] |= 1 << bit
+    empty = name_mask.get("", 0)  # a pattern that matches an empty component
+    mask_of: dict[str, int] = {"": empty}
 
-    def lookup(path: str) -> bool:
+    def lookup(path: str) -> int:
         chain = []
-        while path not in has_side:
+        while path not in mask_of:
             chain.append(path)
             path = split[path][0]
-        flag = has_side[path]
+        mask = mask_of[path]
         for prefix in reversed(chain):
-            flag = flag or split[prefix][2] in sided
-            has_side[prefix] = flag
-        return flag
+            mask |= name_mask.get(split[prefix][2], 0)
+            mask_of[prefix] = mask
+        return mask
 
-    return [i for i, path in enumerate(paths) if lookup(path)]
+    return [lookup(path) for path in paths]
+
+
+def placement_key(path: str, patterns: Sequence[SidePattern] = BUILTIN_PATTERNS, mask: int = -1) -> str:
+    """``path`` with every side token of every pattern removed (``LeftArm/Hand`` ->
+    ``Arm/Hand``, ``rightback_leg_geom`` -> ``back_leg_geom``, ``thighL`` -> ``thigh``):
+    where a prim sits in its hierarchy, whichever side it is on.  Tokens are removed
+    pattern by pattern, in order; ``mask`` (bits as :func:`side_token_masks` gives
+    them) limits that to the patterns known to match."""
+    for bit, pattern in enumerate(patterns):
+        if mask >> bit & 1:
+            path = pattern.regex.sub("", path)
+    return path
 
 
 def builtin_pattern(name: str) -> SidePattern:
@@ -261,7 +329,7 @@ class NamePair:
 def pair_by_name(
     paths: Sequence[str],
     patterns: Sequence[SidePattern] = BUILTIN_PATTERNS,
-    candidates: Sequence[int] | None = None,
+    masks: Sequence[int] | None = None,
 ) -> list[NamePair]:
     """Pair ``paths`` by swapping side tokens on the whole path.
 
@@ -271,21 +339,27 @@ def pair_by_name(
         Joint paths (``Hips/LeftUpLeg``) or prim paths; ``/``-separated.
     patterns : sequence of SidePattern
         Tried in order; a path is paired by the first that finds an existing partner.
-    candidates : sequence of int, optional
-        ``side_token_paths(paths, patterns)`` when the caller has it already.
+    masks : sequence of int, optional
+        ``side_token_masks(paths, patterns)`` when the caller has it already.
 
     Returns
     -------
     list of NamePair
         Each path in at most one pair, ordered by the left path's index.
     """
-    if candidates is None:
-        candidates = side_token_paths(paths, patterns)
-    if not candidates:
+    if masks is None:
+        masks = side_token_masks(paths, patterns)
+    by_pattern: list[list[int]] = [[] for _ in patterns]  # the paths each pattern finds a token in
+    for i, mask in enumerate(masks):
+        while mask:
+            low = mask & -mask
+            by_pattern[low.bit_length() - 1].append(i)
+            mask ^= low
+    if not any(by_pattern):
         return []
     index = {p: i for i, p in enumerate(paths)}
     partner: dict[int, NamePair] = {}
-    for pattern in patterns:
+    for pattern, candidates in zip(patterns, by_pattern):
         sides = _PathSides(pattern)
         for i in candidates:
             if i in partner:

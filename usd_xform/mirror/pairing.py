@@ -22,7 +22,14 @@ import numpy as np
 from usd_xform.conventions import Plane
 from usd_xform.errors import UsageError
 from usd_xform.mirror.geometric import pair_by_position
-from usd_xform.mirror.naming import SidePattern, pair_by_leaf_name, pair_by_name, side_of, side_token_paths
+from usd_xform.mirror.naming import (
+    SidePattern,
+    pair_by_leaf_name,
+    pair_by_name,
+    placement_key,
+    side_of,
+    side_token_masks,
+)
 from usd_xform.mirror.plane import PlaneFit, fit_offset, fit_plane, plane_errors, rig_size
 
 #: Default geometric tolerance, as a fraction of the rig size (bounding-box diagonal).
@@ -70,12 +77,14 @@ class Pairing:
     tolerance: float
 
 
-def _pair_by_structure(paths, parent_index, candidates, mate: dict, patterns, sided) -> list[tuple[int, int]]:
+def _pair_by_structure(paths, parent_index, candidates, mate: dict, rights: set, patterns, sided) -> list[tuple[int, int]]:
     """Pair, top-down, a left-named and a right-named joint when they are the only
     such unpaired children of two mirrored parents (HumanIK's ``Fight_LeftFoot`` and
     ``Fight_s_genrig_RightFoot`` under the paired legs, whatever their positions).
-    ``mate`` is updated with the new pairs; ``sided`` (shape (N,) bool) marks the paths
-    with a side token (only those can have a sided leaf)."""
+    A pair's sides follow its parents' (``rights``: the right joints of the pairs so
+    far): below a right parent, the left-named child is the right one.  ``mate`` and
+    ``rights`` are updated with the new pairs; ``sided`` (shape (N,) bool) marks the
+    paths with a side token (only those can have a sided leaf)."""
     free = set(candidates)
     sides = {i: side_of(paths[i].rsplit("/", 1)[-1], patterns) for i in free if sided[i]}
     sides = {i: side for i, side in sides.items() if side is not None and parent_index[i] >= 0}
@@ -91,11 +100,12 @@ def _pair_by_structure(paths, parent_index, candidates, mate: dict, patterns, si
             partner = mate.get(parent)
             if side != "left" or partner is None or partner == parent or len(lefts) != 1:
                 continue
-            rights = by_parent.get((partner, "right"), [])
-            if len(rights) == 1 and lefts[0] in free and rights[0] in free:
-                i, j = lefts[0], rights[0]
+            named_right = by_parent.get((partner, "right"), [])
+            if len(named_right) == 1 and lefts[0] in free and named_right[0] in free:
+                i, j = (named_right[0], lefts[0]) if parent in rights else (lefts[0], named_right[0])
                 found.append((i, j))
                 mate[i], mate[j] = j, i
+                rights.add(j)
                 free -= {i, j}
                 changed = True
     return found
@@ -109,13 +119,13 @@ def _positions(positions: np.ndarray, pairs: list[tuple[int, int]]) -> tuple[np.
     return positions[index[:, 0]], positions[index[:, 1]]
 
 
-def _plane_by_position(parent_index, positions, mates, offset, tolerance, sided, where):
+def _plane_by_position(parent_index, positions, offset, tolerance, sided, places, where):
     """Without name pairs: try each plane (through the rig's median along its normal,
     or at ``offset``) and keep the one that pairs the most joints by position."""
     best = None
     for plane in Plane:
         at = float(offset) if offset is not None else float(np.median(positions[:, plane.normal_axis]))
-        result = pair_by_position(parent_index, positions, mates, plane, at, tolerance, sided=sided)
+        result = pair_by_position(parent_index, positions, [], plane, at, tolerance, sided=sided, places=places)
         if best is None or len(result.pairs) > len(best[1].pairs):
             best = (PlaneFit(plane, at, np.zeros(0)), result)
     if not best[1].pairs:
@@ -124,6 +134,22 @@ def _plane_by_position(parent_index, positions, mates, offset, tolerance, sided,
             "give --pair-pattern, or --plane to pair by position"
         )
     return best
+
+
+def _places(paths, parent_index, masks, patterns, paired: set) -> list[str]:
+    """Where each joint not in ``paired`` sits below its parent: its path below the
+    parent's (its whole path for a root, or when it does not start with the parent's)
+    with side tokens removed (:func:`usd_xform.mirror.naming.placement_key`); ``""`` for
+    the joints in ``paired``."""
+    places = [""] * len(paths)
+    for i, path in enumerate(paths):
+        if i in paired:
+            continue
+        parent = int(parent_index[i])
+        above = paths[parent] + "/" if parent >= 0 else ""
+        below = path[len(above) :] if above and path.startswith(above) else path
+        places[i] = placement_key(below, patterns, masks[i]) if masks[i] else below
+    return places
 
 
 def find_pairs(
@@ -169,12 +195,11 @@ def find_pairs(
     size = rig_size(positions)
     tolerance = position_tolerance * size
     where = where or "rig"
-    candidates = side_token_paths(paths, patterns)
-    named = pair_by_name(paths, patterns, candidates)
-    left, right = _positions(positions, [(p.left, p.right) for p in named])
-    sided = np.zeros(len(paths), dtype=bool)  # a side token under some pattern
-    sided[candidates] = True
-    mates = {p.left: p.right for p in named} | {p.right: p.left for p in named}
+    masks = side_token_masks(paths, patterns)
+    named = pair_by_name(paths, patterns, masks)
+    known = [(p.left, p.right) for p in named]
+    left, right = _positions(positions, known)
+    sided = np.array(masks, dtype=bool)  # a side token under some pattern
     fitted = plane is None or str(plane) == "auto"
     if not fitted:
         fit = PlaneFit(Plane(plane), float(offset or 0.0), np.zeros(0))
@@ -185,12 +210,14 @@ def find_pairs(
         raise UsageError(f"{where}: --plane auto needs left/right pairs by name; none were found")
     else:
         fit = None
-    result = None
+    result, places = None, None
+    if geometric:
+        places = _places(paths, parent_index, masks, patterns, {i for pair in known for i in pair})
     if fit is None:  # no names at all: the plane that pairs the most joints by position
-        fit, result = _plane_by_position(parent_index, positions, mates, offset, tolerance, sided, where)
+        fit, result = _plane_by_position(parent_index, positions, offset, tolerance, sided, places, where)
     elif geometric:
         sign = -1.0 if named and np.median(left[:, fit.plane.normal_axis] - fit.offset) < 0 else 1.0
-        result = pair_by_position(parent_index, positions, mates, fit.plane, fit.offset, tolerance, sign, sided)
+        result = pair_by_position(parent_index, positions, known, fit.plane, fit.offset, tolerance, sign, sided, places)
 
     pairs = [Pair(p.left, p.right, f"name:{p.pattern}", 0.0) for p in named]
     if result is not None:
@@ -200,7 +227,7 @@ def find_pairs(
         paired = {i for p in pairs for i in (p.left, p.right)}
         center, remaining = [], [i for i in range(len(paths)) if i not in paired]
     mate = {i: i for i in center} | {p.left: p.right for p in pairs} | {p.right: p.left for p in pairs}
-    structural = _pair_by_structure(paths, parent_index, remaining, mate, patterns, sided)
+    structural = _pair_by_structure(paths, parent_index, remaining, mate, {p.right for p in pairs}, patterns, sided)
     pairs += [Pair(i, j, "structure", 0.0) for i, j in structural]
     remaining = [i for i in remaining if i not in mate]
 

@@ -1,0 +1,109 @@
+"""Pairing benchmark: left/right pairing by name and by mirrored position, in process,
+next to a baseline timed in the same run (building the path -> index dict and splitting
+every path: the least any pairing by path does).
+
+Names: ``--pairs`` left/right pairs (``2 * pairs`` paths, default 500,000 pairs) under
+``G<g>/`` groups with a nested child per pair, in the usual styles (``LeftArm``,
+``arm_l``, ``L_arm``, ``LEye``, ``leg_joint_L_1``) and a tenth of the paths without a
+side, timed through ``side_token_paths`` + ``pair_by_name`` and through ``find_pairs``
+without the geometric fallback (what ``asymmetric-pair`` runs on an Xform stage).
+
+Positions: ``--geometric`` unnamed pairs (default 20,000) as chains of 4 under a center
+root (a grid of chains on each side of x = 0), the second body of each chain with
+coincident ``collisions``/``visuals`` children, paired by ``find_pairs`` on the plane
+yz; "cross" counts ``collisions`` paired with ``visuals`` (must be 0).
+
+    python bench/bench_pairing.py
+    python bench/bench_pairing.py --pairs 100000 --geometric 5000
+"""
+
+from __future__ import annotations
+
+import argparse
+import time
+
+import numpy as np
+
+STYLES = (("Left{}", "Right{}"), ("{}_l", "{}_r"), ("L_{}", "R_{}"), ("L{}", "R{}"), ("{}_joint_L_1", "{}_joint_R_1"))
+
+
+def name_paths(pairs: int) -> list[str]:
+    """``2 * pairs`` sided paths (a parent and a child per pair) plus a tenth unsided."""
+    paths = []
+    for i in range(pairs // 2):
+        left, right = STYLES[i % len(STYLES)]
+        group = f"G{i // 1000}"
+        for template in (left, right):
+            body = f"{group}/{template.format(f'Arm{i}')}"
+            paths += [body, f"{body}/{template.format('Hand')}"]
+    paths += [f"G{i // 1000}/Spine{i}" for i in range(len(paths) // 10)]
+    return paths
+
+
+def geometric_rig(pairs: int) -> tuple[list[str], np.ndarray, np.ndarray]:
+    """Unnamed chains mirrored through x = 0: paths, parent_index (N,), positions (N, 3)."""
+    rng = np.random.default_rng(0)
+    paths, parents, positions = ["root"], [-1], [np.zeros(3)]
+    chains = max(1, pairs // 6)  # 4 bodies per chain side and their two coincident copies
+    for c in range(chains):
+        base = [40.0 + 20.0 * (c % 30), 20.0 * (c // 30 % 30), 20.0 * (c // 900)]  # a grid of chains
+        chain = np.cumsum(rng.uniform(0.5, 2.0, size=(4, 3)), axis=0) + base
+        for sign, tag in ((1.0, "a"), (-1.0, "b")):
+            parent, name = 0, "root"
+            for k, point in enumerate(chain):
+                name = f"{name}/{tag}{c}_{k}"
+                paths.append(name)
+                parents.append(parent)
+                positions.append(point * [sign, 1.0, 1.0])
+                parent = len(paths) - 1
+                if k == 1:
+                    for copy in ("collisions", "visuals"):
+                        paths.append(f"{name}/{copy}")
+                        parents.append(parent)
+                        positions.append(point * [sign, 1.0, 1.0])
+    return paths, np.array(parents), np.array(positions)
+
+
+def _timed(fn):
+    start = time.perf_counter()
+    result = fn()
+    return time.perf_counter() - start, result
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    parser.add_argument("--pairs", type=int, default=500_000)
+    parser.add_argument("--geometric", type=int, default=20_000)
+    args = parser.parse_args()
+
+    from usd_xform.mirror.naming import BUILTIN_PATTERNS, pair_by_name
+    from usd_xform.mirror.pairing import find_pairs
+
+    paths = name_paths(args.pairs)
+    matrices = np.tile(np.eye(4), (len(paths), 1, 1))
+    baseline, _ = _timed(lambda: ({p: i for i, p in enumerate(paths)}, [p.rpartition("/") for p in paths]))
+    rows = [("baseline: index + split", len(paths), baseline, None)]
+    seconds, named = _timed(lambda: pair_by_name(paths, BUILTIN_PATTERNS))
+    rows.append(("pair_by_name", len(paths), seconds, len(named)))
+    parents = np.array([p.rpartition("/")[0] for p in paths])
+    index = {p: i for i, p in enumerate(paths)}
+    parent_index = np.array([index.get(p, -1) for p in parents])
+    seconds, pairing = _timed(
+        lambda: find_pairs(paths, parent_index, matrices, BUILTIN_PATTERNS, plane="yz", geometric=False)
+    )
+    rows.append(("find_pairs, names only", len(paths), seconds, len(pairing.pairs)))
+    if args.geometric:
+        gpaths, gparents, gpositions = geometric_rig(args.geometric)
+        gm = np.tile(np.eye(4), (len(gpaths), 1, 1))
+        gm[:, 3, :3] = gpositions
+        seconds, pairing = _timed(lambda: find_pairs(gpaths, gparents, gm, BUILTIN_PATTERNS, plane="yz"))
+        leaf = [p.rsplit("/", 1)[-1] for p in gpaths]
+        cross = sum(leaf[p.left] != leaf[p.right] and leaf[p.left] in ("collisions", "visuals") for p in pairing.pairs)
+        rows.append(("find_pairs, geometric", len(gpaths), seconds, f"{len(pairing.pairs)} ({cross} cross)"))
+    print(f"{'phase':34} {'paths':>9} {'seconds':>9} {'x baseline':>10} {'pairs':>16}")
+    for name, count, seconds, found in rows:
+        print(f"{name:34} {count:9d} {seconds:9.3f} {seconds / baseline:10.2f} {'' if found is None else found:>16}")
+
+
+if __name__ == "__main__":
+    main()
