@@ -26,6 +26,7 @@ STYLES = {
     "_L_": ("{}_L_1", "{}_R_1"),
     "Lf/Rt": ("Lf{}", "Rt{}"),
     "L/R": ("L{}", "R{}"),
+    "armL": ("{}L", "{}R"),
 }
 
 
@@ -242,3 +243,91 @@ def op_orders(path: Path, prims: list[str]) -> list[list[str]]:
 
 def sdf_value(path: Path, prim: str, attr: str):
     return Sdf.Layer.FindOrOpen(str(path)).GetAttributeAtPath(f"{prim}.{attr}")
+
+
+# -- robots as simulators publish them ----------------------------------------------
+
+#: A body's coincident copies: (left name, right name) of each part.
+COPIES = (("collisions", "collisions"), ("visuals", "visuals"))
+
+
+class Robot:
+    """A simulated robot's bodies and, below each body, coincident parts (a URDF or
+    MJCF import's ``collisions`` and ``visuals`` copies, or named geoms), each part
+    with a ``mesh`` below it at an offset of the part's own.
+
+    ``base`` (on the plane) holds the limbs; a limb is ``(left names, right names,
+    left positions (K, 3))`` and optionally its own parts, a chain of K bodies per
+    side, the right side at the positions mirrored through the plane xz.  With ``scoped`` the parts are untyped
+    prims (not Xformable): only their meshes are, right below the body.  On the right
+    side the parts are defined in reverse order, so that pairing by index order would
+    cross them.
+
+    Attributes
+    ----------
+    names : list of str
+        The Xformables' paths below the rig root, parents first.
+    parents : ndarray of int
+    left, right : list of int
+        The indices that must pair, ``left[k]`` with ``right[k]``.
+    center : list of int
+    """
+
+    def __init__(self, limbs, parts=COPIES, scoped: bool = False):
+        self.names = ["base"]
+        self.left, self.right, self.center = [], [], [0]
+        self._positions = {0: np.zeros(3)}  # body index -> position
+        self._offset = {}  # mesh index -> part number (its offset from the body)
+        for lefts, rights, positions, *own in limbs:
+            limb_parts = own[0] if own else parts
+            added = []
+            for side, chain in ((0, lefts), (1, rights)):
+                parent, indices = 0, {}
+                for k, name in enumerate(chain):
+                    body = self._add(f"{self.names[parent]}/{name}")
+                    indices[("body", k)] = body
+                    self._positions[body] = np.asarray(positions[k], dtype=np.float64)
+                    numbered = list(enumerate(limb_parts))
+                    for number, names in numbered if side == 0 else numbered[::-1]:
+                        part = f"{self.names[body]}/{names[side]}"
+                        if not scoped:
+                            indices[("part", k, number)] = self._add(part)
+                        indices[("mesh", k, number)] = self._add(f"{part}/mesh")
+                        self._offset[indices[("mesh", k, number)]] = number
+                    parent = body
+                added.append(indices)
+            for key, i in added[0].items():
+                self.left.append(i)
+                self.right.append(added[1][key])
+        self.parents = np.array(parents_of(self.names))
+
+    def _add(self, name: str) -> int:
+        self.names.append(name)
+        return len(self.names) - 1
+
+    def spaces(self, rng, mode: str = "symmetric") -> np.ndarray:
+        """Space matrices (N, 4, 4), the right side mirrored through the plane xz:
+        random body frames, each part coincident with its body, each mesh at its
+        part's own offset."""
+        m = np.tile(np.eye(4), (len(self.names), 1, 1))
+        offsets = frames(rng, rng.normal(size=(max(self._offset.values(), default=0) + 1, 3)) * 0.05)
+        for i in sorted(self.left + self.center):  # parents first
+            if i in self._positions:
+                m[i] = frames(rng, self._positions[i][None])[0]
+            else:
+                offset = offsets[self._offset[i]] if i in self._offset else np.eye(4)
+                m[i] = offset @ m[int(self.parents[i])]
+        m[self.right] = reference_mirror(m[self.left], "xz", mode)
+        return m
+
+
+def parents_of(names: list[str]) -> list[int]:
+    """Each path's nearest ancestor among ``names`` (-1 for none)."""
+    index = {name: i for i, name in enumerate(names)}
+    out = []
+    for name in names:
+        parent = name.rpartition("/")[0]
+        while parent and parent not in index:
+            parent = parent.rpartition("/")[0]
+        out.append(index.get(parent, -1))
+    return out

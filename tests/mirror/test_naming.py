@@ -11,6 +11,7 @@ from usd_xform.mirror.naming import (
     pair_by_name,
     parse_pattern,
     patterns_for,
+    placement_key,
     side_of,
 )
 
@@ -31,6 +32,12 @@ STYLES = [
     ("Hips/Lf_arm", "Hips/Rt_arm", "Lf/Rt"),
     ("Head/LEye", "Head/REye", "L/R"),
     ("Chest/lShldr", "Chest/rShldr", "L/R"),
+    ("Hips/thighL", "Hips/thighR", "armL/armR"),
+    ("Hips/armL_01", "Hips/armR_01", "armL/armR"),
+    ("Hips/footL2", "Hips/footR2", "armL/armR"),
+    ("Hips/UpperArmL", "Hips/UpperArmR", "armL/armR"),
+    ("torso/leftback_leg_geom", "torso/rightback_leg_geom", "leftback/rightback"),
+    ("torso/leftfoot", "torso/rightfoot", "leftback/rightback"),
 ]
 
 
@@ -67,10 +74,50 @@ def test_both_sides_swap_at_once_mujoco_capsules():
     assert side_of(f"{left}/right_left_foot") == "left"
 
 
-@pytest.mark.parametrize("name", ["Cleft", "Leftover", "upright", "Brighton", "Lfoo", "lowerLeg", "arm_Lx", "Rig"])
+NOT_SIDES = [
+    "Cleft", "Leftover", "upright", "Brighton", "Lfoo", "lowerLeg", "arm_Lx", "Rig",
+    # a capital before the letter (acronyms), a lower-case l/r ending a word, a letter after it, a digit before
+    "URL", "HDR", "BL", "meshURL_01", "ball", "bar", "wheel", "meshLOD", "setRGB", "isLeaf", "colorRGBA", "arm01L",
+    # English words that open with left/right
+    "leftover", "leftovers", "lefty", "leftist", "righteous", "rightful", "rightly", "rightness",
+]
+
+
+@pytest.mark.parametrize("name", NOT_SIDES)
 def test_words_inside_other_words_are_not_side_tokens(name):
     assert side_of(name) is None
     assert pair_by_name([name, name.replace("L", "R").replace("l", "r")]) == []
+    assert placement_key(name) == name
+
+
+@pytest.mark.parametrize(
+    "name,side",
+    [
+        ("pelvisL", "left"),  # a lower-case word and a lone capital: a side, whatever the word
+        ("ctrlR", "right"),
+        ("thighL_ctrlR", "left"),  # the first token decides
+        ("rightback_leg_geom", "right"),
+        ("leftwing", "left"),
+        ("Hips/armL_001", "left"),
+    ],
+)
+def test_lone_letters_and_side_words_run_into_a_token_have_a_side(name, side):
+    assert side_of(name) == side
+
+
+def test_a_side_word_run_into_a_token_without_its_twin_does_not_pair():
+    """``rightback_leg_geom`` has no ``leftback_leg_geom``: no pair by name (the
+    hierarchy pairs it, see test_robot_rigs), but its place is its twin's."""
+    assert pair_by_name(["torso/back_leg/back_leg_geom", "torso/right_back_leg/rightback_leg_geom"]) == []
+    assert placement_key("rightback_leg_geom") == placement_key("back_leg_geom") == "back_leg_geom"
+
+
+def test_placement_keys_remove_every_side_token():
+    assert placement_key("LeftArm/LeftHand") == placement_key("RightArm/RightHand") == "Arm/Hand"
+    assert placement_key("left_foot/right_left_foot") == "_foot/__foot"
+    assert placement_key("thighL/visuals") == placement_key("thighR/visuals") == "thigh/visuals"
+    assert placement_key("thighL/visuals") != placement_key("thighR/collisions")
+    assert placement_key("LEye", mask=0) == "LEye"  # no pattern bit: nothing removed
 
 
 def test_user_patterns_are_tried_first_and_builtin_names_select_a_pattern():

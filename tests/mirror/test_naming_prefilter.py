@@ -31,9 +31,10 @@ PATTERN_SETS = [
 ]
 
 # Pieces of names: every built-in side token, separators, and words that contain tokens
-# without being one (Cleft, upright, lowerLeg, Rig).
+# without being one (Cleft, upright, lowerLeg, Rig, URL, leftover, rightly).
 PIECES = ["Left", "Right", "left", "right", "LEFT", "RIGHT", "L", "R", "l", "r", "Lf", "Rt", "_", "_", "arm", "Arm",
-          "ARM", "Eye", "x", "1", "mixamorig", "Cleft", "upright", "lowerLeg", "Rig", "Lft", "Rgt", "izq", "der", "Sin", "Dex"]
+          "ARM", "Eye", "x", "1", "mixamorig", "Cleft", "upright", "lowerLeg", "Rig", "Lft", "Rgt", "izq", "der", "Sin", "Dex",
+          "back", "over", "URL", "ly"]
 names = st.lists(st.sampled_from(PIECES), min_size=1, max_size=4).map("".join)
 path_st = st.tuples(st.sampled_from(["", "/"]), st.lists(names, min_size=1, max_size=3).map("/".join)).map("".join)
 paths_st = st.lists(path_st, min_size=1, max_size=25)  # joint paths and absolute prim paths

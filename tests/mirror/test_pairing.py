@@ -7,7 +7,7 @@ import pytest
 
 from usd_xform.conventions import Plane
 from usd_xform.errors import UsageError
-from usd_xform.mirror.geometric import depths, pair_by_position
+from usd_xform.mirror.geometric import depths, near_pairs, pair_by_position
 from usd_xform.mirror.naming import BUILTIN_PATTERNS
 from usd_xform.mirror.pairing import find_pairs
 from usd_xform.mirror.plane import fit_plane, reflect_points, rig_size
@@ -137,3 +137,83 @@ def test_nothing_to_pair_is_a_usage_error():
         find_pairs(["a", "a/b"], np.array([-1, 0]), _matrices(positions), BUILTIN_PATTERNS, where="/Skel")
     with pytest.raises(UsageError, match="/Skel: --plane auto needs"):
         find_pairs(["a", "a/b"], np.array([-1, 0]), _matrices(positions), BUILTIN_PATTERNS, geometric=False, where="/Skel")
+
+
+@pytest.mark.parametrize("tolerance", [0.05, 0.3, 2.0, np.inf])
+def test_near_pairs_finds_what_comparing_every_pair_finds(tolerance):
+    rng = np.random.default_rng(11)
+    a, b = rng.uniform(-1, 1, size=(300, 3)), rng.uniform(-1, 1, size=(200, 3))
+    b[:50] = a[:50] + rng.normal(size=(50, 3)) * 0.01  # some close, some coincident
+    b[50:60] = a[60:70]
+    group_a, group_b = rng.integers(0, 3, 300), rng.integers(0, 3, 200)
+    ia, ib, dist = near_pairs(a, b, group_a, group_b, tolerance)
+    every = np.linalg.norm(a[:, None] - b[None], axis=-1)
+    expected = np.argwhere((every <= tolerance) & (group_a[:, None] == group_b[None]))
+    assert sorted(zip(ia.tolist(), ib.tolist())) == sorted(map(tuple, expected.tolist()))
+    np.testing.assert_allclose(dist, every[ia, ib])
+
+
+def test_near_pairs_far_from_the_origin_with_a_tiny_tolerance():
+    a = np.array([[1e15, 0.0, 0.0], [1e15, 1.0, 0.0], [-1e300, 0.0, 0.0]])
+    b = a + [0.0, 1e-12, 0.0]
+    ia, ib, _ = near_pairs(a, b, np.zeros(3, dtype=np.int64), np.zeros(3, dtype=np.int64), 1e-6)
+    assert sorted(zip(ia.tolist(), ib.tolist())) == [(0, 0), (1, 1), (2, 2)]
+
+
+def test_geometric_fallback_pairs_a_wide_level_without_comparing_every_pair():
+    """20,000 unnamed pairs under one root: comparing every left with every right
+    would take 3.2 GB; the grid join takes a few MB."""
+    rng = np.random.default_rng(12)
+    left = rng.uniform([1, -100, -100], [100, 100, 100], size=(20_000, 3))
+    positions = np.concatenate([[[0.0, 0, 0]], left, reflect_points(left, Plane.YZ)])
+    parents = np.array([-1] + [0] * 40_000)
+    result = pair_by_position(parents, positions, [], Plane.YZ, 0.0, tolerance=1e-6)
+    assert sorted((i, j) for i, j, _ in result.pairs) == [(k, k + 20_000) for k in range(1, 20_001)]
+    assert result.center == [0] and result.unpaired == []
+
+
+def test_geometric_sides_follow_the_parents_pair():
+    """Below a pair the children are that pair's sides wherever they lie: a child of
+    the left joint across the plane is still the left one, a child on the plane is
+    not a center joint."""
+    positions = np.array([[0.0, 0, 0], [2, 1, 0], [-2, 1, 0], [-0.5, 2, 0], [0.5, 2, 0], [0, 3, 0], [0, 3, 0]])
+    parents = np.array([-1, 0, 0, 1, 2, 1, 2])
+    result = pair_by_position(parents, positions, [(1, 2)], Plane.YZ, 0.0, tolerance=0.01)
+    assert sorted((i, j) for i, j, _ in result.pairs) == [(3, 4), (5, 6)]
+    assert result.center == [0] and result.unpaired == []
+    flipped = pair_by_position(parents, positions, [(2, 1)], Plane.YZ, 0.0, tolerance=0.01)  # names say 2 is left
+    assert sorted((i, j) for i, j, _ in flipped.pairs) == [(4, 3), (6, 5)]
+
+
+def test_geometric_places_keep_twins_together_and_never_cross():
+    """Two coincident children per side; the places say which is which, and a child
+    whose twin is missing stays unpaired rather than taking its sibling's twin."""
+    positions = np.array([[0.0, 0, 0], [2, 1, 0], [-2, 1, 0], [2, 1, 0], [2, 1, 0], [-2, 1, 0], [-2, 1, 0]])
+    parents = np.array([-1, 0, 0, 1, 1, 2, 2])
+    places = ["root", "A", "B", "visuals", "collisions", "collisions", "visuals"]
+    result = pair_by_position(parents, positions, [], Plane.YZ, 0.0, 0.01, places=places)
+    assert sorted((i, j) for i, j, _ in result.pairs) == [(1, 2), (3, 6), (4, 5)]
+    places[6] = "extra"  # the right visuals copy is something else: left visuals has no twin
+    result = pair_by_position(parents, positions, [], Plane.YZ, 0.0, 0.01, places=places)
+    assert sorted((i, j) for i, j, _ in result.pairs) == [(1, 2), (3, 6), (4, 5)]  # no twin on either side
+    places[5] = "visuals"  # right: visuals and extra; left: visuals and collisions
+    result = pair_by_position(parents, positions, [], Plane.YZ, 0.0, 0.01, places=places)
+    assert sorted((i, j) for i, j, _ in result.pairs) == [(1, 2), (3, 5), (4, 6)]
+    places[4] = "visuals/x"  # other groups above the leaf: never a candidate
+    result = pair_by_position(parents, positions, [], Plane.YZ, 0.0, 0.01, places=places)
+    assert sorted((i, j) for i, j, _ in result.pairs) == [(1, 2), (3, 5)] and result.unpaired == [4, 6]
+
+
+def test_structure_pairs_follow_the_parents_sides():
+    """MuJoCo-style capsules under paired feet, positions scrambled: the left-named
+    capsule of the right foot pairs with the right-named one of the left foot, and
+    the pair's left is the one below the left foot."""
+    paths = ["pelvis", "pelvis/left_foot", "pelvis/right_foot", "pelvis/left_foot/right_cap", "pelvis/right_foot/left_cap_x"]
+    parents = np.array([-1, 0, 0, 1, 2])
+    positions = np.array([[0.0, 0, 0], [1, 0, 0], [-1, 0, 0], [5, 5, 5], [-7, 1, 2]])
+    pairing = find_pairs(paths, parents, _matrices(positions), BUILTIN_PATTERNS)
+    methods = {(paths[p.left], paths[p.right]): p.method for p in pairing.pairs}
+    assert methods == {
+        ("pelvis/left_foot", "pelvis/right_foot"): "name:left/right",
+        ("pelvis/left_foot/right_cap", "pelvis/right_foot/left_cap_x"): "structure",
+    }
