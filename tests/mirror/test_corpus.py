@@ -209,3 +209,27 @@ def test_riggedfigure_auto_mode_refuses(tmp_path, corpus):
     with pytest.raises(UsageError, match="no mirror mode fits the rig's pairs.*symmetric 1/7"):
         mirror_file(corpus / "usdwg/test_assets/USDZ/RiggedFigure/RiggedFigure.usdz", MirrorOptions(), output=tmp_path / "out.usdz")
     assert not (tmp_path / "out.usdz").exists()
+
+
+@pytest.mark.parametrize(
+    "rel,pairs,center,unpaired",
+    [
+        ("mayausd/test/lib/usd/translators/UsdImportXformsTest/pivotTests.usda", {"name:L/R": 2}, 0, 12),
+        (HIK, {"name:Left/Right": 23, "geometric": 2, "structure": 6}, 8, 0),
+        (HUMANOID, {"name:left/right": 21}, 14, 0),
+        ("newton/newton/tests/assets/negative_scale_mesh_pair.usda", {"geometric": 2}, 1, 0),
+        ("openusd/pxr/usd/plugin/usdAbc/testenv/testUsdAbcCamera/testShotFlattened.usd", {"name:Left/Right": 12, "geometric": 3}, 9, 24),
+        (SKELETON, {"name:L/R": 30}, 6, 0),
+        ("usdwg/test_assets/USDZ/CesiumMan/CesiumMan.usdz", {"name:_L_/_R_": 4, "geometric": 3}, 5, 0),
+        ("usdwg/test_assets/USDZ/InterpolationTest/InterpolationTest.usdz", {"geometric": 3}, 6, 1),
+        ("usdwg/test_assets/USDZ/RiggedFigure/RiggedFigure.usdz", {"name:_L_/_R_": 7}, 5, 0),
+    ],
+)
+def test_corpus_pair_counts(corpus, rel, pairs, center, unpaired):
+    """What pairing finds on every corpus file that pairs at all (first rig): a change
+    to pairing may add pairs here, never lose one."""
+    rig = measure_file(corpus / rel).rigs[0]
+    methods = {}
+    for pair in rig.pairs:
+        methods[pair.method] = methods.get(pair.method, 0) + 1
+    assert (methods, len(rig.center), len(rig.unpaired)) == (pairs, center, unpaired)

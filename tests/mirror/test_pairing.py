@@ -217,3 +217,22 @@ def test_structure_pairs_follow_the_parents_sides():
         ("pelvis/left_foot", "pelvis/right_foot"): "name:left/right",
         ("pelvis/left_foot/right_cap", "pelvis/right_foot/left_cap_x"): "structure",
     }
+
+
+@pytest.mark.parametrize("geometric", [True, False])
+def test_a_side_word_without_its_twin_by_name_pairs_with_its_place_not_a_neighbour(geometric):
+    """``rightback_leg_geom`` is right-named and the only sided child of the right leg;
+    ``left_aux`` the only left-named one of the left leg.  Structure would pair them;
+    the twin ``back_leg_geom`` (the same place without side tokens) takes it instead,
+    by position, or nothing does."""
+    paths = ["torso", "torso/left_back_leg", "torso/right_back_leg", "torso/left_back_leg/back_leg_geom",
+             "torso/left_back_leg/left_aux", "torso/right_back_leg/rightback_leg_geom"]
+    parents = np.array([-1, 0, 0, 1, 1, 2])
+    positions = np.array([[0.0, 0, 0], [1, -1, 0], [-1, -1, 0], [1.5, -1, 0], [1.2, -1, 0.5], [-1.5, -1, 0]])
+    pairing = find_pairs(paths, parents, _matrices(positions), BUILTIN_PATTERNS, geometric=geometric)
+    methods = {(paths[p.left], paths[p.right]): p.method for p in pairing.pairs}
+    expected = {("torso/left_back_leg", "torso/right_back_leg"): "name:left/right"}
+    if geometric:
+        expected[("torso/left_back_leg/back_leg_geom", "torso/right_back_leg/rightback_leg_geom")] = "geometric"
+    assert methods == expected
+    assert 4 in pairing.unpaired

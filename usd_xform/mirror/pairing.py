@@ -2,13 +2,14 @@
 
 Order of work: pairs by name (:mod:`usd_xform.mirror.naming`); the plane, given or
 fitted to those pairs (:mod:`usd_xform.mirror.plane`); then the geometric fallback
-for the joints names left out (:mod:`usd_xform.mirror.geometric`), with a tolerance
-relative to the rig's size; a fitted plane's offset is then refitted to all pairs.
-Without any name pair, ``auto`` tries each plane through the geometric fallback and
-keeps the one that pairs the most joints.  Then a left- and a right-named joint pair
-when they are the only such unpaired children of mirrored parents (structure).  Last,
-joints still unpaired whose leaf
-names swap into each other pair when their parents are mirror images
+for the joints names left out (:mod:`usd_xform.mirror.geometric`: within the
+hierarchy, each joint at its *place* below its parent, see :func:`_places`), with a
+tolerance relative to the rig's size; a fitted plane's offset is then refitted to all
+pairs.  Without any name pair, ``auto`` tries each plane through the geometric
+fallback and keeps the one that pairs the most joints.  Then a left- and a
+right-named joint pair when they are the only such unpaired children of mirrored
+parents (structure; the pair's sides are its parents').  Last, joints still unpaired
+whose leaf names swap into each other pair when their parents are mirror images
 (:func:`usd_xform.mirror.naming.pair_by_leaf_name`).
 """
 
@@ -82,7 +83,9 @@ def _pair_by_structure(paths, parent_index, candidates, mate: dict, rights: set,
     such unpaired children of two mirrored parents (HumanIK's ``Fight_LeftFoot`` and
     ``Fight_s_genrig_RightFoot`` under the paired legs, whatever their positions).
     A pair's sides follow its parents' (``rights``: the right joints of the pairs so
-    far): below a right parent, the left-named child is the right one.  ``mate`` and
+    far): below a right parent, the left-named child is the right one.  A joint with a
+    twin at its place below the other parent (``rightback_leg_geom`` and
+    ``back_leg_geom``) is left to its twin, never paired with a neighbour.  ``mate`` and
     ``rights`` are updated with the new pairs; ``sided`` (shape (N,) bool) marks the
     paths with a side token (only those can have a sided leaf)."""
     free = set(candidates)
@@ -101,7 +104,12 @@ def _pair_by_structure(paths, parent_index, candidates, mate: dict, rights: set,
             if side != "left" or partner is None or partner == parent or len(lefts) != 1:
                 continue
             named_right = by_parent.get((partner, "right"), [])
-            if len(named_right) == 1 and lefts[0] in free and named_right[0] in free:
+            if (
+                len(named_right) == 1
+                and lefts[0] in free
+                and named_right[0] in free
+                and not _twin_elsewhere(paths, parent_index, lefts[0], named_right[0], patterns)
+            ):
                 i, j = (named_right[0], lefts[0]) if parent in rights else (lefts[0], named_right[0])
                 found.append((i, j))
                 mate[i], mate[j] = j, i
@@ -136,20 +144,30 @@ def _plane_by_position(parent_index, positions, offset, tolerance, sided, places
     return best
 
 
+def _place(paths, parent_index, i: int, patterns, mask: int = -1) -> str:
+    """Where joint ``i`` sits below its parent: its path below the parent's (its whole
+    path for a root, or when it does not start with the parent's) with side tokens
+    removed (:func:`usd_xform.mirror.naming.placement_key`; ``mask`` as there)."""
+    parent = int(parent_index[i])
+    above = paths[parent] + "/" if parent >= 0 else ""
+    below = paths[i][len(above) :] if above and paths[i].startswith(above) else paths[i]
+    return placement_key(below, patterns, mask) if mask else below
+
+
 def _places(paths, parent_index, masks, patterns, paired: set) -> list[str]:
-    """Where each joint not in ``paired`` sits below its parent: its path below the
-    parent's (its whole path for a root, or when it does not start with the parent's)
-    with side tokens removed (:func:`usd_xform.mirror.naming.placement_key`); ``""`` for
-    the joints in ``paired``."""
-    places = [""] * len(paths)
-    for i, path in enumerate(paths):
-        if i in paired:
-            continue
-        parent = int(parent_index[i])
-        above = paths[parent] + "/" if parent >= 0 else ""
-        below = path[len(above) :] if above and path.startswith(above) else path
-        places[i] = placement_key(below, patterns, masks[i]) if masks[i] else below
-    return places
+    """:func:`_place` of every joint not in ``paired`` (``""`` for those in it)."""
+    return ["" if i in paired else _place(paths, parent_index, i, patterns, masks[i]) for i in range(len(paths))]
+
+
+def _twin_elsewhere(paths, parent_index, i: int, j: int, patterns) -> bool:
+    """Whether ``i`` has a twin (a joint at its place, :func:`_place`) below ``j``'s
+    parent other than ``j``, or ``j`` one below ``i``'s parent."""
+    for a, b in ((i, j), (j, i)):
+        place = _place(paths, parent_index, a, patterns)
+        siblings = np.flatnonzero(parent_index == parent_index[b])
+        if any(int(k) != b and _place(paths, parent_index, int(k), patterns) == place for k in siblings):
+            return True
+    return False
 
 
 def find_pairs(
