@@ -46,8 +46,11 @@ Such a side is a side like any other: the name pairs when its swapped twin exist
 (``thighL`` with ``thighR``), and a prim whose name has a side is never a center prim.
 A name like ``rightback_leg_geom`` whose twin (``leftback_leg_geom``) does not exist is
 paired through the hierarchy instead (:mod:`usd_xform.mirror.geometric`), where
-:func:`placement_keys` (every side token removed) lets it prefer the twin
-``back_leg_geom`` over a neighbour at the same place.
+:func:`placement_key` (every side token removed) lets it prefer the twin
+``back_leg_geom`` over a neighbour at the same place.  Names the rules read as sided
+although they are not (``ctrlR`` by ``armL/armR``; ``RL_hip``, Unitree's rear left,
+and ``RGBL`` by ``L/R``) have no twin by name either: they are only kept off the
+center, and pair by position.
 
 Only paths with a side token are looked at: :func:`side_token_masks` finds them with
 one combined regex over the distinct path components (a stage of 100k prims has
