@@ -5,7 +5,7 @@ every path: the least any pairing by path does).
 Names: ``--pairs`` left/right pairs (``2 * pairs`` paths, default 500,000 pairs) under
 ``G<g>/`` groups with a nested child per pair, in the usual styles (``LeftArm``,
 ``arm_l``, ``L_arm``, ``LEye``, ``leg_joint_L_1``) and a tenth of the paths without a
-side, timed through ``side_token_paths`` + ``pair_by_name`` and through ``find_pairs``
+side, timed through ``pair_by_name`` (prefilter included) and through ``find_pairs``
 without the geometric fallback (what ``asymmetric-pair`` runs on an Xform stage).
 
 Positions: ``--geometric`` unnamed pairs (default 20,000) as chains of 4 under a center

@@ -13,8 +13,8 @@ The side of a path is the side of its first (outermost) token: in
 Patterns are tried in order (user patterns first); a path is paired by the first
 pattern that finds its partner.
 
-What a side token is (the built-in patterns, in the order they are tried; "word
-boundary" below means the named neighbour characters, nothing else)
+What a side token is (the built-in patterns, in the order they are tried; each is
+defined by the characters it may not or must have next to it, nothing else):
 
 =====================  ==============================================================
 ``Left/Right``         ``Left``/``Right`` not after a capital, not before a lower-case
@@ -33,9 +33,10 @@ boundary" below means the named neighbour characters, nothing else)
 ``armL/armR``          a lone capital ``L``/``R`` right after a lower-case letter and
                        not before a letter: ``thighL``, ``armL_01``, ``footR2``,
                        ``pelvisL``, ``ctrlR``.  Not ``URL``, ``HDR``, ``BL`` (a capital
-                       before: an acronym), not ``ball``, ``bar`` (a lower-case ``l``/``r``
-                       ending a word is never a side), not ``meshLOD``, ``setRGB``,
-                       ``isLeaf`` (a letter after), not ``arm01L`` (a digit before)
+                       before: an acronym), not ``ball``, ``bar`` (a lower-case
+                       ``l``/``r`` after a lower-case letter is never a side), not
+                       ``meshLOD``, ``setRGB``, ``isLeaf`` (a letter after), not
+                       ``arm01L`` (a digit before)
 ``leftback/rightback`` ``left``/``right`` opening a lower-case token and running into
                        more lower-case letters: ``rightback_leg_geom``, ``leftfoot``;
                        not the English words ``leftover(s)``, ``lefty``, ``leftist``,
