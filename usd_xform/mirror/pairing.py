@@ -2,13 +2,14 @@
 
 Order of work: pairs by name (:mod:`usd_xform.mirror.naming`); the plane, given or
 fitted to those pairs (:mod:`usd_xform.mirror.plane`); then the geometric fallback
-for the joints names left out (:mod:`usd_xform.mirror.geometric`), with a tolerance
-relative to the rig's size; a fitted plane's offset is then refitted to all pairs.
-Without any name pair, ``auto`` tries each plane through the geometric fallback and
-keeps the one that pairs the most joints.  Then a left- and a right-named joint pair
-when they are the only such unpaired children of mirrored parents (structure).  Last,
-joints still unpaired whose leaf
-names swap into each other pair when their parents are mirror images
+for the joints names left out (:mod:`usd_xform.mirror.geometric`: within the
+hierarchy, each joint at its *place* below its parent, see :func:`_places`), with a
+tolerance relative to the rig's size; a fitted plane's offset is then refitted to all
+pairs.  Without any name pair, ``auto`` tries each plane through the geometric
+fallback and keeps the one that pairs the most joints.  Then a left- and a
+right-named joint pair when they are the only such unpaired children of mirrored
+parents (structure; the pair's sides are its parents').  Last, joints still unpaired
+whose leaf names swap into each other pair when their parents are mirror images
 (:func:`usd_xform.mirror.naming.pair_by_leaf_name`).
 """
 
@@ -22,7 +23,14 @@ import numpy as np
 from usd_xform.conventions import Plane
 from usd_xform.errors import UsageError
 from usd_xform.mirror.geometric import pair_by_position
-from usd_xform.mirror.naming import SidePattern, pair_by_leaf_name, pair_by_name, side_of, side_token_paths
+from usd_xform.mirror.naming import (
+    SidePattern,
+    pair_by_leaf_name,
+    pair_by_name,
+    placement_key,
+    side_of,
+    side_token_masks,
+)
 from usd_xform.mirror.plane import PlaneFit, fit_offset, fit_plane, plane_errors, rig_size
 
 #: Default geometric tolerance, as a fraction of the rig size (bounding-box diagonal).
@@ -70,12 +78,16 @@ class Pairing:
     tolerance: float
 
 
-def _pair_by_structure(paths, parent_index, candidates, mate: dict, patterns, sided) -> list[tuple[int, int]]:
+def _pair_by_structure(paths, parent_index, candidates, mate: dict, rights: set, patterns, sided) -> list[tuple[int, int]]:
     """Pair, top-down, a left-named and a right-named joint when they are the only
     such unpaired children of two mirrored parents (HumanIK's ``Fight_LeftFoot`` and
     ``Fight_s_genrig_RightFoot`` under the paired legs, whatever their positions).
-    ``mate`` is updated with the new pairs; ``sided`` (shape (N,) bool) marks the paths
-    with a side token (only those can have a sided leaf)."""
+    A pair's sides follow its parents' (``rights``: the right joints of the pairs so
+    far): below a right parent, the left-named child is the right one.  A joint with a
+    twin at its place below the other parent (``rightback_leg_geom`` and
+    ``back_leg_geom``) is left to its twin, never paired with a neighbour.  ``mate`` and
+    ``rights`` are updated with the new pairs; ``sided`` (shape (N,) bool) marks the
+    paths with a side token (only those can have a sided leaf)."""
     free = set(candidates)
     sides = {i: side_of(paths[i].rsplit("/", 1)[-1], patterns) for i in free if sided[i]}
     sides = {i: side for i, side in sides.items() if side is not None and parent_index[i] >= 0}
@@ -91,11 +103,17 @@ def _pair_by_structure(paths, parent_index, candidates, mate: dict, patterns, si
             partner = mate.get(parent)
             if side != "left" or partner is None or partner == parent or len(lefts) != 1:
                 continue
-            rights = by_parent.get((partner, "right"), [])
-            if len(rights) == 1 and lefts[0] in free and rights[0] in free:
-                i, j = lefts[0], rights[0]
+            named_right = by_parent.get((partner, "right"), [])
+            if (
+                len(named_right) == 1
+                and lefts[0] in free
+                and named_right[0] in free
+                and not _twin_elsewhere(paths, parent_index, lefts[0], named_right[0], patterns)
+            ):
+                i, j = (named_right[0], lefts[0]) if parent in rights else (lefts[0], named_right[0])
                 found.append((i, j))
                 mate[i], mate[j] = j, i
+                rights.add(j)
                 free -= {i, j}
                 changed = True
     return found
@@ -109,13 +127,13 @@ def _positions(positions: np.ndarray, pairs: list[tuple[int, int]]) -> tuple[np.
     return positions[index[:, 0]], positions[index[:, 1]]
 
 
-def _plane_by_position(parent_index, positions, mates, offset, tolerance, sided, where):
+def _plane_by_position(parent_index, positions, offset, tolerance, sided, places, where):
     """Without name pairs: try each plane (through the rig's median along its normal,
     or at ``offset``) and keep the one that pairs the most joints by position."""
     best = None
     for plane in Plane:
         at = float(offset) if offset is not None else float(np.median(positions[:, plane.normal_axis]))
-        result = pair_by_position(parent_index, positions, mates, plane, at, tolerance, sided=sided)
+        result = pair_by_position(parent_index, positions, [], plane, at, tolerance, sided=sided, places=places)
         if best is None or len(result.pairs) > len(best[1].pairs):
             best = (PlaneFit(plane, at, np.zeros(0)), result)
     if not best[1].pairs:
@@ -124,6 +142,32 @@ def _plane_by_position(parent_index, positions, mates, offset, tolerance, sided,
             "give --pair-pattern, or --plane to pair by position"
         )
     return best
+
+
+def _place(paths, parent_index, i: int, patterns, mask: int = -1) -> str:
+    """Where joint ``i`` sits below its parent: its path below the parent's (its whole
+    path for a root, or when it does not start with the parent's) with side tokens
+    removed (:func:`usd_xform.mirror.naming.placement_key`; ``mask`` as there)."""
+    parent = int(parent_index[i])
+    above = paths[parent] + "/" if parent >= 0 else ""
+    below = paths[i][len(above) :] if above and paths[i].startswith(above) else paths[i]
+    return placement_key(below, patterns, mask) if mask else below
+
+
+def _places(paths, parent_index, masks, patterns, paired: set) -> list[str]:
+    """:func:`_place` of every joint not in ``paired`` (``""`` for those in it)."""
+    return ["" if i in paired else _place(paths, parent_index, i, patterns, masks[i]) for i in range(len(paths))]
+
+
+def _twin_elsewhere(paths, parent_index, i: int, j: int, patterns) -> bool:
+    """Whether ``i`` has a twin (a joint at its place, :func:`_place`) below ``j``'s
+    parent other than ``j``, or ``j`` one below ``i``'s parent."""
+    for a, b in ((i, j), (j, i)):
+        place = _place(paths, parent_index, a, patterns)
+        siblings = np.flatnonzero(parent_index == parent_index[b])
+        if any(int(k) != b and _place(paths, parent_index, int(k), patterns) == place for k in siblings):
+            return True
+    return False
 
 
 def find_pairs(
@@ -169,12 +213,11 @@ def find_pairs(
     size = rig_size(positions)
     tolerance = position_tolerance * size
     where = where or "rig"
-    candidates = side_token_paths(paths, patterns)
-    named = pair_by_name(paths, patterns, candidates)
-    left, right = _positions(positions, [(p.left, p.right) for p in named])
-    sided = np.zeros(len(paths), dtype=bool)  # a side token under some pattern
-    sided[candidates] = True
-    mates = {p.left: p.right for p in named} | {p.right: p.left for p in named}
+    masks = side_token_masks(paths, patterns)
+    named = pair_by_name(paths, patterns, masks)
+    known = [(p.left, p.right) for p in named]
+    left, right = _positions(positions, known)
+    sided = np.array(masks, dtype=bool)  # a side token under some pattern
     fitted = plane is None or str(plane) == "auto"
     if not fitted:
         fit = PlaneFit(Plane(plane), float(offset or 0.0), np.zeros(0))
@@ -185,12 +228,14 @@ def find_pairs(
         raise UsageError(f"{where}: --plane auto needs left/right pairs by name; none were found")
     else:
         fit = None
-    result = None
+    result, places = None, None
+    if geometric:
+        places = _places(paths, parent_index, masks, patterns, {i for pair in known for i in pair})
     if fit is None:  # no names at all: the plane that pairs the most joints by position
-        fit, result = _plane_by_position(parent_index, positions, mates, offset, tolerance, sided, where)
+        fit, result = _plane_by_position(parent_index, positions, offset, tolerance, sided, places, where)
     elif geometric:
         sign = -1.0 if named and np.median(left[:, fit.plane.normal_axis] - fit.offset) < 0 else 1.0
-        result = pair_by_position(parent_index, positions, mates, fit.plane, fit.offset, tolerance, sign, sided)
+        result = pair_by_position(parent_index, positions, known, fit.plane, fit.offset, tolerance, sign, sided, places)
 
     pairs = [Pair(p.left, p.right, f"name:{p.pattern}", 0.0) for p in named]
     if result is not None:
@@ -200,7 +245,7 @@ def find_pairs(
         paired = {i for p in pairs for i in (p.left, p.right)}
         center, remaining = [], [i for i in range(len(paths)) if i not in paired]
     mate = {i: i for i in center} | {p.left: p.right for p in pairs} | {p.right: p.left for p in pairs}
-    structural = _pair_by_structure(paths, parent_index, remaining, mate, patterns, sided)
+    structural = _pair_by_structure(paths, parent_index, remaining, mate, {p.right for p in pairs}, patterns, sided)
     pairs += [Pair(i, j, "structure", 0.0) for i, j in structural]
     remaining = [i for i in remaining if i not in mate]
 
