@@ -1,4 +1,4 @@
-"""``usd-xform check PATH... [--format text|json|sarif] [--fail-on LEVEL] [--select RULE,...]
+"""``usd-xform check PATH... [--format text|json|sarif|html] [--report FILE] [--fail-on LEVEL] [--select RULE,...]
 [--ignore RULE,...] [--shear-tolerance DEG] [--time T] [--jobs N] [--timeout SECONDS]
 [--max-memory MB] [--fix [--unsafe-fixes] (-o OUT | --overlay OUT | --in-place)]``.
 
@@ -7,6 +7,12 @@ are walked for .usd/.usda/.usdc/.usdz files.  Exit status: 0 when no finding is 
 or above --fail-on (default error), 1 when one is, 2 on a usage error or when an
 input cannot be read (each such file is named on stderr; the others are still
 checked).  Rules are named by slug or code (see `usd-xform rules`).
+
+The report goes to standard output, or with --report FILE to FILE (written
+atomically; a FILE ending in .html gets the HTML report unless --format says
+otherwise).  --format html is one self-contained page: the findings grouped by
+rule and cause, each matrix finding drawn as its basis axes beside what the fix
+makes of them.  -o/--overlay/--in-place name where --fix writes the fixed layer.
 
 Each file is read in a worker process: a file on which usd-core hangs (stopped
 after --timeout, default 600 s), runs out of memory (--max-memory) or crashes is
@@ -20,7 +26,7 @@ import sys
 
 from usd_xform.check import CheckOptions, FixOptions, check_paths, collect_files, select_rules
 from usd_xform.cli._limits import CHECK_TIMEOUT, add_limit_options, limits_from
-from usd_xform.cli._output import add_output_options, output_mode
+from usd_xform.cli._output import add_output_options, add_report_options, emit_report, output_mode, report_format
 from usd_xform.conventions import SHEAR_TOLERANCE_DEG
 from usd_xform.errors import UsageError
 from usd_xform.report import Severity, render_json, render_sarif, render_text
@@ -41,7 +47,7 @@ def register(subparsers) -> None:
         formatter_class=argparse.RawDescriptionHelpFormatter,
     )
     parser.add_argument("paths", nargs="+", metavar="PATH", help="USD files or directories")
-    parser.add_argument("--format", choices=("text", "json", "sarif"), default="text", help="report format (default text)")
+    add_report_options(parser, ("text", "json", "sarif", "html"))
     parser.add_argument("--fail-on", choices=FAIL_ON, default="error",
                         help="exit 1 when a finding is at or above this severity (default error)")
     parser.add_argument("--select", type=_names, action="extend", metavar="RULE[,RULE]",
@@ -68,7 +74,8 @@ def _fix_options(args: argparse.Namespace, files: list[str]) -> FixOptions | Non
     mode, destination = output_mode(args)
     if not args.fix:
         if mode or args.unsafe_fixes:
-            raise UsageError("-o/--overlay/--in-place/--unsafe-fixes need --fix")
+            hint = "; the report goes to standard output or to --report FILE" if mode == "output" else ""
+            raise UsageError(f"-o/--overlay/--in-place/--unsafe-fixes need --fix (they say where the fixed layer goes){hint}")
         return None
     if mode is None:
         raise UsageError("--fix needs where to write: -o OUT, --overlay OUT or --in-place")
@@ -80,6 +87,19 @@ def _fix_options(args: argparse.Namespace, files: list[str]) -> FixOptions | Non
 def _progress(done: int, total: int, file: str) -> None:
     sys.stderr.write(f"\r\x1b[K[{done}/{total}] {file}" + ("\n" if done == total else ""))
     sys.stderr.flush()
+
+
+def _render(report, rules, fmt: str) -> str:
+    if fmt == "json":
+        return render_json(report)
+    if fmt == "sarif":
+        return render_sarif(report, rules)
+    if fmt == "html":
+        from usd_xform.check.matrices import finding_matrices
+        from usd_xform.report.html import render_html
+
+        return render_html(report, rules, matrices=finding_matrices)
+    return render_text(report)
 
 
 def run(args: argparse.Namespace) -> int:
@@ -97,12 +117,7 @@ def run(args: argparse.Namespace) -> int:
 
     for error in report.summary.errors:
         print(f"usd-xform check: {format_file(error.file)}: {error.message}", file=sys.stderr)
-    if args.format == "json":
-        sys.stdout.write(render_json(report))
-    elif args.format == "sarif":
-        sys.stdout.write(render_sarif(report, rules))
-    else:
-        sys.stdout.write(render_text(report))
+    emit_report(args, _render(report, rules, report_format(args)))
     for file_report in report.files:
         if file_report.output and file_report.fixed:
             print(f"usd-xform check: fixed {len(file_report.fixed)} finding(s) in {file_report.file} -> {file_report.output}",

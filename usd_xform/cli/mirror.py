@@ -6,6 +6,7 @@ Examples::
     usd-xform mirror rig.usda --overlay fix.usda --mode behavior --plane yz --from right
     usd-xform mirror robot.usda --in-place --root /robot --plane xz --mode symmetric
     usd-xform mirror rig.usda --dry-run --format json       # pairs, plane and mode fits only
+    usd-xform mirror rig.usda -o rig.mirrored.usda --report mirror.html   # with an HTML report
 """
 
 from __future__ import annotations
@@ -14,7 +15,7 @@ import argparse
 from functools import partial
 
 from usd_xform.cli._limits import add_limit_options, limits_from
-from usd_xform.cli._output import add_output_options, output_mode, written_file
+from usd_xform.cli._output import add_output_options, add_report_options, emit_model_report, output_mode, written_file
 from usd_xform.isolation import run_isolated
 from usd_xform.mirror.api import MirrorOptions, MirrorReport, RigReport, measure_file, mirror_file
 from usd_xform.mirror.naming import BUILTIN_PATTERNS
@@ -62,7 +63,7 @@ def register(subparsers) -> None:
                         help="how Xform prims' op stacks are authored (default: keep their shape)")
     parser.add_argument("--time", type=float, default=None, metavar="T",
                         help="time at which Xform rigs are measured (default: the default value)")
-    parser.add_argument("--format", choices=["text", "json"], default="text")
+    add_report_options(parser, ("text", "json", "html"))
     add_limit_options(parser, timeout=None)
     parser.set_defaults(func=run)
 
@@ -106,7 +107,9 @@ def run(args) -> int:
         mode, output = output_mode(args)
         job = partial(mirror_file, args.file, options, output=output, mode=mode)
     report = run_isolated(job, (), limits_from(args), args.file, writes=written_file(args, args.file))
-    print(report.model_dump_json(indent=2) if args.format == "json" else render_text(report))
+    from usd_xform.mirror.html import render_html
+
+    emit_model_report(args, report, render_text, render_html)
     return 0
 
 

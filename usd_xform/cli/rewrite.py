@@ -5,6 +5,7 @@ Examples::
     usd-xform rewrite shot.usda --targets layout.json -o shot.placed.usda
     usd-xform rewrite shot.usda --targets layout.json --overlay layout.fix.usda --keep-children
     usd-xform rewrite shot.usdc --targets aim.json --in-place --ops common --format json
+    usd-xform rewrite shot.usda --targets layout.json -o shot.placed.usda --report rewrite.html
 
 Targets JSON (world matrices are rows, USD's row-vector convention):
 
@@ -22,11 +23,10 @@ sample time of the prims involved); a target's own "time" overrides the top leve
 from __future__ import annotations
 
 import argparse
-import sys
 from functools import partial
 
 from usd_xform.cli._limits import add_limit_options, limits_from
-from usd_xform.cli._output import add_output_options, output_mode, written_file
+from usd_xform.cli._output import add_output_options, add_report_options, emit_model_report, output_mode, written_file
 from usd_xform.isolation import run_isolated
 
 
@@ -50,7 +50,7 @@ def register(subparsers) -> None:
                         help="op stack form: keep the prim's shape (default), XformCommonAPI, or one matrix op")
     parser.add_argument("--keep-children", action="store_true",
                         help="children keep their world transforms (default: they follow the rewritten prim)")
-    parser.add_argument("--format", choices=["text", "json"], default="text", help="report format (default text)")
+    add_report_options(parser, ("text", "json", "html"))
     add_limit_options(parser, timeout=None)
     parser.set_defaults(func=run)
 
@@ -62,8 +62,7 @@ def run(args: argparse.Namespace) -> int:
     job = partial(rewrite_file, args.file, args.targets, output=output, mode=mode, ops=args.ops,
                   keep_children=args.keep_children)
     report = run_isolated(job, (), limits_from(args), args.file, writes=written_file(args, args.file))
-    if args.format == "json":
-        sys.stdout.write(report.model_dump_json(indent=2) + "\n")
-    else:
-        sys.stdout.write(render_text(report))
+    from usd_xform.rewrite.html import render_html
+
+    emit_model_report(args, report, render_text, render_html)
     return 0

@@ -236,7 +236,7 @@ class EditSession:
                 self._save_package(dest)
             else:
                 layer = self._layer_for(dest.parent, dest.suffix)
-                _atomic_write(dest, lambda tmp: _export(layer, tmp, self._encoding(dest)))
+                atomic_write(dest, lambda tmp: _export(layer, tmp, self._encoding(dest)))
         except OSError as exc:
             raise OutputError(f"{dest}: cannot write ({exc.strerror or exc})") from None
         except Tf.ErrorException as exc:
@@ -300,7 +300,7 @@ class EditSession:
                     if not UsdUtils.CreateNewUsdzPackage(str(work / root_name), str(tmp)):
                         raise OSError(0, "usdz packaging failed")
 
-                _atomic_write(dest, package)
+                atomic_write(dest, package)
 
 
 # -- destinations --------------------------------------------------------------------
@@ -523,13 +523,13 @@ def _write_package(work: Path, root_name: str, dest: Path) -> None:
         if not writer.Save():
             raise OSError(0, "writing the usdz package failed")
 
-    _atomic_write(dest, write)
+    atomic_write(dest, write)
 
 
 # -- atomic writes ----------------------------------------------------------------------
 
 
-def _atomic_write(dest: Path, write) -> None:
+def atomic_write(dest: Path, write) -> None:
     """Call ``write(tmp)`` on a temporary path beside ``dest`` (same extension), then
     move it over ``dest``.  The temporary file is removed when anything fails."""
     fd, tmp_name = tempfile.mkstemp(dir=dest.parent, prefix=f".{dest.stem}.", suffix=dest.suffix)

@@ -79,6 +79,8 @@ class PairReport(BaseModel):
     (``|reflect(left) - right|`` and degrees between the mirrored left frame and the
     right frame under the chosen mode); ``moved`` and ``rotated`` are the change made
     to the target joint (to both with ``swap``), in the rig's space.
+    ``left_position`` / ``right_position`` are the two positions (row 3 of their
+    matrices) in the rig's space, before mirroring.
     """
 
     left: str
@@ -88,6 +90,8 @@ class PairReport(BaseModel):
     angle_error: float | None = None
     moved: float | None = None
     rotated: float | None = None
+    left_position: list[float] | None = None
+    right_position: list[float] | None = None
 
 
 class UnpairedReport(BaseModel):
@@ -346,6 +350,8 @@ def rig_report(measure: RigMeasure, mode: MirrorMode | None, options: MirrorOpti
                 method=p.method,
                 position_error=p.position_error,
                 angle_error=angle,
+                left_position=rig.matrices[p.left, 3, :3].tolist(),
+                right_position=rig.matrices[p.right, 3, :3].tolist(),
             )
         )
     plane = pairing.plane
