@@ -19,8 +19,10 @@ Each operation job is called with the same plain, picklable arguments:
     For operations that produce a layer: ``{"path", "mode", "format"}`` with ``path``
     the real destination; None otherwise.
 
-and returns a JSON-ready dict ``{"report": ..., "output": ... | None, ...}``.  This
-module is imported only by workers: it is the one place the service reaches usd-core.
+and returns a JSON-ready dict ``{"report": ..., "output": ... | None, ...}``.  With
+``html=True`` the dict also has ``"html"``: the report as the CLI's ``--format html``
+page, rendered from the relabelled report (so it names the input as the client did).
+This module is imported only by workers: it is the one place the service reaches usd-core.
 """
 
 from __future__ import annotations
@@ -36,14 +38,18 @@ from pxr import Ar, Sdf, UsdUtils
 
 from service.layer_deps import vet_dependencies
 from usd_xform.check import check_file
+from usd_xform.check.matrices import finding_matrices
 from usd_xform.check.options import CheckOptions, FixOptions
 from usd_xform.check.rules import all_rules, select_rules
 from usd_xform.decompose import decompose_stage
 from usd_xform.errors import InputError, UsdXformError
-from usd_xform.mirror.api import MirrorOptions, measure_file, mirror_file
+from usd_xform.mirror.api import MirrorOptions, MirrorReport, measure_file, mirror_file
+from usd_xform.mirror.html import render_html as render_mirror_html
 from usd_xform.read import open_stage
-from usd_xform.rewrite import parse_targets, rewrite_file
-from usd_xform.report import CheckReport, render_sarif
+from usd_xform.report import CheckReport, FileReport, render_sarif
+from usd_xform.report.html import render_html as render_check_html
+from usd_xform.rewrite import RewriteReport, parse_targets, rewrite_file
+from usd_xform.rewrite.html import render_html as render_rewrite_html
 
 _FAIL_RANK = {"info": 0, "warning": 1, "error": 2}
 #: Request fields that are the service's, not the library operation's.
@@ -59,19 +65,19 @@ def operation(job: Callable[..., dict]) -> Callable[..., dict]:
     """Wrap ``job(input_path, label, options, output)`` as an operation job.
 
     The wrapper vets the input's dependencies (keeping the opened layers alive
-    while the job composes), drops the service-only options, relabels the answer
-    and any :class:`usd_xform.errors.UsdXformError` message, and describes the
-    written layer.
+    while the job composes and the page is drawn), drops the service-only options,
+    relabels the answer and any :class:`usd_xform.errors.UsdXformError` message,
+    describes the written layer and, with ``html``, renders the report page.
     """
 
     @functools.wraps(job)
-    def run(input_path: str, label: str, roots: Sequence[str], options: dict, output: dict | None = None) -> dict:
+    def run(input_path: str, label: str, roots: Sequence[str], options: dict, output: dict | None = None,
+            html: bool = False) -> dict:
         relabel = functools.partial(_relabel, input_path=input_path, label=label, roots=roots)
         options = {k: v for k, v in options.items() if k not in _SERVICE_FIELDS}
         try:
             layers = vet_dependencies(input_path, roots, label)
             result = job(input_path, label, options, output)
-            del layers
         except UsdXformError as exc:
             exc.args = (relabel(str(exc)),)
             if isinstance(getattr(exc, "details", None), dict):
@@ -82,6 +88,10 @@ def operation(job: Callable[..., dict]) -> Callable[..., dict]:
             anchor_beside(output["path"], output["beside"])
         answer = relabel(result)
         answer["output"] = _describe(output) if written else None
+        if html:  # while the vetted layers are still open
+            answer["html"] = _HTML[job.__name__](answer, {label: input_path})
+        del layers
+        answer.pop("fixed", None)
         return answer
 
     return run
@@ -107,7 +117,8 @@ def check(input_path: str, label: str, options: dict, output: dict | None) -> di
         body: Any = json.loads(render_sarif(report, all_rules()))
     else:
         body = report.model_dump(mode="json")
-    return {"report": body, "failed": failed, "written": fixing is not None}
+    fixed = [f.model_dump(mode="json") for f in file_report.fixed]
+    return {"report": body, "failed": failed, "written": fixing is not None, "fixed": fixed}
 
 
 @operation
@@ -136,6 +147,25 @@ def rewrite(input_path: str, label: str, options: dict, output: dict) -> dict:
         input_path, spec, output=output["path"], mode=output["mode"], ops=options["ops"], keep_children=options["keep_children"]
     )
     return {"report": report.model_dump(mode="json"), "written": True}
+
+
+def _check_html(answer: dict, files: dict[str, str]) -> str:
+    findings = answer["report"].get("findings")
+    if findings is None:  # SARIF was asked for: the route refuses html with it
+        raise InputError("format=html needs the JSON report")
+    output = answer["output"]["filename"] if answer.get("output") else None
+    file = FileReport(file=next(iter(files)), findings=findings, fixed=answer["fixed"], output=output)
+    report = CheckReport.of([file])
+    return render_check_html(report, all_rules(), matrices=functools.partial(finding_matrices, files=files))
+
+
+#: Per operation, its ``--format html`` page from the relabelled answer (and, for the
+#: check's pictures, the input's real path per label).
+_HTML: dict[str, Callable[[dict, dict[str, str]], str]] = {
+    "check": _check_html,
+    "mirror": lambda answer, files: render_mirror_html(MirrorReport.model_validate(answer["report"])),
+    "rewrite": lambda answer, files: render_rewrite_html(RewriteReport.model_validate(answer["report"])),
+}
 
 
 def anchor_beside(path: str, directory: str) -> None:

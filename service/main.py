@@ -14,7 +14,7 @@ from typing import Any
 from fastapi import FastAPI
 from pydantic.json_schema import models_json_schema
 
-from service import errors, models
+from service import docs, errors, models
 from service.api.main import api_router, operation_id
 from service.api.routes import health
 from service.core.config import Settings, get_settings
@@ -69,6 +69,8 @@ def create_app(settings: Settings | None = None) -> FastAPI:
         lifespan=lifespan,
         generate_unique_id_function=operation_id,
         license_info={"name": "Apache-2.0", "identifier": "Apache-2.0"},
+        docs_url=None,
+        redoc_url=None,
     )
     app.state.settings = settings
     app.state.pool = None
@@ -76,6 +78,7 @@ def create_app(settings: Settings | None = None) -> FastAPI:
     app.state.metrics = Metrics(lambda: app.state.pool)
     app.middleware("http")(app.state.metrics.middleware)
     errors.install(app)
+    docs.install(app)
     app.include_router(health.router)
     app.include_router(api_router)
     app.openapi = lambda: _openapi(app)  # type: ignore[method-assign]

@@ -39,3 +39,17 @@ def corpus_params() -> list:
     if not files:
         return [pytest.param(None, marks=pytest.mark.skip(reason=f"corpus folder {CORPUS} is absent"))]
     return [pytest.param(p, id=str(p.relative_to(CORPUS))) for p in files]
+
+
+@pytest.fixture(scope="session")
+def browser():
+    """A real headless Chromium with the network blocked (``tests/browser_harness.py``);
+    skipped where Chromium is missing, failed under ``CI=true``."""
+    from browser_harness import Browser, chromium_path
+
+    chromium_path()
+    session = Browser()
+    try:
+        yield session
+    finally:
+        session.close()

@@ -11,9 +11,10 @@ import base64
 import shutil
 import tempfile
 from pathlib import Path
-from typing import Any
+from typing import Annotated, Any, Literal
 
-from fastapi.responses import FileResponse
+from fastapi import Query
+from fastapi.responses import FileResponse, HTMLResponse
 from pydantic import BaseModel
 from starlette.background import BackgroundTask
 
@@ -58,6 +59,24 @@ DOWNLOAD_RESPONSE: dict[int | str, dict[str, Any]] = {
         "content": {media: {"schema": {"type": "string", "format": "binary"}} for media in MEDIA_TYPES.values()},
     }
 }
+
+
+#: The ``?format=`` query parameter of check, mirror and rewrite.
+ReportFormat = Annotated[
+    Literal["json", "html"],
+    Query(description="`html`: answer with the report as one self-contained HTML page (text/html) "
+                      "instead of JSON; a layer produced must then go to `output.path`"),
+]
+
+#: The ``?format=html`` answer, documented beside the JSON one.
+HTML_CONTENT: dict[str, Any] = {"text/html": {"schema": {"type": "string"}}}
+
+
+def with_html(responses: dict[int | str, dict[str, Any]]) -> dict[int | str, dict[str, Any]]:
+    """``responses`` with the ``?format=html`` page added to the 200 answer's media types."""
+    ok = responses[200]
+    return {**responses, 200: {**ok, "description": ok["description"] + "; with `format=html` the report page",
+                               "content": {**ok["content"], **HTML_CONTENT}}}
 
 
 def request_body(options_model: type[BaseModel], request_model: type[BaseModel]) -> dict[str, Any]:
@@ -142,18 +161,37 @@ def refuse_download(download: bool) -> None:
         raise UsageError("download: this request produces no layer (check needs fix; mirror without dry_run)")
 
 
+def refuse_html_without_path(html: bool, writes: bool, spec: OutputSpec | None, download: bool) -> None:
+    """400 for ``?format=html`` where the answer would have to carry the layer too."""
+    if not html:
+        return
+    if download:
+        raise UsageError("format=html answers with the report page; download=true answers with the layer: ask one")
+    if writes and (spec is None or spec.path is None):
+        raise UsageError("format=html: the page cannot carry the resulting layer; set output.path "
+                         "(written under the asset roots) or ask format=json")
+
+
 async def run_layer_job(
-    pool: WorkerPool, job: str, staged: StagedInput, settings: Settings, download: bool, *, writes: bool, label: str
+    pool: WorkerPool, job: str, staged: StagedInput, settings: Settings, download: bool, *, writes: bool, label: str,
+    report_format: str = "json",
 ) -> Any:
     """Run an operation that produces a layer when ``writes`` (named ``<stem>.<label>.<fmt>``)
-    and answer with :func:`respond`; without ``writes``, ``download`` is refused."""
+    and answer with :func:`respond`; without ``writes``, ``download`` is refused.  With
+    ``report_format="html"`` the answer is the report page (:func:`service.jobs.operation`)."""
     spec = staged.options.output
+    html = report_format == "html"
+    refuse_html_without_path(html, writes, spec, download)
     if writes:
         output = plan_output(staged, spec, settings, label, download)
     else:
         refuse_download(download)
         output = None
-    result = await run_job(pool, job, staged, output=output)
+    result = await run_job(pool, job, staged, output=output, html=html)
+    if html:
+        failed = result.get("failed")
+        headers = {} if failed is None else {"X-Usd-Xform-Failed": str(bool(failed)).lower()}
+        return HTMLResponse(result["html"], headers=headers)
     return respond(result, staged, spec, download)
 
 

@@ -7,7 +7,7 @@ from typing import Annotated
 from fastapi import APIRouter, Depends, Query
 
 from service.api.deps import PoolDep, SettingsDep, StagedInput, staged_input
-from service.api.operations import DOWNLOAD_RESPONSE, ERROR_RESPONSES, request_body, run_layer_job
+from service.api.operations import DOWNLOAD_RESPONSE, ERROR_RESPONSES, ReportFormat, request_body, run_layer_job, with_html
 from service.models import OperationResponse, RewriteOptions, RewriteRequest
 
 router = APIRouter(prefix="/rewrite", tags=["rewrite"])
@@ -22,7 +22,7 @@ RewriteInput = Annotated[StagedInput, Depends(staged_input(RewriteOptions, Rewri
     description="The report of `usd-xform rewrite --format json` (per target: old and new local, "
     "op form, residual world error) and the rewritten layer: returned (base64, or the body itself "
     "with `download=true`) or written to `output.path`.",
-    responses={**ERROR_RESPONSES, **DOWNLOAD_RESPONSE},
+    responses={**ERROR_RESPONSES, **with_html(DOWNLOAD_RESPONSE)},
     openapi_extra=request_body(RewriteOptions, RewriteRequest),
 )
 async def rewrite(
@@ -30,5 +30,7 @@ async def rewrite(
     pool: PoolDep,
     settings: SettingsDep,
     download: Annotated[bool, Query(description="answer with the rewritten layer itself")] = False,
+    format: ReportFormat = "json",
 ):
-    return await run_layer_job(pool, "rewrite", staged, settings, download, writes=True, label="rewritten")
+    return await run_layer_job(pool, "rewrite", staged, settings, download, writes=True, label="rewritten",
+                               report_format=format)

@@ -1,0 +1,62 @@
+"""``/docs`` (Swagger UI) and ``/redoc`` served with every asset from this server.
+
+FastAPI's own pages load Swagger UI and ReDoc from a public CDN and their favicon from
+another site, so they are blank on a studio network without internet.  Here the
+scripts, CSS and favicon are the files shipped in the ``fastapi-offline`` package
+(MIT), served under :data:`STATIC_URL`; ReDoc is asked not to load web fonts, and
+Swagger UI not to call its public spec validator.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+from fastapi import FastAPI, Request
+from fastapi.openapi.docs import get_redoc_html, get_swagger_ui_html, get_swagger_ui_oauth2_redirect_html
+from fastapi.responses import HTMLResponse
+from fastapi.staticfiles import StaticFiles
+
+#: Where the documentation assets are served.
+STATIC_URL = "/docs-static"
+
+
+def _assets() -> Path:
+    import fastapi_offline
+
+    return Path(fastapi_offline.__file__).parent / "static"
+
+
+def install(app: FastAPI) -> None:
+    """Serve ``/docs``, its OAuth2 redirect page, and ``/redoc`` from local assets
+    (``app`` must be created with ``docs_url=None, redoc_url=None``)."""
+    app.mount(STATIC_URL, StaticFiles(directory=_assets()), name="docs-static")
+    redirect = app.swagger_ui_oauth2_redirect_url
+
+    @app.get("/docs", include_in_schema=False)
+    async def swagger_ui(request: Request) -> HTMLResponse:
+        root = request.scope.get("root_path", "")
+        return get_swagger_ui_html(
+            openapi_url=f"{root}{app.openapi_url}",
+            title=f"{app.title} - API docs",
+            oauth2_redirect_url=f"{root}{redirect}" if redirect else None,
+            swagger_js_url=f"{root}{STATIC_URL}/swagger-ui-bundle.js",
+            swagger_css_url=f"{root}{STATIC_URL}/swagger-ui.css",
+            swagger_favicon_url=f"{root}{STATIC_URL}/favicon.png",
+            swagger_ui_parameters={"validatorUrl": None},
+        )
+
+    if redirect:
+        @app.get(redirect, include_in_schema=False)
+        async def swagger_ui_redirect() -> HTMLResponse:
+            return get_swagger_ui_oauth2_redirect_html()
+
+    @app.get("/redoc", include_in_schema=False)
+    async def redoc(request: Request) -> HTMLResponse:
+        root = request.scope.get("root_path", "")
+        return get_redoc_html(
+            openapi_url=f"{root}{app.openapi_url}",
+            title=f"{app.title} - API reference",
+            redoc_js_url=f"{root}{STATIC_URL}/redoc.standalone.js",
+            redoc_favicon_url=f"{root}{STATIC_URL}/favicon.png",
+            with_google_fonts=False,
+        )
