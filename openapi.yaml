@@ -75,10 +75,24 @@ paths:
           default: false
           title: Download
         description: answer with the fixed layer itself (needs fix)
+      - name: format
+        in: query
+        required: false
+        schema:
+          enum:
+          - json
+          - html
+          type: string
+          description: '`html`: answer with the report as one self-contained HTML page (text/html) instead
+            of JSON; a layer produced must then go to `output.path`'
+          default: json
+          title: Format
+        description: '`html`: answer with the report as one self-contained HTML page (text/html) instead
+          of JSON; a layer produced must then go to `output.path`'
       responses:
         '200':
           description: 'the report as JSON, or with `download=true` the resulting layer (Content-Disposition:
-            attachment)'
+            attachment); with `format=html` the report page'
           content:
             application/json:
               schema:
@@ -99,6 +113,9 @@ paths:
               schema:
                 type: string
                 format: binary
+            text/html:
+              schema:
+                type: string
         '400':
           description: options that do not make sense together
           content:
@@ -293,10 +310,24 @@ paths:
           default: false
           title: Download
         description: answer with the mirrored layer itself
+      - name: format
+        in: query
+        required: false
+        schema:
+          enum:
+          - json
+          - html
+          type: string
+          description: '`html`: answer with the report as one self-contained HTML page (text/html) instead
+            of JSON; a layer produced must then go to `output.path`'
+          default: json
+          title: Format
+        description: '`html`: answer with the report as one self-contained HTML page (text/html) instead
+          of JSON; a layer produced must then go to `output.path`'
       responses:
         '200':
           description: 'the report as JSON, or with `download=true` the resulting layer (Content-Disposition:
-            attachment)'
+            attachment); with `format=html` the report page'
           content:
             application/json:
               schema:
@@ -317,6 +348,9 @@ paths:
               schema:
                 type: string
                 format: binary
+            text/html:
+              schema:
+                type: string
         '400':
           description: options that do not make sense together
           content:
@@ -416,10 +450,24 @@ paths:
           default: false
           title: Download
         description: answer with the rewritten layer itself
+      - name: format
+        in: query
+        required: false
+        schema:
+          enum:
+          - json
+          - html
+          type: string
+          description: '`html`: answer with the report as one self-contained HTML page (text/html) instead
+            of JSON; a layer produced must then go to `output.path`'
+          default: json
+          title: Format
+        description: '`html`: answer with the report as one self-contained HTML page (text/html) instead
+          of JSON; a layer produced must then go to `output.path`'
       responses:
         '200':
           description: 'the report as JSON, or with `download=true` the resulting layer (Content-Disposition:
-            attachment)'
+            attachment); with `format=html` the report page'
           content:
             application/json:
               schema:
@@ -440,6 +488,9 @@ paths:
               schema:
                 type: string
                 format: binary
+            text/html:
+              schema:
+                type: string
         '400':
           description: options that do not make sense together
           content:

@@ -1,10 +1,13 @@
-"""``/docs`` (Swagger UI) and ``/redoc`` served with every asset from this server.
+"""``/docs`` (Swagger UI) served with every asset from this server.
 
-FastAPI's own pages load Swagger UI and ReDoc from a public CDN and their favicon from
-another site, so they are blank on a studio network without internet.  Here the
-scripts, CSS and favicon are the files shipped in the ``fastapi-offline`` package
-(MIT), served under :data:`STATIC_URL`; ReDoc is asked not to load web fonts, and
-Swagger UI not to call its public spec validator.
+FastAPI's own page loads Swagger UI from a public CDN and its favicon from another
+site, so it is blank on a studio network without internet.  Here the script, CSS and
+favicon are the files shipped in the ``fastapi-offline`` package (MIT), served under
+:data:`STATIC_URL`, and Swagger UI is told not to call its public spec validator.
+
+``/redoc`` is not served: ReDoc's bundle always loads its logo from Redocly's CDN (a
+request no setting turns off), so it cannot be offline.  ``/openapi.json`` and the
+checked-in ``openapi.yaml`` feed any other viewer.
 """
 
 from __future__ import annotations
@@ -12,7 +15,7 @@ from __future__ import annotations
 from pathlib import Path
 
 from fastapi import FastAPI, Request
-from fastapi.openapi.docs import get_redoc_html, get_swagger_ui_html, get_swagger_ui_oauth2_redirect_html
+from fastapi.openapi.docs import get_swagger_ui_html, get_swagger_ui_oauth2_redirect_html
 from fastapi.responses import HTMLResponse
 from fastapi.staticfiles import StaticFiles
 
@@ -27,8 +30,8 @@ def _assets() -> Path:
 
 
 def install(app: FastAPI) -> None:
-    """Serve ``/docs``, its OAuth2 redirect page, and ``/redoc`` from local assets
-    (``app`` must be created with ``docs_url=None, redoc_url=None``)."""
+    """Serve ``/docs`` and its OAuth2 redirect page from local assets (``app`` must be
+    created with ``docs_url=None, redoc_url=None``)."""
     app.mount(STATIC_URL, StaticFiles(directory=_assets()), name="docs-static")
     redirect = app.swagger_ui_oauth2_redirect_url
 
@@ -49,14 +52,3 @@ def install(app: FastAPI) -> None:
         @app.get(redirect, include_in_schema=False)
         async def swagger_ui_redirect() -> HTMLResponse:
             return get_swagger_ui_oauth2_redirect_html()
-
-    @app.get("/redoc", include_in_schema=False)
-    async def redoc(request: Request) -> HTMLResponse:
-        root = request.scope.get("root_path", "")
-        return get_redoc_html(
-            openapi_url=f"{root}{app.openapi_url}",
-            title=f"{app.title} - API reference",
-            redoc_js_url=f"{root}{STATIC_URL}/redoc.standalone.js",
-            redoc_favicon_url=f"{root}{STATIC_URL}/favicon.png",
-            with_google_fonts=False,
-        )
