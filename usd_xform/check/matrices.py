@@ -93,8 +93,9 @@ def finding_matrices(findings: Sequence[Finding], files: Mapping[str, str] | Non
     for i, f in enumerate(findings):
         by_file[f.file].append(i)
     for file, rows in by_file.items():
-        try:
-            stage = open_stage((files or {}).get(file, file))
+        mask = Usd.StagePopulationMask([findings[i].prim for i in rows])
+        try:  # only these prims (and their ancestors) are composed; warnings were the check's to show
+            stage = open_stage((files or {}).get(file, file), diagnostics=[], mask=mask)
         except UsdXformError:
             continue
         caches: dict = {}

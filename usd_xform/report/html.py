@@ -133,36 +133,45 @@ def cause_of(finding: Finding) -> str:
 
 
 class _Group:
+    """The findings of one rule and cause; ``candidates`` are the first drawable ones
+    (at most :data:`DRAWN_PER_GROUP`), ``drawable`` counts them all."""
+
     def __init__(self, rule: str, cause: str) -> None:
         self.rule, self.cause = rule, cause
         self.findings: list[Finding] = []
+        self.candidates: list[Finding] = []
+        self.drawable = 0
         self.drawn: list[Finding] = []
 
 
 def _groups(findings: Sequence[Finding]) -> dict[str, list[_Group]]:
+    """Per rule (errors first, then by code), its cause groups (largest first); one pass."""
     by_rule: dict[str, dict[str, _Group]] = defaultdict(dict)
+    first: dict[str, Finding] = {}
     for f in findings:
         causes = by_rule[f.rule]
+        if not causes:
+            first[f.rule] = f
         cause = cause_of(f)
         group = causes.get(cause)
         if group is None:
             group = causes[cause] = _Group(f.rule, cause)
         group.findings.append(f)
-    first = {f.rule: f for f in reversed(findings)}
+        if drawable(f):
+            group.drawable += 1
+            if len(group.candidates) < DRAWN_PER_GROUP:
+                group.candidates.append(f)
     order = sorted(by_rule, key=lambda r: (-first[r].severity.rank, first[r].code))
     return {rule: sorted(by_rule[rule].values(), key=lambda g: -len(g.findings)) for rule in order}
 
 
 def _choose_drawn(groups: dict[str, list[_Group]]) -> list[Finding]:
+    """The findings to draw: each shown group's candidates, up to :data:`DRAWN_TOTAL`."""
     chosen: list[Finding] = []
     for rule_groups in groups.values():
         for group in rule_groups[:GROUPS_PER_RULE]:
-            for f in group.findings:
-                if len(group.drawn) >= DRAWN_PER_GROUP or len(chosen) >= DRAWN_TOTAL:
-                    break
-                if drawable(f):
-                    group.drawn.append(f)
-                    chosen.append(f)
+            group.drawn = group.candidates[: max(0, DRAWN_TOTAL - len(chosen))]
+            chosen += group.drawn
     return chosen
 
 
@@ -231,16 +240,16 @@ def _card(finding: Finding, matrix: Any, fields: Sequence[str]) -> str:
 
 def _group_html(group: _Group, matrices: dict[int, Any], budget: list[int]) -> str:
     findings = group.findings
-    fields = _extra_fields(findings)
     drawn_ids = {id(f) for f in group.drawn}
     parts = [f"<h3>{esc(group.cause)} <span class='note'>({len(findings)} finding{'s' if len(findings) != 1 else ''})</span></h3>"]
+    rest = [f for f in findings if id(f) not in drawn_ids] if drawn_ids else findings
+    shown = rest[: max(0, min(LISTED_PER_GROUP, budget[0]))]
+    budget[0] -= len(shown)
+    fields = _extra_fields([*group.drawn, *shown]) if group.drawn or shown else []
     if group.drawn:
         cards = "".join(_card(f, matrices.get(id(f)), fields) for f in group.drawn)
         parts.append(f"<div class='cards'>{cards}</div>")
-    rest = [f for f in findings if id(f) not in drawn_ids]
     if rest:
-        shown = rest[: max(0, min(LISTED_PER_GROUP, budget[0]))]
-        budget[0] -= len(shown)
         if shown:
             parts.append(table([*fields, "message", "data"], _finding_rows(shown, fields)))
         if len(shown) < len(rest):
@@ -308,7 +317,7 @@ def _summary_section(report: CheckReport, groups: dict[str, list[_Group]], drawn
     if s.errors:
         parts.append("<h3>Files that could not be read</h3>")
         parts.append(table(["file", "why"], [[f"<span class='mono'>{esc(e.file)}</span>", esc(e.message)] for e in s.errors]))
-    matrix_count = sum(1 for rule_groups in groups.values() for g in rule_groups for f in g.findings if drawable(f))
+    matrix_count = sum(g.drawable for rule_groups in groups.values() for g in rule_groups)
     if matrix_count:
         legend = "".join(f"<span style='color:{c}'>\u25a0 {n} row</span>" for c, n in zip(AXIS_COLORS, "XYZ"))
         parts.append(
