@@ -45,8 +45,8 @@ from usd_xform.xmath import matrix_from_quaternion, matrix_metrics, nearest_rota
 DRAWN_PER_GROUP = 8
 DRAWN_TOTAL = 200
 #: Findings listed as table rows per group, and on the whole page.
-LISTED_PER_GROUP = 500
-LISTED_TOTAL = 20_000
+LISTED_PER_GROUP = 200
+LISTED_TOTAL = 5_000
 #: Cause groups shown per rule; the others are counted.
 GROUPS_PER_RULE = 100
 
