@@ -72,7 +72,7 @@ class Visit:
     page_errors: list[str] = field(default_factory=list)
     blocked: list[str] = field(default_factory=list)
     requested: list[str] = field(default_factory=list)
-    text: str = ""
+    text: str = ""  # the body's text content (sections off screen are not laid out, so not innerText)
 
     @property
     def console_errors(self) -> list[str]:
@@ -113,7 +113,7 @@ class Browser:
                 page.wait_for_selector(wait_for, timeout=30_000)
             page.wait_for_load_state("networkidle")
             visit.screenshot = page.screenshot(full_page=full_page)
-            visit.text = page.inner_text("body")
+            visit.text = page.text_content("body") or ""
         finally:
             page.close()
         return visit
