@@ -24,7 +24,7 @@ header{background:#212529;color:#f8f9fa;padding:14px 24px}
 header h1{margin:0;font-size:20px}
 header p{margin:4px 0 0;color:#ced4da;word-break:break-all}
 main{padding:16px 24px;max-width:1400px}
-section{background:#fff;border:1px solid #dee2e6;border-radius:6px;margin:0 0 16px;padding:12px 16px;content-visibility:auto;contain-intrinsic-size:auto 800px}
+section{background:#fff;border:1px solid #dee2e6;border-radius:6px;margin:0 0 16px;padding:12px 16px}
 h2{font-size:17px;margin:4px 0 10px}
 h3{font-size:15px;margin:10px 0 6px}
 table{border-collapse:collapse;margin:6px 0;font-size:13px}
