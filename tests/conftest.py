@@ -41,10 +41,12 @@ def corpus_params() -> list:
     return [pytest.param(p, id=str(p.relative_to(CORPUS))) for p in files]
 
 
-@pytest.fixture(scope="session")
+@pytest.fixture(scope="module")
 def browser():
     """A real headless Chromium with the network blocked (``tests/browser_harness.py``);
-    skipped where Chromium is missing, failed under ``CI=true``."""
+    skipped where Chromium is missing, failed under ``CI=true``.  One per test module:
+    Playwright's sync API keeps an event loop running in this thread while the browser
+    is open (no ``asyncio.run`` then), so it is closed when the module's tests are done."""
     from browser_harness import Browser, chromium_path
 
     chromium_path()
