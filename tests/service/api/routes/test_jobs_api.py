@@ -353,8 +353,8 @@ def test_bad_requests_get_a_clear_4xx(jobs_server, jobs, request_args, status, m
 def test_an_unknown_rule_fails_the_job_with_its_reason(jobs):
     job = submit(jobs, operation="check", path="library", options={"select": ["no-such-rule"]})
     failed = wait(jobs, job["id"])
-    assert failed["state"] == "failed" and failed["error"]["status"] == 400 and "no-such-rule" in failed["error"]["detail"]
-    assert "no-such-rule" in _error(jobs.get(f"/v1/jobs/{job['id']}/result"), 400)
+    assert failed["state"] == "failed" and failed["error"]["status"] == 422 and "no-such-rule" in failed["error"]["detail"]
+    assert "no-such-rule" in _error(jobs.get(f"/v1/jobs/{job['id']}/result"), 422)
 
 
 def test_concurrent_requests_share_the_database(jobs_server, jobs):
