@@ -24,6 +24,7 @@ SUBCOMMANDS = {
     "rewrite": "put prims on world-space targets by recomputing their local transforms",
     "decompose": "print translate/rotate/scale/shear of prims' local transforms",
     "rules": "list the check rules and their docs",
+    "plugin-path": "print the UsdValidation plugin directory (for PXR_PLUGINPATH_NAME)",
     "serve": "run the HTTP service",
 }
 
@@ -43,7 +44,7 @@ def build_parser(command: str | None = None) -> argparse.ArgumentParser:
     subparsers.required = True
     for name, summary in SUBCOMMANDS.items():
         if name == command:
-            importlib.import_module(f"usd_xform.cli.{name}").register(subparsers)
+            importlib.import_module(f"usd_xform.cli.{name.replace('-', '_')}").register(subparsers)
         else:
             subparsers.add_parser(name, help=summary)
     return parser
