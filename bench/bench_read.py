@@ -193,11 +193,12 @@ def peak_rss_mb() -> float:
     return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0
 
 
-def run_phase_command(name: str, command: list[str], timeout: float | None = None, show_stderr: bool = False) -> dict:
+def run_phase_command(name: str, command: list[str], timeout: float | None = None, show_stderr: bool = False,
+                      env: dict | None = None) -> dict:
     """Run one benchmark phase as ``command`` (a fresh process printing its result as
     the last line of JSON); past ``timeout`` seconds it is stopped and reported as such."""
     try:
-        done = subprocess.run(command, capture_output=True, text=True, check=False, timeout=timeout)
+        done = subprocess.run(command, capture_output=True, text=True, check=False, timeout=timeout, env=env)
     except subprocess.TimeoutExpired:
         return {"phase": name, "seconds": float("inf"), "peak_rss_mb": float("nan"), "stopped": f"after {timeout:g} s"}
     if done.returncode != 0:
