@@ -71,9 +71,9 @@ def plugin_env() -> dict:
     return {**os.environ, "PXR_PLUGINPATH_NAME": out.stdout.strip()}
 
 
-def check_json(files, *extra: str) -> list[dict]:
-    """The findings (JSON) of ``usd-xform check --format json`` with every rule selected."""
-    select = ",".join(r.code for r in all_rules())
+def check_json(files, *extra: str, select: str | None = None) -> list[dict]:
+    """The findings (JSON) of ``usd-xform check --format json``, every rule selected by default."""
+    select = select or ",".join(r.code for r in all_rules())
     out = subprocess.run([sys.executable, "-m", "usd_xform", "check", "--format", "json", "--fail-on", "never",
                           "--select", select, *extra, *map(str, files)], capture_output=True, text=True, timeout=300)
     assert out.returncode == 0, out.stderr

@@ -69,6 +69,12 @@ def test_a_single_time_code_is_check_time(defective, plugin_env):
     assert error_keys(result["errors"]) == check_keys(check_json(defective, "--time", "2"))
 
 
+def test_a_rule_code_selects_its_validator(defective, plugin_env):
+    result = run_client(defective, plugin_env, "--keyword", "XF006")
+    expected = check_keys(check_json(defective, select="XF006"))
+    assert sum(expected.values()) >= 2 and error_keys(result["errors"]) == expected
+
+
 def test_validator_metadata(plugin_env):
     validators = run_client([], plugin_env)["validators"]
     for rule in all_rules():

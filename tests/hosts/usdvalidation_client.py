@@ -3,6 +3,7 @@ plugin on PXR_PLUGINPATH_NAME or not).
 
     python usdvalidation_client.py FILE...            # ValidationContext(keywords=["usdXform"])
     python usdvalidation_client.py --time 2 FILE...   # ... .Validate(stage, ValidationTimeRange(2))
+    python usdvalidation_client.py --keyword XF006 FILE...  # ValidationContext(keywords=["XF006"])
 
 Prints one JSON object: ``imported_before`` (whether usd_xform was imported before the
 context was built), ``validators`` (name -> doc, keywords, schema types, plugin) and
@@ -21,10 +22,11 @@ from pxr import Usd, UsdValidation
 def main() -> None:
     parser = argparse.ArgumentParser()
     parser.add_argument("--time", type=float)
+    parser.add_argument("--keyword", default="usdXform")
     parser.add_argument("files", nargs="*")
     args = parser.parse_args()
     imported_before = "usd_xform" in sys.modules
-    context = UsdValidation.ValidationContext(keywords=["usdXform"])
+    context = UsdValidation.ValidationContext(keywords=[args.keyword])
     registry = UsdValidation.ValidationRegistry()
     validators = {m.name: {"doc": m.doc, "keywords": list(m.GetKeywords()), "schema_types": list(m.GetSchemaTypes()),
                            "plugin": m.plugin.name if m.plugin else None}

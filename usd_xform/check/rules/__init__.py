@@ -21,8 +21,10 @@ Adding a rule
 
    With a fix, also pass ``fix=FixSafety.SAFE`` (or ``UNSAFE``), ``fix_title`` and
    ``apply_fix=(stage, finding) -> bool``, which edits the given stage (never saves).
-5. Run ``python -m usd_xform.check.docs`` to regenerate ``docs/rules.md`` (a test
-   checks it is in sync), and add a bad and a clean fixture under ``tests/check``.
+5. Run ``python -m usd_xform.check.docs`` to regenerate ``docs/rules.md`` and
+   ``python -m usd_xform.usdvalidation.pluginfo`` to regenerate the UsdValidation
+   plugin's ``plugInfo.json`` (tests check both are in sync), and add a bad and a clean
+   fixture under ``tests/check``.
 
 Modules are discovered by name (:func:`all_rules` imports every ``xfNNN_*`` module
 here), so nothing else needs editing.
