@@ -25,7 +25,7 @@ same shared check.
 from __future__ import annotations
 
 import usd_validation_nvidia as nv  # before omni.asset_validator, whose import re-exports these names
-from pxr import Usd
+from pxr import Sdf, Usd
 
 from usd_xform.check import hosted
 from usd_xform.check.rules import FixSafety, Rule, all_rules
@@ -77,7 +77,8 @@ def _at(stage: Usd.Stage, finding: Finding):
     prim = stage.GetPrimAtPath(finding.prim)
     if not prim:
         return stage
-    attr = prim.GetAttribute(finding.attr) if finding.attr else None
+    named = finding.attr and Sdf.Path.IsValidNamespacedIdentifier(finding.attr)
+    attr = prim.GetAttribute(finding.attr) if named else None
     return attr if attr and attr.IsAuthored() else prim
 
 

@@ -24,11 +24,10 @@ from __future__ import annotations
 import threading
 import warnings
 import weakref
-from collections.abc import Sequence
 from dataclasses import dataclass, field
 
 import numpy as np
-from pxr import Tf, Usd
+from pxr import Sdf, Tf, Usd
 
 from usd_xform.check.engine import check_stage
 from usd_xform.check.options import CheckOptions
@@ -37,19 +36,13 @@ from usd_xform.read.opening import captured_diagnostics
 from usd_xform.report.models import Finding
 from usd_xform.report.text import format_time
 
-__all__ = ["CheckResult", "apply_safe_fix", "describe", "host_name", "reported", "safe_fix_rules", "stage_check",
-           "stage_file"]
+__all__ = ["CheckResult", "apply_safe_fix", "describe", "host_name", "reported", "stage_check", "stage_file"]
 
 
 def host_name(rule: Rule) -> str:
     """The rule's name in other frameworks: its slug in CamelCase (``sheared-local`` ->
     ``ShearedLocal``), since validator and checker names are identifiers there."""
     return "".join(word.capitalize() for word in rule.slug.split("-"))
-
-
-def safe_fix_rules(rules: Sequence[Rule] | None = None) -> list[Rule]:
-    """The rules whose fix is safe (the only fixes offered to other frameworks)."""
-    return [r for r in (all_rules() if rules is None else rules) if r.fix is FixSafety.SAFE]
 
 
 def describe(finding: Finding) -> str:
@@ -77,10 +70,18 @@ class CheckResult:
     error: str | None = None
     by_code: dict[str, list[Finding]] = field(default_factory=dict)
     _index: dict[tuple, Finding] | None = None
+    _paths: dict[str, Sdf.Path] = field(default_factory=dict)
 
     def __post_init__(self) -> None:
         for finding in self.findings:
             self.by_code.setdefault(finding.code, []).append(finding)
+
+    def sdf_path(self, prim: str) -> Sdf.Path:
+        """``Sdf.Path(prim)``, parsed once per prim for every rule's findings."""
+        path = self._paths.get(prim)
+        if path is None:
+            path = self._paths[prim] = Sdf.Path(prim)
+        return path
 
     def find(self, rule: str, prim: str, message: str) -> Finding | None:
         """The finding of rule slug ``rule`` at ``prim`` that :func:`describe` shows as
@@ -101,9 +102,6 @@ class _StageEntry:
 
     def _changed(self, notice, sender) -> None:
         self.fresh.clear()
-
-    def __del__(self) -> None:
-        self.listener.Revoke()
 
 
 _entries: "weakref.WeakKeyDictionary[Usd.Stage, _StageEntry]" = weakref.WeakKeyDictionary()

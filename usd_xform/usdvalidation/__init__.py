@@ -132,7 +132,7 @@ def _task(rule: Rule) -> Callable:
             time, keep = _restriction(time_range)
             result = hosted.stage_check(stage, time)
             if result.error is None:
-                return [_error(stage, f) for f in result.by_code.get(rule.code, ()) if keep(f)]
+                return _errors(stage, result, [f for f in result.by_code.get(rule.code, ()) if keep(f)])
             reason = result.error
         except Exception as exc:  # never a traceback into the client's Validate()
             reason = " ".join(f"{type(exc).__name__}: {exc}".split())
@@ -154,11 +154,17 @@ def _restriction(time_range: UsdValidation.ValidationTimeRange) -> tuple[float |
     return None, lambda f: interval.Contains(f.time) if f.time is not None else default
 
 
-def _error(stage: Usd.Stage, finding: Finding) -> UsdValidation.ValidationError:
-    layer = Sdf.Layer.Find(finding.layer) if finding.layer else None
-    path = Sdf.Path(finding.prim)
-    site = UsdValidation.ValidationErrorSite(stage, path, layer) if layer else UsdValidation.ValidationErrorSite(stage, path)
-    return UsdValidation.ValidationError(finding.rule, _ERROR_TYPES[finding.severity], [site], hosted.describe(finding))
+def _errors(stage: Usd.Stage, result: hosted.CheckResult, findings: list[Finding]) -> list:
+    """One ValidationError per finding (the loop of a 100k-finding stage: lookups hoisted)."""
+    site, error, types = UsdValidation.ValidationErrorSite, UsdValidation.ValidationError, _ERROR_TYPES
+    layers = {identifier: Sdf.Layer.Find(identifier) for identifier in {f.layer for f in findings} if identifier}
+    path, describe = result.sdf_path, hosted.describe
+    errors = []
+    for f in findings:
+        layer = layers.get(f.layer)
+        where = site(stage, path(f.prim), layer) if layer else site(stage, path(f.prim))
+        errors.append(error(f.rule, types[f.severity], [where], describe(f)))
+    return errors
 
 
 def _fixers(rule: Rule) -> list:
