@@ -105,6 +105,12 @@ def test_plugin_path_command_prints_the_shipped_directory():
     assert (Path(out.stdout.strip()) / "plugInfo.json").is_file()
 
 
+def test_plugin_path_command_loads_neither_usd_core_nor_numpy():
+    code = ("import sys; from usd_xform.cli import main; main(['plugin-path']); "
+            "bad = {'pxr', 'numpy'} & set(sys.modules); assert not bad, bad")
+    subprocess.run([sys.executable, "-c", code], check=True, capture_output=True, timeout=60)
+
+
 @pytest.mark.parametrize("order", ["register-first", "registry-first"])
 def test_register_explicitly(order, defective):
     """register() before the first ValidationRegistry() makes the validators the plugin's;
