@@ -14,7 +14,9 @@ process (best of ``--repeat``):
 (d) ``nvidia`` (with ``--nvidia``): ``nvidia_usd_validate --no-init-rules -c UsdXform``,
                 for information (no target)
 
-and prints the ratios (b)/(a) and (c) client/cli; the target is <= 1.10.
+and prints the ratios (b)/(a) and (c) client/cli, of wall time and of CPU time (user +
+system, every thread; on a loaded machine the CPU time is the steadier figure); the
+target is <= 1.10.  Phases alternate (a, b, a, b, ...) so that a change of load hits both.
 
     python bench/bench_usdvalidation.py               # 100k Xforms
     python bench/bench_usdvalidation.py --count 10000 --nvidia
@@ -25,6 +27,7 @@ from __future__ import annotations
 import argparse
 import json
 import os
+import resource
 import subprocess
 import sys
 import tempfile
@@ -59,7 +62,7 @@ def phase(name: str, path: str) -> dict:
         import usd_xform.mirror.api  # noqa: F401  (imported by asymmetric-pair on first use: a constant)
 
         rules = all_rules()
-        start = time.perf_counter()
+        start, cpu = time.perf_counter(), time.process_time()
         out["findings"] = len(check_stage(Usd.Stage.Open(path), path, rules=rules))
     elif name == "usdval":
         from pxr import UsdValidation
@@ -69,26 +72,35 @@ def phase(name: str, path: str) -> dict:
         out["context_seconds"] = time.perf_counter() - start  # imports the plugin: constant, reported apart
         import usd_xform.mirror.api  # noqa: F401  (as in the check phase)
 
-        start = time.perf_counter()
+        start, cpu = time.perf_counter(), time.process_time()
         out["findings"] = len(context.Validate(Usd.Stage.Open(path)))
     else:
         raise ValueError(name)
-    out["seconds"] = time.perf_counter() - start
+    out["seconds"], out["cpu_seconds"] = time.perf_counter() - start, time.process_time() - cpu
     out["peak_rss_mb"] = peak_rss_mb()
     return out
 
 
 def run_process(name: str, command: list[str], env: dict | None = None) -> dict:
-    """Wall time of a whole process, everything included."""
-    start = time.perf_counter()
+    """Wall and CPU time of a whole process (and its children), everything included."""
+    before, start = resource.getrusage(resource.RUSAGE_CHILDREN), time.perf_counter()
     done = subprocess.run(command, capture_output=True, text=True, env=env)
+    seconds, after = time.perf_counter() - start, resource.getrusage(resource.RUSAGE_CHILDREN)
     if done.returncode not in (0, 1):
         raise SystemExit(f"{name} failed ({done.returncode}):\n{done.stderr[-3000:]}")
-    return {"phase": name, "seconds": time.perf_counter() - start}
+    cpu = after.ru_utime + after.ru_stime - before.ru_utime - before.ru_stime
+    return {"phase": name, "seconds": seconds, "cpu_seconds": cpu}
 
 
-def best(runs) -> dict:
-    return min(runs, key=lambda r: r["seconds"])
+def alternate(repeat: int, runs: dict) -> dict:
+    """Each of ``runs`` (name -> callable) ``repeat`` times, in turn; the best wall and
+    the best CPU time of each (the other figures of its best wall run)."""
+    results: dict[str, list[dict]] = {name: [] for name in runs}
+    for _ in range(repeat):
+        for name, run in runs.items():
+            results[name].append(run())
+    return {name: {**min(rs, key=lambda r: r["seconds"]), "cpu_seconds": min(r["cpu_seconds"] for r in rs)}
+            for name, rs in results.items()}
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -107,24 +119,29 @@ def main(argv: list[str] | None = None) -> int:
         path = str(Path(tmp) / f"bench_{args.count}.usdc")
         build(path, args.count)
         me = [sys.executable, __file__, "--phase"]
-        check = best(run_phase_command("check", [*me, "check", path]) for _ in range(args.repeat))
-        usdval = best(run_phase_command("usdval", [*me, "usdval", path], env=env) for _ in range(args.repeat))
-        cli = best(run_process("cli", [str(BIN / "usd-xform"), "check", "--format", "json", "--fail-on", "never", path])
-                   for _ in range(args.repeat))
-        client = best(run_process("client", [sys.executable, "-c", CLIENT, path], env) for _ in range(args.repeat))
+        cli_command = [str(BIN / "usd-xform"), "check", "--format", "json", "--fail-on", "never", path]
+        r = alternate(args.repeat, {
+            "check": lambda: run_phase_command("check", [*me, "check", path]),
+            "usdval": lambda: run_phase_command("usdval", [*me, "usdval", path], env=env),
+            "cli": lambda: run_process("cli", cli_command),
+            "client": lambda: run_process("client", [sys.executable, "-c", CLIENT, path], env),
+        })
+        check, usdval, cli, client = r["check"], r["usdval"], r["cli"], r["client"]
         nvidia = run_process("nvidia", [str(BIN / "nvidia_usd_validate"), "--no-init-rules", "-c", "UsdXform",
                                         "--json-output", str(Path(tmp) / "nv.json"), path]) if args.nvidia else None
 
     print(f"{args.count} Xforms, usdc; {check['findings']} findings (usd-xform), {usdval['findings']} errors (UsdValidation)")
-    print(f"  (a) open + check_stage                   : {check['seconds']:.2f} s, peak {check['peak_rss_mb']:.0f} MB")
-    print(f"  (b) open + ValidationContext.Validate    : {usdval['seconds']:.2f} s, peak {usdval['peak_rss_mb']:.0f} MB"
-          f"  (building the context, plugin import included: {usdval['context_seconds']:.2f} s, apart)")
-    print(f"  (c) usd-xform check --format json (proc) : {cli['seconds']:.2f} s")
-    print(f"      UsdValidation client (proc)          : {client['seconds']:.2f} s")
-    if nvidia:
-        print(f"  (d) nvidia_usd_validate -c UsdXform      : {nvidia['seconds']:.2f} s (for information)")
-    print(f"  ratio (b)/(a)           : {usdval['seconds'] / check['seconds']:.3f}  (target <= 1.10)")
-    print(f"  ratio client/cli (proc) : {client['seconds'] / cli['seconds']:.3f}  (target <= 1.10)")
+    print(f"{'':44}{'wall s':>8}{'CPU s':>8}")
+    rows = [("(a) open + check_stage", check), ("(b) open + ValidationContext.Validate", usdval),
+            ("(c) usd-xform check --format json (proc)", cli), ("    UsdValidation client (proc)", client)]
+    rows += [("(d) nvidia_usd_validate -c UsdXform (info)", nvidia)] if nvidia else []
+    for label, res in rows:
+        print(f"  {label:<42}{res['seconds']:>8.2f}{res['cpu_seconds']:>8.2f}")
+    print(f"  peak RSS: (a) {check['peak_rss_mb']:.0f} MB, (b) {usdval['peak_rss_mb']:.0f} MB; building the context "
+          f"(plugin import included, apart): {usdval['context_seconds']:.2f} s")
+    for label, a, b in (("(b)/(a)", check, usdval), ("client/cli", cli, client)):
+        print(f"  ratio {label:<11}: wall {b['seconds'] / a['seconds']:.3f}, CPU {b['cpu_seconds'] / a['cpu_seconds']:.3f}"
+              "  (target <= 1.10)")
     return 0
 
 
