@@ -23,8 +23,10 @@ Adding a rule
    ``apply_fix=(stage, finding) -> bool``, which edits the given stage (never saves).
    A rule that is noise on ordinary assets passes ``default=False``: it then runs
    only when selected (``--select``, ``--extend-select``, ``ALL``).
-5. Run ``python -m usd_xform.check.docs`` to regenerate ``docs/rules.md`` (a test
-   checks it is in sync), and add a bad and a clean fixture under ``tests/check``.
+5. Run ``python -m usd_xform.check.docs`` to regenerate ``docs/rules.md`` and
+   ``python -m usd_xform.usdvalidation.pluginfo`` to regenerate the UsdValidation
+   plugin's ``plugInfo.json`` (tests check both are in sync), and add a bad and a clean
+   fixture under ``tests/check``.
 
 Modules are discovered by name (:func:`all_rules` imports every ``xfNNN_*`` module
 here), so nothing else needs editing.
