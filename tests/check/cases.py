@@ -15,6 +15,14 @@ def xform(name: str, body: str, children: str = "") -> str:
     return f'def Xform "{name}"\n{{\n{inner}{nested}}}\n'
 
 
+def instancer(name: str, body: str, targets: str | None = None) -> str:
+    """A ``def PointInstancer`` block with ``body`` lines, one prototype child ``Proto``
+    and ``prototypes`` targeting it (or ``targets``)."""
+    inner = "".join(f"    {line}\n" for line in body.strip().splitlines())
+    rel = targets or f"</{name}/Proto>"
+    return f'def PointInstancer "{name}"\n{{\n    rel prototypes = {rel}\n{inner}    def Scope "Proto"\n    {{\n    }}\n}}\n'
+
+
 @dataclass(frozen=True)
 class Case:
     """A rule's bad stage, what it must report, and a clean twin with no finding of it.
@@ -198,6 +206,28 @@ def SkelAnimation "Anim"
         xform("Smooth", "float3 xformOp:rotateXYZ.timeSamples = {1: (0, 0, 170), 2: (0, 0, 190), 3: (0, 0, 200)}\n"
                         'uniform token[] xformOpOrder = ["xformOp:rotateXYZ"]'),
         [("/Flip", 2.0, "xformOp:rotateXYZ"), ("/Wrap", 1.0, "xformOp:rotateY")],
+    ),
+    Case(
+        "instancer-array-mismatch",
+        instancer("Trees", "int[] protoIndices = [0, 0, 0]\npoint3f[] positions = [(0, 0, 0), (1, 0, 0), (2, 0, 0)]\n"
+                           "quath[] orientations = [(1, 0, 0, 0), (1, 0, 0, 0)]\n"
+                           "float3[] scales.timeSamples = {1: [(1, 1, 1), (1, 1, 1), (1, 1, 1)], 2: [(1, 1, 1)]}"),
+        instancer("Orchard", "int[] protoIndices = [0, 0]\npoint3f[] positions = [(0, 0, 0), (1, 0, 0)]\n"
+                             "quath[] orientations = [(1, 0, 0, 0), (1, 0, 0, 0)]"),
+        [("/Trees", None, "orientations")],
+    ),
+    Case(
+        "instancer-proto-index",
+        instancer("Rocks", "int[] protoIndices = [0, 1, -1]\npoint3f[] positions = [(0, 0, 0), (1, 0, 0), (2, 0, 0)]")
+        + instancer("Bushes", "int[] protoIndices = [0]\npoint3f[] positions = [(0, 0, 0)]", targets="</Nowhere>"),
+        instancer("Hedges", "int[] protoIndices = [0, 0]\npoint3f[] positions = [(0, 0, 0), (1, 0, 0)]"),
+        [("/Bushes", None, "prototypes"), ("/Rocks", None, "protoIndices"), ("/Rocks", None, "protoIndices")],
+    ),
+    Case(
+        "unresolved-layer",
+        'def Xform "Set" (\n    prepend references = @./no_such_asset.usda@\n)\n{\n}\n',
+        xform("Stage", 'double3 xformOp:translate = (1, 0, 0)\nuniform token[] xformOpOrder = ["xformOp:translate"]'),
+        [("/Set", None, None)],
     ),
 ]
 
