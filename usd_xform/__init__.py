@@ -26,6 +26,7 @@ _EXPORTS = {
     "UsageError": "usd_xform.errors",
     "TargetError": "usd_xform.errors",
     "OutputError": "usd_xform.errors",
+    "ClusterError": "usd_xform.errors",
     "open_stage": "usd_xform.read",
     "read_stage": "usd_xform.read",
     "read_skeletons": "usd_xform.read",

@@ -39,3 +39,11 @@ class OutputError(UsdXformError):
     """An output cannot be written (directory missing, not writable, bad extension)."""
 
     http_status = 422
+
+
+class ClusterError(UsdXformError):
+    """A Dask cluster that cannot be used: ``distributed`` not installed, the scheduler
+    unreachable or without workers, workers that cannot run usd-xform (another
+    version, missing), or a connection lost mid-run."""
+
+    http_status = 503

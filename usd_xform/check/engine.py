@@ -8,7 +8,9 @@ from __future__ import annotations
 import os
 import warnings
 from collections.abc import Callable, Iterable, Sequence
+from contextlib import ExitStack, closing
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
 from pxr import Tf, Usd
@@ -20,6 +22,9 @@ from usd_xform.isolation import IsolatedPool, Leftovers, Limits
 from usd_xform.read import USD_SUFFIXES, open_stage, read_skeletons, read_stage
 from usd_xform.read.opening import OUT_OF_MEMORY, captured_diagnostics, usd_error_reason
 from usd_xform.report.models import CheckReport, FileReport, Finding
+
+if TYPE_CHECKING:
+    import distributed
 
 __all__ = ["check_file", "check_paths", "check_stage", "collect_files"]
 
@@ -156,7 +161,8 @@ def collect_files(paths: Iterable[str | os.PathLike]) -> list[str]:
 def check_paths(paths: Iterable[str | os.PathLike], options: CheckOptions | None = None, *,
                 fix: FixOptions | None = None, jobs: int = 1,
                 progress: Callable[[int, int, str], None] | None = None,
-                limits: Limits | None = None) -> CheckReport:
+                limits: Limits | None = None, client: distributed.Client | None = None,
+                default_memory: bool = False) -> CheckReport:
     """Check files and directories (see :func:`collect_files`).
 
     Parameters
@@ -175,6 +181,14 @@ def check_paths(paths: Iterable[str | os.PathLike], options: CheckOptions | None
         usd-core becomes that file's one-line ``error`` and the other files are still
         checked.  Files are always isolated with ``jobs > 1``; with ``jobs == 1`` and
         no ``limits`` they are checked in this process.
+    client : distributed.Client, optional
+        Check the files on this Dask cluster instead (:func:`usd_xform.cluster.map_isolated`:
+        in batches, each file in an isolated worker on a Dask worker under ``limits``,
+        the files of a lost worker run again); ``jobs`` is then unused.  The report is
+        the same as a local run's.
+    default_memory : bool
+        With a ``client`` and no ``limits.memory_mb``: each file gets its Dask
+        worker's memory limit shared among its threads (instead of no limit).
 
     Returns
     -------
@@ -186,27 +200,45 @@ def check_paths(paths: Iterable[str | os.PathLike], options: CheckOptions | None
     select_rules(options.select, options.ignore)  # unknown names fail before any work
     files = collect_files(paths)
     reports: list[FileReport | None] = [None] * len(files)
-    per_file = jobs if len(files) == 1 else 1
-    if limits is None and (jobs == 1 or len(files) < 2):
+    per_file = jobs if len(files) == 1 and client is None else 1
+    if client is None and limits is None and (jobs == 1 or len(files) < 2):
         for i, f in enumerate(files):
             reports[i] = check_file(f, options, fix, per_file)
             if progress:
                 progress(i + 1, len(files), f)
         return CheckReport.of(reports)
+    limits = limits or Limits()
     written = {f: fix.output or f for f in files} if fix is not None else {}
-    leftovers = Leftovers(written.values())
+    calls = [(f, options, fix, per_file) for f in files]
+    leftovers = Leftovers(written.values()) if client is None else None  # (the cluster's workers remove theirs)
     failed: list[str] = []
-    with IsolatedPool(max(1, min(jobs, len(files))), limits) as pool:
-        for done, (i, outcome) in enumerate(pool.imap(check_file, [(f, options, fix, per_file) for f in files]), 1):
+    with ExitStack() as stack:
+        if client is not None:
+            from usd_xform.cluster import map_isolated
+
+            outcomes = stack.enter_context(closing(map_isolated(
+                client, check_file, calls, limits, weights=[_size(f) for f in files],
+                writes=[written.get(f) for f in files], default_memory=default_memory, name="usd-xform-check")))
+        else:
+            outcomes = stack.enter_context(IsolatedPool(max(1, min(jobs, len(files))), limits)).imap(check_file, calls)
+        for done, (i, outcome) in enumerate(outcomes, 1):
             if outcome.exception is not None:  # check_file reports every failure: only a bug gets here
                 raise outcome.exception
             if outcome.error is not None and files[i] in written:
                 failed.append(written[files[i]])
             reports[i] = outcome.value if outcome.ok else FileReport(file=files[i], error=outcome.error)
-            if reports[i].error == OUT_OF_MEMORY and pool.limits.memory_mb:
-                reports[i].error += f" (the {pool.limits.memory_mb} MB limit per file)"
+            if reports[i].error == OUT_OF_MEMORY and limits.memory_mb:
+                reports[i].error += f" (the {limits.memory_mb} MB limit per file)"
             if progress:
                 progress(done, len(files), files[i])
-    for destination in failed:  # every job has ended: what is left there is the failed ones'
-        leftovers.remove(destination)
+    if leftovers is not None:  # every job has ended: what is left beside the failed files is theirs
+        for destination in failed:
+            leftovers.remove(destination)
     return CheckReport.of(reports)
+
+
+def _size(file: str) -> int:
+    try:
+        return os.path.getsize(file)
+    except OSError:
+        return 0

@@ -6,7 +6,8 @@ it (exit 2) instead of a stuck or dead command.  ``check`` stops a file after 60
 by default, so that a pre-commit hook or a ``check DIR`` over a library always ends;
 the single-file commands have no default time limit (they run while someone
 watches).  Memory defaults to 80 % of the machine's physical memory shared among the
-``--jobs`` workers; 0 turns either limit off.
+``--jobs`` workers (on a Dask cluster: each Dask worker's memory limit shared among
+its threads); 0 turns either limit off.
 """
 
 from __future__ import annotations
@@ -34,11 +35,16 @@ def add_limit_options(parser: argparse.ArgumentParser, timeout: float | None) ->
                        "(default: 80%% of physical memory shared among the workers; 0 = none)")
 
 
-def limits_from(args: argparse.Namespace, workers: int = 1) -> Limits:
-    """The :class:`Limits` of parsed ``--timeout`` / ``--max-memory`` (0 = none)."""
+def limits_from(args: argparse.Namespace, workers: int | None = 1) -> Limits:
+    """The :class:`Limits` of parsed ``--timeout`` / ``--max-memory`` (0 = none); without
+    ``--max-memory``, this machine's default for ``workers`` processes, or none when
+    ``workers`` is None (on a cluster, each Dask worker sets its own)."""
     if args.timeout is not None and args.timeout < 0:
         raise UsageError(f"--timeout must be >= 0 seconds, got {args.timeout:g}")
-    memory = default_memory_mb(workers) if args.max_memory is None else args.max_memory
+    if args.max_memory is not None:
+        memory = args.max_memory
+    else:
+        memory = 0 if workers is None else default_memory_mb(workers)
     if memory < 0:
         raise UsageError(f"--max-memory must be >= 0 MB, got {memory}")
     floor = own_memory_mb() + _HEADROOM_MB

@@ -1,5 +1,5 @@
 """``usd-xform check PATH... [--format text|json|sarif] [--fail-on LEVEL] [--select RULE,...]
-[--ignore RULE,...] [--shear-tolerance DEG] [--time T] [--jobs N] [--timeout SECONDS]
+[--ignore RULE,...] [--shear-tolerance DEG] [--time T] [--jobs N | --scheduler ADDRESS] [--timeout SECONDS]
 [--max-memory MB] [--fix [--unsafe-fixes] (-o OUT | --overlay OUT | --in-place)]``.
 
 Checks the transforms of every prim, joint and time sample of USD files; directories
@@ -11,16 +11,27 @@ checked).  Rules are named by slug or code (see `usd-xform rules`).
 Each file is read in a worker process: a file on which usd-core hangs (stopped
 after --timeout, default 600 s), runs out of memory (--max-memory) or crashes is
 reported as that file's one-line error, and the other files are still checked.
+
+With --scheduler ADDRESS (or $USD_XFORM_SCHEDULER) the files are checked on a Dask
+cluster instead (pip install 'usd-xform[dask]'): tcp://HOST:PORT of a running
+`dask scheduler`, or local:N to start N worker processes here.  The workers need
+the same usd-xform version and the same paths to the files; each file is read in a
+worker process there too, under the same limits, and the report is the same as
+here.  The cluster's worker threads decide how many files run at once: --jobs and
+--scheduler do not go together, and an explicit --jobs runs here even when
+$USD_XFORM_SCHEDULER is set.  Fixes work on a cluster too (the workers write them).
 """
 
 from __future__ import annotations
 
 import argparse
 import sys
+from contextlib import nullcontext
 
 from usd_xform.check import CheckOptions, FixOptions, check_paths, collect_files, select_rules
 from usd_xform.cli._limits import CHECK_TIMEOUT, add_limit_options, limits_from
 from usd_xform.cli._output import add_output_options, output_mode
+from usd_xform.cluster import SCHEDULER_ENV, connect, scheduler_address
 from usd_xform.conventions import SHEAR_TOLERANCE_DEG
 from usd_xform.errors import UsageError
 from usd_xform.report import Severity, render_json, render_sarif, render_text
@@ -52,9 +63,12 @@ def register(subparsers) -> None:
                         help=f"largest deviation from 90 degrees between basis rows that is not shear (default {SHEAR_TOLERANCE_DEG:g})")
     parser.add_argument("--time", type=float, metavar="T",
                         help="check only time code T (default: the default value and every authored sample)")
-    parser.add_argument("--jobs", "-j", type=int, default=1, metavar="N",
+    parser.add_argument("--jobs", "-j", type=int, metavar="N",
                         help="check N files in parallel; a single large file has its prims read by N processes "
                              "(default 1)")
+    parser.add_argument("--scheduler", metavar="ADDRESS",
+                        help=f"check the files on the Dask scheduler at ADDRESS: tcp://HOST:PORT, or local:N to start "
+                             f"N local worker processes (default ${SCHEDULER_ENV}; needs usd-xform[dask])")
     add_limit_options(parser, CHECK_TIMEOUT)
     fixing = parser.add_argument_group("fixes")
     fixing.add_argument("--fix", action="store_true", help="apply the safe fixes")
@@ -85,15 +99,22 @@ def _progress(done: int, total: int, file: str) -> None:
 def run(args: argparse.Namespace) -> int:
     if args.shear_tolerance < 0:
         raise UsageError(f"--shear-tolerance must be >= 0, got {args.shear_tolerance:g}")
-    if args.jobs < 1:
+    if args.jobs is not None and args.jobs < 1:
         raise UsageError(f"--jobs must be >= 1, got {args.jobs}")
+    if args.jobs is not None and args.scheduler:
+        raise UsageError("--jobs and --scheduler do not go together: on a cluster the Dask workers' threads "
+                         "decide how many files run at once")
+    address = None if args.jobs is not None else scheduler_address(args.scheduler)
+    jobs = args.jobs or 1
     options = CheckOptions(select=args.select, ignore=args.ignore, shear_tolerance=args.shear_tolerance, time=args.time)
     rules = select_rules(options.select, options.ignore)
     files = collect_files(args.paths)
     fix = _fix_options(args, files)
-    limits = limits_from(args, workers=min(args.jobs, max(1, len(files))))
+    limits = limits_from(args, workers=None if address else min(jobs, max(1, len(files))))
     progress = _progress if sys.stderr.isatty() else None
-    report = check_paths(files, options, fix=fix, jobs=args.jobs, progress=progress, limits=limits)
+    with connect(address) if address else nullcontext() as client:
+        report = check_paths(files, options, fix=fix, jobs=jobs, progress=progress, limits=limits, client=client,
+                             default_memory=args.max_memory is None)
 
     for error in report.summary.errors:
         print(f"usd-xform check: {format_file(error.file)}: {error.message}", file=sys.stderr)
