@@ -49,12 +49,14 @@ from usd_xform.isolation import IsolatedPool, Leftovers, Limits, Outcome
 if TYPE_CHECKING:
     import distributed
 
-__all__ = ["BATCH_BYTES", "BATCH_FILES", "CONNECT_TIMEOUT", "SCHEDULER_ENV", "TASKS_PER_THREAD", "batches", "connect",
+__all__ = ["BATCH_BYTES", "BATCH_FILES", "CONNECT_TIMEOUT", "SCHEDULER_ENV", "TASKS_PER_THREAD", "TIMEOUT_ENV", "batches", "connect",
            "map_isolated", "scheduler_address"]
 
 #: Environment variable naming the scheduler when no ``--scheduler`` is given.
 SCHEDULER_ENV = "USD_XFORM_SCHEDULER"
-#: Seconds :func:`connect` waits for the scheduler, and then for a first worker.
+#: Environment variable of :func:`connect`'s timeout in seconds.
+TIMEOUT_ENV = "USD_XFORM_SCHEDULER_TIMEOUT"
+#: Seconds :func:`connect` waits for the scheduler, and then for a first worker, by default.
 CONNECT_TIMEOUT = 10.0
 #: Most jobs in one task.
 BATCH_FILES = 32
@@ -84,7 +86,18 @@ def _import_distributed():
     return distributed
 
 
-def connect(address: str, timeout: float = CONNECT_TIMEOUT) -> distributed.Client:
+def _default_timeout() -> float:
+    text = os.environ.get(TIMEOUT_ENV) or str(CONNECT_TIMEOUT)
+    try:
+        timeout = float(text)
+    except ValueError:
+        timeout = -1.0
+    if not timeout > 0:
+        raise UsageError(f"{TIMEOUT_ENV}={text!r}: give a number of seconds > 0")
+    return timeout
+
+
+def connect(address: str, timeout: float | None = None) -> distributed.Client:
     """A client of the scheduler at ``address``, with at least one worker.
 
     Parameters
@@ -93,8 +106,9 @@ def connect(address: str, timeout: float = CONNECT_TIMEOUT) -> distributed.Clien
         ``tcp://HOST:PORT`` (also ``tls://``, ``ws://``, ``wss://``, ``ucx://``) of a
         running scheduler, or ``local:N``: a :class:`distributed.LocalCluster` of N
         worker processes with one thread each, closed with the client.
-    timeout : float
-        Seconds to reach the scheduler, then as many for a worker to join it.
+    timeout : float, optional
+        Seconds to reach the scheduler, then as many for a worker to join it
+        (default ``$USD_XFORM_SCHEDULER_TIMEOUT``, else :data:`CONNECT_TIMEOUT`).
 
     Raises
     ------
@@ -111,11 +125,12 @@ def connect(address: str, timeout: float = CONNECT_TIMEOUT) -> distributed.Clien
         raise UsageError(f"{address!r} is not a Dask scheduler address: {_HOW}")
     if local is not None and int(local.group(1)) < 1:
         raise UsageError(f"{address!r}: a local cluster needs at least 1 worker")
+    timeout = _default_timeout() if timeout is None else timeout
     distributed = _import_distributed()
     if local is not None:
         # no address: the client starts the LocalCluster and closes it with itself
         return distributed.Client(n_workers=int(local.group(1)), threads_per_worker=1, processes=True,
-                                  dashboard_address=None, silence_logs=logging.ERROR, set_as_default=False)
+                                  dashboard_address=None, silence_logs=logging.CRITICAL, set_as_default=False)
     try:
         client = distributed.Client(address.strip(), timeout=timeout, set_as_default=False)
     except (OSError, TimeoutError) as exc:
@@ -299,17 +314,22 @@ def map_isolated(client: distributed.Client, function: Callable, jobs: Sequence[
         pending[future] = indices
         return future
 
-    def settle(future: distributed.Future) -> tuple[list[tuple[int, Outcome]] | None, BaseException | None]:
-        """The results of a finished task, or the KilledWorker that ended it."""
-        indices = pending.pop(future)
-        if future.status == "finished":
-            return future.result(), None
-        if future.status == "cancelled":
-            raise ClusterError(f"the Dask scheduler dropped the tasks of {name} (was it restarted?)")
-        exc = future.exception()
-        if not isinstance(exc, distributed.KilledWorker):
-            raise _failure(exc, name)
-        return None, exc if len(indices) == 1 else None
+    def settle(future: distributed.Future) -> tuple[str, Any]:
+        """How a task ended: ``("done", results)``; ``("killed", KilledWorker)``, every
+        worker that ran it having died; or ``("lost", None)``, its result lost with the
+        worker holding it before it was fetched (the future is pending again)."""
+        del pending[future]
+        if future.status not in ("finished", "error", "cancelled"):
+            client.cancel(future)
+            return "lost", None
+        try:  # (a result lost meanwhile is computed again, and may end so)
+            return "done", future.result()
+        except distributed.KilledWorker as exc:
+            return "killed", exc
+        except distributed.CancelledError:
+            raise ClusterError(f"the Dask scheduler dropped the tasks of {name} (was it restarted?)") from None
+        except Exception as exc:  # noqa: BLE001 - raised by the task itself: the workers cannot run it
+            raise _failure(exc, name) from None
 
     threads = sum(client.nthreads().values()) or 1
     suspects: list[int] = []
@@ -317,19 +337,22 @@ def map_isolated(client: distributed.Client, function: Callable, jobs: Sequence[
         running = distributed.as_completed([submit(b) for b in batches(weights, threads)], loop=client.loop)
         for future in running:
             indices = pending[future]
-            results, killed = settle(future)
-            if results is not None:
-                yield from results
-            elif killed is not None:  # a one-job task: it or a neighbour kills workers; rerun it alone
-                suspects += indices
-            else:  # a batch that lost its workers: each job on its own
+            how, what = settle(future)
+            if how == "done":
+                yield from what
+            elif how == "lost":
+                running.add(submit(indices))
+            elif len(indices) > 1:  # a batch whose workers died: each of its jobs on its own
                 for index in indices:
                     running.add(submit([index]))
-        for index in suspects:  # alone on the cluster: only this job can kill its worker now
-            future = submit([index])
-            distributed.wait(future)
-            results, killed = settle(future)
-            yield from results if results is not None else [(index, Outcome(error=_lost(killed)))]
+            else:  # one job: it, or a job beside it on the same workers, kills them; run it alone later
+                suspects += indices
+        for index in suspects:  # alone on the cluster: only this job can kill the worker running it
+            how, what = "lost", None
+            while how == "lost":
+                [future] = distributed.as_completed([submit([index])], loop=client.loop)
+                how, what = settle(future)
+            yield from what if how == "done" else [(index, Outcome(error=_lost(what)))]
     finally:
         if pending:
             client.cancel(list(pending))
