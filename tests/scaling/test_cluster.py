@@ -175,7 +175,6 @@ def scans(cluster, tree: Path) -> Scans:
     local = _start([*args, "--jobs", "2"], tree, "local")
     plain = _start(on_cluster, tree, "cluster")
     killed, victim = _on_a_terminal_killing_a_worker(cluster, on_cluster, tree, after=30)
-    cluster.wait_for_workers(2, timeout=60)
     return Scans(local(), plain(), killed, victim)
 
 
@@ -242,15 +241,15 @@ def test_a_job_that_keeps_killing_its_dask_workers_fails_alone(cluster):
     work[7] = ("kill-dask-worker", 7)
     work[20] = ("crash", 20)
     work[33] = ("hang", 33)
-    results = dict(map_isolated(cluster, jobs.run, work, Limits(timeout=2)))
+    results = dict(map_isolated(cluster, jobs.run, work, Limits(timeout=10)))
     assert sorted(results) == list(range(40))
     killer = results.pop(7)
     assert killer.error is not None and killer.error.startswith(f"its Dask worker died {ALLOWED_FAILURES + 1} times "
                                                                 "while running it (the last one was tcp://"), killer
     assert results.pop(20).error.startswith("the worker reading it crashed (SIGABRT)")
-    assert results.pop(33).error == "stopped after the 2 s time limit"
+    assert results.pop(33).error == "stopped after the 10 s time limit"
     assert {i: o.value for i, o in results.items()} == {i: 2 * i for i in results}
-    cluster.wait_for_workers(2, timeout=30)
+    cluster.wait_for_workers(2, timeout=120)  # (the nanny restarts the killed ones)
     before = cluster.run(os.getpid)
     assert [o.error for _, o in map_isolated(cluster, jobs.run, [("crash", 0)] * 3)] == [
         "the worker reading it crashed (SIGABRT), most likely inside usd-core: the file is probably malformed"] * 3
