@@ -128,9 +128,11 @@ def connect(address: str, timeout: float | None = None) -> distributed.Client:
     timeout = _default_timeout() if timeout is None else timeout
     distributed = _import_distributed()
     if local is not None:
-        # no address: the client starts the LocalCluster and closes it with itself
+        # no address: the client starts the LocalCluster and closes it with itself; no dashboard,
+        # and the scheduler's HTTP server (health, metrics) on a free port, not 8787
         return distributed.Client(n_workers=int(local.group(1)), threads_per_worker=1, processes=True,
-                                  dashboard_address=None, silence_logs=logging.CRITICAL, set_as_default=False)
+                                  dashboard_address=None, scheduler_kwargs={"dashboard_address": "127.0.0.1:0"},
+                                  silence_logs=logging.CRITICAL, set_as_default=False)
     try:
         client = distributed.Client(address.strip(), timeout=timeout, set_as_default=False)
     except (OSError, TimeoutError) as exc:

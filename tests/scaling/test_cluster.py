@@ -249,11 +249,12 @@ def test_a_job_that_keeps_killing_its_dask_workers_fails_alone(cluster):
     assert results.pop(20).error.startswith("the worker reading it crashed (SIGABRT)")
     assert results.pop(33).error == "stopped after the 10 s time limit"
     assert {i: o.value for i, o in results.items()} == {i: 2 * i for i in results}
-    cluster.wait_for_workers(2, timeout=120)  # (the nanny restarts the killed ones)
+    cluster.wait_for_workers(1, timeout=120)  # (the nannies restart the killed ones, in their own time)
     before = cluster.run(os.getpid)
     assert [o.error for _, o in map_isolated(cluster, jobs.run, [("crash", 0)] * 3)] == [
         "the worker reading it crashed (SIGABRT), most likely inside usd-core: the file is probably malformed"] * 3
-    assert cluster.run(os.getpid) == before
+    after = cluster.run(os.getpid)
+    assert {worker: after.get(worker) for worker in before} == before  # every Dask worker lived on
 
 
 def test_jobs_run_in_the_clients_directory_in_an_isolated_process(cluster, tmp_path, monkeypatch):
