@@ -24,19 +24,24 @@ The work itself is the worker jobs of :mod:`service.jobs` (``check``, ``mirror``
 ``check_summary`` for a directory), called with plain picklable arguments, so any
 executor that can call ``"module:function"`` in a process holding usd-core (a Dask
 worker running :func:`usd_xform.isolation.run_isolated`, say) can run them.
-:class:`LocalExecutor` runs them in the service's own :class:`~service.workers.WorkerPool`.
+:class:`LocalExecutor` runs them in the service's own :class:`~service.workers.WorkerPool`;
+:class:`DaskExecutor` (``USD_XFORM_SCHEDULER`` set) on a Dask cluster, through the same
+:func:`usd_xform.cluster.map_isolated` as ``usd-xform check --scheduler``.
 """
 
 from __future__ import annotations
 
 import asyncio
 import os
+import threading
+import uuid
 from collections.abc import Awaitable, Callable
 from dataclasses import asdict, dataclass
 from typing import Any, Protocol
 
 from service.core.config import Settings
-from service.workers import PoolBusy, PoolError, WorkerPool
+from service.workers import JobError, JobTimeout, PoolBusy, PoolError, WorkerCrashed, WorkerPool, answer
+from usd_xform.isolation import Limits, Outcome
 
 #: ``await progress(done, total)``; ``total`` is None until it is known.
 Progress = Callable[[int, int | None], Awaitable[None]]
@@ -77,21 +82,15 @@ class JobExecutor(Protocol):
     async def run(self, spec: JobSpec, progress: Progress) -> dict[str, Any]: ...
 
 
-class LocalExecutor:
-    """Jobs in the service's worker pool, holding at most ``slots`` of its workers at
-    once (the rest keep serving the synchronous endpoints).  The pool is owned by the
-    app: :meth:`start` and :meth:`close` leave it alone."""
+class _WorkerCalls:
+    """What both executors share: a job is worker calls of :mod:`service.jobs` (one
+    for a file; for a directory, one per file, :attr:`slots` at once), each made by
+    the executor's ``_call(target, timeout, **kwargs)``."""
 
-    def __init__(self, pool: WorkerPool, slots: int) -> None:
-        self.pool = pool
-        self.slots = max(1, min(slots, pool.size))
-        self._slots = asyncio.Semaphore(self.slots)
+    slots: int
 
-    async def start(self) -> None:
-        return None
-
-    async def close(self) -> None:
-        return None
+    async def _call(self, target: str, timeout: float, **kwargs: Any) -> Any:
+        raise NotImplementedError
 
     async def run(self, spec: JobSpec, progress: Progress) -> dict[str, Any]:
         if spec.directory:
@@ -131,6 +130,23 @@ class LocalExecutor:
                 group.create_task(checker())
         return await self._call("service.jobs:check_summary", spec.timeout, label=label, reports=reports, options=args["options"])
 
+
+class LocalExecutor(_WorkerCalls):
+    """Jobs in the service's worker pool, holding at most ``slots`` of its workers at
+    once (the rest keep serving the synchronous endpoints).  The pool is owned by the
+    app: :meth:`start` and :meth:`close` leave it alone."""
+
+    def __init__(self, pool: WorkerPool, slots: int) -> None:
+        self.pool = pool
+        self.slots = max(1, min(slots, pool.size))
+        self._slots = asyncio.Semaphore(self.slots)
+
+    async def start(self) -> None:
+        return None
+
+    async def close(self) -> None:
+        return None
+
     async def _call(self, target: str, timeout: float, **kwargs: Any) -> Any:
         """One worker call under a job slot, waiting (not failing) while the pool is full."""
         async with self._slots:
@@ -143,6 +159,87 @@ class LocalExecutor:
                     await asyncio.sleep(_BUSY_RETRY)
 
 
+
+class DaskExecutor(_WorkerCalls):
+    """Jobs on the Dask cluster at ``address`` (``USD_XFORM_SCHEDULER``): every worker
+    call is a :func:`usd_xform.cluster.map_isolated` job, run on a Dask worker in an
+    isolated worker process under the call's timeout and ``memory_mb``, as
+    ``usd-xform check --scheduler`` runs files.  A directory check spreads its files
+    over the cluster, as many at once as it has worker threads.
+
+    Cancelling a call cancels its Dask task; a call already running goes on in its
+    isolated worker until it ends or reaches its timeout (Dask does not stop a running
+    task), its result dropped.
+    """
+
+    def __init__(self, address: str, memory_mb: int | None) -> None:
+        self.address = address
+        self.memory_mb = memory_mb or None
+        self.slots = 1
+        self.client: Any = None
+
+    async def start(self) -> None:
+        from usd_xform.cluster import connect
+
+        self.client = await asyncio.to_thread(connect, self.address)
+        self.slots = max(1, sum(self.client.nthreads().values()))
+
+    async def close(self) -> None:
+        if self.client is not None:
+            await asyncio.to_thread(self.client.close)
+
+    async def _call(self, target: str, timeout: float, **kwargs: Any) -> Any:
+        """``target(**kwargs)`` on the cluster, answered as the local pool answers."""
+        name = f"usd-xform-job-{uuid.uuid4().hex[:8]}"
+        stop = threading.Event()
+        call = asyncio.ensure_future(asyncio.to_thread(self._run_one, name, stop, target, kwargs, timeout))
+        try:
+            outcome = await asyncio.shield(call)
+        except asyncio.CancelledError:
+            stop.set()
+            await asyncio.to_thread(self._cancel, name)
+            await asyncio.wait([call])
+            raise
+        return _reply_value(outcome, timeout)
+
+    def _run_one(self, name: str, stop: threading.Event, target: str, kwargs: dict, timeout: float) -> Outcome:
+        from usd_xform.cluster import map_isolated
+
+        limits = Limits(timeout=timeout, memory_mb=self.memory_mb)
+        limit = f"the worker memory limit ({self.memory_mb} MiB)" if self.memory_mb else "the memory available"
+        for _, outcome in map_isolated(self.client, answer, [(target, kwargs, limit)], limits, name=name):
+            return outcome
+        raise WorkerCrashed("the Dask cluster returned no result")
+
+    def _cancel(self, name: str) -> None:
+        """Cancel the tasks of call ``name`` (their keys start with it)."""
+        from distributed import Future
+
+        keys = [key for key in self.client.futures if str(key).startswith(name)]
+        if keys:
+            self.client.cancel([Future(key, self.client) for key in keys])
+
+
+def _reply_value(outcome: Outcome, timeout: float) -> Any:
+    """The value of a worker call from its :class:`~usd_xform.isolation.Outcome` of
+    :func:`service.workers.answer`, or the :class:`~service.workers.PoolError` the local
+    pool raises for the same failure."""
+    if outcome.exception is not None:  # the cluster itself failed (another usd-xform version, a lost scheduler)
+        raise JobError(" ".join(str(outcome.exception).split()), kind=type(outcome.exception).__name__, http_status=503)
+    if outcome.error is not None:
+        if "time limit" in outcome.error:
+            raise JobTimeout(f"the job ran past its {timeout:g} s timeout on the Dask cluster")
+        raise WorkerCrashed(f"the worker died on this input on the Dask cluster ({outcome.error})")
+    reply = outcome.value
+    if reply[0] == "ok":
+        return reply[1]
+    _, kind, message, status, details = reply
+    raise JobError(message, kind=kind, http_status=status, details=details)
+
+
 def make_executor(settings: Settings, pool: WorkerPool) -> JobExecutor:
-    """The executor the settings ask for: the local worker pool (the one there is)."""
+    """The executor the settings ask for: the Dask cluster of ``USD_XFORM_SCHEDULER``
+    when set, else the local worker pool."""
+    if settings.scheduler:
+        return DaskExecutor(settings.scheduler, settings.worker_memory_mb)
     return LocalExecutor(pool, settings.job_workers)

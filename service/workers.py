@@ -117,25 +117,30 @@ def _worker_main(conn: Connection, memory_limit: int, preload: tuple[str, ...]) 
         if message is None:
             return
         target, kwargs = message
-        recycle = False
-        try:
-            reply: tuple = ("ok", _resolve(target)(**kwargs))
-        except MemoryError:
-            reply = ("error", "MemoryError", f"the job exceeded the worker memory limit ({memory_limit // 2**20} MiB)", 422, None)
-            recycle = True
-        except Exception as exc:  # noqa: BLE001 - every failure becomes an answer
-            status = getattr(exc, "http_status", None)
-            if isinstance(status, int):
-                reply = ("error", type(exc).__name__, _one_line(exc), status, getattr(exc, "details", None))
-            else:
-                traceback.print_exc(file=sys.stderr)
-                reply = ("error", type(exc).__name__, f"internal error: {type(exc).__name__}: {_one_line(exc)}", 500, None)
+        reply = answer(target, kwargs, f"the worker memory limit ({memory_limit // 2**20} MiB)")
+        recycle = reply[1] == "MemoryError"
         try:
             conn.send(reply)
         except Exception as exc:  # noqa: BLE001 - e.g. an unpicklable result
             conn.send(("error", type(exc).__name__, f"internal error: result not transferable: {_one_line(exc)}", 500, None))
         if recycle:
             return
+
+
+def answer(target: str, kwargs: dict, memory_limit: str) -> tuple:
+    """``target(**kwargs)`` as a worker's reply: ``("ok", value)``, or ``("error", kind,
+    one-line message, HTTP status, details)`` for any failure (``memory_limit`` names
+    the limit a ``MemoryError`` exceeded).  What every executor's workers send back."""
+    try:
+        return ("ok", _resolve(target)(**kwargs))
+    except MemoryError:
+        return ("error", "MemoryError", f"the job exceeded {memory_limit}", 422, None)
+    except Exception as exc:  # noqa: BLE001 - every failure becomes an answer
+        status = getattr(exc, "http_status", None)
+        if isinstance(status, int):
+            return ("error", type(exc).__name__, _one_line(exc), status, getattr(exc, "details", None))
+        traceback.print_exc(file=sys.stderr)
+        return ("error", type(exc).__name__, f"internal error: {type(exc).__name__}: {_one_line(exc)}", 500, None)
 
 
 def _one_line(exc: BaseException) -> str:

@@ -55,6 +55,11 @@ class Settings(BaseSettings):
         description="where jobs are kept: their SQLite database, uploads and results "
         "(default: $XDG_STATE_HOME/usd-xform, else ~/.local/state/usd-xform)",
     )
+    scheduler: str = Field(
+        default="",
+        description="Dask scheduler that runs the service's jobs (`tcp://HOST:PORT`, or `local:N` worker processes "
+        "started with the service); empty = the service's own worker pool",
+    )
     job_timeout: float = Field(
         default=3600.0, gt=0, description="seconds a job may spend on one file in its worker (the job fails beyond)"
     )
