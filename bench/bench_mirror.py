@@ -4,12 +4,20 @@ of the same run, prim by prim (every target through ``author_local``); and the
 ``asymmetric-pair`` rule's rig measurement (``find_rigs`` + ``measure_rig``) and
 ``check --select asymmetric-pair``.
 
+With ``--skeleton J``: ``mirror_file`` of a UsdSkel skeleton of J joints (a root and
+``J // 20`` chains of ten joints a side, ``Left<b>_<k>`` / ``Right<b>_<k>``) whose
+SkelAnimation drives every joint over ``--frames`` time samples, next to usd-core
+opening the file and reading the whole animation into numpy (``skel-read``: the
+baseline of time and of peak memory).
+
 Every phase runs in a fresh process and reports its own seconds and peak RSS
 (``VmHWM`` from ``/proc/self/status``).
 
+    python bench/bench_mirror.py --count 20000 --only bare mirror             # the 20k-prim rig row
     python bench/bench_mirror.py --count 100000 --keep /tmp/k100          # bare, mirror, measure, check
     python bench/bench_mirror.py --count 100000 --only bare mirror per-prim  # with the per-prim baseline
     python bench/bench_mirror.py --count 1000000 --only bare mirror --keep /tmp/k1m
+    python bench/bench_mirror.py --skeleton 20000 --frames 48              # skel-read, skel-mirror
 """
 
 from __future__ import annotations
@@ -26,6 +34,50 @@ from bench_read import peak_rss_mb, print_phase_table, run_phase_command  # noqa
 from bench_scale import build  # noqa: E402
 
 PHASES = ("bare", "mirror", "per-prim", "measure", "check")
+SKELETON_PHASES = ("skel-read", "skel-mirror")
+CHAIN = 10  # joints per chain of the skeleton
+
+
+def build_skeleton(path: str, joints: int, frames: int, seed: int = 0) -> None:
+    """A SkelRoot ``/Rig`` with Skeleton ``/Rig/Skel`` of about ``joints`` joints and a
+    SkelAnimation ``/Rig/Skel/Anim`` driving all of them at ``frames`` time samples
+    (float3 translations, quatf rotations, half3 scales)."""
+    import numpy as np
+    from pxr import Usd, UsdSkel, Vt
+
+    from usd_xform.xmath import compose_matrix, worlds_from_locals
+
+    rng = np.random.default_rng(seed)
+    names, parents = ["root"], [-1]
+    for b in range(max(1, joints // (2 * CHAIN))):
+        for side in ("Left", "Right"):
+            joint, parent = "root", 0
+            for k in range(CHAIN):
+                joint = f"{joint}/{side}{b}_{k}"
+                names.append(joint)
+                parents.append(parent)
+                parent = len(names) - 1
+    count = len(names)
+    translate = rng.normal(size=(count, 3))
+    rotate = rng.uniform(-60, 60, (count, 3))
+    rest = compose_matrix(translate=translate, rotate=rotate)
+    stage = Usd.Stage.CreateNew(path)
+    UsdSkel.Root.Define(stage, "/Rig")
+    skel = UsdSkel.Skeleton.Define(stage, "/Rig/Skel")
+    skel.CreateJointsAttr(names)
+    skel.CreateRestTransformsAttr(Vt.Matrix4dArray.FromNumpy(rest))
+    skel.CreateBindTransformsAttr(Vt.Matrix4dArray.FromNumpy(worlds_from_locals(rest, np.array(parents))))
+    anim = UsdSkel.Animation.Define(stage, "/Rig/Skel/Anim")
+    anim.CreateJointsAttr(names)
+    translations, rotations, scales = anim.CreateTranslationsAttr(), anim.CreateRotationsAttr(), anim.CreateScalesAttr()
+    for frame in range(frames):
+        q = rng.normal(size=(count, 4))
+        q /= np.linalg.norm(q, axis=1, keepdims=True)
+        translations.Set(Vt.Vec3fArray.FromNumpy((translate + 0.01 * frame).astype(np.float32)), float(frame))
+        rotations.Set(Vt.QuatfArray.FromNumpy(q.astype(np.float32)), float(frame))  # (x, y, z, w)
+        scales.Set(Vt.Vec3hArray.FromNumpy(np.ones((count, 3), dtype=np.float16)), float(frame))
+    UsdSkel.BindingAPI.Apply(skel.GetPrim()).CreateAnimationSourceRel().SetTargets([anim.GetPath()])
+    stage.GetRootLayer().Save()
 
 
 def phase(name: str, path: str, out_dir: str) -> dict:
@@ -61,6 +113,20 @@ def phase(name: str, path: str, out_dir: str) -> dict:
     elif name == "check":
         report = check_file(path, CheckOptions(select=["asymmetric-pair"]))
         result["findings"] = len(report.findings)
+    elif name == "skel-read":
+        import numpy as np
+        from pxr import UsdSkel
+
+        anim = UsdSkel.Animation(Usd.Stage.Open(path).GetPrimAtPath("/Rig/Skel/Anim"))
+        arrays = []
+        for attr in (anim.GetTranslationsAttr(), anim.GetRotationsAttr(), anim.GetScalesAttr()):
+            arrays.append(np.stack([np.asarray(attr.Get(t)) for t in attr.GetTimeSamples()]))
+        result.update(joints=len(anim.GetJointsAttr().Get()), frames=len(arrays[0]),
+                      animation_mb=sum(a.nbytes for a in arrays) / 2**20)
+    elif name == "skel-mirror":
+        report = mirror_file(path, options, output=os.path.join(out_dir, f"{name}.usdc"), mode="output")
+        rig = report.rigs[0]
+        result.update(pairs=len(rig.pairs), samples=rig.animation.samples, joints_written=rig.animation.joints)
     else:
         raise ValueError(name)
     result["seconds"] = time.perf_counter() - start
@@ -76,7 +142,10 @@ def run_phase(name: str, path: str, out_dir: str, timeout: float) -> dict:
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--count", type=int, default=100_000, help="Xforms in the stage (default 100,000)")
-    parser.add_argument("--only", nargs="*", default=["bare", "mirror", "measure", "check"], choices=PHASES)
+    parser.add_argument("--only", nargs="*", default=None, choices=PHASES + SKELETON_PHASES,
+                        help="phases (default: bare mirror measure check; skel-read skel-mirror with --skeleton)")
+    parser.add_argument("--skeleton", type=int, metavar="J", help="mirror a skeleton of J joints instead")
+    parser.add_argument("--frames", type=int, default=48, help="animation time samples of --skeleton (48)")
     parser.add_argument("--keep", metavar="DIR", help="build the stage in DIR and keep it (reused when present)")
     parser.add_argument("--phase-timeout", type=float, default=3600)
     parser.add_argument("--phase", help=argparse.SUPPRESS)
@@ -91,11 +160,19 @@ def main() -> None:
 
     work = Path(args.keep) if args.keep else Path(tempfile.mkdtemp(prefix="usd-xform-mirror-"))
     work.mkdir(parents=True, exist_ok=True)
-    stage = work / f"scale{args.count}.usdc"
-    if not stage.exists():
-        build(str(stage), args.count)
-    results = {name: run_phase(name, str(stage), str(work), args.phase_timeout) for name in PHASES if name in args.only}
-    print_phase_table(results)
+    if args.skeleton:
+        stage = work / f"skeleton{args.skeleton}x{args.frames}.usdc"
+        if not stage.exists():
+            build_skeleton(str(stage), args.skeleton, args.frames)
+        only = args.only or list(SKELETON_PHASES)
+    else:
+        stage = work / f"scale{args.count}.usdc"
+        if not stage.exists():
+            build(str(stage), args.count)
+        only = args.only or ["bare", "mirror", "measure", "check"]
+    results = {name: run_phase(name, str(stage), str(work), args.phase_timeout)
+               for name in PHASES + SKELETON_PHASES if name in only}
+    print_phase_table(results, baseline="skel-read" if args.skeleton else "bare")
     if "mirror" in results and "per-prim" in results:
         print(f"batched mirror speed-up over per-prim: {results['per-prim']['seconds'] / results['mirror']['seconds']:.1f}x")
     if not args.keep:

@@ -207,16 +207,17 @@ def run_phase_command(name: str, command: list[str], timeout: float | None = Non
     return json.loads(done.stdout.strip().splitlines()[-1])
 
 
-def print_phase_table(results: dict[str, dict], first: str = "phase") -> None:
-    """One line per phase: seconds, peak RSS and their ratios to the ``bare`` phase
+def print_phase_table(results: dict[str, dict], first: str = "phase", baseline: str = "bare") -> None:
+    """One line per phase: seconds, peak RSS and their ratios to the ``baseline`` phase
     (when it ran), then the phase's other figures."""
-    base = results.get("bare")
-    print(f"{first:<10}{'seconds':>10}{'peak RSS MiB':>14}{'x bare time':>13}{'x bare RSS':>12}  details")
+    base = results.get(baseline)
+    print(f"{first:<12}{'seconds':>10}{'peak RSS MiB':>14}{'x ' + baseline + ' time':>16}{'x ' + baseline + ' RSS':>15}"
+          "  details")
     for name, r in results.items():
         ratio = f"{r['seconds'] / base['seconds']:.2f}" if base else "-"
         rss = f"{r['peak_rss_mb'] / base['peak_rss_mb']:.2f}" if base else "-"
         details = {k: v for k, v in r.items() if k not in ("phase", "seconds", "peak_rss_mb")}
-        print(f"{name:<10}{r['seconds']:>10.2f}{r['peak_rss_mb']:>14.0f}{ratio:>13}{rss:>12}  {details}")
+        print(f"{name:<12}{r['seconds']:>10.2f}{r['peak_rss_mb']:>14.0f}{ratio:>16}{rss:>15}  {details}")
 
 
 def run_phase(name: str, path: str) -> dict:

@@ -18,6 +18,15 @@ saving it in place after one edit; exporting it to a new file), and
 seconds and the peak resident memory (VmHWM) of each, with ratios to the bare open.
 
     .venv/bin/python bench/bench_rewrite.py --file STAGE.usdc [--targets K] [--modes output overlay in_place]
+
+Every tenth prim (``--every N``): builds ``bench_read.py``'s stage of ``--count`` Xforms
+(default 100,000: random nesting, so many targets have targeted ancestors, and
+non-uniform scales, so many parents' worlds are sheared) and rewrites every N-th
+Xformable (default 10, 10,000 targets) onto a world matrix (a random rotation, scale 2,
+a random translation), written as usdc, next to the bare usd-core open in a fresh
+process each; then verifies every target's world with usd-core (``XformCache``).
+
+    .venv/bin/python bench/bench_rewrite.py --every 10 [--count 100000] [--keep DIR]
 """
 
 from __future__ import annotations
@@ -33,7 +42,11 @@ import time
 import numpy as np
 from pxr import Gf, Sdf, Usd, UsdGeom
 
-from usd_xform.rewrite import rewrite_stage
+sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+from bench_read import _xformables, peak_rss_mb, print_phase_table, run_phase_command  # noqa: E402
+from bench_read import build as build_nested  # noqa: E402
+
+from usd_xform.rewrite import rewrite_stage  # noqa: E402
 
 DOUBLE = UsdGeom.XformOp.PrecisionDouble
 
@@ -70,8 +83,12 @@ def fresh(source: Usd.Stage) -> Usd.Stage:
 
 
 def targets(stage: Usd.Stage, k: int) -> dict:
+    return world_targets([str(p.GetPath()) for p in stage.Traverse() if p.GetName().startswith("X")][:k])
+
+
+def world_targets(paths: list[str]) -> dict:
+    """A world target per path: a random rotation, uniform scale 2, a random translation."""
     rng = np.random.default_rng(1)
-    paths = [str(p.GetPath()) for p in stage.Traverse() if p.GetName().startswith("X")][:k]
     spec = []
     for path in paths:
         m = np.eye(4)
@@ -128,15 +145,6 @@ def scale_targets(stage_path: str, k: int) -> dict:
                         for i in picks]}
 
 
-def _peak_mb() -> float:
-    """Peak resident memory of this process (VmHWM), MiB."""
-    with open("/proc/self/status") as f:
-        for line in f:
-            if line.startswith("VmHWM:"):
-                return int(line.split()[1]) / 1024.0
-    return float("nan")
-
-
 def _work_files(stage_path: str) -> dict[str, str]:
     """The files the phases write, beside the stage (as ``bench_scale.py`` writes its
     outputs: no asset path needs re-anchoring)."""
@@ -174,7 +182,7 @@ def run_phase(name: str, stage_path: str, k: int) -> dict:
         result["max_residual"] = report.max_residual_world_error
     result["seconds"] = time.perf_counter() - wall
     result["cpu"] = time.process_time() - cpu
-    result["peak_mb"] = _peak_mb()
+    result["peak_mb"] = peak_rss_mb()
     return result
 
 
@@ -201,15 +209,88 @@ def on_file(stage_path: str, k: int, modes: list[str]) -> None:
                 os.remove(path)
 
 
+# -- every N-th prim of a nested stage -----------------------------------------------
+
+
+def every_phase(name: str, stage_path: str, targets_path: str, out_dir: str) -> dict:
+    """One phase of the every-N-th run in this process: seconds and peak memory."""
+    from usd_xform.rewrite import rewrite_file
+
+    result: dict = {"phase": name}
+    start = time.perf_counter()
+    if name == "bare":
+        result["xformables"] = len(_xformables(Usd.Stage.Open(stage_path)))
+    elif name == "rewrite":
+        output = os.path.join(out_dir, "rewritten.usdc")
+        report = rewrite_file(stage_path, targets_path, output=output, mode="output")
+        result["seconds"] = time.perf_counter() - start
+        result["peak_rss_mb"] = peak_rss_mb()
+        result["targets"] = len(report.targets)
+        result["forms"] = dict(sorted({f: sum(r.op_form == f for r in report.targets)
+                                       for f in {r.op_form for r in report.targets}}.items()))
+        result["max_residual"] = report.max_residual_world_error
+        result["max_xformcache_error"] = _verify(output, targets_path)
+        return result
+    else:
+        raise ValueError(name)
+    result["seconds"] = time.perf_counter() - start
+    result["peak_rss_mb"] = peak_rss_mb()
+    return result
+
+
+def _verify(output: str, targets_path: str) -> float:
+    """Largest |XformCache world - target| over the targets of the written file."""
+    with open(targets_path) as f:
+        spec = json.load(f)["targets"]
+    stage = Usd.Stage.Open(output)
+    cache = UsdGeom.XformCache()
+    return max(float(np.abs(np.array(cache.GetLocalToWorldTransform(stage.GetPrimAtPath(t["prim"])))
+                            - np.array(t["world"])).max()) for t in spec)
+
+
+def every_nth(count: int, every: int, keep: str | None) -> None:
+    import tempfile
+
+    work = keep or tempfile.mkdtemp(prefix="usd-xform-rewrite-")
+    os.makedirs(work, exist_ok=True)
+    stage_path = os.path.join(work, f"nested{count}.usdc")
+    if not os.path.exists(stage_path):
+        build_nested(stage_path, count)
+    targets_path = os.path.join(work, f"nested{count}-every{every}.json")
+    if not os.path.exists(targets_path):
+        paths = [str(p.GetPath()) for p in _xformables(Usd.Stage.Open(stage_path))][1::every]
+        with open(targets_path, "w") as f:
+            json.dump(world_targets(paths), f)
+    results = {}
+    for name in ("bare", "rewrite"):
+        command = [sys.executable, __file__, "--every-phase", name, "--file", stage_path,
+                   "--targets-file", targets_path, "--out", work]
+        results[name] = run_phase_command(name, command)
+    print(f"stage {stage_path}: {count} Xforms, every {every}th Xformable a world target; each phase in a fresh process")
+    print_phase_table(results)
+    if not keep:
+        print(f"(work files in {work}; remove when done)")
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("sizes", nargs="*", type=int, help="N and K of the in-memory run (10000 1000)")
     parser.add_argument("--file", help="a USD file to run the file phases on")
     parser.add_argument("--targets", type=int, default=1000, help="K world targets on --file (default 1000)")
     parser.add_argument("--modes", nargs="*", default=["output", "overlay", "in_place"])
+    parser.add_argument("--every", type=int, help="rewrite every N-th Xformable of a nested stage")
+    parser.add_argument("--count", type=int, default=100_000, help="Xforms of the --every stage (100,000)")
+    parser.add_argument("--keep", metavar="DIR", help="build the --every stage in DIR and keep it")
     parser.add_argument("--phase", help=argparse.SUPPRESS)
+    parser.add_argument("--every-phase", help=argparse.SUPPRESS)
+    parser.add_argument("--targets-file", help=argparse.SUPPRESS)
+    parser.add_argument("--out", help=argparse.SUPPRESS)
     args = parser.parse_args()
-    if args.phase:
+    if args.every_phase:
+        print(json.dumps(every_phase(args.every_phase, args.file, args.targets_file, args.out)))
+    elif args.every:
+        every_nth(args.count, args.every, args.keep)
+    elif args.phase:
         print(json.dumps(run_phase(args.phase, args.file, args.targets)))
     elif args.file:
         on_file(args.file, args.targets, args.modes)
