@@ -92,6 +92,30 @@ def deep_scene(path: Path, depth: int = 8, seed: int = 1) -> tuple[Usd.Stage, li
     return stage, chain
 
 
+def nested_scene(path: Path, count: int = 400, seed: int = 3) -> tuple[Usd.Stage, list[str]]:
+    """``count`` Xforms under ``/World``, randomly nested (each under a random earlier
+    one, or under the last for chains: many prims have a dozen Xformable ancestors),
+    with the stacks of :func:`deep_scene` and every sixth one a non-uniform scale (so
+    that the worlds below it are sheared).  Returns the stage and the Xforms' paths,
+    parents first."""
+    rng = np.random.default_rng(seed)
+    stage = Usd.Stage.CreateNew(str(path))
+    UsdGeom.Xform.Define(stage, "/World")
+    paths = ["/World"]
+    for i in range(count):
+        parent = paths[int(rng.integers(len(paths)))] if rng.random() < 0.6 else paths[-1]
+        xf = UsdGeom.Xform.Define(stage, f"{parent}/x{i}")
+        if i % 6 == 5:
+            xf.AddTranslateOp(DOUBLE).Set(Gf.Vec3d(*rng.uniform(-5, 5, 3)))
+            xf.AddRotateXYZOp(DOUBLE).Set(Gf.Vec3d(*rng.uniform(-90, 90, 3)))
+            xf.AddScaleOp(DOUBLE).Set(Gf.Vec3d(*rng.uniform(0.5, 2.0, 3)))
+        else:
+            _stack(xf, i % 5, rng)
+        paths.append(f"{parent}/x{i}")
+    stage.GetRootLayer().Save()
+    return stage, paths[1:]
+
+
 def sheared_scene(path: Path) -> Usd.Stage:
     """``/Parent`` scaled (1, 3, 1); ``/Parent/Child`` translate / rotateXYZ / scale;
     ``/Parent/Reset`` with ``!resetXformStack!``."""

@@ -13,7 +13,16 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 from pxr import Gf, Sdf, Usd, UsdGeom
 
-from tests.rewrite.scenes import animated_scene, deep_scene, rigid, scaled_rigid, sheared_scene, world, worlds
+from tests.rewrite.scenes import (
+    animated_scene,
+    deep_scene,
+    nested_scene,
+    rigid,
+    scaled_rigid,
+    sheared_scene,
+    world,
+    worlds,
+)
 from usd_xform.errors import TargetError, UsageError
 from usd_xform.rewrite import RewriteReport, TargetsSpec, rewrite_file, rewrite_stage
 
@@ -361,3 +370,31 @@ def test_overlay_with_a_shape_change_composes_to_the_target(tmp_path):
     assert spec.specifier == Sdf.SpecifierOver and set(spec.attributes.keys()) == {"xformOp:transform", "xformOpOrder"}
     assert np.max(np.abs(world(Usd.Stage.Open(str(tmp_path / "fix.usdc")), "/Parent/Child") - target)) <= TOL
     assert _digest(src) == digest
+
+
+@pytest.mark.parametrize("mode", ["output", "overlay"])
+def test_every_tenth_prim_of_a_deep_stage(tmp_path, mode):
+    """Targets on every 10th prim of a randomly nested stage, so that many have targeted
+    ancestors (whose new stacks, some of them transform ops added after a weaker
+    layer's ops, are the parents the targets below are solved against): usd-core's
+    world of every target is its request, and every authored matrix is exactly affine."""
+    stage, paths = nested_scene(tmp_path / "s.usdc")
+    rng = np.random.default_rng(5)
+    requested = {p: scaled_rigid(rng) for p in paths[::10]}
+    spec = {"targets": [{"prim": p, "world": m.tolist()} for p, m in requested.items()]}
+    out = tmp_path / "o.usdc"
+    report = rewrite_file(tmp_path / "s.usdc", spec, output=out, mode=mode)
+    targeted_above = [p for p in requested if any(p.startswith(q + "/") for q in requested)]
+    assert len(targeted_above) >= len(requested) // 3
+    assert {r.op_form for r in report.targets} >= {"preserve", "matrix"}
+    result = Usd.Stage.Open(str(out))
+    cache = UsdGeom.XformCache()
+    for path, m in requested.items():
+        got = np.array(cache.GetLocalToWorldTransform(result.GetPrimAtPath(path)))
+        assert np.max(np.abs(got - m)) <= 1e-9 * max(1.0, np.abs(m).max()), path
+    layer = Sdf.Layer.FindOrOpen(str(out))
+    for path in requested:
+        for name in ("xformOp:transform", "xformOp:transform:remainder"):
+            attr = layer.GetAttributeAtPath(f"{path}.{name}")
+            if attr is not None and attr.default is not None:
+                assert np.array(attr.default)[:, 3].tolist() == [0, 0, 0, 1], f"{path}.{name}"

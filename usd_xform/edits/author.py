@@ -77,7 +77,7 @@ from usd_xform.edits.solve import EXACT_TOLERANCE, FREE_TYPES, ROTATE_ABC, ROTAT
 from usd_xform.edits.values import set_value, times_array
 from usd_xform.errors import TargetError, UsageError
 from usd_xform.read import OpStack, read_op_stack
-from usd_xform.xmath import op_matrix
+from usd_xform.xmath import PROJECTIVE_TOLERANCE, op_matrix
 
 __all__ = ["AuthorResult", "EXACT_TOLERANCE", "OP_FORMS", "author_local"]
 
@@ -247,14 +247,32 @@ def checked_local(prim: Usd.Prim, local) -> np.ndarray:
     if prim.IsInstanceProxy():
         raise TargetError(f"{path}: is an instance proxy and cannot be edited")
     local = np.asarray(local, dtype=np.float64)
-    if local.shape != (4, 4) or not affine_rows(local[None])[0]:
-        raise TargetError(f"{path}: the local matrix must be a finite affine 4x4 (last column 0, 0, 0, 1)")
-    return local
+    if local.shape == (4, 4):
+        local = exact_affine(local[None])
+        if affine_rows(local)[0]:
+            return local[0]
+    raise TargetError(f"{path}: the local matrix must be a finite affine 4x4 (last column 0, 0, 0, 1)")
 
 
 def editable(prim: Usd.Prim) -> bool:
     """Whether :func:`author_local` can edit ``prim``: an Xformable, not an instance proxy."""
     return prim.IsA(UsdGeom.Xformable) and not prim.IsInstanceProxy()
+
+
+def exact_affine(local: np.ndarray) -> np.ndarray:
+    """``local`` (M, 4, 4) with the last column of each matrix set to exactly
+    ``(0, 0, 0, 1)`` where it is within round-off of it (``PROJECTIVE_TOLERANCE``, as
+    the ``projective-matrix`` rule allows): a computed ``world @ inv(parent)`` carries
+    ~1e-17 there, and what is authored must not.  Other rows are left as they are (a
+    copy when anything changes)."""
+    column = local[:, :, 3]
+    close = np.all(np.abs(column - (0, 0, 0, 1)) <= PROJECTIVE_TOLERANCE, axis=1)
+    close &= np.any(column != (0, 0, 0, 1), axis=1)
+    if not np.any(close):
+        return local
+    local = local.copy()
+    local[close, :, 3] = (0.0, 0.0, 0.0, 1.0)
+    return local
 
 
 def affine_rows(local: np.ndarray) -> np.ndarray:

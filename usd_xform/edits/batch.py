@@ -46,6 +46,7 @@ from usd_xform.edits.author import (
     _time_code,
     affine_rows,
     author_local,
+    exact_affine,
     editable,
     free_flags,
     same_values,
@@ -111,7 +112,7 @@ def author_locals(prims: Sequence[Usd.Prim], times: Sequence[Sequence[float]], l
         As ``author_local`` (for the first prim in error; the prims before it in
         its chunk are written).
     """
-    local = np.asarray(local, dtype=np.float64).reshape(-1, 4, 4)
+    local = exact_affine(np.asarray(local, dtype=np.float64).reshape(-1, 4, 4))
     counts = np.array([max(1, len(t)) for t in times], dtype=np.int64)
     if len(counts) != len(prims) or int(counts.sum()) != len(local):
         raise ValueError(f"{len(prims)} prims with {int(counts.sum())} times but {len(local)} local matrices")

@@ -243,6 +243,9 @@ def _solve_sandwich(stack, matrices, live, i, local, solution: Solution) -> None
     if stack[i].inverse:
         solution.fail(_singular(needed[:, :3, :3]), "an inverted transform op cannot hold a singular matrix")
         needed = _inv(needed, solution, "an inverted transform op cannot hold a singular matrix")
+    # every matrix in the product is affine (the projective fixed ops have failed): the
+    # inverses' round-off in the last column is not authored
+    needed[:, :, 3] = _AFFINE_COLUMN
     solution.values[i] = needed
 
 
