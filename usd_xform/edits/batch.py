@@ -70,6 +70,7 @@ class _Plan:
     prim: Usd.Prim
     stack: OpStack
     times: list  # the times written, in order (None = default)
+    keep: list  # the times keyed before the first timed write: ``times`` and the caller's others, sorted
     rows: slice  # its rows of the local array
     values: list  # per time, per op: the attribute's value there (as usd-core gives it) or None
     sample_times: np.ndarray  # the sorted union of its ops' sample times
@@ -79,10 +80,11 @@ class _Plan:
 
 
 def author_locals(prims: Sequence[Usd.Prim], times: Sequence[Sequence[float]], local, ops: str = "preserve",
-                  order: str | None = None, sample_times: Sequence[np.ndarray] | None = None) -> list[list[AuthorResult]]:
+                  order: str | None = None, sample_times: Sequence[np.ndarray] | None = None,
+                  keep_times: Sequence[Sequence[float]] | None = None) -> list[list[AuthorResult]]:
     """Author local matrices on many prims: for each prim, the same results and
     edits as ``[author_local(prim, m, time=t, ops=ops, order=order, times=its_times)
-    for t, m in ...]``.
+    for t, m in ...]`` (``its_times``: the prim's times, and its ``keep_times``).
 
     Parameters
     ----------
@@ -100,6 +102,9 @@ def author_locals(prims: Sequence[Usd.Prim], times: Sequence[Sequence[float]], l
         Per prim, the sorted union of its ops' authored sample times, when the caller
         has it (:attr:`usd_xform.read.StageXforms.sample_times` of the same stage);
         read from each op stack otherwise.
+    keep_times : sequence of sequences of float, optional
+        Per prim, the times it is written at by other calls of the same batch
+        (``author_local``'s ``times``): they keep their current value until written.
 
     Returns
     -------
@@ -130,7 +135,8 @@ def author_locals(prims: Sequence[Usd.Prim], times: Sequence[Sequence[float]], l
             rows = slice(starts[k], starts[k + 1])
             usable = layer is not None and ops in OP_FORMS and bool(valid[rows].all())
             known = None if sample_times is None else sample_times[k]
-            plan = _plan(k, prims[k], written, rows, known) if usable else None
+            keep = _keep(times[k], None if keep_times is None else keep_times[k])
+            plan = _plan(k, prims[k], written, keep, rows, known) if usable else None
             if plan is not None:
                 plans.append(plan)
         done = _solve_plans(plans, local, ops, order)
@@ -139,13 +145,19 @@ def author_locals(prims: Sequence[Usd.Prim], times: Sequence[Sequence[float]], l
             results[plan.index] = result
         for k in chunk:
             if results[k] is None:
-                written = [float(t) for t in times[k]]
-                results[k] = [author_local(prims[k], local[starts[k] + j], time=t, ops=ops, order=order, times=written)
-                              for j, t in enumerate(written or [None])]
+                keep = _keep(times[k], None if keep_times is None else keep_times[k])
+                results[k] = [author_local(prims[k], local[starts[k] + j], time=t, ops=ops, order=order, times=keep)
+                              for j, t in enumerate([float(t) for t in times[k]] or [None])]
     return results
 
 
-def _plan(k: int, prim: Usd.Prim, written: list, rows: slice, sample_times) -> _Plan | None:
+def _keep(times: Sequence[float], others: Sequence[float] | None) -> list[float]:
+    """The times a prim keeps until written: its own and the caller's others, sorted."""
+    own = [float(t) for t in times]
+    return own if not others else sorted(set(own) | {float(t) for t in others})
+
+
+def _plan(k: int, prim: Usd.Prim, written: list, keep: list, rows: slice, sample_times) -> _Plan | None:
     """The prim's plan, or None when ``author_local`` must write it."""
     if not editable(prim) or len(set(written)) != len(written):
         return None  # a time written twice solves the second time from the first
@@ -158,7 +170,7 @@ def _plan(k: int, prim: Usd.Prim, written: list, rows: slice, sample_times) -> _
     values = [[info.attribute.Get(_time_code(t)) for info in stack.ops] for t in written]
     if len(written) > 1 and any(v is None for per_time in values for v in per_time):
         return None  # an op given a value at one time would have one at the next
-    return _Plan(k, prim, stack, written, rows, values, sample_times)
+    return _Plan(k, prim, stack, written, keep, rows, values, sample_times)
 
 
 #: Vt array types that convert a column of op values to numpy at once, by (op type
@@ -304,9 +316,9 @@ def _kept_samples(layer: Sdf.Layer, attr: Usd.Attribute, plan: _Plan, info) -> d
     if composed:
         have = set(composed)
         copied = [] if layer.GetNumTimeSamplesForPath(attr.GetPath()) else composed
-        keyed = list(copied) + [t for t in plan.times if t not in have]
+        keyed = list(copied) + [t for t in plan.keep if t not in have]
     else:
-        keyed = sorted(set(plan.times) | set(plan.sample_times.tolist()))
+        keyed = sorted(set(plan.keep) | set(plan.sample_times.tolist()))
     identity = _gf_value(info.op_type, info.precision, _IDENTITY_VALUES[info.op_type])
     entries = {}
     for t in keyed:

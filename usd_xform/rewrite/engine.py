@@ -35,9 +35,11 @@ from dataclasses import dataclass, field
 import numpy as np
 from pxr import Sdf, Usd, UsdGeom
 
-from usd_xform.edits import OP_FORMS, EditMode, EditSession, author_local
+from usd_xform.edits import OP_FORMS, AuthorResult, EditMode, EditSession, author_local, author_locals
 from usd_xform.errors import TargetError, UsageError
 from usd_xform.read import read_op_stack
+from usd_xform.read.opening import token_strings
+from usd_xform.read.opstack import RESET_TOKEN
 from usd_xform.rewrite.report import ChildResult, RewriteReport, TargetResult
 from usd_xform.rewrite.targets import Target, TargetsSpec, load_targets, parse_targets
 from usd_xform.xmath import aim_matrix, local_from_world, matrix_metrics
@@ -135,6 +137,11 @@ def rewrite_stage(stage: Usd.Stage, spec: TargetsSpec | Mapping, *, ops: str = "
                   keep_children: bool = False) -> tuple[list[TargetResult], list[ChildResult]]:
     """Apply ``spec`` to ``stage`` (edits go to its edit target; nothing is saved).
 
+    The targets are solved level by level (a level: every target whose movers and
+    references were all solved in the levels before), each level's locals authored at
+    once with :func:`usd_xform.edits.author_locals` (what ``author_local`` writes
+    target by target, in the order solved), then its kept children the same way.
+
     Returns
     -------
     targets : list of TargetResult
@@ -151,49 +158,89 @@ def rewrite_stage(stage: Usd.Stage, spec: TargetsSpec | Mapping, *, ops: str = "
     spec = _spec(spec)
     if ops not in OP_FORMS:
         raise UsageError(f"unknown op form {ops!r} (expected one of {', '.join(OP_FORMS)})")
-    jobs = _ordered([_resolve(stage, i, t, spec.time) for i, t in enumerate(spec.targets)])
+    graph = _Movers(stage)
+    jobs, levels = graph.ordered([_resolve(stage, i, t, spec.time) for i, t in enumerate(spec.targets)])
     _check_duplicates(jobs)
     targeted = {job.prim.GetPath() for job in jobs}
     kept = {job.index: _children_worlds(job, targeted) for job in jobs} if keep_children else {}
 
     _check_parents(jobs)
-    moved = {job.index for job in jobs if not job.reset
-             and any(p in targeted for p in _movers_of(job.prim, include_self=False))}
+    moved = {job.index for job in jobs if not job.reset and graph.up(job.prim.GetPath()) is not None}
     batch = _batch_times(jobs, kept)
 
+    solved: dict[tuple[int, float | None], tuple] = {}  # (job index, time) -> (world, aim fallback, old local, outcome)
+    kept_outcomes: dict[int, list] = {}  # job index -> [(child, time, outcome)]
+    for level in levels:
+        worlds = _Worlds()  # the edits of the levels before are in
+        rows, keys = [], []
+        for job in level:
+            for t in job.times:
+                world, aim_fallback = _requested_world(stage, job, t, worlds)
+                parent = np.eye(4) if job.reset else worlds.parent(job.prim, t)
+                if job.index in moved and _singular(parent[None])[0]:  # a target above it moved
+                    raise TargetError(f"{job.name}: the parent world at time {_time_text(t)} is singular")
+                rows.append((job.prim, t, local_from_world(world, parent)))
+                keys.append((job.index, t, world, aim_fallback, worlds.local(job.prim, t)))
+        for (index, t, world, aim_fallback, old), outcome in zip(keys, _author(rows, ops, batch)):
+            solved[(index, t)] = (world, aim_fallback, old, outcome)
+        if keep_children:
+            worlds = _Worlds()
+            rows = [(child, t, local_from_world(world, worlds.parent(child, t)))
+                    for job in level for child, by_time in kept[job.index].items() for t, world in by_time.items()]
+            outcomes = iter(_author(rows, ops, batch))
+            for job in level:
+                kept_outcomes[job.index] = [(child, t, next(outcomes))
+                                            for child, by_time in kept[job.index].items() for t in by_time]
+
+    worlds = _Worlds()
     results: list[TargetResult] = []
     children: list[ChildResult] = []
-    requested: list[tuple[_Job, float | None, np.ndarray]] = []
     for job in jobs:
-        old = {t: _local(job.prim, t) for t in job.times}
         for t in job.times:
-            world, aim_fallback = _requested_world(stage, job, t)
-            parent = np.eye(4) if job.reset else _parent_world(job.prim, t)
-            if job.index in moved and _singular(parent[None])[0]:  # a target above it moved
-                raise TargetError(f"{job.name}: the parent world at time {_time_text(t)} is singular")
-            outcome = author_local(job.prim, local_from_world(world, parent), t, ops,
-                                   times=batch[job.prim.GetPath()])
-            requested.append((job, t, world))
+            world, aim_fallback, old, outcome = solved[(job.index, t)]
             results.append(TargetResult(
                 prim=str(job.prim.GetPath()), kind=job.target.kind, time=t, requested_world=world.tolist(),
-                old_local=old[t].tolist(), new_local=_local(job.prim, t).tolist(), op_form=outcome.op_form,
+                old_local=old.tolist(), new_local=worlds.local(job.prim, t).tolist(), op_form=outcome.op_form,
                 ops=list(outcome.ops), fallback=outcome.fallback, float_error=outcome.float_error,
-                residual_world_error=0.0, baked_times=list(outcome.baked_times), aim_fallback=aim_fallback,
-                notes=list(outcome.notes)))
-        for child, worlds in kept.get(job.index, {}).items():
-            for t, world in worlds.items():
-                outcome = author_local(child, local_from_world(world, _parent_world(child, t)), t, ops,
-                                       times=batch[child.GetPath()])
-                children.append(ChildResult(prim=str(child.GetPath()), parent_target=str(job.prim.GetPath()),
-                                            time=t, op_form=outcome.op_form, fallback=outcome.fallback,
-                                            float_error=outcome.float_error, residual_world_error=0.0))
-
-    for result, (job, t, world) in zip(results, requested):
-        result.residual_world_error = _error(_world(job.prim, t), world)
-    for result in children:
-        prim = stage.GetPrimAtPath(result.prim)
-        result.residual_world_error = _error(_world(prim, result.time), _kept_world(kept, prim, result.time))
+                residual_world_error=_error(worlds.world(job.prim, t), world),
+                baked_times=list(outcome.baked_times), aim_fallback=aim_fallback, notes=list(outcome.notes)))
+        for child, t, outcome in kept_outcomes.get(job.index, []):
+            children.append(ChildResult(
+                prim=str(child.GetPath()), parent_target=str(job.prim.GetPath()), time=t, op_form=outcome.op_form,
+                fallback=outcome.fallback, float_error=outcome.float_error,
+                residual_world_error=_error(worlds.world(child, t), kept[job.index][child][t])))
     return results, children
+
+
+def _author(rows: list[tuple[Usd.Prim, float | None, np.ndarray]], ops: str,
+            batch: dict[Sdf.Path, list[float]]) -> list[AuthorResult]:
+    """Author each ``(prim, time, local)`` of ``rows`` (prims of one level: none moves
+    another) as ``author_local(prim, local, time, ops, times=batch[path])`` would, row
+    by row; returns the results in the order of ``rows``.  A prim's rows go to
+    :func:`usd_xform.edits.author_locals` together, unless they mix the default time
+    with time codes (``author_local`` then writes them one by one)."""
+    by_prim: dict[Sdf.Path, list[int]] = {}
+    for r, (prim, _, _) in enumerate(rows):
+        by_prim.setdefault(prim.GetPath(), []).append(r)
+    results: list[AuthorResult | None] = [None] * len(rows)
+    batched = []
+    for path, members in by_prim.items():
+        times = [rows[r][1] for r in members]
+        if None in times and len(times) > 1:
+            for r in members:
+                prim, t, local = rows[r]
+                results[r] = author_local(prim, local, t, ops, times=batch[path])
+        else:
+            batched.append(members)
+    if batched:
+        prims = [rows[members[0]][0] for members in batched]
+        times = [[rows[r][1] for r in members if rows[r][1] is not None] for members in batched]
+        local = np.array([rows[r][2] for members in batched for r in members]).reshape(-1, 4, 4)
+        keep = [batch[prim.GetPath()] for prim in prims]
+        for members, outcomes in zip(batched, author_locals(prims, times, local, ops=ops, keep_times=keep)):
+            for r, outcome in zip(members, outcomes):
+                results[r] = outcome
+    return results
 
 
 # ---------------------------------------------------------------------------------------
@@ -221,8 +268,7 @@ def _resolve(stage: Usd.Stage, index: int, target: Target, default_time) -> _Job
             what = "the prim itself" if ref.GetPath() == prim.GetPath() else "a descendant of the prim"
             label = {"match": "match target", "at": "aim target", "up": "up object"}[role]
             raise TargetError(f"{name}: {label} {ref.GetPath()} is {what}, which moves with it")
-    stack = read_op_stack(prim)
-    job = _Job(index, target, prim, refs, reset=stack.reset)
+    job = _Job(index, target, prim, refs, reset=_resets(prim))
     job.times = _times(target.time_spec(default_time), [prim, *refs.values()])
     return job
 
@@ -252,36 +298,92 @@ def _times(spec, prims: list[Usd.Prim]) -> list[float | None]:
     return sorted(times) or [None]
 
 
-def _ordered(jobs: list[_Job]) -> list[_Job]:
-    """Jobs in an order where each comes after the jobs that move it or its references
-    (a topological sort; ties by path, then by position in the request)."""
-    by_path: dict[Sdf.Path, list[_Job]] = {}
-    for job in jobs:
-        by_path.setdefault(job.prim.GetPath(), []).append(job)
-    dependents: dict[int, list[_Job]] = {job.index: [] for job in jobs}
-    pending: dict[int, int] = {}
-    for job in jobs:
-        movers = {m.index: m for p in _movers_of(job.prim, include_self=False) for m in by_path.get(p, [])}
-        for ref in job.refs.values():
-            movers.update({m.index: m for p in _movers_of(ref, include_self=True) for m in by_path.get(p, [])})
-        movers.pop(job.index, None)
-        pending[job.index] = len(movers)
-        for mover in movers.values():
-            dependents[mover.index].append(job)
-    ready = [(j.prim.GetPath().pathString, j.index, j) for j in jobs if pending[j.index] == 0]
-    heapq.heapify(ready)
-    done: list[_Job] = []
-    while ready:
-        _, _, job = heapq.heappop(ready)
-        done.append(job)
-        for dependent in dependents[job.index]:
-            pending[dependent.index] -= 1
-            if pending[dependent.index] == 0:
-                heapq.heappush(ready, (dependent.prim.GetPath().pathString, dependent.index, dependent))
-    if len(done) < len(jobs):
-        names = ", ".join(j.name for j in jobs if pending[j.index] > 0)
-        raise TargetError(f"targets depend on each other in a cycle: {names}")
-    return done
+class _Movers:
+    """Which targets move which prims, on one stage: for a prim, the nearest targeted
+    prim among its movers (:func:`_movers_of`), memoized, so that ordering N targets
+    walks each ancestor once."""
+
+    def __init__(self, stage: Usd.Stage) -> None:
+        self.stage = stage
+        self.by_path: dict[Sdf.Path, list[_Job]] = {}
+        self._up: dict[Sdf.Path, Sdf.Path | None] = {}
+
+    def up(self, path: Sdf.Path) -> Sdf.Path | None:
+        """The nearest targeted prim among the movers of ``path`` (itself excluded), or None."""
+        chain = []
+        found = None
+        while path not in self._up:
+            chain.append(path)
+            if _resets(self.stage.GetPrimAtPath(path)):
+                break
+            parent = path.GetParentPath()
+            if parent.isEmpty or parent == Sdf.Path.absoluteRootPath:
+                break
+            if parent in self.by_path:
+                found = parent
+                break
+            path = parent
+        else:
+            found = self._up[path]
+        for p in chain:
+            self._up[p] = found
+        return found
+
+    def nearest(self, prim: Usd.Prim, include_self: bool) -> list[_Job]:
+        """The jobs on the nearest targeted prim among ``prim``'s movers (``prim``
+        itself first when ``include_self``): every job that moves it is one of them or
+        comes before them."""
+        path = prim.GetPath()
+        if not (include_self and path in self.by_path):
+            path = self.up(path)
+        return self.by_path.get(path, []) if path is not None else []
+
+    def ordered(self, jobs: list[_Job]) -> tuple[list[_Job], list[list[_Job]]]:
+        """Jobs in an order where each comes after the jobs that move it or its
+        references (a topological sort; ties by path, then by position in the
+        request), and the same jobs by level (a level's jobs depend only on those of
+        the levels before it)."""
+        for job in jobs:
+            self.by_path.setdefault(job.prim.GetPath(), []).append(job)
+        dependents: dict[int, list[_Job]] = {job.index: [] for job in jobs}
+        depends: dict[int, list[_Job]] = {}
+        pending: dict[int, int] = {}
+        for job in jobs:
+            movers = {m.index: m for m in self.nearest(job.prim, include_self=False)}
+            for ref in job.refs.values():
+                movers.update({m.index: m for m in self.nearest(ref, include_self=True)})
+            movers.pop(job.index, None)
+            pending[job.index] = len(movers)
+            depends[job.index] = list(movers.values())
+            for mover in movers.values():
+                dependents[mover.index].append(job)
+        ready = [(j.prim.GetPath().pathString, j.index, j) for j in jobs if pending[j.index] == 0]
+        heapq.heapify(ready)
+        done: list[_Job] = []
+        level: dict[int, int] = {}
+        while ready:
+            _, _, job = heapq.heappop(ready)
+            done.append(job)
+            level[job.index] = 1 + max((level[m.index] for m in depends[job.index]), default=-1)
+            for dependent in dependents[job.index]:
+                pending[dependent.index] -= 1
+                if pending[dependent.index] == 0:
+                    heapq.heappush(ready, (dependent.prim.GetPath().pathString, dependent.index, dependent))
+        if len(done) < len(jobs):
+            names = ", ".join(j.name for j in jobs if pending[j.index] > 0)
+            raise TargetError(f"targets depend on each other in a cycle: {names}")
+        levels: list[list[_Job]] = [[] for _ in range(1 + max(level.values(), default=-1))]
+        for job in done:
+            levels[level[job.index]].append(job)
+        return done, levels
+
+
+def _resets(prim: Usd.Prim) -> bool:
+    """Whether ``prim`` is an Xformable whose xformOpOrder holds ``!resetXformStack!``."""
+    if not prim or not prim.IsA(UsdGeom.Xformable):
+        return False
+    order = prim.GetAttribute("xformOpOrder").Get()
+    return bool(order) and RESET_TOKEN in token_strings(order)
 
 
 def _movers_of(prim: Usd.Prim, include_self: bool) -> list[Sdf.Path]:
@@ -320,16 +422,27 @@ def _time_text(t: float | None) -> str:
     return "default" if t is None else f"{t:g}"
 
 
-def _world(prim: Usd.Prim, t: float | None) -> np.ndarray:
-    return np.array(UsdGeom.XformCache(_time_code(t)).GetLocalToWorldTransform(prim), dtype=np.float64)
+class _Worlds:
+    """usd-core's matrices of the stage as it is now, one ``XformCache`` per time
+    (make a new one after edits)."""
 
+    def __init__(self) -> None:
+        self._caches: dict[float | None, UsdGeom.XformCache] = {}
 
-def _parent_world(prim: Usd.Prim, t: float | None) -> np.ndarray:
-    return np.array(UsdGeom.XformCache(_time_code(t)).GetParentToWorldTransform(prim), dtype=np.float64)
+    def _cache(self, t: float | None) -> UsdGeom.XformCache:
+        cache = self._caches.get(t)
+        if cache is None:
+            cache = self._caches[t] = UsdGeom.XformCache(_time_code(t))
+        return cache
 
+    def world(self, prim: Usd.Prim, t: float | None) -> np.ndarray:
+        return np.array(self._cache(t).GetLocalToWorldTransform(prim), dtype=np.float64)
 
-def _local(prim: Usd.Prim, t: float | None) -> np.ndarray:
-    return np.array(UsdGeom.Xformable(prim).GetLocalTransformation(_time_code(t)), dtype=np.float64)
+    def parent(self, prim: Usd.Prim, t: float | None) -> np.ndarray:
+        return np.array(self._cache(t).GetParentToWorldTransform(prim), dtype=np.float64)
+
+    def local(self, prim: Usd.Prim, t: float | None) -> np.ndarray:
+        return np.array(self._cache(t).GetLocalTransformation(prim)[0], dtype=np.float64)
 
 
 def _singular(M: np.ndarray) -> np.ndarray:
@@ -343,7 +456,8 @@ def _check_parents(jobs: list[_Job]) -> None:
     checks = [(job, t) for job in jobs if not job.reset for t in job.times]
     if not checks:
         return
-    singular = _singular(np.array([_parent_world(job.prim, t) for job, t in checks]))
+    worlds = _Worlds()
+    singular = _singular(np.array([worlds.parent(job.prim, t) for job, t in checks]))
     for (job, t), bad in zip(checks, singular):
         if bad:
             raise TargetError(f"{job.name}: the parent world at time {_time_text(t)} is singular")
@@ -353,20 +467,20 @@ def _error(a: np.ndarray, b: np.ndarray) -> float:
     return float(np.max(np.abs(a - b)))
 
 
-def _requested_world(stage: Usd.Stage, job: _Job, t: float | None) -> tuple[np.ndarray, bool]:
+def _requested_world(stage: Usd.Stage, job: _Job, t: float | None, worlds: _Worlds) -> tuple[np.ndarray, bool]:
     """The world matrix ``job`` asks for at ``t`` (after the edits so far), and whether
     an aim used its fallback."""
     target = job.target
     if target.world is not None:
         return np.array(target.world, dtype=np.float64), False
     if target.match is not None:
-        return _world(job.refs["match"], t), False
+        return worlds.world(job.refs["match"], t), False
     aim = target.aim
-    point = _world(job.refs["at"], t)[3, :3] if "at" in job.refs else np.array(aim.at, dtype=np.float64)
-    up_object = _world(job.refs["up"], t) if "up" in job.refs else None
+    point = worlds.world(job.refs["at"], t)[3, :3] if "at" in job.refs else np.array(aim.at, dtype=np.float64)
+    up_object = worlds.world(job.refs["up"], t) if "up" in job.refs else None
     scene_up = "Z" if UsdGeom.GetStageUpAxis(stage) == UsdGeom.Tokens.z else "Y"
     up_vector = None if aim.up.vector is None else np.array(aim.up.vector, dtype=np.float64)
-    aimed, fallback = aim_matrix(_world(job.prim, t), point, aim.aim_axis, aim.up_axis, aim.up.mode,
+    aimed, fallback = aim_matrix(worlds.world(job.prim, t), point, aim.aim_axis, aim.up_axis, aim.up.mode,
                                  scene_up=scene_up, up_vector=up_vector, up_object=up_object)
     return aimed, bool(fallback)
 
@@ -375,23 +489,17 @@ def _children_worlds(job: _Job, targeted: set[Sdf.Path]) -> dict[Usd.Prim, dict[
     """World matrices, before any edit, of the nearest Xformable descendants of the
     job's prim that follow it (not targets themselves, no ``!resetXformStack!``)."""
     found: dict[Usd.Prim, dict[float | None, np.ndarray]] = {}
+    worlds = _Worlds()
     pending = list(job.prim.GetChildren())
     while pending:
         child = pending.pop(0)
         if not child.IsA(UsdGeom.Xformable):
             pending.extend(child.GetChildren())
             continue
-        if child.GetPath() in targeted or read_op_stack(child).reset:
+        if child.GetPath() in targeted or _resets(child):
             continue
-        found[child] = {t: _world(child, t) for t in job.times}
+        found[child] = {t: worlds.world(child, t) for t in job.times}
     return found
-
-
-def _kept_world(kept, prim: Usd.Prim, t: float | None) -> np.ndarray:
-    for worlds in kept.values():
-        if t in worlds.get(prim, {}):
-            return worlds[prim][t]
-    raise KeyError((prim.GetPath(), t))
 
 
 def _batch_times(jobs: list[_Job], kept) -> dict[Sdf.Path, list[float]]:
