@@ -33,7 +33,7 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
-from pxr import Sdf, Usd, Vt
+from pxr import Sdf, Usd, UsdGeom, Vt
 
 from usd_xform.edits.author import (
     _IDENTITY_VALUES,
@@ -74,6 +74,7 @@ class _Plan:
     rows: slice  # its rows of the local array
     values: list  # per time, per op: the attribute's value there (as usd-core gives it) or None
     sample_times: np.ndarray  # the sorted union of its ops' sample times
+    fallback: str | None = None  # why its stack is replaced by a single transform op (see _replaceable)
     solved: list | None = None  # per time: {op index: value} of the values that change
     residual: list | None = None  # per time: largest |evaluated - requested| of the stack as written
     reduced: list | None = None  # per time: whether a float/half value is written
@@ -139,8 +140,8 @@ def author_locals(prims: Sequence[Usd.Prim], times: Sequence[Sequence[float]], l
             plan = _plan(k, prims[k], written, keep, rows, known) if usable else None
             if plan is not None:
                 plans.append(plan)
-        done = _solve_plans(plans, local, ops, order)
-        _write(layer, done)
+        done = _solve_plans(plans, local, ops, order, replace=layer is not None and _alone(prims[0].GetStage(), layer))
+        _write(layer, done, local)
         for plan, result in zip(done, _results(done, ops, orders)):
             results[plan.index] = result
         for k in chunk:
@@ -208,9 +209,27 @@ def _shape_of(stack: OpStack, ops: str, order) -> list[_Op] | None:
     return shape if [o.shape_key() for o in wanted] == [o.shape_key() for o in shape] else None
 
 
-def _solve_plans(plans: list[_Plan], local: np.ndarray, ops: str, order) -> list[_Plan]:
+def _alone(stage: Usd.Stage, layer: Sdf.Layer) -> bool:
+    """Whether ``layer`` holds every opinion of ``stage`` (the others are empty)."""
+    return all(used == layer or used.empty for used in stage.GetUsedLayers())
+
+
+def _replaceable(plan: _Plan, why, ops: str) -> bool:
+    """Whether the batch writes the fallback of ``plan`` as ``author_local`` does: in
+    ``preserve`` form, when the solver refused the matrix for a reason no added op
+    removes, on a static stack written at one time, with no ``xformOp:transform``
+    attribute other than the stack's own (and the edit layer holding every opinion:
+    the caller's part).  ``author_local`` then gives the prim a single transform op."""
+    if ops != "preserve" or why.missing or len(plan.times) != 1 or len(plan.sample_times):
+        return False
+    names = {info.attr_name for info in plan.stack.ops}
+    return "xformOp:transform" in names or not plan.prim.HasAttribute("xformOp:transform")
+
+
+def _solve_plans(plans: list[_Plan], local: np.ndarray, ops: str, order, replace: bool) -> list[_Plan]:
     """Solve every (plan, time) row, grouped by shape; returns the plans all of whose
-    rows solved (the others are left to ``author_local``)."""
+    rows solved, and (``replace``) those whose stack is replaced by a transform op as
+    ``author_local`` would (:func:`_replaceable`); the others are left to ``author_local``."""
     groups: dict[tuple, list[tuple[_Plan, int]]] = {}
     for plan in plans:
         key = (tuple(plan.stack.order), tuple(info.precision for info in plan.stack.ops))
@@ -239,7 +258,10 @@ def _solve_plans(plans: list[_Plan], local: np.ndarray, ops: str, order) -> list
                 reduced |= rows
         for r, (plan, j) in enumerate(members):
             if solution.failed[r]:
-                failed.add(plan.index)
+                if replace and _replaceable(plan, solution.reasons[r], ops):
+                    plan.fallback = str(solution.reasons[r])
+                else:
+                    failed.add(plan.index)
                 continue
             if plan.solved is None:
                 plan.solved, plan.residual, plan.reduced = [None] * len(plan.times), [0.0] * len(plan.times), [False] * len(plan.times)
@@ -274,11 +296,16 @@ def _max_abs(A: np.ndarray) -> np.ndarray:
     return np.abs(A).reshape(len(A), -1).max(axis=1, initial=0.0)
 
 
-def _write(layer: Sdf.Layer, plans: list[_Plan]) -> None:
+def _write(layer: Sdf.Layer, plans: list[_Plan], local: np.ndarray) -> None:
     """Write the plans' changed values on ``layer`` (every Usd read done first, then
-    one change block), with the samples ``set_value`` would copy or key."""
+    one change block), with the samples ``set_value`` would copy or key; a plan with a
+    ``fallback`` gets its single transform op (:func:`_replacement`)."""
     edits = []
+    replacements = []
     for plan in plans:
+        if plan.fallback is not None:
+            replacements.append(_replacement(plan, local[plan.rows.start]))
+            continue
         by_op: dict[int, dict] = {}
         for j, t in enumerate(plan.times):
             for i, value in plan.solved[j].items():
@@ -295,6 +322,21 @@ def _write(layer: Sdf.Layer, plans: list[_Plan]) -> None:
             spec = layer.GetAttributeAtPath(path)
             edits.append((path, spec, attr.GetTypeName() if spec is None else None, entries))
     with Sdf.ChangeBlock():
+        for prim_path, removed, order, entries in replacements:
+            owner = layer.GetPrimAtPath(prim_path)
+            for name in removed:
+                owner.RemoveProperty(owner.properties[name])
+            if "xformOp:transform" not in owner.attributes:
+                Sdf.AttributeSpec(owner, "xformOp:transform", Sdf.ValueTypeNames.Matrix4d)
+            if "xformOpOrder" not in owner.attributes:
+                Sdf.AttributeSpec(owner, "xformOpOrder", Sdf.ValueTypeNames.TokenArray, Sdf.VariabilityUniform)
+            owner.attributes["xformOpOrder"].default = order
+            spec = owner.attributes["xformOp:transform"]
+            for t, value in entries.items():
+                if t is None:
+                    spec.default = value
+                else:
+                    layer.SetTimeSample(spec.path, t, value)
         for path, spec, type_name, entries in edits:
             if spec is None:
                 owner = Sdf.CreatePrimInLayer(layer, path.GetPrimPath())
@@ -304,6 +346,24 @@ def _write(layer: Sdf.Layer, plans: list[_Plan]) -> None:
                     spec.default = value
                 else:
                     layer.SetTimeSample(path, t, value)
+
+
+def _replacement(plan: _Plan, local: np.ndarray) -> tuple:
+    """What ``author_local``'s fallback writes for ``plan`` (a static stack written at
+    one time): its op attributes removed, xformOpOrder ``[!resetXformStack!,]
+    xformOp:transform``, the transform holding ``local`` at the written time and the
+    current local at the stack's default (when it has one) and at the prim's other
+    kept times.  Returns ``(prim path, removed names, order, {time: value})``."""
+    time = plan.times[0]
+    baked = ([None] if any(v is not None for v in plan.values[0]) else []) + [t for t in plan.keep if t != time]
+    entries = {}
+    if [t for t in baked if t != time]:
+        current = _gf_value("transform", "double", np.array(UsdGeom.Xformable(plan.prim).GetLocalTransformation()))
+        entries = {t: current for t in baked if t != time}
+    entries[time] = _gf_value("transform", "double", local)
+    names = sorted({info.attr_name for info in plan.stack.ops} - {"xformOp:transform"})
+    order = Vt.TokenArray((["!resetXformStack!"] if plan.stack.reset else []) + ["xformOp:transform"])
+    return plan.prim.GetPath(), names, order, entries
 
 
 def _kept_samples(layer: Sdf.Layer, attr: Usd.Attribute, plan: _Plan, info) -> dict:
@@ -331,6 +391,13 @@ def _results(plans: list[_Plan], ops: str, orders: dict) -> list[list[AuthorResu
     """Per plan, its results (``orders``: one tuple per distinct xformOpOrder, shared)."""
     results = []
     for plan in plans:
+        if plan.fallback is not None:
+            baked = (None,) if plan.times != [None] and any(v is not None for v in plan.values[0]) else ()
+            notes = (f"the stack changed shape: {len(baked)} existing sample(s) baked into it",) if baked else ()
+            ops_written = orders.setdefault(("!resetXformStack!",) * plan.stack.reset + ("xformOp:transform",),
+                                            ("!resetXformStack!",) * plan.stack.reset + ("xformOp:transform",))
+            results.append([AuthorResult("matrix", ops_written, plan.fallback, None, 0.0, baked, notes)])
+            continue
         order = tuple(plan.stack.order)
         order = orders.setdefault(order, order)
         results.append([AuthorResult(ops, order, None, residual if reduced else None, residual)
