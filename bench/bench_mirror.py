@@ -117,7 +117,8 @@ def phase(name: str, path: str, out_dir: str) -> dict:
         import numpy as np
         from pxr import UsdSkel
 
-        anim = UsdSkel.Animation(Usd.Stage.Open(path).GetPrimAtPath("/Rig/Skel/Anim"))
+        stage = Usd.Stage.Open(path)
+        anim = UsdSkel.Animation(stage.GetPrimAtPath("/Rig/Skel/Anim"))
         arrays = []
         for attr in (anim.GetTranslationsAttr(), anim.GetRotationsAttr(), anim.GetScalesAttr()):
             arrays.append(np.stack([np.asarray(attr.Get(t)) for t in attr.GetTimeSamples()]))
