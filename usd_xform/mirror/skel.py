@@ -60,15 +60,25 @@ def _mirror(plane: Plane, mode: MirrorMode, offset: float):
 
 @dataclass
 class AnimationMirror:
-    """The mirrored animation arrays (``(T, K, ...)`` in the animation's joint order)."""
+    """The mirrored animation: the values of the animated target joints, and the
+    animation's own arrays for the others (``(T, K, ...)``, the animation's joint
+    order; not copied)."""
 
     times: list  # (T,) time codes; [None] for an animation with only default values
-    translations: np.ndarray
-    rotations: np.ndarray  # (w, x, y, z)
-    scales: np.ndarray
-    written: list  # animation joint indices (into K) that were mirrored
+    written: list  # animation joint indices (into K) that were mirrored, (W,)
+    translations: np.ndarray  # (T, W, 3) mirrored, of the written joints
+    rotations: np.ndarray  # (T, W, 4) (w, x, y, z)
+    scales: np.ndarray  # (T, W, 3)
+    source: tuple  # the animation's (translations, rotations, scales), each (T, K, n)
     not_animated: list  # skeleton joint indices of targets the animation does not drive
     residual: float  # max |compose(t, q, s) - mirrored local| (shear UsdSkel cannot hold)
+
+    def frame(self, channel: int, k: int) -> np.ndarray:
+        """Channel ``channel`` (0 translations, 1 rotations, 2 scales) of sample ``k``
+        with the mirrored joints in, shape (K, n)."""
+        values = np.array(self.source[channel][k], dtype=np.float64)
+        values[self.written] = (self.translations, self.rotations, self.scales)[channel][k]
+        return values
 
 
 @dataclass
@@ -82,15 +92,54 @@ class SkeletonMirror:
     animation: AnimationMirror | None
 
 
+#: Local matrices composed at once when mirroring an animation: frames are taken in
+#: chunks of about this many (frame, joint) matrices, so memory stays near one copy of
+#: the animation whatever its length.
+FRAME_CHUNK_MATRICES = 65536
+
+
 def _animation_locals(skel, translations, rotations, scales, index) -> np.ndarray:
     """The full local pose per sample, shape (T, J, 4, 4): rest, overridden by the
     animation's joints."""
     rest = np.asarray(skel.rest, dtype=np.float64)
     local = np.broadcast_to(rest, (len(translations),) + rest.shape).copy()
     valid = index >= 0
-    driven = compose_matrix(translate=translations, quaternion=rotations, scale=scales)
-    local[:, index[valid]] = driven[:, valid]
+    driven = compose_matrix(translate=translations[:, valid], quaternion=rotations[:, valid], scale=scales[:, valid])
+    local[:, index[valid]] = driven
     return local
+
+
+def _mirror_animation(skel, sources, targets, is_target, mirror) -> AnimationMirror:
+    """Mirror the animation of ``skel`` frame chunk by frame chunk (see
+    :data:`FRAME_CHUNK_MATRICES`): compose each sample's pose to skeleton space, mirror
+    the pairs, bring the targets back to local and decompose them as UsdSkel composes
+    (``scale @ rotate @ translate``)."""
+    anim = skel.animation
+    parent = np.asarray(skel.parent_index, dtype=np.int64)
+    times, translations, rotations, scales = _samples(anim)
+    index = np.asarray(anim.joint_index, dtype=np.int64)
+    written = [k for k, j in enumerate(index) if j >= 0 and is_target[j]]
+    joints = index[written]
+    count = len(translations)
+    out = [np.empty((count, len(written), n)) for n in (3, 4, 3)]
+    residual = 0.0
+    step = max(1, FRAME_CHUNK_MATRICES // max(1, len(parent)))
+    none_moved = np.zeros(len(parent), dtype=bool)
+    for begin in range(0, count if written else 0, step):
+        frames = slice(begin, min(count, begin + step))
+        local = _animation_locals(skel, np.asarray(translations[frames], dtype=np.float64),
+                                  np.asarray(rotations[frames], dtype=np.float64),
+                                  np.asarray(scales[frames], dtype=np.float64), index)
+        spaces, _ = repose(local, parent, local, none_moved)  # composed, batched over the frames
+        new_local = repose(local, parent, mirror_targets(spaces, sources, targets, mirror), is_target)[1][:, joints]
+        del local, spaces
+        parts = decompose_matrix(new_local)
+        out[0][frames], out[1][frames], out[2][frames] = parts.translate, parts.quaternion, parts.scale
+        recomposed = compose_matrix(translate=parts.translate, quaternion=parts.quaternion, scale=parts.scale)
+        residual = max(residual, float(np.abs(recomposed - new_local).max()))
+    animated = set(index[index >= 0].tolist())
+    return AnimationMirror(times, written, out[0], out[1], out[2], (translations, rotations, scales),
+                           [int(t) for t in targets if int(t) not in animated], residual)
 
 
 def mirror_skeleton(skel, sources, targets, plane: Plane, mode: MirrorMode, offset: float) -> SkeletonMirror:
@@ -118,25 +167,7 @@ def mirror_skeleton(skel, sources, targets, plane: Plane, mode: MirrorMode, offs
     animation = None
     anim = skel.animation
     if anim is not None and len(anim.joint_index):
-        times, translations, rotations, scales = _samples(anim)
-        translations = np.array(translations, dtype=np.float64)
-        rotations = np.array(rotations, dtype=np.float64)
-        scales = np.array(scales, dtype=np.float64)
-        index = np.asarray(anim.joint_index, dtype=np.int64)
-        local = _animation_locals(skel, translations, rotations, scales, index)
-        spaces, _ = repose(local, parent, local, np.zeros(len(parent), dtype=bool))  # composed, batched over T
-        _, new_local = repose(local, parent, mirror_targets(spaces, sources, targets, mirror), is_target)
-        written = [k for k, j in enumerate(index) if j >= 0 and is_target[j]]
-        parts = decompose_matrix(new_local[:, index[written]])
-        translations[:, written] = parts.translate
-        rotations[:, written] = parts.quaternion
-        scales[:, written] = parts.scale
-        recomposed = compose_matrix(translate=parts.translate, quaternion=parts.quaternion, scale=parts.scale)
-        residual = float(np.abs(recomposed - new_local[:, index[written]]).max()) if written else 0.0
-        animated = set(index[index >= 0].tolist())
-        animation = AnimationMirror(
-            times, translations, rotations, scales, written, [int(t) for t in targets if int(t) not in animated], residual
-        )
+        animation = _mirror_animation(skel, sources, targets, is_target, mirror)
     return SkeletonMirror(bind, rest, before, after, animation)
 
 
@@ -163,27 +194,30 @@ def _vt_array(attr: Usd.Attribute, values: np.ndarray):
     return array_type.FromNumpy(np.ascontiguousarray(values, dtype=dtype))
 
 
-def _write_samples(attr: Usd.Attribute, times: list, values: np.ndarray) -> int:
-    """Write ``values`` (T, K, n) at ``times`` (T,) keeping the attribute's shape of
-    data (time samples vs default); returns the number of values written.  Samples
-    the animation has at other times (in any layer) keep their values."""
+def _write_samples(attr: Usd.Attribute, animation: AnimationMirror, channel: int) -> int:
+    """Write channel ``channel`` of ``animation`` (one Vt array per time) keeping the
+    attribute's shape of data (time samples vs default); returns the number of values
+    written.  Samples the animation has at other times (in any layer) keep their
+    values."""
+    times = animation.times
     if times == [None]:
-        set_value(attr, _vt_array(attr, values[0]))
+        set_value(attr, _vt_array(attr, animation.frame(channel, 0)))
         return 1
     authored = set(attr.GetTimeSamples())
     if authored:
         count = 0
-        for t, value in zip(times, values):
+        for k, t in enumerate(times):
             if float(t) in authored:
-                set_value(attr, _vt_array(attr, value), float(t))
+                set_value(attr, _vt_array(attr, animation.frame(channel, k)), float(t))
                 count += 1
         return count
-    if len(values) and np.allclose(values, values[:1], rtol=0, atol=1e-9):
-        set_value(attr, _vt_array(attr, values[0]))
+    first = animation.frame(channel, 0)
+    if all(np.allclose(animation.frame(channel, k), first, rtol=0, atol=1e-9) for k in range(1, len(times))):
+        set_value(attr, _vt_array(attr, first))
         return 1
-    for t, value in zip(times, values):
-        set_value(attr, _vt_array(attr, value), float(t))
-    return len(values)
+    for k, t in enumerate(times):
+        set_value(attr, _vt_array(attr, animation.frame(channel, k)), float(t))
+    return len(times)
 
 
 def write_skeleton(stage: Usd.Stage, skel, result: SkeletonMirror) -> int:
@@ -198,11 +232,7 @@ def write_skeleton(stage: Usd.Stage, skel, result: SkeletonMirror) -> int:
     anim_result, anim = result.animation, skel.animation
     if anim_result is not None and anim_result.written:
         animation = UsdSkel.Animation(stage.GetPrimAtPath(anim.path))
-        times = anim_result.times
-        for attr, values in (
-            (animation.CreateTranslationsAttr(), anim_result.translations),
-            (animation.CreateRotationsAttr(), anim_result.rotations),
-            (animation.CreateScalesAttr(), anim_result.scales),
-        ):
-            samples = max(samples, _write_samples(attr, times, values))
+        attrs = (animation.CreateTranslationsAttr(), animation.CreateRotationsAttr(), animation.CreateScalesAttr())
+        for channel, attr in enumerate(attrs):
+            samples = max(samples, _write_samples(attr, anim_result, channel))
     return samples

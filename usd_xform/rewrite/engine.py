@@ -172,21 +172,26 @@ def rewrite_stage(stage: Usd.Stage, spec: TargetsSpec | Mapping, *, ops: str = "
     kept_outcomes: dict[int, list] = {}  # job index -> [(child, time, outcome)]
     for level in levels:
         worlds = _Worlds()  # the edits of the levels before are in
-        rows, keys = [], []
-        for job in level:
-            for t in job.times:
-                world, aim_fallback = _requested_world(stage, job, t, worlds)
-                parent = np.eye(4) if job.reset else worlds.parent(job.prim, t)
-                if job.index in moved and _singular(parent[None])[0]:  # a target above it moved
-                    raise TargetError(f"{job.name}: the parent world at time {_time_text(t)} is singular")
-                rows.append((job.prim, t, local_from_world(world, parent)))
-                keys.append((job.index, t, world, aim_fallback, worlds.local(job.prim, t)))
-        for (index, t, world, aim_fallback, old), outcome in zip(keys, _author(rows, ops, batch)):
-            solved[(index, t)] = (world, aim_fallback, old, outcome)
+        entries = [(job, t) for job in level for t in job.times]
+        requested = [_requested_world(stage, job, t, worlds) for job, t in entries]
+        parents = np.array([np.eye(4) if job.reset else worlds.parent(job.prim, t) for job, t in entries])
+        bad = _singular(parents) & np.array([job.index in moved for job, _ in entries])  # a target above it moved
+        if np.any(bad):
+            job, t = entries[int(np.argmax(bad))]
+            raise TargetError(f"{job.name}: the parent world at time {_time_text(t)} is singular")
+        local = local_from_world(np.array([world for world, _ in requested]), parents)
+        old = [worlds.local(job.prim, t) for job, t in entries]
+        outcomes = _author([(job.prim, t, m) for (job, t), m in zip(entries, local)], ops, batch)
+        for (job, t), (world, aim_fallback), before, outcome in zip(entries, requested, old, outcomes):
+            solved[(job.index, t)] = (world, aim_fallback, before, outcome)
         if keep_children:
             worlds = _Worlds()
-            rows = [(child, t, local_from_world(world, worlds.parent(child, t)))
-                    for job in level for child, by_time in kept[job.index].items() for t, world in by_time.items()]
+            rows = [(child, t, world) for job in level for child, by_time in kept[job.index].items()
+                    for t, world in by_time.items()]
+            if rows:
+                local = local_from_world(np.array([world for _, _, world in rows]),
+                                         np.array([worlds.parent(child, t) for child, t, _ in rows]))
+                rows = [(child, t, m) for (child, t, _), m in zip(rows, local)]
             outcomes = iter(_author(rows, ops, batch))
             for job in level:
                 kept_outcomes[job.index] = [(child, t, next(outcomes))
