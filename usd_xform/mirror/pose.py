@@ -71,26 +71,30 @@ def repose(
     is_target = np.asarray(is_target, dtype=bool)
     batch = np.broadcast_shapes(locals_.shape[:-3], wanted.shape[:-3])
     n = len(parent)
-    if root_parent is None:
-        root_parent = np.broadcast_to(np.eye(4), batch + (n, 4, 4))
-    root_parent = np.broadcast_to(np.asarray(root_parent, dtype=np.float64), batch + (n, 4, 4))
-    locals_ = np.broadcast_to(locals_, batch + (n, 4, 4))
-    wanted = np.broadcast_to(wanted, batch + (n, 4, 4))
-    spaces = np.empty(batch + (n, 4, 4))
-    out = np.array(locals_, copy=True)
+
+    def joint_major(A: np.ndarray) -> np.ndarray:
+        """``A`` broadcast to (..., N, 4, 4) as a contiguous (N, ..., 4, 4) array: one
+        level's joints are then whole blocks, cheap to gather."""
+        return np.ascontiguousarray(np.moveaxis(np.broadcast_to(A, batch + (n, 4, 4)), -3, 0))
+
+    L, W = joint_major(locals_), joint_major(wanted)
+    R = None if root_parent is None else joint_major(np.asarray(root_parent, dtype=np.float64))
+    spaces = np.empty_like(L)
+    out = L.copy()
     depth = depths_from_parents(parent)
     for level in range(int(depth.max()) + 1 if n else 0):
         idx = np.flatnonzero(depth == level)
         par = parent[idx]
-        parent_space = np.where(
-            (par >= 0)[:, None, None], spaces[..., np.maximum(par, 0), :, :], root_parent[..., idx, :, :]
-        )
+        has = par >= 0
+        parent_space = np.empty((len(idx),) + L.shape[1:])
+        parent_space[has] = spaces[par[has]]
+        parent_space[~has] = np.eye(4) if R is None else R[idx[~has]]
         moved = is_target[idx]
-        spaces[..., idx, :, :] = np.where(
-            moved[:, None, None], wanted[..., idx, :, :], locals_[..., idx, :, :] @ parent_space
-        )
+        level_spaces = L[idx] @ parent_space
         if moved.any():
             t = idx[moved]
-            out[..., t, :, :] = wanted[..., t, :, :] @ affine_inverse(parent_space[..., moved, :, :])
-            out[..., t, :, 3] = (0.0, 0.0, 0.0, 1.0)  # affine by construction; drop rounding noise
-    return spaces, out
+            level_spaces[moved] = W[t]
+            out[t] = W[t] @ affine_inverse(parent_space[moved])
+            out[t, ..., :, 3] = (0.0, 0.0, 0.0, 1.0)  # affine by construction; drop rounding noise
+        spaces[idx] = level_spaces
+    return np.moveaxis(spaces, 0, -3), np.moveaxis(out, 0, -3)
