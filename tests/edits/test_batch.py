@@ -135,7 +135,10 @@ def _numbers(value) -> np.ndarray:
         return np.array([value.GetReal(), *value.GetImaginary()])
     if isinstance(value, (str, Sdf.Path)) or hasattr(value, "__iter__") and value and isinstance(list(value)[0], str):
         return np.array([hash(str(v)) for v in value], dtype=float)
-    return np.array(value, dtype=float).ravel()
+    try:
+        return np.array(value, dtype=float).ravel()
+    except (TypeError, ValueError):  # a value block, an asset path, a dictionary ...
+        return np.array([hash(repr(value))], dtype=float)
 
 
 def _same_layers(a: Sdf.Layer, b: Sdf.Layer) -> None:
