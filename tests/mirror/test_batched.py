@@ -10,10 +10,13 @@ import numpy as np
 import pytest
 from pxr import Gf, Sdf, Usd, UsdGeom
 
+from tests.conftest import corpus_params
 from tests.edits.test_author import _maya_pivots
 from tests.edits.test_batch import _same_layers
+from tests.mirror.rigs import Layout, locals_from_spaces, write_skeleton_rig
 from usd_xform.edits import author_local, batch
-from usd_xform.mirror import MirrorOptions, mirror_file
+from usd_xform.errors import UsdXformError
+from usd_xform.mirror import MirrorOptions, mirror_file, skel
 from usd_xform.xmath import compose_matrix, mirror_matrix
 
 FLOAT, HALF = UsdGeom.XformOp.PrecisionFloat, UsdGeom.XformOp.PrecisionHalf
@@ -89,3 +92,62 @@ def test_batched_mirror_matches_per_prim_and_usd_core(tmp_path, monkeypatch, mod
         limit = np.array([5e-2 if "half" in p else 1e-4 for p in rights])  # half and float stacks round
         assert np.all(error <= limit), (time, error)
         np.testing.assert_allclose(_worlds(after, lefts, time), _worlds(before, lefts, time), atol=1e-12)
+
+
+def _mirror_both(source, options, tmp_path, mode, patch_one):
+    """``mirror_file`` as shipped and with ``patch_one`` applied; each one's report
+    and output layer (or the refusal's message)."""
+    outputs = []
+    for name in ("batched", "one"):
+        with pytest.MonkeyPatch.context() as patch:
+            if name == "one":
+                patch_one(patch)
+            out = tmp_path / f"{name}.{mode}.usda"
+            try:
+                outputs.append((mirror_file(source, options, output=out, mode=mode), Sdf.Layer.FindOrOpen(str(out))))
+            except UsdXformError as exc:
+                outputs.append((None, str(exc)))
+    return outputs
+
+
+@pytest.mark.corpus
+@pytest.mark.parametrize("path", corpus_params())
+@pytest.mark.parametrize("mode", ["output", "overlay"])
+def test_corpus_rigs_mirror_as_the_one_target_solver(path, mode, tmp_path):
+    """Every corpus file, mirrored with the default options (auto plane and mode):
+    Xform rigs batched give what ``author_local`` target by target gives, and
+    skeleton animations mirrored in chunks of frames what one frame at a time gives."""
+
+    def one_by_one(patch):
+        patch.setattr(batch, "_plan", lambda *args: None)
+        patch.setattr(skel, "FRAME_CHUNK_MATRICES", 1)
+
+    (batched, batched_layer), (one, one_layer) = _mirror_both(path, MirrorOptions(), tmp_path, mode, one_by_one)
+    if batched is None or one is None:
+        assert batched_layer == one_layer
+        return
+    for x, y in zip(batched.rigs, one.rigs, strict=True):
+        assert x.residual == pytest.approx(y.residual, abs=1e-9)
+        assert x.model_dump(exclude={"residual", "animation"}) == y.model_dump(exclude={"residual", "animation"})
+        if x.animation is not None:
+            assert x.animation.model_dump(exclude={"residual"}) == y.animation.model_dump(exclude={"residual"})
+            assert x.animation.residual == pytest.approx(y.animation.residual, abs=1e-9)
+    _same_layers(batched_layer, one_layer)
+
+
+def test_skeleton_animation_chunks_match_whole(tmp_path, monkeypatch):
+    """A generated animated skeleton (every joint driven, 12 frames): chunks of frames
+    give what one chunk of all frames gives."""
+    rng = np.random.default_rng(6)
+    layout = Layout()
+    bind = layout.symmetric(rng, "yz", "behavior", 0.0)
+    anim = np.stack([layout.symmetric(rng, "yz", "behavior", 0.0) for _ in range(12)])
+    source = tmp_path / "skel.usda"
+    write_skeleton_rig(source, layout, bind, bind, np.stack([locals_from_spaces(a, layout.parents) for a in anim]),
+                       times=[float(t) for t in range(12)])
+    options = MirrorOptions(plane="yz", mode="behavior")
+    (chunked, chunked_layer), (whole, whole_layer) = _mirror_both(
+        source, options, tmp_path, "output", lambda patch: patch.setattr(skel, "FRAME_CHUNK_MATRICES", 10**9))
+    assert chunked.rigs[0].animation.samples == 12
+    assert chunked.model_dump(exclude={"output"}) == whole.model_dump(exclude={"output"})
+    _same_layers(chunked_layer, whole_layer)
