@@ -211,13 +211,14 @@ def print_phase_table(results: dict[str, dict], first: str = "phase", baseline: 
     """One line per phase: seconds, peak RSS and their ratios to the ``baseline`` phase
     (when it ran), then the phase's other figures."""
     base = results.get(baseline)
-    print(f"{first:<12}{'seconds':>10}{'peak RSS MiB':>14}{'x ' + baseline + ' time':>16}{'x ' + baseline + ' RSS':>15}"
-          "  details")
+    time_label, rss_label = f"x {baseline} time", f"x {baseline} RSS"
+    width = max(13, len(time_label) + 2)
+    print(f"{first:<12}{'seconds':>10}{'peak RSS MiB':>14}{time_label:>{width}}{rss_label:>{width}}  details")
     for name, r in results.items():
         ratio = f"{r['seconds'] / base['seconds']:.2f}" if base else "-"
         rss = f"{r['peak_rss_mb'] / base['peak_rss_mb']:.2f}" if base else "-"
         details = {k: v for k, v in r.items() if k not in ("phase", "seconds", "peak_rss_mb")}
-        print(f"{name:<12}{r['seconds']:>10.2f}{r['peak_rss_mb']:>14.0f}{ratio:>16}{rss:>15}  {details}")
+        print(f"{name:<12}{r['seconds']:>10.2f}{r['peak_rss_mb']:>14.0f}{ratio:>{width}}{rss:>{width}}  {details}")
 
 
 def run_phase(name: str, path: str) -> dict:
