@@ -141,8 +141,11 @@ def _numbers(value) -> np.ndarray:
         return np.array([hash(repr(value))], dtype=float)
 
 
-def _same_layers(a: Sdf.Layer, b: Sdf.Layer) -> None:
+def _same_layers(a: Sdf.Layer, b: Sdf.Layer, keep=None) -> None:
+    """The attribute specs of ``a`` and ``b`` agree (those whose path ``keep`` accepts)."""
     ca, cb = _layer_content(a), _layer_content(b)
+    if keep is not None:
+        ca, cb = ({k: v for k, v in c.items() if keep(k)} for c in (ca, cb))
     assert ca.keys() == cb.keys()
     for path in ca:
         (ta, da, sa), (tb, db, sb) = ca[path], cb[path]

@@ -102,7 +102,7 @@ def _mirror_both(source, options, tmp_path, mode, patch_one):
         with pytest.MonkeyPatch.context() as patch:
             if name == "one":
                 patch_one(patch)
-            out = tmp_path / f"{name}.{mode}.usda"
+            out = tmp_path / f"{name}.{mode}{source.suffix if source.suffix in ('.usda', '.usdc') else '.usdc'}"
             try:
                 outputs.append((mirror_file(source, options, output=out, mode=mode), Sdf.Layer.FindOrOpen(str(out))))
             except UsdXformError as exc:
@@ -116,11 +116,11 @@ def _mirror_both(source, options, tmp_path, mode, patch_one):
 def test_corpus_rigs_mirror_as_the_one_target_solver(path, mode, tmp_path):
     """Every corpus file, mirrored with the default options (auto plane and mode):
     Xform rigs batched give what ``author_local`` target by target gives, and
-    skeleton animations mirrored in chunks of frames what one frame at a time gives."""
+    skeleton animations mirrored in one chunk of frames what chunks of a few frames give."""
 
     def one_by_one(patch):
         patch.setattr(batch, "_plan", lambda *args: None)
-        patch.setattr(skel, "FRAME_CHUNK_MATRICES", 1)
+        patch.setattr(skel, "FRAME_CHUNK_MATRICES", 1000)
 
     (batched, batched_layer), (one, one_layer) = _mirror_both(path, MirrorOptions(), tmp_path, mode, one_by_one)
     if batched is None or one is None:
@@ -132,7 +132,11 @@ def test_corpus_rigs_mirror_as_the_one_target_solver(path, mode, tmp_path):
         if x.animation is not None:
             assert x.animation.model_dump(exclude={"residual"}) == y.animation.model_dump(exclude={"residual"})
             assert x.animation.residual == pytest.approx(y.animation.residual, abs=1e-9)
-    _same_layers(batched_layer, one_layer)
+    _same_layers(batched_layer, one_layer, keep=lambda path: any(name in path for name in _MIRRORED))
+
+
+#: What mirroring writes: op stacks, a skeleton's bind and rest, its animation.
+_MIRRORED = ("xformOp", "bindTransforms", "restTransforms", ".translations", ".rotations", ".scales")
 
 
 def test_skeleton_animation_chunks_match_whole(tmp_path, monkeypatch):

@@ -21,7 +21,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-from pxr import Usd, UsdSkel, Vt
+from pxr import Sdf, Usd, UsdSkel, Vt
 
 from usd_xform.conventions import MirrorMode, Plane
 from usd_xform.edits import set_value
@@ -205,19 +205,32 @@ def _write_samples(attr: Usd.Attribute, animation: AnimationMirror, channel: int
         return 1
     authored = set(attr.GetTimeSamples())
     if authored:
-        count = 0
-        for k, t in enumerate(times):
-            if float(t) in authored:
-                set_value(attr, _vt_array(attr, animation.frame(channel, k)), float(t))
-                count += 1
-        return count
+        frames = [(k, float(t)) for k, t in enumerate(times) if float(t) in authored]
+        _write_frames(attr, animation, channel, frames)
+        return len(frames)
     first = animation.frame(channel, 0)
     if all(np.allclose(animation.frame(channel, k), first, rtol=0, atol=1e-9) for k in range(1, len(times))):
         set_value(attr, _vt_array(attr, first))
         return 1
-    for k, t in enumerate(times):
-        set_value(attr, _vt_array(attr, animation.frame(channel, k)), float(t))
+    _write_frames(attr, animation, channel, [(k, float(t)) for k, t in enumerate(times)])
     return len(times)
+
+
+def _write_frames(attr: Usd.Attribute, animation: AnimationMirror, channel: int, frames: list) -> None:
+    """Write the samples ``frames`` (``(sample index, time)``) of one channel: the first
+    through :func:`usd_xform.edits.set_value` (which copies a weaker layer's samples into
+    the edit layer first), the others straight into the edit layer's track, which then
+    holds the attribute's samples (what ``set_value`` would do for each, without reading
+    the whole track again per sample)."""
+    if not frames:
+        return
+    (k, t), rest = frames[0], frames[1:]
+    set_value(attr, _vt_array(attr, animation.frame(channel, k)), t)
+    target = attr.GetStage().GetEditTarget()
+    layer, path = target.GetLayer(), target.MapToSpecPath(attr.GetPath())
+    with Sdf.ChangeBlock():
+        for k, t in rest:
+            layer.SetTimeSample(path, t, _vt_array(attr, animation.frame(channel, k)))
 
 
 def write_skeleton(stage: Usd.Stage, skel, result: SkeletonMirror) -> int:
