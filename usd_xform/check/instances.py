@@ -40,6 +40,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from usd_xform.check.instance_screens import Screens, quaternion_columns
 from usd_xform.check.precision import quaternion_tolerance, shear_tolerance
 from usd_xform.check.rules._base import CheckContext, Rule
 from usd_xform.check.samples import _local_flags, _nonuniform_or_sheared
@@ -262,16 +263,32 @@ def _non_finite_rows(values: np.ndarray) -> np.ndarray | None:
     return ~np.isfinite(values).all(axis=1)
 
 
-def _columns(values: np.ndarray | None, rows: slice) -> np.ndarray | None:
-    """``values[rows]`` as float64 columns, shape (C, K), each contiguous (elementwise
-    work on contiguous columns is ~10x faster than on strided ones)."""
+def _columns(values: np.ndarray | None, rows: np.ndarray) -> np.ndarray | None:
+    """``values[rows]`` as float64 columns, shape (C, len(rows)), each contiguous
+    (elementwise work on contiguous columns is ~10x faster than on strided ones)."""
     return None if values is None else np.ascontiguousarray(values[rows].T, dtype=np.float64)
+
+
+@dataclass(frozen=True)
+class _At:
+    """What one instancer's chunks share at one time: the sample, which arrays are
+    authored then (:func:`_authored`), the tolerances (the orientation precision's),
+    the screens, and the world shear source (:func:`_world_shear_source`) with the
+    :class:`ShearedInstances` it adds to (None: no instance can be sheared)."""
+
+    sample: InstancerSample
+    authored: dict[str, bool]
+    precision: str
+    quaternion_tolerance: float
+    shear_tolerance: float
+    singular_tolerance: float
+    screens: Screens
+    world: tuple[np.ndarray, ShearedInstances] | None
 
 
 def _scan(ctx: CheckContext, inst: InstancerData, found: InstanceChecks) -> None:
     options = ctx.options
-    orient = inst.orientation_attr
-    precision = ORIENTATION_PRECISION[orient]
+    precision = ORIENTATION_PRECISION[inst.orientation_attr]
     qtol = quaternion_tolerance(options, precision)
     stol = shear_tolerance(options, precision)
     chain = _chain(ctx, ctx.xforms.index(inst.path))
@@ -282,16 +299,19 @@ def _scan(ctx: CheckContext, inst: InstancerData, found: InstanceChecks) -> None
         largest = max(largest, *sample.lengths.values(), 0)
         if time is not None:
             found.times.add(time)
-        if any(_authored(ctx, inst, name, time) for name in inst.array_times):
+        authored = {name: _authored(ctx, inst, name, time) for name in inst.array_times}
+        if any(authored.values()):
             _check_lengths(sample, inst, found)
         world = _world_shear_source(ctx, chain, time)
         if world is not None:
             sheared.times.append(time)
             sheared.ancestor.append(world[1])
+        at = _At(sample, authored, precision, qtol, stol, options.singular_tolerance,
+                 Screens.of(qtol, options.singular_tolerance, stol, None if world is None else world[0]),
+                 None if world is None else (world[0], sheared))
         n = min((len(a) for a in sample.arrays.values()), default=0)
         for start in range(0, n, CHUNK):
-            _check_chunk(ctx, inst, sample, slice(start, min(n, start + CHUNK)), found, (qtol, stol, precision),
-                         None if world is None else (world[0], sheared))
+            _check_chunk(ctx, inst, at, slice(start, min(n, start + CHUNK)), found)
     found.instances += largest
     if len(sheared.first):
         found.sheared.append(sheared)
@@ -304,31 +324,99 @@ def _check_lengths(sample: InstancerSample, inst: InstancerData, found: Instance
         found.mismatches.append(mismatch)
 
 
-def _check_chunk(ctx: CheckContext, inst: InstancerData, sample: InstancerSample, rows: slice,
-                 found: InstanceChecks, tolerances: tuple, world) -> None:
-    """Every per-instance rule over instances ``rows`` of ``sample``."""
-    qtol, stol, precision = tolerances
+def _check_chunk(ctx: CheckContext, inst: InstancerData, at: _At, rows: slice, found: InstanceChecks) -> None:
+    """Every per-instance rule over instances ``rows`` of ``at.sample``: the screens
+    (:mod:`usd_xform.check.instance_screens`) over every instance, in the arrays' own
+    precision, then the exact tests on the instances they do not vouch for."""
+    sample, screens = at.sample, at.screens
     time = sample.time
     orient = sample.orientation_attr
-    n = rows.stop - rows.start
-    q = _columns(sample.arrays.get(orient) if orient else None, rows)  # x, y, z, w
-    s = _columns(sample.arrays.get("scales"), rows)
+    positions = sample.arrays.get("positions")
+    if positions is not None:
+        bad = _non_finite_rows(positions[rows])
+        if bad is not None and bad.any() and at.authored["positions"]:
+            hit = np.flatnonzero(bad)
+            found.hits_for("non-finite", inst, "positions").add(time, rows.start + hit, np.full(len(hit), np.nan))
+
+    q = squares = n2 = None
+    vouched = None  # (K,) bool, or None: every instance
+    if orient is not None:
+        q = quaternion_columns(sample.arrays[orient][rows], screens.dtype)
+        squares = q * q
+        n2 = squares.sum(axis=0)
+        low, high = screens.n2_band
+        if not (n2.min() > low and n2.max() < high):  # NaN: not
+            vouched = (n2 > low) & (n2 < high)
+    scales = sample.arrays.get("scales")
+    if scales is not None:
+        chunk = scales[rows]
+        if not screens.scales_clear(float(chunk.min()), float(chunk.max())):
+            clear = screens.scales_clear(chunk.min(axis=1), chunk.max(axis=1))
+            vouched = clear if vouched is None else vouched & clear
+    suspicious = np.zeros(0, dtype=np.int64) if vouched is None else np.flatnonzero(~vouched)
+    regular = _exact_rows(inst, at, rows, suspicious, found)
+
+    if at.world is not None and at.screens.shear is not False:
+        shear = screens.shear
+        if shear is True:
+            measure = np.setdiff1d(np.arange(rows.stop - rows.start), np.setdiff1d(suspicious, regular))
+        else:
+            candidate = shear.candidates(q, squares, n2) if q is not None else \
+                np.broadcast_to(shear.candidates(*_IDENTITY_COLUMNS[shear.dtype]), (rows.stop - rows.start,))
+            if vouched is not None:
+                candidate = candidate & vouched
+            measure = np.union1d(np.flatnonzero(candidate), regular)
+        if len(measure):
+            _measure_world_shear(at, rows, measure)
+
+    indices = sample.arrays.get("protoIndices")
+    if indices is not None and at.authored["protoIndices"]:
+        chunk = indices[rows]
+        hits = found.hits_for("proto-index", inst, "protoIndices", prototypes=len(inst.prototypes))
+        if chunk.min() < 0 or chunk.max() >= len(inst.prototypes):
+            hit = np.flatnonzero((chunk < 0) | (chunk >= len(inst.prototypes)))
+            hits.add(time, rows.start + hit, chunk[hit])
+
+
+#: The identity quaternion's columns, squares and |q|^2 per screen dtype (an instancer without orientations).
+_IDENTITY_COLUMNS = {dtype: (np.array([[0.0], [0.0], [0.0], [1.0]], dtype=dtype),
+                             np.array([[0.0], [0.0], [0.0], [1.0]], dtype=dtype), np.ones(1, dtype=dtype))
+                     for dtype in (np.float32, np.float64)}
+
+
+def _exact_rows(inst: InstancerData, at: _At, rows: slice, index: np.ndarray, found: InstanceChecks) -> np.ndarray:
+    """The exact tests of ``non-finite`` (orientations, scales), ``non-unit``,
+    ``singular`` and ``reflection`` on instances ``rows.start + index`` (sorted), in
+    float64; returns the ones among ``index`` that are finite and not singular."""
+    sample = at.sample
+    time = sample.time
+    orient = sample.orientation_attr
+    non_unit = found.hits_for("non-unit", inst, orient, precision=at.precision, tolerance=at.quaternion_tolerance) \
+        if orient is not None and at.authored[orient] else None
+    tol = at.singular_tolerance
+    determinant = [found.hits_for("singular", inst, "scales", tolerance=tol),
+                   found.hits_for("singular", inst, orient, tolerance=tol),
+                   found.hits_for("reflection", inst, "scales")] \
+        if (orient is not None and at.authored[orient]) or at.authored.get("scales") else None
+    if not len(index):
+        return index
+    n = len(index)
+    q = _columns(sample.arrays.get(orient) if orient else None, rows.start + index)  # x, y, z, w
+    s = _columns(sample.arrays.get("scales"), rows.start + index)
     # a quaternion or scale is finite exactly where |q|^2 or det S is (no float64 overflow
     # from float32 or half values; inf * 0 is NaN)
     n2 = np.ones(n) if q is None else q[0] * q[0] + q[1] * q[1] + q[2] * q[2] + q[3] * q[3]
     det_scale = np.ones(n) if s is None else s[0] * s[1] * s[2]
     finite_q, finite_s = np.isfinite(n2), np.isfinite(det_scale)
     finite = finite_q & finite_s  # what the matrix rules need (positions do not enter them)
-    bad_positions = None if "positions" not in sample.arrays else _non_finite_rows(sample.arrays["positions"][rows])
-    for name, bad in (("positions", bad_positions), (orient, ~finite_q), ("scales", ~finite_s)):
-        if bad is not None and bad.any() and _authored(ctx, inst, name, time):
-            hit = np.flatnonzero(bad)
+    for name, bad in ((orient, ~finite_q), ("scales", ~finite_s)):
+        if bad.any() and at.authored.get(name, False):
+            hit = index[bad]
             found.hits_for("non-finite", inst, name).add(time, rows.start + hit, np.full(len(hit), np.nan))
 
-    if q is not None and _authored(ctx, inst, orient, time):
-        hit = np.flatnonzero((n2 < (1.0 - qtol) ** 2) | (n2 > (1.0 + qtol) ** 2))  # NaN: neither
-        found.hits_for("non-unit", inst, orient, precision=precision, tolerance=qtol).add(
-            time, rows.start + hit, np.sqrt(n2[hit]))
+    if non_unit is not None:
+        hit = np.flatnonzero((n2 < (1.0 - at.quaternion_tolerance) ** 2) | (n2 > (1.0 + at.quaternion_tolerance) ** 2))
+        non_unit.add(time, rows.start + index[hit], np.sqrt(n2[hit]))  # NaN: neither
 
     # det L = det S * det R in closed form; det R >= 0 for every quaternion
     det_rot = np.ones(n)
@@ -339,36 +427,37 @@ def _check_chunk(ctx: CheckContext, inst: InstancerData, sample: InstancerSample
     det = det_scale * det_rot
     largest_scale = np.ones(n) if s is None else np.maximum(np.maximum(np.abs(s[0]), np.abs(s[1])), np.abs(s[2]))
     # |row of R| <= |1 - |q|^2| + |q|^2: a superset of the singular rows, then exactly
-    tol = ctx.options.singular_tolerance
     candidate = np.flatnonzero(finite & (np.abs(det) <= tol * (largest_scale * (np.abs(1.0 - n2) + n2)) ** 3))
     singular = np.zeros(n, dtype=bool)
     if len(candidate):
         linear = _linear(q, s, candidate)
         longest = np.linalg.norm(linear, axis=-1).max(axis=-1)
         singular[candidate] = np.abs(det3(linear)) <= tol * longest**3
-    if _authored(ctx, inst, orient, time) or _authored(ctx, inst, "scales", time):
+    if determinant is not None:
+        by_scales, by_orientation, reflection = determinant
         hit = np.flatnonzero(singular)
         by_scale = np.abs(det_scale[hit]) <= tol * largest_scale[hit] ** 3
-        for mask, attr in ((by_scale, "scales"), (~by_scale, orient)):
-            found.hits_for("singular", inst, attr, tolerance=tol).add(time, rows.start + hit[mask], det[hit[mask]])
+        by_scales.add(time, rows.start + index[hit[by_scale]], det[hit[by_scale]])
+        by_orientation.add(time, rows.start + index[hit[~by_scale]], det[hit[~by_scale]])
         hit = np.flatnonzero(finite & ~singular & (det_scale < 0))
-        found.hits_for("reflection", inst, "scales").add(time, rows.start + hit, det[hit])
+        reflection.add(time, rows.start + index[hit], det[hit])
+    return index[finite & ~singular]
 
-    if world is not None:
-        w3, sheared = world
-        regular = np.flatnonzero(finite & ~singular)
-        rotation = _linear(q, None, regular)
-        local = rotation if s is None else rotation * s.T[regular][:, :, None]
-        world_shear = shear_angle(local @ w3)
-        keep = (shear_angle(rotation) <= stol) & (world_shear > stol)  # scaling rows keeps the angles
-        sheared.add(len(sheared.times) - 1, rows.start + regular[keep], world_shear[keep])
 
-    indices = sample.arrays.get("protoIndices")
-    if indices is not None and _authored(ctx, inst, "protoIndices", time):
-        chunk = indices[rows]
-        hit = np.flatnonzero((chunk < 0) | (chunk >= len(inst.prototypes)))
-        found.hits_for("proto-index", inst, "protoIndices", prototypes=len(inst.prototypes)).add(
-            time, rows.start + hit, chunk[hit])
+def _measure_world_shear(at: _At, rows: slice, index: np.ndarray) -> None:
+    """Record the instances ``rows.start + index`` (sorted; finite, not singular)
+    whose world is sheared while they are not, in float64 matrices."""
+    w3, sheared = at.world
+    sample = at.sample
+    orient = sample.orientation_attr
+    q = _columns(sample.arrays.get(orient) if orient else None, rows.start + index)
+    s = _columns(sample.arrays.get("scales"), rows.start + index)
+    everyone = np.arange(len(index))
+    rotation = _linear(q, None, everyone)
+    local = rotation if s is None else rotation * s.T[:, :, None]
+    world_shear = shear_angle(local @ w3)
+    keep = (shear_angle(rotation) <= at.shear_tolerance) & (world_shear > at.shear_tolerance)
+    sheared.add(len(sheared.times) - 1, rows.start + index[keep], world_shear[keep])
 
 
 def _linear(q: np.ndarray | None, s: np.ndarray | None, rows: np.ndarray) -> np.ndarray:
