@@ -12,7 +12,9 @@ built and measured).  Then times, each in a fresh process:
 (b) ``touch``:  (a), then one float64 sum over every array: every byte read from the
                 file and converted once, the least any check must do
 (c) ``check``:  the per-instance pass of ``usd_xform.check`` (``instance_checks``: every
-                instancer rule's data) on the open stage, and ``check_file`` whole
+                instancer rule's data, the arrays read by it) on a context read first
+                (``setup``: the stage's prims, the instancers' metadata; per prim, not
+                per instance, and timed apart), and ``check_file`` whole
 
 and prints instances/s of each and the ratios (c)/(b) and (c)/(a).
 
@@ -63,6 +65,7 @@ def build(path: str, count: int, parent: str) -> None:
 
 def phase(name: str, path: str) -> dict:
     import numpy as np
+    import numpy.ma  # noqa: F401  (np.unique imports it on first use: an import, not checking)
 
     from usd_xform.check import check_file
     from usd_xform.check.engine import read_geom_binds, read_instancers, read_skeletons, read_stage
@@ -84,6 +87,8 @@ def phase(name: str, path: str) -> dict:
         ctx = CheckContext(file=path, stage=stage, xforms=xforms, skeletons=read_skeletons(stage, xforms.skeleton_prims),
                            instancers=read_instancers(stage, xforms.instancer_prims),
                            geom_binds=read_geom_binds(stage, xforms.skel_root_prims))
+        out["setup_seconds"] = time.perf_counter() - start
+        start = time.perf_counter()
         found = instance_checks(ctx)
         out["instances"] = found.instances
         out["hits"] = sum(h.total for h in found.hits.values()) + len(found.sheared) + len(found.mismatches)
@@ -128,7 +133,7 @@ def main(argv: list[str] | None = None) -> int:
             print(f"  (a) read  (np.asarray of Get)   : {rate(read)}")
             print(f"  (b) read + touch every value    : {rate(touch)}")
             print(f"  (c) check (every instancer rule): {rate(check)}, peak {check['peak_rss_mb']:.0f} MB; "
-                  f"check_file whole {check['check_file_seconds']:.2f} s")
+                  f"setup {check['setup_seconds']:.3f} s, check_file whole {check['check_file_seconds']:.2f} s")
             print(f"  ratio (c)/(b) {check['seconds'] / touch['seconds']:.2f}, (c)/(a) {check['seconds'] / read['seconds']:.1f}")
     return 0
 

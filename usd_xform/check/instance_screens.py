@@ -78,7 +78,8 @@ def quaternion_columns(q: np.ndarray, dtype: type) -> np.ndarray:
     if q.dtype == np.float16:
         columns = np.empty((4, len(q)), dtype=np.float32)
         bits = columns.view(np.int32)
-        np.left_shift(q.view(np.int16).T, 13, out=bits, dtype=np.int32)
+        bits[...] = q.view(np.int16).T  # sign-extended
+        np.left_shift(bits, 13, out=bits)
         np.bitwise_and(bits, _HALF_BITS_IN_FLOAT, out=bits)
         np.multiply(columns, _HALF_EXPONENT_REBASE, out=columns)
         return columns if dtype == np.float32 else columns.astype(dtype)
@@ -87,8 +88,37 @@ def quaternion_columns(q: np.ndarray, dtype: type) -> np.ndarray:
     return columns
 
 
+#: Unit roundoff of each screen dtype.
+_UNIT_ROUNDOFF = {np.float32: 2.0**-24, np.float64: 2.0**-53}
+
+
 def _unit_roundoff(dtype: type) -> float:
-    return float(np.finfo(dtype).eps) / 2.0
+    return _UNIT_ROUNDOFF[dtype]
+
+
+def _rotated(q: np.ndarray, squares: np.ndarray, a: np.ndarray) -> tuple[list[np.ndarray], float]:
+    """``R a`` for usd-core's matrix ``R`` of each quaternion column of ``q`` (4, K)
+    ``(x, y, z, w)`` as authored (``squares`` = ``q * q``), ``a`` (3,): the sum of
+    ``R``'s columns weighted by ``a``, only the columns with a nonzero weight computed
+    (a world scaled along its own axes needs one or two).  Returns three (K,) arrays
+    and a factor: ``R a = factor * arrays``."""
+    x, y, z, w = q
+    xx, yy, zz, _ = squares
+    half = q.dtype.type(0.5)
+    weights = [(m, weight) for m, weight in enumerate(a.tolist()) if weight != 0.0]
+    total: list[np.ndarray] | None = None
+    for m, weight in weights:
+        if m == 0:    # column 0 / 2: (1/2 - (yy + zz), xy - wz, xz + wy)
+            column = [half - (yy + zz), x * y - w * z, x * z + w * y]
+        elif m == 1:  # column 1 / 2: (xy + wz, 1/2 - (xx + zz), yz - wx)
+            column = [x * y + w * z, half - (xx + zz), y * z - w * x]
+        else:         # column 2 / 2: (xz - wy, yz + wx, 1/2 - (xx + yy))
+            column = [x * z - w * y, y * z + w * x, half - (xx + yy)]
+        if len(weights) == 1:
+            return column, 2.0 * weight
+        scaled = [c * q.dtype.type(weight) for c in column]
+        total = scaled if total is None else [t + c for t, c in zip(total, scaled)]
+    return total, 2.0
 
 
 @dataclass(frozen=True)
@@ -99,13 +129,24 @@ class ShearScreen:
     ----------
     terms : tuple of (ndarray (3,), float)
         ``(sqrt|d_m| a_m, sign(d_m))`` for the eigen-directions that count.
+    sine : float
+        ``sin(tolerance)``.
+    lowest : float
+        ``l0 / l1``: ``H_jj >= lowest * sigma_min(R)^2``.
+    rounding : float
+        Bound on the screen dtype's rounding (and the left-out ``d``) in an entry of
+        ``H / l1``, per unit of ``((1 + 2 e) / (1 - 2 e))^2``.
     threshold : float
         ``t``: a pair of rows whose ``|cos|`` exceeds it makes a candidate.
     dtype : type
-        float32 or float64: the dtype of the columns :meth:`candidates` takes.
+        float32 or float64: the dtype of the columns :meth:`clears` and
+        :meth:`candidates` take.
     """
 
     terms: tuple[tuple[np.ndarray, float], ...]
+    sine: float
+    lowest: float
+    rounding: float
     threshold: float
     dtype: type
 
@@ -119,8 +160,10 @@ class ShearScreen:
         if tolerance_deg >= 90.0:
             return False
         gram = world3 @ world3.T
-        low, mid, high = np.linalg.eigvalsh(gram)
-        if not (np.isfinite(gram).all() and low > 0.0 and 2.0 * band < 1.0):
+        if not np.isfinite(gram).all() or 2.0 * band >= 1.0:
+            return True
+        low, mid, _ = np.linalg.eigvalsh(gram)
+        if not low > 0.0:
             return True
         values, vectors = np.linalg.eigh(gram / mid)
         terms, skipped, spread = [], 0.0, 1.0
@@ -133,33 +176,66 @@ class ShearScreen:
                 terms.append((math.sqrt(abs(d)) * vectors[:, m], math.copysign(1.0, d)))
         rho = ((1.0 + 2.0 * band) / (1.0 - 2.0 * band)) ** 2
         sine = math.sin(math.radians(tolerance_deg))
+        lowest = float(values[0])
         for dtype in (np.float32, np.float64):
-            margin = 2.0 * rho * (_GRAM_ROUNDOFF * _unit_roundoff(dtype) * spread + skipped) / float(values[0])
+            rounding = _GRAM_ROUNDOFF * _unit_roundoff(dtype) * spread + skipped
+            margin = 2.0 * rho * rounding / lowest
             if margin <= sine / 4.0:
-                return cls(tuple(terms), sine - margin, dtype)
+                return cls(tuple(terms), sine, lowest, rounding, sine - margin, dtype)
         return True
+
+    def in_dtype(self, dtype: type) -> ShearScreen:
+        """The same screen on columns of ``dtype`` (its margins hold in a wider one)."""
+        return ShearScreen(self.terms, self.sine, self.lowest, self.rounding, self.threshold, dtype)
+
+    def clears(self, q: np.ndarray, squares: np.ndarray, n2_range: tuple[float, float]) -> bool:
+        """Whether no instance of a chunk can have a sheared world: the cheap test,
+        one bound for the chunk.
+
+        ``q`` (4, K), ``squares`` as for :meth:`candidates`, every ``|q|^2`` in
+        ``n2_range`` (float64 bounds).  Off the diagonal, ``H / l1 = g v v^T +
+        sum sign(d) e e^T`` with ``|g v_j v_k| <= 2 | 1 - |q|^2 | |q|^2``, and
+        ``H_jj >= lowest (1 - 2 | 1 - |q|^2 |)^2``: the chunk is clear when the
+        largest ``|sum sign(d) e_j e_k|`` leaves room for those bounds.
+        """
+        low, high = n2_range
+        off = max(1.0 - low, high - 1.0)
+        if not 2.0 * off < 1.0:
+            return False
+        largest = 0.0
+        if self.terms:
+            pairs = np.empty((len(self.terms), 3, q.shape[1]), dtype=self.dtype)
+            scale = []
+            for t, (a, sign) in enumerate(self.terms):
+                e, factor = _rotated(q, squares, a)
+                for p, (j, k) in enumerate(((0, 1), (0, 2), (1, 2))):
+                    np.multiply(e[j], e[k], out=pairs[t, p])
+                scale.append(self.dtype(sign * factor * factor))
+            if len(self.terms) == 1:  # sum sign(d) e_j e_k = scale * pairs
+                largest = abs(float(scale[0])) * max(float(pairs.max()), -float(pairs.min()))
+            else:
+                both = pairs[0] * scale[0] + pairs[1] * scale[1]
+                largest = max(float(both.max()), -float(both.min()))
+        rho = ((1.0 + 2.0 * off) / (1.0 - 2.0 * off)) ** 2
+        room = self.sine * self.lowest * (1.0 - 2.0 * off) ** 2
+        return largest + 2.0 * off * high + 2.0 * rho * self.rounding < room
 
     def candidates(self, q: np.ndarray, squares: np.ndarray, n2: np.ndarray) -> np.ndarray:
         """(K,) bool: the instances whose world may be sheared beyond the tolerance.
 
         ``q`` (4, K) quaternion columns ``(x, y, z, w)`` of :attr:`dtype`, ``squares``
-        their squares (4, K), ``n2`` (K,) the sum of those.  Meaningful for rows holding finite quaternions with
-        ``|q|^2`` in the band the screen was made for (the caller measures the others
-        exactly).
+        their squares (4, K), ``n2`` (K,) the sum of those.  Meaningful for rows
+        holding finite quaternions with ``|q|^2`` in the band the screen was made for
+        (the caller measures the others exactly).
         """
-        x, y, z, w = q
+        x, y, z, _ = q
         xx, yy, zz, _ = squares
         g = 4.0 * (1.0 - n2)  # R R^T = I + g (v v^T - |v|^2 I)
         h01, h02, h12 = g * (x * y), g * (x * z), g * (y * z)
         h00, h11, h22 = 1.0 - g * (yy + zz), 1.0 - g * (xx + zz), 1.0 - g * (xx + yy)
         for a, sign in self.terms:
-            a0, a1, a2 = (self.dtype(c) for c in a)
-            u0 = y * (2 * a2) - z * (2 * a1)  # u = 2 v x a
-            u1 = z * (2 * a0) - x * (2 * a2)
-            u2 = x * (2 * a1) - y * (2 * a0)
-            e0 = a0 - w * u0 + (y * u2 - z * u1)  # e = R a = a - w u + v x u
-            e1 = a1 - w * u1 + (z * u0 - x * u2)
-            e2 = a2 - w * u2 + (x * u1 - y * u0)
+            e, factor = _rotated(q, squares, a)
+            e0, e1, e2 = (c * self.dtype(factor) for c in e)
             accumulate = np.add if sign > 0 else np.subtract  # H += sign(d) e e^T
             for h, (ej, ek) in ((h01, (e0, e1)), (h02, (e0, e2)), (h12, (e1, e2)),
                                 (h00, (e0, e0)), (h11, (e1, e1)), (h22, (e2, e2))):
@@ -206,8 +282,14 @@ class Screens:
             dtype = np.float64
         slack = _N2_ROUNDOFF * _unit_roundoff(dtype)
         if isinstance(shear, ShearScreen) and shear.dtype != dtype:
-            shear = ShearScreen(shear.terms, shear.threshold, dtype)  # a float32 margin holds in float64
+            shear = shear.in_dtype(dtype)
         return cls(dtype, (low * (1.0 + slack), high * (1.0 - slack)), band, singular_tolerance, shear)
+
+    def n2_bounds(self, smallest: float, largest: float) -> tuple[float, float]:
+        """Bounds on the exact ``|q|^2`` of instances whose ``|q|^2`` in ``dtype`` lies
+        in ``[smallest, largest]``."""
+        slack = _N2_ROUNDOFF * _unit_roundoff(self.dtype)
+        return smallest * (1.0 - slack), largest * (1.0 + slack)
 
     def scales_clear(self, smallest, largest):
         """Whether instances whose scales lie in ``[smallest, largest]`` (floats for
@@ -217,6 +299,8 @@ class Screens:
         lowest_det_r = 1.0 - 4.0 * (1.0 + e) * e   # det R = 1 + 4 |v|^2 (|q|^2 - 1)
         row_bound = 1.0 + 2.0 * e                   # | 1 - |q|^2 | + |q|^2
         bound = self.singular_tolerance * row_bound**3 * (1.0 + 1e-6)
+        if isinstance(smallest, float):
+            return 0.0 < smallest and largest < math.inf and (smallest / largest) ** 2 * lowest_det_r > bound
         with np.errstate(invalid="ignore", over="ignore", divide="ignore"):
-            ratio = np.float64(smallest) / np.float64(largest)
+            ratio = smallest.astype(np.float64) / largest
             return (smallest > 0.0) & (largest < np.inf) & (ratio * ratio * lowest_det_r > bound)

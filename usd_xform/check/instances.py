@@ -53,7 +53,7 @@ __all__ = ["CHUNK", "Hits", "InstanceChecks", "Mismatch", "ShearedInstances", "i
 #: Instances checked at once: keeps the float64 temporaries (~30 columns of CHUNK
 #: values) in the CPU caches; measured 2-3x faster than chunks of 1M, whose every
 #: elementwise pass goes to memory.  Memory stays bounded whatever the instance count.
-CHUNK = 1 << 14
+CHUNK = 1 << 15
 
 
 @dataclass
@@ -338,14 +338,20 @@ def _check_chunk(ctx: CheckContext, inst: InstancerData, at: _At, rows: slice, f
             hit = np.flatnonzero(bad)
             found.hits_for("non-finite", inst, "positions").add(time, rows.start + hit, np.full(len(hit), np.nan))
 
-    q = squares = n2 = None
+    n = rows.stop - rows.start
+    q, squares, n2 = _IDENTITY_COLUMNS[screens.dtype]  # broadcast over the chunk when there are no orientations
+    n2_range = (1.0, 1.0)  # of every instance when the chunk is in the band, else None
     vouched = None  # (K,) bool, or None: every instance
     if orient is not None:
         q = quaternion_columns(sample.arrays[orient][rows], screens.dtype)
         squares = q * q
-        n2 = squares.sum(axis=0)
+        n2 = squares[0] + squares[1] + squares[2] + squares[3]
         low, high = screens.n2_band
-        if not (n2.min() > low and n2.max() < high):  # NaN: not
+        smallest, largest = float(n2.min()), float(n2.max())
+        if smallest > low and largest < high:  # NaN: not
+            n2_range = screens.n2_bounds(smallest, largest)
+        else:
+            n2_range = None
             vouched = (n2 > low) & (n2 < high)
     scales = sample.arrays.get("scales")
     if scales is not None:
@@ -356,16 +362,17 @@ def _check_chunk(ctx: CheckContext, inst: InstancerData, at: _At, rows: slice, f
     suspicious = np.zeros(0, dtype=np.int64) if vouched is None else np.flatnonzero(~vouched)
     regular = _exact_rows(inst, at, rows, suspicious, found)
 
-    if at.world is not None and at.screens.shear is not False:
-        shear = screens.shear
-        if shear is True:
-            measure = np.setdiff1d(np.arange(rows.stop - rows.start), np.setdiff1d(suspicious, regular))
+    shear = screens.shear
+    if at.world is not None and shear is not False:
+        if n2_range is not None and shear is not True and shear.clears(q, squares, n2_range):
+            measure = regular
         else:
-            candidate = shear.candidates(q, squares, n2) if q is not None else \
-                np.broadcast_to(shear.candidates(*_IDENTITY_COLUMNS[shear.dtype]), (rows.stop - rows.start,))
+            # every instance (True), or the candidates among those the screens vouch for
+            measure = np.ones(n, dtype=bool) if shear is True else np.broadcast_to(shear.candidates(q, squares, n2), (n,))
             if vouched is not None:
-                candidate = candidate & vouched
-            measure = np.union1d(np.flatnonzero(candidate), regular)
+                measure = measure & vouched
+                measure[regular] = True
+            measure = np.flatnonzero(measure)
         if len(measure):
             _measure_world_shear(at, rows, measure)
 

@@ -152,7 +152,8 @@ def read_instancers(stage: Usd.Stage, prims: Iterable[Usd.Prim]) -> list[Instanc
                 if not attr or not attr.HasAuthoredValue():
                     continue
                 arrays[name] = np.asarray(attr.GetTimeSamples(), dtype=np.float64)
-                defaults[name] = attr.Get(_DEFAULT) is not None
+                # what attr.Get(default) is not None says, without reading the array
+                defaults[name] = attr.GetResolveInfo(_DEFAULT).GetSource() == Usd.ResolveInfoSourceDefault
             floats = prim.GetAttribute("orientationsf")
             earliest = floats.Get(Usd.TimeCode.EarliestTime()) if "orientationsf" in arrays else None
             targets = [str(p) for p in UsdGeom.PointInstancer(prim).GetPrototypesRel().GetTargets()]
