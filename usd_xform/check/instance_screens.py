@@ -15,9 +15,9 @@ narrowed by 8 units of roundoff), vouches for a finite, unit-enough quaternion.
 
 Scales and determinants: for instances whose quaternions are in the band and whose
 scales are all positive (``smin > 0``, ``smax`` finite over the chunk),
-``|det L| = |det S| det R >= (smin / smax)^2 * largest^3 * (1 - 4 n2 e)`` with
+``|det L| = |det S| det R >= (smin / smax)^2 * largest^3 * (1 - 4 (1 + e) e)`` with
 ``e`` the band's half width, ``det R = 1 + 4 |v|^2 (|q|^2 - 1)`` for usd-core's
-unnormalized matrix (:func:`usd_xform.check.instances` states it): no zero or
+unnormalized matrix (:mod:`usd_xform.check.instances` states it): no zero or
 negative scale, no singular instance (:meth:`Screens.scales_clear`).
 
 World shear (:class:`ShearScreen`): instance ``i``'s world basis rows are
@@ -26,21 +26,25 @@ world 3x3); the angles between them do not depend on ``s`` and are those of the
 Gram matrix ``H = R G R^T`` with ``G = W W^T``.  Writing ``G = l1 (I + d0 a0 a0^T
 + d2 a2 a2^T)`` from its eigenvalues ``l0 <= l1 <= l2`` (eigenvectors ``a_m``,
 ``d_m = l_m / l1 - 1``) and, for usd-core's matrix of ``q = (v, w)`` as authored
-(``R = I - 2w[v]x + 2[v]x^2``, not normalized), ``R R^T = I + 4 (1 - |q|^2)
-(v v^T - |v|^2 I)``::
+(``R = I - 2w[v]x + 2[v]x^2``, not normalized), ``R R^T = I + g (v v^T - |v|^2 I)``
+with ``g = 4 (1 - |q|^2)``::
 
     H / l1 = R R^T + sign(d0) e0 e0^T + sign(d2) e2 e2^T,   e_m = R (sqrt|d_m| a_m)
 
-exactly, for any ``q``; ``R a = a - w u + v x u`` with ``u = 2 v x a``.  So the six
-entries of ``H`` cost ~40 elementwise operations per instance (~70 when the world
-scales along three distinct axes, ~20 fewer when two of its scales are equal: one
-``d`` is zero), without forming ``R``.  An instance is a candidate when
+exactly, for any ``q``; ``R a`` is the sum of ``R``'s columns weighted by ``a``
+(one column when the world is scaled along its own axes).  Per chunk first
+(:meth:`ShearScreen.clears`): off the diagonal ``|g v_j v_k| <= 2 | 1 - |q|^2 |
+|q|^2`` and ``H_jj >= (l0 / l1) (1 - 2 | 1 - |q|^2 |)^2``, so the largest ``|sum
+sign(d) e_j e_k|`` over the chunk decides for all of it (~15 elementwise operations
+per instance for one stretch axis).  Where it does not (:meth:`ShearScreen.candidates`,
+~40 operations, ~70 for three distinct scales), an instance is a candidate when
 ``H_jk^2 > t^2 H_jj H_kk`` for a pair of rows, ``t = sin(tolerance) - margin``; the
-margin bounds the screen dtype's rounding: ``2 rho (64 u (1 + |d0| + d2) + skipped
-|d|) / (l0 / l1)``, ``u`` the unit roundoff, ``rho`` the band's bound on ``|r_j|^2``
-ratios (about ``256 u`` times the condition number of ``G``).  Float32 is used where
-that margin is below a quarter of ``sin(tolerance)`` (half orientations at their
-0.448 deg tolerance, under worlds scaled up to ~100:1 per axis), float64 otherwise.
+margin bounds the screen dtype's rounding: ``2 rho (64 u (1 + |d0| + d2) + left-out
+|d|) / (l0 / l1)``, ``u`` the unit roundoff, ``rho = ((1 + 2 e) / (1 - 2 e))^2``
+(about ``256 u`` times the condition number of ``G``).  Float32 is used where that
+margin is below a quarter of ``sin(tolerance)`` (half orientations at their 0.448
+deg tolerance, under worlds scaled up to ~100:1 per axis), float64 otherwise (float
+orientations at the default 1e-3 deg).
 """
 
 from __future__ import annotations

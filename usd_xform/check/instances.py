@@ -22,12 +22,17 @@ default value, its time samples); ``singular`` and ``reflection`` at those of th
 orientations and scales; sheared worlds also at the instancer's (and its ancestors')
 transform samples.  With ``--time T``, only at ``T``.
 
-Cost: the arrays come from usd-core without a copy (:mod:`usd_xform.read.instancers`);
-they are checked in chunks of :data:`CHUNK` instances with per-instance closed forms
-(``|q|^2``, ``det R = (1 - 2 v^2)^2 + 4 w^2 v^2`` with ``v^2 = x^2 + y^2 + z^2``,
-``det S``), and full 3x3 matrices only where a closed form flags a candidate or
-where the instancer's world is not a uniform scale times a rotation (the only case
-where a world can be sheared while the instance is not).  No per-instance Python.
+Cost: the arrays come from usd-core without a copy (:mod:`usd_xform.read.instancers`)
+and are checked in chunks of :data:`CHUNK` instances.  The screens of
+:mod:`usd_xform.check.instance_screens` pass over every instance in the arrays' own
+precision (a float32 ``|q|^2`` band, chunk minima and maxima of the scales and
+protoIndices, a sum of the positions, and under a world that can shear instances the
+Gram matrix of their world rows); the exact tests below, in float64 (per-instance
+closed forms ``|q|^2``, ``det R = (1 - 2 v^2)^2 + 4 w^2 v^2`` with ``v^2 = x^2 + y^2 +
+z^2``, ``det S``, and full 3x3 matrices for singular candidates and world shear),
+run only on the instances the screens do not vouch for.  The screens never clear
+an instance the exact tests would flag, so the findings are the exact tests'.
+No per-instance Python.
 
 Findings per (rule, instancer, array) are capped at ``max_instance_findings`` (in
 time, then instance order); :class:`Hits` counts what it left out.
