@@ -54,7 +54,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-__all__ = ["Screens", "ShearScreen", "quaternion_columns"]
+__all__ = ["Screens", "ShearScreen", "Workspace", "quaternion_columns"]
 
 #: Units of roundoff of the screen dtype allowed in ``|q|^2`` (4 squares, 3 sums).
 _N2_ROUNDOFF = 8.0
@@ -68,7 +68,25 @@ _HALF_BITS_IN_FLOAT = np.int32(np.uint32(0x8FFFE000).view(np.int32))
 _HALF_EXPONENT_REBASE = np.float32(2.0**112)
 
 
-def quaternion_columns(q: np.ndarray, dtype: type) -> np.ndarray:
+class Workspace:
+    """Arrays reused by every chunk of a scan.  Fresh chunk-sized arrays per chunk
+    would be mapped and faulted in anew (measured with 32k-instance chunks: ten times
+    the page faults of reading the arrays, and as much time as the screens)."""
+
+    def __init__(self) -> None:
+        self._arrays: dict[tuple, np.ndarray] = {}
+
+    def get(self, name: str, shape: tuple[int, ...], dtype: type) -> np.ndarray:
+        """An uninitialized array of ``shape`` and ``dtype``, the same memory on every
+        call with that ``name`` (grown when a larger one is asked for)."""
+        key = (name, shape[:-1], dtype)
+        array = self._arrays.get(key)
+        if array is None or array.shape[-1] < shape[-1]:
+            array = self._arrays[key] = np.empty(shape, dtype=dtype)
+        return array[..., :shape[-1]]
+
+
+def quaternion_columns(q: np.ndarray, dtype: type, work: Workspace | None = None) -> np.ndarray:
     """The columns of quaternions ``q`` (K, 4) float16 or float32, rows ``(x, y, z,
     w)``, as one contiguous (4, K) array of ``dtype`` (float32 or float64; float64
     values stay float64).
@@ -77,17 +95,26 @@ def quaternion_columns(q: np.ndarray, dtype: type) -> np.ndarray:
     the int16 sign-extended and shifted left 13 puts sign, exponent and significand
     in float32's places, ``* 2**112`` rebases the exponent.  Half Inf and NaN come out
     as finite values of magnitude 65536 or more (so they fail every unit screen and
-    reach the exact tests, which read the original array).
+    reach the exact tests, which read the original array).  ``work``: where to put
+    them.
     """
+    def empty(dtype: type) -> np.ndarray:
+        shape = (4, len(q))
+        return np.empty(shape, dtype=dtype) if work is None else work.get("quaternions", shape, dtype)
+
     if q.dtype == np.float16:
-        columns = np.empty((4, len(q)), dtype=np.float32)
+        columns = empty(np.float32)
         bits = columns.view(np.int32)
         bits[...] = q.view(np.int16).T  # sign-extended
         np.left_shift(bits, 13, out=bits)
         np.bitwise_and(bits, _HALF_BITS_IN_FLOAT, out=bits)
         np.multiply(columns, _HALF_EXPONENT_REBASE, out=columns)
-        return columns if dtype == np.float32 else columns.astype(dtype)
-    columns = np.empty((4, len(q)), dtype=np.result_type(dtype, q.dtype))  # float64 stays float64
+        if dtype == np.float32:
+            return columns
+        wide = empty(dtype)
+        wide[...] = columns
+        return wide
+    columns = empty(np.result_type(dtype, q.dtype).type)  # float64 stays float64
     columns[...] = q.T
     return columns
 
@@ -192,12 +219,13 @@ class ShearScreen:
         """The same screen on columns of ``dtype`` (its margins hold in a wider one)."""
         return ShearScreen(self.terms, self.sine, self.lowest, self.rounding, self.threshold, dtype)
 
-    def clears(self, q: np.ndarray, squares: np.ndarray, n2_range: tuple[float, float]) -> bool:
+    def clears(self, q: np.ndarray, squares: np.ndarray, n2_range: tuple[float, float],
+               work: Workspace | None = None) -> bool:
         """Whether no instance of a chunk can have a sheared world: the cheap test,
         one bound for the chunk.
 
         ``q`` (4, K), ``squares`` as for :meth:`candidates`, every ``|q|^2`` in
-        ``n2_range`` (float64 bounds).  Off the diagonal, ``H / l1 = g v v^T +
+        ``n2_range`` (float64 bounds); ``work`` holds the temporaries.  Off the diagonal, ``H / l1 = g v v^T +
         sum sign(d) e e^T`` with ``|g v_j v_k| <= 2 | 1 - |q|^2 | |q|^2``, and
         ``H_jj >= lowest (1 - 2 | 1 - |q|^2 |)^2``: the chunk is clear when the
         largest ``|sum sign(d) e_j e_k|`` leaves room for those bounds.
@@ -208,7 +236,8 @@ class ShearScreen:
             return False
         largest = 0.0
         if self.terms:
-            pairs = np.empty((len(self.terms), 3, q.shape[1]), dtype=self.dtype)
+            shape = (len(self.terms), 3, q.shape[1])
+            pairs = np.empty(shape, dtype=self.dtype) if work is None else work.get("pairs", shape, self.dtype)
             scale = []
             for t, (a, sign) in enumerate(self.terms):
                 e, factor = _rotated(q, squares, a)

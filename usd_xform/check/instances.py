@@ -45,7 +45,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from usd_xform.check.instance_screens import Screens, quaternion_columns
+from usd_xform.check.instance_screens import Screens, Workspace, quaternion_columns
 from usd_xform.check.precision import quaternion_tolerance, shear_tolerance
 from usd_xform.check.rules._base import CheckContext, Rule
 from usd_xform.check.samples import _local_flags, _nonuniform_or_sheared
@@ -279,8 +279,9 @@ def _columns(values: np.ndarray | None, rows: np.ndarray) -> np.ndarray | None:
 class _At:
     """What one instancer's chunks share at one time: the sample, which arrays are
     authored then (:func:`_authored`), the tolerances (the orientation precision's),
-    the screens, and the world shear source (:func:`_world_shear_source`) with the
-    :class:`ShearedInstances` it adds to (None: no instance can be sheared)."""
+    the screens, the world shear source (:func:`_world_shear_source`) with the
+    :class:`ShearedInstances` it adds to (None: no instance can be sheared), and the
+    screens' reused arrays."""
 
     sample: InstancerSample
     authored: dict[str, bool]
@@ -290,6 +291,7 @@ class _At:
     singular_tolerance: float
     screens: Screens
     world: tuple[np.ndarray, ShearedInstances] | None
+    work: Workspace
 
 
 def _scan(ctx: CheckContext, inst: InstancerData, found: InstanceChecks) -> None:
@@ -299,6 +301,7 @@ def _scan(ctx: CheckContext, inst: InstancerData, found: InstanceChecks) -> None
     stol = shear_tolerance(options, precision)
     chain = _chain(ctx, ctx.xforms.index(inst.path))
     sheared = ShearedInstances(inst, stol)
+    work = Workspace()
     largest = 0
     for time in _scan_times(ctx, inst, chain):
         sample = inst.sample(time)
@@ -314,7 +317,7 @@ def _scan(ctx: CheckContext, inst: InstancerData, found: InstanceChecks) -> None
             sheared.ancestor.append(world[1])
         at = _At(sample, authored, precision, qtol, stol, options.singular_tolerance,
                  Screens.of(qtol, options.singular_tolerance, stol, None if world is None else world[0]),
-                 None if world is None else (world[0], sheared))
+                 None if world is None else (world[0], sheared), work)
         n = min((len(a) for a in sample.arrays.values()), default=0)
         for start in range(0, n, CHUNK):
             _check_chunk(ctx, inst, at, slice(start, min(n, start + CHUNK)), found)
@@ -349,9 +352,11 @@ def _check_chunk(ctx: CheckContext, inst: InstancerData, at: _At, rows: slice, f
     n2_range = (1.0, 1.0)  # of every instance when the chunk is in the band, else None
     vouched = None  # (K,) bool, or None: every instance
     if orient is not None:
-        q = quaternion_columns(sample.arrays[orient][rows], screens.dtype)
-        squares = q * q
-        n2 = squares[0] + squares[1] + squares[2] + squares[3]
+        q = quaternion_columns(sample.arrays[orient][rows], screens.dtype, at.work)
+        squares = np.multiply(q, q, out=at.work.get("squares", q.shape, q.dtype.type))
+        n2 = np.add(squares[0], squares[1], out=at.work.get("n2", (n,), q.dtype.type))
+        n2 += squares[2]
+        n2 += squares[3]
         low, high = screens.n2_band
         smallest, largest = float(n2.min()), float(n2.max())
         if smallest > low and largest < high:  # NaN: not
@@ -370,7 +375,7 @@ def _check_chunk(ctx: CheckContext, inst: InstancerData, at: _At, rows: slice, f
 
     shear = screens.shear
     if at.world is not None and shear is not False:
-        if n2_range is not None and shear is not True and shear.clears(q, squares, n2_range):
+        if n2_range is not None and shear is not True and shear.clears(q, squares, n2_range, at.work):
             measure = regular
         else:
             # every instance (True), or the candidates among those the screens vouch for
