@@ -56,9 +56,9 @@ from usd_xform.xmath import det3, matrix_from_quaternion, shear_angle
 __all__ = ["CHUNK", "Hits", "InstanceChecks", "Mismatch", "ShearedInstances", "instance_checks", "instance_findings"]
 
 #: Instances checked at once: the screens' float32 temporaries (~20 columns of CHUNK
-#: values) stay in the CPU caches, and the per-chunk Python work is small next to
-#: them (measured: 16k-64k alike, 4k and 128k slower).  Memory stays bounded
-#: whatever the instance count.
+#: values) stay in the CPU caches, the per-chunk Python work is small next to them,
+#: and the chunk arrays are reused (``instance_screens.Workspace``).  Measured: 16k and 32k
+#: alike, 4k and 128k slower.  Memory stays bounded whatever the instance count.
 CHUNK = 1 << 15
 
 
