@@ -210,8 +210,8 @@ def test_findings_with_and_without_screens_are_identical(tmp_path, monkeypatch, 
     def ops(inst):
         inst.AddRotateXYZOp().Set(Gf.Vec3f(0, 30, 0))
 
-    path = write_instancer(tmp_path / "mixed.usdc", _mixed_arrays(n, orient, 1), samples={1.0: clean, 2.0: _mixed_arrays(n, orient, 2)},
-                           parent_scale=(1, 3, 1), instancer_ops=ops)
+    path = write_instancer(tmp_path / "mixed.usdc", _mixed_arrays(n, orient, 1),
+                           samples={1.0: clean, 2.0: _mixed_arrays(n, orient, 2)}, parent_scale=(1, 3, 1), instancer_ops=ops)
     screened = _findings(path)
     rules = {rule for rule, *_ in screened}
     assert {"sheared-world", "singular", "negative-determinant", "non-finite", "non-unit-quaternion",

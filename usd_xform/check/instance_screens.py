@@ -66,6 +66,8 @@ _NEGLIGIBLE_D = 1e-9
 _HALF_BITS_IN_FLOAT = np.int32(np.uint32(0x8FFFE000).view(np.int32))
 #: 2**112 rebases half's exponent (bias 15) on float32's (bias 127).
 _HALF_EXPONENT_REBASE = np.float32(2.0**112)
+#: Unit roundoff of each screen dtype.
+_UNIT_ROUNDOFF = {np.float32: 2.0**-24, np.float64: 2.0**-53}
 
 
 class Workspace:
@@ -88,8 +90,8 @@ class Workspace:
 
 def quaternion_columns(q: np.ndarray, dtype: type, work: Workspace | None = None) -> np.ndarray:
     """The columns of quaternions ``q`` (K, 4) float16 or float32, rows ``(x, y, z,
-    w)``, as one contiguous (4, K) array of ``dtype`` (float32 or float64; float64
-    values stay float64).
+    w)``, as a (4, K) array of ``dtype`` (float32 or float64; float64 values stay
+    float64) whose rows are contiguous.
 
     Half values convert exactly (zeros and subnormals included) by moving their bits:
     the int16 sign-extended and shifted left 13 puts sign, exponent and significand
@@ -117,14 +119,6 @@ def quaternion_columns(q: np.ndarray, dtype: type, work: Workspace | None = None
     columns = empty(np.result_type(dtype, q.dtype).type)  # float64 stays float64
     columns[...] = q.T
     return columns
-
-
-#: Unit roundoff of each screen dtype.
-_UNIT_ROUNDOFF = {np.float32: 2.0**-24, np.float64: 2.0**-53}
-
-
-def _unit_roundoff(dtype: type) -> float:
-    return _UNIT_ROUNDOFF[dtype]
 
 
 def _rotated(q: np.ndarray, squares: np.ndarray, a: np.ndarray) -> tuple[list[np.ndarray], float]:
@@ -209,7 +203,7 @@ class ShearScreen:
         sine = math.sin(math.radians(tolerance_deg))
         lowest = float(values[0])
         for dtype in (np.float32, np.float64):
-            rounding = _GRAM_ROUNDOFF * _unit_roundoff(dtype) * spread + skipped
+            rounding = _GRAM_ROUNDOFF * _UNIT_ROUNDOFF[dtype] * spread + skipped
             margin = 2.0 * rho * rounding / lowest
             if margin <= sine / 4.0:
                 return cls(tuple(terms), sine, lowest, rounding, sine - margin, dtype)
@@ -311,9 +305,9 @@ class Screens:
         shear = None if world3 is None else ShearScreen.of(world3, shear_tolerance_deg, band)
         dtype = np.float32
         if (isinstance(shear, ShearScreen) and shear.dtype == np.float64) or \
-                _N2_ROUNDOFF * _unit_roundoff(np.float32) > (high - low) / 16.0:
+                _N2_ROUNDOFF * _UNIT_ROUNDOFF[np.float32] > (high - low) / 16.0:
             dtype = np.float64
-        slack = _N2_ROUNDOFF * _unit_roundoff(dtype)
+        slack = _N2_ROUNDOFF * _UNIT_ROUNDOFF[dtype]
         if isinstance(shear, ShearScreen) and shear.dtype != dtype:
             shear = shear.in_dtype(dtype)
         return cls(dtype, (low * (1.0 + slack), high * (1.0 - slack)), band, singular_tolerance, shear)
@@ -321,7 +315,7 @@ class Screens:
     def n2_bounds(self, smallest: float, largest: float) -> tuple[float, float]:
         """Bounds on the exact ``|q|^2`` of instances whose ``|q|^2`` in ``dtype`` lies
         in ``[smallest, largest]``."""
-        slack = _N2_ROUNDOFF * _unit_roundoff(self.dtype)
+        slack = _N2_ROUNDOFF * _UNIT_ROUNDOFF[self.dtype]
         return smallest * (1.0 - slack), largest * (1.0 + slack)
 
     def scales_clear(self, smallest, largest):

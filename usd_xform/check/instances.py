@@ -379,7 +379,8 @@ def _check_chunk(ctx: CheckContext, inst: InstancerData, at: _At, rows: slice, f
             measure = regular
         else:
             # every instance (True), or the candidates among those the screens vouch for
-            measure = np.ones(n, dtype=bool) if shear is True else np.broadcast_to(shear.candidates(q, squares, n2), (n,))
+            measure = np.ones(n, dtype=bool) if shear is True else \
+                np.broadcast_to(shear.candidates(q, squares, n2), (n,))
             if vouched is not None:
                 measure = measure & vouched
                 measure[regular] = True
