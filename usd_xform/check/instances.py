@@ -22,12 +22,17 @@ default value, its time samples); ``singular`` and ``reflection`` at those of th
 orientations and scales; sheared worlds also at the instancer's (and its ancestors')
 transform samples.  With ``--time T``, only at ``T``.
 
-Cost: the arrays come from usd-core without a copy (:mod:`usd_xform.read.instancers`);
-they are checked in chunks of :data:`CHUNK` instances with per-instance closed forms
-(``|q|^2``, ``det R = (1 - 2 v^2)^2 + 4 w^2 v^2`` with ``v^2 = x^2 + y^2 + z^2``,
-``det S``), and full 3x3 matrices only where a closed form flags a candidate or
-where the instancer's world is not a uniform scale times a rotation (the only case
-where a world can be sheared while the instance is not).  No per-instance Python.
+Cost: the arrays come from usd-core without a copy (:mod:`usd_xform.read.instancers`)
+and are checked in chunks of :data:`CHUNK` instances.  The screens of
+:mod:`usd_xform.check.instance_screens` pass over every instance in the arrays' own
+precision (a float32 ``|q|^2`` band, chunk minima and maxima of the scales and
+protoIndices, a sum of the positions, and under a world that can shear instances the
+Gram matrix of their world rows); the exact tests below, in float64 (per-instance
+closed forms ``|q|^2``, ``det R = (1 - 2 v^2)^2 + 4 w^2 v^2`` with ``v^2 = x^2 + y^2 +
+z^2``, ``det S``, and full 3x3 matrices for singular candidates and world shear),
+run only on the instances the screens do not vouch for.  The screens never clear
+an instance the exact tests would flag, so the findings are the exact tests'.
+No per-instance Python.
 
 Findings per (rule, instancer, array) are capped at ``max_instance_findings`` (in
 time, then instance order); :class:`Hits` counts what it left out.
@@ -40,6 +45,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from usd_xform.check.instance_screens import Screens, Workspace, quaternion_columns
 from usd_xform.check.precision import quaternion_tolerance, shear_tolerance
 from usd_xform.check.rules._base import CheckContext, Rule
 from usd_xform.check.samples import _local_flags, _nonuniform_or_sheared
@@ -49,10 +55,11 @@ from usd_xform.xmath import det3, matrix_from_quaternion, shear_angle
 
 __all__ = ["CHUNK", "Hits", "InstanceChecks", "Mismatch", "ShearedInstances", "instance_checks", "instance_findings"]
 
-#: Instances checked at once: keeps the float64 temporaries (~30 columns of CHUNK
-#: values) in the CPU caches; measured 2-3x faster than chunks of 1M, whose every
-#: elementwise pass goes to memory.  Memory stays bounded whatever the instance count.
-CHUNK = 1 << 14
+#: Instances checked at once: the screens' float32 temporaries (~20 columns of CHUNK
+#: values) stay in the CPU caches, the per-chunk Python work is small next to them,
+#: and the chunk arrays are reused (``instance_screens.Workspace``).  Measured: 16k and 32k
+#: alike, 4k and 128k slower.  Memory stays bounded whatever the instance count.
+CHUNK = 1 << 15
 
 
 @dataclass
@@ -262,36 +269,58 @@ def _non_finite_rows(values: np.ndarray) -> np.ndarray | None:
     return ~np.isfinite(values).all(axis=1)
 
 
-def _columns(values: np.ndarray | None, rows: slice) -> np.ndarray | None:
-    """``values[rows]`` as float64 columns, shape (C, K), each contiguous (elementwise
-    work on contiguous columns is ~10x faster than on strided ones)."""
+def _columns(values: np.ndarray | None, rows: np.ndarray) -> np.ndarray | None:
+    """``values[rows]`` as float64 columns, shape (C, len(rows)), each contiguous
+    (elementwise work on contiguous columns is ~10x faster than on strided ones)."""
     return None if values is None else np.ascontiguousarray(values[rows].T, dtype=np.float64)
+
+
+@dataclass(frozen=True)
+class _At:
+    """What one instancer's chunks share at one time: the sample, which arrays are
+    authored then (:func:`_authored`), the tolerances (the orientation precision's),
+    the screens, the world shear source (:func:`_world_shear_source`) with the
+    :class:`ShearedInstances` it adds to (None: no instance can be sheared), and the
+    screens' reused arrays."""
+
+    sample: InstancerSample
+    authored: dict[str, bool]
+    precision: str
+    quaternion_tolerance: float
+    shear_tolerance: float
+    singular_tolerance: float
+    screens: Screens
+    world: tuple[np.ndarray, ShearedInstances] | None
+    work: Workspace
 
 
 def _scan(ctx: CheckContext, inst: InstancerData, found: InstanceChecks) -> None:
     options = ctx.options
-    orient = inst.orientation_attr
-    precision = ORIENTATION_PRECISION[orient]
+    precision = ORIENTATION_PRECISION[inst.orientation_attr]
     qtol = quaternion_tolerance(options, precision)
     stol = shear_tolerance(options, precision)
     chain = _chain(ctx, ctx.xforms.index(inst.path))
     sheared = ShearedInstances(inst, stol)
+    work = Workspace()
     largest = 0
     for time in _scan_times(ctx, inst, chain):
         sample = inst.sample(time)
         largest = max(largest, *sample.lengths.values(), 0)
         if time is not None:
             found.times.add(time)
-        if any(_authored(ctx, inst, name, time) for name in inst.array_times):
+        authored = {name: _authored(ctx, inst, name, time) for name in inst.array_times}
+        if any(authored.values()):
             _check_lengths(sample, inst, found)
         world = _world_shear_source(ctx, chain, time)
         if world is not None:
             sheared.times.append(time)
             sheared.ancestor.append(world[1])
+        at = _At(sample, authored, precision, qtol, stol, options.singular_tolerance,
+                 Screens.of(qtol, options.singular_tolerance, stol, None if world is None else world[0]),
+                 None if world is None else (world[0], sheared), work)
         n = min((len(a) for a in sample.arrays.values()), default=0)
         for start in range(0, n, CHUNK):
-            _check_chunk(ctx, inst, sample, slice(start, min(n, start + CHUNK)), found, (qtol, stol, precision),
-                         None if world is None else (world[0], sheared))
+            _check_chunk(ctx, inst, at, slice(start, min(n, start + CHUNK)), found)
     found.instances += largest
     if len(sheared.first):
         found.sheared.append(sheared)
@@ -304,31 +333,109 @@ def _check_lengths(sample: InstancerSample, inst: InstancerData, found: Instance
         found.mismatches.append(mismatch)
 
 
-def _check_chunk(ctx: CheckContext, inst: InstancerData, sample: InstancerSample, rows: slice,
-                 found: InstanceChecks, tolerances: tuple, world) -> None:
-    """Every per-instance rule over instances ``rows`` of ``sample``."""
-    qtol, stol, precision = tolerances
+def _check_chunk(ctx: CheckContext, inst: InstancerData, at: _At, rows: slice, found: InstanceChecks) -> None:
+    """Every per-instance rule over instances ``rows`` of ``at.sample``: the screens
+    (:mod:`usd_xform.check.instance_screens`) over every instance, in the arrays' own
+    precision, then the exact tests on the instances they do not vouch for."""
+    sample, screens = at.sample, at.screens
     time = sample.time
     orient = sample.orientation_attr
+    positions = sample.arrays.get("positions")
+    if positions is not None:
+        bad = _non_finite_rows(positions[rows])
+        if bad is not None and bad.any() and at.authored["positions"]:
+            hit = np.flatnonzero(bad)
+            found.hits_for("non-finite", inst, "positions").add(time, rows.start + hit, np.full(len(hit), np.nan))
+
     n = rows.stop - rows.start
-    q = _columns(sample.arrays.get(orient) if orient else None, rows)  # x, y, z, w
-    s = _columns(sample.arrays.get("scales"), rows)
+    q, squares, n2 = _IDENTITY_COLUMNS[screens.dtype]  # broadcast over the chunk when there are no orientations
+    n2_range = (1.0, 1.0)  # of every instance when the chunk is in the band, else None
+    vouched = None  # (K,) bool, or None: every instance
+    if orient is not None:
+        q = quaternion_columns(sample.arrays[orient][rows], screens.dtype, at.work)
+        squares = np.multiply(q, q, out=at.work.get("squares", q.shape, q.dtype.type))
+        n2 = np.add(squares[0], squares[1], out=at.work.get("n2", (n,), q.dtype.type))
+        n2 += squares[2]
+        n2 += squares[3]
+        low, high = screens.n2_band
+        smallest, largest = float(n2.min()), float(n2.max())
+        if smallest > low and largest < high:  # NaN: not
+            n2_range = screens.n2_bounds(smallest, largest)
+        else:
+            n2_range = None
+            vouched = (n2 > low) & (n2 < high)
+    scales = sample.arrays.get("scales")
+    if scales is not None:
+        chunk = scales[rows]
+        if not screens.scales_clear(float(chunk.min()), float(chunk.max())):
+            clear = screens.scales_clear(chunk.min(axis=1), chunk.max(axis=1))
+            vouched = clear if vouched is None else vouched & clear
+    suspicious = np.zeros(0, dtype=np.int64) if vouched is None else np.flatnonzero(~vouched)
+    regular = _exact_rows(inst, at, rows, suspicious, found)
+
+    shear = screens.shear
+    if at.world is not None and shear is not False:
+        if n2_range is not None and shear is not True and shear.clears(q, squares, n2_range, at.work):
+            measure = regular
+        else:
+            # every instance (True), or the candidates among those the screens vouch for
+            measure = np.ones(n, dtype=bool) if shear is True else \
+                np.broadcast_to(shear.candidates(q, squares, n2), (n,))
+            if vouched is not None:
+                measure = measure & vouched
+                measure[regular] = True
+            measure = np.flatnonzero(measure)
+        if len(measure):
+            _measure_world_shear(at, rows, measure)
+
+    indices = sample.arrays.get("protoIndices")
+    if indices is not None and at.authored["protoIndices"]:
+        chunk = indices[rows]
+        hits = found.hits_for("proto-index", inst, "protoIndices", prototypes=len(inst.prototypes))
+        if chunk.min() < 0 or chunk.max() >= len(inst.prototypes):
+            hit = np.flatnonzero((chunk < 0) | (chunk >= len(inst.prototypes)))
+            hits.add(time, rows.start + hit, chunk[hit])
+
+
+#: The identity quaternion's columns, squares and |q|^2 per screen dtype (an instancer without orientations).
+_IDENTITY_COLUMNS = {dtype: (np.array([[0.0], [0.0], [0.0], [1.0]], dtype=dtype),
+                             np.array([[0.0], [0.0], [0.0], [1.0]], dtype=dtype), np.ones(1, dtype=dtype))
+                     for dtype in (np.float32, np.float64)}
+
+
+def _exact_rows(inst: InstancerData, at: _At, rows: slice, index: np.ndarray, found: InstanceChecks) -> np.ndarray:
+    """The exact tests of ``non-finite`` (orientations, scales), ``non-unit``,
+    ``singular`` and ``reflection`` on instances ``rows.start + index`` (sorted), in
+    float64; returns the ones among ``index`` that are finite and not singular."""
+    sample = at.sample
+    time = sample.time
+    orient = sample.orientation_attr
+    non_unit = found.hits_for("non-unit", inst, orient, precision=at.precision, tolerance=at.quaternion_tolerance) \
+        if orient is not None and at.authored[orient] else None
+    tol = at.singular_tolerance
+    determinant = [found.hits_for("singular", inst, "scales", tolerance=tol),
+                   found.hits_for("singular", inst, orient, tolerance=tol),
+                   found.hits_for("reflection", inst, "scales")] \
+        if (orient is not None and at.authored[orient]) or at.authored.get("scales") else None
+    if not len(index):
+        return index
+    n = len(index)
+    q = _columns(sample.arrays.get(orient) if orient else None, rows.start + index)  # x, y, z, w
+    s = _columns(sample.arrays.get("scales"), rows.start + index)
     # a quaternion or scale is finite exactly where |q|^2 or det S is (no float64 overflow
     # from float32 or half values; inf * 0 is NaN)
     n2 = np.ones(n) if q is None else q[0] * q[0] + q[1] * q[1] + q[2] * q[2] + q[3] * q[3]
     det_scale = np.ones(n) if s is None else s[0] * s[1] * s[2]
     finite_q, finite_s = np.isfinite(n2), np.isfinite(det_scale)
     finite = finite_q & finite_s  # what the matrix rules need (positions do not enter them)
-    bad_positions = None if "positions" not in sample.arrays else _non_finite_rows(sample.arrays["positions"][rows])
-    for name, bad in (("positions", bad_positions), (orient, ~finite_q), ("scales", ~finite_s)):
-        if bad is not None and bad.any() and _authored(ctx, inst, name, time):
-            hit = np.flatnonzero(bad)
+    for name, bad in ((orient, ~finite_q), ("scales", ~finite_s)):
+        if bad.any() and at.authored.get(name, False):
+            hit = index[bad]
             found.hits_for("non-finite", inst, name).add(time, rows.start + hit, np.full(len(hit), np.nan))
 
-    if q is not None and _authored(ctx, inst, orient, time):
-        hit = np.flatnonzero((n2 < (1.0 - qtol) ** 2) | (n2 > (1.0 + qtol) ** 2))  # NaN: neither
-        found.hits_for("non-unit", inst, orient, precision=precision, tolerance=qtol).add(
-            time, rows.start + hit, np.sqrt(n2[hit]))
+    if non_unit is not None:
+        hit = np.flatnonzero((n2 < (1.0 - at.quaternion_tolerance) ** 2) | (n2 > (1.0 + at.quaternion_tolerance) ** 2))
+        non_unit.add(time, rows.start + index[hit], np.sqrt(n2[hit]))  # NaN: neither
 
     # det L = det S * det R in closed form; det R >= 0 for every quaternion
     det_rot = np.ones(n)
@@ -339,36 +446,37 @@ def _check_chunk(ctx: CheckContext, inst: InstancerData, sample: InstancerSample
     det = det_scale * det_rot
     largest_scale = np.ones(n) if s is None else np.maximum(np.maximum(np.abs(s[0]), np.abs(s[1])), np.abs(s[2]))
     # |row of R| <= |1 - |q|^2| + |q|^2: a superset of the singular rows, then exactly
-    tol = ctx.options.singular_tolerance
     candidate = np.flatnonzero(finite & (np.abs(det) <= tol * (largest_scale * (np.abs(1.0 - n2) + n2)) ** 3))
     singular = np.zeros(n, dtype=bool)
     if len(candidate):
         linear = _linear(q, s, candidate)
         longest = np.linalg.norm(linear, axis=-1).max(axis=-1)
         singular[candidate] = np.abs(det3(linear)) <= tol * longest**3
-    if _authored(ctx, inst, orient, time) or _authored(ctx, inst, "scales", time):
+    if determinant is not None:
+        by_scales, by_orientation, reflection = determinant
         hit = np.flatnonzero(singular)
         by_scale = np.abs(det_scale[hit]) <= tol * largest_scale[hit] ** 3
-        for mask, attr in ((by_scale, "scales"), (~by_scale, orient)):
-            found.hits_for("singular", inst, attr, tolerance=tol).add(time, rows.start + hit[mask], det[hit[mask]])
+        by_scales.add(time, rows.start + index[hit[by_scale]], det[hit[by_scale]])
+        by_orientation.add(time, rows.start + index[hit[~by_scale]], det[hit[~by_scale]])
         hit = np.flatnonzero(finite & ~singular & (det_scale < 0))
-        found.hits_for("reflection", inst, "scales").add(time, rows.start + hit, det[hit])
+        reflection.add(time, rows.start + index[hit], det[hit])
+    return index[finite & ~singular]
 
-    if world is not None:
-        w3, sheared = world
-        regular = np.flatnonzero(finite & ~singular)
-        rotation = _linear(q, None, regular)
-        local = rotation if s is None else rotation * s.T[regular][:, :, None]
-        world_shear = shear_angle(local @ w3)
-        keep = (shear_angle(rotation) <= stol) & (world_shear > stol)  # scaling rows keeps the angles
-        sheared.add(len(sheared.times) - 1, rows.start + regular[keep], world_shear[keep])
 
-    indices = sample.arrays.get("protoIndices")
-    if indices is not None and _authored(ctx, inst, "protoIndices", time):
-        chunk = indices[rows]
-        hit = np.flatnonzero((chunk < 0) | (chunk >= len(inst.prototypes)))
-        found.hits_for("proto-index", inst, "protoIndices", prototypes=len(inst.prototypes)).add(
-            time, rows.start + hit, chunk[hit])
+def _measure_world_shear(at: _At, rows: slice, index: np.ndarray) -> None:
+    """Record the instances ``rows.start + index`` (sorted; finite, not singular)
+    whose world is sheared while they are not, in float64 matrices."""
+    w3, sheared = at.world
+    sample = at.sample
+    orient = sample.orientation_attr
+    q = _columns(sample.arrays.get(orient) if orient else None, rows.start + index)
+    s = _columns(sample.arrays.get("scales"), rows.start + index)
+    everyone = np.arange(len(index))
+    rotation = _linear(q, None, everyone)
+    local = rotation if s is None else rotation * s.T[:, :, None]
+    world_shear = shear_angle(local @ w3)
+    keep = (shear_angle(rotation) <= at.shear_tolerance) & (world_shear > at.shear_tolerance)
+    sheared.add(len(sheared.times) - 1, rows.start + index[keep], world_shear[keep])
 
 
 def _linear(q: np.ndarray | None, s: np.ndarray | None, rows: np.ndarray) -> np.ndarray:
