@@ -33,7 +33,6 @@ from __future__ import annotations
 
 import asyncio
 import os
-import threading
 import uuid
 from collections.abc import Awaitable, Callable
 from dataclasses import asdict, dataclass
@@ -41,6 +40,7 @@ from typing import Any, Protocol
 
 from service.core.config import Settings
 from service.workers import JobError, JobTimeout, PoolBusy, PoolError, WorkerCrashed, WorkerPool, answer
+from usd_xform.errors import UsdXformError
 from usd_xform.isolation import Limits, Outcome
 
 #: ``await progress(done, total)``; ``total`` is None until it is known.
@@ -191,18 +191,18 @@ class DaskExecutor(_WorkerCalls):
     async def _call(self, target: str, timeout: float, **kwargs: Any) -> Any:
         """``target(**kwargs)`` on the cluster, answered as the local pool answers."""
         name = f"usd-xform-job-{uuid.uuid4().hex[:8]}"
-        stop = threading.Event()
-        call = asyncio.ensure_future(asyncio.to_thread(self._run_one, name, stop, target, kwargs, timeout))
+        call = asyncio.ensure_future(asyncio.to_thread(self._run_one, name, target, kwargs, timeout))
         try:
             outcome = await asyncio.shield(call)
         except asyncio.CancelledError:
-            stop.set()
             await asyncio.to_thread(self._cancel, name)
             await asyncio.wait([call])
             raise
+        except UsdXformError as exc:  # the cluster could not run it (lost scheduler, other usd-xform version)
+            raise JobError(str(exc), kind=type(exc).__name__, http_status=exc.http_status) from None
         return _reply_value(outcome, timeout)
 
-    def _run_one(self, name: str, stop: threading.Event, target: str, kwargs: dict, timeout: float) -> Outcome:
+    def _run_one(self, name: str, target: str, kwargs: dict, timeout: float) -> Outcome:
         from usd_xform.cluster import map_isolated
 
         limits = Limits(timeout=timeout, memory_mb=self.memory_mb)
@@ -224,8 +224,8 @@ def _reply_value(outcome: Outcome, timeout: float) -> Any:
     """The value of a worker call from its :class:`~usd_xform.isolation.Outcome` of
     :func:`service.workers.answer`, or the :class:`~service.workers.PoolError` the local
     pool raises for the same failure."""
-    if outcome.exception is not None:  # the cluster itself failed (another usd-xform version, a lost scheduler)
-        raise JobError(" ".join(str(outcome.exception).split()), kind=type(outcome.exception).__name__, http_status=503)
+    if outcome.exception is not None:  # answer() makes every Exception a reply: only an exit gets here
+        raise WorkerCrashed(f"the worker ended on this input on the Dask cluster ({type(outcome.exception).__name__})")
     if outcome.error is not None:
         if "time limit" in outcome.error:
             raise JobTimeout(f"the job ran past its {timeout:g} s timeout on the Dask cluster")
