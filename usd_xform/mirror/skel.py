@@ -73,13 +73,6 @@ class AnimationMirror:
     not_animated: list  # skeleton joint indices of targets the animation does not drive
     residual: float  # max |compose(t, q, s) - mirrored local| (shear UsdSkel cannot hold)
 
-    def frame(self, channel: int, k: int) -> np.ndarray:
-        """Channel ``channel`` (0 translations, 1 rotations, 2 scales) of sample ``k``
-        with the mirrored joints in, shape (K, n)."""
-        values = np.array(self.source[channel][k], dtype=np.float64)
-        values[self.written] = (self.translations, self.rotations, self.scales)[channel][k]
-        return values
-
 
 @dataclass
 class SkeletonMirror:
@@ -92,53 +85,142 @@ class SkeletonMirror:
     animation: AnimationMirror | None
 
 
-#: Local matrices composed at once when mirroring an animation: frames are taken in
-#: chunks of about this many (frame, joint) matrices, so memory stays near one copy of
-#: the animation whatever its length.
+#: Local matrices composed at once on the composed path: frames are taken in chunks
+#: of about this many (frame, joint) matrices of the joints that path needs, so
+#: memory stays near one copy of the animation whatever its length.
 FRAME_CHUNK_MATRICES = 65536
 
 
-def _animation_locals(skel, translations, rotations, scales, index) -> np.ndarray:
-    """The full local pose per sample, shape (T, J, 4, 4): rest, overridden by the
-    animation's joints."""
-    rest = np.asarray(skel.rest, dtype=np.float64)
-    local = np.broadcast_to(rest, (len(translations),) + rest.shape).copy()
-    valid = index >= 0
-    driven = compose_matrix(translate=translations[:, valid], quaternion=rotations[:, valid], scale=scales[:, valid])
-    local[:, index[valid]] = driven
+def _local_rule(plane: Plane, mode: MirrorMode) -> tuple[np.ndarray, np.ndarray] | None:
+    """Signs ``(translation (3,), quaternion (4,) wxyz)`` that mirror a target's local
+    TRS straight from its source's, for the modes where a mirrored pair under a
+    mirrored parent pair has a local that depends on the source's local only:
+    ``mirror(A) @ inv(mirror(B)) = C @ (A @ inv(B)) @ inv(C)`` (the plane's offset
+    cancels).  ``behavior`` (``C = diag(-1, -1, -1, 1)``): the rotation is kept, the
+    translation negated; ``symmetric`` (``C = P``): the translation reflected, the
+    rotation conjugated by the reflection (``(w, v) -> (w, -P v)``); ``reflection``
+    (``C = I``): the local is kept.  Scales are kept (``C S inv(C) = S`` for a
+    diagonal ``S``).  ``orientation`` has no such rule (None): its local depends on
+    the parent's skeleton-space rotation."""
+    axis = Plane(plane).normal_axis
+    mode = MirrorMode(mode)
+    if mode is MirrorMode.BEHAVIOR:
+        return -np.ones(3), np.ones(4)
+    if mode is MirrorMode.SYMMETRIC:
+        reflect = np.ones(3)
+        reflect[axis] = -1.0
+        return reflect, np.concatenate([[1.0], -reflect])
+    if mode is MirrorMode.REFLECTION:
+        return np.ones(3), np.ones(4)
+    return None
+
+
+def _needed(joints: np.ndarray, parent: np.ndarray, source_of: np.ndarray) -> np.ndarray:
+    """The joints whose skeleton-space pose the composed path needs to place ``joints``
+    (targets): closed under parents and under the sources of the targets among them.
+    Sorted, so parents still come before children."""
+    need = np.zeros(len(parent), dtype=bool)
+    need[joints] = True
+    while True:
+        rows = np.flatnonzero(need)
+        more = np.concatenate([parent[rows], source_of[rows]])
+        more = more[more >= 0]
+        if need[more].all():
+            return rows
+        need[more] = True
+
+
+def _composed_locals(skel, animated_rows, frames, channels, sub, rest) -> np.ndarray:
+    """Local matrices ``(F, M, 4, 4)`` of the joints ``sub`` at ``frames``: the rest
+    pose, overridden where the animation drives a joint (row ``animated_rows`` >= 0)."""
+    local = np.broadcast_to(rest[sub], (frames.stop - frames.start, len(sub), 4, 4)).copy()
+    rows = animated_rows[sub]
+    driven = rows >= 0
+    translations, rotations, scales = (np.asarray(c[frames][:, rows[driven]], dtype=np.float64) for c in channels)
+    local[:, driven] = compose_matrix(translate=translations, quaternion=rotations, scale=scales)
     return local
 
 
-def _mirror_animation(skel, sources, targets, is_target, mirror) -> AnimationMirror:
-    """Mirror the animation of ``skel`` frame chunk by frame chunk (see
-    :data:`FRAME_CHUNK_MATRICES`): compose each sample's pose to skeleton space, mirror
-    the pairs, bring the targets back to local and decompose them as UsdSkel composes
-    (``scale @ rotate @ translate``)."""
+def _mirror_composed(skel, channels, joints, sources, targets, is_target, mirror):
+    """Mirror the targets ``joints`` through skeleton space, frame chunk by frame chunk
+    (:data:`FRAME_CHUNK_MATRICES`), on the sub-skeleton they need (:func:`_needed`):
+    compose each sample's pose to skeleton space, mirror the pairs, bring the targets
+    back to local against their parents' new pose and decompose them as UsdSkel
+    composes (``scale @ rotate @ translate``).  Returns the (T, N, 3/4/3) channels of
+    ``joints`` and the largest matrix difference TRS cannot hold (shear)."""
     anim = skel.animation
     parent = np.asarray(skel.parent_index, dtype=np.int64)
-    times, translations, rotations, scales = _samples(anim)
+    count = len(channels[0])
+    out = [np.empty((count, len(joints), n)) for n in (3, 4, 3)]
+    if not len(joints):
+        return out, 0.0
+    source_of = np.full(len(parent), -1, dtype=np.int64)
+    source_of[targets] = sources
+    sub = _needed(joints, parent, source_of)
+    position = np.full(len(parent), -1, dtype=np.int64)
+    position[sub] = np.arange(len(sub))
+    sub_parent = np.where(parent[sub] >= 0, position[np.maximum(parent[sub], 0)], -1)
+    pairs = position[targets] >= 0
+    sub_sources, sub_targets = position[sources[pairs]], position[targets[pairs]]
+    sub_is_target = is_target[sub]
+    wanted = position[joints]
     index = np.asarray(anim.joint_index, dtype=np.int64)
-    written = [k for k, j in enumerate(index) if j >= 0 and is_target[j]]
-    joints = index[written]
-    count = len(translations)
-    out = [np.empty((count, len(written), n)) for n in (3, 4, 3)]
+    animated_rows = np.full(len(parent), -1, dtype=np.int64)
+    animated_rows[index[index >= 0]] = np.flatnonzero(index >= 0)
+    rest = np.asarray(skel.rest, dtype=np.float64)
+    none_moved = np.zeros(len(sub), dtype=bool)
     residual = 0.0
-    step = max(1, FRAME_CHUNK_MATRICES // max(1, len(parent)))
-    none_moved = np.zeros(len(parent), dtype=bool)
-    for begin in range(0, count if written else 0, step):
+    step = max(1, FRAME_CHUNK_MATRICES // len(sub))
+    for begin in range(0, count, step):
         frames = slice(begin, min(count, begin + step))
-        local = _animation_locals(skel, np.asarray(translations[frames], dtype=np.float64),
-                                  np.asarray(rotations[frames], dtype=np.float64),
-                                  np.asarray(scales[frames], dtype=np.float64), index)
-        spaces, _ = repose(local, parent, local, none_moved)  # composed, batched over the frames
-        new_local = repose(local, parent, mirror_targets(spaces, sources, targets, mirror), is_target)[1][:, joints]
-        del local, spaces
+        local = _composed_locals(skel, animated_rows, frames, channels, sub, rest)
+        spaces, _ = repose(local, sub_parent, local, none_moved)
+        moved = mirror_targets(spaces, sub_sources, sub_targets, mirror)
+        new_local = repose(local, sub_parent, moved, sub_is_target)[1][:, wanted]
+        del local, spaces, moved
         parts = decompose_matrix(new_local)
         out[0][frames], out[1][frames], out[2][frames] = parts.translate, parts.quaternion, parts.scale
         recomposed = compose_matrix(translate=parts.translate, quaternion=parts.quaternion, scale=parts.scale)
         residual = max(residual, float(np.abs(recomposed - new_local).max()))
+    return out, residual
+
+
+def _mirror_animation(skel, sources, targets, is_target, plane: Plane, mode: MirrorMode, offset: float) -> AnimationMirror:
+    """Mirror the animation of ``skel``: each animated target gets the mirrored pose of
+    its source.  Where the target's parent is the mirror of the source's parent and the
+    source is animated, its local is the source's with the signs of
+    :func:`_local_rule` (whole (T, N) arrays, no matrices); every other target goes
+    through skeleton space (:func:`_mirror_composed`)."""
+    anim = skel.animation
+    parent = np.asarray(skel.parent_index, dtype=np.int64)
+    times, translations, rotations, scales = _samples(anim)
+    channels = (translations, rotations, scales)
+    index = np.asarray(anim.joint_index, dtype=np.int64)
+    animated_rows = np.full(len(parent), -1, dtype=np.int64)
+    animated_rows[index[index >= 0]] = np.flatnonzero(index >= 0)
+    source_of = np.full(len(parent), -1, dtype=np.int64)
+    source_of[targets] = sources
+    written = np.flatnonzero((index >= 0) & is_target[np.maximum(index, 0)])
+    joints = index[written]
+    source = source_of[joints]
+    target_parent, source_parent = parent[joints], parent[source]
+    rule = _local_rule(plane, mode)
+    direct = ((target_parent >= 0) & (source_parent >= 0) & (source_of[np.maximum(target_parent, 0)] == source_parent)
+              & (animated_rows[source] >= 0) & (rule is not None))
+    count = len(translations)
+    out = [np.empty((count, len(written), n)) for n in (3, 4, 3)]
+    if direct.any():
+        rows = animated_rows[source[direct]]
+        t_sign, q_sign = rule
+        out[0][:, direct] = translations[:, rows] * t_sign
+        out[1][:, direct] = rotations[:, rows] * q_sign
+        out[2][:, direct] = scales[:, rows]
+    composed, residual = _mirror_composed(skel, channels, joints[~direct], sources, targets, is_target,
+                                          _mirror(plane, mode, offset))
+    for whole, part in zip(out, composed):
+        whole[:, ~direct] = part
     animated = set(index[index >= 0].tolist())
-    return AnimationMirror(times, written, out[0], out[1], out[2], (translations, rotations, scales),
+    return AnimationMirror(times, written.tolist(), out[0], out[1], out[2], channels,
                            [int(t) for t in targets if int(t) not in animated], residual)
 
 
@@ -167,7 +249,7 @@ def mirror_skeleton(skel, sources, targets, plane: Plane, mode: MirrorMode, offs
     animation = None
     anim = skel.animation
     if anim is not None and len(anim.joint_index):
-        animation = _mirror_animation(skel, sources, targets, is_target, mirror)
+        animation = _mirror_animation(skel, sources, targets, is_target, plane, mode, offset)
     return SkeletonMirror(bind, rest, before, after, animation)
 
 
@@ -186,66 +268,74 @@ _VT_ARRAYS = {
 }
 
 
-def _vt_array(attr: Usd.Attribute, values: np.ndarray):
-    """A Vt array of ``attr``'s type holding ``values`` ((K, 3), or (K, 4) as wxyz)."""
+def _vt_frames(attr: Usd.Attribute, animation: AnimationMirror, channel: int) -> tuple[type, np.ndarray]:
+    """Channel ``channel`` of ``animation`` with the mirrored joints in, as ``attr``'s Vt
+    array class and a (T, K, n) array in its dtype and layout (Vt quaternions are
+    ``(x, y, z, w)``)."""
     array_type, dtype = _VT_ARRAYS[str(attr.GetTypeName())]
-    if str(attr.GetTypeName()).startswith("quat"):
-        values = np.roll(values, -1, axis=-1)  # Vt quaternion arrays are laid out (x, y, z, w)
-    return array_type.FromNumpy(np.ascontiguousarray(values, dtype=dtype))
+    order = [1, 2, 3, 0] if str(attr.GetTypeName()).startswith("quat") else slice(None)
+    values = np.empty(animation.source[channel].shape, dtype=dtype)
+    values[...] = animation.source[channel][..., order]
+    values[:, animation.written] = (animation.translations, animation.rotations, animation.scales)[channel][..., order]
+    return array_type, values
 
 
-def _write_samples(attr: Usd.Attribute, animation: AnimationMirror, channel: int) -> int:
-    """Write channel ``channel`` of ``animation`` (one Vt array per time) keeping the
-    attribute's shape of data (time samples vs default); returns the number of values
-    written.  Samples the animation has at other times (in any layer) keep their
-    values."""
+def _channel_edits(attr: Usd.Attribute, animation: AnimationMirror, channel: int) -> list[tuple[float | None, object]]:
+    """The ``(time, Vt array)`` values to author for channel ``channel``, keeping the
+    attribute's shape of data: at each of its time samples (the animation's times hold
+    them all), or a default for an attribute without samples unless its mirrored values
+    vary over time (then a sample at every time); ``None`` is the default time."""
+    array_type, values = _vt_frames(attr, animation, channel)
     times = animation.times
     if times == [None]:
-        set_value(attr, _vt_array(attr, animation.frame(channel, 0)))
-        return 1
+        return [(None, array_type.FromNumpy(values[0]))]
     authored = set(attr.GetTimeSamples())
     if authored:
         frames = [(k, float(t)) for k, t in enumerate(times) if float(t) in authored]
-        _write_frames(attr, animation, channel, frames)
-        return len(frames)
-    first = animation.frame(channel, 0)
-    if all(np.allclose(animation.frame(channel, k), first, rtol=0, atol=1e-9) for k in range(1, len(times))):
-        set_value(attr, _vt_array(attr, first))
-        return 1
-    _write_frames(attr, animation, channel, [(k, float(t)) for k, t in enumerate(times)])
-    return len(times)
+    else:
+        mirrored = (animation.translations, animation.rotations, animation.scales)[channel]
+        if np.abs(mirrored - mirrored[:1]).max(initial=0.0) <= 1e-9:
+            return [(None, array_type.FromNumpy(values[0]))]
+        frames = [(k, float(t)) for k, t in enumerate(times)]
+    return [(t, array_type.FromNumpy(values[k])) for k, t in frames]
 
 
-def _write_frames(attr: Usd.Attribute, animation: AnimationMirror, channel: int, frames: list) -> None:
-    """Write the samples ``frames`` (``(sample index, time)``) of one channel: the first
-    through :func:`usd_xform.edits.set_value` (which copies a weaker layer's samples into
-    the edit layer first), the others straight into the edit layer's track, which then
-    holds the attribute's samples (what ``set_value`` would do for each, without reading
-    the whole track again per sample)."""
-    if not frames:
-        return
-    (k, t), rest = frames[0], frames[1:]
-    set_value(attr, _vt_array(attr, animation.frame(channel, k)), t)
+def _edit_spec(attr: Usd.Attribute) -> Sdf.AttributeSpec:
+    """The spec of ``attr`` in its stage's edit target (created as an ``over`` when
+    missing)."""
     target = attr.GetStage().GetEditTarget()
-    layer, path = target.GetLayer(), target.MapToSpecPath(attr.GetPath())
-    with Sdf.ChangeBlock():
-        for k, t in rest:
-            layer.SetTimeSample(path, t, _vt_array(attr, animation.frame(channel, k)))
+    path = target.MapToSpecPath(attr.GetPath())
+    layer = target.GetLayer()
+    spec = layer.GetAttributeAtPath(path)
+    if spec is None:
+        spec = Sdf.AttributeSpec(Sdf.CreatePrimInLayer(layer, path.GetPrimPath()), path.name, attr.GetTypeName())
+    return spec
 
 
 def write_skeleton(stage: Usd.Stage, skel, result: SkeletonMirror) -> int:
     """Author ``result`` on ``stage`` (an edit session's stage) for ``skel``; returns
-    the number of animation samples written."""
+    the number of animation samples written.
+
+    The animation's values go straight into the edit layer's specs, one Vt array per
+    attribute and time, in one ``Sdf.ChangeBlock``: the attribute's every time sample
+    is rewritten, so the edit layer's track is complete without copying weaker
+    layers' samples first (what :func:`usd_xform.edits.set_value` would do)."""
     skeleton = UsdSkel.Skeleton(stage.GetPrimAtPath(skel.path))
     if result.bind is not None:
         set_value(skeleton.GetBindTransformsAttr(), _matrix_array(result.bind))
     if result.rest is not None:
         set_value(skeleton.GetRestTransformsAttr(), _matrix_array(result.rest))
-    samples = 0
     anim_result, anim = result.animation, skel.animation
-    if anim_result is not None and anim_result.written:
-        animation = UsdSkel.Animation(stage.GetPrimAtPath(anim.path))
-        attrs = (animation.CreateTranslationsAttr(), animation.CreateRotationsAttr(), animation.CreateScalesAttr())
-        for channel, attr in enumerate(attrs):
-            samples = max(samples, _write_samples(attr, anim_result, channel))
-    return samples
+    if anim_result is None or not anim_result.written:
+        return 0
+    animation = UsdSkel.Animation(stage.GetPrimAtPath(anim.path))
+    attrs = (animation.CreateTranslationsAttr(), animation.CreateRotationsAttr(), animation.CreateScalesAttr())
+    edits = [(_edit_spec(attr), _channel_edits(attr, anim_result, channel)) for channel, attr in enumerate(attrs)]
+    with Sdf.ChangeBlock():
+        for spec, values in edits:
+            for time, value in values:
+                if time is None:
+                    spec.default = value
+                else:
+                    spec.layer.SetTimeSample(spec.path, time, value)
+    return max(len(values) for _, values in edits)
