@@ -26,7 +26,7 @@ from pxr import Sdf, Usd, UsdSkel, Vt
 from usd_xform.conventions import MirrorMode, Plane
 from usd_xform.edits import set_value
 from usd_xform.mirror.pose import mirror_targets, repose
-from usd_xform.xmath import compose_matrix, decompose_matrix, mirror_matrix, worlds_from_locals
+from usd_xform.xmath import affine_inverse, compose_matrix, decompose_matrix, depths_from_parents, mirror_matrix, worlds_from_locals
 
 
 def _authored(skel, name: str) -> bool:
@@ -130,59 +130,97 @@ def _needed(joints: np.ndarray, parent: np.ndarray, source_of: np.ndarray) -> np
         need[more] = True
 
 
-def _composed_locals(skel, animated_rows, frames, channels, sub, rest) -> np.ndarray:
-    """Local matrices ``(F, M, 4, 4)`` of the joints ``sub`` at ``frames``: the rest
-    pose, overridden where the animation drives a joint (row ``animated_rows`` >= 0)."""
-    local = np.broadcast_to(rest[sub], (frames.stop - frames.start, len(sub), 4, 4)).copy()
-    rows = animated_rows[sub]
-    driven = rows >= 0
-    translations, rotations, scales = (np.asarray(c[frames][:, rows[driven]], dtype=np.float64) for c in channels)
-    local[:, driven] = compose_matrix(translate=translations, quaternion=rotations, scale=scales)
+@dataclass
+class _SubSkeleton:
+    """The joints ``joints`` (skeleton rows, sorted) of a skeleton, renumbered 0..M-1:
+    ``parent`` (-1 for roots, and for joints whose parent is not among them), the
+    mirrored pairs among them (``sources``, ``targets``), ``is_target`` (M,), and the
+    levels of the hierarchy as ``(rows, parent rows)`` of the non-roots, depth by depth."""
+
+    joints: np.ndarray
+    parent: np.ndarray
+    sources: np.ndarray
+    targets: np.ndarray
+    is_target: np.ndarray
+    levels: list
+
+    @classmethod
+    def of(cls, joints, parent, sources, targets, is_target) -> _SubSkeleton:
+        position = np.full(len(parent), -1, dtype=np.int64)
+        position[joints] = np.arange(len(joints))
+        sub_parent = np.where(parent[joints] >= 0, position[np.maximum(parent[joints], 0)], -1)
+        pairs = position[targets] >= 0
+        depth = depths_from_parents(sub_parent)
+        levels = []
+        for level in range(1, int(depth.max(initial=0)) + 1):
+            rows = np.flatnonzero(depth == level)
+            levels.append((rows, sub_parent[rows]))
+        return cls(joints, sub_parent, position[sources[pairs]], position[targets[pairs]], is_target[joints], levels)
+
+    def spaces(self, spaces: np.ndarray, keep: np.ndarray | None = None) -> np.ndarray:
+        """Compose joint-major locals ``(M, F, 4, 4)`` to spaces in place, level by
+        level (``space = local @ parent_space``); rows where ``keep`` is True already
+        hold their space."""
+        for rows, parents in self.levels:
+            if keep is not None:
+                moving = ~keep[rows]
+                rows, parents = rows[moving], parents[moving]
+            spaces[rows] = spaces[rows] @ spaces[parents]
+        return spaces
+
+
+def _joint_major_locals(skel, channels, frames: slice, sub: _SubSkeleton, animated_rows) -> np.ndarray:
+    """Local matrices ``(M, F, 4, 4)`` (joint-major) of the sub-skeleton's joints at
+    ``frames``: the rest pose, overridden where the animation drives a joint."""
+    rest = np.asarray(skel.rest, dtype=np.float64)[sub.joints]
+    local = np.repeat(rest[:, None], frames.stop - frames.start, axis=1)
+    rows = animated_rows[sub.joints]
+    driven = np.flatnonzero(rows >= 0)
+    translations, rotations, scales = (np.swapaxes(c[frames, rows[driven]], 0, 1) for c in channels)
+    local[driven] = compose_matrix(translate=translations, quaternion=rotations, scale=scales)
     return local
 
 
-def _mirror_composed(skel, channels, joints, sources, targets, is_target, mirror):
+def _mirror_composed(skel, channels, joints, sources, targets, is_target, mirror, out) -> float:
     """Mirror the targets ``joints`` through skeleton space, frame chunk by frame chunk
     (:data:`FRAME_CHUNK_MATRICES`), on the sub-skeleton they need (:func:`_needed`):
     compose each sample's pose to skeleton space, mirror the pairs, bring the targets
-    back to local against their parents' new pose and decompose them as UsdSkel
-    composes (``scale @ rotate @ translate``).  Returns the (T, N, 3/4/3) channels of
-    ``joints`` and the largest matrix difference TRS cannot hold (shear)."""
-    anim = skel.animation
-    parent = np.asarray(skel.parent_index, dtype=np.int64)
+    back to local against their parents' new pose (as :func:`usd_xform.mirror.pose.repose`)
+    and decompose them as UsdSkel composes (``scale @ rotate @ translate``) into
+    ``out`` (the (T, N, 3/4/3) channels of ``joints``).  Returns the largest matrix
+    difference TRS cannot hold (shear)."""
     count = len(channels[0])
-    out = [np.empty((count, len(joints), n)) for n in (3, 4, 3)]
     if not len(joints):
-        return out, 0.0
+        return 0.0
+    parent = np.asarray(skel.parent_index, dtype=np.int64)
     source_of = np.full(len(parent), -1, dtype=np.int64)
     source_of[targets] = sources
-    sub = _needed(joints, parent, source_of)
-    position = np.full(len(parent), -1, dtype=np.int64)
-    position[sub] = np.arange(len(sub))
-    sub_parent = np.where(parent[sub] >= 0, position[np.maximum(parent[sub], 0)], -1)
-    pairs = position[targets] >= 0
-    sub_sources, sub_targets = position[sources[pairs]], position[targets[pairs]]
-    sub_is_target = is_target[sub]
-    wanted = position[joints]
-    index = np.asarray(anim.joint_index, dtype=np.int64)
+    sub = _SubSkeleton.of(_needed(joints, parent, source_of), parent, sources, targets, is_target)
+    index = np.asarray(skel.animation.joint_index, dtype=np.int64)
     animated_rows = np.full(len(parent), -1, dtype=np.int64)
     animated_rows[index[index >= 0]] = np.flatnonzero(index >= 0)
-    rest = np.asarray(skel.rest, dtype=np.float64)
-    none_moved = np.zeros(len(sub), dtype=bool)
+    wanted = np.searchsorted(sub.joints, joints)
+    under = sub.parent[wanted]
     residual = 0.0
-    step = max(1, FRAME_CHUNK_MATRICES // len(sub))
+    step = max(1, FRAME_CHUNK_MATRICES // len(sub.joints))
     for begin in range(0, count, step):
         frames = slice(begin, min(count, begin + step))
-        local = _composed_locals(skel, animated_rows, frames, channels, sub, rest)
-        spaces, _ = repose(local, sub_parent, local, none_moved)
-        moved = mirror_targets(spaces, sub_sources, sub_targets, mirror)
-        new_local = repose(local, sub_parent, moved, sub_is_target)[1][:, wanted]
-        del local, spaces, moved
+        local = _joint_major_locals(skel, channels, frames, sub, animated_rows)
+        spaces = sub.spaces(local.copy())
+        local[sub.targets] = mirror(spaces[sub.sources])  # the new spaces of the targets
+        new = sub.spaces(local, keep=sub.is_target)
+        del spaces
+        new_local = new[wanted]
+        rooted = under >= 0
+        new_local[rooted] = new_local[rooted] @ affine_inverse(new[under[rooted]])
+        new_local[..., :, 3] = (0.0, 0.0, 0.0, 1.0)  # affine by construction; drop rounding noise
+        new_local = np.swapaxes(new_local, 0, 1)
+        del local, new
         parts = decompose_matrix(new_local)
         out[0][frames], out[1][frames], out[2][frames] = parts.translate, parts.quaternion, parts.scale
         recomposed = compose_matrix(translate=parts.translate, quaternion=parts.quaternion, scale=parts.scale)
         residual = max(residual, float(np.abs(recomposed - new_local).max()))
-    return out, residual
+    return residual
 
 
 def _mirror_animation(skel, sources, targets, is_target, plane: Plane, mode: MirrorMode, offset: float) -> AnimationMirror:
@@ -207,18 +245,15 @@ def _mirror_animation(skel, sources, targets, is_target, plane: Plane, mode: Mir
     rule = _local_rule(plane, mode)
     direct = ((target_parent >= 0) & (source_parent >= 0) & (source_of[np.maximum(target_parent, 0)] == source_parent)
               & (animated_rows[source] >= 0) & (rule is not None))
-    count = len(translations)
-    out = [np.empty((count, len(written), n)) for n in (3, 4, 3)]
-    if direct.any():
-        rows = animated_rows[source[direct]]
-        t_sign, q_sign = rule
-        out[0][:, direct] = translations[:, rows] * t_sign
-        out[1][:, direct] = rotations[:, rows] * q_sign
-        out[2][:, direct] = scales[:, rows]
-    composed, residual = _mirror_composed(skel, channels, joints[~direct], sources, targets, is_target,
-                                          _mirror(plane, mode, offset))
-    for whole, part in zip(out, composed):
-        whole[:, ~direct] = part
+    order = np.concatenate([np.flatnonzero(direct), np.flatnonzero(~direct)])  # the direct ones first
+    written, joints, source, split = written[order], joints[order], source[order], int(direct.sum())
+    out = [np.empty((len(translations), len(written), n)) for n in (3, 4, 3)]
+    if split:
+        rows = animated_rows[source[:split]]
+        for whole, channel, sign in zip(out, channels, (rule[0], rule[1], 1.0)):
+            np.multiply(np.take(channel, rows, axis=1), sign, out=whole[:, :split])
+    residual = _mirror_composed(skel, channels, joints[split:], sources, targets, is_target,
+                                _mirror(plane, mode, offset), [whole[:, split:] for whole in out])
     animated = set(index[index >= 0].tolist())
     return AnimationMirror(times, written.tolist(), out[0], out[1], out[2], channels,
                            [int(t) for t in targets if int(t) not in animated], residual)
