@@ -8,7 +8,12 @@ With ``--skeleton J``: ``mirror_file`` of a UsdSkel skeleton of J joints (a root
 ``J // 20`` chains of ten joints a side, ``Left<b>_<k>`` / ``Right<b>_<k>``) whose
 SkelAnimation drives every joint over ``--frames`` time samples, next to usd-core
 opening the file and reading the whole animation into numpy (``skel-read``: the
-baseline of time and of peak memory).
+baseline of time and of peak memory), in ``output`` mode (``skel-mirror``) and in
+``overlay`` mode (``skel-overlay``).  Beside each, usd-core's own floor for that mode
+(``skel-floor``, ``skel-floor-overlay``): open, write arrays of the animation's size
+(its own, in reversed joint order: one Vt array per attribute and time, in one
+``Sdf.ChangeBlock``) and save, nothing computed; the table then shows the part of
+each mirror above its floor.
 
 Every phase runs in a fresh process and reports its own seconds and peak RSS
 (``VmHWM`` from ``/proc/self/status``).
@@ -17,7 +22,8 @@ Every phase runs in a fresh process and reports its own seconds and peak RSS
     python bench/bench_mirror.py --count 100000 --keep /tmp/k100          # bare, mirror, measure, check
     python bench/bench_mirror.py --count 100000 --only bare mirror per-prim  # with the per-prim baseline
     python bench/bench_mirror.py --count 1000000 --only bare mirror --keep /tmp/k1m
-    python bench/bench_mirror.py --skeleton 20000 --frames 48              # skel-read, skel-mirror
+    python bench/bench_mirror.py --skeleton 20000 --frames 48              # skel-read, floors, mirrors
+    python bench/bench_mirror.py --skeleton 20000 --only skel-read skel-mirror --repeat 3
 """
 
 from __future__ import annotations
@@ -34,7 +40,8 @@ from bench_read import peak_rss_mb, print_phase_table, run_phase_command  # noqa
 from bench_scale import build  # noqa: E402
 
 PHASES = ("bare", "mirror", "per-prim", "measure", "check")
-SKELETON_PHASES = ("skel-read", "skel-mirror")
+SKELETON_PHASES = ("skel-read", "skel-floor", "skel-mirror", "skel-floor-overlay", "skel-overlay")
+ANIM = "/Rig/Skel/Anim"
 CHAIN = 10  # joints per chain of the skeleton
 
 
@@ -82,6 +89,8 @@ def build_skeleton(path: str, joints: int, frames: int, seed: int = 0) -> None:
 
 def phase(name: str, path: str, out_dir: str) -> dict:
     """Run one phase in this process."""
+    if name in SKELETON_PHASES:
+        return skeleton_phase(name, path, out_dir)
     from pxr import Usd, UsdGeom
 
     from usd_xform.check import check_file
@@ -113,19 +122,69 @@ def phase(name: str, path: str, out_dir: str) -> dict:
     elif name == "check":
         report = check_file(path, CheckOptions(select=["asymmetric-pair"]))
         result["findings"] = len(report.findings)
-    elif name == "skel-read":
-        import numpy as np
-        from pxr import UsdSkel
+    else:
+        raise ValueError(name)
+    result["seconds"] = time.perf_counter() - start
+    result["peak_rss_mb"] = peak_rss_mb()
+    return result
 
+
+def _animation_arrays(stage) -> list[list]:
+    """The animation's translations, rotations and scales: one numpy view of each
+    attribute's Vt array per time sample."""
+    import numpy as np
+    from pxr import UsdSkel
+
+    anim = UsdSkel.Animation(stage.GetPrimAtPath(ANIM))
+    return [[np.asarray(attr.Get(t)) for t in attr.GetTimeSamples()]
+            for attr in (anim.GetTranslationsAttr(), anim.GetRotationsAttr(), anim.GetScalesAttr())]
+
+
+def _write_floor(stage, layer, arrays: list[list]) -> None:
+    """usd-core writing arrays of the animation's size on ``layer``: each attribute's
+    arrays in reversed joint order, one Vt array per time, in one change block."""
+    import numpy as np
+    from pxr import Sdf, Vt
+
+    values = [[kind.FromNumpy(np.ascontiguousarray(a[::-1])) for a in samples]
+              for kind, samples in zip((Vt.Vec3fArray, Vt.QuatfArray, Vt.Vec3hArray), arrays)]
+    prim = stage.GetPrimAtPath(ANIM)
+    with Sdf.ChangeBlock():
+        owner = Sdf.CreatePrimInLayer(layer, prim.GetPath())
+        for name, samples in zip(("translations", "rotations", "scales"), values):
+            attr = prim.GetAttribute(name)
+            spec = layer.GetAttributeAtPath(attr.GetPath()) or Sdf.AttributeSpec(owner, name, attr.GetTypeName())
+            for t, value in zip(attr.GetTimeSamples(), samples):
+                layer.SetTimeSample(spec.path, t, value)
+
+
+def skeleton_phase(name: str, path: str, out_dir: str) -> dict:
+    """Run one ``--skeleton`` phase in this process."""
+    from pxr import Sdf, Usd
+
+    from usd_xform.mirror.api import MirrorOptions, mirror_file
+
+    result: dict = {"phase": name}
+    options = MirrorOptions(plane="yz", mode="behavior", source="left", geometric=False)
+    start = time.perf_counter()
+    if name == "skel-read":
+        import numpy as np
+
+        arrays = [np.stack(samples) for samples in _animation_arrays(Usd.Stage.Open(path))]
+        result.update(joints=arrays[0].shape[1], frames=len(arrays[0]), animation_mb=sum(a.nbytes for a in arrays) / 2**20)
+    elif name == "skel-floor":
         stage = Usd.Stage.Open(path)
-        anim = UsdSkel.Animation(stage.GetPrimAtPath("/Rig/Skel/Anim"))
-        arrays = []
-        for attr in (anim.GetTranslationsAttr(), anim.GetRotationsAttr(), anim.GetScalesAttr()):
-            arrays.append(np.stack([np.asarray(attr.Get(t)) for t in attr.GetTimeSamples()]))
-        result.update(joints=len(anim.GetJointsAttr().Get()), frames=len(arrays[0]),
-                      animation_mb=sum(a.nbytes for a in arrays) / 2**20)
-    elif name == "skel-mirror":
-        report = mirror_file(path, options, output=os.path.join(out_dir, f"{name}.usdc"), mode="output")
+        _write_floor(stage, stage.GetRootLayer(), _animation_arrays(stage))
+        stage.GetRootLayer().Export(os.path.join(out_dir, f"{name}.usdc"))
+    elif name == "skel-floor-overlay":
+        layer = Sdf.Layer.CreateNew(os.path.join(out_dir, f"{name}.usdc"))
+        layer.subLayerPaths.append(path)
+        stage = Usd.Stage.Open(layer)
+        _write_floor(stage, layer, _animation_arrays(stage))
+        layer.Save()
+    elif name in ("skel-mirror", "skel-overlay"):
+        mode = "overlay" if name == "skel-overlay" else "output"
+        report = mirror_file(path, options, output=os.path.join(out_dir, f"{name}.usdc"), mode=mode)
         rig = report.rigs[0]
         result.update(pairs=len(rig.pairs), samples=rig.animation.samples, joints_written=rig.animation.joints)
     else:
@@ -133,6 +192,15 @@ def phase(name: str, path: str, out_dir: str) -> dict:
     result["seconds"] = time.perf_counter() - start
     result["peak_rss_mb"] = peak_rss_mb()
     return result
+
+
+def _above_floors(results: dict) -> None:
+    """Each skeleton mirror's time above usd-core's floor of its mode, in units of the read."""
+    read = results.get("skel-read")
+    for mirror, floor in (("skel-mirror", "skel-floor"), ("skel-overlay", "skel-floor-overlay")):
+        if read and mirror in results and floor in results:
+            m, f, r = results[mirror]["seconds"], results[floor]["seconds"], read["seconds"]
+            print(f"{mirror}: {m / r:.2f}x the read = floor {f / r:.2f}x ({floor}) + {(m - f) / r:.2f}x above it")
 
 
 def run_phase(name: str, path: str, out_dir: str, timeout: float) -> dict:
@@ -144,11 +212,12 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--count", type=int, default=100_000, help="Xforms in the stage (default 100,000)")
     parser.add_argument("--only", nargs="*", default=None, choices=PHASES + SKELETON_PHASES,
-                        help="phases (default: bare mirror measure check; skel-read skel-mirror with --skeleton)")
+                        help="phases (default: bare mirror measure check; all skel- phases with --skeleton)")
     parser.add_argument("--skeleton", type=int, metavar="J", help="mirror a skeleton of J joints instead")
     parser.add_argument("--frames", type=int, default=48, help="animation time samples of --skeleton (48)")
     parser.add_argument("--keep", metavar="DIR", help="build the stage in DIR and keep it (reused when present)")
     parser.add_argument("--phase-timeout", type=float, default=3600)
+    parser.add_argument("--repeat", type=int, default=1, help="runs per phase, the fastest reported (1)")
     parser.add_argument("--phase", help=argparse.SUPPRESS)
     parser.add_argument("--stage", help=argparse.SUPPRESS)
     parser.add_argument("--out", help=argparse.SUPPRESS)
@@ -171,9 +240,11 @@ def main() -> None:
         if not stage.exists():
             build(str(stage), args.count)
         only = args.only or ["bare", "mirror", "measure", "check"]
-    results = {name: run_phase(name, str(stage), str(work), args.phase_timeout)
+    results = {name: min((run_phase(name, str(stage), str(work), args.phase_timeout) for _ in range(args.repeat)),
+                         key=lambda r: r["seconds"])
                for name in PHASES + SKELETON_PHASES if name in only}
     print_phase_table(results, baseline="skel-read" if args.skeleton else "bare")
+    _above_floors(results)
     if "mirror" in results and "per-prim" in results:
         print(f"batched mirror speed-up over per-prim: {results['per-prim']['seconds'] / results['mirror']['seconds']:.1f}x")
     if not args.keep:

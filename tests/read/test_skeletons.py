@@ -249,3 +249,92 @@ def test_mismatched_lengths_are_array_issues_without_reading_the_excess():
         ("rotations", "length", 2.0, {"entries": 5, "joints": 2, "times": 2})]
     assert data.animation.valid.tolist() == [True, False, False]
     assert data.array_issues[0].message in data.issues
+
+
+#: Where a skeleton's animation comes from: its own binding, a SkelRoot's (inherited),
+#: a target that is no SkelAnimation, two targets, an explicit unbinding below a bound
+#: SkelRoot, an invalid topology, an instanced skeleton.
+ANIMATION_SOURCES = '''#usda 1.0
+def SkelRoot "Inherited" (prepend apiSchemas = ["SkelBindingAPI"])
+{
+    rel skel:animationSource = </Inherited/Anim>
+    def Skeleton "Skel"
+    {
+        uniform token[] joints = ["A", "A/B"]
+    }
+    def Skeleton "Unbound" (prepend apiSchemas = ["SkelBindingAPI"])
+    {
+        uniform token[] joints = ["A"]
+        rel skel:animationSource = None
+    }
+    def SkelAnimation "Anim"
+    {
+        uniform token[] joints = ["A", "A/B"]
+    }
+}
+def SkelRoot "Own"
+{
+    def Skeleton "NotAnimation" (prepend apiSchemas = ["SkelBindingAPI"])
+    {
+        uniform token[] joints = ["A"]
+        rel skel:animationSource = </Own/Xf>
+    }
+    def Skeleton "Two" (prepend apiSchemas = ["SkelBindingAPI"])
+    {
+        uniform token[] joints = ["A"]
+        rel skel:animationSource = [</Own/Anim>, </Own/Other>]
+    }
+    def Skeleton "BadTopology" (prepend apiSchemas = ["SkelBindingAPI"])
+    {
+        uniform token[] joints = ["A/B", "A"]
+        rel skel:animationSource = </Own/Anim>
+    }
+    def Xform "Xf"
+    {
+    }
+    def SkelAnimation "Anim"
+    {
+        uniform token[] joints = ["A"]
+    }
+    def SkelAnimation "Other"
+    {
+        uniform token[] joints = ["A"]
+    }
+}
+def SkelRoot "Proto" (prepend apiSchemas = ["SkelBindingAPI"])
+{
+    rel skel:animationSource = </Proto/Anim>
+    def Skeleton "Skel"
+    {
+        uniform token[] joints = ["A"]
+    }
+    def SkelAnimation "Anim"
+    {
+        uniform token[] joints = ["A"]
+    }
+}
+def Xform "Instance" (
+    instanceable = true
+    prepend references = </Proto>
+)
+{
+}
+'''
+
+
+def test_animation_source_resolves_as_the_skeleton_query():
+    layer = Sdf.Layer.CreateAnonymous(".usda")
+    layer.ImportFromString(ANIMATION_SOURCES)
+    stage = Usd.Stage.Open(layer)
+    skeletons = read_skeletons(stage)
+    assert len(skeletons) == 7  # the instanced one through its instance proxy
+    cache = UsdSkel.Cache()
+    found = {}
+    for skel in skeletons:
+        query = cache.GetSkelQuery(UsdSkel.Skeleton(skel.prim))
+        anim_query = query.GetAnimQuery() if query else None
+        expected = anim_query.GetPrim().GetPath().pathString if anim_query else None
+        found[skel.path] = skel.animation.path if skel.animation else None
+        assert found[skel.path] == expected, skel.path
+    assert found["/Inherited/Skel"] == "/Inherited/Anim" and found["/Instance/Skel"].endswith("/Anim")
+    assert found["/Own/NotAnimation"] is None and found["/Own/BadTopology"] is None

@@ -302,7 +302,6 @@ def _channel(attribute: Usd.Attribute, codes: list[Usd.TimeCode | float], count:
     value at that time) and the ``(time index, value)`` of the wrong-typed values."""
     query = Usd.AttributeQuery(attribute) if attribute else None
     out = np.empty((len(codes), count, channel.width))
-    out[...] = channel.fill
     lengths: list[int | None] = []
     wrong: list[tuple[int, object]] = []
     for k, code in enumerate(codes):
@@ -310,14 +309,15 @@ def _channel(attribute: Usd.Attribute, codes: list[Usd.TimeCode | float], count:
         if value is not None and not isinstance(value, channel.array_type):
             wrong.append((k, value))
             value = None
-        if value is None:
-            lengths.append(None)
-            continue
-        n = min(count, len(value))
+        n = 0 if value is None else min(count, len(value))
         if n:
-            array = np.asarray(value[:n] if n < len(value) else value, dtype=np.float64).reshape(n, channel.width)
-            out[k, :n] = array[:, [3, 0, 1, 2]] if channel.width == 4 else array  # Gf quats are (x, y, z, w)
-        lengths.append(len(value))
+            array = np.asarray(value[:n] if n < len(value) else value).reshape(n, channel.width)  # a view when whole
+            if channel.width == 4:  # Gf quats are (x, y, z, w)
+                out[k, :n, 0], out[k, :n, 1:] = array[:, 3], array[:, :3]
+            else:
+                out[k, :n] = array
+        out[k, n:] = channel.fill
+        lengths.append(None if value is None else len(value))
     return out, lengths, wrong
 
 
@@ -382,13 +382,19 @@ def _read_animation(prim: Usd.Prim, skeleton_joints: list[str]) -> AnimationData
 
 def _joints(attribute: Usd.Attribute, where: str, issues: list[str], array_issues: list[ArrayIssue]) -> list[str]:
     """The ``joints`` tokens; none (reported) when the value is not a token[]."""
+    return token_strings(_joint_tokens(attribute, where, issues, array_issues)) or []
+
+
+def _joint_tokens(attribute: Usd.Attribute, where: str, issues: list[str],
+                  array_issues: list[ArrayIssue]) -> Vt.TokenArray:
+    """The ``joints`` value as read; empty (reported) when it is not a token[]."""
     value = attribute.Get() if attribute else None
     if value is None:
-        return []
+        return Vt.TokenArray()
     if not isinstance(value, Vt.TokenArray):
         _report(issues, array_issues, _type_issue(where, attribute, value, "token[]"))
-        return []
-    return token_strings(value) or []
+        return Vt.TokenArray()
+    return value
 
 
 def _nearest_xformable(prim: Usd.Prim) -> Usd.Prim | None:
@@ -419,26 +425,39 @@ def read_skeletons(stage: Usd.Stage, prims: Iterable[Usd.Prim] | None = None) ->
         ``ComputeJointLocalTransforms`` at every sample.
     """
     skeletons = []
-    skel_cache = UsdSkel.Cache()
     xform_cache = UsdGeom.XformCache()
     if prims is None:
         prims = (p for p in Usd.PrimRange(stage.GetPseudoRoot(), Usd.TraverseInstanceProxies())
                  if p.IsA(UsdSkel.Skeleton))
     with captured_diagnostics():
         for prim in prims:
-            skeletons.append(_read_skeleton(prim, skel_cache, xform_cache))
+            skeletons.append(_read_skeleton(prim, xform_cache))
     return skeletons
 
 
-def _read_skeleton(prim: Usd.Prim, skel_cache: UsdSkel.Cache, xform_cache: UsdGeom.XformCache) -> SkeletonData:
+def _animation_source(prim: Usd.Prim, topology_ok: bool) -> Usd.Prim | None:
+    """The SkelAnimation bound to the Skeleton ``prim``, as ``UsdSkel.Cache().GetSkelQuery``
+    resolves it: the inherited ``skel:animationSource`` when it targets a SkelAnimation,
+    and none for a skeleton whose joint topology is invalid (usd-core has no query for
+    it); in an instance, the animation's prim in the prototype.  (Without building the query: that composes the topology a second time.)"""
+    if not topology_ok:
+        return None
+    source = UsdSkel.BindingAPI(prim).GetInheritedAnimationSource()
+    if not source or not source.IsA(UsdSkel.Animation):
+        return None
+    return source.GetPrimInPrototype() if source.IsInstanceProxy() else source  # usd-core's query names the prototype
+
+
+def _read_skeleton(prim: Usd.Prim, xform_cache: UsdGeom.XformCache) -> SkeletonData:
     skeleton = UsdSkel.Skeleton(prim)
     where = prim.GetPath().pathString
     issues: list[str] = []
     array_issues: list[ArrayIssue] = []
-    joints = _joints(skeleton.GetJointsAttr(), where, issues, array_issues)
+    tokens = _joint_tokens(skeleton.GetJointsAttr(), where, issues, array_issues)
+    joints = token_strings(tokens) or []
     if not joints:
         issues.append(f"{where}: Skeleton has no joints")
-    topology = UsdSkel.Topology(joints)
+    topology = UsdSkel.Topology(tokens)  # from the tokens as read: no str -> token conversion
     ok, reason = topology.Validate()
     if not ok:
         issues.append(f"{where}: invalid joint topology: {' '.join(reason.split())}")
@@ -447,9 +466,8 @@ def _read_skeleton(prim: Usd.Prim, skel_cache: UsdSkel.Cache, xform_cache: UsdGe
     bind = _matrices(skeleton.GetBindTransformsAttr(), len(joints), "bindTransforms", where, issues, array_issues)
     rest = _matrices(skeleton.GetRestTransformsAttr(), len(joints), "restTransforms", where, issues, array_issues)
 
-    query = skel_cache.GetSkelQuery(skeleton)
-    anim_query = query.GetAnimQuery() if query else None
-    animation = _read_animation(anim_query.GetPrim(), joints) if anim_query else None
+    source = _animation_source(prim, ok)
+    animation = _read_animation(source, joints) if source else None
     parent = _nearest_xformable(prim)
     return SkeletonData(
         path=where,
