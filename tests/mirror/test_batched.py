@@ -140,8 +140,9 @@ _MIRRORED = ("xformOp", "bindTransforms", "restTransforms", ".translations", ".r
 
 
 def test_skeleton_animation_chunks_match_whole(tmp_path, monkeypatch):
-    """A generated animated skeleton (every joint driven, 12 frames): chunks of frames
-    give what one chunk of all frames gives."""
+    """A generated animated skeleton (every joint driven, 12 frames): chunks of a few
+    frames give what one chunk of all frames gives."""
+    monkeypatch.setattr(skel, "FRAME_CHUNK_MATRICES", 20)  # 3 frames a chunk of the 6 joints the composed path needs
     rng = np.random.default_rng(6)
     layout = Layout()
     bind = layout.symmetric(rng, "yz", "behavior", 0.0)

@@ -12,7 +12,7 @@ import pytest
 from usd_xform.errors import UsageError
 from usd_xform.mirror import MirrorOptions, mirror_file
 
-from .rigs import STYLES, Layout, frames, reference_mirror, skel_query, skel_spaces, write_skeleton_rig
+from .rigs import AXIS, STYLES, Layout, frames, locals_from_spaces, reference_mirror, skel_query, skel_spaces, write_skeleton_rig
 
 MODES = ["behavior", "orientation", "symmetric", "reflection"]
 PLANES = ["yz", "xz", "xy"]
@@ -154,3 +154,93 @@ def test_broken_skeletons_are_refused_with_their_reason(tmp_path):
     with pytest.raises(UsageError, match="invalid joint order: Hips/Spine is listed before its parent"):
         mirror_file(tmp_path / "order.usda", MirrorOptions(), output=tmp_path / "out.usda")
     assert not (tmp_path / "out.usda").exists()
+
+
+def _anim_values(path, name):
+    from pxr import Usd
+
+    stage = Usd.Stage.Open(str(path))
+    attr = stage.GetPrimAtPath("/Rig/Skel/Anim").GetAttribute(name)
+    return np.stack([np.asarray(attr.Get(t)) for t in attr.GetTimeSamples()])
+
+
+LOCAL_CASES = [(m, p) for m in ("behavior", "symmetric", "reflection") for p in PLANES]
+
+
+@pytest.mark.parametrize("mode,plane", LOCAL_CASES, ids=[f"{m}-{p}" for m, p in LOCAL_CASES])
+def test_targets_under_mirrored_parents_take_their_sources_local_values(tmp_path, monkeypatch, mode, plane):
+    """A target whose parent is the mirror of its source's parent is written from its
+    source's own translations/rotations/scales (signs only, bit for bit); the result is
+    what mirroring every target through skeleton space gives, per usd-core's skeleton
+    transforms, and what the oracle asks."""
+    from usd_xform.mirror import skel
+
+    layout, path = _rig(tmp_path, mode, plane, "Left/Right")
+    options = MirrorOptions(mode=mode, plane=plane, offset=0.4)
+    report = mirror_file(path, options, output=tmp_path / "local.usda")
+    with monkeypatch.context() as patch:
+        patch.setattr(skel, "_local_rule", lambda plane, mode: None)  # every target through skeleton space
+        composed = mirror_file(path, options, output=tmp_path / "composed.usda")
+    assert report.rigs[0].animation.model_dump(exclude={"residual"}) == composed.rigs[0].animation.model_dump(exclude={"residual"})
+    stage_in, before = skel_query(path)
+    stage_local, local = skel_query(tmp_path / "local.usda")
+    stage_through, through = skel_query(tmp_path / "composed.usda")
+    for t in TIMES:
+        np.testing.assert_allclose(skel_spaces(local, t), skel_spaces(through, t), atol=2e-5)
+        _assert_mirrored(layout, skel_spaces(before, t), skel_spaces(local, t), plane, mode, 0.4)
+
+    # Arm, Hand and Leg hang under mirrored parents: their values are their sources' with signs
+    names = layout.names
+    anim_joints = [i for i in range(len(names)) if i != 2][::-1]  # write_skeleton_rig's animation order
+    row = {j: k for k, j in enumerate(anim_joints)}
+    pairs = [(row[s], row[t]) for s, t in zip(layout.left, layout.right) if not names[s].endswith(("Shoulder", "UpLeg"))]
+    a = AXIS[plane]
+    t_sign = {"behavior": -np.ones(3), "symmetric": np.where(np.arange(3) == a, -1.0, 1.0), "reflection": np.ones(3)}[mode]
+    q_sign = {"behavior": np.ones(4), "symmetric": np.r_[1.0, -t_sign], "reflection": np.ones(4)}[mode]
+    q_sign = np.r_[q_sign[1:], q_sign[0]]  # Vt quaternions are (x, y, z, w)
+    for name, sign in (("translations", t_sign), ("rotations", q_sign), ("scales", np.ones(3))):
+        values_in, values_out = _anim_values(path, name), _anim_values(tmp_path / "local.usda", name)
+        for s, t in pairs:
+            np.testing.assert_array_equal(values_out[:, t], values_in[:, s] * sign.astype(values_in.dtype))
+
+
+def test_animation_without_some_joints(tmp_path):
+    """An animation in its own joint order that leaves out a left leaf (its right
+    twin is placed from the source's rest pose through skeleton space) and a right
+    leaf (not animated: reported, not written), and drives a joint the skeleton does
+    not have: every animated target still lands on the mirror of its source at every
+    time, per usd-core; the joints the mirror does not target keep their poses."""
+    rng = np.random.default_rng(3)
+    layout = Layout()
+    names = layout.names
+    bind = layout.symmetric(rng, "yz", "behavior", 0.0)
+    rest = layout.symmetric(rng, "yz", "behavior", 0.0)
+    anim = np.stack([frames(rng, rng.normal(size=(len(names), 3))) for _ in TIMES])
+    left_leg, right_hand = names.index("Hips/LeftUpLeg/LeftLeg"), names.index("Hips/Spine/RightShoulder/RightArm/RightHand")
+    driven = [j for j in range(len(names)) if j not in (left_leg, right_hand)]
+    driven = driven[1::2] + driven[::2]  # another order than the skeleton's
+    path = tmp_path / "rig.usda"
+    write_skeleton_rig(path, layout, bind, rest, locals_from_spaces(anim, layout.parents), TIMES, anim_joints=driven)
+    from pxr import Usd
+
+    stage = Usd.Stage.Open(str(path))
+    joints = stage.GetPrimAtPath("/Rig/Skel/Anim").GetAttribute("joints")
+    joints.Set(list(joints.Get()) + ["Hips/Tail"])  # not a joint of the skeleton
+    for attr in ("translations", "rotations", "scales"):
+        a = stage.GetPrimAtPath("/Rig/Skel/Anim").GetAttribute(attr)
+        for t in TIMES:
+            a.Set(type(a.Get(t))(list(a.Get(t)) + [a.Get(t)[0]]), t)
+    stage.Save()
+
+    report = mirror_file(path, MirrorOptions(mode="behavior", plane="yz"), output=tmp_path / "out.usda")
+    animation = report.rigs[0].animation
+    assert animation.not_animated == [names[right_hand]] and animation.joints == 4
+    stage_in, before = skel_query(path)
+    stage_out, after = skel_query(tmp_path / "out.usda")
+    placed = [(s, t) for s, t in zip(layout.left, layout.right) if t != right_hand]
+    kept = [j for j in range(len(names)) if j not in layout.right]
+    for t in TIMES:
+        spaces_in, spaces_out = skel_spaces(before, t), skel_spaces(after, t)
+        expected = reference_mirror(spaces_in[[s for s, _ in placed]], "yz", "behavior")
+        np.testing.assert_allclose(spaces_out[[t for _, t in placed]], expected, atol=ATOL)
+        np.testing.assert_allclose(spaces_out[kept], spaces_in[kept], atol=1e-9)

@@ -308,10 +308,15 @@ def _vt_frames(attr: Usd.Attribute, animation: AnimationMirror, channel: int) ->
     array class and a (T, K, n) array in its dtype and layout (Vt quaternions are
     ``(x, y, z, w)``)."""
     array_type, dtype = _VT_ARRAYS[str(attr.GetTypeName())]
-    order = [1, 2, 3, 0] if str(attr.GetTypeName()).startswith("quat") else slice(None)
-    values = np.empty(animation.source[channel].shape, dtype=dtype)
-    values[...] = animation.source[channel][..., order]
-    values[:, animation.written] = (animation.translations, animation.rotations, animation.scales)[channel][..., order]
+    source = animation.source[channel]
+    mirrored = (animation.translations, animation.rotations, animation.scales)[channel]
+    values = np.empty(source.shape, dtype=dtype)
+    if str(attr.GetTypeName()).startswith("quat"):
+        values[..., :3], values[..., 3] = source[..., 1:], source[..., 0]
+        values[:, animation.written, :3], values[:, animation.written, 3] = mirrored[..., 1:], mirrored[..., 0]
+    else:
+        values[...] = source
+        values[:, animation.written] = mirrored
     return array_type, values
 
 

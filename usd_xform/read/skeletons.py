@@ -329,8 +329,11 @@ def _read_animation(prim: Usd.Prim, skeleton_joints: list[str]) -> AnimationData
     joints = _joints(anim.GetJointsAttr(), where, issues, array_issues)
     if not joints:
         issues.append(f"{where}: SkelAnimation has no joints")
-    rows = {joint: i for i, joint in enumerate(skeleton_joints)}
-    joint_index = np.array([rows.get(j, -1) for j in joints], dtype=np.int64)
+    if joints == skeleton_joints:  # the common case: the skeleton's own order
+        joint_index = np.arange(len(joints), dtype=np.int64)
+    else:
+        rows = {joint: i for i, joint in enumerate(skeleton_joints)}
+        joint_index = np.array([rows.get(j, -1) for j in joints], dtype=np.int64)
     if (joint_index < 0).any():
         missing = [j for j, i in zip(joints, joint_index) if i < 0]
         issues.append(f"{where}: {len(missing)} animation joints are not in the skeleton (e.g. {missing[0]!r})")
