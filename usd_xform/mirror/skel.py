@@ -134,8 +134,10 @@ def _needed(joints: np.ndarray, parent: np.ndarray, source_of: np.ndarray) -> np
 class _SubSkeleton:
     """The joints ``joints`` (skeleton rows, sorted) of a skeleton, renumbered 0..M-1:
     ``parent`` (-1 for roots, and for joints whose parent is not among them), the
-    mirrored pairs among them (``sources``, ``targets``), ``is_target`` (M,), and the
-    levels of the hierarchy as ``(rows, parent rows)`` of the non-roots, depth by depth."""
+    mirrored pairs among them (``sources``, ``targets``), ``is_target`` (M,), the
+    levels of the hierarchy as ``(rows, parent rows)`` of the non-roots, depth by depth,
+    and ``to_sources`` (M,): the sources and their ancestors, the joints whose pose
+    before mirroring is read."""
 
     joints: np.ndarray
     parent: np.ndarray
@@ -143,6 +145,7 @@ class _SubSkeleton:
     targets: np.ndarray
     is_target: np.ndarray
     levels: list
+    to_sources: np.ndarray
 
     @classmethod
     def of(cls, joints, parent, sources, targets, is_target) -> _SubSkeleton:
@@ -155,27 +158,33 @@ class _SubSkeleton:
         for level in range(1, int(depth.max(initial=0)) + 1):
             rows = np.flatnonzero(depth == level)
             levels.append((rows, sub_parent[rows]))
-        return cls(joints, sub_parent, position[sources[pairs]], position[targets[pairs]], is_target[joints], levels)
+        sub_sources = position[sources[pairs]]
+        to_sources = np.zeros(len(joints), dtype=bool)
+        to_sources[sub_sources] = True
+        for rows, parents in reversed(levels):
+            to_sources[parents[to_sources[rows]]] = True
+        return cls(joints, sub_parent, sub_sources, position[targets[pairs]], is_target[joints], levels, to_sources)
 
-    def spaces(self, spaces: np.ndarray, keep: np.ndarray | None = None) -> np.ndarray:
+    def spaces(self, spaces: np.ndarray, composed: np.ndarray) -> np.ndarray:
         """Compose joint-major locals ``(M, F, 4, 4)`` to spaces in place, level by
-        level (``space = local @ parent_space``); rows where ``keep`` is True already
-        hold their space."""
+        level (``space = local @ parent_space``), on the rows where ``composed`` (M,)
+        is True; the others are left as they are."""
         for rows, parents in self.levels:
-            if keep is not None:
-                moving = ~keep[rows]
-                rows, parents = rows[moving], parents[moving]
+            chosen = composed[rows]
+            rows, parents = rows[chosen], parents[chosen]
             spaces[rows] = spaces[rows] @ spaces[parents]
         return spaces
 
 
 def _joint_major_locals(skel, channels, frames: slice, sub: _SubSkeleton, animated_rows) -> np.ndarray:
     """Local matrices ``(M, F, 4, 4)`` (joint-major) of the sub-skeleton's joints at
-    ``frames``: the rest pose, overridden where the animation drives a joint."""
+    ``frames``: the rest pose, overridden where the animation drives a joint; the
+    targets that are no source's ancestor keep the rest pose (their pose is replaced
+    by the mirror and nothing reads it)."""
     rest = np.asarray(skel.rest, dtype=np.float64)[sub.joints]
     local = np.repeat(rest[:, None], frames.stop - frames.start, axis=1)
     rows = animated_rows[sub.joints]
-    driven = np.flatnonzero(rows >= 0)
+    driven = np.flatnonzero((rows >= 0) & (sub.to_sources | ~sub.is_target))
     translations, rotations, scales = (np.swapaxes(c[frames, rows[driven]], 0, 1) for c in channels)
     local[driven] = compose_matrix(translate=translations, quaternion=rotations, scale=scales)
     return local
@@ -206,9 +215,9 @@ def _mirror_composed(skel, channels, joints, sources, targets, is_target, mirror
     for begin in range(0, count, step):
         frames = slice(begin, min(count, begin + step))
         local = _joint_major_locals(skel, channels, frames, sub, animated_rows)
-        spaces = sub.spaces(local.copy())
+        spaces = sub.spaces(local.copy(), sub.to_sources)
         local[sub.targets] = mirror(spaces[sub.sources])  # the new spaces of the targets
-        new = sub.spaces(local, keep=sub.is_target)
+        new = sub.spaces(local, ~sub.is_target)
         del spaces
         new_local = new[wanted]
         rooted = under >= 0
