@@ -312,21 +312,26 @@ _VT_ARRAYS = {
 }
 
 
-def _vt_frames(attr: Usd.Attribute, animation: AnimationMirror, channel: int) -> tuple[type, np.ndarray]:
-    """Channel ``channel`` of ``animation`` with the mirrored joints in, as ``attr``'s Vt
-    array class and a (T, K, n) array in its dtype and layout (Vt quaternions are
-    ``(x, y, z, w)``)."""
+def _vt_arrays(attr: Usd.Attribute, animation: AnimationMirror, channel: int, frames: list[int]) -> list:
+    """Channel ``channel`` of ``animation`` at the samples ``frames``, with the mirrored
+    joints in, as Vt arrays of ``attr``'s type (Vt quaternions are ``(x, y, z, w)``);
+    built frame by frame in one buffer of ``attr``'s dtype, which each Vt array copies."""
     array_type, dtype = _VT_ARRAYS[str(attr.GetTypeName())]
     source = animation.source[channel]
     mirrored = (animation.translations, animation.rotations, animation.scales)[channel]
-    values = np.empty(source.shape, dtype=dtype)
-    if str(attr.GetTypeName()).startswith("quat"):
-        values[..., :3], values[..., 3] = source[..., 1:], source[..., 0]
-        values[:, animation.written, :3], values[:, animation.written, 3] = mirrored[..., 1:], mirrored[..., 0]
-    else:
-        values[...] = source
-        values[:, animation.written] = mirrored
-    return array_type, values
+    written = np.asarray(animation.written, dtype=np.int64)
+    quaternion = str(attr.GetTypeName()).startswith("quat")
+    buffer = np.empty(source.shape[1:], dtype=dtype)
+    arrays = []
+    for k in frames:
+        if quaternion:
+            buffer[:, :3], buffer[:, 3] = source[k, :, 1:], source[k, :, 0]
+            buffer[written, :3], buffer[written, 3] = mirrored[k, :, 1:], mirrored[k, :, 0]
+        else:
+            buffer[...] = source[k]
+            buffer[written] = mirrored[k]
+        arrays.append(array_type.FromNumpy(buffer))
+    return arrays
 
 
 def _channel_edits(attr: Usd.Attribute, animation: AnimationMirror, channel: int) -> list[tuple[float | None, object]]:
@@ -334,19 +339,18 @@ def _channel_edits(attr: Usd.Attribute, animation: AnimationMirror, channel: int
     attribute's shape of data: at each of its time samples (the animation's times hold
     them all), or a default for an attribute without samples unless its mirrored values
     vary over time (then a sample at every time); ``None`` is the default time."""
-    array_type, values = _vt_frames(attr, animation, channel)
     times = animation.times
     if times == [None]:
-        return [(None, array_type.FromNumpy(values[0]))]
+        return [(None, _vt_arrays(attr, animation, channel, [0])[0])]
     authored = set(attr.GetTimeSamples())
     if authored:
         frames = [(k, float(t)) for k, t in enumerate(times) if float(t) in authored]
     else:
         mirrored = (animation.translations, animation.rotations, animation.scales)[channel]
         if np.abs(mirrored - mirrored[:1]).max(initial=0.0) <= 1e-9:
-            return [(None, array_type.FromNumpy(values[0]))]
+            return [(None, _vt_arrays(attr, animation, channel, [0])[0])]
         frames = [(k, float(t)) for k, t in enumerate(times)]
-    return [(t, array_type.FromNumpy(values[k])) for k, t in frames]
+    return list(zip([t for _, t in frames], _vt_arrays(attr, animation, channel, [k for k, _ in frames])))
 
 
 def _edit_spec(attr: Usd.Attribute) -> Sdf.AttributeSpec:
