@@ -6,12 +6,17 @@
   through the hierarchy, each target gets its source's mirrored skel-space rest,
   and its local is recomputed against its parent's new skel-space rest
   (:func:`usd_xform.mirror.pose.repose`).
-* ``SkelAnimation`` translations / rotations / scales, at every time sample: the
-  animated local pose (rest for joints the animation does not drive) is composed to
-  skeleton space, mirrored pair by pair, brought back to local and decomposed as
-  UsdSkel composes it (``scale @ rotate @ translate``).  Attributes with time
-  samples are written at each of their samples; an attribute with only a default
-  value stays a default unless its mirrored values vary over time.
+* ``SkelAnimation`` translations / rotations / scales, at every time sample, on
+  whole (T, W) arrays of the animated targets: the mirrored skeleton-space pose of
+  each target's source, brought back to local against its parent's new pose.  Where
+  the target's parent is the mirror of the source's parent that local depends on
+  the source's local only (:func:`_local_rule`), and is taken from the source's own
+  values with signs; the other targets go through skeleton space: the animated
+  local pose (rest for joints the animation does not drive) composed through the
+  hierarchy, mirrored pair by pair, brought back to local and decomposed as UsdSkel
+  composes it (``scale @ rotate @ translate``).  Attributes with time samples are
+  written at each of their samples; an attribute with only a default value stays a
+  default unless its mirrored values vary over time.
 
 Joint order, and every joint that is not a target, are left as they are.
 """
