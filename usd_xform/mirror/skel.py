@@ -195,24 +195,30 @@ def _joint_major_locals(skel, channels, frames: slice, sub: _SubSkeleton, animat
     return local
 
 
-def _mirror_composed(skel, channels, joints, sources, targets, is_target, mirror, out) -> float:
+def _animated_rows(anim, count: int) -> np.ndarray:
+    """The animation row driving each of the skeleton's ``count`` joints, -1 for none."""
+    index = np.asarray(anim.joint_index, dtype=np.int64)
+    rows = np.full(count, -1, dtype=np.int64)
+    rows[index[index >= 0]] = np.flatnonzero(index >= 0)
+    return rows
+
+
+def _mirror_composed(skel, channels, joints, sources, targets, source_of, is_target, animated_rows, mirror,
+                     out) -> float:
     """Mirror the targets ``joints`` through skeleton space, frame chunk by frame chunk
     (:data:`FRAME_CHUNK_MATRICES`), on the sub-skeleton they need (:func:`_needed`):
     compose each sample's pose to skeleton space, mirror the pairs, bring the targets
     back to local against their parents' new pose (as :func:`usd_xform.mirror.pose.repose`)
     and decompose them as UsdSkel composes (``scale @ rotate @ translate``) into
-    ``out`` (the (T, N, 3/4/3) channels of ``joints``).  Returns the largest matrix
-    difference TRS cannot hold (shear)."""
+    ``out`` (the (T, N, 3/4/3) channels of ``joints``).  ``source_of`` and
+    ``animated_rows`` (J,) are each joint's source (-1 for none) and animation row
+    (:func:`_animated_rows`).  Returns the largest matrix difference TRS cannot hold
+    (shear)."""
     count = len(channels[0])
     if not len(joints):
         return 0.0
     parent = np.asarray(skel.parent_index, dtype=np.int64)
-    source_of = np.full(len(parent), -1, dtype=np.int64)
-    source_of[targets] = sources
     sub = _SubSkeleton.of(_needed(joints, parent, source_of), parent, sources, targets, is_target)
-    index = np.asarray(skel.animation.joint_index, dtype=np.int64)
-    animated_rows = np.full(len(parent), -1, dtype=np.int64)
-    animated_rows[index[index >= 0]] = np.flatnonzero(index >= 0)
     wanted = np.searchsorted(sub.joints, joints)
     under = sub.parent[wanted]
     residual = 0.0
@@ -248,8 +254,7 @@ def _mirror_animation(skel, sources, targets, is_target, plane: Plane, mode: Mir
     times, translations, rotations, scales = _samples(anim)
     channels = (translations, rotations, scales)
     index = np.asarray(anim.joint_index, dtype=np.int64)
-    animated_rows = np.full(len(parent), -1, dtype=np.int64)
-    animated_rows[index[index >= 0]] = np.flatnonzero(index >= 0)
+    animated_rows = _animated_rows(anim, len(parent))
     source_of = np.full(len(parent), -1, dtype=np.int64)
     source_of[targets] = sources
     written = np.flatnonzero((index >= 0) & is_target[np.maximum(index, 0)])
@@ -266,11 +271,10 @@ def _mirror_animation(skel, sources, targets, is_target, plane: Plane, mode: Mir
         rows = animated_rows[source[:split]]
         for whole, channel, sign in zip(out, channels, (rule[0], rule[1], 1.0)):
             np.multiply(np.take(channel, rows, axis=1), sign, out=whole[:, :split])
-    residual = _mirror_composed(skel, channels, joints[split:], sources, targets, is_target,
+    residual = _mirror_composed(skel, channels, joints[split:], sources, targets, source_of, is_target, animated_rows,
                                 _mirror(plane, mode, offset), [whole[:, split:] for whole in out])
-    animated = set(index[index >= 0].tolist())
     return AnimationMirror(times, written.tolist(), out[0], out[1], out[2], channels,
-                           [int(t) for t in targets if int(t) not in animated], residual)
+                           targets[animated_rows[targets] < 0].tolist(), residual)
 
 
 def mirror_skeleton(skel, sources, targets, plane: Plane, mode: MirrorMode, offset: float) -> SkeletonMirror:
