@@ -141,8 +141,9 @@ class _SubSkeleton:
     ``parent`` (-1 for roots, and for joints whose parent is not among them), the
     mirrored pairs among them (``sources``, ``targets``), ``is_target`` (M,), the
     levels of the hierarchy as ``(rows, parent rows)`` of the non-roots, depth by depth,
-    and ``to_sources`` (M,): the sources and their ancestors, the joints whose pose
-    before mirroring is read."""
+    ``to_sources`` (M,): the sources and their ancestors, the joints whose pose
+    before mirroring is read, and ``to_parents`` (M,): the parents of ``placed`` (the
+    targets placed) and their ancestors, the joints whose pose after mirroring is read."""
 
     joints: np.ndarray
     parent: np.ndarray
@@ -151,9 +152,10 @@ class _SubSkeleton:
     is_target: np.ndarray
     levels: list
     to_sources: np.ndarray
+    to_parents: np.ndarray
 
     @classmethod
-    def of(cls, joints, parent, sources, targets, is_target) -> _SubSkeleton:
+    def of(cls, joints, parent, sources, targets, is_target, placed) -> _SubSkeleton:
         position = np.full(len(parent), -1, dtype=np.int64)
         position[joints] = np.arange(len(joints))
         sub_parent = np.where(parent[joints] >= 0, position[np.maximum(parent[joints], 0)], -1)
@@ -164,11 +166,13 @@ class _SubSkeleton:
             rows = np.flatnonzero(depth == level)
             levels.append((rows, sub_parent[rows]))
         sub_sources = position[sources[pairs]]
-        to_sources = np.zeros(len(joints), dtype=bool)
-        to_sources[sub_sources] = True
-        for rows, parents in reversed(levels):
-            to_sources[parents[to_sources[rows]]] = True
-        return cls(joints, sub_parent, sub_sources, position[targets[pairs]], is_target[joints], levels, to_sources)
+        under = sub_parent[position[placed]]
+        ancestors = [np.zeros(len(joints), dtype=bool) for _ in range(2)]
+        for mask, rows in zip(ancestors, (sub_sources, under[under >= 0])):
+            mask[rows] = True
+            for level, parents in reversed(levels):
+                mask[parents[mask[level]]] = True
+        return cls(joints, sub_parent, sub_sources, position[targets[pairs]], is_target[joints], levels, *ancestors)
 
     def spaces(self, spaces: np.ndarray, composed: np.ndarray) -> np.ndarray:
         """Compose joint-major locals ``(M, F, 4, 4)`` to spaces in place, level by
@@ -218,7 +222,7 @@ def _mirror_composed(skel, channels, joints, sources, targets, source_of, is_tar
     if not len(joints):
         return 0.0
     parent = np.asarray(skel.parent_index, dtype=np.int64)
-    sub = _SubSkeleton.of(_needed(joints, parent, source_of), parent, sources, targets, is_target)
+    sub = _SubSkeleton.of(_needed(joints, parent, source_of), parent, sources, targets, is_target, joints)
     wanted = np.searchsorted(sub.joints, joints)
     under = sub.parent[wanted]
     residual = 0.0
@@ -228,11 +232,12 @@ def _mirror_composed(skel, channels, joints, sources, targets, source_of, is_tar
         local = _joint_major_locals(skel, channels, frames, sub, animated_rows)
         spaces = sub.spaces(local.copy(), sub.to_sources)
         local[sub.targets] = mirror(spaces[sub.sources])  # the new spaces of the targets
-        new = sub.spaces(local, ~sub.is_target)
+        new = sub.spaces(local, sub.to_parents & ~sub.is_target)
         del spaces
         new_local = new[wanted]
         rooted = under >= 0
-        new_local[rooted] = new_local[rooted] @ affine_inverse(new[under[rooted]])
+        parents, slot = np.unique(under[rooted], return_inverse=True)
+        new_local[rooted] = new_local[rooted] @ affine_inverse(new[parents])[slot]  # each parent inverted once
         new_local[..., :, 3] = (0.0, 0.0, 0.0, 1.0)  # affine by construction; drop rounding noise
         new_local = np.swapaxes(new_local, 0, 1)
         del local, new
