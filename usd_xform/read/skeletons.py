@@ -321,15 +321,19 @@ def _channel(attribute: Usd.Attribute, codes: list[Usd.TimeCode | float], count:
     return out, lengths, wrong
 
 
-def _read_animation(prim: Usd.Prim, skeleton_joints: list[str]) -> AnimationData:
+def _read_animation(prim: Usd.Prim, skeleton_joints: list[str], skeleton_tokens: Vt.TokenArray) -> AnimationData:
+    """The animation ``prim`` bound to a skeleton of joints ``skeleton_joints`` (as read:
+    ``skeleton_tokens``)."""
     anim = UsdSkel.Animation(prim)
     where = prim.GetPath().pathString
     issues: list[str] = []
     array_issues: list[ArrayIssue] = []
-    joints = _joints(anim.GetJointsAttr(), where, issues, array_issues)
+    tokens = _joint_tokens(anim.GetJointsAttr(), where, issues, array_issues)
+    same = tokens == skeleton_tokens  # the common case: the skeleton's own joints, in its order
+    joints = list(skeleton_joints) if same else token_strings(tokens) or []
     if not joints:
         issues.append(f"{where}: SkelAnimation has no joints")
-    if joints == skeleton_joints:  # the common case: the skeleton's own order
+    if same:
         joint_index = np.arange(len(joints), dtype=np.int64)
     else:
         rows = {joint: i for i, joint in enumerate(skeleton_joints)}
@@ -381,11 +385,6 @@ def _read_animation(prim: Usd.Prim, skeleton_joints: list[str]) -> AnimationData
         issues=issues,
         array_issues=array_issues,
     )
-
-
-def _joints(attribute: Usd.Attribute, where: str, issues: list[str], array_issues: list[ArrayIssue]) -> list[str]:
-    """The ``joints`` tokens; none (reported) when the value is not a token[]."""
-    return token_strings(_joint_tokens(attribute, where, issues, array_issues)) or []
 
 
 def _joint_tokens(attribute: Usd.Attribute, where: str, issues: list[str],
@@ -470,7 +469,7 @@ def _read_skeleton(prim: Usd.Prim, xform_cache: UsdGeom.XformCache) -> SkeletonD
     rest = _matrices(skeleton.GetRestTransformsAttr(), len(joints), "restTransforms", where, issues, array_issues)
 
     source = _animation_source(prim, ok)
-    animation = _read_animation(source, joints) if source else None
+    animation = _read_animation(source, joints, tokens) if source else None
     parent = _nearest_xformable(prim)
     return SkeletonData(
         path=where,
