@@ -159,17 +159,16 @@ def _write_floor(stage, layer, arrays: list[list]) -> None:
 
 
 def skeleton_phase(name: str, path: str, out_dir: str) -> dict:
-    """Run one ``--skeleton`` phase in this process."""
-    from pxr import Sdf, Usd
+    """Run one ``--skeleton`` phase in this process (imports before the clock starts)."""
+    import numpy as np
+    from pxr import Sdf, Usd, UsdSkel, Vt  # noqa: F401  (UsdSkel, Vt: loaded before the clock)
 
     from usd_xform.mirror.api import MirrorOptions, mirror_file
 
     result: dict = {"phase": name}
     options = MirrorOptions(plane="yz", mode="behavior", source="left", geometric=False)
-    start = time.perf_counter()
+    start, cpu = time.perf_counter(), time.process_time()
     if name == "skel-read":
-        import numpy as np
-
         arrays = [np.stack(samples) for samples in _animation_arrays(Usd.Stage.Open(path))]
         result.update(joints=arrays[0].shape[1], frames=len(arrays[0]), animation_mb=sum(a.nbytes for a in arrays) / 2**20)
     elif name == "skel-floor":
@@ -190,17 +189,22 @@ def skeleton_phase(name: str, path: str, out_dir: str) -> dict:
     else:
         raise ValueError(name)
     result["seconds"] = time.perf_counter() - start
+    result["cpu_seconds"] = round(time.process_time() - cpu, 3)  # steadier than wall time on a loaded machine
     result["peak_rss_mb"] = peak_rss_mb()
     return result
 
 
 def _above_floors(results: dict) -> None:
-    """Each skeleton mirror's time above usd-core's floor of its mode, in units of the read."""
+    """Each skeleton mirror's time above usd-core's floor of its mode, in units of the
+    read: wall and CPU time."""
     read = results.get("skel-read")
     for mirror, floor in (("skel-mirror", "skel-floor"), ("skel-overlay", "skel-floor-overlay")):
         if read and mirror in results and floor in results:
-            m, f, r = results[mirror]["seconds"], results[floor]["seconds"], read["seconds"]
-            print(f"{mirror}: {m / r:.2f}x the read = floor {f / r:.2f}x ({floor}) + {(m - f) / r:.2f}x above it")
+            for key, what in (("seconds", "wall"), ("cpu_seconds", "CPU")):
+                m, f, r = results[mirror][key], results[floor][key], read[key]
+                print(f"{mirror} ({what}): {m / r:.2f}x the read = floor {f / r:.2f}x ({floor}) + {(m - f) / r:.2f}x above it")
+    if read:
+        print("load average (1, 5, 15 min) after the runs: " + ", ".join(f"{x:.2f}" for x in os.getloadavg()))
 
 
 def run_phase(name: str, path: str, out_dir: str, timeout: float) -> dict:
