@@ -244,3 +244,32 @@ def test_animation_without_some_joints(tmp_path):
         expected = reference_mirror(spaces_in[[s for s, _ in placed]], "yz", "behavior")
         np.testing.assert_allclose(spaces_out[[t for _, t in placed]], expected, atol=ATOL)
         np.testing.assert_allclose(spaces_out[kept], spaces_in[kept], atol=1e-9)
+
+
+@pytest.mark.parametrize("only_defaults", [False, True], ids=["scales-default", "all-defaults"])
+def test_animation_defaults_stay_defaults(tmp_path, only_defaults):
+    """An animation attribute with a default value and no samples stays a default when
+    its mirrored values do not vary (scales here); an animation of defaults only is
+    mirrored at the default time.  usd-core's skeleton transforms are the oracle."""
+    from pxr import Usd
+
+    layout, path = _rig(tmp_path, "behavior", "yz", "Left/Right", offset=0.0)
+    stage = Usd.Stage.Open(str(path))
+    anim = stage.GetPrimAtPath("/Rig/Skel/Anim")
+    for name in ("translations", "rotations", "scales") if only_defaults else ("scales",):
+        attr = anim.GetAttribute(name)
+        first = attr.Get(TIMES[0])
+        attr.Clear()
+        attr.Set(first)
+    stage.Save()
+    out = tmp_path / "out.usdc"
+    report = mirror_file(path, MirrorOptions(mode="behavior", plane="yz"), output=out)
+    assert report.rigs[0].animation.samples == (1 if only_defaults else len(TIMES))
+    stage_out = Usd.Stage.Open(str(out))
+    anim_out = stage_out.GetPrimAtPath("/Rig/Skel/Anim")
+    assert anim_out.GetAttribute("scales").GetTimeSamples() == []
+    assert anim_out.GetAttribute("translations").GetTimeSamples() == ([] if only_defaults else list(TIMES))
+    stage_in, before = skel_query(path)
+    stage_after, after = skel_query(out)
+    for t in (None,) if only_defaults else TIMES:
+        _assert_mirrored(layout, skel_spaces(before, t), skel_spaces(after, t), "yz", "behavior", 0.0)
