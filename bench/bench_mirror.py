@@ -170,7 +170,8 @@ def skeleton_phase(name: str, path: str, out_dir: str) -> dict:
     start, cpu = time.perf_counter(), time.process_time()
     if name == "skel-read":
         arrays = [np.stack(samples) for samples in _animation_arrays(Usd.Stage.Open(path))]
-        result.update(joints=arrays[0].shape[1], frames=len(arrays[0]), animation_mb=sum(a.nbytes for a in arrays) / 2**20)
+        result.update(joints=arrays[0].shape[1], frames=len(arrays[0]),
+                      animation_mb=sum(a.nbytes for a in arrays) / 2**20)
     elif name == "skel-floor":
         stage = Usd.Stage.Open(path)
         _write_floor(stage, stage.GetRootLayer(), _animation_arrays(stage))
@@ -202,7 +203,8 @@ def _above_floors(results: dict) -> None:
         if read and mirror in results and floor in results:
             for key, what in (("seconds", "wall"), ("cpu_seconds", "CPU")):
                 m, f, r = results[mirror][key], results[floor][key], read[key]
-                print(f"{mirror} ({what}): {m / r:.2f}x the read = floor {f / r:.2f}x ({floor}) + {(m - f) / r:.2f}x above it")
+                print(f"{mirror} ({what}): {m / r:.2f}x the read = floor {f / r:.2f}x ({floor})"
+                      f" + {(m - f) / r:.2f}x above it")
     if read:
         print("load average (1, 5, 15 min) after the runs: " + ", ".join(f"{x:.2f}" for x in os.getloadavg()))
 

@@ -12,7 +12,17 @@ import pytest
 from usd_xform.errors import UsageError
 from usd_xform.mirror import MirrorOptions, mirror_file
 
-from .rigs import AXIS, STYLES, Layout, frames, locals_from_spaces, reference_mirror, skel_query, skel_spaces, write_skeleton_rig
+from .rigs import (
+    AXIS,
+    STYLES,
+    Layout,
+    frames,
+    locals_from_spaces,
+    reference_mirror,
+    skel_query,
+    skel_spaces,
+    write_skeleton_rig,
+)
 
 MODES = ["behavior", "orientation", "symmetric", "reflection"]
 PLANES = ["yz", "xz", "xy"]
@@ -181,7 +191,8 @@ def test_targets_under_mirrored_parents_take_their_sources_local_values(tmp_path
     with monkeypatch.context() as patch:
         patch.setattr(skel, "_local_rule", lambda plane, mode: None)  # every target through skeleton space
         composed = mirror_file(path, options, output=tmp_path / "composed.usda")
-    assert report.rigs[0].animation.model_dump(exclude={"residual"}) == composed.rigs[0].animation.model_dump(exclude={"residual"})
+    one, other = report.rigs[0].animation, composed.rigs[0].animation
+    assert one.model_dump(exclude={"residual"}) == other.model_dump(exclude={"residual"})
     stage_in, before = skel_query(path)
     stage_local, local = skel_query(tmp_path / "local.usda")
     stage_through, through = skel_query(tmp_path / "composed.usda")
@@ -193,9 +204,11 @@ def test_targets_under_mirrored_parents_take_their_sources_local_values(tmp_path
     names = layout.names
     anim_joints = [i for i in range(len(names)) if i != 2][::-1]  # write_skeleton_rig's animation order
     row = {j: k for k, j in enumerate(anim_joints)}
-    pairs = [(row[s], row[t]) for s, t in zip(layout.left, layout.right) if not names[s].endswith(("Shoulder", "UpLeg"))]
+    pairs = [(row[s], row[t]) for s, t in zip(layout.left, layout.right)
+             if not names[s].endswith(("Shoulder", "UpLeg"))]
     a = AXIS[plane]
-    t_sign = {"behavior": -np.ones(3), "symmetric": np.where(np.arange(3) == a, -1.0, 1.0), "reflection": np.ones(3)}[mode]
+    reflect = np.where(np.arange(3) == a, -1.0, 1.0)
+    t_sign = {"behavior": -np.ones(3), "symmetric": reflect, "reflection": np.ones(3)}[mode]
     q_sign = {"behavior": np.ones(4), "symmetric": np.r_[1.0, -t_sign], "reflection": np.ones(4)}[mode]
     q_sign = np.r_[q_sign[1:], q_sign[0]]  # Vt quaternions are (x, y, z, w)
     for name, sign in (("translations", t_sign), ("rotations", q_sign), ("scales", np.ones(3))):
@@ -216,7 +229,8 @@ def test_animation_without_some_joints(tmp_path):
     bind = layout.symmetric(rng, "yz", "behavior", 0.0)
     rest = layout.symmetric(rng, "yz", "behavior", 0.0)
     anim = np.stack([frames(rng, rng.normal(size=(len(names), 3))) for _ in TIMES])
-    left_leg, right_hand = names.index("Hips/LeftUpLeg/LeftLeg"), names.index("Hips/Spine/RightShoulder/RightArm/RightHand")
+    left_leg = names.index("Hips/LeftUpLeg/LeftLeg")
+    right_hand = names.index("Hips/Spine/RightShoulder/RightArm/RightHand")
     driven = [j for j in range(len(names)) if j not in (left_leg, right_hand)]
     driven = driven[1::2] + driven[::2]  # another order than the skeleton's
     path = tmp_path / "rig.usda"

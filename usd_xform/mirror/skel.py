@@ -31,7 +31,14 @@ from pxr import Sdf, Usd, UsdSkel, Vt
 from usd_xform.conventions import MirrorMode, Plane
 from usd_xform.edits import set_value
 from usd_xform.mirror.pose import mirror_targets, repose
-from usd_xform.xmath import affine_inverse, compose_matrix, decompose_matrix, depths_from_parents, mirror_matrix, worlds_from_locals
+from usd_xform.xmath import (
+    affine_inverse,
+    compose_matrix,
+    decompose_matrix,
+    depths_from_parents,
+    mirror_matrix,
+    worlds_from_locals,
+)
 
 
 def _authored(skel, name: str) -> bool:
@@ -248,7 +255,8 @@ def _mirror_composed(skel, channels, joints, sources, targets, source_of, is_tar
     return residual
 
 
-def _mirror_animation(skel, sources, targets, is_target, plane: Plane, mode: MirrorMode, offset: float) -> AnimationMirror:
+def _mirror_animation(skel, sources, targets, is_target, plane: Plane, mode: MirrorMode,
+                      offset: float) -> AnimationMirror:
     """Mirror the animation of ``skel``: each animated target gets the mirrored pose of
     its source.  Where the target's parent is the mirror of the source's parent and the
     source is animated, its local is the source's with the signs of

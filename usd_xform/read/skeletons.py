@@ -441,7 +441,8 @@ def _animation_source(prim: Usd.Prim, topology_ok: bool) -> Usd.Prim | None:
     """The SkelAnimation bound to the Skeleton ``prim``, as ``UsdSkel.Cache().GetSkelQuery``
     resolves it: the inherited ``skel:animationSource`` when it targets a SkelAnimation,
     and none for a skeleton whose joint topology is invalid (usd-core has no query for
-    it); in an instance, the animation's prim in the prototype.  (Without building the query: that composes the topology a second time.)"""
+    it); in an instance, the animation's prim in the prototype.  Read without building
+    the query, which composes the topology a second time."""
     if not topology_ok:
         return None
     source = UsdSkel.BindingAPI(prim).GetInheritedAnimationSource()
