@@ -23,7 +23,6 @@ Every phase runs in a fresh process and reports its own seconds and peak RSS
     python bench/bench_mirror.py --count 100000 --only bare mirror per-prim  # with the per-prim baseline
     python bench/bench_mirror.py --count 1000000 --only bare mirror --keep /tmp/k1m
     python bench/bench_mirror.py --skeleton 20000 --frames 48              # skel-read, floors, mirrors
-    python bench/bench_mirror.py --skeleton 20000 --only skel-read skel-mirror --repeat 3
 """
 
 from __future__ import annotations
@@ -89,8 +88,6 @@ def build_skeleton(path: str, joints: int, frames: int, seed: int = 0) -> None:
 
 def phase(name: str, path: str, out_dir: str) -> dict:
     """Run one phase in this process."""
-    if name in SKELETON_PHASES:
-        return skeleton_phase(name, path, out_dir)
     from pxr import Usd, UsdGeom
 
     from usd_xform.check import check_file
@@ -122,11 +119,59 @@ def phase(name: str, path: str, out_dir: str) -> dict:
     elif name == "check":
         report = check_file(path, CheckOptions(select=["asymmetric-pair"]))
         result["findings"] = len(report.findings)
+    elif name in SKELETON_PHASES:
+        return skeleton_phase(name, path, out_dir)
     else:
         raise ValueError(name)
     result["seconds"] = time.perf_counter() - start
     result["peak_rss_mb"] = peak_rss_mb()
     return result
+
+
+def run_phase(name: str, path: str, out_dir: str, timeout: float) -> dict:
+    command = [sys.executable, __file__, "--phase", name, "--stage", path, "--out", out_dir]
+    return run_phase_command(name, command, timeout)
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    parser.add_argument("--count", type=int, default=100_000, help="Xforms in the stage (default 100,000)")
+    parser.add_argument("--only", nargs="*", default=None, choices=PHASES + SKELETON_PHASES,
+                        help="phases (default: bare mirror measure check; skel-read skel-mirror with --skeleton)")
+    parser.add_argument("--skeleton", type=int, metavar="J", help="mirror a skeleton of J joints instead")
+    parser.add_argument("--frames", type=int, default=48, help="animation time samples of --skeleton (48)")
+    parser.add_argument("--keep", metavar="DIR", help="build the stage in DIR and keep it (reused when present)")
+    parser.add_argument("--phase-timeout", type=float, default=3600)
+    parser.add_argument("--phase", help=argparse.SUPPRESS)
+    parser.add_argument("--stage", help=argparse.SUPPRESS)
+    parser.add_argument("--out", help=argparse.SUPPRESS)
+    args = parser.parse_args()
+    if args.phase:
+        print(json.dumps(phase(args.phase, args.stage, args.out)))
+        return
+
+    import tempfile
+
+    work = Path(args.keep) if args.keep else Path(tempfile.mkdtemp(prefix="usd-xform-mirror-"))
+    work.mkdir(parents=True, exist_ok=True)
+    if args.skeleton:
+        stage = work / f"skeleton{args.skeleton}x{args.frames}.usdc"
+        if not stage.exists():
+            build_skeleton(str(stage), args.skeleton, args.frames)
+        only = args.only or list(SKELETON_PHASES)
+    else:
+        stage = work / f"scale{args.count}.usdc"
+        if not stage.exists():
+            build(str(stage), args.count)
+        only = args.only or ["bare", "mirror", "measure", "check"]
+    results = {name: run_phase(name, str(stage), str(work), args.phase_timeout)
+               for name in PHASES + SKELETON_PHASES if name in only}
+    print_phase_table(results, baseline="skel-read" if args.skeleton else "bare")
+    if "mirror" in results and "per-prim" in results:
+        print(f"batched mirror speed-up over per-prim: {results['per-prim']['seconds'] / results['mirror']['seconds']:.1f}x")
+    if not args.keep:
+        print(f"(work files in {work}; remove when done)")
+    _above_floors(results)
 
 
 def _animation_arrays(stage) -> list[list]:
@@ -207,54 +252,6 @@ def _above_floors(results: dict) -> None:
                       f" + {(m - f) / r:.2f}x above it")
     if read:
         print("load average (1, 5, 15 min) after the runs: " + ", ".join(f"{x:.2f}" for x in os.getloadavg()))
-
-
-def run_phase(name: str, path: str, out_dir: str, timeout: float) -> dict:
-    command = [sys.executable, __file__, "--phase", name, "--stage", path, "--out", out_dir]
-    return run_phase_command(name, command, timeout)
-
-
-def main() -> None:
-    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    parser.add_argument("--count", type=int, default=100_000, help="Xforms in the stage (default 100,000)")
-    parser.add_argument("--only", nargs="*", default=None, choices=PHASES + SKELETON_PHASES,
-                        help="phases (default: bare mirror measure check; all skel- phases with --skeleton)")
-    parser.add_argument("--skeleton", type=int, metavar="J", help="mirror a skeleton of J joints instead")
-    parser.add_argument("--frames", type=int, default=48, help="animation time samples of --skeleton (48)")
-    parser.add_argument("--keep", metavar="DIR", help="build the stage in DIR and keep it (reused when present)")
-    parser.add_argument("--phase-timeout", type=float, default=3600)
-    parser.add_argument("--repeat", type=int, default=1, help="runs per phase, the fastest reported (1)")
-    parser.add_argument("--phase", help=argparse.SUPPRESS)
-    parser.add_argument("--stage", help=argparse.SUPPRESS)
-    parser.add_argument("--out", help=argparse.SUPPRESS)
-    args = parser.parse_args()
-    if args.phase:
-        print(json.dumps(phase(args.phase, args.stage, args.out)))
-        return
-
-    import tempfile
-
-    work = Path(args.keep) if args.keep else Path(tempfile.mkdtemp(prefix="usd-xform-mirror-"))
-    work.mkdir(parents=True, exist_ok=True)
-    if args.skeleton:
-        stage = work / f"skeleton{args.skeleton}x{args.frames}.usdc"
-        if not stage.exists():
-            build_skeleton(str(stage), args.skeleton, args.frames)
-        only = args.only or list(SKELETON_PHASES)
-    else:
-        stage = work / f"scale{args.count}.usdc"
-        if not stage.exists():
-            build(str(stage), args.count)
-        only = args.only or ["bare", "mirror", "measure", "check"]
-    results = {name: min((run_phase(name, str(stage), str(work), args.phase_timeout) for _ in range(args.repeat)),
-                         key=lambda r: r["seconds"])
-               for name in PHASES + SKELETON_PHASES if name in only}
-    print_phase_table(results, baseline="skel-read" if args.skeleton else "bare")
-    _above_floors(results)
-    if "mirror" in results and "per-prim" in results:
-        print(f"batched mirror speed-up over per-prim: {results['per-prim']['seconds'] / results['mirror']['seconds']:.1f}x")
-    if not args.keep:
-        print(f"(work files in {work}; remove when done)")
 
 
 if __name__ == "__main__":
