@@ -84,17 +84,18 @@ paths:
           enum:
           - json
           - html
+          - text
           type: string
-          description: '`html`: answer with the report as one self-contained HTML page (text/html) instead
-            of JSON; a layer produced must then go to `output.path`'
+          description: '`html`: answer with the report as one self-contained HTML page (text/html); `text`:
+            as `usd-xform check --format text` prints it (text/plain); a fixed layer must then go to `output.path`'
           default: json
           title: Format
-        description: '`html`: answer with the report as one self-contained HTML page (text/html) instead
-          of JSON; a layer produced must then go to `output.path`'
+        description: '`html`: answer with the report as one self-contained HTML page (text/html); `text`:
+          as `usd-xform check --format text` prints it (text/plain); a fixed layer must then go to `output.path`'
       responses:
         '200':
           description: 'the report as JSON, or with `download=true` the resulting layer (Content-Disposition:
-            attachment); with `format=html` the report page'
+            attachment); with `format=html` the report page; with `format=text` the text report'
           content:
             application/json:
               schema:
@@ -116,6 +117,9 @@ paths:
                 type: string
                 format: binary
             text/html:
+              schema:
+                type: string
+            text/plain:
               schema:
                 type: string
         '400':

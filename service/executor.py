@@ -38,6 +38,7 @@ from collections.abc import Awaitable, Callable
 from dataclasses import asdict, dataclass
 from typing import Any, Protocol
 
+from service.answers import RawJSON
 from service.core.config import Settings
 from service.workers import JobError, JobTimeout, PoolBusy, PoolError, WorkerCrashed, WorkerPool, answer
 from usd_xform.errors import UsdXformError
@@ -107,7 +108,7 @@ class _WorkerCalls:
         directory, label = args["input_path"], args["label"].rstrip("/")
         files = await self._call("service.jobs:list_files", spec.timeout, directory=directory, options=args["options"])
         await progress(0, len(files))
-        reports: list[dict[str, Any] | None] = [None] * len(files)
+        reports: list[RawJSON | dict[str, Any] | None] = [None] * len(files)
         pending = iter(enumerate(files))
         done = 0
 
@@ -116,10 +117,11 @@ class _WorkerCalls:
             for index, path in pending:
                 name = f"{label}/{os.path.relpath(path, directory)}"
                 try:
-                    reports[index] = await self._call(
+                    answer = await self._call(
                         "service.jobs:check_one", spec.timeout,
                         input_path=path, label=name, roots=args["roots"], options=args["options"],
                     )
+                    reports[index] = answer["report"]
                 except PoolError as exc:  # this file's failure (timeout, crash, refused dependency), not the job's
                     reports[index] = {"file": name, "error": str(exc)}
                 done += 1

@@ -4,7 +4,8 @@
 whenever one of its ``concurrency`` places is free, runs it on the executor
 (:mod:`service.executor`) and records how it ended:
 
-* ``succeeded``: the answer goes to ``<job dir>/result.json`` and the resulting
+* ``succeeded``: the report, as the worker rendered it, goes to ``<job dir>/report.json``,
+  the rest of the answer to ``<job dir>/result.json`` and the resulting
   layer, unless written to ``output.path``, to ``<job dir>/out/``; a result larger
   than ``max_result_bytes`` (answer and layer) fails the job instead (413,
   ``ResultTooLarge``).
@@ -31,6 +32,7 @@ import shutil
 from pathlib import Path
 from typing import Any
 
+from service.answers import RawJSON
 from service.executor import JobExecutor, JobSpec
 from service.jobstore import JobRecord, JobStore
 from service.workers import PoolError
@@ -38,6 +40,7 @@ from service.workers import PoolError
 log = logging.getLogger("usd_xform.service.jobs")
 
 RESULT_FILE = "result.json"
+REPORT_FILE = "report.json"
 OUTPUT_DIR = "out"
 UPLOAD_DIR = "in"
 
@@ -149,6 +152,7 @@ class JobRunner:
 
     async def _succeed(self, job_id: str, spec: JobSpec, directory: Path, result: dict[str, Any]) -> None:
         result["file"] = spec.args["label"]
+        result.pop("timing", None)
         size = await asyncio.to_thread(_keep_result, directory, result, spec)
         if size > self.max_result_bytes:
             await asyncio.to_thread(_drop_result, directory)
@@ -162,7 +166,8 @@ class JobRunner:
 
 def _keep_result(directory: Path, result: dict[str, Any], spec: JobSpec) -> int:
     """Move the resulting layer into ``directory/out`` (unless it went to
-    ``output.path``), write the answer atomically; returns the bytes kept."""
+    ``output.path``), write the report (:class:`~service.answers.RawJSON`, as the
+    worker rendered it) and the rest of the answer atomically; returns the bytes kept."""
     size = 0
     output = result.get("output")
     destination = ((spec.args.get("options") or {}).get("output") or {}).get("path")
@@ -177,18 +182,29 @@ def _keep_result(directory: Path, result: dict[str, Any], spec: JobSpec) -> int:
             shutil.move(written, kept)
         output["written"] = f"{OUTPUT_DIR}/{kept.name}"
         size += kept.stat().st_size
-    text = json.dumps(result).encode()
-    work = directory / f".{RESULT_FILE}.part"
-    work.write_bytes(text)
-    os.replace(work, directory / RESULT_FILE)
-    return size + len(text)
+    report = result.pop("report")
+    size += _write(directory / REPORT_FILE, report.data)
+    return size + _write(directory / RESULT_FILE, json.dumps(result).encode())
+
+
+def _write(path: Path, data: bytes) -> int:
+    work = path.with_name(f".{path.name}.part")
+    work.write_bytes(data)
+    os.replace(work, path)
+    return len(data)
 
 
 def _drop_result(directory: Path) -> None:
     shutil.rmtree(directory / OUTPUT_DIR, ignore_errors=True)
-    (directory / RESULT_FILE).unlink(missing_ok=True)
+    for name in (RESULT_FILE, REPORT_FILE):
+        (directory / name).unlink(missing_ok=True)
 
 
 def read_result(directory: Path) -> dict[str, Any]:
-    """The answer a job kept (see :func:`_keep_result`)."""
-    return json.loads((directory / RESULT_FILE).read_bytes())
+    """The answer a job kept (see :func:`_keep_result`), its ``report`` as
+    :class:`~service.answers.RawJSON` (a dict in a result kept by an earlier version)."""
+    result = json.loads((directory / RESULT_FILE).read_bytes())
+    report = directory / REPORT_FILE
+    if report.exists():
+        result["report"] = RawJSON(report.read_bytes())
+    return result

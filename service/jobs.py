@@ -19,9 +19,12 @@ Each operation job is called with the same plain, picklable arguments:
     For operations that produce a layer: ``{"path", "mode", "format"}`` with ``path``
     the real destination; None otherwise.
 
-and returns a JSON-ready dict ``{"report": ..., "output": ... | None, ...}``.  With
-``html=True`` the dict also has ``"html"``: the report as the CLI's ``--format html``
-page, rendered from the relabelled report (so it names the input as the client did).
+and returns a dict ``{"report": ..., "output": ... | None, "timing": ..., ...}`` whose
+``report`` is :class:`service.answers.RawJSON`: rendered here, by the library's
+renderers, with the paths already relabelled, so that the server copies it into the
+answer as it is.  With ``page="html"`` (or ``"text"``, for check) the dict has that
+page instead (``"html"``: the CLI's ``--format html`` page), rendered from the
+relabelled report (so it names the input as the client did).
 A check of a directory (a job of :mod:`service.executor`) is :func:`list_files`,
 then :func:`check_one` per file, then :func:`check_summary`.  This module is
 imported only by workers: it is the one place the service reaches usd-core.
@@ -31,13 +34,17 @@ from __future__ import annotations
 
 import functools
 import hashlib
-import json
 import os
 from collections.abc import Callable, Sequence
+from dataclasses import dataclass, field
 from typing import Any
 
 from pxr import Ar, Sdf, UsdUtils
+from pydantic import BaseModel
+from pydantic_core import to_json
 
+from service import answers
+from service.answers import RawJSON, Relabel
 from service.layer_deps import vet_dependencies
 from service.sandbox import PathRefused, is_inside
 from usd_xform.check import check_file, collect_files
@@ -46,12 +53,13 @@ from usd_xform.check.options import CheckOptions, FixOptions
 from usd_xform.check.rules import ALL, all_rules, get_rule
 from usd_xform.decompose import decompose_stage
 from usd_xform.errors import InputError, UsageError, UsdXformError
-from usd_xform.mirror.api import MirrorOptions, MirrorReport, measure_file, mirror_file
+from usd_xform.mirror.api import MirrorOptions, measure_file, mirror_file
 from usd_xform.mirror.html import render_html as render_mirror_html
 from usd_xform.read import open_stage
-from usd_xform.report import CheckReport, FileReport, render_sarif
+from usd_xform import __version__
+from usd_xform.report import CheckReport, FileReport, render_json, render_text, sarif_log
 from usd_xform.report.html import render_html as render_check_html
-from usd_xform.rewrite import RewriteReport, parse_targets, rewrite_file
+from usd_xform.rewrite import parse_targets, rewrite_file
 from usd_xform.rewrite.html import render_html as render_rewrite_html
 
 _FAIL_RANK = {"info": 0, "warning": 1, "error": 2}
@@ -88,35 +96,48 @@ def operation(job: Callable[..., dict]) -> Callable[..., dict]:
     """Wrap ``job(input_path, label, options, output)`` as an operation job.
 
     The wrapper vets the input's dependencies (keeping the opened layers alive
-    while the job composes and the page is drawn), drops the service-only options,
-    relabels the answer and any :class:`usd_xform.errors.UsdXformError` message,
-    describes the written layer and, with ``html``, renders the report page.
+    while the job composes and the report is rendered), drops the service-only
+    options, relabels the answer and any :class:`usd_xform.errors.UsdXformError`
+    message, describes the written layer and renders the job's ``report`` (a model,
+    see :data:`_RENDER`): as :class:`service.answers.RawJSON` in ``"report"``, or with
+    ``page`` (``html``, ``text``) as that page in ``answer[page]``.  ``"timing"`` says
+    where the worker's time went (seconds: ``vet``, the job's own name, ``render``,
+    ``worker`` the whole call).
     """
 
     @functools.wraps(job)
     def run(input_path: str, label: str, roots: Sequence[str], options: dict, output: dict | None = None,
-            html: bool = False) -> dict:
-        relabel = functools.partial(_relabel, input_path=input_path, label=label, roots=roots)
+            page: str = "json") -> dict:
+        timing: dict[str, float] = {}
+        relabel = Relabel(input_path, label, roots)
         options = {k: v for k, v in options.items() if k not in _SERVICE_FIELDS}
-        try:
-            if not is_inside(input_path, roots):  # a directory check's file may be a symlink
-                raise PathRefused(f"{label}: a symlink leads outside the allowed roots")
-            layers = vet_dependencies(input_path, roots, label)
-            result = job(input_path, label, options, output)
-        except UsdXformError as exc:
-            exc.args = (relabel(str(exc)),)
-            if isinstance(getattr(exc, "details", None), dict):
-                exc.details = relabel(exc.details)
-            raise
-        written = result.pop("written", False)
-        if written and "beside" in output:
-            anchor_beside(output["path"], output["beside"])
-        answer = relabel(result)
-        answer["output"] = _describe(output) if written else None
-        if html:  # while the vetted layers are still open
-            answer["html"] = _HTML[job.__name__](answer, {label: input_path})
-        del layers
-        answer.pop("fixed", None)
+        with answers.timing(timing, "worker"):
+            try:
+                if not is_inside(input_path, roots):  # a directory check's file may be a symlink
+                    raise PathRefused(f"{label}: a symlink leads outside the allowed roots")
+                with answers.timing(timing, "vet"):
+                    layers = vet_dependencies(input_path, roots, label)
+                with answers.timing(timing, job.__name__):
+                    result = job(input_path, label, options, output)
+            except UsdXformError as exc:
+                exc.args = (relabel.text(str(exc)),)
+                if isinstance(getattr(exc, "details", None), dict):
+                    exc.details = relabel.value(exc.details)
+                raise
+            written = result.pop("written", False)
+            if written and "beside" in output:
+                anchor_beside(output["path"], output["beside"])
+            report = result.pop("report")
+            answer = relabel.value(result)
+            answer["output"] = _describe(output) if written else None
+            with answers.timing(timing, "render"):  # while the vetted layers are still open
+                render = _RENDER[job.__name__]
+                if page == "json":
+                    answer["report"] = RawJSON(relabel.json(render.json(report)).encode())
+                else:
+                    answer[page] = render.page(page, report, relabel, {label: input_path})
+            del layers
+        answer["timing"] = timing
         return answer
 
     return run
@@ -124,8 +145,8 @@ def operation(job: Callable[..., dict]) -> Callable[..., dict]:
 
 @operation
 def check(input_path: str, label: str, options: dict, output: dict | None) -> dict:
-    """``usd-xform check`` on one file: the JSON (or SARIF) report, whether it fails,
-    and with ``fix`` (and ``output``) the fixed layer."""
+    """``usd-xform check`` on one file: the report (a :class:`_CheckAnswer`), whether it
+    fails, and with ``fix`` (and ``output``) the fixed layer."""
     fail_on, report_format, fix = options.pop("fail_on"), options.pop("format"), options.pop("fix")
     fixing = None
     if fix != "none" and output is not None:
@@ -135,8 +156,9 @@ def check(input_path: str, label: str, options: dict, output: dict | None) -> di
     file_report = check_file(input_path, settings, fixing)
     if file_report.error is not None:
         raise InputError(f"{input_path}: {file_report.error}")
-    return {**_check_answer(CheckReport.of([file_report]), fail_on, report_format), "written": fixing is not None,
-            "fixed": [f.model_dump(mode="json") for f in file_report.fixed]}
+    report = CheckReport.of([file_report])
+    return {"report": _CheckAnswer(report, report_format == "sarif"), "failed": _failed(report, fail_on),
+            "written": fixing is not None}
 
 
 def list_files(directory: str, options: dict) -> list[str]:
@@ -159,28 +181,44 @@ def _file_check_options(options: dict) -> CheckOptions:
 
 @operation
 def check_one(input_path: str, label: str, options: dict, output: dict | None) -> dict:
-    """One file of a directory check: its :class:`usd_xform.report.FileReport` as a
-    dict (an unreadable file is the report's ``error``, not an exception)."""
+    """One file of a directory check: its :class:`usd_xform.report.FileReport` (an
+    unreadable file is the report's ``error``, not an exception), as JSON in ``"report"``."""
     settings = _file_check_options(options)
-    return check_file(input_path, settings).model_dump(mode="json")
+    return {"report": check_file(input_path, settings)}
 
 
-def check_summary(label: str, reports: list[dict], options: dict) -> dict:
-    """The answer of a directory check from its files' reports (in file order),
-    shaped as :func:`check`'s."""
-    report = CheckReport.of([FileReport.model_validate(r) for r in reports])
-    return {**_check_answer(report, options["fail_on"], options["format"]), "file": label, "output": None}
+def check_summary(label: str, reports: list[RawJSON | dict], options: dict) -> dict:
+    """The answer of a directory check from its files' reports (in file order: the
+    ``"report"`` of :func:`check_one`, or a ``{"file", "error"}`` dict for a file whose
+    call failed), shaped as :func:`check`'s."""
+    report = CheckReport.of([
+        FileReport.model_validate_json(r.data) if isinstance(r, RawJSON) else FileReport.model_validate(r)
+        for r in reports
+    ])
+    body = _CheckAnswer(report, options["format"] == "sarif")
+    return {"report": RawJSON(body.json().encode()), "failed": _failed(report, options["fail_on"]), "file": label,
+            "output": None}
 
 
-def _check_answer(report: CheckReport, fail_on: str, report_format: str) -> dict:
-    """``report`` as JSON (or SARIF) and whether a finding reaches ``fail_on``."""
+def _failed(report: CheckReport, fail_on: str) -> bool:
+    """Whether a finding of ``report`` reaches ``fail_on``."""
     worst = report.worst()
-    failed = fail_on != "never" and worst is not None and worst.rank >= _FAIL_RANK[fail_on]
-    if report_format == "sarif":
-        body: Any = json.loads(render_sarif(report, all_rules()))
-    else:
-        body = report.model_dump(mode="json")
-    return {"report": body, "failed": failed}
+    return fail_on != "never" and worst is not None and worst.rank >= _FAIL_RANK[fail_on]
+
+
+@dataclass(frozen=True)
+class _CheckAnswer:
+    """A check's report and whether it is answered as SARIF."""
+
+    report: CheckReport
+    sarif: bool
+
+    def json(self) -> str:
+        """The report as the library renders it, on one line: ``render_json``, or the
+        SARIF log of ``render_sarif`` (every rule listed)."""
+        if self.sarif:
+            return to_json(sarif_log(self.report, all_rules(), __version__)).decode()
+        return render_json(self.report, indent=None).removesuffix("\n")
 
 
 @operation
@@ -196,9 +234,8 @@ def mirror(input_path: str, label: str, options: dict, output: dict | None) -> d
     dry_run = options.pop("dry_run")
     settings = MirrorOptions(**{k: v for k, v in options.items() if v is not None})
     if dry_run or output is None:
-        return {"report": measure_file(input_path, settings).model_dump(mode="json")}
-    report = mirror_file(input_path, settings, output=output["path"], mode=output["mode"])
-    return {"report": report.model_dump(mode="json"), "written": True}
+        return {"report": measure_file(input_path, settings)}
+    return {"report": mirror_file(input_path, settings, output=output["path"], mode=output["mode"]), "written": True}
 
 
 @operation
@@ -208,25 +245,46 @@ def rewrite(input_path: str, label: str, options: dict, output: dict) -> dict:
     report = rewrite_file(
         input_path, spec, output=output["path"], mode=output["mode"], ops=options["ops"], keep_children=options["keep_children"]
     )
-    return {"report": report.model_dump(mode="json"), "written": True}
+    return {"report": report, "written": True}
 
 
-def _check_html(answer: dict, files: dict[str, str]) -> str:
-    findings = answer["report"].get("findings")
-    if findings is None:  # SARIF was asked for: the route refuses html with it
-        raise InputError("format=html needs the JSON report")
-    output = answer["output"]["filename"] if answer.get("output") else None
-    file = FileReport(file=next(iter(files)), findings=findings, fixed=answer["fixed"], output=output)
-    report = CheckReport.of([file])
+@dataclass(frozen=True)
+class _Renderer:
+    """How an operation's report is answered: ``json(report)``, its JSON text; and
+    ``pages[page](report, files)``, a page drawn from the report relabelled (the
+    input's real path per label in ``files``, for the check's pictures)."""
+
+    json: Callable[[Any], str]
+    pages: dict[str, Callable[[Any, dict[str, str]], str]] = field(default_factory=dict)
+
+    def page(self, page: str, report: Any, relabel: Relabel, files: dict[str, str]) -> str:
+        if page not in self.pages:
+            raise InputError(f"format={page}: this operation has no {page} report")
+        return self.pages[page](_relabelled(report, relabel), files)
+
+
+def _relabelled(report: Any, relabel: Relabel) -> Any:
+    """``report`` (a model, or a check's :class:`_CheckAnswer`) with its paths relabelled."""
+    if isinstance(report, _CheckAnswer):
+        return CheckReport.of([_relabelled(file, relabel) for file in report.report.files])
+    return type(report).model_validate_json(relabel.json(report.model_dump_json()))
+
+
+def _check_page(report: CheckReport, files: dict[str, str]) -> str:
     return render_check_html(report, all_rules(), matrices=functools.partial(finding_matrices, files=files))
 
 
-#: Per operation, its ``--format html`` page from the relabelled answer (and, for the
-#: check's pictures, the input's real path per label).
-_HTML: dict[str, Callable[[dict, dict[str, str]], str]] = {
-    "check": _check_html,
-    "mirror": lambda answer, files: render_mirror_html(MirrorReport.model_validate(answer["report"])),
-    "rewrite": lambda answer, files: render_rewrite_html(RewriteReport.model_validate(answer["report"])),
+def _model_json(report: BaseModel) -> str:
+    return report.model_dump_json()
+
+
+#: Per operation job, how its report is answered.
+_RENDER: dict[str, _Renderer] = {
+    "check": _Renderer(_CheckAnswer.json, {"html": _check_page, "text": lambda report, files: render_text(report)}),
+    "check_one": _Renderer(_model_json),
+    "decompose": _Renderer(lambda records: to_json(records).decode()),
+    "mirror": _Renderer(_model_json, {"html": lambda report, files: render_mirror_html(report)}),
+    "rewrite": _Renderer(_model_json, {"html": lambda report, files: render_rewrite_html(report)}),
 }
 
 
@@ -264,27 +322,3 @@ def _describe(output: dict) -> dict:
         "sha256": digest.hexdigest(),
         "written": path,
     }
-
-
-def _relabel(value: Any, input_path: str, label: str, roots: Sequence[str]) -> Any:
-    """``value`` with the input's path shown as ``label`` and other paths shown
-    relative to their root (the upload directory or an asset root)."""
-    prefixes = sorted((root.rstrip(os.sep) + os.sep for root in roots), key=len, reverse=True)
-
-    def replace(text: str) -> str:
-        text = text.replace(input_path, label)
-        for prefix in prefixes:
-            text = text.replace(prefix, "")
-        return text
-
-    return _map_strings(value, replace)
-
-
-def _map_strings(value: Any, fn: Callable[[str], str]) -> Any:
-    if isinstance(value, str):
-        return fn(value)
-    if isinstance(value, dict):
-        return {fn(k) if isinstance(k, str) else k: _map_strings(v, fn) for k, v in value.items()}
-    if isinstance(value, list | tuple):
-        return [_map_strings(v, fn) for v in value]
-    return value

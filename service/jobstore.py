@@ -1,8 +1,9 @@
 """The records of the service's jobs: one SQLite file (stdlib ``sqlite3``, WAL) under the state dir.
 
 A job's files live beside the database, in ``<state dir>/jobs/<id>/``: ``in/``
-(an upload, until the job ends), ``out/`` (the resulting layer) and
-``result.json`` (the answer).  The database says what each job is: its owner (a
+(an upload, until the job ends), ``out/`` (the resulting layer),
+``report.json`` (the report, as the worker rendered it) and ``result.json`` (the
+rest of the answer).  The database says what each job is: its owner (a
 SHA-256 of the bearer token that created it, never the token), the operation and
 what to run (:class:`JobRecord` ``spec``, JSON), its state, progress, timestamps
 (seconds since the epoch) and, when it failed, why.

@@ -14,13 +14,14 @@ import hmac
 import shutil
 import tempfile
 from collections.abc import AsyncIterator, Callable
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Annotated, Any
 
 from fastapi import Depends, Request
 from pydantic import BaseModel, ValidationError
 
+from service.answers import timing
 from service.core.config import Settings
 from service.errors import RequestInvalid, Unauthorized, UnsupportedMediaType, UploadTooLarge, validation_message
 from service.jobrunner import OUTPUT_DIR, UPLOAD_DIR, JobRunner
@@ -89,6 +90,8 @@ class StagedInput:
     workdir: Path
     options: Any
     uploaded: bool
+    #: Seconds per part of the request (``upload``, then the worker's parts): ``Server-Timing``.
+    timing: dict[str, float] = field(default_factory=dict)
 
     def job_args(self) -> dict[str, Any]:
         """The arguments every job of :mod:`service.jobs` takes."""
@@ -121,9 +124,11 @@ async def _stage(
     request_model: type[BaseModel],
 ) -> StagedInput:
     if _is_multipart(request):
-        upload, upload_dir = await _receive(request, settings, workdir, ("options",))
+        parts: dict[str, float] = {}
+        with timing(parts, "upload"):
+            upload, upload_dir = await _receive(request, settings, workdir, ("options",))
         options = _validate(options_model, upload.options or "{}", "options")
-        return StagedInput(upload.path, upload.filename, [str(upload_dir)], workdir, options, uploaded=True)
+        return StagedInput(upload.path, upload.filename, [str(upload_dir)], workdir, options, uploaded=True, timing=parts)
     parsed = _validate(request_model, await _read_body(request, settings.max_json_bytes) or b"{}", "body")
     path = resolve_input(parsed.path, settings.asset_roots)
     options = options_model.model_validate(parsed.model_dump(exclude=set(PathInput.model_fields)))

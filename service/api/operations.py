@@ -13,11 +13,12 @@ import tempfile
 from pathlib import Path
 from typing import Annotated, Any, Literal
 
-from fastapi import Query
-from fastapi.responses import FileResponse, HTMLResponse
+from fastapi import Query, Response
+from fastapi.responses import FileResponse, HTMLResponse, PlainTextResponse
 from pydantic import BaseModel
 from starlette.background import BackgroundTask
 
+from service.answers import answer_json, server_timing, timing
 from service.api.deps import StagedInput
 from service.core.config import Settings
 from service.errors import ErrorBody
@@ -68,15 +69,21 @@ ReportFormat = Annotated[
                       "instead of JSON; a layer produced must then go to `output.path`"),
 ]
 
-#: The ``?format=html`` answer, documented beside the JSON one.
-HTML_CONTENT: dict[str, Any] = {"text/html": {"schema": {"type": "string"}}}
+#: The report pages (``?format=html``, check's ``?format=text``): media type and
+#: what the 200 answer's description says of them.
+PAGES: dict[str, tuple[str, str]] = {
+    "html": ("text/html", "with `format=html` the report page"),
+    "text": ("text/plain", "with `format=text` the text report"),
+}
 
 
-def with_html(responses: dict[int | str, dict[str, Any]]) -> dict[int | str, dict[str, Any]]:
-    """``responses`` with the ``?format=html`` page added to the 200 answer's media types."""
-    ok = responses[200]
-    return {**responses, 200: {**ok, "description": ok["description"] + "; with `format=html` the report page",
-                               "content": {**ok["content"], **HTML_CONTENT}}}
+def with_pages(responses: dict[int | str, dict[str, Any]], *pages: str) -> dict[int | str, dict[str, Any]]:
+    """``responses`` with the report ``pages`` (default html) added to the 200 answer's media types."""
+    ok = dict(responses[200])
+    for page in pages or ("html",):
+        media, note = PAGES[page]
+        ok = {**ok, "description": f"{ok['description']}; {note}", "content": {**ok["content"], media: {"schema": {"type": "string"}}}}
+    return {**responses, 200: ok}
 
 
 def request_body(
@@ -113,10 +120,30 @@ def request_body(
 
 
 async def run_job(pool: WorkerPool, job: str, staged: StagedInput, **extra: Any) -> dict[str, Any]:
-    """Run :mod:`service.jobs`' ``job`` on ``staged`` in a worker; returns the job's dict."""
-    result = await pool.run(f"service.jobs:{job}", timeout=staged.options.timeout, **staged.job_args(), **extra)
+    """Run :mod:`service.jobs`' ``job`` on ``staged`` in a worker; returns the job's dict
+    (its report rendered, :class:`service.answers.RawJSON`).  The worker's timing goes
+    to ``staged.timing``, with ``handover``: the rest of the call (queue, pipe)."""
+    with timing(staged.timing, "handover"):
+        result = await pool.run(f"service.jobs:{job}", timeout=staged.options.timeout, **staged.job_args(), **extra)
+    worker = result.pop("timing", {})
+    handover = staged.timing.pop("handover") - worker.get("worker", 0.0)
+    staged.timing.update({**worker, "handover": handover})
     result["file"] = staged.label
     return result
+
+
+def json_answer(model: type[BaseModel], result: dict[str, Any], staged: StagedInput) -> Response:
+    """``result`` as ``model``'s JSON (its rendered report copied in, see
+    :func:`service.answers.answer_json`), with the request's ``Server-Timing``."""
+    with timing(staged.timing, "respond"):
+        body = answer_json(model, result)
+    return Response(body, media_type="application/json", headers=timing_headers(staged))
+
+
+def timing_headers(staged: StagedInput) -> dict[str, str]:
+    """``Server-Timing``: where the request's time went (upload, vet, the operation,
+    render, worker, handover, respond)."""
+    return {"Server-Timing": server_timing(staged.timing)}
 
 
 def plan_output(
@@ -167,55 +194,65 @@ def refuse_download(download: bool) -> None:
         raise UsageError("download: this request produces no layer (check needs fix; mirror without dry_run)")
 
 
-def refuse_html_without_path(html: bool, writes: bool, spec: OutputSpec | None, download: bool) -> None:
-    """400 for ``?format=html`` where the answer would have to carry the layer too."""
-    if not html:
+def refuse_page_without_path(page: str | None, writes: bool, spec: OutputSpec | None, download: bool) -> None:
+    """400 for ``?format=html`` (or ``text``) where the answer would have to carry the layer too."""
+    if page is None:
         return
     if download:
-        raise UsageError("format=html answers with the report page; download=true answers with the layer: ask one")
+        raise UsageError(f"format={page} answers with the report page; download=true answers with the layer: ask one")
     if writes and (spec is None or spec.path is None):
-        raise UsageError("format=html: the page cannot carry the resulting layer; set output.path "
+        raise UsageError(f"format={page}: the page cannot carry the resulting layer; set output.path "
                          "(written under the asset roots) or ask format=json")
+
+
+#: The answer classes of the report pages (``?format=html``, check's ``?format=text``).
+PAGE_RESPONSES: dict[str, type[Response]] = {"html": HTMLResponse, "text": PlainTextResponse}
 
 
 async def run_layer_job(
     pool: WorkerPool, job: str, staged: StagedInput, settings: Settings, download: bool, *, writes: bool, label: str,
-    report_format: str = "json",
-) -> Any:
+    model: type[BaseModel], report_format: str = "json",
+) -> Response:
     """Run an operation that produces a layer when ``writes`` (named ``<stem>.<label>.<fmt>``)
-    and answer with :func:`respond`; without ``writes``, ``download`` is refused.  With
-    ``report_format="html"`` the answer is the report page (:func:`service.jobs.operation`)."""
+    and answer with :func:`respond` (``model``'s JSON); without ``writes``, ``download`` is
+    refused.  With ``report_format`` ``html`` (or ``text``) the answer is that report page
+    (rendered in the worker, :func:`service.jobs.operation`)."""
     spec = staged.options.output
-    html = report_format == "html"
-    refuse_html_without_path(html, writes, spec, download)
+    page = None if report_format == "json" else report_format
+    refuse_page_without_path(page, writes, spec, download)
     if writes:
         output = plan_output(staged, spec, settings, label, download)
     else:
         refuse_download(download)
         output = None
-    result = await run_job(pool, job, staged, output=output, html=html)
-    if html:
+    result = await run_job(pool, job, staged, output=output, page=report_format)
+    if page is not None:
         failed = result.get("failed")
-        headers = {} if failed is None else {"X-Usd-Xform-Failed": str(bool(failed)).lower()}
-        return HTMLResponse(result["html"], headers=headers)
-    return respond(result, staged, spec, download)
+        headers = timing_headers(staged)
+        if failed is not None:
+            headers["X-Usd-Xform-Failed"] = str(bool(failed)).lower()
+        return PAGE_RESPONSES[page](result[page], headers=headers)
+    return respond(result, staged, spec, download, model)
 
 
-def respond(result: dict[str, Any], staged: StagedInput, spec: OutputSpec | None, download: bool) -> Any:
-    """The answer of a job: JSON (the layer inline as base64, or the path it was written
-    to) or, with ``download``, the layer itself as an attachment."""
+def respond(
+    result: dict[str, Any], staged: StagedInput, spec: OutputSpec | None, download: bool, model: type[BaseModel]
+) -> Response:
+    """The answer of a job: ``model``'s JSON (the layer inline as base64, or the path it
+    was written to) or, with ``download``, the layer itself as an attachment."""
     output = result.get("output")
-    if output is None:
-        return result
-    written = Path(output.pop("written"))
-    if spec is not None and spec.path is not None:
-        output["path"] = spec.path
-        return result
-    if download:
-        folder = Path(tempfile.mkdtemp(prefix="usd-xform-download-", dir=staged.workdir.parent))
-        kept = Path(shutil.move(written, folder / output["filename"]))
-        return layer_download(kept, output, BackgroundTask(shutil.rmtree, folder, ignore_errors=True))
-    return with_layer_inline(result, written)
+    if output is not None:
+        written = Path(output.pop("written"))
+        if spec is not None and spec.path is not None:
+            output["path"] = spec.path
+        elif download:
+            folder = Path(tempfile.mkdtemp(prefix="usd-xform-download-", dir=staged.workdir.parent))
+            kept = Path(shutil.move(written, folder / output["filename"]))
+            return layer_download(kept, output, BackgroundTask(shutil.rmtree, folder, ignore_errors=True))
+        else:
+            with timing(staged.timing, "respond"):
+                with_layer_inline(result, written)
+    return json_answer(model, result, staged)
 
 
 def layer_download(path: Path, output: dict[str, Any], background: BackgroundTask | None = None) -> FileResponse:

@@ -4,10 +4,10 @@ from __future__ import annotations
 
 from typing import Annotated
 
-from fastapi import APIRouter, Depends
+from fastapi import APIRouter, Depends, Response
 
 from service.api.deps import PoolDep, StagedInput, staged_input
-from service.api.operations import ERROR_RESPONSES, request_body, run_job
+from service.api.operations import ERROR_RESPONSES, json_answer, request_body, run_job
 from service.models import DecomposeOptions, DecomposeRequest, OperationResponse
 
 router = APIRouter(prefix="/decompose", tags=["decompose"])
@@ -24,5 +24,5 @@ DecomposeInput = Annotated[StagedInput, Depends(staged_input(DecomposeOptions, D
     responses=ERROR_RESPONSES,
     openapi_extra=request_body(DecomposeOptions, DecomposeRequest),
 )
-async def decompose(staged: DecomposeInput, pool: PoolDep) -> dict:
-    return await run_job(pool, "decompose", staged)
+async def decompose(staged: DecomposeInput, pool: PoolDep) -> Response:
+    return json_answer(OperationResponse, await run_job(pool, "decompose", staged), staged)

@@ -20,6 +20,7 @@ from typing import Annotated, Any
 from fastapi import APIRouter, Query, Request, Response
 from fastapi.responses import JSONResponse
 
+from service.answers import answer_json
 from service.api.deps import OwnerDep, RunnerDep, SettingsDep, StoreDep, stage_job
 from service.api.operations import ERROR_RESPONSES, MEDIA_TYPES, layer_download, plan_output, request_body, with_layer_inline
 from service.core.config import Settings
@@ -159,11 +160,11 @@ async def get_job_result(
 
 
 def _answer(model: type[OperationResponse], result: dict[str, Any], layer: Path | None) -> bytes:
-    """The JSON of a job's answer, shaped by the synchronous endpoint's response model,
-    its layer inline when it kept one."""
+    """The JSON of a job's answer, shaped by the synchronous endpoint's response model
+    (the report copied in as the worker rendered it), its layer inline when it kept one."""
     if layer is not None:
         with_layer_inline(result, layer)
-    return model.model_validate(result).model_dump_json().encode()
+    return answer_json(model, result)
 
 
 @router.delete(

@@ -7,7 +7,7 @@ from typing import Annotated
 from fastapi import APIRouter, Depends, Query
 
 from service.api.deps import PoolDep, SettingsDep, StagedInput, staged_input
-from service.api.operations import DOWNLOAD_RESPONSE, ERROR_RESPONSES, ReportFormat, request_body, run_layer_job, with_html
+from service.api.operations import DOWNLOAD_RESPONSE, ERROR_RESPONSES, ReportFormat, request_body, run_layer_job, with_pages
 from service.models import MirrorOptions, MirrorRequest, OperationResponse
 
 router = APIRouter(prefix="/mirror", tags=["mirror"])
@@ -22,7 +22,7 @@ MirrorInput = Annotated[StagedInput, Depends(staged_input(MirrorOptions, MirrorR
     description="The report of `usd-xform mirror --format json` (pairs, plane, mode, the change per "
     "pair) and the mirrored layer: returned (base64, or the body itself with `download=true`) or "
     "written to `output.path`.  With `dry_run`, only the measurements.",
-    responses={**ERROR_RESPONSES, **with_html(DOWNLOAD_RESPONSE)},
+    responses={**ERROR_RESPONSES, **with_pages(DOWNLOAD_RESPONSE)},
     openapi_extra=request_body(MirrorOptions, MirrorRequest),
 )
 async def mirror(
@@ -34,4 +34,4 @@ async def mirror(
 ):
     options: MirrorOptions = staged.options
     return await run_layer_job(pool, "mirror", staged, settings, download, writes=not options.dry_run, label="mirrored",
-                               report_format=format)
+                               model=OperationResponse, report_format=format)
