@@ -48,10 +48,15 @@ class Relabel:
     and replacing it there is replacing it in the string.
     """
 
-    def __init__(self, input_path: str, label: str, roots: Sequence[str]) -> None:
+    def __init__(self, input_path: str | None, label: str = "", roots: Sequence[str] = ()) -> None:
         prefixes = sorted((root.rstrip(os.sep) + os.sep for root in roots), key=len, reverse=True)
-        self._pairs = [(input_path, label), *((prefix, "") for prefix in prefixes)]
+        pairs = [(input_path, label)] if input_path is not None else []
+        self._pairs = [*pairs, *((prefix, "") for prefix in prefixes)]
         self._json_pairs = [(_escaped(old), _escaped(new)) for old, new in self._pairs]
+
+    def __bool__(self) -> bool:
+        """Whether anything is replaced (``Relabel(None)`` replaces nothing)."""
+        return bool(self._pairs)
 
     def text(self, text: str) -> str:
         for old, new in self._pairs:

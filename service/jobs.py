@@ -133,7 +133,7 @@ def operation(job: Callable[..., dict]) -> Callable[..., dict]:
             with answers.timing(timing, "render"):  # while the vetted layers are still open
                 render = _RENDER[job.__name__]
                 if page == "json":
-                    answer["report"] = RawJSON(relabel.json(render.json(report)).encode())
+                    answer["report"] = RawJSON(render.json(report, relabel).encode())
                 else:
                     answer[page] = render.page(page, report, relabel, {label: input_path})
             del layers
@@ -196,7 +196,7 @@ def check_summary(label: str, reports: list[RawJSON | dict], options: dict) -> d
         for r in reports
     ])
     body = _CheckAnswer(report, options["format"] == "sarif")
-    return {"report": RawJSON(body.json().encode()), "failed": _failed(report, options["fail_on"]), "file": label,
+    return {"report": RawJSON(body.json(Relabel(None)).encode()), "failed": _failed(report, options["fail_on"]), "file": label,
             "output": None}
 
 
@@ -213,12 +213,13 @@ class _CheckAnswer:
     report: CheckReport
     sarif: bool
 
-    def json(self) -> str:
-        """The report as the library renders it, on one line: ``render_json``, or the
-        SARIF log of ``render_sarif`` (every rule listed)."""
+    def json(self, relabel: Relabel) -> str:
+        """The report as the library renders it, on one line, relabelled: ``render_json``,
+        or the SARIF log of ``render_sarif`` (every rule listed), drawn from the relabelled
+        report (its artifact URIs are made of the file names)."""
         if self.sarif:
-            return to_json(sarif_log(self.report, all_rules(), __version__)).decode()
-        return render_json(self.report, indent=None).removesuffix("\n")
+            return to_json(sarif_log(_relabelled(self, relabel), all_rules(), __version__)).decode()
+        return relabel.json(render_json(self.report, indent=None).removesuffix("\n"))
 
 
 @operation
@@ -250,11 +251,11 @@ def rewrite(input_path: str, label: str, options: dict, output: dict) -> dict:
 
 @dataclass(frozen=True)
 class _Renderer:
-    """How an operation's report is answered: ``json(report)``, its JSON text; and
-    ``pages[page](report, files)``, a page drawn from the report relabelled (the
-    input's real path per label in ``files``, for the check's pictures)."""
+    """How an operation's report is answered: ``json(report, relabel)``, its JSON text
+    relabelled; and ``pages[page](report, files)``, a page drawn from the report
+    relabelled (the input's real path per label in ``files``, for the check's pictures)."""
 
-    json: Callable[[Any], str]
+    json: Callable[[Any, Relabel], str]
     pages: dict[str, Callable[[Any, dict[str, str]], str]] = field(default_factory=dict)
 
     def page(self, page: str, report: Any, relabel: Relabel, files: dict[str, str]) -> str:
@@ -265,6 +266,8 @@ class _Renderer:
 
 def _relabelled(report: Any, relabel: Relabel) -> Any:
     """``report`` (a model, or a check's :class:`_CheckAnswer`) with its paths relabelled."""
+    if not relabel:
+        return report.report if isinstance(report, _CheckAnswer) else report
     if isinstance(report, _CheckAnswer):
         return CheckReport.of([_relabelled(file, relabel) for file in report.report.files])
     return type(report).model_validate_json(relabel.json(report.model_dump_json()))
@@ -274,15 +277,15 @@ def _check_page(report: CheckReport, files: dict[str, str]) -> str:
     return render_check_html(report, all_rules(), matrices=functools.partial(finding_matrices, files=files))
 
 
-def _model_json(report: BaseModel) -> str:
-    return report.model_dump_json()
+def _model_json(report: BaseModel, relabel: Relabel) -> str:
+    return relabel.json(report.model_dump_json())
 
 
 #: Per operation job, how its report is answered.
 _RENDER: dict[str, _Renderer] = {
     "check": _Renderer(_CheckAnswer.json, {"html": _check_page, "text": lambda report, files: render_text(report)}),
     "check_one": _Renderer(_model_json),
-    "decompose": _Renderer(lambda records: to_json(records).decode()),
+    "decompose": _Renderer(lambda records, relabel: relabel.json(to_json(records).decode())),
     "mirror": _Renderer(_model_json, {"html": lambda report, files: render_mirror_html(report)}),
     "rewrite": _Renderer(_model_json, {"html": lambda report, files: render_rewrite_html(report)}),
 }
