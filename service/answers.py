@@ -2,13 +2,14 @@
 
 A worker renders an operation's report itself (the library's ``render_json``, the
 SARIF log, a model's ``model_dump_json``) and hands back :class:`RawJSON`, the JSON
-text as bytes; the input's server path is replaced by the client's name for it in
-that text (:class:`Relabel`), never by walking objects.  The server then writes the
-answer around those bytes (:func:`answer_json`): the response model's fields in
-their order, each serialized as the model would serialize it, the ``RawJSON`` ones
-copied as they are.  So a report of 100k findings is never pickled as objects,
-validated, nor dumped again, and the answer is byte for byte what
-``model.model_validate(result).model_dump_json()`` gives for the same report.
+text as bytes, or writes it to a file of the request's directory and hands back
+:class:`JSONFile`; the input's server path is replaced by the client's name for it
+in that text (:class:`Relabel`), never by walking objects.  The server then writes
+the answer around it (:func:`answer_json`): the response model's fields in their
+order, each serialized as the model would serialize it, the rendered ones copied as
+they are (a file in blocks, as the answer is sent).  So a report of 100k findings is
+never pickled as objects, validated, nor dumped again, and the answer is byte for
+byte what ``model.model_validate(result).model_dump_json()`` gives for the same report.
 
 :func:`server_timing` writes the parts a request's time went to as a
 ``Server-Timing`` header (seconds in, milliseconds out).
@@ -70,11 +71,9 @@ class Relabel:
         return text
 
     def value(self, value: Any) -> Any:
-        """``value`` (dicts, lists, strings, :class:`RawJSON`) with every string relabelled."""
+        """``value`` (dicts, lists, strings) with every string relabelled."""
         if isinstance(value, str):
             return self.text(value)
-        if isinstance(value, RawJSON):
-            return RawJSON(self.json(value.data.decode()).encode())
         if isinstance(value, dict):
             return {self.text(k) if isinstance(k, str) else k: self.value(v) for k, v in value.items()}
         if isinstance(value, list | tuple):
@@ -87,23 +86,66 @@ def _escaped(text: str) -> str:
     return to_json(text).decode()[1:-1]
 
 
-def answer_json(model: type[BaseModel], result: Mapping[str, Any]) -> bytes:
+def answer_json(model: type[BaseModel], result: Mapping[str, Any]) -> JSONAnswer:
     """``result`` as the JSON of ``model``: what ``model.model_validate(result).model_dump_json()``
-    gives, with every :class:`RawJSON` value copied in as it is (not parsed).
+    gives, with every :class:`RawJSON` value (or :class:`JSONFile`) copied in as it is,
+    not parsed.
 
     Raises ``pydantic.ValidationError`` for a value ``model`` does not accept."""
-    fields = []
+    pieces: list[bytes | JSONFile] = []
     for name, info in model.model_fields.items():
         value = result.get(name, PydanticUndefined)
+        pieces.append((b"," if pieces else b"{") + to_json(name) + b":")
         if isinstance(value, RawJSON):
-            data = value.data
+            pieces.append(value.data)
+        elif isinstance(value, JSONFile):
+            pieces.append(value)
         else:
             if value is PydanticUndefined:
                 value = info.get_default(call_default_factory=True)
             adapter = _field_adapter(model, name)
-            data = adapter.dump_json(adapter.validate_python(value))
-        fields.append(to_json(name) + b":" + data)
-    return b"{" + b",".join(fields) + b"}"
+            pieces.append(adapter.dump_json(adapter.validate_python(value)))
+    return JSONAnswer([*pieces, b"}"])
+
+
+@dataclass(frozen=True)
+class JSONFile:
+    """A JSON value a worker wrote to the file at ``path`` (the report of a synchronous
+    request, in its request directory; a job's kept report): copied into the answer
+    from the file, never held whole."""
+
+    path: str
+
+
+class JSONAnswer:
+    """An answer's JSON as pieces, bytes and :class:`JSONFile` s, in order: iterating
+    gives its bytes, a file in blocks of :data:`BLOCK` bytes.  The files are opened
+    here, so the answer can be sent after their directory is removed."""
+
+    BLOCK = 1 << 20
+
+    def __init__(self, pieces: Sequence[bytes | JSONFile]) -> None:
+        self._pieces = [open(p.path, "rb") if isinstance(p, JSONFile) else p for p in pieces]  # noqa: SIM115
+        self.size = sum(os.fstat(p.fileno()).st_size if not isinstance(p, bytes) else len(p) for p in self._pieces)
+
+    def __iter__(self) -> Iterator[bytes]:
+        try:
+            for piece in self._pieces:
+                if isinstance(piece, bytes):
+                    yield piece
+                else:
+                    yield from iter(lambda handle=piece: handle.read(self.BLOCK), b"")
+        finally:
+            self.close()
+
+    def close(self) -> None:
+        for piece in self._pieces:
+            if not isinstance(piece, bytes):
+                piece.close()
+
+    def read(self) -> bytes:
+        """The whole answer."""
+        return b"".join(self)
 
 
 @functools.cache

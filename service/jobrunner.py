@@ -32,7 +32,7 @@ import shutil
 from pathlib import Path
 from typing import Any
 
-from service.answers import RawJSON
+from service.answers import JSONFile
 from service.executor import JobExecutor, JobSpec
 from service.jobstore import JobRecord, JobStore
 from service.workers import PoolError
@@ -166,8 +166,8 @@ class JobRunner:
 
 def _keep_result(directory: Path, result: dict[str, Any], spec: JobSpec) -> int:
     """Move the resulting layer into ``directory/out`` (unless it went to
-    ``output.path``), write the report (:class:`~service.answers.RawJSON`, as the
-    worker rendered it) and the rest of the answer atomically; returns the bytes kept."""
+    ``output.path``), write the report (the worker's :class:`~service.answers.RawJSON`)
+    and the rest of the answer atomically; returns the bytes kept."""
     size = 0
     output = result.get("output")
     destination = ((spec.args.get("options") or {}).get("output") or {}).get("path")
@@ -201,10 +201,10 @@ def _drop_result(directory: Path) -> None:
 
 
 def read_result(directory: Path) -> dict[str, Any]:
-    """The answer a job kept (see :func:`_keep_result`), its ``report`` as
-    :class:`~service.answers.RawJSON` (a dict in a result kept by an earlier version)."""
+    """The answer a job kept (see :func:`_keep_result`), its ``report`` the
+    :class:`~service.answers.JSONFile` kept (a dict in a result kept by an earlier version)."""
     result = json.loads((directory / RESULT_FILE).read_bytes())
     report = directory / REPORT_FILE
     if report.exists():
-        result["report"] = RawJSON(report.read_bytes())
+        result["report"] = JSONFile(str(report))
     return result

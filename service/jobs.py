@@ -44,7 +44,7 @@ from pydantic import BaseModel
 from pydantic_core import to_json
 
 from service import answers
-from service.answers import RawJSON, Relabel
+from service.answers import JSONFile, RawJSON, Relabel
 from service.layer_deps import vet_dependencies
 from service.sandbox import PathRefused, is_inside
 from usd_xform.check import check_file, collect_files
@@ -99,15 +99,16 @@ def operation(job: Callable[..., dict]) -> Callable[..., dict]:
     while the job composes and the report is rendered), drops the service-only
     options, relabels the answer and any :class:`usd_xform.errors.UsdXformError`
     message, describes the written layer and renders the job's ``report`` (a model,
-    see :data:`_RENDER`): as :class:`service.answers.RawJSON` in ``"report"``, or with
-    ``page`` (``html``, ``text``) as that page in ``answer[page]``.  ``"timing"`` says
+    see :data:`_RENDER`): as :class:`service.answers.RawJSON` in ``"report"`` (written
+    to ``report_file`` when given, :class:`service.answers.JSONFile`), or with ``page``
+    (``html``, ``text``) as that page in ``answer[page]``.  ``"timing"`` says
     where the worker's time went (seconds: ``vet``, the job's own name, ``render``,
     ``worker`` the whole call).
     """
 
     @functools.wraps(job)
     def run(input_path: str, label: str, roots: Sequence[str], options: dict, output: dict | None = None,
-            page: str = "json") -> dict:
+            page: str = "json", report_file: str | None = None) -> dict:
         timing: dict[str, float] = {}
         relabel = Relabel(input_path, label, roots)
         options = {k: v for k, v in options.items() if k not in _SERVICE_FIELDS}
@@ -133,7 +134,7 @@ def operation(job: Callable[..., dict]) -> Callable[..., dict]:
             with answers.timing(timing, "render"):  # while the vetted layers are still open
                 render = _RENDER[job.__name__]
                 if page == "json":
-                    answer["report"] = RawJSON(render.json(report, relabel).encode())
+                    answer["report"] = _handed_over(render.json(report, relabel).encode(), report_file)
                 else:
                     answer[page] = render.page(page, report, relabel, {label: input_path})
             del layers
@@ -141,6 +142,16 @@ def operation(job: Callable[..., dict]) -> Callable[..., dict]:
         return answer
 
     return run
+
+
+def _handed_over(data: bytes, report_file: str | None) -> RawJSON | JSONFile:
+    """``data`` as the answer carries it: in the reply, or in ``report_file`` (a file
+    of the request's directory, which the server sends from)."""
+    if report_file is None:
+        return RawJSON(data)
+    with open(report_file, "wb") as handle:
+        handle.write(data)
+    return JSONFile(report_file)
 
 
 @operation

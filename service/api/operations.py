@@ -14,14 +14,15 @@ from pathlib import Path
 from typing import Annotated, Any, Literal
 
 from fastapi import Query, Response
-from fastapi.responses import FileResponse, HTMLResponse, PlainTextResponse
+from fastapi.responses import FileResponse, HTMLResponse, PlainTextResponse, StreamingResponse
 from pydantic import BaseModel
 from starlette.background import BackgroundTask
 
-from service.answers import answer_json, server_timing, timing
+from service.answers import JSONAnswer, answer_json, server_timing, timing
 from service.api.deps import StagedInput
 from service.core.config import Settings
 from service.errors import ErrorBody
+from service.jobrunner import REPORT_FILE
 from service.models import OutputSpec
 from service.sandbox import resolve_output
 from service.workers import WorkerPool
@@ -121,10 +122,13 @@ def request_body(
 
 async def run_job(pool: WorkerPool, job: str, staged: StagedInput, **extra: Any) -> dict[str, Any]:
     """Run :mod:`service.jobs`' ``job`` on ``staged`` in a worker; returns the job's dict
-    (its report rendered, :class:`service.answers.RawJSON`).  The worker's timing goes
-    to ``staged.timing``, with ``handover``: the rest of the call (queue, pipe)."""
+    (its report rendered, written to the request directory: :class:`service.answers.JSONFile`).
+    The worker's timing goes to ``staged.timing``, with ``handover``: the rest of the
+    call (queue, pipe)."""
+    report_file = str(staged.workdir / REPORT_FILE)
     with timing(staged.timing, "handover"):
-        result = await pool.run(f"service.jobs:{job}", timeout=staged.options.timeout, **staged.job_args(), **extra)
+        result = await pool.run(f"service.jobs:{job}", timeout=staged.options.timeout, **staged.job_args(),
+                                report_file=report_file, **extra)
     worker = result.pop("timing", {})
     handover = staged.timing.pop("handover") - worker.get("worker", 0.0)
     staged.timing.update({**worker, "handover": handover})
@@ -136,8 +140,14 @@ def json_answer(model: type[BaseModel], result: dict[str, Any], staged: StagedIn
     """``result`` as ``model``'s JSON (its rendered report copied in, see
     :func:`service.answers.answer_json`), with the request's ``Server-Timing``."""
     with timing(staged.timing, "respond"):
-        body = answer_json(model, result)
-    return Response(body, media_type="application/json", headers=timing_headers(staged))
+        answer = answer_json(model, result)
+    return streamed(answer, timing_headers(staged))
+
+
+def streamed(answer: JSONAnswer, headers: dict[str, str] | None = None) -> StreamingResponse:
+    """``answer`` sent as it is read (its report file in blocks), with its length."""
+    return StreamingResponse(answer, media_type="application/json",
+                             headers={"Content-Length": str(answer.size), **(headers or {})})
 
 
 def timing_headers(staged: StagedInput) -> dict[str, str]:

@@ -20,9 +20,17 @@ from typing import Annotated, Any
 from fastapi import APIRouter, Query, Request, Response
 from fastapi.responses import JSONResponse
 
-from service.answers import answer_json
+from service.answers import JSONAnswer, answer_json
 from service.api.deps import OwnerDep, RunnerDep, SettingsDep, StoreDep, stage_job
-from service.api.operations import ERROR_RESPONSES, MEDIA_TYPES, layer_download, plan_output, request_body, with_layer_inline
+from service.api.operations import (
+    ERROR_RESPONSES,
+    MEDIA_TYPES,
+    layer_download,
+    plan_output,
+    request_body,
+    streamed,
+    with_layer_inline,
+)
 from service.core.config import Settings
 from service.errors import ErrorBody, JobNotFinished, JobNotFound, TooManyJobs
 from service.executor import JobSpec
@@ -156,10 +164,10 @@ async def get_job_result(
                              "download: the layer was written to output.path")
         return layer_download(layer, output)
     model = CheckResponse if record.operation == "check" else OperationResponse
-    return Response(await asyncio.to_thread(_answer, model, result, layer), media_type="application/json")
+    return streamed(await asyncio.to_thread(_answer, model, result, layer))
 
 
-def _answer(model: type[OperationResponse], result: dict[str, Any], layer: Path | None) -> bytes:
+def _answer(model: type[OperationResponse], result: dict[str, Any], layer: Path | None) -> JSONAnswer:
     """The JSON of a job's answer, shaped by the synchronous endpoint's response model
     (the report copied in as the worker rendered it), its layer inline when it kept one."""
     if layer is not None:
