@@ -164,7 +164,7 @@ def check(input_path: str, label: str, options: dict, output: dict | None) -> di
         fixing = FixOptions(mode=output["mode"], output=output["path"], unsafe=fix == "unsafe")
     settings = CheckOptions(**options)
     _validate_rule_names(settings)
-    file_report = check_file(input_path, settings, fixing)
+    file_report = check_file(input_path, settings, fixing, jobs=_cores())
     if file_report.error is not None:
         raise InputError(f"{input_path}: {file_report.error}")
     report = CheckReport.of([file_report])
@@ -194,8 +194,7 @@ def _file_check_options(options: dict) -> CheckOptions:
 def check_one(input_path: str, label: str, options: dict, output: dict | None) -> dict:
     """One file of a directory check: its :class:`usd_xform.report.FileReport` (an
     unreadable file is the report's ``error``, not an exception), as JSON in ``"report"``."""
-    settings = _file_check_options(options)
-    return {"report": check_file(input_path, settings)}
+    return {"report": check_file(input_path, _file_check_options(options), jobs=_cores())}
 
 
 def check_summary(label: str, reports: list[RawJSON | dict], options: dict) -> dict:
@@ -209,6 +208,12 @@ def check_summary(label: str, reports: list[RawJSON | dict], options: dict) -> d
     body = _CheckAnswer(report, options["format"] == "sarif")
     return {"report": RawJSON(body.json(Relabel(None)).encode()), "failed": _failed(report, options["fail_on"]), "file": label,
             "output": None}
+
+
+def _cores() -> int:
+    """Processes a check may read a large stage with (``check_file``'s ``jobs``): the
+    cores this worker may use; a stage too small to split is read in the worker alone."""
+    return len(os.sched_getaffinity(0))
 
 
 def _failed(report: CheckReport, fail_on: str) -> bool:
