@@ -47,6 +47,7 @@ from service import answers
 from service.answers import JSONFile, RawJSON, Relabel
 from service.layer_deps import vet_dependencies
 from service.sandbox import PathRefused, is_inside
+from service.workers import free_after_reply
 from usd_xform.check import check_file, collect_files
 from usd_xform.check.matrices import finding_matrices
 from usd_xform.check.options import CheckOptions, FixOptions
@@ -137,7 +138,7 @@ def operation(job: Callable[..., dict]) -> Callable[..., dict]:
                     answer["report"] = _handed_over(render.json(report, relabel).encode(), report_file)
                 else:
                     answer[page] = render.page(page, report, relabel, {label: input_path})
-            del layers
+            free_after_reply(layers, report)
         answer["timing"] = timing
         return answer
 

@@ -123,14 +123,28 @@ def _worker_main(conn: Connection, memory_limit: int, preload: tuple[str, ...]) 
             conn.send(reply)
         except Exception as exc:  # noqa: BLE001 - e.g. an unpicklable result
             conn.send(("error", type(exc).__name__, f"internal error: result not transferable: {_one_line(exc)}", 500, None))
+        _after_reply.clear()
         if recycle:
             return
+
+
+#: What the job just run left to free once its reply is sent (:func:`free_after_reply`).
+_after_reply: list[Any] = []
+
+
+def free_after_reply(*values: Any) -> None:
+    """Keep ``values`` alive until this worker has sent the reply of the job it runs:
+    freeing a large report (100k findings) and its layer takes a noticeable part of a
+    second that the client need not wait for.  (Where this module sends no reply, as
+    on a Dask worker, they go when the next job starts, or with the process.)"""
+    _after_reply.extend(values)
 
 
 def answer(target: str, kwargs: dict, memory_limit: str) -> tuple:
     """``target(**kwargs)`` as a worker's reply: ``("ok", value)``, or ``("error", kind,
     one-line message, HTTP status, details)`` for any failure (``memory_limit`` names
     the limit a ``MemoryError`` exceeded).  What every executor's workers send back."""
+    _after_reply.clear()  # an earlier job's, where no reply was sent since
     try:
         return ("ok", _resolve(target)(**kwargs))
     except MemoryError:
