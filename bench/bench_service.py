@@ -32,8 +32,6 @@ from __future__ import annotations
 import argparse
 import json
 import os
-import signal
-import socket
 import subprocess
 import sys
 import tempfile
@@ -43,45 +41,23 @@ from pathlib import Path
 import httpx
 
 REPO = Path(__file__).resolve().parents[1]
-sys.path.insert(0, str(REPO / "bench"))
+sys.path[:0] = [str(REPO / "bench"), str(REPO / "tests" / "service")]
 
 from bench_read import build  # noqa: E402
+from service_harness import start_server, stop_server  # noqa: E402
 
 USD_XFORM = Path(sys.executable).with_name("usd-xform")
 
 
-def _free_port() -> int:
-    with socket.socket() as sock:
-        sock.bind(("127.0.0.1", 0))
-        return sock.getsockname()[1]
-
-
 def _start(root: Path, work: Path) -> tuple[str, subprocess.Popen]:
-    """``usd-xform serve`` on its defaults (loopback port, own directories, ``root`` the asset root)."""
-    port = _free_port()
+    """The Dockerfile's ``usd-xform serve`` on its defaults (a loopback port, its own
+    staging and state directories, ``root`` the asset root)."""
     (work / "staging").mkdir()
-    env = {name: value for name, value in os.environ.items() if not name.startswith("USD_XFORM_")}
-    env.update({
-        "USD_XFORM_HOST": "127.0.0.1",
-        "USD_XFORM_PORT": str(port),
-        "USD_XFORM_ASSET_ROOTS": str(root),
-        "USD_XFORM_TMP_DIR": str(work / "staging"),
-        "USD_XFORM_STATE_DIR": str(work / "state"),
-    })
-    log = open(work / "server.log", "wb")  # noqa: SIM115 - the server's for its life
-    process = subprocess.Popen([str(USD_XFORM), "serve", "--log-level", "warning"], env=env, stdout=log, stderr=log)
-    url = f"http://127.0.0.1:{port}"
-    deadline = time.monotonic() + 120
-    while time.monotonic() < deadline:
-        if process.poll() is not None:
-            raise SystemExit(f"the server exited:\n{(work / 'server.log').read_text()}")
-        try:
-            if httpx.get(f"{url}/readyz", timeout=1).status_code == 200:
-                return url, process
-        except httpx.HTTPError:
-            time.sleep(0.1)
-    process.kill()
-    raise SystemExit("the server did not become ready in 120 s")
+    for name in [name for name in os.environ if name.startswith("USD_XFORM_")]:
+        del os.environ[name]  # the defaults, not this shell's settings
+    env = {"USD_XFORM_ASSET_ROOTS": str(root), "USD_XFORM_TMP_DIR": str(work / "staging"),
+           "USD_XFORM_STATE_DIR": str(work / "state")}
+    return start_server(env, work, work / "server.log", deadline=120)
 
 
 def _cli(path: Path, out: Path) -> tuple[float, dict]:
@@ -190,8 +166,7 @@ def main() -> int:
                             best[name] = (elapsed, f"{len(response.content) / 1e6:.1f} MB answer; "
                                                    + _parts(response, elapsed))
         finally:
-            process.send_signal(signal.SIGTERM)
-            process.wait(30)
+            stop_server(process)
 
     cli_time = best["cli"][0]
     labels = {"cli": "(a) usd-xform check", "upload": "(b) POST upload", "path": "(c) POST path", "job": "(d) job upload"}

@@ -17,8 +17,6 @@ from __future__ import annotations
 import argparse
 import asyncio
 import os
-import signal
-import socket
 import statistics
 import subprocess
 import sys
@@ -30,41 +28,17 @@ import httpx
 
 REPO = Path(__file__).resolve().parents[1]
 ASSET = REPO / "usd_xform" / "examples" / "rig.usda"
+sys.path.insert(0, str(REPO / "tests" / "service"))
+
+from service_harness import start_server, stop_server  # noqa: E402
 
 
-def _free_port() -> int:
-    with socket.socket() as sock:
-        sock.bind(("127.0.0.1", 0))
-        return sock.getsockname()[1]
-
-
-def _start(workers: int, staging: Path) -> tuple[str, subprocess.Popen]:
-    port = _free_port()
-    env = {
-        **os.environ,
-        "USD_XFORM_HOST": "127.0.0.1",
-        "USD_XFORM_PORT": str(port),
-        "USD_XFORM_WORKERS": str(workers),
-        "USD_XFORM_TMP_DIR": str(staging),
-        "USD_XFORM_MAX_QUEUE": "1000",
-    }
-    env.pop("USD_XFORM_TOKENS", None)
-    process = subprocess.Popen(
-        [sys.executable, "-m", "usd_xform", "serve", "--log-level", "warning"],
-        env=env,
-        stdout=subprocess.DEVNULL,
-        stderr=subprocess.DEVNULL,
-    )
-    url = f"http://127.0.0.1:{port}"
-    deadline = time.monotonic() + 120
-    while time.monotonic() < deadline:
-        try:
-            if httpx.get(f"{url}/readyz", timeout=1).status_code == 200:
-                return url, process
-        except httpx.HTTPError:
-            time.sleep(0.1)
-    process.kill()
-    raise SystemExit("the server did not become ready in 120 s")
+def _start(workers: int, work: Path) -> tuple[str, subprocess.Popen]:
+    """The Dockerfile's ``usd-xform serve`` on a loopback port, staging in ``work/staging``."""
+    (work / "staging").mkdir()
+    env = {"USD_XFORM_WORKERS": str(workers), "USD_XFORM_TMP_DIR": str(work / "staging"), "USD_XFORM_MAX_QUEUE": "1000",
+           "USD_XFORM_TOKENS": "", "USD_XFORM_STATE_DIR": str(work / "state")}
+    return start_server(env, work, work / "server.log", deadline=120)
 
 
 async def _load(url: str, payload: bytes, concurrency: int, duration: float) -> tuple[list[float], list[int], float]:
@@ -113,14 +87,13 @@ def main() -> int:
 
     payload = ASSET.read_bytes()
     baseline = _baseline(min(10.0, args.duration / 4))
-    with tempfile.TemporaryDirectory(prefix="usd-xform-load-") as staging:
-        url, process = _start(args.workers, Path(staging))
+    with tempfile.TemporaryDirectory(prefix="usd-xform-load-") as work:
+        url, process = _start(args.workers, Path(work))
         try:
             asyncio.run(_load(url, payload, args.concurrency, 2.0))  # warm-up, not counted
             latencies, failures, elapsed = asyncio.run(_load(url, payload, args.concurrency, args.duration))
         finally:
-            process.send_signal(signal.SIGTERM)
-            process.wait(30)
+            stop_server(process)
 
     p50, p99 = _percentile(latencies, 0.50), _percentile(latencies, 0.99)
     base = statistics.median(baseline)

@@ -79,13 +79,13 @@ class RuleNameInvalid(UsdXformError):
 def _validate_rule_names(settings: CheckOptions) -> None:
     """Raise :class:`RuleNameInvalid` naming the field of the first unknown rule name
     (before any file is read: a bad name is the request's fault, not the input's)."""
-    for field in ("select", "extend_select", "ignore"):
-        for name in getattr(settings, field) or ():
+    for option in ("select", "extend_select", "ignore"):
+        for name in getattr(settings, option) or ():
             if name.upper() != ALL:
                 try:
                     get_rule(name)
                 except UsageError as exc:
-                    raise RuleNameInvalid(f"{field}: {exc}") from None
+                    raise RuleNameInvalid(f"{option}: {exc}") from None
 
 
 def rules() -> list[dict[str, Any]]:
