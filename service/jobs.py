@@ -48,6 +48,7 @@ from service.answers import JSONFile, RawJSON, Relabel
 from service.layer_deps import vet_dependencies
 from service.sandbox import PathRefused, is_inside
 from service.workers import free_after_reply
+from usd_xform import __version__
 from usd_xform.check import check_file, collect_files
 from usd_xform.check.matrices import finding_matrices
 from usd_xform.check.options import CheckOptions, FixOptions
@@ -57,7 +58,6 @@ from usd_xform.errors import InputError, UsageError, UsdXformError
 from usd_xform.mirror.api import MirrorOptions, measure_file, mirror_file
 from usd_xform.mirror.html import render_html as render_mirror_html
 from usd_xform.read import open_stage
-from usd_xform import __version__
 from usd_xform.report import CheckReport, FileReport, render_json, render_text, sarif_log
 from usd_xform.report.html import render_html as render_check_html
 from usd_xform.rewrite import parse_targets, rewrite_file
@@ -206,9 +206,9 @@ def check_summary(label: str, reports: list[RawJSON | dict], options: dict) -> d
         FileReport.model_validate_json(r.data) if isinstance(r, RawJSON) else FileReport.model_validate(r)
         for r in reports
     ])
-    body = _CheckAnswer(report, options["format"] == "sarif")
-    return {"report": RawJSON(body.json(Relabel(None)).encode()), "failed": _failed(report, options["fail_on"]), "file": label,
-            "output": None}
+    body = _CheckAnswer(report, options["format"] == "sarif").json(Relabel(None))
+    failed = _failed(report, options["fail_on"])
+    return {"report": RawJSON(body.encode()), "failed": failed, "file": label, "output": None}
 
 
 def _cores() -> int:

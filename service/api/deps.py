@@ -128,7 +128,8 @@ async def _stage(
         with timing(parts, "upload"):
             upload, upload_dir = await _receive(request, settings, workdir, ("options",))
         options = _validate(options_model, upload.options or "{}", "options")
-        return StagedInput(upload.path, upload.filename, [str(upload_dir)], workdir, options, uploaded=True, timing=parts)
+        return StagedInput(upload.path, upload.filename, [str(upload_dir)], workdir, options, uploaded=True,
+                           timing=parts)
     parsed = _validate(request_model, await _read_body(request, settings.max_json_bytes) or b"{}", "body")
     path = resolve_input(parsed.path, settings.asset_roots)
     options = options_model.model_validate(parsed.model_dump(exclude=set(PathInput.model_fields)))

@@ -83,7 +83,8 @@ def with_pages(responses: dict[int | str, dict[str, Any]], *pages: str) -> dict[
     ok = dict(responses[200])
     for page in pages or ("html",):
         media, note = PAGES[page]
-        ok = {**ok, "description": f"{ok['description']}; {note}", "content": {**ok["content"], media: {"schema": {"type": "string"}}}}
+        content = {**ok["content"], media: {"schema": {"type": "string"}}}
+        ok = {**ok, "description": f"{ok['description']}; {note}", "content": content}
     return {**responses, 200: ok}
 
 
