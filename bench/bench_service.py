@@ -11,8 +11,8 @@ and the asset root holding the file), and times in the same run:
 (b) ``upload``:  one multipart upload of the file to ``POST /v1/check``, the JSON
                  answer read whole
 (c) ``path``:    the same file by path under the asset root (a JSON body)
-(d) ``job``:     the upload as a job (``POST /v1/jobs``, polled, ``GET .../result``
-                 read whole): submission to the answer read
+(d) ``job``:     the upload as a job (``POST /v1/jobs``, polled every 0.2 s,
+                 ``GET .../result`` read whole): submission to the answer read
 
 and prints each with the ratios (b)/(a), (c)/(a), (d)/(a) (target <= 1.2) and the
 service's own overhead, service - cli.  The parts inside the service come from the
@@ -47,6 +47,9 @@ from bench_read import build  # noqa: E402
 from service_harness import start_server, stop_server  # noqa: E402
 
 USD_XFORM = Path(sys.executable).with_name("usd-xform")
+#: Seconds between polls of a job (each poll is a request the server's process answers
+#: while the worker checks; on a loaded 2-core machine 20 a second cost seconds).
+POLL = 0.2
 
 
 def _start(root: Path, work: Path) -> tuple[str, subprocess.Popen]:
@@ -108,7 +111,7 @@ def _job(http: httpx.Client, path: Path) -> tuple[float, httpx.Response]:
         raise SystemExit(f"the job was refused ({submitted.status_code}): {submitted.text[:500]}")
     location = submitted.headers["location"]
     while (state := http.get(location).json()["state"]) in ("queued", "running"):
-        time.sleep(0.05)
+        time.sleep(POLL)
     if state != "succeeded":
         raise SystemExit(f"the job ended {state}: {http.get(location).text[:500]}")
     elapsed, response = _timed(lambda: http.get(f"{location}/result"))
