@@ -1,10 +1,66 @@
-"""JSON rendering: ``{"findings": [...], "summary": {...}}`` (the pydantic dump)."""
+"""JSON rendering: ``{"findings": [...], "summary": {...}}``, the report's pydantic dump.
+
+The findings are written from their columns (:mod:`usd_xform.report.columns`), one
+template per batch filled row by row (:mod:`usd_xform.report._jsontext`): the same
+bytes as ``report.model_dump_json(indent=indent)``, which makes a
+:class:`~usd_xform.report.models.Finding` per finding.
+"""
 
 from __future__ import annotations
 
+from usd_xform.report._jsontext import PYDANTIC, Slot, fill
+from usd_xform.report.columns import FindingBatch, Findings
 from usd_xform.report.models import CheckReport
+
+__all__ = ["finding_texts", "render_json"]
+
+
+def _skeleton(batch: FindingBatch) -> tuple[dict, list[list]]:
+    """The JSON shape of the batch's findings, with a :class:`Slot` per varying value,
+    and those values' columns."""
+    columns: list[list] = []
+
+    def slot(values: list | None):
+        if values is None:
+            return None
+        columns.append(values)
+        return Slot(len(columns) - 1)
+
+    return {
+        "file": batch.file,
+        "prim": slot(batch.prim),
+        "rule": batch.rule,
+        "code": batch.code,
+        "severity": batch.severity.value,
+        "time": slot(None if batch.time.size and (batch.time != batch.time).all() else batch.times()),
+        "message": slot(batch.messages),
+        "data": {key: slot(values) for key, values in batch.data.items()},
+        "joint": slot(batch.joint),
+        "attr": slot(batch.attr),
+        "layer": slot(batch.layer),
+        "instance": slot(None if batch.instance is None else batch.instances()),
+    }, columns
+
+
+def finding_texts(batch: FindingBatch, indent: int | None = 2, level: int = 2) -> list[str]:
+    """Each finding of ``batch`` as ``model_dump_json`` writes it inside a document,
+    on a line at depth ``level`` (2: an item of the report's ``findings``)."""
+    skeleton, columns = _skeleton(batch)
+    return fill(PYDANTIC, skeleton, columns, len(batch), indent, " " * (indent or 0) * level)
 
 
 def render_json(report: CheckReport, indent: int | None = 2) -> str:
     """The report as JSON text (ends with a newline)."""
-    return report.model_dump_json(indent=indent) + "\n"
+    findings = Findings.of(report.findings)
+    rest = report.model_dump_json(indent=indent, exclude={"findings"})
+    texts = findings.in_order(lambda batch: finding_texts(batch, indent))
+    if indent is None:
+        head = '{"findings":[' + ",".join(texts) + "]"
+    else:
+        item, outer = "\n" + " " * (2 * indent), "\n" + " " * indent
+        array = "[" + item + ("," + item).join(texts) + outer + "]" if texts else "[]"
+        head = "{" + outer + '"findings": ' + array
+    tail = "}" if rest == "{}" else "," + rest[1:]
+    if indent is not None and rest == "{}":
+        tail = "\n}"
+    return head + tail + "\n"

@@ -18,6 +18,8 @@ from pathlib import Path
 from typing import Any, Protocol
 from urllib.parse import quote
 
+from usd_xform.report._jsontext import STDLIB, Slot, fill
+from usd_xform.report.columns import FindingBatch, Findings
 from usd_xform.report.models import CheckReport, Finding, Severity
 
 SARIF_SCHEMA = "https://docs.oasis-open.org/sarif/sarif/v2.1.0/errata01/os/schemas/sarif-schema-2.1.0.json"
@@ -102,15 +104,19 @@ def _result(finding: Finding, rule_index: dict[str, int], artifact_index: dict[s
     return result
 
 
-def sarif_log(report: CheckReport, rules: Sequence[RuleLike], version: str) -> dict[str, Any]:
-    """The SARIF log object for ``report``; ``rules`` are the rules that ran."""
+def _artifacts(report: CheckReport, findings: Findings) -> list[str]:
+    """The files of the run: the reports' files, else (and then) the findings'."""
+    files = [r.file for r in report.files] or list(dict.fromkeys(b.file for b in findings.batches))
+    for batch in findings.batches:
+        if batch.file not in files:
+            files.append(batch.file)
+    return files
+
+
+def _log(report: CheckReport, rules: Sequence[RuleLike], version: str, results: Any) -> dict[str, Any]:
+    """The SARIF log object for ``report``, with ``results`` as the run's results."""
     ordered = sorted(rules, key=lambda r: r.code)
-    rule_index = {r.code: i for i, r in enumerate(ordered)}
-    files = [r.file for r in report.files] or list(dict.fromkeys(f.file for f in report.findings))
-    for f in report.findings:
-        if f.file not in files:
-            files.append(f.file)
-    artifact_index = {f: i for i, f in enumerate(files)}
+    files = _artifacts(report, Findings.of(report.findings))
     notifications = [
         {
             "level": "error",
@@ -137,15 +143,106 @@ def sarif_log(report: CheckReport, rules: Sequence[RuleLike], version: str) -> d
                     {"executionSuccessful": not report.summary.errors, "toolExecutionNotifications": notifications}
                 ],
                 "artifacts": [{"location": {"uri": artifact_uri(f)}} for f in files],
-                "results": [_result(f, rule_index, artifact_index) for f in report.findings],
+                "results": results,
                 "properties": {"checked": report.summary.checked.model_dump()},
             }
         ],
     }
 
 
+def _indices(report: CheckReport, rules: Sequence[RuleLike]) -> tuple[dict[str, int], dict[str, int]]:
+    """Rule code -> ``ruleIndex``, file -> artifact ``index``."""
+    ordered = sorted(rules, key=lambda r: r.code)
+    files = _artifacts(report, Findings.of(report.findings))
+    return {r.code: i for i, r in enumerate(ordered)}, {f: i for i, f in enumerate(files)}
+
+
+def sarif_log(report: CheckReport, rules: Sequence[RuleLike], version: str) -> dict[str, Any]:
+    """The SARIF log object for ``report``; ``rules`` are the rules that ran."""
+    rule_index, artifact_index = _indices(report, rules)
+    return _log(report, rules, version, [_result(f, rule_index, artifact_index) for f in report.findings])
+
+
+#: Result fields in ``properties`` beside rule, time and data, when set.
+_OPTIONAL = ("attr", "joint", "layer", "instance")
+
+
+def _result_texts(batch: FindingBatch, rule_index: dict[str, int], artifact_index: dict[str, int]) -> list[str]:
+    """The text of every finding's :func:`_result` in the document, from the columns:
+    one skeleton per shape (which of joint, instance and the optional properties a
+    finding has), filled for the findings of that shape."""
+    n = len(batch)
+    optional = {name: batch.column(name) for name in _OPTIONAL if getattr(batch, name) is not None}
+    joints = optional.get("joint", [None] * n)
+    shapes = list(zip(*([[bool(j) for j in joints]] + [[v is not None for v in values] for values in optional.values()])))
+    names = [p.rsplit("/", 1)[-1] or "/" for p in batch.prim]
+    attrs = [a or "instances" for a in batch.column("attr")] if "instance" in optional else None
+    columns = [batch.prim, names, batch.messages, batch.times(), *batch.data.values(), *optional.values()]
+    derived = {}
+    if "joint" in optional:
+        derived["joint"] = ([f"{p}.joints[{j}]" for p, j in zip(batch.prim, joints)],
+                            [j.rsplit("/", 1)[-1] if j else None for j in joints])
+    if attrs is not None:
+        members = [f"{a}[{i}]" for a, i in zip(attrs, optional["instance"])]
+        derived["instance"] = ([f"{p}.{m}" for p, m in zip(batch.prim, members)], members)
+    extra = {}
+    for key, (fqn, name) in derived.items():
+        extra[key] = (len(columns), len(columns) + 1)
+        columns += [fqn, name]
+    out: list[str] = [""] * n
+    by_shape: dict[tuple, list[int]] = {}
+    for i, shape in enumerate(shapes or [()] * n):
+        by_shape.setdefault(shape, []).append(i)
+    data_keys = list(batch.data)
+    for shape, rows in by_shape.items():
+        has_joint, present = (shape[0], shape[1:]) if shape else (False, ())
+        logical = [{"fullyQualifiedName": Slot(0), "name": Slot(1), "kind": "object"}]
+        if has_joint:
+            logical.append({"fullyQualifiedName": Slot(extra["joint"][0]), "name": Slot(extra["joint"][1]),
+                            "kind": "member", "parentIndex": 0})
+        keys = list(optional)
+        if "instance" in optional and present[keys.index("instance")]:
+            logical.append({"fullyQualifiedName": Slot(extra["instance"][0]), "name": Slot(extra["instance"][1]),
+                            "kind": "member", "parentIndex": 0})
+        properties: dict[str, Any] = {"rule": batch.rule, "time": Slot(3),
+                                      "data": {k: Slot(4 + j) for j, k in enumerate(data_keys)}}
+        for j, (key, is_set) in enumerate(zip(keys, present)):
+            if is_set:
+                properties[key] = Slot(4 + len(data_keys) + j)
+        result: dict[str, Any] = {
+            "ruleId": batch.code,
+            "level": _LEVEL[batch.severity],
+            "message": {"text": Slot(2)},
+            "locations": [
+                {
+                    "physicalLocation": {
+                        "artifactLocation": {"uri": artifact_uri(batch.file), "index": artifact_index[batch.file]}
+                    },
+                    "logicalLocations": logical,
+                }
+            ],
+            "properties": properties,
+        }
+        if batch.code in rule_index:
+            result["ruleIndex"] = rule_index[batch.code]
+        picked = columns if len(rows) == n else [[c[i] for i in rows] for c in columns]
+        for i, text in zip(rows, fill(STDLIB, result, picked, len(rows), 2, " " * 8)):
+            out[i] = text
+    return out
+
+
 def render_sarif(report: CheckReport, rules: Sequence[RuleLike], version: str | None = None) -> str:
-    """The report as SARIF 2.1.0 JSON text (ends with a newline)."""
+    """The report as SARIF 2.1.0 JSON text (ends with a newline): ``json.dumps`` of
+    :func:`sarif_log` with ``indent=2``, its results written from the findings' columns."""
     if version is None:
         from usd_xform import __version__ as version
-    return json.dumps(sarif_log(report, rules, version), indent=2) + "\n"
+    rule_index, artifact_index = _indices(report, rules)
+    findings = Findings.of(report.findings)
+    texts = findings.in_order(lambda batch: _result_texts(batch, rule_index, artifact_index))
+    document = json.dumps(_log(report, rules, version, Slot(0)), indent=2)
+    results = "[\n        " + ",\n        ".join(texts) + "\n      ]" if texts else "[]"
+    return document.replace(_encode(Slot(0)), results, 1) + "\n"
+
+
+def _encode(slot: Slot) -> str:
+    return json.dumps(slot)

@@ -7,14 +7,17 @@ first instance (``data["instances"]``).  Findings of
 ["ancestor"]``): the first :data:`GROUP_HEAD` of a group are printed, then one
 ``... and N more under /Ancestor`` line, since a non-uniformly scaled root shears
 nearly every descendant.  Unreadable files only count in the summary (the CLI names
-each on stderr).
+each on stderr).  The lines are written from the findings' columns, each one
+:func:`format_finding` of its finding.
 """
 
 from __future__ import annotations
 
 import re
-from collections import defaultdict
 
+import numpy as np
+
+from usd_xform.report.columns import FindingBatch, Findings
 from usd_xform.report.models import Checked, CheckReport, Finding
 
 #: Findings shown per sheared-world ancestor group before the "... and N more" line.
@@ -49,22 +52,44 @@ def format_finding(finding: Finding) -> str:
             f"{finding.message}{shared}")
 
 
+def _lines(batch: FindingBatch) -> list[str]:
+    """:func:`format_finding` of every finding of ``batch``, from its columns."""
+    where = batch.prim
+    if batch.joint is not None:
+        where = [f"{p} (joint {j})" if j else p for p, j in zip(where, batch.joint)]
+    if batch.instance is not None:
+        where = [w if i is None else f"{w} (instance {i})" for w, i in zip(where, batch.instances())]
+    times = [""] * len(batch) if np.isnan(batch.time).all() else [format_time(t) for t in batch.times()]
+    shared = [""] * len(batch)
+    if "instances" in batch.data:
+        shared = [f" (in {n} instance{'' if n == 1 else 's'})" if n else "" for n in batch.data["instances"]]
+    head, rule = f"{format_file(batch.file)}: ", f": {batch.code} {batch.rule}: "
+    return [f"{head}{w}{t}{rule}{m}{s}" for w, t, m, s in zip(where, times, batch.messages, shared)]
+
+
+def _groups(batch: FindingBatch) -> list[tuple[str, str] | None]:
+    """The (file, ancestor) group of each finding of ``batch``; None for an ungrouped one."""
+    ancestors = batch.data.get("ancestor") if batch.rule == _GROUPED_RULE else None
+    if ancestors is None:
+        return [None] * len(batch)
+    return [None if a is None else (batch.file, a) for a in ancestors]
+
+
 def render_text(report: CheckReport) -> str:
     """The report as text lines followed by a summary paragraph (ends with a newline)."""
+    findings = Findings.of(report.findings)
     lines: list[str] = []
-    groups: dict[tuple[str, str], list[Finding]] = defaultdict(list)
-    for finding in report.findings:
-        ancestor = finding.data.get("ancestor") if finding.rule == _GROUPED_RULE else None
-        if ancestor is None:
-            lines.append(format_finding(finding))
+    groups: dict[tuple[str, str], int] = {}
+    for line, group in zip(findings.in_order(_lines), findings.in_order(_groups)):
+        if group is None:
+            lines.append(line)
             continue
-        group = groups[(finding.file, ancestor)]
-        group.append(finding)
-        if len(group) <= GROUP_HEAD:
-            lines.append(format_finding(finding))
-    for (file, ancestor), group in groups.items():
-        if len(group) > GROUP_HEAD:
-            lines.append(f"{format_file(file)}: ... and {len(group) - GROUP_HEAD} more {_GROUPED_RULE} under {ancestor}")
+        groups[group] = size = groups.get(group, 0) + 1
+        if size <= GROUP_HEAD:
+            lines.append(line)
+    for (file, ancestor), size in groups.items():
+        if size > GROUP_HEAD:
+            lines.append(f"{format_file(file)}: ... and {size - GROUP_HEAD} more {_GROUPED_RULE} under {ancestor}")
     if lines:
         lines.append("")
     lines.append(render_summary(report))

@@ -1,0 +1,132 @@
+"""JSON text of many objects of one shape, byte for byte what a whole-document dump
+writes for each of them at its place in the document.
+
+Two encoders are matched: pydantic-core's (``model_dump_json``: shortest float text
+of its own, ``null`` for NaN and infinities, UTF-8 kept) for the JSON report, and the
+standard library's ``json.dumps`` (``repr`` floats, ``NaN`` / ``Infinity``, ASCII
+escapes) for SARIF.
+
+An object's shape is written once by the encoder itself, as a *skeleton* whose
+varying values are placeholders (:class:`Slot`); :func:`fill` then puts each row's
+value texts in.  Both encoders indent a nested value by its depth only, so a value's
+text is its own dump with its continuation lines moved right by the indent of the
+line it starts on.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import re
+from collections.abc import Callable, Sequence
+from typing import Any
+
+import pydantic_core
+
+__all__ = ["PYDANTIC", "STDLIB", "Encoder", "Slot", "fill"]
+
+_MARK = "\x01"
+
+
+class Slot(str):
+    """A placeholder for column ``index`` in a skeleton (a string no real value is)."""
+
+    def __new__(cls, index: int) -> Slot:
+        return super().__new__(cls, f"{_MARK}{index}{_MARK}")
+
+
+_SLOT = re.compile(r'"\\u0001(\d+)\\u0001"')
+
+
+class Encoder:
+    """One JSON encoder: ``dump(value, indent) -> str`` and ``texts(values, prefix,
+    indent) -> list[str]`` (each value's text on a line indented by ``prefix``)."""
+
+    def __init__(self, dump: Callable[[Any, int | None], str], scalar: Callable[[list], list[str] | None]) -> None:
+        self.dump = dump
+        self._scalar = scalar
+
+    def texts(self, values: list, prefix: str, indent: int | None) -> list[str]:
+        found = self._scalar(values)
+        if found is not None:
+            return found
+        texts = []
+        for value in values:
+            text = self.dump(value, indent)
+            texts.append(text.replace("\n", "\n" + prefix) if indent is not None and "\n" in text else text)
+        return texts
+
+
+def _pydantic_dump(value: Any, indent: int | None) -> str:
+    return pydantic_core.to_json(value, indent=indent, inf_nan_mode="null").decode()
+
+
+def _pydantic_scalars(values: list) -> list[str] | None:
+    # one value a line: when no value spans lines, each line is that value's text anywhere
+    if not values:
+        return []
+    lines = pydantic_core.to_json(values, indent=0, inf_nan_mode="null").decode().split("\n")
+    if len(lines) != len(values) + 2:
+        return None
+    return [line[:-1] for line in lines[1:-2]] + [lines[-2]]
+
+
+_encode_str = json.encoder.encode_basestring_ascii
+_FLOAT = float.__repr__
+_INT = int.__repr__
+
+
+def _stdlib_scalar(value: Any) -> str | None:
+    if isinstance(value, str):
+        return _encode_str(value)
+    if value is None:
+        return "null"
+    if value is True:
+        return "true"
+    if value is False:
+        return "false"
+    if isinstance(value, int):
+        return _INT(value)
+    if isinstance(value, float):
+        if math.isfinite(value):
+            return _FLOAT(value)
+        return "NaN" if value != value else ("Infinity" if value > 0 else "-Infinity")
+    return None
+
+
+def _stdlib_scalars(values: list) -> list[str] | None:
+    texts = [_stdlib_scalar(v) for v in values]
+    return None if None in texts else texts
+
+
+def _stdlib_dump(value: Any, indent: int | None) -> str:
+    text = _stdlib_scalar(value)
+    return json.dumps(value, indent=indent) if text is None else text
+
+
+PYDANTIC = Encoder(_pydantic_dump, _pydantic_scalars)
+STDLIB = Encoder(_stdlib_dump, _stdlib_scalars)
+
+
+def fill(encoder: Encoder, skeleton: Any, columns: Sequence[list], rows: int, indent: int | None,
+         prefix: str = "") -> list[str]:
+    """The text of ``skeleton`` once per row (``rows`` of them), its :class:`Slot` ``i``
+    replaced by the text of that row's value in ``columns[i]``.  ``prefix`` is the
+    indent of the line the object starts on (its continuation lines get it)."""
+    text = encoder.dump(skeleton, indent)
+    if indent is not None and prefix:
+        text = text.replace("\n", "\n" + prefix)
+    pieces, order, leads, place = [], [], [], 0
+    for match in _SLOT.finditer(text):
+        pieces.append(text[place:match.start()].replace("%", "%%"))
+        order.append(int(match.group(1)))
+        start = text.rfind("\n", 0, match.start())
+        line = text[start + 1:match.start()]
+        leads.append(("" if start >= 0 else prefix) + line[:len(line) - len(line.lstrip(" "))])
+        place = match.end()
+    pieces.append(text[place:].replace("%", "%%"))
+    if not order:
+        return [text] * rows
+    template = "%s".join(pieces)
+    texts = [encoder.texts(columns[index], lead, indent) for index, lead in zip(order, leads)]
+    return [template % row for row in zip(*texts)]
