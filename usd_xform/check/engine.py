@@ -5,6 +5,7 @@ in parallel worker processes.
 
 from __future__ import annotations
 
+import operator
 import os
 import warnings
 from collections.abc import Callable, Iterable, Sequence
@@ -23,30 +24,24 @@ from usd_xform.errors import UsdXformError
 from usd_xform.isolation import IsolatedPool, Leftovers, Limits
 from usd_xform.read import USD_SUFFIXES, open_stage, read_geom_binds, read_instancers, read_skeletons, read_stage
 from usd_xform.read.opening import OUT_OF_MEMORY, captured_diagnostics, usd_error_reason
-from usd_xform.report.models import Checked, CheckReport, FileReport, Finding
+from usd_xform.report.columns import FindingBatch, Findings, batches_of
+from usd_xform.report.models import Checked, CheckReport, FileReport
 
 if TYPE_CHECKING:
     import distributed
 
 __all__ = ["check_file", "check_paths", "check_stage", "collect_files"]
 
-_NO_TIME = float("-inf")
-_NO_INSTANCE = float("inf")
-
-
-def _sort_key(f: Finding) -> tuple:
-    # an instancer's findings by instance; the one counting the left-out ones after them
-    instance = _NO_INSTANCE if f.instance is None else f.instance
-    return (f.prim, f.joint or "", _NO_TIME if f.time is None else f.time, f.code, f.attr or "", instance)
-
-
 def check_stage(stage: Usd.Stage, file: str, options: CheckOptions | None = None,
-                rules: Sequence[Rule] | None = None, jobs: int = 1) -> list[Finding]:
-    """Every finding of ``rules`` (default: those ``options`` select) on ``stage``.
+                rules: Sequence[Rule] | None = None, jobs: int = 1) -> Findings:
+    """Every finding of ``rules`` (default: those ``options`` select) on ``stage``, as
+    columns (:class:`~usd_xform.report.columns.Findings`, a sequence of
+    :class:`~usd_xform.report.models.Finding`).
 
     Findings are sorted by prim, joint, time (default first), code, attribute and
-    instance, and carry the layer holding the strongest opinion for their attribute.
-    A prototype's problem is one finding on its first instance, not one per instance
+    instance (then in the order the rules found them), and carry the layer holding the
+    strongest opinion for their attribute.  A prototype's problem is one finding on its
+    first instance, not one per instance
     (:func:`usd_xform.check.prototypes.group_instances`).  ``jobs`` processes read
     the prims of a large stage (:func:`usd_xform.read.read_stage`); the findings are
     the same whatever it is.
@@ -55,7 +50,7 @@ def check_stage(stage: Usd.Stage, file: str, options: CheckOptions | None = None
 
 
 def _check_stage(stage: Usd.Stage, file: str, options: CheckOptions | None, rules: Sequence[Rule] | None,
-                 jobs: int) -> tuple[list[Finding], Checked]:
+                 jobs: int) -> tuple[Findings, Checked]:
     """:func:`check_stage`, and what it checked."""
     options = options or CheckOptions()
     if rules is None:
@@ -64,10 +59,78 @@ def _check_stage(stage: Usd.Stage, file: str, options: CheckOptions | None, rule
     ctx = CheckContext(file=file, stage=stage, xforms=xforms, skeletons=read_skeletons(stage, xforms.skeleton_prims),
                        options=options, instancers=read_instancers(stage, xforms.instancer_prims),
                        geom_binds=read_geom_binds(stage, xforms.skel_root_prims))
-    findings = group_instances(stage, [finding for rule in rules for finding in rule.check(ctx)], rules)
-    findings.sort(key=_sort_key)
-    _attach_layers(stage, findings)
-    return findings, _checked(ctx)
+    batches = _fold_instances(stage, [batch for rule in rules for batch in batches_of(rule.check(ctx))], rules)
+    _attach_layers(stage, batches)
+    return _sorted(batches), _checked(ctx)
+
+
+def _fold_instances(stage: Usd.Stage, batches: list[FindingBatch], rules: Sequence[Rule]) -> list[FindingBatch]:
+    """``batches`` with the findings inside native instances folded per prototype by
+    :func:`~usd_xform.check.prototypes.group_instances` (as findings: only those whose
+    prim is below an instance are made into objects; the folded ones come last, which
+    the sort undoes: no other finding has their prims)."""
+    instances = {str(i.GetPath()) for prototype in stage.GetPrototypes() for i in prototype.GetInstances()}
+    if not instances:
+        return batches
+    below: dict[str, bool] = {}
+
+    def is_below(prim: str) -> bool:
+        found = below.get(prim)
+        if found is None:
+            parent = prim.rpartition("/")[0]
+            found = below[prim] = bool(parent) and (parent in instances or is_below(parent))
+        return found
+
+    kept: list[FindingBatch] = []
+    members = []
+    for batch in batches:
+        inside = np.fromiter(map(is_below, batch.prim), dtype=bool, count=len(batch))
+        if inside.any():
+            members += batch.findings(np.flatnonzero(inside).tolist())
+            batch = batch.take(np.flatnonzero(~inside))
+        if len(batch):
+            kept.append(batch)
+    return kept + FindingBatch.of_findings(group_instances(stage, members, rules))
+
+
+def _ranks(values: list) -> np.ndarray:
+    """Each value's rank among the distinct values (strings, in Python's order), by one
+    sort of the positions (no hashing: the values are long paths)."""
+    n = len(values)
+    order = sorted(range(n), key=values.__getitem__)
+    ordered = list(map(values.__getitem__, order))
+    new = np.fromiter(map(operator.ne, ordered[1:], ordered[:-1]), dtype=bool, count=max(n - 1, 0))
+    rank = np.empty(n, dtype=np.int64)
+    rank[order] = np.concatenate([[0], np.cumsum(new)])
+    return rank
+
+
+def _optional_ranks(columns: list[list | None], sizes: list[int]) -> np.ndarray:
+    """:func:`_ranks` of optional string columns (None, or a None value, sorts as "")."""
+    if all(column is None for column in columns):
+        return np.zeros(sum(sizes), dtype=np.int64)
+    return _ranks([v or "" for column, n in zip(columns, sizes) for v in (column or [""] * n)])
+
+
+def _sorted(batches: list[FindingBatch]) -> Findings:
+    """The findings of ``batches`` by prim, joint, time (default first), code,
+    attribute, instance (none last: an instancer's finding counting the left-out
+    instances follows theirs), then as found."""
+    if not batches:
+        return Findings()
+    sizes = [len(b) for b in batches]
+    where = Findings(batches).where
+    prim = _ranks([p for b in batches for p in b.prim])
+    joint = _optional_ranks([b.joint for b in batches], sizes)
+    attr = _optional_ranks([b.attr for b in batches], sizes)
+    time = np.concatenate([b.time for b in batches])
+    time[np.isnan(time)] = -np.inf
+    codes = sorted({b.code for b in batches})
+    code = np.repeat([codes.index(b.code) for b in batches], sizes)
+    instance = np.concatenate([np.full(len(b), np.inf) if b.instance is None
+                               else np.where(b.instance < 0, np.inf, b.instance) for b in batches])
+    order = np.lexsort((np.arange(len(where)), instance, attr, code, time, joint, prim))
+    return Findings(batches, where[order])
 
 
 def _checked(ctx: CheckContext) -> Checked:
@@ -85,24 +148,26 @@ def _checked(ctx: CheckContext) -> Checked:
                    instances=instances.instances, time_samples=len(times))
 
 
-def _attach_layers(stage: Usd.Stage, findings: Iterable[Finding]) -> None:
-    """Set ``finding.layer`` to the identifier of the layer with the strongest value
-    opinion for ``finding.attr`` (looked up once per prim and attribute)."""
+def _attach_layers(stage: Usd.Stage, batches: Iterable[FindingBatch]) -> None:
+    """Set the ``layer`` of every finding with an ``attr`` to the identifier of the
+    layer with the strongest value opinion for it (looked up once per prim and
+    attribute)."""
     layers = [layer for layer in stage.GetUsedLayers() if not layer.anonymous]
-    if len(layers) == 1:  # one file holds every opinion (the session layer is anonymous)
-        only = layers[0].identifier
-        for finding in findings:
-            if finding.attr is not None:  # every finding's attr is an authored one
-                finding.layer = only
-        return
     found: dict[tuple[str, str], str | None] = {}
-    for finding in findings:
-        if finding.attr is None:
-            continue
-        key = (finding.prim, finding.attr)
+
+    def layer_of(prim: str, attr: str) -> str | None:
+        if len(layers) == 1:  # one file holds every opinion (the session layer is anonymous)
+            return layers[0].identifier  # every finding's attr is an authored one
+        key = (prim, attr)
         if key not in found:
             found[key] = _strongest_layer(stage, *key)
-        finding.layer = found[key]
+        return found[key]
+
+    for batch in batches:
+        if batch.attr is None:
+            continue
+        batch.layer = [layer if attr is None else layer_of(prim, attr)
+                       for prim, attr, layer in zip(batch.prim, batch.attr, batch.column("layer"))]
 
 
 def _strongest_layer(stage: Usd.Stage, prim_path: str, attr_name: str) -> str | None:
@@ -156,20 +221,21 @@ def check_file(path: str | os.PathLike, options: CheckOptions | None = None,
         return FileReport(file=file, error=f"internal error while checking ({why}); please report it")
 
 
-def _fix(file: str, findings: list[Finding], rules: Sequence[Rule], fix: FixOptions) -> FileReport:
+def _fix(file: str, findings: Findings, rules: Sequence[Rule], fix: FixOptions) -> FileReport:
     from usd_xform.edits import EditSession
 
     allowed = {FixSafety.SAFE, FixSafety.UNSAFE} if fix.unsafe else {FixSafety.SAFE}
     by_code = {r.code: r for r in rules if r.fix in allowed}
-    fixable = [f for f in findings if f.code in by_code]
-    if not fixable and fix.mode == "in_place":
+    fixable = findings.positions(lambda batch: batch.code in by_code)
+    if not len(fixable) and fix.mode == "in_place":
         return FileReport(file=file, findings=findings)
     session = EditSession.open(file, fix.mode, fix.output)
-    fixed = [f for f in fixable if by_code[f.code].apply_fix(session.stage, f)]
+    applied = [(k, f) for k, f in zip(fixable.tolist(), findings.take(fixable)) if by_code[f.code].apply_fix(session.stage, f)]
     output = session.save()
-    done = {id(f) for f in fixed}
-    remaining = [f for f in findings if id(f) not in done]
-    return FileReport(file=file, findings=remaining, fixed=fixed, output=str(output))
+    remaining = np.ones(len(findings), dtype=bool)
+    remaining[[k for k, _ in applied]] = False
+    return FileReport(file=file, findings=findings.take(np.flatnonzero(remaining)), fixed=[f for _, f in applied],
+                      output=str(output))
 
 
 def collect_files(paths: Iterable[str | os.PathLike]) -> list[str]:

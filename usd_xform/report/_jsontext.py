@@ -62,13 +62,12 @@ def _pydantic_dump(value: Any, indent: int | None) -> str:
 
 
 def _pydantic_scalars(values: list) -> list[str] | None:
-    # one value a line: when no value spans lines, each line is that value's text anywhere
+    # one value a line: ",\n" separates values only (a string holds no raw newline), so
+    # when no value spans lines each piece is that value's text anywhere
     if not values:
         return []
-    lines = pydantic_core.to_json(values, indent=0, inf_nan_mode="null").decode().split("\n")
-    if len(lines) != len(values) + 2:
-        return None
-    return [line[:-1] for line in lines[1:-2]] + [lines[-2]]
+    texts = pydantic_core.to_json(values, indent=0, inf_nan_mode="null").decode()[2:-2].split(",\n")
+    return texts if len(texts) == len(values) else None
 
 
 _encode_str = json.encoder.encode_basestring_ascii

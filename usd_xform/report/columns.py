@@ -292,7 +292,10 @@ class Findings(Sequence[Finding]):
         values = [per_batch(b) for b in self.batches]
         if len(values) == 1 and np.array_equal(self.where[:, 1], np.arange(len(self))):
             return values[0]
-        return [values[batch][row] for batch, row in self.where.tolist()]
+        flat = np.empty(sum(map(len, values)), dtype=object)
+        flat[:] = [v for part in values for v in part]
+        starts = np.concatenate([[0], np.cumsum([len(part) for part in values])[:-1]]).astype(np.int64)
+        return flat[starts[self.where[:, 0]] + self.where[:, 1]].tolist()
 
     def positions(self, keep: Callable[[FindingBatch], bool]) -> np.ndarray:
         """Report-order indices of the findings whose batch ``keep`` accepts."""

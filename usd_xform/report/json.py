@@ -8,6 +8,8 @@ bytes as ``report.model_dump_json(indent=indent)``, which makes a
 
 from __future__ import annotations
 
+import numpy as np
+
 from usd_xform.report._jsontext import PYDANTIC, Slot, fill
 from usd_xform.report.columns import FindingBatch, Findings
 from usd_xform.report.models import CheckReport
@@ -32,7 +34,8 @@ def _skeleton(batch: FindingBatch) -> tuple[dict, list[list]]:
         "rule": batch.rule,
         "code": batch.code,
         "severity": batch.severity.value,
-        "time": slot(None if batch.time.size and (batch.time != batch.time).all() else batch.times()),
+        # NaN (the default value) is written null, as None is
+        "time": slot(None if np.isnan(batch.time).all() else batch.time.tolist()),
         "message": slot(batch.messages),
         "data": {key: slot(values) for key, values in batch.data.items()},
         "joint": slot(batch.joint),
@@ -54,13 +57,12 @@ def render_json(report: CheckReport, indent: int | None = 2) -> str:
     findings = Findings.of(report.findings)
     rest = report.model_dump_json(indent=indent, exclude={"findings"})
     texts = findings.in_order(lambda batch: finding_texts(batch, indent))
-    if indent is None:
-        head = '{"findings":[' + ",".join(texts) + "]"
+    item, outer = ("\n" + " " * (2 * indent), "\n" + " " * indent) if indent is not None else ("", "")
+    key = '"findings": ' if indent is not None else '"findings":'
+    if rest == "{}":  # no other field
+        tail = outer[:1] + "}"
     else:
-        item, outer = "\n" + " " * (2 * indent), "\n" + " " * indent
-        array = "[" + item + ("," + item).join(texts) + outer + "]" if texts else "[]"
-        head = "{" + outer + '"findings": ' + array
-    tail = "}" if rest == "{}" else "," + rest[1:]
-    if indent is not None and rest == "{}":
-        tail = "\n}"
-    return head + tail + "\n"
+        tail = "," + rest[1:]
+    if not texts:
+        return "".join(["{", outer, key, "[]", tail, "\n"])
+    return "".join(["{", outer, key, "[", item, ("," + item).join(texts), outer, "]", tail, "\n"])

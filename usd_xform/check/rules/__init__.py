@@ -8,12 +8,14 @@ Adding a rule
 
        ## What it does / ## Why is this bad? / ## Example (usda) / ## Fix / ## Fix safety
 
-3. Write ``check(ctx: CheckContext) -> Iterable[Finding]``.  Read what the reader
-   already computed (``ctx.xforms``, ``ctx.skeletons``, the shared batched metrics in
-   :mod:`usd_xform.check.samples`); do not re-read USD per prim.  Build findings with
-   ``RULE.finding(ctx, prim, message, time=..., data=..., joint=..., attr=...)``;
-   ``time`` is ``None`` for the default value, and only values someone authored are
-   reported.
+3. Write ``check(ctx: CheckContext) -> Iterable[FindingBatch | Finding]``.  Read what
+   the reader already computed (``ctx.xforms``, ``ctx.skeletons``, the shared batched
+   metrics in :mod:`usd_xform.check.samples`); do not re-read USD per prim.  Yield the
+   findings as columns, ``RULE.batch(ctx, prims, template, args, time=..., data=...,
+   joint=..., attr=...)`` (a check that can flag every prim of a large stage must),
+   or one at a time, ``RULE.finding(ctx, prim, message, time=..., data=..., joint=...,
+   attr=...)``; a time is NaN (batch) or ``None`` (finding) for the default value, and
+   only values someone authored are reported.
 4. Register it at import time::
 
        RULE = register(Rule(code="XF042", slug="my-rule", severity=Severity.WARNING,
@@ -48,6 +50,7 @@ from usd_xform.check.rules._base import (
     register,
 )
 from usd_xform.errors import UsageError
+from usd_xform.report.columns import FindingBatch
 from usd_xform.report.models import Finding, Severity
 
 __all__ = [
@@ -56,6 +59,7 @@ __all__ = [
     "CheckContext",
     "CheckOptions",
     "Finding",
+    "FindingBatch",
     "FixSafety",
     "Rule",
     "Severity",

@@ -2,7 +2,8 @@
 a rule's check function reads.
 
 A rule is data (code, slug, severity, summary, doc, fix safety) plus a check
-function ``(CheckContext) -> Iterable[Finding]`` and, when a fix exists, a fix
+function ``(CheckContext) -> Iterable[FindingBatch | Finding]`` (columns of many
+findings, :meth:`Rule.batch`, or single ones, :meth:`Rule.finding`) and, when a fix exists, a fix
 function ``(Usd.Stage, Finding) -> bool`` that edits the stage it is given (an edit
 session's stage; it never saves) and returns whether it changed anything.
 """
@@ -10,13 +11,16 @@ session's stage; it never saves) and returns whether it changed anything.
 from __future__ import annotations
 
 import re
-from collections.abc import Callable, Iterable
+from collections.abc import Callable, Iterable, Sequence
 from dataclasses import dataclass, field
 from enum import Enum
 from typing import TYPE_CHECKING, Any
 
+import numpy as np
+
 from usd_xform.check.options import CheckOptions
-from usd_xform.report.models import Finding, Severity
+from usd_xform.report.columns import FindingBatch
+from usd_xform.report.finding import Finding, Severity, make_finding
 
 if TYPE_CHECKING:
     from pxr import Usd
@@ -77,7 +81,7 @@ class CheckContext:
         return self.cache[key]
 
 
-CheckFunction = Callable[[CheckContext], Iterable[Finding]]
+CheckFunction = Callable[[CheckContext], Iterable[FindingBatch | Finding]]
 FixFunction = Callable[["Usd.Stage", Finding], bool]
 
 
@@ -97,7 +101,7 @@ class Rule:
     doc : str
         Markdown with the sections of :data:`DOC_SECTIONS` (usually the module docstring).
     check : callable
-        ``(CheckContext) -> Iterable[Finding]``.
+        ``(CheckContext) -> Iterable[FindingBatch | Finding]``.
     fix : FixSafety
     fix_title : str or None
         What the fix does, one line (required when ``fix`` is not ``none``).
@@ -136,25 +140,48 @@ class Rule:
         attr: str | None = None,
         instance: int | None = None,
     ) -> Finding:
-        """A :class:`Finding` of this rule in ``ctx``'s file.
+        """A :class:`Finding` of this rule in ``ctx``'s file (``time`` made a Python
+        float), made without pydantic's validation; a rule that can flag many prims
+        makes a :meth:`batch` instead."""
+        return make_finding({
+            "file": ctx.file,
+            "prim": str(prim),
+            "rule": self.slug,
+            "code": self.code,
+            "severity": self.severity,
+            "time": None if time is None else float(time),
+            "message": message,
+            "data": data or {},
+            "joint": joint,
+            "attr": attr,
+            "layer": None,
+            "instance": None if instance is None else int(instance),
+        })
 
-        Built without pydantic's validation (a check can make a finding per prim of
-        a million-prim stage): the fields are this signature's, with ``time`` made a
-        Python float.
-        """
-        return Finding.model_construct(
-            file=ctx.file,
-            prim=str(prim),
-            rule=self.slug,
-            code=self.code,
-            severity=self.severity,
-            time=None if time is None else float(time),
-            message=message,
-            data=data or {},
-            joint=joint,
-            attr=attr,
-            layer=None,
-            instance=None if instance is None else int(instance),
+    def batch(
+        self,
+        ctx: CheckContext,
+        prim: Sequence[str],
+        template: str,
+        args: Sequence[Sequence] = (),
+        *,
+        time: np.ndarray | None = None,
+        data: dict[str, Sequence] | None = None,
+        joint: Sequence[str | None] | None = None,
+        attr: Sequence[str | None] | None = None,
+        instance: np.ndarray | None = None,
+    ) -> FindingBatch:
+        """Findings of this rule in ``ctx``'s file as columns, one row per ``prim``:
+        message ``template.format(*row of args)``, ``time`` (NaN = default; default:
+        the default value on every row), one column per ``data`` key, ``joint`` /
+        ``attr`` (None: none on every row), ``instance`` (-1 = none)."""
+        n = len(prim)
+        return FindingBatch(
+            file=ctx.file, rule=self.slug, code=self.code, severity=self.severity, prim=list(prim),
+            time=np.full(n, np.nan) if time is None else time, template=template, args=tuple(args),
+            data={key: list(values) for key, values in (data or {}).items()},
+            joint=None if joint is None else list(joint), attr=None if attr is None else list(attr),
+            instance=instance,
         )
 
     def metadata(self) -> dict[str, Any]:

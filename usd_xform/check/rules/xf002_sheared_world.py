@@ -64,10 +64,10 @@ import numpy as np
 from usd_xform.check import samples
 from usd_xform.check.instances import ShearedInstances, instance_checks
 from usd_xform.check.prototypes import repeated_rows
-from usd_xform.check.rules import CheckContext, Finding, Rule, Severity, register
+from usd_xform.check.rules import CheckContext, Finding, FindingBatch, Rule, Severity, register
 
 
-def check(ctx: CheckContext) -> Iterator[Finding]:
+def check(ctx: CheckContext) -> Iterator[FindingBatch | Finding]:
     tol = ctx.options.shear_tolerance
     worlds = samples.world_rows(ctx)
     angle = worlds.metrics.shear_angle
@@ -79,25 +79,21 @@ def check(ctx: CheckContext) -> Iterator[Finding]:
     prims, first, counts = np.unique(worlds.prim_index[hits], return_index=True, return_counts=True)
     by_prim = hits[np.argsort(worlds.prim_index[hits], kind="stable")]
     largest = np.maximum.reduceat(angle[by_prim], np.concatenate([[0], np.cumsum(counts)[:-1]])) if len(hits) else []
-    paths = ctx.xforms.paths
     rows = hits[first]
     order = np.argsort(rows, kind="stable")
     rows, counts, largest = rows[order], counts[order], np.asarray(largest, dtype=np.float64)[order]
-    ancestors = worlds.ancestor[rows].tolist()
+    paths = ctx.xforms.paths
+    named = {a: paths[a] for a in np.unique(worlds.ancestor[rows]).tolist() if a >= 0}
+    ancestors = [named.get(a) for a in worlds.ancestor[rows].tolist()]
+    causes = {a: f" inherited from the non-uniform scale of {a}" for a in named.values()}
     shears = angle[rows].tolist()
-    times = worlds.time[rows]
-    for i, anc, shear, time, count, top in zip(
-        rows.tolist(), ancestors, shears, np.where(np.isnan(times), None, times).tolist(), counts.tolist(), largest.tolist()
-    ):
-        ancestor = paths[anc] if anc >= 0 else None
-        cause = f" inherited from the non-uniform scale of {ancestor}" if ancestor else ""
-        yield RULE.finding(
-            ctx,
-            worlds.prim[i],
-            f"world matrix is sheared ({shear:.4g} deg){cause}",
-            time=time,
-            data={"shear_angle": shear, "ancestor": ancestor, "sheared_samples": count, "max_shear_angle": top},
-        )
+    yield RULE.batch(
+        ctx, worlds.prim[rows].tolist(), "world matrix is sheared ({:.4g} deg){}",
+        (shears, [causes.get(a, "") for a in ancestors]),
+        time=worlds.time[rows],
+        data={"shear_angle": shears, "ancestor": ancestors, "sheared_samples": counts.tolist(),
+              "max_shear_angle": largest.tolist()},
+    )
     for sheared in instance_checks(ctx).sheared:
         yield from _instance_findings(ctx, sheared)
 
