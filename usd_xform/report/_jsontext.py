@@ -62,12 +62,14 @@ def _pydantic_dump(value: Any, indent: int | None) -> str:
 
 
 def _pydantic_scalars(values: list) -> list[str] | None:
-    # one value a line: ",\n" separates values only (a string holds no raw newline), so
-    # when no value spans lines each piece is that value's text anywhere
+    # a value a line (a string holds no raw newline): when no value spans lines, each
+    # line is that value's text anywhere
     if not values:
         return []
-    texts = pydantic_core.to_json(values, indent=0, inf_nan_mode="null").decode()[2:-2].split(",\n")
-    return texts if len(texts) == len(values) else None
+    text = pydantic_core.to_json(values, indent=0, inf_nan_mode="null").decode()
+    if text.count("\n") != len(values) + 1:  # "[", a line per value, "]"
+        return None
+    return text[2:-2].split(",\n")
 
 
 _encode_str = json.encoder.encode_basestring_ascii

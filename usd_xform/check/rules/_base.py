@@ -184,6 +184,19 @@ class Rule:
             instance=instance,
         )
 
+    def batch_at(self, ctx: CheckContext, sites: Sequence[dict], template: str, args: Sequence[Sequence] = (),
+                 data: dict[str, Sequence] | None = None) -> FindingBatch:
+        """:meth:`batch` at ``sites``, each a dict of ``prim``, ``time`` (None = default),
+        ``joint`` and ``attr`` (what ``samples.MatrixRows.site`` gives)."""
+        joints = [site["joint"] for site in sites]
+        attrs = [site["attr"] for site in sites]
+        return self.batch(
+            ctx, [site["prim"] for site in sites], template, args,
+            time=np.array([np.nan if site["time"] is None else site["time"] for site in sites], dtype=np.float64),
+            data=data, joint=None if all(j is None for j in joints) else joints,
+            attr=None if all(a is None for a in attrs) else attrs,
+        )
+
     def metadata(self) -> dict[str, Any]:
         """The rule as plain data (what ``usd-xform rules --format json`` prints)."""
         return {

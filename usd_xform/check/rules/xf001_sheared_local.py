@@ -50,22 +50,18 @@ from collections.abc import Iterator
 import numpy as np
 
 from usd_xform.check import fixes, samples
-from usd_xform.check.rules import CheckContext, Finding, FixSafety, Rule, Severity, register
+from usd_xform.check.rules import CheckContext, FindingBatch, FixSafety, Rule, Severity, register
 
 
-def check(ctx: CheckContext) -> Iterator[Finding]:
+def check(ctx: CheckContext) -> Iterator[FindingBatch]:
     tol = ctx.options.shear_tolerance
     for rows in samples.matrix_rows(ctx):
         m = rows.metrics
-        for i in np.flatnonzero(rows.regular & (m.shear_angle > tol)):
-            angle = float(m.shear_angle[i])
-            site = rows.site(i, "shear")
-            yield RULE.finding(
-                ctx,
-                message=f"{rows.label(site)} is sheared: basis rows {angle:.4g} deg from orthogonal",
-                data={"shear_angle": angle},
-                **site,
-            )
+        hits = np.flatnonzero(rows.regular & (m.shear_angle > tol))
+        sites = [rows.site(i, "shear") for i in hits.tolist()]
+        angles = m.shear_angle[hits].tolist()
+        yield RULE.batch_at(ctx, sites, "{} is sheared: basis rows {:.4g} deg from orthogonal",
+                            ([rows.label(site) for site in sites], angles), data={"shear_angle": angles})
 
 
 RULE = register(

@@ -44,20 +44,17 @@ import numpy as np
 
 from usd_xform.check import samples
 from usd_xform.check.instances import instance_checks, instance_findings
-from usd_xform.check.rules import CheckContext, Finding, Rule, Severity, register
+from usd_xform.check.rules import CheckContext, Finding, FindingBatch, Rule, Severity, register
 
 
-def check(ctx: CheckContext) -> Iterator[Finding]:
+def check(ctx: CheckContext) -> Iterator[FindingBatch | Finding]:
     for rows in samples.matrix_rows(ctx):
         det = rows.metrics.determinant
-        for i in np.flatnonzero(rows.regular & (det < 0)):
-            site = rows.site(i, "reflection")
-            yield RULE.finding(
-                ctx,
-                message=f"{rows.label(site)} is a reflection (determinant {float(det[i]):.6g})",
-                data={"determinant": float(det[i])},
-                **site,
-            )
+        hits = np.flatnonzero(rows.regular & (det < 0))
+        sites = [rows.site(i, "reflection") for i in hits.tolist()]
+        values = det[hits].tolist()
+        yield RULE.batch_at(ctx, sites, "{} is a reflection (determinant {:.6g})",
+                            ([rows.label(site) for site in sites], values), data={"determinant": values})
     for hits in instance_checks(ctx).of("reflection"):
         yield from instance_findings(RULE, ctx, hits,
                                      lambda det: f"instance transform is a reflection (determinant {det:.6g}): a negative scale")

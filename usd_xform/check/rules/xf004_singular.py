@@ -42,20 +42,18 @@ import numpy as np
 
 from usd_xform.check import samples
 from usd_xform.check.instances import instance_checks, instance_findings
-from usd_xform.check.rules import CheckContext, Finding, Rule, Severity, register
+from usd_xform.check.rules import CheckContext, Finding, FindingBatch, Rule, Severity, register
 
 
-def check(ctx: CheckContext) -> Iterator[Finding]:
+def check(ctx: CheckContext) -> Iterator[FindingBatch | Finding]:
     for rows in samples.matrix_rows(ctx):
         det = rows.metrics.determinant
-        for i in np.flatnonzero(rows.finite & rows.singular):
-            site = rows.site(i, "singular")
-            yield RULE.finding(
-                ctx,
-                message=f"{rows.label(site)} is singular (determinant {float(det[i]):.3g})",
-                data={"determinant": float(det[i]), "tolerance": ctx.options.singular_tolerance},
-                **site,
-            )
+        hits = np.flatnonzero(rows.finite & rows.singular)
+        sites = [rows.site(i, "singular") for i in hits.tolist()]
+        values = det[hits].tolist()
+        yield RULE.batch_at(ctx, sites, "{} is singular (determinant {:.3g})",
+                            ([rows.label(site) for site in sites], values),
+                            data={"determinant": values, "tolerance": [ctx.options.singular_tolerance] * len(sites)})
     for hits in instance_checks(ctx).of("singular"):
         cause = "a zero scale" if hits.attr == "scales" else "a degenerate non-unit orientation"
         yield from instance_findings(RULE, ctx, hits,

@@ -39,18 +39,13 @@ import numpy as np
 
 from usd_xform.check import samples
 from usd_xform.check.instances import instance_checks, instance_findings
-from usd_xform.check.rules import CheckContext, Finding, Rule, Severity, register
+from usd_xform.check.rules import CheckContext, Finding, FindingBatch, Rule, Severity, register
 
 
-def check(ctx: CheckContext) -> Iterator[Finding]:
+def check(ctx: CheckContext) -> Iterator[FindingBatch | Finding]:
     for rows in samples.matrix_rows(ctx):
-        for i in np.flatnonzero(~rows.finite):
-            site = rows.site(i, "non-finite")
-            yield RULE.finding(
-                ctx,
-                message=f"{rows.label(site)} has NaN or Inf values",
-                **site,
-            )
+        sites = [rows.site(i, "non-finite") for i in np.flatnonzero(~rows.finite).tolist()]
+        yield RULE.batch_at(ctx, sites, "{} has NaN or Inf values", ([rows.label(site) for site in sites],))
     for hits in instance_checks(ctx).of("non-finite"):
         yield from instance_findings(RULE, ctx, hits, lambda _, attr=hits.attr: f"instance {attr} entry has NaN or Inf values")
 

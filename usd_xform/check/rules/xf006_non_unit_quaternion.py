@@ -55,23 +55,19 @@ import numpy as np
 from usd_xform.check import fixes, samples
 from usd_xform.check.instances import instance_checks, instance_findings
 from usd_xform.check.precision import quaternion_tolerance
-from usd_xform.check.rules import CheckContext, Finding, FixSafety, Rule, Severity, register
+from usd_xform.check.rules import CheckContext, Finding, FindingBatch, FixSafety, Rule, Severity, register
 
 
-def check(ctx: CheckContext) -> Iterator[Finding]:
+def check(ctx: CheckContext) -> Iterator[FindingBatch | Finding]:
     for quats in samples.quaternion_rows(ctx):
         length = np.linalg.norm(quats.values, axis=-1)
         tol = np.array([quaternion_tolerance(ctx.options, p) for p in quats.precision.tolist()])
-        bad = np.isfinite(length) & (np.abs(length - 1.0) > tol)
-        for i in np.flatnonzero(bad):
-            q = [float(v) for v in quats.values[i]]
-            zero = " (the zero quaternion: usd-core evaluates it as identity)" if length[i] == 0 else ""
-            yield RULE.finding(
-                ctx,
-                message=f"{quats.what} has length {float(length[i]):.6g}, not 1{zero}",
-                data={"length": float(length[i]), "quaternion": q},
-                **quats.site(i),
-            )
+        hits = np.flatnonzero(np.isfinite(length) & (np.abs(length - 1.0) > tol))
+        lengths = length[hits].tolist()
+        zero = [" (the zero quaternion: usd-core evaluates it as identity)" if n == 0 else "" for n in lengths]
+        yield RULE.batch_at(ctx, [quats.site(i) for i in hits.tolist()], "{} has length {:.6g}, not 1{}",
+                            ([quats.what] * len(hits), lengths, zero),
+                            data={"length": lengths, "quaternion": quats.values[hits].tolist()})
     for hits in instance_checks(ctx).of("non-unit"):
         yield from instance_findings(RULE, ctx, hits, lambda length: _instance_message(length, hits))
 

@@ -40,20 +40,17 @@ from collections.abc import Iterator
 import numpy as np
 
 from usd_xform.check import samples
-from usd_xform.check.rules import CheckContext, Finding, Rule, Severity, register
+from usd_xform.check.rules import CheckContext, FindingBatch, Rule, Severity, register
 
 
-def check(ctx: CheckContext) -> Iterator[Finding]:
+def check(ctx: CheckContext) -> Iterator[FindingBatch]:
     for rows in samples.matrix_rows(ctx):
-        for i in np.flatnonzero(rows.finite & rows.projective):
-            column = [float(v) for v in rows.matrices[i, :, 3]]
-            site = rows.site(i, "projective")
-            yield RULE.finding(
-                ctx,
-                message=f"{rows.label(site)} is projective: last column {tuple(column)} is not (0, 0, 0, 1)",
-                data={"last_column": column},
-                **site,
-            )
+        hits = np.flatnonzero(rows.finite & rows.projective)
+        sites = [rows.site(i, "projective") for i in hits.tolist()]
+        columns = rows.matrices[hits, :, 3].tolist()
+        yield RULE.batch_at(ctx, sites, "{} is projective: last column {} is not (0, 0, 0, 1)",
+                            ([rows.label(site) for site in sites], [tuple(c) for c in columns]),
+                            data={"last_column": columns})
 
 
 RULE = register(

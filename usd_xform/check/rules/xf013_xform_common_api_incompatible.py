@@ -42,10 +42,11 @@ from __future__ import annotations
 from collections.abc import Iterator
 
 from usd_xform.check import stacks
-from usd_xform.check.rules import CheckContext, Finding, Rule, Severity, register
+from usd_xform.check.rules import CheckContext, FindingBatch, Rule, Severity, register
+from usd_xform.report.columns import VERBATIM
 
 
-def check(ctx: CheckContext) -> Iterator[Finding]:
+def check(ctx: CheckContext) -> Iterator[FindingBatch]:
     paths = ctx.xforms.paths
     for group in stacks.stack_groups(ctx):
         # usd-core decides from the stack's shape alone: ask once per group
@@ -53,8 +54,9 @@ def check(ctx: CheckContext) -> Iterator[Finding]:
             continue
         tokens = [op.token for op in group.stack.ops]
         message = f"op stack [{', '.join(tokens)}] is not compatible with UsdGeomXformCommonAPI"
-        for i in group.members:
-            yield RULE.finding(ctx, paths[i], message, attr="xformOpOrder", data={"ops": tokens})
+        n = len(group.members)
+        yield RULE.batch(ctx, [paths[i] for i in group.members], VERBATIM, ([message] * n,),
+                         attr=["xformOpOrder"] * n, data={"ops": [tokens] * n})
 
 
 RULE = register(

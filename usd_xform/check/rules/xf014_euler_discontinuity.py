@@ -42,31 +42,29 @@ from collections.abc import Iterator
 import numpy as np
 
 from usd_xform.check import fixes, stacks
-from usd_xform.check.rules import CheckContext, Finding, FixSafety, Rule, Severity, register
+from usd_xform.check.rules import CheckContext, FindingBatch, FixSafety, Rule, Severity, register
 
 #: Largest change between adjacent samples before it counts as a discontinuity (degrees).
 JUMP_DEG = 180.0
 
 
-def check(ctx: CheckContext) -> Iterator[Finding]:
+def check(ctx: CheckContext) -> Iterator[FindingBatch]:
+    prims, attrs, jumps, before, after, previous_times, times = [], [], [], [], [], [], []
     for track in stacks.rotate_tracks(ctx):
         jump = np.abs(np.diff(track.values, axis=0)).max(axis=-1)
-        for k in np.flatnonzero(jump > JUMP_DEG):
-            before, after = track.values[k].tolist(), track.values[k + 1].tolist()
-            yield RULE.finding(
-                ctx,
-                track.prim,
-                f"{track.attr} jumps by {float(jump[k]):.4g} deg between samples "
-                f"{track.times[k]:g} and {track.times[k + 1]:g}",
-                time=float(track.times[k + 1]),
-                attr=track.attr,
-                data={
-                    "jump": float(jump[k]),
-                    "previous_time": float(track.times[k]),
-                    "previous": before,
-                    "value": after,
-                },
-            )
+        at = np.flatnonzero(jump > JUMP_DEG)
+        prims += [track.prim] * len(at)
+        attrs += [track.attr] * len(at)
+        jumps += jump[at].tolist()
+        before += track.values[at].tolist()
+        after += track.values[at + 1].tolist()
+        previous_times += track.times[at].tolist()
+        times += track.times[at + 1].tolist()
+    yield RULE.batch(
+        ctx, prims, "{} jumps by {:.4g} deg between samples {:g} and {:g}", (attrs, jumps, previous_times, times),
+        time=np.array(times, dtype=np.float64), attr=attrs,
+        data={"jump": jumps, "previous_time": previous_times, "previous": before, "value": after},
+    )
 
 
 RULE = register(
