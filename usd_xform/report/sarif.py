@@ -169,50 +169,42 @@ _OPTIONAL = ("attr", "joint", "layer", "instance")
 
 def _result_texts(batch: FindingBatch, rule_index: dict[str, int], artifact_index: dict[str, int]) -> list[str]:
     """The text of every finding's :func:`_result` in the document, from the columns:
-    one skeleton per shape (which of joint, instance and the optional properties a
-    finding has), filled for the findings of that shape."""
-    n = len(batch)
-    optional = {name: batch.column(name) for name in _OPTIONAL if getattr(batch, name) is not None}
-    joints = optional.get("joint", [None] * n)
-    shapes = list(zip(*([[bool(j) for j in joints]] + [[v is not None for v in values] for values in optional.values()])))
-    names = [p.rsplit("/", 1)[-1] or "/" for p in batch.prim]
-    attrs = [a or "instances" for a in batch.column("attr")] if "instance" in optional else None
-    columns = [batch.prim, names, batch.messages, batch.times(), *batch.data.values(), *optional.values()]
-    derived = {}
+    one skeleton per shape (whether a finding has a joint location, an instance
+    location, and which optional properties), filled for the findings of that shape."""
+    columns: list[list] = []
+
+    def slot(values: list) -> Slot:
+        columns.append(values)
+        return Slot(len(columns) - 1)
+
+    prim = slot(batch.prim)
+    name = slot([p.rsplit("/", 1)[-1] or "/" for p in batch.prim])
+    message, time = slot(batch.messages), slot(batch.times())
+    data = {key: slot(values) for key, values in batch.data.items()}
+    optional = {key: batch.column(key) for key in _OPTIONAL if getattr(batch, key) is not None}
+    properties = {key: slot(values) for key, values in optional.items()}
+    joints = optional.get("joint", [None] * len(batch))
+    joint = instance = None  # the logical locations of a joint and an instance
     if "joint" in optional:
-        derived["joint"] = ([f"{p}.joints[{j}]" for p, j in zip(batch.prim, joints)],
-                            [j.rsplit("/", 1)[-1] if j else None for j in joints])
-    if attrs is not None:
-        members = [f"{a}[{i}]" for a, i in zip(attrs, optional["instance"])]
-        derived["instance"] = ([f"{p}.{m}" for p, m in zip(batch.prim, members)], members)
-    extra = {}
-    for key, (fqn, name) in derived.items():
-        extra[key] = (len(columns), len(columns) + 1)
-        columns += [fqn, name]
-    out: list[str] = [""] * n
-    by_shape: dict[tuple, list[int]] = {}
-    for i, shape in enumerate(shapes or [()] * n):
-        by_shape.setdefault(shape, []).append(i)
-    data_keys = list(batch.data)
-    for shape, rows in by_shape.items():
-        has_joint, present = (shape[0], shape[1:]) if shape else (False, ())
-        logical = [{"fullyQualifiedName": Slot(0), "name": Slot(1), "kind": "object"}]
-        if has_joint:
-            logical.append({"fullyQualifiedName": Slot(extra["joint"][0]), "name": Slot(extra["joint"][1]),
-                            "kind": "member", "parentIndex": 0})
-        keys = list(optional)
-        if "instance" in optional and present[keys.index("instance")]:
-            logical.append({"fullyQualifiedName": Slot(extra["instance"][0]), "name": Slot(extra["instance"][1]),
-                            "kind": "member", "parentIndex": 0})
-        properties: dict[str, Any] = {"rule": batch.rule, "time": Slot(3),
-                                      "data": {k: Slot(4 + j) for j, k in enumerate(data_keys)}}
-        for j, (key, is_set) in enumerate(zip(keys, present)):
-            if is_set:
-                properties[key] = Slot(4 + len(data_keys) + j)
+        joint = {"fullyQualifiedName": slot([f"{p}.joints[{j}]" for p, j in zip(batch.prim, joints)]),
+                 "name": slot([j.rsplit("/", 1)[-1] if j else None for j in joints]), "kind": "member", "parentIndex": 0}
+    if "instance" in optional:
+        members = [f"{a or 'instances'}[{i}]" for a, i in zip(batch.column("attr"), batch.instances())]
+        instance = {"fullyQualifiedName": slot([f"{p}.{m}" for p, m in zip(batch.prim, members)]), "name": slot(members),
+                    "kind": "member", "parentIndex": 0}
+    shapes: dict[tuple, list[int]] = {}
+    for i, shape in enumerate(zip([bool(j) for j in joints], *([v is not None for v in values] for values in optional.values()))):
+        shapes.setdefault(shape, []).append(i)
+    out: list[str] = [""] * len(batch)
+    for (has_joint, *present), rows in shapes.items():
+        kept = {key: value for (key, value), is_set in zip(properties.items(), present) if is_set}
+        logical = [{"fullyQualifiedName": prim, "name": name, "kind": "object"}]
+        logical += [joint] if has_joint else []
+        logical += [instance] if "instance" in kept else []
         result: dict[str, Any] = {
             "ruleId": batch.code,
             "level": _LEVEL[batch.severity],
-            "message": {"text": Slot(2)},
+            "message": {"text": message},
             "locations": [
                 {
                     "physicalLocation": {
@@ -221,11 +213,11 @@ def _result_texts(batch: FindingBatch, rule_index: dict[str, int], artifact_inde
                     "logicalLocations": logical,
                 }
             ],
-            "properties": properties,
+            "properties": {"rule": batch.rule, "time": time, "data": data, **kept},
         }
         if batch.code in rule_index:
             result["ruleIndex"] = rule_index[batch.code]
-        picked = columns if len(rows) == n else [[c[i] for i in rows] for c in columns]
+        picked = columns if len(rows) == len(batch) else [[column[i] for i in rows] for column in columns]
         for i, text in zip(rows, fill(STDLIB, result, picked, len(rows), 2, " " * 8)):
             out[i] = text
     return out
