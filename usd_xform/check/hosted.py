@@ -24,6 +24,7 @@ from __future__ import annotations
 import threading
 import warnings
 import weakref
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -66,7 +67,7 @@ class CheckResult:
     ``error`` is the one-line reason when the check itself failed (no findings then).
     """
 
-    findings: list[Finding] = field(default_factory=list)
+    findings: Sequence[Finding] = field(default_factory=list)  # the engine's columns (Findings)
     error: str | None = None
     by_code: dict[str, list[Finding]] = field(default_factory=dict)
     _index: dict[tuple, Finding] | None = None
