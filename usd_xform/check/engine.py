@@ -72,14 +72,18 @@ def _fold_instances(stage: Usd.Stage, batches: list[FindingBatch], rules: Sequen
     instances = {str(i.GetPath()) for prototype in stage.GetPrototypes() for i in prototype.GetInstances()}
     if not instances:
         return batches
-    below: dict[str, bool] = {}
+    below: dict[str, bool] = {"": False}  # path -> whether an instance is one of its ancestors
 
     def is_below(prim: str) -> bool:
-        found = below.get(prim)
-        if found is None:
-            parent = prim.rpartition("/")[0]
-            found = below[prim] = bool(parent) and (parent in instances or is_below(parent))
-        return found
+        unknown, path = [], prim
+        while path not in below:  # up to the first known ancestor (iterative: paths can be deep)
+            unknown.append(path)
+            path = path.rpartition("/")[0]
+        found = below[path] or path in instances  # for its children
+        for path in reversed(unknown):  # the highest first
+            below[path] = found
+            found = found or path in instances
+        return below[prim]
 
     kept: list[FindingBatch] = []
     members = []

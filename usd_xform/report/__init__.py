@@ -1,7 +1,8 @@
-"""Findings as pydantic models, and their text, JSON and SARIF renderings."""
+"""Findings as columns and pydantic models, and their text, JSON and SARIF renderings."""
 
 from __future__ import annotations
 
+from usd_xform.report.columns import FindingBatch, Findings
 from usd_xform.report.json import render_json
 from usd_xform.report.models import Checked, CheckReport, FileError, FileReport, Finding, Severity, Summary
 from usd_xform.report.sarif import render_sarif, sarif_log
@@ -13,6 +14,8 @@ __all__ = [
     "FileError",
     "FileReport",
     "Finding",
+    "FindingBatch",
+    "Findings",
     "Severity",
     "Summary",
     "format_finding",
