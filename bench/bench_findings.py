@@ -31,7 +31,6 @@ import argparse
 import json
 import os
 import pickle
-import resource
 import subprocess
 import sys
 import tempfile
@@ -152,19 +151,26 @@ def _run(name: str, path: str, base: str | None = None) -> dict:
     return result
 
 
+#: Runs ARGV in a child and prints its wall time, exit status and peak RSS (the largest
+#: of it and its workers: a fresh process per measure, so no other child counts).
+_MEASURE = ("import json, resource, subprocess, sys, time, os\n"
+            "start = time.perf_counter()\n"
+            "code = subprocess.run(sys.argv[1:], stdout=subprocess.DEVNULL).returncode\n"
+            "wall = time.perf_counter() - start\n"
+            "peak = resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss / 1024\n"
+            "print(json.dumps({'wall': wall, 'exit': code, 'peak_rss_mb': peak}))\n")
+
+
 def _cli(path: str, base: str | None = None) -> dict:
+    """``usd-xform check PATH --format json > /dev/null``: wall time, exit status, peak RSS."""
     env = {**os.environ, BASE_ENV: base} if base else dict(os.environ)
     command = [str(Path(sys.executable).with_name("usd-xform")), "check", path, "--format", "json"]
     if base:
         command = [sys.executable, "-c", PREFER_BASE + "from usd_xform.cli import main; sys.exit(main(sys.argv[1:]))",
                    *command[1:]]
-    before = resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss
-    start = time.perf_counter()
-    with open(os.devnull, "w") as devnull:
-        code = subprocess.run(command, stdout=devnull, env=env, check=False).returncode
-    wall = time.perf_counter() - start
-    peak = resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss
-    return {"wall": wall, "exit": code, "peak_rss_mb": peak / 1024 if peak > before else None}
+    done = subprocess.run([sys.executable, "-c", _MEASURE, *command], capture_output=True, text=True, env=env,
+                          check=True)
+    return json.loads(done.stdout)
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -191,8 +197,8 @@ def main(argv: list[str] | None = None) -> int:
             cli = _cli(path, base)
             api = _run("api", path, base)
             print(f"[{label}] (b) usd-xform check --format json: {cli['wall']:.2f} s wall "
-                  f"({cli['wall'] / naive['wall']:.2f}x the naive read), exit {cli['exit']}"
-                  + (f", peak {cli['peak_rss_mb']:.0f} MB" if cli["peak_rss_mb"] else ""))
+                  f"({cli['wall'] / naive['wall']:.2f}x the naive read), exit {cli['exit']}, "
+                  f"peak {cli['peak_rss_mb']:.0f} MB")
             print(f"[{label}] (c) check_file {api['check_file']:.2f} s; answer {api['answer_mb']:.1f} MB pickled in "
                   f"{api['pickle_dumps']:.2f} s, unpickled in {api['pickle_loads']:.2f} s; render_json "
                   f"{api['render_json']:.2f} s ({api['json_mb']:.0f} MB); {api['findings']:,} findings; "

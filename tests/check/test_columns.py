@@ -50,10 +50,11 @@ def _old_sort_key(f: Finding) -> tuple:
             float("inf") if f.instance is None else f.instance)
 
 
-def assert_renders_as_materialized(files: list[FileReport]) -> CheckReport:
+def assert_renders_as_materialized(files: list[FileReport], checked: bool = True) -> CheckReport:
     """Every rendering of ``files`` from the columns equals the materialized findings'
     one, also after a pickle round trip (the isolated worker's answer) and for the
-    same findings given as a list of ``Finding`` objects."""
+    same findings given as a list of ``Finding`` objects; ``checked`` files are in the
+    order of the engine's sort key as it was (a finding at a time)."""
     rules = all_rules()
     report = CheckReport.of(files)
     json_text = report.model_dump_json(indent=2) + "\n"
@@ -65,7 +66,7 @@ def assert_renders_as_materialized(files: list[FileReport]) -> CheckReport:
         assert render_json(candidate, indent=None) == report.model_dump_json() + "\n"
         assert render_sarif(candidate, rules, "9.9") == sarif_text
         assert render_text(candidate) == text
-    for file in files:
+    for file in files if checked else ():
         findings = list(file.findings)
         assert findings == sorted(findings, key=_old_sort_key)
     assert CheckReport.model_validate_json(json_text).model_dump_json(indent=2) + "\n" == json_text
@@ -145,3 +146,20 @@ def test_findings_is_a_sequence_of_findings(write_usda):
     assert FileReport(file=report.file, findings=[f.model_dump() for f in listed]).findings == listed
     listed[0].message = "edited"  # a made finding is a copy of its row
     assert findings[0].message != "edited"
+
+
+def test_values_the_encoders_write_differently_render_as_materialized():
+    odd = "tab\t nl\n quote\" back\\ é ✓ \u2028 \x7f \x00 %s %d {}"
+    values = [1e16, 1e-5, -9.999999747378752e-6, float("nan"), float("inf"), float("-inf"), -0.0, 2**70, True, None,
+              {"nested": [1.5, {"x": []}], "empty": {}}, [], {}, [[1.0, 2.0], []], odd]
+    findings = [
+        Finding(file=f"%s {odd}.usda", prim=f"/W/é{i}", rule="sheared-world", code="XF002", severity="warning",
+                time=None if i % 3 else float(i) / 7, message=f"{odd} {i}",
+                data={"value": value, "ancestor": "/W" if i % 2 else None, "name": odd},
+                joint=None if i % 4 else odd, attr=None if i % 5 else "xformOp:transform",
+                layer=None if i % 5 else odd, instance=None if i % 6 else i)
+        for i, value in enumerate(values * 2)
+    ]
+    report = FileReport(file=f"%s {odd}.usda", findings=findings)
+    assert isinstance(report.findings, Findings) and len(report.findings.batches) == 1
+    assert_renders_as_materialized([report, FileReport(file="b.usda", findings=findings[3:9])], checked=False)
