@@ -39,12 +39,23 @@ _SLOT = re.compile(r'"\\u0001(\d+)\\u0001"')
 
 
 class Encoder:
-    """One JSON encoder: ``dump(value, indent) -> str`` and ``texts(values, prefix,
-    indent) -> list[str]`` (each value's text on a line indented by ``prefix``)."""
+    """One JSON encoder: ``dump(value, indent) -> str``, ``texts(values, prefix,
+    indent) -> list[str]`` (each value's text on a line indented by ``prefix``), and
+    ``plain(values)``: whether every value is a string it writes as it is, in quotes."""
 
-    def __init__(self, dump: Callable[[Any, int | None], str], scalar: Callable[[list], list[str] | None]) -> None:
+    def __init__(self, dump: Callable[[Any, int | None], str], scalar: Callable[[list], list[str] | None],
+                 ascii_only: bool) -> None:
         self.dump = dump
         self._scalar = scalar
+        self._ascii_only = ascii_only
+
+    def plain(self, values: list) -> bool:
+        # printable: no control character (nor a few more that it may write as they are: the test is on the safe side)
+        if set(map(type, values)) != {str}:
+            return False
+        joined = "".join(values)
+        return (joined.isprintable() and '"' not in joined and "\\" not in joined
+                and (joined.isascii() or not self._ascii_only))
 
     def texts(self, values: list, prefix: str, indent: int | None) -> list[str]:
         found = self._scalar(values)
@@ -105,29 +116,35 @@ def _stdlib_dump(value: Any, indent: int | None) -> str:
     return json.dumps(value, indent=indent) if text is None else text
 
 
-PYDANTIC = Encoder(_pydantic_dump, _pydantic_scalars)
-STDLIB = Encoder(_stdlib_dump, _stdlib_scalars)
+PYDANTIC = Encoder(_pydantic_dump, _pydantic_scalars, ascii_only=False)  # (writes UTF-8)
+STDLIB = Encoder(_stdlib_dump, _stdlib_scalars, ascii_only=True)  # (escapes what is not ASCII)
 
 
 def fill(encoder: Encoder, skeleton: Any, columns: Sequence[list], rows: int, indent: int | None,
          prefix: str = "") -> list[str]:
     """The text of ``skeleton`` once per row (``rows`` of them), its :class:`Slot` ``i``
     replaced by the text of that row's value in ``columns[i]``.  ``prefix`` is the
-    indent of the line the object starts on (its continuation lines get it)."""
+    indent of the line the object starts on (its continuation lines get it).  A column
+    of :meth:`Encoder.plain` strings goes in as it is, between quotes of the template."""
     text = encoder.dump(skeleton, indent)
     if indent is not None and prefix:
         text = text.replace("\n", "\n" + prefix)
-    pieces, order, leads, place = [], [], [], 0
+    template, texts, place = [], [], 0
     for match in _SLOT.finditer(text):
-        pieces.append(text[place:match.start()].replace("%", "%%"))
-        order.append(int(match.group(1)))
-        start = text.rfind("\n", 0, match.start())
-        line = text[start + 1:match.start()]
-        leads.append(("" if start >= 0 else prefix) + line[:len(line) - len(line.lstrip(" "))])
+        template.append(text[place:match.start()].replace("%", "%%"))
+        values = columns[int(match.group(1))]
+        if encoder.plain(values):
+            template.append('"%s"')
+            texts.append(values)
+        else:
+            start = text.rfind("\n", 0, match.start())
+            line = text[start + 1:match.start()]
+            lead = ("" if start >= 0 else prefix) + line[:len(line) - len(line.lstrip(" "))]
+            template.append("%s")
+            texts.append(encoder.texts(values, lead, indent))
         place = match.end()
-    pieces.append(text[place:].replace("%", "%%"))
-    if not order:
+    if not texts:
         return [text] * rows
-    template = "%s".join(pieces)
-    texts = [encoder.texts(columns[index], lead, indent) for index, lead in zip(order, leads)]
-    return [template % row for row in zip(*texts)]
+    template.append(text[place:].replace("%", "%%"))
+    row_template = "".join(template)
+    return [row_template % row for row in zip(*texts)]
