@@ -10,7 +10,9 @@ An object's shape is written once by the encoder itself, as a *skeleton* whose
 varying values are placeholders (:class:`Slot`); :func:`fill` then puts each row's
 value texts in.  Both encoders indent a nested value by its depth only, so a value's
 text is its own dump with its continuation lines moved right by the indent of the
-line it starts on.
+line it starts on.  A column of strings with nothing to escape (no quote, backslash
+or unprintable character; ASCII only for the standard library's encoder) goes in as
+it is, between quotes: most paths and messages are written without being encoded.
 """
 
 from __future__ import annotations
@@ -50,7 +52,7 @@ class Encoder:
         self._ascii_only = ascii_only
 
     def plain(self, values: list) -> bool:
-        # printable: no control character (nor a few more that it may write as they are: the test is on the safe side)
+        # (unprintable also takes in characters an encoder writes as they are, e.g. U+2028: they are encoded)
         if set(map(type, values)) != {str}:
             return False
         joined = "".join(values)
