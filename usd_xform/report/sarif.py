@@ -18,6 +18,8 @@ from pathlib import Path
 from typing import Any, Protocol
 from urllib.parse import quote
 
+from usd_xform.report._jsontext import STDLIB, Slot, fill
+from usd_xform.report.columns import FindingBatch, Findings
 from usd_xform.report.models import CheckReport, Finding, Severity
 
 SARIF_SCHEMA = "https://docs.oasis-open.org/sarif/sarif/v2.1.0/errata01/os/schemas/sarif-schema-2.1.0.json"
@@ -102,15 +104,19 @@ def _result(finding: Finding, rule_index: dict[str, int], artifact_index: dict[s
     return result
 
 
-def sarif_log(report: CheckReport, rules: Sequence[RuleLike], version: str) -> dict[str, Any]:
-    """The SARIF log object for ``report``; ``rules`` are the rules that ran."""
+def _artifacts(report: CheckReport, findings: Findings) -> list[str]:
+    """The files of the run: the reports' files, else (and then) the findings'."""
+    files = [r.file for r in report.files] or list(dict.fromkeys(b.file for b in findings.batches))
+    for batch in findings.batches:
+        if batch.file not in files:
+            files.append(batch.file)
+    return files
+
+
+def _log(report: CheckReport, rules: Sequence[RuleLike], version: str, results: Any) -> dict[str, Any]:
+    """The SARIF log object for ``report``, with ``results`` as the run's results."""
     ordered = sorted(rules, key=lambda r: r.code)
-    rule_index = {r.code: i for i, r in enumerate(ordered)}
-    files = [r.file for r in report.files] or list(dict.fromkeys(f.file for f in report.findings))
-    for f in report.findings:
-        if f.file not in files:
-            files.append(f.file)
-    artifact_index = {f: i for i, f in enumerate(files)}
+    files = _artifacts(report, Findings.of(report.findings))
     notifications = [
         {
             "level": "error",
@@ -137,15 +143,98 @@ def sarif_log(report: CheckReport, rules: Sequence[RuleLike], version: str) -> d
                     {"executionSuccessful": not report.summary.errors, "toolExecutionNotifications": notifications}
                 ],
                 "artifacts": [{"location": {"uri": artifact_uri(f)}} for f in files],
-                "results": [_result(f, rule_index, artifact_index) for f in report.findings],
+                "results": results,
                 "properties": {"checked": report.summary.checked.model_dump()},
             }
         ],
     }
 
 
+def _indices(report: CheckReport, rules: Sequence[RuleLike]) -> tuple[dict[str, int], dict[str, int]]:
+    """Rule code -> ``ruleIndex``, file -> artifact ``index``."""
+    ordered = sorted(rules, key=lambda r: r.code)
+    files = _artifacts(report, Findings.of(report.findings))
+    return {r.code: i for i, r in enumerate(ordered)}, {f: i for i, f in enumerate(files)}
+
+
+def sarif_log(report: CheckReport, rules: Sequence[RuleLike], version: str) -> dict[str, Any]:
+    """The SARIF log object for ``report``; ``rules`` are the rules that ran."""
+    rule_index, artifact_index = _indices(report, rules)
+    return _log(report, rules, version, [_result(f, rule_index, artifact_index) for f in report.findings])
+
+
+#: Result fields in ``properties`` beside rule, time and data, when set.
+_OPTIONAL = ("attr", "joint", "layer", "instance")
+
+
+def _result_texts(batch: FindingBatch, rule_index: dict[str, int], artifact_index: dict[str, int]) -> list[str]:
+    """The text of every finding's :func:`_result` in the document, from the columns:
+    one skeleton per shape (whether a finding has a joint location, an instance
+    location, and which optional properties), filled for the findings of that shape."""
+    columns: list[list] = []
+
+    def slot(values: list) -> Slot:
+        columns.append(values)
+        return Slot(len(columns) - 1)
+
+    prim = slot(batch.prim)
+    name = slot([p.rsplit("/", 1)[-1] or "/" for p in batch.prim])
+    message, time = slot(batch.messages), slot(batch.times())
+    data = {key: slot(values) for key, values in batch.data.items()}
+    optional = {key: batch.column(key) for key in _OPTIONAL if getattr(batch, key) is not None}
+    properties = {key: slot(values) for key, values in optional.items()}
+    joints = optional.get("joint", [None] * len(batch))
+    joint = instance = None  # the logical locations of a joint and an instance
+    if "joint" in optional:
+        joint = {"fullyQualifiedName": slot([f"{p}.joints[{j}]" for p, j in zip(batch.prim, joints)]),
+                 "name": slot([j.rsplit("/", 1)[-1] if j else None for j in joints]), "kind": "member", "parentIndex": 0}
+    if "instance" in optional:
+        members = [f"{a or 'instances'}[{i}]" for a, i in zip(batch.column("attr"), batch.instances())]
+        instance = {"fullyQualifiedName": slot([f"{p}.{m}" for p, m in zip(batch.prim, members)]), "name": slot(members),
+                    "kind": "member", "parentIndex": 0}
+    shapes: dict[tuple, list[int]] = {}
+    for i, shape in enumerate(zip([bool(j) for j in joints], *([v is not None for v in values] for values in optional.values()))):
+        shapes.setdefault(shape, []).append(i)
+    out: list[str] = [""] * len(batch)
+    for (has_joint, *present), rows in shapes.items():
+        kept = {key: value for (key, value), is_set in zip(properties.items(), present) if is_set}
+        logical = [{"fullyQualifiedName": prim, "name": name, "kind": "object"}]
+        logical += [joint] if has_joint else []
+        logical += [instance] if "instance" in kept else []
+        result: dict[str, Any] = {
+            "ruleId": batch.code,
+            "level": _LEVEL[batch.severity],
+            "message": {"text": message},
+            "locations": [
+                {
+                    "physicalLocation": {
+                        "artifactLocation": {"uri": artifact_uri(batch.file), "index": artifact_index[batch.file]}
+                    },
+                    "logicalLocations": logical,
+                }
+            ],
+            "properties": {"rule": batch.rule, "time": time, "data": data, **kept},
+        }
+        if batch.code in rule_index:
+            result["ruleIndex"] = rule_index[batch.code]
+        picked = columns if len(rows) == len(batch) else [[column[i] for i in rows] for column in columns]
+        for i, text in zip(rows, fill(STDLIB, result, picked, len(rows), 2, " " * 8)):
+            out[i] = text
+    return out
+
+
 def render_sarif(report: CheckReport, rules: Sequence[RuleLike], version: str | None = None) -> str:
-    """The report as SARIF 2.1.0 JSON text (ends with a newline)."""
+    """The report as SARIF 2.1.0 JSON text (ends with a newline): ``json.dumps`` of
+    :func:`sarif_log` with ``indent=2``, its results written from the findings' columns."""
     if version is None:
         from usd_xform import __version__ as version
-    return json.dumps(sarif_log(report, rules, version), indent=2) + "\n"
+    rule_index, artifact_index = _indices(report, rules)
+    findings = Findings.of(report.findings)
+    texts = findings.in_order(lambda batch: _result_texts(batch, rule_index, artifact_index))
+    document = json.dumps(_log(report, rules, version, Slot(0)), indent=2)
+    results = "[\n        " + ",\n        ".join(texts) + "\n      ]" if texts else "[]"
+    return document.replace(_encode(Slot(0)), results, 1) + "\n"
+
+
+def _encode(slot: Slot) -> str:
+    return json.dumps(slot)
