@@ -11,9 +11,13 @@ opening the file and reading the whole animation into numpy (``skel-read``: the
 baseline of time and of peak memory).
 
 Every phase runs in a fresh process and reports its own seconds and peak RSS
-(``VmHWM`` from ``/proc/self/status``).
+(``VmHWM`` from ``/proc/self/status``).  The Xform mirror writes in ``--mode`` (output,
+the default, overlay or in_place); ``--floors`` adds usd-core's own floor of that
+mode (``edit_floors.py``: open + save with nothing edited, open + one edit + save),
+each next to the bare open.
 
-    python bench/bench_mirror.py --count 20000 --only bare mirror             # the 20k-prim rig row
+    python bench/bench_mirror.py --count 20000 --only bare mirror --floors    # the 20k-prim rig row
+    python bench/bench_mirror.py --count 20000 --only bare mirror --floors --mode overlay
     python bench/bench_mirror.py --count 100000 --keep /tmp/k100          # bare, mirror, measure, check
     python bench/bench_mirror.py --count 100000 --only bare mirror per-prim  # with the per-prim baseline
     python bench/bench_mirror.py --count 1000000 --only bare mirror --keep /tmp/k1m
@@ -25,6 +29,7 @@ from __future__ import annotations
 import argparse
 import json
 import os
+import shutil
 import sys
 import time
 from pathlib import Path
@@ -32,6 +37,7 @@ from pathlib import Path
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 from bench_read import peak_rss_mb, print_phase_table, run_phase_command  # noqa: E402
 from bench_scale import build  # noqa: E402
+from edit_floors import FLOOR_MODES, FLOOR_PHASES, floor_phase, print_floors  # noqa: E402
 
 PHASES = ("bare", "mirror", "per-prim", "measure", "check")
 SKELETON_PHASES = ("skel-read", "skel-mirror")
@@ -80,8 +86,8 @@ def build_skeleton(path: str, joints: int, frames: int, seed: int = 0) -> None:
     stage.GetRootLayer().Save()
 
 
-def phase(name: str, path: str, out_dir: str) -> dict:
-    """Run one phase in this process."""
+def phase(name: str, path: str, out_dir: str, mode: str = "output") -> dict:
+    """Run one phase in this process (``mode``: the Xform mirror's edit mode)."""
     from pxr import Usd, UsdGeom
 
     from usd_xform.check import check_file
@@ -92,6 +98,8 @@ def phase(name: str, path: str, out_dir: str) -> dict:
 
     result: dict = {"phase": name}
     options = MirrorOptions(plane="yz", mode="behavior", source="left", geometric=False)
+    if name in FLOOR_PHASES:
+        return {"phase": name, **floor_phase(name, path), "peak_rss_mb": peak_rss_mb()}
     start = time.perf_counter()
     if name == "bare":
         stage = Usd.Stage.Open(path)
@@ -99,9 +107,16 @@ def phase(name: str, path: str, out_dir: str) -> dict:
     elif name in ("mirror", "per-prim"):
         if name == "per-prim":
             batch._plan = lambda *args: None  # every target through author_local
-        report = mirror_file(path, options, output=os.path.join(out_dir, f"{name}.usdc"), mode="output")
+        if mode == "in_place":
+            copy = os.path.join(out_dir, f"{name}-in-place.usdc")
+            shutil.copyfile(path, copy)  # not timed: the input stands in for itself
+            start = time.perf_counter()
+            report = mirror_file(copy, options, mode="in_place")
+        else:
+            report = mirror_file(path, options, output=os.path.join(out_dir, f"{name}-{mode}.usdc"), mode=mode)
         rig = report.rigs[0]
-        result.update(pairs=len(rig.pairs), written=len(rig.written), residual=rig.residual, notes=len(rig.notes))
+        result.update(mode=mode, pairs=len(rig.pairs), written=len(rig.written), residual=rig.residual,
+                      notes=len(rig.notes))
     elif name == "measure":
         stage = open_stage(path)
         xforms = read_stage(stage)
@@ -135,18 +150,20 @@ def phase(name: str, path: str, out_dir: str) -> dict:
     return result
 
 
-def run_phase(name: str, path: str, out_dir: str, timeout: float) -> dict:
-    command = [sys.executable, __file__, "--phase", name, "--stage", path, "--out", out_dir]
+def run_phase(name: str, path: str, out_dir: str, timeout: float, mode: str = "output") -> dict:
+    command = [sys.executable, __file__, "--phase", name, "--stage", path, "--out", out_dir, "--mode", mode]
     return run_phase_command(name, command, timeout)
 
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--count", type=int, default=100_000, help="Xforms in the stage (default 100,000)")
-    parser.add_argument("--only", nargs="*", default=None, choices=PHASES + SKELETON_PHASES,
+    parser.add_argument("--only", nargs="*", default=None, choices=PHASES + FLOOR_PHASES + SKELETON_PHASES,
                         help="phases (default: bare mirror measure check; skel-read skel-mirror with --skeleton)")
     parser.add_argument("--skeleton", type=int, metavar="J", help="mirror a skeleton of J joints instead")
     parser.add_argument("--frames", type=int, default=48, help="animation time samples of --skeleton (48)")
+    parser.add_argument("--mode", default="output", choices=FLOOR_MODES, help="the Xform mirror's edit mode (output)")
+    parser.add_argument("--floors", action="store_true", help="also time usd-core's floor of --mode (edit_floors.py)")
     parser.add_argument("--keep", metavar="DIR", help="build the stage in DIR and keep it (reused when present)")
     parser.add_argument("--phase-timeout", type=float, default=3600)
     parser.add_argument("--phase", help=argparse.SUPPRESS)
@@ -154,7 +171,7 @@ def main() -> None:
     parser.add_argument("--out", help=argparse.SUPPRESS)
     args = parser.parse_args()
     if args.phase:
-        print(json.dumps(phase(args.phase, args.stage, args.out)))
+        print(json.dumps(phase(args.phase, args.stage, args.out, args.mode)))
         return
 
     import tempfile
@@ -171,9 +188,14 @@ def main() -> None:
         if not stage.exists():
             build(str(stage), args.count)
         only = args.only or ["bare", "mirror", "measure", "check"]
-    results = {name: run_phase(name, str(stage), str(work), args.phase_timeout)
-               for name in PHASES + SKELETON_PHASES if name in only}
+    if args.floors and not args.skeleton:
+        only = [*only, "bare", f"floor-{args.mode}-0", f"floor-{args.mode}-1"]
+    results = {name: run_phase(name, str(stage), str(work), args.phase_timeout, args.mode)
+               for name in PHASES + FLOOR_PHASES + SKELETON_PHASES if name in only}
+    print(f"load average {os.getloadavg()[0]:.2f} (1 min) after the phases")
     print_phase_table(results, baseline="skel-read" if args.skeleton else "bare")
+    if any(name in results for name in FLOOR_PHASES):
+        print_floors(results, modes=[args.mode])
     if "mirror" in results and "per-prim" in results:
         print(f"batched mirror speed-up over per-prim: {results['per-prim']['seconds'] / results['mirror']['seconds']:.1f}x")
     if not args.keep:

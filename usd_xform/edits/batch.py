@@ -43,7 +43,6 @@ from usd_xform.edits.author import (
     _gf_value,
     _matrix_op,
     _Op,
-    _time_code,
     affine_rows,
     author_local,
     exact_affine,
@@ -53,7 +52,7 @@ from usd_xform.edits.author import (
 )
 from usd_xform.edits.solve import solve_stack
 from usd_xform.errors import UsageError
-from usd_xform.read import OpStack, op_value, read_op_stack
+from usd_xform.read import OpStack, op_value, read_op_stacks
 from usd_xform.xmath import OP_VALUE_SHAPES, compose_ops, op_matrix
 
 __all__ = ["CHUNK", "author_locals"]
@@ -130,14 +129,18 @@ def author_locals(prims: Sequence[Usd.Prim], times: Sequence[Sequence[float]], l
     orders: dict[tuple, tuple] = {}
     for begin in range(0, len(prims), CHUNK):
         chunk = range(begin, min(len(prims), begin + CHUNK))
-        plans = []
+        candidates = []
         for k in chunk:
-            written = [float(t) for t in times[k]] or [None]
             rows = slice(starts[k], starts[k + 1])
-            usable = layer is not None and ops in OP_FORMS and bool(valid[rows].all())
+            if layer is not None and ops in OP_FORMS and bool(valid[rows].all()) and editable(prims[k]):
+                candidates.append(k)
+        stacks = read_op_stacks([prims[k] for k in candidates])
+        plans = []
+        for k, stack in zip(candidates, stacks):
             known = None if sample_times is None else sample_times[k]
             keep = _keep(times[k], None if keep_times is None else keep_times[k])
-            plan = _plan(k, prims[k], written, keep, rows, known) if usable else None
+            written = [float(t) for t in times[k]] or [None]
+            plan = _plan(k, prims[k], stack, written, keep, slice(starts[k], starts[k + 1]), known)
             if plan is not None:
                 plans.append(plan)
         done = _solve_plans(plans, local, ops, order, replace=layer is not None and _alone(prims[0].GetStage(), layer))
@@ -158,20 +161,22 @@ def _keep(times: Sequence[float], others: Sequence[float] | None) -> list[float]
     return own if not others else sorted(set(own) | {float(t) for t in others})
 
 
-def _plan(k: int, prim: Usd.Prim, written: list, keep: list, rows: slice, sample_times) -> _Plan | None:
+def _plan(k: int, prim: Usd.Prim, stack: OpStack, written: list, keep: list, rows: slice,
+          sample_times) -> _Plan | None:
     """The prim's plan, or None when ``author_local`` must write it."""
-    if not editable(prim) or len(set(written)) != len(written):
+    if len(set(written)) != len(written) or stack.issues:
         return None  # a time written twice solves the second time from the first
-    stack = read_op_stack(prim)
-    if stack.issues:
-        return None
     sample_times = stack.sample_times() if sample_times is None else np.asarray(sample_times, dtype=np.float64)
     if written == [None] and len(sample_times):
         return None
-    values = [[info.attribute.Get(_time_code(t)) for info in stack.ops] for t in written]
+    codes = [_DEFAULT if t is None else Usd.TimeCode(t) for t in written]
+    values = [[info.attribute.Get(code) for info in stack.ops] for code in codes]
     if len(written) > 1 and any(v is None for per_time in values for v in per_time):
         return None  # an op given a value at one time would have one at the next
     return _Plan(k, prim, stack, written, keep, rows, values, sample_times)
+
+
+_DEFAULT = Usd.TimeCode.Default()
 
 
 #: Vt array types that convert a column of op values to numpy at once, by (op type
@@ -256,8 +261,9 @@ def _solve_plans(plans: list[_Plan], local: np.ndarray, ops: str, order, replace
         for i, rows in changed.items():
             if shape[i].precision != "double":
                 reduced |= rows
-        for r, (plan, j) in enumerate(members):
-            if solution.failed[r]:
+        written = [(i, _gf_values(shape[i], v), changed[i].tolist()) for i, v in solution.values.items()]
+        for r, ((plan, j), bad, row_reduced) in enumerate(zip(members, solution.failed.tolist(), reduced.tolist())):
+            if bad:
                 if replace and _replaceable(plan, solution.reasons[r], ops):
                     plan.fallback = str(solution.reasons[r])
                 else:
@@ -265,9 +271,30 @@ def _solve_plans(plans: list[_Plan], local: np.ndarray, ops: str, order, replace
                 continue
             if plan.solved is None:
                 plan.solved, plan.residual, plan.reduced = [None] * len(plan.times), [0.0] * len(plan.times), [False] * len(plan.times)
-            plan.solved[j] = {i: v[r] for i, v in solution.values.items() if changed[i][r]}
-            plan.residual[j], plan.reduced[j] = residual[r], bool(reduced[r])
+            plan.solved[j] = {i: values[r] for i, values, rows in written if rows[r]}
+            plan.residual[j], plan.reduced[j] = residual[r], row_reduced
     return [plan for plan in plans if plan.index not in failed]
+
+
+#: Vt array types that convert a column of solved values to Gf values at once, by
+#: (value shape, precision), and the numpy type to round to first (as Gf rounds a
+#: Python float: a half from the float).
+_GF_ARRAYS = {
+    ((3,), "double"): (Vt.Vec3dArray, (np.float64,)), ((3,), "float"): (Vt.Vec3fArray, (np.float32,)),
+    ((3,), "half"): (Vt.Vec3hArray, (np.float32, np.float16)), ((4, 4), "double"): (Vt.Matrix4dArray, (np.float64,)),
+}
+
+
+def _gf_values(op: _Op, values: np.ndarray) -> list:
+    """The solved values (M, *value shape) of ``op`` as the Gf/Python values
+    ``_gf_value`` gives one by one (vectors and matrices converted by one Vt array)."""
+    converter = _GF_ARRAYS.get((OP_VALUE_SHAPES[op.op_type], op.precision))
+    if converter is None or op.op_type == "orient":
+        return [_gf_value(op.op_type, op.precision, v) for v in values]
+    array_type, casts = converter
+    for cast in casts:
+        values = values.astype(cast)
+    return list(array_type.FromNumpy(np.ascontiguousarray(values)))
 
 
 def _evaluated(shape, matrices, currents, values, changed) -> np.ndarray:
@@ -309,8 +336,7 @@ def _write(layer: Sdf.Layer, plans: list[_Plan], local: np.ndarray) -> None:
         by_op: dict[int, dict] = {}
         for j, t in enumerate(plan.times):
             for i, value in plan.solved[j].items():
-                info = plan.stack.ops[i]
-                by_op.setdefault(i, {})[t] = _gf_value(info.op_type, info.precision, value)
+                by_op.setdefault(i, {})[t] = value
         for i, written in by_op.items():
             info = plan.stack.ops[i]
             attr = info.attribute

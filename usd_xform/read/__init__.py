@@ -22,6 +22,7 @@ from usd_xform.read.opstack import (
     iter_op_matrices,
     op_value,
     read_op_stack,
+    read_op_stacks,
 )
 from usd_xform.read.skeletons import AnimationData, ArrayIssue, SkeletonData, read_skeletons
 from usd_xform.read.xforms import OpValue, OpValues, StageXforms, read_stage
@@ -50,6 +51,7 @@ __all__ = [
     "iter_op_matrices",
     "op_value",
     "read_op_stack",
+    "read_op_stacks",
     # a whole stage
     "OpValue",
     "OpValues",

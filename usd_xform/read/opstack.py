@@ -21,12 +21,13 @@ a scalar for single-axis ops (``rotateX``, ``translateX``, ...), shape (3,) for
 
 from __future__ import annotations
 
-from collections.abc import Iterable, Iterator
+from collections.abc import Iterable, Iterator, Sequence
 from dataclasses import dataclass, field
 from functools import lru_cache
+from operator import methodcaller
 
 import numpy as np
-from pxr import Gf, Sdf, Usd, UsdGeom
+from pxr import Gf, Sdf, Usd, UsdGeom, Vt
 
 from usd_xform.errors import InputError
 from usd_xform.read.opening import token_strings
@@ -42,7 +43,9 @@ __all__ = [
     "iter_op_matrices",
     "op_value",
     "read_op_stack",
+    "read_op_stacks",
     "sample_info",
+    "stack_signature",
 ]
 
 RESET_TOKEN = "!resetXformStack!"
@@ -296,6 +299,73 @@ def read_op_stack(prim: Usd.Prim) -> OpStack:
         ops.append(OpInfo(token, name, op_type, suffix, inverse, precision, attribute))
     unused = sorted(name for name in attributes if name not in named)
     return OpStack(path, tokens, ops, reset, issues, unused)
+
+
+_is_op_name = methodcaller("startswith", OP_PREFIX)
+
+
+def stack_signature(prim: Usd.Prim) -> tuple:
+    """What a prim's op stack shape depends on, hashable: its ``xformOpOrder`` value
+    and the names of its authored ``xformOp:`` properties (two usd-core calls).  Prims
+    of one signature have the same ops, issues and unused names, up to their
+    attributes' value types."""
+    order = prim.GetAttribute("xformOpOrder")
+    return _order_key(order.Get() if order else None), tuple(filter(_is_op_name, prim.GetAuthoredPropertyNames()))
+
+
+def _order_key(tokens) -> tuple | str:
+    """An exact, hashable key of an xformOpOrder value (a VtTokenArray hashes by
+    identity).  ``str()`` joins the tokens with ", ", far cheaper than a tuple of them;
+    it is exact when no token holds ", " itself, which the count shows."""
+    if not isinstance(tokens, Vt.TokenArray):
+        return repr(tokens)
+    try:
+        text = str(tokens)
+    except UnicodeDecodeError:  # a corrupt file's token that is not UTF-8
+        return tuple(token_strings(tokens))
+    return (len(tokens), text) if text.count(", ") == max(len(tokens) - 1, 0) else repr(tokens)
+
+
+def read_op_stacks(prims: Sequence[Usd.Prim]) -> list[OpStack]:
+    """``[read_op_stack(prim) for prim in prims]``, read once per distinct stack shape.
+
+    The prims are grouped by :func:`stack_signature`; the first of each group is read
+    by :func:`read_op_stack`, and every other member gets that stack with its own
+    attributes (one ``GetAttribute`` and one type check per op).  A member whose
+    attributes hold other value types than the first's (or whose unused names are not
+    all attributes), and every member of a group whose stack has issues (their
+    messages name the prim), is read on its own.
+
+    Returns
+    -------
+    list of OpStack
+        One per prim, equal to ``read_op_stack(prim)`` (``order`` and ``unused`` lists
+        are shared within a group: read them, do not change them).
+    """
+    stacks: list[OpStack | None] = [None] * len(prims)
+    groups: dict[tuple, list[int]] = {}
+    for k, prim in enumerate(prims):
+        groups.setdefault(stack_signature(prim), []).append(k)
+    for (_, authored), members in groups.items():
+        first = stacks[members[0]] = read_op_stack(prims[members[0]])
+        named = {token.removeprefix(INVERT_PREFIX) for token in first.order}
+        if first.issues or first.unused != sorted(n for n in authored if n not in named):
+            for k in members[1:]:  # messages name the prim; or an xformOp: relationship
+                stacks[k] = read_op_stack(prims[k])
+            continue
+        names = [op.attr_name for op in first.ops]
+        types = [op.attribute.GetTypeName() for op in first.ops]
+        for k in members[1:]:
+            prim = prims[k]
+            attributes = [prim.GetAttribute(name) for name in names]
+            if any(a.GetTypeName() != t for a, t in zip(attributes, types)) or (
+                    first.unused and not all(prim.GetAttribute(n) for n in first.unused)):
+                stacks[k] = read_op_stack(prim)
+                continue
+            ops = [OpInfo(op.token, op.attr_name, op.op_type, op.suffix, op.inverse, op.precision, a)
+                   for op, a in zip(first.ops, attributes)]
+            stacks[k] = OpStack(prim.GetPath().pathString, first.order, ops, first.reset, [], first.unused)
+    return stacks
 
 
 def op_value(value, op_type: str | None = None, where: str = "") -> np.ndarray | None:
