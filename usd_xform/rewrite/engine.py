@@ -33,7 +33,7 @@ from collections.abc import Mapping
 from dataclasses import dataclass, field
 
 import numpy as np
-from pxr import Sdf, Usd, UsdGeom
+from pxr import Sdf, Usd, UsdGeom, Vt
 
 from usd_xform.edits import OP_FORMS, AuthorResult, EditMode, EditSession, author_local, author_locals
 from usd_xform.errors import TargetError, UsageError
@@ -174,13 +174,14 @@ def rewrite_stage(stage: Usd.Stage, spec: TargetsSpec | Mapping, *, ops: str = "
         worlds = _Worlds()  # the edits of the levels before are in
         entries = [(job, t) for job in level for t in job.times]
         requested = [_requested_world(stage, job, t, worlds) for job, t in entries]
-        parents = np.array([np.eye(4) if job.reset else worlds.parent(job.prim, t) for job, t in entries])
+        parents = worlds.parents([(job.prim, t) for job, t in entries])
+        parents[[job.reset for job, _ in entries]] = np.eye(4)
         bad = _singular(parents) & np.array([job.index in moved for job, _ in entries])  # a target above it moved
         if np.any(bad):
             job, t = entries[int(np.argmax(bad))]
             raise TargetError(f"{job.name}: the parent world at time {_time_text(t)} is singular")
         local = local_from_world(np.array([world for world, _ in requested]), parents)
-        old = [worlds.local(job.prim, t) for job, t in entries]
+        old = worlds.locals([(job.prim, t) for job, t in entries])
         outcomes = _author([(job.prim, t, m) for (job, t), m in zip(entries, local)], ops, batch)
         for (job, t), (world, aim_fallback), before, outcome in zip(entries, requested, old, outcomes):
             solved[(job.index, t)] = (world, aim_fallback, before, outcome)
@@ -190,7 +191,7 @@ def rewrite_stage(stage: Usd.Stage, spec: TargetsSpec | Mapping, *, ops: str = "
                     for t, world in by_time.items()]
             if rows:
                 local = local_from_world(np.array([world for _, _, world in rows]),
-                                         np.array([worlds.parent(child, t) for child, t, _ in rows]))
+                                         worlds.parents([(child, t) for child, t, _ in rows]))
                 rows = [(child, t, m) for (child, t, _), m in zip(rows, local)]
             outcomes = iter(_author(rows, ops, batch))
             for job in level:
@@ -198,17 +199,24 @@ def rewrite_stage(stage: Usd.Stage, spec: TargetsSpec | Mapping, *, ops: str = "
                                             for child, by_time in kept[job.index].items() for t in by_time]
 
     worlds = _Worlds()
+    rows = [(job.prim, t) for job in jobs for t in job.times]
+    new_locals, new_worlds = worlds.locals(rows).tolist(), worlds.worlds(rows)
+    requested = np.array([solved[(job.index, t)][0] for job in jobs for t in job.times]).reshape(-1, 4, 4)
+    errors = np.abs(new_worlds - requested).max(axis=(1, 2), initial=0.0).tolist()
     results: list[TargetResult] = []
     children: list[ChildResult] = []
+    r = 0
     for job in jobs:
+        path = job.prim.GetPath().pathString
         for t in job.times:
             world, aim_fallback, old, outcome = solved[(job.index, t)]
-            results.append(TargetResult(
-                prim=str(job.prim.GetPath()), kind=job.target.kind, time=t, requested_world=world.tolist(),
-                old_local=old.tolist(), new_local=worlds.local(job.prim, t).tolist(), op_form=outcome.op_form,
+            results.append(TargetResult.model_construct(  # every field given, of its type
+                prim=path, kind=job.target.kind, time=t, requested_world=world.tolist(),
+                old_local=old.tolist(), new_local=new_locals[r], op_form=outcome.op_form,
                 ops=list(outcome.ops), fallback=outcome.fallback, float_error=outcome.float_error,
-                residual_world_error=_error(worlds.world(job.prim, t), world),
-                baked_times=list(outcome.baked_times), aim_fallback=aim_fallback, notes=list(outcome.notes)))
+                residual_world_error=errors[r], baked_times=list(outcome.baked_times), aim_fallback=aim_fallback,
+                notes=list(outcome.notes)))
+            r += 1
         for child, t, outcome in kept_outcomes.get(job.index, []):
             children.append(ChildResult(
                 prim=str(child.GetPath()), parent_target=str(job.prim.GetPath()), time=t, op_form=outcome.op_form,
@@ -388,7 +396,14 @@ def _resets(prim: Usd.Prim) -> bool:
     if not prim or not prim.IsA(UsdGeom.Xformable):
         return False
     order = prim.GetAttribute("xformOpOrder").Get()
-    return bool(order) and RESET_TOKEN in token_strings(order)
+    if not order:
+        return False
+    try:
+        if RESET_TOKEN not in str(order):  # one call; a token holding it as a substring is looked at below
+            return False
+    except UnicodeDecodeError:
+        pass
+    return RESET_TOKEN in token_strings(order)
 
 
 def _movers_of(prim: Usd.Prim, include_self: bool) -> list[Sdf.Path]:
@@ -441,13 +456,27 @@ class _Worlds:
         return cache
 
     def world(self, prim: Usd.Prim, t: float | None) -> np.ndarray:
-        return np.array(self._cache(t).GetLocalToWorldTransform(prim), dtype=np.float64)
+        return self.worlds([(prim, t)])[0]
 
     def parent(self, prim: Usd.Prim, t: float | None) -> np.ndarray:
-        return np.array(self._cache(t).GetParentToWorldTransform(prim), dtype=np.float64)
+        return self.parents([(prim, t)])[0]
 
-    def local(self, prim: Usd.Prim, t: float | None) -> np.ndarray:
-        return np.array(self._cache(t).GetLocalTransformation(prim)[0], dtype=np.float64)
+    def worlds(self, rows: list[tuple[Usd.Prim, float | None]]) -> np.ndarray:
+        """The worlds of the ``(prim, time)`` rows, shape (R, 4, 4)."""
+        return _matrices([self._cache(t).GetLocalToWorldTransform(prim) for prim, t in rows])
+
+    def parents(self, rows: list[tuple[Usd.Prim, float | None]]) -> np.ndarray:
+        """The parent worlds of the ``(prim, time)`` rows, shape (R, 4, 4)."""
+        return _matrices([self._cache(t).GetParentToWorldTransform(prim) for prim, t in rows])
+
+    def locals(self, rows: list[tuple[Usd.Prim, float | None]]) -> np.ndarray:
+        """The locals of the ``(prim, time)`` rows, shape (R, 4, 4)."""
+        return _matrices([self._cache(t).GetLocalTransformation(prim)[0] for prim, t in rows])
+
+
+def _matrices(values: list) -> np.ndarray:
+    """Gf.Matrix4d values as one float64 array (R, 4, 4), converted by one Vt array."""
+    return np.array(Vt.Matrix4dArray(values), dtype=np.float64).reshape(-1, 4, 4)
 
 
 def _singular(M: np.ndarray) -> np.ndarray:
@@ -461,8 +490,7 @@ def _check_parents(jobs: list[_Job]) -> None:
     checks = [(job, t) for job in jobs if not job.reset for t in job.times]
     if not checks:
         return
-    worlds = _Worlds()
-    singular = _singular(np.array([worlds.parent(job.prim, t) for job, t in checks]))
+    singular = _singular(_Worlds().parents([(job.prim, t) for job, t in checks]))
     for (job, t), bad in zip(checks, singular):
         if bad:
             raise TargetError(f"{job.name}: the parent world at time {_time_text(t)} is singular")
