@@ -133,3 +133,26 @@ def test_corpus_files_match_the_one_target_solver(path, mode, tmp_path, monkeypa
     out_dir = tmp_path / "out"
     out_dir.mkdir()
     _both(monkeypatch, path, {"targets": targets}, out_dir, mode=mode)
+
+
+def test_overlay_adds_the_transform_op_in_the_batch(tmp_path, monkeypatch):
+    """In an overlay, a stack that cannot hold its matrix (a sheared local) keeps its
+    ops and gets a transform op after them: written by the batch, as author_local would."""
+    stage, paths = nested_scene(tmp_path / "n.usda", count=120, seed=3)
+    stage.GetRootLayer().Save()
+    rng = np.random.default_rng(5)
+    spec = {"targets": [{"prim": p, "world": scaled_rigid(rng).tolist()} for p in paths[1::3]]}
+    report = _both(monkeypatch, tmp_path / "n.usda", spec, tmp_path, mode="overlay")
+    kept = [t for t in report.targets if any("its ops are kept" in n for n in t.notes)]
+    assert kept and all(t.ops[-1] == "xformOp:transform" and len(t.ops) > 1 for t in kept)
+    one_by_one = []
+    author_local = batch.author_local
+
+    def spy(*args, **kwargs):
+        one_by_one.append(author_local(*args, **kwargs))
+        return one_by_one[-1]
+
+    monkeypatch.setattr(batch, "author_local", spy)
+    rewrite_file(tmp_path / "n.usda", spec, output=tmp_path / "again.usdc", mode="overlay")
+    assert len(one_by_one) < len(kept)  # what is left: stacks given an op they lack (a scale)
+    assert not [r for r in one_by_one if any("its ops are kept" in n for n in r.notes)]

@@ -31,16 +31,19 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 from dataclasses import dataclass
+from dataclasses import replace as replace_op
 
 import numpy as np
 from pxr import Sdf, Usd, UsdGeom, Vt
 
 from usd_xform.edits.author import (
     _IDENTITY_VALUES,
+    _REMAINDER_NAMES,
     OP_FORMS,
     AuthorResult,
     _common_shape,
     _gf_value,
+    _held_elsewhere,
     _matrix_op,
     _Op,
     affine_rows,
@@ -53,6 +56,7 @@ from usd_xform.edits.author import (
 from usd_xform.edits.solve import solve_stack
 from usd_xform.errors import UsageError
 from usd_xform.read import OpStack, op_value, read_op_stacks
+from usd_xform.read.opstack import RESET_TOKEN
 from usd_xform.xmath import OP_VALUE_SHAPES, compose_ops, op_matrix
 
 __all__ = ["CHUNK", "author_locals"]
@@ -74,6 +78,7 @@ class _Plan:
     values: list  # per time, per op: the attribute's value there (as usd-core gives it) or None
     sample_times: np.ndarray  # the sorted union of its ops' sample times
     fallback: str | None = None  # why its stack is replaced by a single transform op (see _replaceable)
+    remainder: str | None = None  # or the name of the transform op added after its ops (see _remainder_name)
     solved: list | None = None  # per time: {op index: value} of the values that change
     residual: list | None = None  # per time: largest |evaluated - requested| of the stack as written
     reduced: list | None = None  # per time: whether a float/half value is written
@@ -233,47 +238,82 @@ def _replaceable(plan: _Plan, why, ops: str) -> bool:
 
 def _solve_plans(plans: list[_Plan], local: np.ndarray, ops: str, order, replace: bool) -> list[_Plan]:
     """Solve every (plan, time) row, grouped by shape; returns the plans all of whose
-    rows solved, and (``replace``) those whose stack is replaced by a transform op as
-    ``author_local`` would (:func:`_replaceable`); the others are left to ``author_local``."""
+    rows solved, and those whose stack changes as ``author_local`` would change it
+    when the solve refuses the matrix: (``replace``) replaced by a transform op
+    (:func:`_replaceable`), or kept with a transform op added after its ops
+    (:func:`_remainder_name`); the others are left to ``author_local``."""
     groups: dict[tuple, list[tuple[_Plan, int]]] = {}
     for plan in plans:
         key = (tuple(plan.stack.order), tuple(info.precision for info in plan.stack.ops))
         for j, values in enumerate(plan.values):
             groups.setdefault((key, tuple(v is not None for v in values)), []).append((plan, j))
     failed: set[int] = set()
-    for (_, has_value), members in groups.items():
+    remainders: dict[tuple, list[tuple[_Plan, int]]] = {}
+    for (key, has_value), members in groups.items():
         shape = _shape_of(members[0][0].stack, ops, order)
         if shape is None:
             failed.update(plan.index for plan, _ in members)
             continue
-        m = len(members)
-        currents = [_column(op, [plan.values[j][i] for plan, j in members]) if has else None
-                    for i, (op, has) in enumerate(zip(shape, has_value))]
-        matrices = np.empty((m, len(shape), 4, 4))
-        for i, (op, current) in enumerate(zip(shape, currents)):
-            matrices[:, i] = np.eye(4) if current is None else op_matrix(op.op_type, current, inverse=op.inverse)
-        wanted = local[[plan.rows.start + j for plan, j in members]]
-        solution = solve_stack(shape, matrices, currents, wanted)
-        changed = {i: np.ones(m, dtype=bool) if currents[i] is None else ~same_values(v, currents[i])
-                   for i, v in solution.values.items()}
-        residual = _max_abs(_evaluated(shape, matrices, currents, solution.values, changed) - wanted).tolist()
-        reduced = np.zeros(m, dtype=bool)
-        for i, rows in changed.items():
-            if shape[i].precision != "double":
-                reduced |= rows
-        written = [(i, _gf_values(shape[i], v), changed[i].tolist()) for i, v in solution.values.items()]
-        for r, ((plan, j), bad, row_reduced) in enumerate(zip(members, solution.failed.tolist(), reduced.tolist())):
-            if bad:
-                if replace and _replaceable(plan, solution.reasons[r], ops):
-                    plan.fallback = str(solution.reasons[r])
-                else:
-                    failed.add(plan.index)
-                continue
-            if plan.solved is None:
-                plan.solved, plan.residual, plan.reduced = [None] * len(plan.times), [0.0] * len(plan.times), [False] * len(plan.times)
-            plan.solved[j] = {i: values[r] for i, values, rows in written if rows[r]}
-            plan.residual[j], plan.reduced[j] = residual[r], row_reduced
+        for plan, _, why in _solve_members(shape, members, has_value, local):
+            if replace and _replaceable(plan, why, ops):
+                plan.fallback = str(why)
+            elif (name := _remainder_name(plan, why, ops)) is not None:
+                plan.fallback, plan.remainder = str(why), name
+                remainders.setdefault((key, has_value, name), []).append((plan, 0))
+            else:
+                failed.add(plan.index)
+    for (_, has_value, name), members in remainders.items():
+        shape = [replace_op(op, free=False) for op in _shape_of(members[0][0].stack, ops, order)]
+        shape.append(_Op(name, "transform", name.removeprefix("xformOp:transform").removeprefix(":"), False, "double",
+                         free=True))
+        failed.update(plan.index for plan, _, _ in _solve_members(shape, members, (*has_value, False), local))
     return [plan for plan in plans if plan.index not in failed]
+
+
+def _solve_members(shape: list[_Op], members: list[tuple[_Plan, int]], has_value: tuple, local: np.ndarray) -> list:
+    """Solve the rows ``members`` ((plan, time position)) of one ``shape`` (``has_value``:
+    which ops have a value there) and store each solved row's changed values (as Gf
+    values), residual and precision flag on its plan; returns ``(plan, time position,
+    reason)`` of the rows that failed."""
+    m = len(members)
+    currents = [_column(op, [plan.values[j][i] for plan, j in members]) if has else None
+                for i, (op, has) in enumerate(zip(shape, has_value))]
+    matrices = np.empty((m, len(shape), 4, 4))
+    for i, (op, current) in enumerate(zip(shape, currents)):
+        matrices[:, i] = np.eye(4) if current is None else op_matrix(op.op_type, current, inverse=op.inverse)
+    wanted = local[[plan.rows.start + j for plan, j in members]]
+    solution = solve_stack(shape, matrices, currents, wanted)
+    changed = {i: np.ones(m, dtype=bool) if currents[i] is None else ~same_values(v, currents[i])
+               for i, v in solution.values.items()}
+    residual = _max_abs(_evaluated(shape, matrices, currents, solution.values, changed) - wanted).tolist()
+    reduced = np.zeros(m, dtype=bool)
+    for i, rows in changed.items():
+        if shape[i].precision != "double":
+            reduced |= rows
+    written = [(i, _gf_values(shape[i], v), changed[i].tolist()) for i, v in solution.values.items()]
+    failures = []
+    for r, ((plan, j), bad, row_reduced) in enumerate(zip(members, solution.failed.tolist(), reduced.tolist())):
+        if bad:
+            failures.append((plan, j, solution.reasons[r]))
+            continue
+        if plan.solved is None:
+            plan.solved, plan.residual, plan.reduced = [None] * len(plan.times), [0.0] * len(plan.times), [False] * len(plan.times)
+        plan.solved[j] = {i: values[r] for i, values, rows in written if rows[r]}
+        plan.residual[j], plan.reduced[j] = residual[r], row_reduced
+    return failures
+
+
+def _remainder_name(plan: _Plan, why, ops: str) -> str | None:
+    """The name of the transform op ``author_local`` adds after the ops of ``plan``
+    when ``preserve`` cannot hold its matrix and a weaker layer holds the ops (which
+    the edit layer cannot remove; an overlay): for a static stack written at the
+    default time, a reason no added rotate/scale/translate removes, and a free name
+    (``xformOp:transform``, else ``xformOp:transform:remainder``); None otherwise."""
+    if ops != "preserve" or why.missing or plan.times != [None] or len(plan.sample_times) or not plan.stack.ops:
+        return None
+    if not _held_elsewhere(plan.prim, {info.attr_name for info in plan.stack.ops}):
+        return None
+    return next((n for n in _REMAINDER_NAMES if not plan.prim.HasAttribute(n)), None)
 
 
 #: Vt array types that convert a column of solved values to Gf values at once, by
@@ -326,10 +366,14 @@ def _max_abs(A: np.ndarray) -> np.ndarray:
 def _write(layer: Sdf.Layer, plans: list[_Plan], local: np.ndarray) -> None:
     """Write the plans' changed values on ``layer`` (every Usd read done first, then
     one change block), with the samples ``set_value`` would copy or key; a plan with a
-    ``fallback`` gets its single transform op (:func:`_replacement`)."""
+    ``fallback`` gets its single transform op (:func:`_replacement`), or its added one."""
     edits = []
     replacements = []
     for plan in plans:
+        if plan.remainder is not None:
+            order = Vt.TokenArray([RESET_TOKEN] * plan.stack.reset + [op.token for op in plan.stack.ops] + [plan.remainder])
+            replacements.append((plan.prim.GetPath(), [], order, plan.remainder, plan.solved[0][len(plan.stack.ops)]))
+            continue
         if plan.fallback is not None:
             replacements.append(_replacement(plan, local[plan.rows.start]))
             continue
@@ -348,16 +392,19 @@ def _write(layer: Sdf.Layer, plans: list[_Plan], local: np.ndarray) -> None:
             spec = layer.GetAttributeAtPath(path)
             edits.append((path, spec, attr.GetTypeName() if spec is None else None, entries))
     with Sdf.ChangeBlock():
-        for prim_path, removed, order, entries in replacements:
-            owner = layer.GetPrimAtPath(prim_path)
-            for name in removed:
-                owner.RemoveProperty(owner.properties[name])
-            if "xformOp:transform" not in owner.attributes:
-                Sdf.AttributeSpec(owner, "xformOp:transform", Sdf.ValueTypeNames.Matrix4d)
+        for prim_path, removed, order, name, entries in replacements:
+            owner = Sdf.CreatePrimInLayer(layer, prim_path)
+            for removed_name in removed:
+                owner.RemoveProperty(owner.properties[removed_name])
+            if name not in owner.attributes:
+                Sdf.AttributeSpec(owner, name, Sdf.ValueTypeNames.Matrix4d)
             if "xformOpOrder" not in owner.attributes:
                 Sdf.AttributeSpec(owner, "xformOpOrder", Sdf.ValueTypeNames.TokenArray, Sdf.VariabilityUniform)
             owner.attributes["xformOpOrder"].default = order
-            spec = owner.attributes["xformOp:transform"]
+            spec = owner.attributes[name]
+            if not isinstance(entries, dict):
+                spec.default = entries
+                continue
             for t, value in entries.items():
                 if t is None:
                     spec.default = value
@@ -379,7 +426,8 @@ def _replacement(plan: _Plan, local: np.ndarray) -> tuple:
     one time): its op attributes removed, xformOpOrder ``[!resetXformStack!,]
     xformOp:transform``, the transform holding ``local`` at the written time and the
     current local at the stack's default (when it has one) and at the prim's other
-    kept times.  Returns ``(prim path, removed names, order, {time: value})``."""
+    kept times.  Returns ``(prim path, removed names, order, transform op name,
+    {time: value})``."""
     time = plan.times[0]
     baked = ([None] if any(v is not None for v in plan.values[0]) else []) + [t for t in plan.keep if t != time]
     entries = {}
@@ -388,8 +436,8 @@ def _replacement(plan: _Plan, local: np.ndarray) -> tuple:
         entries = {t: current for t in baked if t != time}
     entries[time] = _gf_value("transform", "double", local)
     names = sorted({info.attr_name for info in plan.stack.ops} - {"xformOp:transform"})
-    order = Vt.TokenArray((["!resetXformStack!"] if plan.stack.reset else []) + ["xformOp:transform"])
-    return plan.prim.GetPath(), names, order, entries
+    order = Vt.TokenArray(([RESET_TOKEN] if plan.stack.reset else []) + ["xformOp:transform"])
+    return plan.prim.GetPath(), names, order, "xformOp:transform", entries
 
 
 def _kept_samples(layer: Sdf.Layer, attr: Usd.Attribute, plan: _Plan, info) -> dict:
@@ -417,6 +465,12 @@ def _results(plans: list[_Plan], ops: str, orders: dict) -> list[list[AuthorResu
     """Per plan, its results (``orders``: one tuple per distinct xformOpOrder, shared)."""
     results = []
     for plan in plans:
+        if plan.remainder is not None:
+            order = ("!resetXformStack!",) * plan.stack.reset + tuple(op.token for op in plan.stack.ops) + (plan.remainder,)
+            note = (f"its ops are kept (a weaker layer holds them, which this layer cannot remove) "
+                    f"and {plan.remainder} added for what they cannot hold")
+            results.append([AuthorResult("matrix", order, plan.fallback, None, plan.residual[0], (), (note,))])
+            continue
         if plan.fallback is not None:
             baked = (None,) if plan.times != [None] and any(v is not None for v in plan.values[0]) else ()
             notes = (f"the stack changed shape: {len(baked)} existing sample(s) baked into it",) if baked else ()
