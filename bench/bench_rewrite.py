@@ -26,7 +26,11 @@ Xformable (default 10, 10,000 targets) onto a world matrix (a random rotation, s
 a random translation), written as usdc, next to the bare usd-core open in a fresh
 process each; then verifies every target's world with usd-core (``XformCache``).
 
-    .venv/bin/python bench/bench_rewrite.py --every 10 [--count 100000] [--keep DIR]
+    .venv/bin/python bench/bench_rewrite.py --every 10 [--count 100000] [--keep DIR] [--mode overlay] [--floors]
+
+``--mode`` picks the edit mode of that rewrite (output, the default, overlay or in_place);
+``--floors`` adds usd-core's own floor of that mode (``edit_floors.py``: open + save with
+nothing edited, open + one edit + save), next to the bare open.
 """
 
 from __future__ import annotations
@@ -45,6 +49,7 @@ from pxr import Gf, Sdf, Usd, UsdGeom
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 from bench_read import _xformables, peak_rss_mb, print_phase_table, run_phase_command  # noqa: E402
 from bench_read import build as build_nested  # noqa: E402
+from edit_floors import FLOOR_MODES, FLOOR_PHASES, floor_phase, print_floors  # noqa: E402
 
 from usd_xform.rewrite import rewrite_stage  # noqa: E402
 
@@ -212,17 +217,25 @@ def on_file(stage_path: str, k: int, modes: list[str]) -> None:
 # -- every N-th prim of a nested stage -----------------------------------------------
 
 
-def every_phase(name: str, stage_path: str, targets_path: str, out_dir: str) -> dict:
-    """One phase of the every-N-th run in this process: seconds and peak memory."""
+def every_phase(name: str, stage_path: str, targets_path: str, out_dir: str, mode: str = "output") -> dict:
+    """One phase of the every-N-th run in this process (``mode``: the rewrite's edit
+    mode): seconds and peak memory."""
     from usd_xform.rewrite import rewrite_file
 
     result: dict = {"phase": name}
     start = time.perf_counter()
     if name == "bare":
         result["xformables"] = len(_xformables(Usd.Stage.Open(stage_path)))
+    elif name in FLOOR_PHASES:
+        return {"phase": name, **floor_phase(name, stage_path), "peak_rss_mb": peak_rss_mb()}
     elif name == "rewrite":
-        output = os.path.join(out_dir, "rewritten.usdc")
-        report = rewrite_file(stage_path, targets_path, output=output, mode="output")
+        output = os.path.join(out_dir, f"rewritten-{mode}.usdc")
+        if mode == "in_place":
+            shutil.copyfile(stage_path, output)  # not timed: the input stands in for itself
+            start = time.perf_counter()
+            report = rewrite_file(output, targets_path, mode="in_place")
+        else:
+            report = rewrite_file(stage_path, targets_path, output=output, mode=mode)
         result["seconds"] = time.perf_counter() - start
         result["peak_rss_mb"] = peak_rss_mb()
         result["targets"] = len(report.targets)
@@ -239,7 +252,8 @@ def every_phase(name: str, stage_path: str, targets_path: str, out_dir: str) -> 
 
 
 def _verify(output: str, targets_path: str) -> float:
-    """Largest |XformCache world - target| over the targets of the written file."""
+    """Largest |XformCache world - target| over the targets of the written file (an
+    overlay composes with the input it sublayers)."""
     with open(targets_path) as f:
         spec = json.load(f)["targets"]
     stage = Usd.Stage.Open(output)
@@ -248,7 +262,7 @@ def _verify(output: str, targets_path: str) -> float:
                             - np.array(t["world"])).max()) for t in spec)
 
 
-def every_nth(count: int, every: int, keep: str | None) -> None:
+def every_nth(count: int, every: int, keep: str | None, mode: str = "output", floors: bool = False) -> None:
     import tempfile
 
     work = keep or tempfile.mkdtemp(prefix="usd-xform-rewrite-")
@@ -262,12 +276,15 @@ def every_nth(count: int, every: int, keep: str | None) -> None:
         with open(targets_path, "w") as f:
             json.dump(world_targets(paths), f)
     results = {}
-    for name in ("bare", "rewrite"):
+    for name in ("bare", "rewrite", *((f"floor-{mode}-0", f"floor-{mode}-1") if floors else ())):
         command = [sys.executable, __file__, "--every-phase", name, "--file", stage_path,
-                   "--targets-file", targets_path, "--out", work]
+                   "--targets-file", targets_path, "--out", work, "--mode", mode]
         results[name] = run_phase_command(name, command)
-    print(f"stage {stage_path}: {count} Xforms, every {every}th Xformable a world target; each phase in a fresh process")
+    print(f"stage {stage_path}: {count} Xforms, every {every}th Xformable a world target ({mode}); "
+          f"each phase in a fresh process; load average {os.getloadavg()[0]:.2f} (1 min) after them")
     print_phase_table(results)
+    if floors:
+        print_floors(results, modes=[mode])
     if not keep:
         print(f"(work files in {work}; remove when done)")
 
@@ -281,15 +298,18 @@ def main() -> None:
     parser.add_argument("--every", type=int, help="rewrite every N-th Xformable of a nested stage")
     parser.add_argument("--count", type=int, default=100_000, help="Xforms of the --every stage (100,000)")
     parser.add_argument("--keep", metavar="DIR", help="build the --every stage in DIR and keep it")
+    parser.add_argument("--mode", default="output", choices=FLOOR_MODES, help="edit mode of the --every rewrite (output)")
+    parser.add_argument("--floors", action="store_true",
+                        help="also time usd-core's floor of --mode on the --every stage (edit_floors.py)")
     parser.add_argument("--phase", help=argparse.SUPPRESS)
     parser.add_argument("--every-phase", help=argparse.SUPPRESS)
     parser.add_argument("--targets-file", help=argparse.SUPPRESS)
     parser.add_argument("--out", help=argparse.SUPPRESS)
     args = parser.parse_args()
     if args.every_phase:
-        print(json.dumps(every_phase(args.every_phase, args.file, args.targets_file, args.out)))
+        print(json.dumps(every_phase(args.every_phase, args.file, args.targets_file, args.out, args.mode)))
     elif args.every:
-        every_nth(args.count, args.every, args.keep)
+        every_nth(args.count, args.every, args.keep, args.mode, args.floors)
     elif args.phase:
         print(json.dumps(run_phase(args.phase, args.file, args.targets)))
     elif args.file:

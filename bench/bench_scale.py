@@ -19,6 +19,7 @@ the ratio to (a); target: check within 2x of the bare open.
     python bench/bench_scale.py                       # 1,000,000 Xforms, 1,000 files, --jobs 2
     python bench/bench_scale.py --count 100000 --files 200 --jobs 2
     python bench/bench_scale.py --profile check       # also print the top of a cProfile of check
+    python bench/bench_scale.py --only bare mirror rewrite --floors --edit-mode overlay --keep DIR
 """
 
 from __future__ import annotations
@@ -36,6 +37,7 @@ from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 from bench_read import peak_rss_mb, print_phase_table, run_phase_command  # noqa: E402
+from edit_floors import FLOOR_MODES, FLOOR_PHASES, floor_phase, print_floors  # noqa: E402
 
 GROUP = 1000  # prims per group
 REWRITE_TARGETS = 1000
@@ -81,15 +83,23 @@ def build(path: str, count: int, seed: int = 0) -> None:
     layer.Save()
 
 
-def phase(name: str, path: str, out_dir: str, count: int) -> dict:
-    """Run one operation in this process; seconds and peak RSS."""
+def phase(name: str, path: str, out_dir: str, count: int, edit_mode: str = "output") -> dict:
+    """Run one operation in this process (mirror and rewrite in ``edit_mode``); seconds and peak RSS."""
     from pxr import Usd, UsdGeom
 
     from usd_xform.check import check_file
     from usd_xform.mirror.api import MirrorOptions, mirror_file
     from usd_xform.rewrite import rewrite_file
 
+    if name in FLOOR_PHASES:
+        return {"phase": name, **floor_phase(name, path), "peak_rss_mb": peak_rss_mb()}
     result: dict = {"phase": name, "rss_after_imports_mb": peak_rss_mb()}
+    output = os.path.join(out_dir, f"{name}-{edit_mode}.usdc")
+    if edit_mode == "in_place" and name in ("mirror", "rewrite"):
+        import shutil
+
+        shutil.copyfile(path, output)  # not timed: the input stands in for itself
+        path, output = output, None
     start = time.perf_counter()
     if name == "bare":
         stage = Usd.Stage.Open(path)
@@ -101,14 +111,14 @@ def phase(name: str, path: str, out_dir: str, count: int) -> dict:
         result["findings"] = len(report.findings)
     elif name == "mirror":
         options = MirrorOptions(plane="yz", mode="behavior", source="left", geometric=False)
-        report = mirror_file(path, options, output=os.path.join(out_dir, "mirrored.usdc"), mode="output")
+        report = mirror_file(path, options, output=output, mode=edit_mode)
         result["report"] = _brief(report)
     elif name == "rewrite":
         pairs = count // 2
         picks = range(0, pairs, max(1, pairs // REWRITE_TARGETS))[:REWRITE_TARGETS]
         targets = [{"prim": f"/World/G{i // (GROUP // 2)}/Left{i}", "world": _shifted(i)} for i in picks]
         result["targets"] = len(targets)
-        report = rewrite_file(path, {"targets": targets}, output=os.path.join(out_dir, "rewritten.usdc"), mode="output")
+        report = rewrite_file(path, {"targets": targets}, output=output, mode=edit_mode)
         result["report"] = _brief(report)
     else:
         raise ValueError(name)
@@ -128,9 +138,11 @@ def _brief(report) -> dict:
     return {k: (len(v) if isinstance(v, list) else v) for k, v in data.items() if not isinstance(v, dict)}
 
 
-def run_phase(name: str, path: str, out_dir: str, count: int, profile: bool = False, timeout: float = 1800) -> dict:
+def run_phase(name: str, path: str, out_dir: str, count: int, profile: bool = False, timeout: float = 1800,
+              edit_mode: str = "output") -> dict:
     """One phase in a fresh process; past ``timeout`` seconds it is stopped and reported as such."""
-    command = [sys.executable, __file__, "--phase", name, "--stage", path, "--out", out_dir, "--count", str(count)]
+    command = [sys.executable, __file__, "--phase", name, "--stage", path, "--out", out_dir, "--count", str(count),
+               "--edit-mode", edit_mode]
     if profile:
         command.append("--profile-phase")
     return run_phase_command(name, command, timeout, show_stderr=profile)
@@ -190,6 +202,10 @@ def main() -> None:
     parser.add_argument("--profile", nargs="*", default=[], help="phases to profile (cProfile top 25 by cumtime)")
     parser.add_argument("--phase-timeout", type=float, default=1800, help="seconds a phase may run (default 1800)")
     parser.add_argument("--keep", metavar="DIR", help="build in DIR and keep it (reused when present)")
+    parser.add_argument("--edit-mode", default="output", choices=FLOOR_MODES,
+                        help="edit mode of the mirror and rewrite phases (output)")
+    parser.add_argument("--floors", action="store_true",
+                        help="also time usd-core's floor of --edit-mode (edit_floors.py: open + save, open + one edit + save)")
     parser.add_argument("--phase", help=argparse.SUPPRESS)
     parser.add_argument("--stage", help=argparse.SUPPRESS)
     parser.add_argument("--out", help=argparse.SUPPRESS)
@@ -203,12 +219,12 @@ def main() -> None:
             import pstats
 
             profiler = cProfile.Profile()
-            result = profiler.runcall(phase, args.phase, args.stage, args.out, args.count)
+            result = profiler.runcall(phase, args.phase, args.stage, args.out, args.count, args.edit_mode)
             text = io.StringIO()
             pstats.Stats(profiler, stream=text).sort_stats("cumulative").print_stats(25)
             sys.stderr.write(text.getvalue())
         else:
-            result = phase(args.phase, args.stage, args.out, args.count)
+            result = phase(args.phase, args.stage, args.out, args.count, args.edit_mode)
         print(json.dumps(result))
         return
 
@@ -221,14 +237,18 @@ def main() -> None:
         print(f"built {stage.name}: {args.count} Xforms, {stage.stat().st_size / 2**20:.0f} MiB, "
               f"{time.perf_counter() - start:.1f} s")
     results = {}
-    for name in ("bare", "check", "check-j2", "mirror", "rewrite"):
-        if name in args.only:
+    floors = (f"floor-{args.edit_mode}-0", f"floor-{args.edit_mode}-1") if args.floors else ()
+    for name in ("bare", "check", "check-j2", "mirror", "rewrite", *floors):
+        if name in args.only or name in floors:
             results[name] = run_phase(name, str(stage), str(work), args.count, profile=name in args.profile,
-                                      timeout=args.phase_timeout)
+                                      timeout=args.phase_timeout, edit_mode=args.edit_mode)
     base = results.get("bare")
     if results:
         print()
+        print(f"load average {os.getloadavg()[0]:.2f} (1 min) after the phases; mirror and rewrite in {args.edit_mode}")
         print_phase_table(results, "operation")
+    if base and floors:
+        print_floors(results, modes=[args.edit_mode])
     for name in ("check", "check-j2"):
         if base and name in results:
             ratio = results[name]["seconds"] / base["seconds"]
