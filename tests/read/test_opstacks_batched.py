@@ -15,7 +15,8 @@ from .stages import random_hierarchy
 def stack_fields(stack) -> tuple:
     """Everything an OpStack holds, its ops' attributes by path."""
     ops = [(op.token, op.attr_name, op.op_type, op.suffix, op.inverse, op.precision,
-            op.attribute.GetPath().pathString) for op in stack.ops]
+            op.attribute.GetPath().pathString, str(op.type_name)) for op in stack.ops]
+    assert all(op.type_name == op.attribute.GetTypeName() for op in stack.ops)
     return stack.prim, list(stack.order), ops, stack.reset, stack.issues, list(stack.unused)
 
 

@@ -381,6 +381,8 @@ def _write(layer: Sdf.Layer, plans: list[_Plan], local: np.ndarray) -> None:
         for j, t in enumerate(plan.times):
             for i, value in plan.solved[j].items():
                 by_op.setdefault(i, {})[t] = value
+        prim_path = plan.prim.GetPath()
+        owner = layer.GetPrimAtPath(prim_path)
         for i, written in by_op.items():
             info = plan.stack.ops[i]
             attr = info.attribute
@@ -388,9 +390,10 @@ def _write(layer: Sdf.Layer, plans: list[_Plan], local: np.ndarray) -> None:
             if plan.times != [None]:
                 entries = _kept_samples(layer, attr, plan, info)
             entries.update(written)
-            path = attr.GetPath()
-            spec = layer.GetAttributeAtPath(path)
-            edits.append((path, spec, attr.GetTypeName() if spec is None else None, entries))
+            path = prim_path.AppendProperty(info.attr_name)
+            spec = None if owner is None else layer.GetAttributeAtPath(path)
+            type_name = None if spec is not None else info.type_name or attr.GetTypeName()
+            edits.append((prim_path, path, spec, type_name, entries))
     with Sdf.ChangeBlock():
         for prim_path, removed, order, name, entries in replacements:
             owner = Sdf.CreatePrimInLayer(layer, prim_path)
@@ -410,9 +413,11 @@ def _write(layer: Sdf.Layer, plans: list[_Plan], local: np.ndarray) -> None:
                     spec.default = value
                 else:
                     layer.SetTimeSample(spec.path, t, value)
-        for path, spec, type_name, entries in edits:
+        owner, owner_path = None, None
+        for prim_path, path, spec, type_name, entries in edits:
             if spec is None:
-                owner = Sdf.CreatePrimInLayer(layer, path.GetPrimPath())
+                if owner_path != prim_path:
+                    owner, owner_path = Sdf.CreatePrimInLayer(layer, prim_path), prim_path
                 spec = Sdf.AttributeSpec(owner, path.name, type_name)
             for t, value in entries.items():
                 if t is None:

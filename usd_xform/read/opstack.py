@@ -136,6 +136,9 @@ class OpInfo:
         ``half``, ``float`` or ``double`` (from the attribute's value type).
     attribute : Usd.Attribute
         The op's attribute.
+    type_name : Sdf.ValueTypeName or None
+        The attribute's value type name as declared (roles included: ``vector3d``),
+        when the reader has it.
     """
 
     token: str
@@ -145,6 +148,7 @@ class OpInfo:
     inverse: bool
     precision: str
     attribute: Usd.Attribute = field(compare=False, repr=False)
+    type_name: Sdf.ValueTypeName | None = field(default=None, compare=False, repr=False)
 
     def value(self, time: float | None = None) -> np.ndarray | None:
         """The op's value at ``time`` (None = the default time) as float64, or None if
@@ -289,14 +293,15 @@ def read_op_stack(prim: Usd.Prim) -> OpStack:
                                      "usd-core skips it"))
             continue
         op_type, suffix = parsed
-        kind, precision = _VALUE_TYPES.get(_CPP_TYPES.get(str(attribute.GetTypeName()), ""), ("", ""))
+        type_name = attribute.GetTypeName()
+        kind, precision = _VALUE_TYPES.get(_CPP_TYPES.get(str(type_name), ""), ("", ""))
         if kind != _value_kind(op_type):
             issues.append(StackIssue(path, "wrong-value-type", token,
                                      f"{path}: xformOpOrder entry {token!r}: attribute {name!r} holds "
                                      f"{attribute.GetTypeName()}, unusable by op type {op_type!r}; usd-core "
                                      "evaluates it as identity"))
             continue
-        ops.append(OpInfo(token, name, op_type, suffix, inverse, precision, attribute))
+        ops.append(OpInfo(token, name, op_type, suffix, inverse, precision, attribute, type_name))
     unused = sorted(name for name in attributes if name not in named)
     return OpStack(path, tokens, ops, reset, issues, unused)
 
@@ -354,7 +359,7 @@ def read_op_stacks(prims: Sequence[Usd.Prim]) -> list[OpStack]:
                 stacks[k] = read_op_stack(prims[k])
             continue
         names = [op.attr_name for op in first.ops]
-        types = [op.attribute.GetTypeName() for op in first.ops]
+        types = [op.type_name for op in first.ops]
         for k in members[1:]:
             prim = prims[k]
             attributes = [prim.GetAttribute(name) for name in names]
@@ -362,7 +367,7 @@ def read_op_stacks(prims: Sequence[Usd.Prim]) -> list[OpStack]:
                     first.unused and not all(prim.GetAttribute(n) for n in first.unused)):
                 stacks[k] = read_op_stack(prim)
                 continue
-            ops = [OpInfo(op.token, op.attr_name, op.op_type, op.suffix, op.inverse, op.precision, a)
+            ops = [OpInfo(op.token, op.attr_name, op.op_type, op.suffix, op.inverse, op.precision, a, op.type_name)
                    for op, a in zip(first.ops, attributes)]
             stacks[k] = OpStack(prim.GetPath().pathString, first.order, ops, first.reset, [], first.unused)
     return stacks
