@@ -340,20 +340,17 @@ def rig_report(measure: RigMeasure, mode: MirrorMode | None, options: MirrorOpti
     """The report of a measured rig (no changes filled in)."""
     rig, pairing = measure.rig, measure.pairing
     fit = measure.fit_of(mode) if mode is not None else None
-    pairs = []
-    for k, p in enumerate(pairing.pairs):
-        angle = None if fit is None or not np.isfinite(fit.angles[k]) else float(fit.angles[k])
-        pairs.append(
-            PairReport(
-                left=rig.labels[p.left],
-                right=rig.labels[p.right],
-                method=p.method,
-                position_error=p.position_error,
-                angle_error=angle,
-                left_position=rig.matrices[p.left, 3, :3].tolist(),
-                right_position=rig.matrices[p.right, 3, :3].tolist(),
-            )
+    lefts, rights = measure.lefts, measure.rights
+    angles = [None] * len(lefts) if fit is None else _finite_or_none(np.asarray(fit.angles, dtype=np.float64))
+    left_positions, right_positions = rig.matrices[lefts, 3, :3].tolist(), rig.matrices[rights, 3, :3].tolist()
+    labels = rig.labels
+    pairs = [
+        PairReport.model_construct(  # every field given, of its type
+            left=labels[p.left], right=labels[p.right], method=p.method, position_error=float(p.position_error),
+            angle_error=angle, moved=None, rotated=None, left_position=left, right_position=right,
         )
+        for p, angle, left, right in zip(pairing.pairs, angles, left_positions, right_positions)
+    ]
     plane = pairing.plane
     return RigReport(
         kind=rig.kind,
@@ -378,17 +375,29 @@ def rig_report(measure: RigMeasure, mode: MirrorMode | None, options: MirrorOpti
     )
 
 
+def _finite_or_none(values: np.ndarray) -> list:
+    """``values`` (K,) as a list of floats, None where not finite."""
+    return [v if finite else None for v, finite in zip(values.tolist(), np.isfinite(values).tolist())]
+
+
 def _changes(report: RigReport, before: np.ndarray, after: np.ndarray, targets: np.ndarray, measure: RigMeasure) -> None:
-    """Fill ``moved`` / ``rotated`` per pair from the targets' space matrices."""
+    """Fill ``moved`` / ``rotated`` per pair from the targets' space matrices: the
+    largest change of its joints that are targets (rotated: of the finite angles)."""
+    if not len(report.pairs):
+        return
     moved = np.linalg.norm(after[:, 3, :3] - before[:, 3, :3], axis=-1)
     rotated, _ = frame_angles(before, after)
-    by_joint = {int(t): (float(m), None if not np.isfinite(r) else float(r)) for t, m, r in zip(targets, moved, rotated)}
-    for pair, p in zip(report.pairs, measure.pairing.pairs):
-        changes = [by_joint[j] for j in (p.right, p.left) if j in by_joint]
-        if changes:
-            pair.moved = max(c[0] for c in changes)
-            angles = [c[1] for c in changes if c[1] is not None]
-            pair.rotated = max(angles) if angles else None
+    slot = np.full(len(measure.rig.labels), -1, dtype=np.int64)  # joint -> its row of the targets
+    slot[np.asarray(targets, dtype=np.int64)] = np.arange(len(targets))
+    rows = np.stack([slot[measure.rights], slot[measure.lefts]])  # (2, P)
+    hit = rows >= 0
+    pair_moved = np.where(hit, moved[np.maximum(rows, 0)], -np.inf).max(axis=0)
+    angles = np.where(hit, rotated[np.maximum(rows, 0)], np.nan)
+    with np.errstate(invalid="ignore"):
+        pair_rotated = np.where(np.isfinite(angles).any(axis=0), np.nanmax(np.where(np.isfinite(angles), angles, -np.inf), axis=0), np.nan)
+    for pair, any_hit, m, r in zip(report.pairs, hit.any(axis=0).tolist(), pair_moved.tolist(), _finite_or_none(pair_rotated)):
+        if any_hit:
+            pair.moved, pair.rotated = m, r
 
 
 def _apply_skeleton(stage, measure: RigMeasure, mode: MirrorMode, sources, targets, report: RigReport) -> None:

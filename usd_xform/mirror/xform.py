@@ -199,10 +199,11 @@ def mirror_xforms(
             local[rows] = (measured if t == time else solve(t))[2][row_target[rows]]
     measured = None
     prims = []
-    for target in targets.tolist():
-        prim = stage.GetPrimAtPath(xforms.paths[rig.rows[target]])
+    same_stage = xforms.stage is stage  # its prims are the ones to edit
+    for row in rig.rows[targets].tolist():
+        prim = xforms.prims[row] if same_stage else stage.GetPrimAtPath(xforms.paths[row])
         if not prim:
-            raise TargetError(f"{xforms.paths[rig.rows[target]]}: prim not found in the stage being edited")
+            raise TargetError(f"{xforms.paths[row]}: prim not found in the stage being edited")
         prims.append(prim)
     own_times = [xforms.sample_times[rig.rows[target]] for target in targets.tolist()]
     results = author_locals(prims, written, local, ops=ops, sample_times=own_times)
