@@ -345,10 +345,8 @@ def rig_report(measure: RigMeasure, mode: MirrorMode | None, options: MirrorOpti
     left_positions, right_positions = rig.matrices[lefts, 3, :3].tolist(), rig.matrices[rights, 3, :3].tolist()
     labels = rig.labels
     pairs = [
-        PairReport.model_construct(  # every field given, of its type
-            left=labels[p.left], right=labels[p.right], method=p.method, position_error=float(p.position_error),
-            angle_error=angle, moved=None, rotated=None, left_position=left, right_position=right,
-        )
+        PairReport(left=labels[p.left], right=labels[p.right], method=p.method, position_error=p.position_error,
+                   angle_error=angle, left_position=left, right_position=right)
         for p, angle, left, right in zip(pairing.pairs, angles, left_positions, right_positions)
     ]
     plane = pairing.plane
