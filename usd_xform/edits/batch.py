@@ -34,7 +34,7 @@ from dataclasses import dataclass
 from dataclasses import replace as replace_op
 
 import numpy as np
-from pxr import Sdf, Usd, UsdGeom, Vt
+from pxr import Gf, Sdf, Usd, UsdGeom, Vt
 
 from usd_xform.edits.author import (
     _IDENTITY_VALUES,
@@ -369,13 +369,15 @@ def _write(layer: Sdf.Layer, plans: list[_Plan], local: np.ndarray) -> None:
     ``fallback`` gets its single transform op (:func:`_replacement`), or its added one."""
     edits = []
     replacements = []
+    replaced = [plan for plan in plans if plan.fallback is not None and plan.remainder is None]
+    matrices = iter(_gf_values(_matrix_op(), local[[plan.rows.start for plan in replaced]].reshape(-1, 4, 4)))
     for plan in plans:
         if plan.remainder is not None:
             order = Vt.TokenArray([RESET_TOKEN] * plan.stack.reset + [op.token for op in plan.stack.ops] + [plan.remainder])
             replacements.append((plan.prim.GetPath(), [], order, plan.remainder, plan.solved[0][len(plan.stack.ops)]))
             continue
         if plan.fallback is not None:
-            replacements.append(_replacement(plan, local[plan.rows.start]))
+            replacements.append(_replacement(plan, next(matrices)))
             continue
         by_op: dict[int, dict] = {}
         for j, t in enumerate(plan.times):
@@ -426,7 +428,7 @@ def _write(layer: Sdf.Layer, plans: list[_Plan], local: np.ndarray) -> None:
                     layer.SetTimeSample(path, t, value)
 
 
-def _replacement(plan: _Plan, local: np.ndarray) -> tuple:
+def _replacement(plan: _Plan, local: Gf.Matrix4d) -> tuple:
     """What ``author_local``'s fallback writes for ``plan`` (a static stack written at
     one time): its op attributes removed, xformOpOrder ``[!resetXformStack!,]
     xformOp:transform``, the transform holding ``local`` at the written time and the
@@ -439,7 +441,7 @@ def _replacement(plan: _Plan, local: np.ndarray) -> tuple:
     if [t for t in baked if t != time]:
         current = _gf_value("transform", "double", np.array(UsdGeom.Xformable(plan.prim).GetLocalTransformation()))
         entries = {t: current for t in baked if t != time}
-    entries[time] = _gf_value("transform", "double", local)
+    entries[time] = local
     names = sorted({info.attr_name for info in plan.stack.ops} - {"xformOp:transform"})
     order = Vt.TokenArray(([RESET_TOKEN] if plan.stack.reset else []) + ["xformOp:transform"])
     return plan.prim.GetPath(), names, order, "xformOp:transform", entries
