@@ -127,7 +127,7 @@ def author_locals(prims: Sequence[Usd.Prim], times: Sequence[Sequence[float]], l
     if len(counts) != len(prims) or int(counts.sum()) != len(local):
         raise ValueError(f"{len(prims)} prims with {int(counts.sum())} times but {len(local)} local matrices")
     starts = np.concatenate([[0], np.cumsum(counts)]).tolist()
-    valid = affine_rows(local)
+    valid_prims = np.logical_and.reduceat(affine_rows(local), starts[:-1]) if len(prims) else np.zeros(0, dtype=bool)
     target = prims[0].GetStage().GetEditTarget() if len(prims) else None
     layer = target.GetLayer() if target is not None and target.GetMapFunction().isIdentity else None
     results: list[list[AuthorResult] | None] = [None] * len(prims)
@@ -135,10 +135,9 @@ def author_locals(prims: Sequence[Usd.Prim], times: Sequence[Sequence[float]], l
     for begin in range(0, len(prims), CHUNK):
         chunk = range(begin, min(len(prims), begin + CHUNK))
         candidates = []
-        for k in chunk:
-            rows = slice(starts[k], starts[k + 1])
-            if layer is not None and ops in OP_FORMS and bool(valid[rows].all()) and editable(prims[k]):
-                candidates.append(k)
+        if layer is not None and ops in OP_FORMS:
+            usable = valid_prims[begin:chunk.stop].tolist()
+            candidates = [k for k in chunk if usable[k - begin] and editable(prims[k])]
         stacks = read_op_stacks([prims[k] for k in candidates])
         plans = []
         for k, stack in zip(candidates, stacks):
@@ -244,7 +243,7 @@ def _solve_plans(plans: list[_Plan], local: np.ndarray, ops: str, order, replace
     (:func:`_remainder_name`); the others are left to ``author_local``."""
     groups: dict[tuple, list[tuple[_Plan, int]]] = {}
     for plan in plans:
-        key = (tuple(plan.stack.order), tuple(info.precision for info in plan.stack.ops))
+        key = id(plan.stack.order)  # read_op_stacks shares it between the stacks of one shape and value types
         for j, values in enumerate(plan.values):
             groups.setdefault((key, tuple(v is not None for v in values)), []).append((plan, j))
     failed: set[int] = set()

@@ -367,10 +367,18 @@ def read_op_stacks(prims: Sequence[Usd.Prim]) -> list[OpStack]:
                     first.unused and not all(prim.GetAttribute(n) for n in first.unused)):
                 stacks[k] = read_op_stack(prim)
                 continue
-            ops = [OpInfo(op.token, op.attr_name, op.op_type, op.suffix, op.inverse, op.precision, a, op.type_name)
-                   for op, a in zip(first.ops, attributes)]
+            ops = [_with_attribute(op, a) for op, a in zip(first.ops, attributes)]
             stacks[k] = OpStack(prim.GetPath().pathString, first.order, ops, first.reset, [], first.unused)
     return stacks
+
+
+def _with_attribute(op: OpInfo, attribute: Usd.Attribute) -> OpInfo:
+    """``op`` on another prim's attribute of the same name and type (the frozen
+    dataclass's fields copied as they are, without its per-field ``__init__``)."""
+    copy = object.__new__(OpInfo)
+    copy.__dict__.update(op.__dict__)
+    copy.__dict__["attribute"] = attribute
+    return copy
 
 
 def op_value(value, op_type: str | None = None, where: str = "") -> np.ndarray | None:
