@@ -37,7 +37,7 @@ from pathlib import Path
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 from bench_read import peak_rss_mb, print_phase_table, run_phase_command  # noqa: E402
 from bench_scale import build  # noqa: E402
-from edit_floors import FLOOR_MODES, FLOOR_PHASES, floor_phase, print_floors  # noqa: E402
+from edit_floors import FLOOR_MODES, FLOOR_PHASES, floor_phase, print_cpu_ratios, print_floors  # noqa: E402
 
 PHASES = ("bare", "mirror", "per-prim", "measure", "check")
 SKELETON_PHASES = ("skel-read", "skel-mirror")
@@ -100,7 +100,7 @@ def phase(name: str, path: str, out_dir: str, mode: str = "output") -> dict:
     options = MirrorOptions(plane="yz", mode="behavior", source="left", geometric=False)
     if name in FLOOR_PHASES:
         return {"phase": name, **floor_phase(name, path), "peak_rss_mb": peak_rss_mb()}
-    start = time.perf_counter()
+    start, cpu = time.perf_counter(), time.process_time()
     if name == "bare":
         stage = Usd.Stage.Open(path)
         result["xformables"] = sum(1 for p in stage.Traverse() if p.IsA(UsdGeom.Xformable))
@@ -110,7 +110,7 @@ def phase(name: str, path: str, out_dir: str, mode: str = "output") -> dict:
         if mode == "in_place":
             copy = os.path.join(out_dir, f"{name}-in-place.usdc")
             shutil.copyfile(path, copy)  # not timed: the input stands in for itself
-            start = time.perf_counter()
+            start, cpu = time.perf_counter(), time.process_time()
             report = mirror_file(copy, options, mode="in_place")
         else:
             report = mirror_file(path, options, output=os.path.join(out_dir, f"{name}-{mode}.usdc"), mode=mode)
@@ -146,6 +146,7 @@ def phase(name: str, path: str, out_dir: str, mode: str = "output") -> dict:
     else:
         raise ValueError(name)
     result["seconds"] = time.perf_counter() - start
+    result["cpu_seconds"] = time.process_time() - cpu
     result["peak_rss_mb"] = peak_rss_mb()
     return result
 
@@ -194,6 +195,8 @@ def main() -> None:
                for name in PHASES + FLOOR_PHASES + SKELETON_PHASES if name in only}
     print(f"load average {os.getloadavg()[0]:.2f} (1 min) after the phases")
     print_phase_table(results, baseline="skel-read" if args.skeleton else "bare")
+    if not args.skeleton:
+        print_cpu_ratios(results)
     if any(name in results for name in FLOOR_PHASES):
         print_floors(results, modes=[args.mode])
     if "mirror" in results and "per-prim" in results:

@@ -49,7 +49,7 @@ from pxr import Gf, Sdf, Usd, UsdGeom
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 from bench_read import _xformables, peak_rss_mb, print_phase_table, run_phase_command  # noqa: E402
 from bench_read import build as build_nested  # noqa: E402
-from edit_floors import FLOOR_MODES, FLOOR_PHASES, floor_phase, print_floors  # noqa: E402
+from edit_floors import FLOOR_MODES, FLOOR_PHASES, floor_phase, print_cpu_ratios, print_floors  # noqa: E402
 
 from usd_xform.rewrite import rewrite_stage  # noqa: E402
 
@@ -223,7 +223,7 @@ def every_phase(name: str, stage_path: str, targets_path: str, out_dir: str, mod
     from usd_xform.rewrite import rewrite_file
 
     result: dict = {"phase": name}
-    start = time.perf_counter()
+    start, cpu = time.perf_counter(), time.process_time()
     if name == "bare":
         result["xformables"] = len(_xformables(Usd.Stage.Open(stage_path)))
     elif name in FLOOR_PHASES:
@@ -232,11 +232,12 @@ def every_phase(name: str, stage_path: str, targets_path: str, out_dir: str, mod
         output = os.path.join(out_dir, f"rewritten-{mode}.usdc")
         if mode == "in_place":
             shutil.copyfile(stage_path, output)  # not timed: the input stands in for itself
-            start = time.perf_counter()
+            start, cpu = time.perf_counter(), time.process_time()
             report = rewrite_file(output, targets_path, mode="in_place")
         else:
             report = rewrite_file(stage_path, targets_path, output=output, mode=mode)
         result["seconds"] = time.perf_counter() - start
+        result["cpu_seconds"] = time.process_time() - cpu
         result["peak_rss_mb"] = peak_rss_mb()
         result["targets"] = len(report.targets)
         result["forms"] = dict(sorted({f: sum(r.op_form == f for r in report.targets)
@@ -247,6 +248,7 @@ def every_phase(name: str, stage_path: str, targets_path: str, out_dir: str, mod
     else:
         raise ValueError(name)
     result["seconds"] = time.perf_counter() - start
+    result["cpu_seconds"] = time.process_time() - cpu
     result["peak_rss_mb"] = peak_rss_mb()
     return result
 
@@ -283,6 +285,7 @@ def every_nth(count: int, every: int, keep: str | None, mode: str = "output", fl
     print(f"stage {stage_path}: {count} Xforms, every {every}th Xformable a world target ({mode}); "
           f"each phase in a fresh process; load average {os.getloadavg()[0]:.2f} (1 min) after them")
     print_phase_table(results)
+    print_cpu_ratios(results)
     if floors:
         print_floors(results, modes=[mode])
     if not keep:

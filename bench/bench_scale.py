@@ -37,7 +37,7 @@ from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 from bench_read import peak_rss_mb, print_phase_table, run_phase_command  # noqa: E402
-from edit_floors import FLOOR_MODES, FLOOR_PHASES, floor_phase, print_floors  # noqa: E402
+from edit_floors import FLOOR_MODES, FLOOR_PHASES, floor_phase, print_cpu_ratios, print_floors  # noqa: E402
 
 GROUP = 1000  # prims per group
 REWRITE_TARGETS = 1000
@@ -100,7 +100,7 @@ def phase(name: str, path: str, out_dir: str, count: int, edit_mode: str = "outp
 
         shutil.copyfile(path, output)  # not timed: the input stands in for itself
         path, output = output, None
-    start = time.perf_counter()
+    start, cpu = time.perf_counter(), time.process_time()
     if name == "bare":
         stage = Usd.Stage.Open(path)
         result["xformables"] = sum(1 for p in stage.Traverse() if p.IsA(UsdGeom.Xformable))
@@ -123,6 +123,7 @@ def phase(name: str, path: str, out_dir: str, count: int, edit_mode: str = "outp
     else:
         raise ValueError(name)
     result["seconds"] = time.perf_counter() - start
+    result["cpu_seconds"] = time.process_time() - cpu
     result["peak_rss_mb"] = peak_rss_mb()
     if name == "check-j2":  # the forked reader's own peak, pages shared with this process included
         result["reader_peak_rss_mb"] = resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss / 1024.0
@@ -247,6 +248,8 @@ def main() -> None:
         print()
         print(f"load average {os.getloadavg()[0]:.2f} (1 min) after the phases; mirror and rewrite in {args.edit_mode}")
         print_phase_table(results, "operation")
+    if base:
+        print_cpu_ratios(results)
     if base and floors:
         print_floors(results, modes=[args.edit_mode])
     for name in ("check", "check-j2"):

@@ -40,7 +40,8 @@ def floor_work_files(stage_path: str) -> dict[str, str]:
 
 def floor_phase(name: str, stage_path: str) -> dict:
     """Run the floor phase ``name`` (one of :data:`FLOOR_PHASES`) on ``stage_path`` in
-    this process; returns ``{"seconds": wall seconds, "xformables": count}``.  The files
+    this process; returns ``{"seconds": wall seconds, "cpu_seconds": this process's CPU
+    seconds, "xformables": count}``.  The files
     it writes are removed before it returns (not timed)."""
     from pxr import Gf, Sdf, Usd, UsdGeom
 
@@ -49,7 +50,7 @@ def floor_phase(name: str, stage_path: str) -> dict:
     files = floor_work_files(stage_path)
     if mode == "in_place":
         shutil.copyfile(stage_path, files["inplace"])  # the input stands in for itself: not timed
-    start = time.perf_counter()
+    start, cpu = time.perf_counter(), time.process_time()
     if mode == "output":
         shutil.copyfile(stage_path, files["copy"])
         stage = Usd.Stage.Open(files["copy"])
@@ -65,21 +66,37 @@ def floor_phase(name: str, stage_path: str) -> dict:
         attr = prim.GetAttribute("xformOp:translate") or UsdGeom.Xformable(prim).AddTranslateOp(opSuffix="floor")
         attr.Set(Gf.Vec3d(1.0, 2.0, 3.0))
     stage.GetRootLayer().Save(force=not edits)
-    seconds = time.perf_counter() - start
+    seconds, cpu = time.perf_counter() - start, time.process_time() - cpu
     for path in files.values():
         if os.path.exists(path):
             os.remove(path)
-    return {"seconds": seconds, "xformables": len(xformables)}
+    return {"seconds": seconds, "cpu_seconds": cpu, "xformables": len(xformables)}
 
 
 def print_floors(results: dict[str, dict], base: str = "bare", modes=FLOOR_MODES) -> None:
-    """One line per mode: the floors' seconds and their ratio to ``results[base]``."""
-    bare = results[base]["seconds"]
+    """One line per mode: the floors' seconds and their ratio to ``results[base]`` (wall,
+    and CPU where both have it)."""
     for mode in modes:
         cells = []
         for edits, what in ((0, "open+save"), (1, "open+1 edit+save")):
             r = results.get(f"floor-{mode}-{edits}")
             if r is not None:
-                cells.append(f"{what} {r['seconds']:.2f} s = {r['seconds'] / bare:.2f}x")
+                cells.append(f"{what} {_ratios(r, results[base])}")
         if cells:
             print(f"usd-core floor, {mode:<9}: " + "; ".join(cells) + " the bare open")
+
+
+def print_cpu_ratios(results: dict[str, dict], base: str = "bare") -> None:
+    """One line: each phase's CPU seconds and ratio to ``results[base]`` (the process's
+    own CPU time, less sensitive than wall time to the other load of the machine)."""
+    bare = results.get(base, {}).get("cpu_seconds")
+    if bare:
+        print("cpu seconds: " + "; ".join(f"{name} {r['cpu_seconds']:.2f} ({r['cpu_seconds'] / bare:.2f}x)"
+                                          for name, r in results.items() if "cpu_seconds" in r))
+
+
+def _ratios(r: dict, base: dict) -> str:
+    text = f"{r['seconds']:.2f} s = {r['seconds'] / base['seconds']:.2f}x"
+    if r.get("cpu_seconds") and base.get("cpu_seconds"):
+        text += f" (cpu {r['cpu_seconds']:.2f} s = {r['cpu_seconds'] / base['cpu_seconds']:.2f}x)"
+    return text
