@@ -98,12 +98,17 @@ class Solution:
     failed: np.ndarray
     reasons: dict[int, Unrepresentable] = field(default_factory=dict)
 
-    def fail(self, rows: np.ndarray, why: str | Callable[[int], Unrepresentable], missing: tuple[str, ...] = ()) -> None:
+    def fail(self, rows: np.ndarray, why: str | Callable[[np.ndarray], list[Unrepresentable]],
+             missing: tuple[str, ...] = ()) -> None:
         """Mark ``rows`` (bool (M,)) failed, unless they already are; ``why`` is the
-        message, or a function of the row giving the exception."""
+        message, or a function of the newly failed rows (int (K,)) giving their
+        exceptions (computed for all of them at once)."""
         new = np.asarray(rows, dtype=bool) & ~self.failed
-        for row in np.flatnonzero(new).tolist():
-            self.reasons[row] = why(row) if callable(why) else Unrepresentable(why, missing)
+        indices = np.flatnonzero(new)
+        if not len(indices):
+            return
+        reasons = why(indices) if callable(why) else [Unrepresentable(why, missing) for _ in range(len(indices))]
+        self.reasons.update(zip(indices.tolist(), reasons))
         self.failed |= new
 
     def raise_for(self, row: int) -> None:
@@ -227,7 +232,8 @@ def _solve(stack, matrices, currents, local) -> Solution:
     if not translate:
         moved = np.abs(result[:, 3, :3] - local[:, 3, :3]).max(axis=-1) > tolerance
         solution.fail((error > tolerance) & moved, "the stack has no translate op for the translation", ("translate",))
-    solution.fail(error > tolerance, lambda r: Unrepresentable(f"the stack cannot reach the matrix (residual {error[r]:.3g})"))
+    solution.fail(error > tolerance, lambda rows: [Unrepresentable(f"the stack cannot reach the matrix (residual {e:.3g})")
+                                                   for e in error[rows].tolist()])
     return solution
 
 
@@ -276,17 +282,18 @@ def _solve_linear(L, matrices, live, rotate, scale, stack, currents, solution) -
     current_R = _or_eye(_compose([matrices[:, i, :3, :3] for i in rotate]), 3, m)
     if not rotate and scale is None:
 
-        def missing(r: int) -> Unrepresentable:
-            return _missing(X[r], ("rotate",) if _is_rotation(X[r:r + 1])[0] else
-                            ("scale",) if _is_diagonal(X[r:r + 1], tolerance[r:r + 1])[0] else ("rotate", "scale"))
+        def missing(rows: np.ndarray) -> list[Unrepresentable]:
+            rotation, diagonal = _is_rotation(X[rows]).tolist(), _is_diagonal(X[rows], tolerance[rows]).tolist()
+            return _missing(X[rows], [("rotate",) if r else ("scale",) if d else ("rotate", "scale")
+                                      for r, d in zip(rotation, diagonal)])
 
         solution.fail(_max_abs(X - eye) > tolerance, missing)
         return eye, eye
     if not rotate:
-        solution.fail(~_is_diagonal(X, tolerance), lambda r: _missing(X[r], ("rotate",)))
+        solution.fail(~_is_diagonal(X, tolerance), lambda rows: _missing(X[rows], [("rotate",)] * len(rows)))
         return eye, X * eye
     if scale is None:
-        solution.fail(~_is_rotation(X), lambda r: _missing(X[r], ("scale",)))
+        solution.fail(~_is_rotation(X), lambda rows: _missing(X[rows], [("scale",)] * len(rows)))
         return X, eye
     scale_inner = scale > rotate[-1]
     between = fixed_product([i for i in live if min(scale, rotate[0]) < i < max(scale, rotate[-1])
@@ -320,7 +327,7 @@ def _scale_rotation(X, B, current_R, current_s, solution: Solution) -> tuple[np.
     else:
         magnitude = np.sqrt(rows / np.einsum("mij,mij->mi", B, B))
         parity = np.sign(np.linalg.det(X) * np.linalg.det(B))
-    shear = lambda r: Unrepresentable(_rotation_or_shear(X[r], "the matrix needs shear"))  # noqa: E731
+    shear = lambda rows: [Unrepresentable(m) for m in _rotation_or_shear(X[rows], "the matrix needs shear")]  # noqa: E731
     solution.fail(~((parity > 0) | (parity < 0)), shear)
     positive = (parity > 0)[:, None, None]
     patterns = np.where(positive, _PARITY_PATTERNS[True][0], _PARITY_PATTERNS[False][0])  # (M, 4, 3)
@@ -352,22 +359,20 @@ def _is_diagonal(X: np.ndarray, tolerance: np.ndarray) -> np.ndarray:
     return np.abs(X - X * _EYE3).max(axis=(-2, -1)) <= tolerance
 
 
-def _rotation_or_shear(X: np.ndarray, otherwise: str) -> str:
-    """For one 3x3: the shear message when it has shear, else ``otherwise``."""
-    M = np.eye(4)
-    M[:3, :3] = X
-    shear = float(matrix_metrics(M).shear_angle)
-    if shear > 1e-7:
-        return f"the new local needs shear ({shear:.4g} degrees between basis rows), which the stack cannot hold"
-    return otherwise
+def _rotation_or_shear(X: np.ndarray, otherwise: str) -> list[str]:
+    """For each 3x3 of ``X`` (K, 3, 3): the shear message when it has shear, else ``otherwise``."""
+    M = np.broadcast_to(np.eye(4), (len(X), 4, 4)).copy()
+    M[:, :3, :3] = X
+    return [f"the new local needs shear ({shear:.4g} degrees between basis rows), which the stack cannot hold"
+            if shear > 1e-7 else otherwise for shear in matrix_metrics(M).shear_angle.tolist()]
 
 
-def _missing(X: np.ndarray, missing: tuple[str, ...]) -> Unrepresentable:
-    """Why one 3x3 part cannot be held: shear, or the ``missing`` free ops."""
-    shear = _rotation_or_shear(X, "")
-    if shear:
-        return Unrepresentable(shear)
-    return Unrepresentable(f"the stack has no {' or '.join(missing)} op for the matrix", missing)
+def _missing(X: np.ndarray, missing: list[tuple[str, ...]]) -> list[Unrepresentable]:
+    """Why each 3x3 part of ``X`` (K, 3, 3) cannot be held: shear, or its ``missing``
+    free ops (one tuple per part)."""
+    return [Unrepresentable(shear) if shear else
+            Unrepresentable(f"the stack has no {' or '.join(names)} op for the matrix", names)
+            for shear, names in zip(_rotation_or_shear(X, ""), missing)]
 
 
 def _rotation_values(stack, rotate: list[int], R: np.ndarray, currents, solution: Solution) -> dict[int, np.ndarray]:
