@@ -46,8 +46,10 @@ Matrix4 = Annotated[list[Row4], Field(min_length=4, max_length=4)]
 TimeSpec = Union[None, float, Annotated[list[float], Field(min_length=1)], Literal["all"]]
 
 
-def _finite(values) -> bool:
-    return all(math.isfinite(v) for v in values)
+def _finite(values: list[float]) -> bool:
+    """Whether every value is finite (a finite sum says so in one pass; a sum that
+    overflows or is NaN is looked at value by value)."""
+    return math.isfinite(sum(values)) or all(math.isfinite(v) for v in values)
 
 
 class _Model(BaseModel):
@@ -104,7 +106,7 @@ class Target(_Model):
         if len(given) != 1:
             raise ValueError(f"give exactly one of world, match, aim (got {', '.join(given) or 'none'})")
         if self.world is not None:
-            if not all(_finite(row) for row in self.world):
+            if not _finite([v for row in self.world for v in row]):
                 raise ValueError("world matrix must be finite")
             if [row[3] for row in self.world] != [0, 0, 0, 1]:
                 raise ValueError("world matrix must be affine (last column 0, 0, 0, 1; rows, row vectors)")
