@@ -154,5 +154,26 @@ def test_overlay_adds_the_transform_op_in_the_batch(tmp_path, monkeypatch):
 
     monkeypatch.setattr(batch, "author_local", spy)
     rewrite_file(tmp_path / "n.usda", spec, output=tmp_path / "again.usdc", mode="overlay")
-    assert len(one_by_one) < len(kept)  # what is left: stacks given an op they lack (a scale)
     assert not [r for r in one_by_one if any("its ops are kept" in n for n in r.notes)]
+
+
+@pytest.mark.parametrize("mode", ["output", "overlay"])
+def test_stacks_given_the_ops_they_lack_in_the_batch(tmp_path, monkeypatch, mode):
+    """A static stack without the scale (or rotate) op its matrix needs gets it added
+    by the batch, as author_local adds it; author_local writes none of them."""
+    stage, paths = nested_scene(tmp_path / "n.usda", count=120, seed=3)
+    stage.GetRootLayer().Save()
+    rng = np.random.default_rng(5)
+    spec = {"targets": [{"prim": p, "world": scaled_rigid(rng).tolist()} for p in paths[1::3]]}
+    report = _both(monkeypatch, tmp_path / "n.usda", spec, tmp_path, mode=mode)
+    assert [t for t in report.targets if any(n.startswith("added xformOp:") for n in t.notes)]
+    one_by_one = []
+    author_local = batch.author_local
+
+    def spy(*args, **kwargs):
+        one_by_one.append(author_local(*args, **kwargs))
+        return one_by_one[-1]
+
+    monkeypatch.setattr(batch, "author_local", spy)
+    rewrite_file(tmp_path / "n.usda", spec, output=tmp_path / "again.usdc", mode=mode)
+    assert not [r for r in one_by_one if any(n.startswith("added xformOp:") for n in r.notes)]

@@ -39,6 +39,7 @@ from pxr import Gf, Sdf, Usd, UsdGeom, Vt
 from usd_xform.edits.author import (
     _IDENTITY_VALUES,
     _REMAINDER_NAMES,
+    _augment,
     OP_FORMS,
     AuthorResult,
     _common_shape,
@@ -46,6 +47,7 @@ from usd_xform.edits.author import (
     _held_elsewhere,
     _matrix_op,
     _Op,
+    _value_type,
     affine_rows,
     author_local,
     exact_affine,
@@ -79,6 +81,9 @@ class _Plan:
     sample_times: np.ndarray  # the sorted union of its ops' sample times
     fallback: str | None = None  # why its stack is replaced by a single transform op (see _replaceable)
     remainder: str | None = None  # or the name of the transform op added after its ops (see _remainder_name)
+    shape: list | None = None  # the stack grown by the free ops it lacked (see _grown), solved instead
+    source: list | None = None  # per op of ``shape``: its index in the stack, None for an added op
+    added: list | None = None  # the names of the added ops, in the order added
     solved: list | None = None  # per time: {op index: value} of the values that change
     residual: list | None = None  # per time: largest |evaluated - requested| of the stack as written
     reduced: list | None = None  # per time: whether a float/half value is written
@@ -248,19 +253,32 @@ def _solve_plans(plans: list[_Plan], local: np.ndarray, ops: str, order, replace
             groups.setdefault((key, tuple(v is not None for v in values)), []).append((plan, j))
     failed: set[int] = set()
     remainders: dict[tuple, list[tuple[_Plan, int]]] = {}
+    grown: dict[tuple, list[tuple[_Plan, int]]] = {}
     for (key, has_value), members in groups.items():
         shape = _shape_of(members[0][0].stack, ops, order)
         if shape is None:
             failed.update(plan.index for plan, _ in members)
             continue
         for plan, _, why in _solve_members(shape, members, has_value, local):
-            if replace and _replaceable(plan, why, ops):
+            if _grown(plan, shape, list(range(len(shape))), why, ops):
+                grown.setdefault((key, has_value, tuple(op.token for op in plan.shape)), []).append((plan, 0))
+            elif replace and _replaceable(plan, why, ops):
                 plan.fallback = str(why)
             elif (name := _remainder_name(plan, why, ops)) is not None:
                 plan.fallback, plan.remainder = str(why), name
                 remainders.setdefault((key, has_value, name), []).append((plan, 0))
             else:
                 failed.add(plan.index)
+    while grown:  # as author_local grows a stack until it holds the matrix or lacks nothing it can add
+        pending, grown = grown, {}
+        for (key, has_value, _), members in pending.items():
+            shape, source = members[0][0].shape, members[0][0].source
+            has = tuple(i is not None and has_value[i] for i in source)
+            for plan, _, why in _solve_members(shape, members, has, local, source=source, every=True):
+                if _grown(plan, shape, source, why, ops):
+                    grown.setdefault((key, has_value, tuple(op.token for op in plan.shape)), []).append((plan, 0))
+                else:
+                    failed.add(plan.index)  # author_local refuses, or writes its fallback
     for (_, has_value, name), members in remainders.items():
         shape = [replace_op(op, free=False) for op in _shape_of(members[0][0].stack, ops, order)]
         shape.append(_Op(name, "transform", name.removeprefix("xformOp:transform").removeprefix(":"), False, "double",
@@ -269,20 +287,43 @@ def _solve_plans(plans: list[_Plan], local: np.ndarray, ops: str, order, replace
     return [plan for plan in plans if plan.index not in failed]
 
 
-def _solve_members(shape: list[_Op], members: list[tuple[_Plan, int]], has_value: tuple, local: np.ndarray) -> list:
+def _grown(plan: _Plan, shape: list[_Op], source: list, why, ops: str) -> bool:
+    """Whether ``plan`` is solved again with ``shape`` grown by the free ops whose
+    absence ``why`` names (``preserve`` adds them as ``author_local`` does:
+    :func:`usd_xform.edits.author._augment`): for a static stack written at the
+    default time, when none of the added names is an attribute of the prim already.
+    Sets ``plan.shape``, ``plan.source`` and ``plan.added``."""
+    if ops != "preserve" or not why.missing or plan.times != [None] or len(plan.sample_times):
+        return False
+    bigger = _augment(shape, why.missing)
+    if bigger is None:
+        return False
+    position = {id(op): i for i, op in enumerate(shape)}
+    new = [op.attr_name for op in bigger if id(op) not in position]
+    if any(plan.prim.HasAttribute(name) for name in new):
+        return False
+    plan.shape, plan.source = bigger, [None if id(op) not in position else source[position[id(op)]] for op in bigger]
+    plan.added = (plan.added or []) + [f"xformOp:{'rotateXYZ' if kind == 'rotate' else kind}" for kind in why.missing]
+    return True
+
+
+def _solve_members(shape: list[_Op], members: list[tuple[_Plan, int]], has_value: tuple, local: np.ndarray,
+                   source: list | None = None, every: bool = False) -> list:
     """Solve the rows ``members`` ((plan, time position)) of one ``shape`` (``has_value``:
-    which ops have a value there) and store each solved row's changed values (as Gf
-    values), residual and precision flag on its plan; returns ``(plan, time position,
-    reason)`` of the rows that failed."""
+    which ops have a value there; ``source``: each op's index in the plans' stacks,
+    the same by default) and store each solved row's changed values (``every``: all
+    its free ops' values) as Gf values, its residual and precision flag on its plan;
+    returns ``(plan, time position, reason)`` of the rows that failed."""
     m = len(members)
-    currents = [_column(op, [plan.values[j][i] for plan, j in members]) if has else None
-                for i, (op, has) in enumerate(zip(shape, has_value))]
+    source = source or list(range(len(shape)))
+    currents = [_column(op, [plan.values[j][k] for plan, j in members]) if has else None
+                for op, has, k in zip(shape, has_value, source)]
     matrices = np.empty((m, len(shape), 4, 4))
     for i, (op, current) in enumerate(zip(shape, currents)):
         matrices[:, i] = np.eye(4) if current is None else op_matrix(op.op_type, current, inverse=op.inverse)
     wanted = local[[plan.rows.start + j for plan, j in members]]
     solution = solve_stack(shape, matrices, currents, wanted)
-    changed = {i: np.ones(m, dtype=bool) if currents[i] is None else ~same_values(v, currents[i])
+    changed = {i: np.ones(m, dtype=bool) if currents[i] is None or every else ~same_values(v, currents[i])
                for i, v in solution.values.items()}
     residual = _max_abs(_evaluated(shape, matrices, currents, solution.values, changed) - wanted).tolist()
     reduced = np.zeros(m, dtype=bool)
@@ -370,7 +411,18 @@ def _write(layer: Sdf.Layer, plans: list[_Plan], local: np.ndarray) -> None:
     replacements = []
     replaced = [plan for plan in plans if plan.fallback is not None and plan.remainder is None]
     matrices = iter(_gf_values(_matrix_op(), local[[plan.rows.start for plan in replaced]].reshape(-1, 4, 4)))
+    grown = []
     for plan in plans:
+        if plan.shape is not None:
+            order = Vt.TokenArray([RESET_TOKEN] * plan.stack.reset + [op.token for op in plan.shape])
+            values = []
+            for i, value in plan.solved[0].items():
+                op, k = plan.shape[i], plan.source[i]
+                info = None if k is None else plan.stack.ops[k]
+                type_name = _value_type(op.op_type, op.precision) if info is None else info.type_name or info.attribute.GetTypeName()
+                values.append((op.attr_name, type_name, value))
+            grown.append((plan.prim.GetPath(), order, values))
+            continue
         if plan.remainder is not None:
             order = Vt.TokenArray([RESET_TOKEN] * plan.stack.reset + [op.token for op in plan.stack.ops] + [plan.remainder])
             replacements.append((plan.prim.GetPath(), [], order, plan.remainder, plan.solved[0][len(plan.stack.ops)]))
@@ -396,6 +448,14 @@ def _write(layer: Sdf.Layer, plans: list[_Plan], local: np.ndarray) -> None:
             type_name = None if spec is not None else info.type_name or attr.GetTypeName()
             edits.append((prim_path, path, spec, type_name, entries))
     with Sdf.ChangeBlock():
+        for prim_path, order, values in grown:
+            owner = Sdf.CreatePrimInLayer(layer, prim_path)
+            if "xformOpOrder" not in owner.attributes:
+                Sdf.AttributeSpec(owner, "xformOpOrder", Sdf.ValueTypeNames.TokenArray, Sdf.VariabilityUniform)
+            owner.attributes["xformOpOrder"].default = order
+            for name, type_name, value in values:
+                spec = owner.attributes[name] if name in owner.attributes else Sdf.AttributeSpec(owner, name, type_name)
+                spec.default = value
         for prim_path, removed, order, name, entries in replacements:
             owner = Sdf.CreatePrimInLayer(layer, prim_path)
             for removed_name in removed:
@@ -471,6 +531,13 @@ def _results(plans: list[_Plan], ops: str, orders: dict) -> list[list[AuthorResu
     """Per plan, its results (``orders``: one tuple per distinct xformOpOrder, shared)."""
     results = []
     for plan in plans:
+        if plan.shape is not None:
+            order = ("!resetXformStack!",) * plan.stack.reset + tuple(op.token for op in plan.shape)
+            note = f"added {', '.join(plan.added)} for what the stack could not hold"
+            residual = plan.residual[0]
+            results.append([AuthorResult("preserve", order, None, residual if plan.reduced[0] else None, residual, (),
+                                         (note,))])
+            continue
         if plan.remainder is not None:
             order = ("!resetXformStack!",) * plan.stack.reset + tuple(op.token for op in plan.stack.ops) + (plan.remainder,)
             note = (f"its ops are kept (a weaker layer holds them, which this layer cannot remove) "
