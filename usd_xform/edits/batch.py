@@ -419,7 +419,10 @@ def _write(layer: Sdf.Layer, plans: list[_Plan], local: np.ndarray) -> None:
             for i, value in plan.solved[0].items():
                 op, k = plan.shape[i], plan.source[i]
                 info = None if k is None else plan.stack.ops[k]
-                type_name = _value_type(op.op_type, op.precision) if info is None else info.type_name or info.attribute.GetTypeName()
+                if info is None:
+                    type_name = _value_type(op.op_type, op.precision)
+                else:
+                    type_name = info.type_name or info.attribute.GetTypeName()
                 values.append((op.attr_name, type_name, value))
             grown.append((plan.prim.GetPath(), order, values))
             continue

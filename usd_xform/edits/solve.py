@@ -232,8 +232,8 @@ def _solve(stack, matrices, currents, local) -> Solution:
     if not translate:
         moved = np.abs(result[:, 3, :3] - local[:, 3, :3]).max(axis=-1) > tolerance
         solution.fail((error > tolerance) & moved, "the stack has no translate op for the translation", ("translate",))
-    solution.fail(error > tolerance, lambda rows: [Unrepresentable(f"the stack cannot reach the matrix (residual {e:.3g})")
-                                                   for e in error[rows].tolist()])
+    solution.fail(error > tolerance, lambda rows: [
+        Unrepresentable(f"the stack cannot reach the matrix (residual {e:.3g})") for e in error[rows].tolist()])
     return solution
 
 

@@ -391,9 +391,11 @@ def _changes(report: RigReport, before: np.ndarray, after: np.ndarray, targets: 
     hit = rows >= 0
     pair_moved = np.where(hit, moved[np.maximum(rows, 0)], -np.inf).max(axis=0)
     angles = np.where(hit, rotated[np.maximum(rows, 0)], np.nan)
-    with np.errstate(invalid="ignore"):
-        pair_rotated = np.where(np.isfinite(angles).any(axis=0), np.nanmax(np.where(np.isfinite(angles), angles, -np.inf), axis=0), np.nan)
-    for pair, any_hit, m, r in zip(report.pairs, hit.any(axis=0).tolist(), pair_moved.tolist(), _finite_or_none(pair_rotated)):
+    finite = np.isfinite(angles)
+    pair_rotated = np.where(finite, angles, -np.inf).max(axis=0)
+    pair_rotated[~finite.any(axis=0)] = np.nan
+    changes = zip(report.pairs, hit.any(axis=0).tolist(), pair_moved.tolist(), _finite_or_none(pair_rotated))
+    for pair, any_hit, m, r in changes:
         if any_hit:
             pair.moved, pair.rotated = m, r
 
