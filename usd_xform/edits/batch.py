@@ -31,19 +31,23 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 from dataclasses import dataclass
+from dataclasses import replace as replace_op
 
 import numpy as np
-from pxr import Sdf, Usd, UsdGeom, Vt
+from pxr import Gf, Sdf, Usd, UsdGeom, Vt
 
 from usd_xform.edits.author import (
     _IDENTITY_VALUES,
+    _REMAINDER_NAMES,
+    _augment,
     OP_FORMS,
     AuthorResult,
     _common_shape,
     _gf_value,
+    _held_elsewhere,
     _matrix_op,
     _Op,
-    _time_code,
+    _value_type,
     affine_rows,
     author_local,
     exact_affine,
@@ -53,7 +57,8 @@ from usd_xform.edits.author import (
 )
 from usd_xform.edits.solve import solve_stack
 from usd_xform.errors import UsageError
-from usd_xform.read import OpStack, op_value, read_op_stack
+from usd_xform.read import OpStack, op_value, read_op_stacks
+from usd_xform.read.opstack import RESET_TOKEN
 from usd_xform.xmath import OP_VALUE_SHAPES, compose_ops, op_matrix
 
 __all__ = ["CHUNK", "author_locals"]
@@ -75,6 +80,10 @@ class _Plan:
     values: list  # per time, per op: the attribute's value there (as usd-core gives it) or None
     sample_times: np.ndarray  # the sorted union of its ops' sample times
     fallback: str | None = None  # why its stack is replaced by a single transform op (see _replaceable)
+    remainder: str | None = None  # or the name of the transform op added after its ops (see _remainder_name)
+    shape: list | None = None  # the stack grown by the free ops it lacked (see _grown), solved instead
+    source: list | None = None  # per op of ``shape``: its index in the stack, None for an added op
+    added: list | None = None  # the names of the added ops, in the order added
     solved: list | None = None  # per time: {op index: value} of the values that change
     residual: list | None = None  # per time: largest |evaluated - requested| of the stack as written
     reduced: list | None = None  # per time: whether a float/half value is written
@@ -123,21 +132,24 @@ def author_locals(prims: Sequence[Usd.Prim], times: Sequence[Sequence[float]], l
     if len(counts) != len(prims) or int(counts.sum()) != len(local):
         raise ValueError(f"{len(prims)} prims with {int(counts.sum())} times but {len(local)} local matrices")
     starts = np.concatenate([[0], np.cumsum(counts)]).tolist()
-    valid = affine_rows(local)
+    valid_prims = np.logical_and.reduceat(affine_rows(local), starts[:-1]) if len(prims) else np.zeros(0, dtype=bool)
     target = prims[0].GetStage().GetEditTarget() if len(prims) else None
     layer = target.GetLayer() if target is not None and target.GetMapFunction().isIdentity else None
     results: list[list[AuthorResult] | None] = [None] * len(prims)
     orders: dict[tuple, tuple] = {}
     for begin in range(0, len(prims), CHUNK):
         chunk = range(begin, min(len(prims), begin + CHUNK))
+        candidates = []
+        if layer is not None and ops in OP_FORMS:
+            usable = valid_prims[begin:chunk.stop].tolist()
+            candidates = [k for k in chunk if usable[k - begin] and editable(prims[k])]
+        stacks = read_op_stacks([prims[k] for k in candidates])
         plans = []
-        for k in chunk:
-            written = [float(t) for t in times[k]] or [None]
-            rows = slice(starts[k], starts[k + 1])
-            usable = layer is not None and ops in OP_FORMS and bool(valid[rows].all())
+        for k, stack in zip(candidates, stacks):
             known = None if sample_times is None else sample_times[k]
             keep = _keep(times[k], None if keep_times is None else keep_times[k])
-            plan = _plan(k, prims[k], written, keep, rows, known) if usable else None
+            written = [float(t) for t in times[k]] or [None]
+            plan = _plan(k, prims[k], stack, written, keep, slice(starts[k], starts[k + 1]), known)
             if plan is not None:
                 plans.append(plan)
         done = _solve_plans(plans, local, ops, order, replace=layer is not None and _alone(prims[0].GetStage(), layer))
@@ -158,20 +170,22 @@ def _keep(times: Sequence[float], others: Sequence[float] | None) -> list[float]
     return own if not others else sorted(set(own) | {float(t) for t in others})
 
 
-def _plan(k: int, prim: Usd.Prim, written: list, keep: list, rows: slice, sample_times) -> _Plan | None:
+def _plan(k: int, prim: Usd.Prim, stack: OpStack, written: list, keep: list, rows: slice,
+          sample_times) -> _Plan | None:
     """The prim's plan, or None when ``author_local`` must write it."""
-    if not editable(prim) or len(set(written)) != len(written):
+    if len(set(written)) != len(written) or stack.issues:
         return None  # a time written twice solves the second time from the first
-    stack = read_op_stack(prim)
-    if stack.issues:
-        return None
     sample_times = stack.sample_times() if sample_times is None else np.asarray(sample_times, dtype=np.float64)
     if written == [None] and len(sample_times):
         return None
-    values = [[info.attribute.Get(_time_code(t)) for info in stack.ops] for t in written]
+    codes = [_DEFAULT if t is None else Usd.TimeCode(t) for t in written]
+    values = [[info.attribute.Get(code) for info in stack.ops] for code in codes]
     if len(written) > 1 and any(v is None for per_time in values for v in per_time):
         return None  # an op given a value at one time would have one at the next
     return _Plan(k, prim, stack, written, keep, rows, values, sample_times)
+
+
+_DEFAULT = Usd.TimeCode.Default()
 
 
 #: Vt array types that convert a column of op values to numpy at once, by (op type
@@ -228,46 +242,139 @@ def _replaceable(plan: _Plan, why, ops: str) -> bool:
 
 def _solve_plans(plans: list[_Plan], local: np.ndarray, ops: str, order, replace: bool) -> list[_Plan]:
     """Solve every (plan, time) row, grouped by shape; returns the plans all of whose
-    rows solved, and (``replace``) those whose stack is replaced by a transform op as
-    ``author_local`` would (:func:`_replaceable`); the others are left to ``author_local``."""
+    rows solved, and those whose stack changes as ``author_local`` would change it
+    when the solve refuses the matrix: (``replace``) replaced by a transform op
+    (:func:`_replaceable`), or kept with a transform op added after its ops
+    (:func:`_remainder_name`); the others are left to ``author_local``."""
     groups: dict[tuple, list[tuple[_Plan, int]]] = {}
     for plan in plans:
-        key = (tuple(plan.stack.order), tuple(info.precision for info in plan.stack.ops))
+        key = id(plan.stack.order)  # read_op_stacks shares it between the stacks of one shape and value types
         for j, values in enumerate(plan.values):
             groups.setdefault((key, tuple(v is not None for v in values)), []).append((plan, j))
     failed: set[int] = set()
-    for (_, has_value), members in groups.items():
+    remainders: dict[tuple, list[tuple[_Plan, int]]] = {}
+    grown: dict[tuple, list[tuple[_Plan, int]]] = {}
+    for (key, has_value), members in groups.items():
         shape = _shape_of(members[0][0].stack, ops, order)
         if shape is None:
             failed.update(plan.index for plan, _ in members)
             continue
-        m = len(members)
-        currents = [_column(op, [plan.values[j][i] for plan, j in members]) if has else None
-                    for i, (op, has) in enumerate(zip(shape, has_value))]
-        matrices = np.empty((m, len(shape), 4, 4))
-        for i, (op, current) in enumerate(zip(shape, currents)):
-            matrices[:, i] = np.eye(4) if current is None else op_matrix(op.op_type, current, inverse=op.inverse)
-        wanted = local[[plan.rows.start + j for plan, j in members]]
-        solution = solve_stack(shape, matrices, currents, wanted)
-        changed = {i: np.ones(m, dtype=bool) if currents[i] is None else ~same_values(v, currents[i])
-                   for i, v in solution.values.items()}
-        residual = _max_abs(_evaluated(shape, matrices, currents, solution.values, changed) - wanted).tolist()
-        reduced = np.zeros(m, dtype=bool)
-        for i, rows in changed.items():
-            if shape[i].precision != "double":
-                reduced |= rows
-        for r, (plan, j) in enumerate(members):
-            if solution.failed[r]:
-                if replace and _replaceable(plan, solution.reasons[r], ops):
-                    plan.fallback = str(solution.reasons[r])
+        for plan, _, why in _solve_members(shape, members, has_value, local):
+            if _grown(plan, shape, list(range(len(shape))), why, ops):
+                grown.setdefault((key, has_value, tuple(op.token for op in plan.shape)), []).append((plan, 0))
+            elif replace and _replaceable(plan, why, ops):
+                plan.fallback = str(why)
+            elif (name := _remainder_name(plan, why, ops)) is not None:
+                plan.fallback, plan.remainder = str(why), name
+                remainders.setdefault((key, has_value, name), []).append((plan, 0))
+            else:
+                failed.add(plan.index)
+    while grown:  # as author_local grows a stack until it holds the matrix or lacks nothing it can add
+        pending, grown = grown, {}
+        for (key, has_value, _), members in pending.items():
+            shape, source = members[0][0].shape, members[0][0].source
+            has = tuple(i is not None and has_value[i] for i in source)
+            for plan, _, why in _solve_members(shape, members, has, local, source=source, every=True):
+                if _grown(plan, shape, source, why, ops):
+                    grown.setdefault((key, has_value, tuple(op.token for op in plan.shape)), []).append((plan, 0))
                 else:
-                    failed.add(plan.index)
-                continue
-            if plan.solved is None:
-                plan.solved, plan.residual, plan.reduced = [None] * len(plan.times), [0.0] * len(plan.times), [False] * len(plan.times)
-            plan.solved[j] = {i: v[r] for i, v in solution.values.items() if changed[i][r]}
-            plan.residual[j], plan.reduced[j] = residual[r], bool(reduced[r])
+                    failed.add(plan.index)  # author_local refuses, or writes its fallback
+    for (_, has_value, name), members in remainders.items():
+        shape = [replace_op(op, free=False) for op in _shape_of(members[0][0].stack, ops, order)]
+        shape.append(_Op(name, "transform", name.removeprefix("xformOp:transform").removeprefix(":"), False, "double",
+                         free=True))
+        failed.update(plan.index for plan, _, _ in _solve_members(shape, members, (*has_value, False), local))
     return [plan for plan in plans if plan.index not in failed]
+
+
+def _grown(plan: _Plan, shape: list[_Op], source: list, why, ops: str) -> bool:
+    """Whether ``plan`` is solved again with ``shape`` grown by the free ops whose
+    absence ``why`` names (``preserve`` adds them as ``author_local`` does:
+    :func:`usd_xform.edits.author._augment`): for a static stack written at the
+    default time, when none of the added names is an attribute of the prim already.
+    Sets ``plan.shape``, ``plan.source`` and ``plan.added``."""
+    if ops != "preserve" or not why.missing or plan.times != [None] or len(plan.sample_times):
+        return False
+    bigger = _augment(shape, why.missing)
+    if bigger is None:
+        return False
+    position = {id(op): i for i, op in enumerate(shape)}
+    new = [op.attr_name for op in bigger if id(op) not in position]
+    if any(plan.prim.HasAttribute(name) for name in new):
+        return False
+    plan.shape, plan.source = bigger, [None if id(op) not in position else source[position[id(op)]] for op in bigger]
+    plan.added = (plan.added or []) + [f"xformOp:{'rotateXYZ' if kind == 'rotate' else kind}" for kind in why.missing]
+    return True
+
+
+def _solve_members(shape: list[_Op], members: list[tuple[_Plan, int]], has_value: tuple, local: np.ndarray,
+                   source: list | None = None, every: bool = False) -> list:
+    """Solve the rows ``members`` ((plan, time position)) of one ``shape`` (``has_value``:
+    which ops have a value there; ``source``: each op's index in the plans' stacks,
+    the same by default) and store each solved row's changed values (``every``: all
+    its free ops' values) as Gf values, its residual and precision flag on its plan;
+    returns ``(plan, time position, reason)`` of the rows that failed."""
+    m = len(members)
+    source = source or list(range(len(shape)))
+    currents = [_column(op, [plan.values[j][k] for plan, j in members]) if has else None
+                for op, has, k in zip(shape, has_value, source)]
+    matrices = np.empty((m, len(shape), 4, 4))
+    for i, (op, current) in enumerate(zip(shape, currents)):
+        matrices[:, i] = np.eye(4) if current is None else op_matrix(op.op_type, current, inverse=op.inverse)
+    wanted = local[[plan.rows.start + j for plan, j in members]]
+    solution = solve_stack(shape, matrices, currents, wanted)
+    changed = {i: np.ones(m, dtype=bool) if currents[i] is None or every else ~same_values(v, currents[i])
+               for i, v in solution.values.items()}
+    residual = _max_abs(_evaluated(shape, matrices, currents, solution.values, changed) - wanted).tolist()
+    reduced = np.zeros(m, dtype=bool)
+    for i, rows in changed.items():
+        if shape[i].precision != "double":
+            reduced |= rows
+    written = [(i, _gf_values(shape[i], v), changed[i].tolist()) for i, v in solution.values.items()]
+    failures = []
+    for r, ((plan, j), bad, row_reduced) in enumerate(zip(members, solution.failed.tolist(), reduced.tolist())):
+        if bad:
+            failures.append((plan, j, solution.reasons[r]))
+            continue
+        if plan.solved is None:
+            plan.solved, plan.residual, plan.reduced = [None] * len(plan.times), [0.0] * len(plan.times), [False] * len(plan.times)
+        plan.solved[j] = {i: values[r] for i, values, rows in written if rows[r]}
+        plan.residual[j], plan.reduced[j] = residual[r], row_reduced
+    return failures
+
+
+def _remainder_name(plan: _Plan, why, ops: str) -> str | None:
+    """The name of the transform op ``author_local`` adds after the ops of ``plan``
+    when ``preserve`` cannot hold its matrix and a weaker layer holds the ops (which
+    the edit layer cannot remove; an overlay): for a static stack written at the
+    default time, a reason no added rotate/scale/translate removes, and a free name
+    (``xformOp:transform``, else ``xformOp:transform:remainder``); None otherwise."""
+    if ops != "preserve" or why.missing or plan.times != [None] or len(plan.sample_times) or not plan.stack.ops:
+        return None
+    if not _held_elsewhere(plan.prim, {info.attr_name for info in plan.stack.ops}):
+        return None
+    return next((n for n in _REMAINDER_NAMES if not plan.prim.HasAttribute(n)), None)
+
+
+#: Vt array types that convert a column of solved values to Gf values at once, by
+#: (value shape, precision), and the numpy type to round to first (as Gf rounds a
+#: Python float: a half from the float).
+_GF_ARRAYS = {
+    ((3,), "double"): (Vt.Vec3dArray, (np.float64,)), ((3,), "float"): (Vt.Vec3fArray, (np.float32,)),
+    ((3,), "half"): (Vt.Vec3hArray, (np.float32, np.float16)), ((4, 4), "double"): (Vt.Matrix4dArray, (np.float64,)),
+}
+
+
+def _gf_values(op: _Op, values: np.ndarray) -> list:
+    """The solved values (M, *value shape) of ``op`` as the Gf/Python values
+    ``_gf_value`` gives one by one (vectors and matrices converted by one Vt array)."""
+    converter = _GF_ARRAYS.get((OP_VALUE_SHAPES[op.op_type], op.precision))
+    if converter is None or op.op_type == "orient":
+        return [_gf_value(op.op_type, op.precision, v) for v in values]
+    array_type, casts = converter
+    for cast in casts:
+        values = values.astype(cast)
+    return list(array_type.FromNumpy(np.ascontiguousarray(values)))
 
 
 def _evaluated(shape, matrices, currents, values, changed) -> np.ndarray:
@@ -299,18 +406,39 @@ def _max_abs(A: np.ndarray) -> np.ndarray:
 def _write(layer: Sdf.Layer, plans: list[_Plan], local: np.ndarray) -> None:
     """Write the plans' changed values on ``layer`` (every Usd read done first, then
     one change block), with the samples ``set_value`` would copy or key; a plan with a
-    ``fallback`` gets its single transform op (:func:`_replacement`)."""
+    ``fallback`` gets its single transform op (:func:`_replacement`), or its added one."""
     edits = []
     replacements = []
+    replaced = [plan for plan in plans if plan.fallback is not None and plan.remainder is None]
+    matrices = iter(_gf_values(_matrix_op(), local[[plan.rows.start for plan in replaced]].reshape(-1, 4, 4)))
+    grown = []
     for plan in plans:
+        if plan.shape is not None:
+            order = Vt.TokenArray([RESET_TOKEN] * plan.stack.reset + [op.token for op in plan.shape])
+            values = []
+            for i, value in plan.solved[0].items():
+                op, k = plan.shape[i], plan.source[i]
+                info = None if k is None else plan.stack.ops[k]
+                if info is None:
+                    type_name = _value_type(op.op_type, op.precision)
+                else:
+                    type_name = info.type_name or info.attribute.GetTypeName()
+                values.append((op.attr_name, type_name, value))
+            grown.append((plan.prim.GetPath(), order, values))
+            continue
+        if plan.remainder is not None:
+            order = Vt.TokenArray([RESET_TOKEN] * plan.stack.reset + [op.token for op in plan.stack.ops] + [plan.remainder])
+            replacements.append((plan.prim.GetPath(), [], order, plan.remainder, plan.solved[0][len(plan.stack.ops)]))
+            continue
         if plan.fallback is not None:
-            replacements.append(_replacement(plan, local[plan.rows.start]))
+            replacements.append(_replacement(plan, next(matrices)))
             continue
         by_op: dict[int, dict] = {}
         for j, t in enumerate(plan.times):
             for i, value in plan.solved[j].items():
-                info = plan.stack.ops[i]
-                by_op.setdefault(i, {})[t] = _gf_value(info.op_type, info.precision, value)
+                by_op.setdefault(i, {})[t] = value
+        prim_path = plan.prim.GetPath()
+        owner = layer.GetPrimAtPath(prim_path)
         for i, written in by_op.items():
             info = plan.stack.ops[i]
             attr = info.attribute
@@ -318,28 +446,42 @@ def _write(layer: Sdf.Layer, plans: list[_Plan], local: np.ndarray) -> None:
             if plan.times != [None]:
                 entries = _kept_samples(layer, attr, plan, info)
             entries.update(written)
-            path = attr.GetPath()
-            spec = layer.GetAttributeAtPath(path)
-            edits.append((path, spec, attr.GetTypeName() if spec is None else None, entries))
+            path = prim_path.AppendProperty(info.attr_name)
+            spec = None if owner is None else layer.GetAttributeAtPath(path)
+            type_name = None if spec is not None else info.type_name or attr.GetTypeName()
+            edits.append((prim_path, path, spec, type_name, entries))
     with Sdf.ChangeBlock():
-        for prim_path, removed, order, entries in replacements:
-            owner = layer.GetPrimAtPath(prim_path)
-            for name in removed:
-                owner.RemoveProperty(owner.properties[name])
-            if "xformOp:transform" not in owner.attributes:
-                Sdf.AttributeSpec(owner, "xformOp:transform", Sdf.ValueTypeNames.Matrix4d)
+        for prim_path, order, values in grown:
+            owner = Sdf.CreatePrimInLayer(layer, prim_path)
             if "xformOpOrder" not in owner.attributes:
                 Sdf.AttributeSpec(owner, "xformOpOrder", Sdf.ValueTypeNames.TokenArray, Sdf.VariabilityUniform)
             owner.attributes["xformOpOrder"].default = order
-            spec = owner.attributes["xformOp:transform"]
+            for name, type_name, value in values:
+                spec = owner.attributes[name] if name in owner.attributes else Sdf.AttributeSpec(owner, name, type_name)
+                spec.default = value
+        for prim_path, removed, order, name, entries in replacements:
+            owner = Sdf.CreatePrimInLayer(layer, prim_path)
+            for removed_name in removed:
+                owner.RemoveProperty(owner.properties[removed_name])
+            if name not in owner.attributes:
+                Sdf.AttributeSpec(owner, name, Sdf.ValueTypeNames.Matrix4d)
+            if "xformOpOrder" not in owner.attributes:
+                Sdf.AttributeSpec(owner, "xformOpOrder", Sdf.ValueTypeNames.TokenArray, Sdf.VariabilityUniform)
+            owner.attributes["xformOpOrder"].default = order
+            spec = owner.attributes[name]
+            if not isinstance(entries, dict):
+                spec.default = entries
+                continue
             for t, value in entries.items():
                 if t is None:
                     spec.default = value
                 else:
                     layer.SetTimeSample(spec.path, t, value)
-        for path, spec, type_name, entries in edits:
+        owner, owner_path = None, None
+        for prim_path, path, spec, type_name, entries in edits:
             if spec is None:
-                owner = Sdf.CreatePrimInLayer(layer, path.GetPrimPath())
+                if owner_path != prim_path:
+                    owner, owner_path = Sdf.CreatePrimInLayer(layer, prim_path), prim_path
                 spec = Sdf.AttributeSpec(owner, path.name, type_name)
             for t, value in entries.items():
                 if t is None:
@@ -348,22 +490,23 @@ def _write(layer: Sdf.Layer, plans: list[_Plan], local: np.ndarray) -> None:
                     layer.SetTimeSample(path, t, value)
 
 
-def _replacement(plan: _Plan, local: np.ndarray) -> tuple:
+def _replacement(plan: _Plan, local: Gf.Matrix4d) -> tuple:
     """What ``author_local``'s fallback writes for ``plan`` (a static stack written at
     one time): its op attributes removed, xformOpOrder ``[!resetXformStack!,]
     xformOp:transform``, the transform holding ``local`` at the written time and the
     current local at the stack's default (when it has one) and at the prim's other
-    kept times.  Returns ``(prim path, removed names, order, {time: value})``."""
+    kept times.  Returns ``(prim path, removed names, order, transform op name,
+    {time: value})``."""
     time = plan.times[0]
     baked = ([None] if any(v is not None for v in plan.values[0]) else []) + [t for t in plan.keep if t != time]
     entries = {}
     if [t for t in baked if t != time]:
         current = _gf_value("transform", "double", np.array(UsdGeom.Xformable(plan.prim).GetLocalTransformation()))
         entries = {t: current for t in baked if t != time}
-    entries[time] = _gf_value("transform", "double", local)
+    entries[time] = local
     names = sorted({info.attr_name for info in plan.stack.ops} - {"xformOp:transform"})
-    order = Vt.TokenArray((["!resetXformStack!"] if plan.stack.reset else []) + ["xformOp:transform"])
-    return plan.prim.GetPath(), names, order, entries
+    order = Vt.TokenArray(([RESET_TOKEN] if plan.stack.reset else []) + ["xformOp:transform"])
+    return plan.prim.GetPath(), names, order, "xformOp:transform", entries
 
 
 def _kept_samples(layer: Sdf.Layer, attr: Usd.Attribute, plan: _Plan, info) -> dict:
@@ -391,6 +534,19 @@ def _results(plans: list[_Plan], ops: str, orders: dict) -> list[list[AuthorResu
     """Per plan, its results (``orders``: one tuple per distinct xformOpOrder, shared)."""
     results = []
     for plan in plans:
+        if plan.shape is not None:
+            order = ("!resetXformStack!",) * plan.stack.reset + tuple(op.token for op in plan.shape)
+            note = f"added {', '.join(plan.added)} for what the stack could not hold"
+            residual = plan.residual[0]
+            results.append([AuthorResult("preserve", order, None, residual if plan.reduced[0] else None, residual, (),
+                                         (note,))])
+            continue
+        if plan.remainder is not None:
+            order = ("!resetXformStack!",) * plan.stack.reset + tuple(op.token for op in plan.stack.ops) + (plan.remainder,)
+            note = (f"its ops are kept (a weaker layer holds them, which this layer cannot remove) "
+                    f"and {plan.remainder} added for what they cannot hold")
+            results.append([AuthorResult("matrix", order, plan.fallback, None, plan.residual[0], (), (note,))])
+            continue
         if plan.fallback is not None:
             baked = (None,) if plan.times != [None] and any(v is not None for v in plan.values[0]) else ()
             notes = (f"the stack changed shape: {len(baked)} existing sample(s) baked into it",) if baked else ()
