@@ -1,24 +1,37 @@
-"""Benchmark: ``check_file`` on a 100k-Xform stage next to a bare usd-core open + traversal.
+"""Benchmark: ``check`` on 100k-Xform stages next to a naive usd-core read of the same file.
 
-Builds the stage of ``bench_read.py`` (mixed op stacks: translate/rotateXYZ/scale,
-orient, transform, pivots with ``!invert!``; about 5% time-sampled; random nesting, so
-non-uniform scales shear most descendants), then times, each in a fresh process:
+Two stages from ``bench_read.py``'s builder (mixed op stacks: translate/rotateXYZ/scale,
+orient, transform, pivots with ``!invert!``; about 5% time-sampled; random nesting):
 
-(a) ``bare``:   ``Usd.Stage.Open`` + a traversal collecting the Xformables
-(b) ``check``:  ``usd_xform.check.check_file`` with every rule (findings built, layers
-                attached), and inside it the time of the reading (open, ``read_stage``,
-                ``read_skeletons``) and of each rule
+* ``flood``: non-uniform scales, so most descendants of a scaled prim get a sheared
+  world (about 98k ``sheared-world`` findings);
+* ``few``: the same stage with uniform scales: nothing shears, few findings.
 
-and prints both, the findings, and the ratio (b)/(a) (target <= 2).
+Baseline (``naive``): ``Usd.Stage.Open`` + a traversal collecting the Xformables + every
+``UsdGeom.Xformable.GetLocalTransformation`` + every
+``UsdGeom.XformCache.GetLocalToWorldTransform``: what a script reading each prim's
+transforms does.  Each figure comes from a fresh process:
 
-    python bench/bench_check.py               # 100k Xforms
-    python bench/bench_check.py --count 10000
+* in-process: the naive read and ``check_file`` (default rules) timed after the
+  imports, with ``jobs=1`` and with the CLI's default (one per usable core,
+  ``len(os.sched_getaffinity(0))``); ``check_file`` split into the reading and rules
+  part and the findings part (building findings, folding instances, attaching layers,
+  the report), and the reading into its passes;
+* end to end: ``usd-xform check FILE --format json > /dev/null`` with ``--jobs 1`` and
+  the default, against the naive read run as a script the same way (interpreter start
+  and imports included in both).
+
+    python bench/bench_check.py                   # 100k Xforms, both stages
+    python bench/bench_check.py --count 20000 --stages few
+    python bench/bench_check.py --keep /tmp/stages --repeat 2
 """
 
 from __future__ import annotations
 
 import argparse
 import json
+import os
+import subprocess
 import sys
 import tempfile
 import time
@@ -26,40 +39,71 @@ from collections import Counter
 from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-from bench_read import _xformables, add_phase_arguments, build, peak_rss_mb, run_phase_command  # noqa: E402  (shared)
+from bench_read import build, peak_rss_mb, run_phase_command  # noqa: E402  (shared)
+
+STAGES = ("flood", "few")
+
+#: The naive read as a script (``python -c``), timed end to end like the CLI.
+NAIVE = """
+import sys
+from pxr import Usd, UsdGeom
+stage = Usd.Stage.Open(sys.argv[1])
+prims = [p for p in Usd.PrimRange(stage.GetPseudoRoot(), Usd.TraverseInstanceProxies()) if p.IsA(UsdGeom.Xformable)]
+cache = UsdGeom.XformCache()
+local = [UsdGeom.Xformable(p).GetLocalTransformation() for p in prims]
+world = [cache.GetLocalToWorldTransform(p) for p in prims]
+print(len(prims))
+"""
+
+#: Functions whose time counts as the findings part of ``check_file`` (where they
+#: exist: how findings are made may change), as ``module:qualified name``.
+FINDINGS_PARTS = ("usd_xform.check.rules._base:Rule.finding", "usd_xform.check.engine:group_instances",
+                  "usd_xform.check.engine:_attach_layers", "usd_xform.check.engine:_sort_key")
+#: The reading passes timed inside ``check_file``.
+READING_PARTS = ("usd_xform.check.engine:open_stage", "usd_xform.check.engine:read_stage",
+                 "usd_xform.read.xforms:StageXforms._discover_samples", "usd_xform.check.stacks:stack_groups",
+                 "usd_xform.check.prototypes:repeated_rows", "usd_xform.read.composition:unresolved_layers",
+                 "usd_xform.check.samples:local_rows", "usd_xform.check.samples:world_rows")
 
 
-def phase(name: str, path: str) -> dict:
-    """Run one phase in this process: seconds and peak RSS."""
-    from pxr import Usd
+def naive_read(path: str) -> int:
+    from pxr import Usd, UsdGeom
 
+    stage = Usd.Stage.Open(path)
+    prims = [p for p in Usd.PrimRange(stage.GetPseudoRoot(), Usd.TraverseInstanceProxies()) if p.IsA(UsdGeom.Xformable)]
+    cache = UsdGeom.XformCache()
+    local = [UsdGeom.Xformable(p).GetLocalTransformation() for p in prims]
+    world = [cache.GetLocalToWorldTransform(p) for p in prims]
+    assert len(local) == len(world)
+    return len(prims)
+
+
+def phase(name: str, path: str, jobs: int) -> dict:
+    """Run one phase in this process: seconds after the imports, and peak RSS."""
     out: dict = {"phase": name}
-    start = time.perf_counter()
-    if name == "bare":
-        stage = Usd.Stage.Open(path)
-        out["prims"] = len(_xformables(stage))
-    elif name == "check":
-        from usd_xform.check import CheckOptions, check_file
-        from usd_xform.check import rules as registry
+    if name == "naive":
+        from pxr import Usd, UsdGeom  # noqa: F401
 
-        import usd_xform.mirror.api  # noqa: F401  (imported by asymmetric-pair on first use: a constant)
-        from usd_xform.check import engine
-
-        timings: Counter = Counter()
-        for rule in registry.all_rules():  # time each rule's check inside the real run
-            object.__setattr__(rule, "check", _timed(rule.code, rule.check, timings))
-        reading: Counter = Counter()
-        for name in ("open_stage", "read_stage", "read_skeletons"):  # and the reading before the rules
-            setattr(engine, name, _timed_call(name, getattr(engine, name), reading))
-        out["import_seconds"] = time.perf_counter() - start  # constant, not per prim: reported apart
         start = time.perf_counter()
-        report = check_file(path, CheckOptions(select=["ALL"]))
+        out["prims"] = naive_read(path)
+    elif name == "check":
+        from usd_xform.check import check_file
+
+        import usd_xform.mirror.api  # noqa: F401  (asymmetric-pair imports it on first use: a constant)
+
+        findings, reading = Counter(), Counter()
+        for spec in FINDINGS_PARTS:
+            _wrap(spec, findings)
+        for spec in READING_PARTS:
+            _wrap(spec, reading)
+        start = time.perf_counter()
+        report = check_file(path, jobs=jobs)
         if report.error:
             raise SystemExit(report.error)
         out["findings"] = len(report.findings)
         out["by_rule"] = dict(Counter(f.rule for f in report.findings))
-        out["rule_seconds"] = dict(timings)
-        out["read_seconds"] = dict(reading)
+        out["findings_seconds"] = sum(findings.values())
+        out["reading_seconds"] = dict(reading)
     else:
         raise ValueError(name)
     out["seconds"] = time.perf_counter() - start
@@ -67,62 +111,114 @@ def phase(name: str, path: str) -> dict:
     return out
 
 
-def _timed(code, check, timings):
-    def run(ctx):
-        start = time.perf_counter()
-        found = list(check(ctx))
-        timings[code] += time.perf_counter() - start
-        return found
+def _wrap(spec: str, timings: Counter) -> None:
+    """Time every call of ``module:Name.attr`` into ``timings`` (outermost calls only);
+    absent names are skipped."""
+    import importlib
 
-    run.__module__ = check.__module__
-    return run
+    module_name, qualified = spec.split(":")
+    owner = importlib.import_module(module_name)
+    *parents, attr = qualified.split(".")
+    for parent in parents:
+        owner = getattr(owner, parent, None)
+    call = getattr(owner, attr, None) if owner is not None else None
+    if call is None:
+        return
+    depth = [0]
 
-
-def _timed_call(name, call, timings):
-    def run(*args, **kwargs):
+    def timed(*args, **kwargs):
+        depth[0] += 1
         start = time.perf_counter()
         try:
             return call(*args, **kwargs)
         finally:
-            timings[name] += time.perf_counter() - start
+            depth[0] -= 1
+            if not depth[0]:
+                timings[attr] += time.perf_counter() - start
 
-    return run
+    setattr(owner, attr, timed)
+
+
+def wall(command: list[str]) -> float:
+    """Seconds of ``command`` run with its output sent to /dev/null (exit 0 or 1: findings)."""
+    start = time.perf_counter()
+    done = subprocess.run(command, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, check=False)
+    seconds = time.perf_counter() - start
+    if done.returncode not in (0, 1):
+        raise SystemExit(f"{' '.join(command)} failed ({done.returncode}): {done.stderr.decode()[-2000:]}")
+    return seconds
+
+
+def default_jobs() -> int:
+    return len(os.sched_getaffinity(0))
+
+
+def measure(path: str, repeat: int) -> dict:
+    """Every figure of one stage, the best of ``repeat`` runs (phases interleaved, so
+    that load from elsewhere hits each alike)."""
+    cli = str(Path(sys.executable).with_name("usd-xform"))
+    jobs = default_jobs()
+    runs: dict[str, list] = {}
+    for _ in range(repeat):
+        for key, command in (("naive", ["naive", "1"]), ("check-j1", ["check", "1"]), ("check", ["check", str(jobs)])):
+            runs.setdefault(key, []).append(run_phase_command(
+                key, [sys.executable, __file__, "--phase", command[0], path, command[1]]))
+        for key, command in (("naive-wall", [sys.executable, "-c", NAIVE, path]),
+                             ("cli-j1", [cli, "check", path, "--format", "json", "--jobs", "1"]),
+                             ("cli", [cli, "check", path, "--format", "json"])):
+            runs.setdefault(key, []).append(wall(command))
+    best = {k: min(v, key=lambda r: r if isinstance(r, float) else r["seconds"]) for k, v in runs.items()}
+    best["jobs"] = jobs
+    return best
+
+
+def report(name: str, r: dict) -> None:
+    naive, j1, jd = r["naive"], r["check-j1"], r["check"]
+    base = naive["seconds"]
+    target = 1.2 if name == "flood" else 1.0
+    print(f"\n{name}: {naive['prims']} Xformables; {jd['findings']} findings "
+          f"({', '.join(f'{k} {v}' for k, v in sorted(jd['by_rule'].items()))}); load {os.getloadavg()[0]:.1f}")
+    print(f"  naive read (open + traversal + locals + worlds by usd-core): {base:.2f} s, peak {naive['peak_rss_mb']:.0f} MB")
+    for label, c in (("check_file jobs=1", j1), (f"check_file jobs={r['jobs']} (default)", jd)):
+        rest = c["seconds"] - c["findings_seconds"]
+        passes = ", ".join(f"{k} {v:.2f}" for k, v in c["reading_seconds"].items())
+        print(f"  {label:<30}: {c['seconds']:.2f} s = {c['seconds'] / base:.2f}x naive (target <= {target}), "
+              f"peak {c['peak_rss_mb']:.0f} MB")
+        print(f"    reading and rules            : {rest:.2f} s = {rest / base:.2f}x naive  ({passes})")
+        print(f"    findings                     : {c['findings_seconds']:.2f} s")
+    print(f"  jobs={r['jobs']} / jobs=1 in-process: {jd['seconds'] / j1['seconds']:.2f}")
+    nw = r["naive-wall"]
+    print(f"  end to end (interpreter, imports, report to /dev/null): naive script {nw:.2f} s; "
+          f"usd-xform check --jobs 1 {r['cli-j1']:.2f} s = {r['cli-j1'] / nw:.2f}x; "
+          f"default (--jobs {r['jobs']}) {r['cli']:.2f} s = {r['cli'] / nw:.2f}x; "
+          f"default / --jobs 1: {r['cli'] / r['cli-j1']:.2f}")
 
 
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--count", type=int, default=100_000, help="Xforms in the stage (default 100000)")
-    add_phase_arguments(parser)
+    parser.add_argument("--count", type=int, default=100_000, help="Xforms per stage (default 100000)")
+    parser.add_argument("--stages", nargs="*", choices=STAGES, default=list(STAGES))
+    parser.add_argument("--repeat", type=int, default=1, help="runs per figure; the best is reported (default 1)")
+    parser.add_argument("--keep", metavar="DIR", help="build the stages in DIR and keep them (reused when present)")
+    parser.add_argument("--phase", nargs=3, metavar=("NAME", "PATH", "JOBS"), help=argparse.SUPPRESS)
+    parser.add_argument("--build", nargs=3, metavar=("PATH", "COUNT", "STAGE"), help=argparse.SUPPRESS)
     args = parser.parse_args(argv)
     if args.phase:
-        print(json.dumps(phase(*args.phase)))
+        print(json.dumps(phase(args.phase[0], args.phase[1], int(args.phase[2]))))
+        return 0
+    if args.build:
+        build(args.build[0], int(args.build[1]), uniform=args.build[2] == "few")
         return 0
 
     with tempfile.TemporaryDirectory() as tmp:
-        path = str(Path(tmp) / f"bench_{args.count}.usdc")
-        build(path, args.count)
-        results = {}
-        for name in ("bare", "check"):
-            results[name] = min((run_phase_command(name, [sys.executable, __file__, "--phase", name, path]) for _ in range(args.repeat)), key=lambda r: r["seconds"])
-    bare, check = results["bare"], results["check"]
-    n = bare["prims"]
-    print(f"{n} Xformables, usdc")
-    print(f"  bare open + traversal : {bare['seconds']:.2f} s ({bare['seconds'] / n * 1e6:.1f} us/prim), "
-          f"peak {bare['peak_rss_mb']:.0f} MB")
-    print(f"  check_file            : {check['seconds']:.2f} s ({check['seconds'] / n * 1e6:.1f} us/prim), "
-          f"peak {check['peak_rss_mb']:.0f} MB, {check['findings']} findings")
-    print("    findings by rule    : " + ", ".join(f"{k} {v}" for k, v in sorted(check["by_rule"].items())))
-    read = check["read_seconds"]
-    rules = sum(check["rule_seconds"].values())
-    print(f"    reading             : open_stage {read['open_stage']:.2f}, read_stage {read['read_stage']:.2f}, "
-          f"read_skeletons {read['read_skeletons']:.2f} s (time samples are found lazily, inside the first rule)")
-    print("    seconds per rule    : " + ", ".join(f"{k} {v:.2f}" for k, v in sorted(check["rule_seconds"].items()))
-          + f"; all rules {rules:.2f}")
-    print(f"    rest (sort, layers) : {check['seconds'] - rules - sum(read.values()):.2f} s")
-    print(f"    (importing usd_xform.check and the rules, not included: {check['import_seconds']:.2f} s)")
-    without = check["seconds"] - check["rule_seconds"].get("XF020", 0.0)
-    print(f"  ratio check / bare    : {check['seconds'] / bare['seconds']:.2f}  (target <= 2); "
-          f"without XF020 asymmetric-pair: {without / bare['seconds']:.2f}")
+        folder = Path(args.keep or tmp)
+        folder.mkdir(parents=True, exist_ok=True)
+        print(f"usd-xform check vs a naive read; {default_jobs()} usable cores; load {os.getloadavg()[0]:.1f}")
+        for name in args.stages:
+            path = folder / f"{name}_{args.count}.usdc"
+            if not path.exists():  # in a child, so that this process stays small
+                subprocess.run([sys.executable, __file__, "--build", str(path), str(args.count), name], check=True)
+            report(name, measure(str(path), args.repeat))
     return 0
 
 

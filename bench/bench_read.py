@@ -40,8 +40,12 @@ ANIMATED = 0.05
 SAMPLE_TIMES = (0.0, 12.0, 24.0)
 
 
-def build(path: str, count: int, seed: int = 0) -> None:
-    """Write a usdc stage of ``count`` Xforms under /World with mixed op stacks."""
+def build(path: str, count: int, seed: int = 0, uniform: bool = False) -> None:
+    """Write a usdc stage of ``count`` Xforms under /World with mixed op stacks.
+
+    The scale ops are non-uniform, so most descendants of a rotated, scaled prim get a
+    sheared world (a stage that floods ``sheared-world`` findings); with ``uniform``
+    every scale op scales its three axes alike, so nothing shears (few findings)."""
     import numpy as np
     from pxr import Gf, Sdf, Vt
 
@@ -71,7 +75,9 @@ def build(path: str, count: int, seed: int = 0) -> None:
                 order = ["xformOp:translate", "xformOp:rotateXYZ", "xformOp:scale"]
                 attribute(spec, order[0], types.Double3, translate, animated)
                 attribute(spec, order[1], types.Float3, Gf.Vec3f(*(rng.normal(size=3) * 40).tolist()), False)
-                attribute(spec, order[2], types.Float3, Gf.Vec3f(*rng.uniform(0.5, 2, 3).tolist()), False)
+                scale = rng.uniform(0.5, 2, 3)
+                attribute(spec, order[2], types.Float3, Gf.Vec3f(*(scale[:1].repeat(3) if uniform else scale).tolist()),
+                          False)
             elif kind == 1:
                 order = ["xformOp:translate", "xformOp:orient"]
                 q = rng.normal(size=4)
