@@ -27,6 +27,7 @@ from usd_xform.read.forked import map_ranges
 from usd_xform.read.opening import token_strings
 
 _OP_NAMESPACE = "xformOp:"
+_ORDER = "xformOpOrder"
 _is_op_name = methodcaller("startswith", _OP_NAMESPACE)
 
 #: Gf quaternion types and the Vt arrays that convert a list of them in one call;
@@ -70,8 +71,12 @@ class StackGroup:
 
 
 def _signature(prim: Usd.Prim) -> tuple:
-    order = prim.GetAttribute("xformOpOrder")
-    return _order_key(order.Get() if order else None), tuple(filter(_is_op_name, prim.GetAuthoredPropertyNames()))
+    """``(xformOpOrder key, authored xformOp: names)``.  An xformOpOrder that is not
+    authored has no value (the schema gives it no fallback), so it is read only where
+    the prim authors it."""
+    names = prim.GetAuthoredPropertyNames()
+    order = prim.GetAttribute(_ORDER).Get() if _ORDER in names else None
+    return _order_key(order), tuple(filter(_is_op_name, names))
 
 
 def _order_key(tokens) -> tuple | str:
@@ -140,21 +145,25 @@ def _op_samples(ctx: CheckContext, wanted, members_of, with_default: bool, conve
     """Every value of the ops of types ``wanted`` of the prims ``members_of(group)``:
     per value its prim row, op, time (None = default), in order of group, prim, op,
     then time (default first), and ``convert(values)`` of the Gf values usd-core gives.
-    Read over ``ctx.xforms.jobs`` processes."""
+    Read over ``ctx.xforms.jobs`` processes; the time samples only of the prims whose
+    ops have some (``StageXforms.sample_times``)."""
     reads = []  # (row, op), in report order
     for group in stack_groups(ctx):
         ops = [op for op in group.stack.ops if op.op_type in wanted]
         if ops:
             reads += [(i, op) for i in members_of(group).tolist() for op in ops]
     prims, names = ctx.xforms.prims, [op.attr_name for _, op in reads]
+    sample_times = ctx.xforms.sample_times
     default = Usd.TimeCode.Default()
 
     def read(start: int, stop: int) -> tuple[list[int], list[float | None], object]:
         which, times, values = [], [], []
         for k in range(start, stop):
-            attr = prims[reads[k][0]].GetAttribute(names[k])
+            row = reads[k][0]
+            attr = prims[row].GetAttribute(names[k])
             found = [(None, attr.Get(default))] if with_default else []
-            found += [(float(t), attr.Get(t)) for t in attr.GetTimeSamples()]
+            if len(sample_times[row]):
+                found += [(float(t), attr.Get(t)) for t in attr.GetTimeSamples()]
             for t, value in found:
                 if value is not None:
                     which.append(k)

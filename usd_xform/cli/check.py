@@ -16,6 +16,8 @@ otherwise).  --format html is one self-contained page: the findings grouped by
 rule and cause, each matrix finding drawn as its basis axes beside what the fix
 makes of them.  -o/--overlay/--in-place name where --fix writes the fixed layer.
 
+Files are checked --jobs at a time (default: one per CPU this process may use); a
+single large file has its prims read by --jobs processes instead (--jobs 1: one).
 Each file is read in a worker process: a file on which usd-core hangs (stopped
 after --timeout, default 600 s), runs out of memory (--max-memory) or crashes is
 reported as that file's one-line error, and the other files are still checked.
@@ -33,6 +35,7 @@ $USD_XFORM_SCHEDULER is set.  Fixes work on a cluster too (the workers write the
 from __future__ import annotations
 
 import argparse
+import os
 import sys
 from contextlib import nullcontext
 
@@ -47,6 +50,15 @@ from usd_xform.report import Severity, render_json, render_sarif, render_text
 from usd_xform.report.text import format_file
 
 FAIL_ON = ("error", "warning", "info", "never")
+
+
+def default_jobs() -> int:
+    """``--jobs`` when not given, as ruff and pytest-xdist's ``-n auto``: the CPUs this
+    process may run on (``os.sched_getaffinity``; ``os.cpu_count`` where that is missing)."""
+    try:
+        return max(1, len(os.sched_getaffinity(0)))
+    except AttributeError:  # not Linux
+        return max(1, os.cpu_count() or 1)
 
 
 def _names(value: str) -> list[str]:
@@ -80,7 +92,7 @@ def register(subparsers) -> None:
                         help="check only time code T (default: the default value and every authored sample)")
     parser.add_argument("--jobs", "-j", type=int, metavar="N",
                         help="check N files in parallel; a single large file has its prims read by N processes "
-                             "(default 1)")
+                             f"(default: the cores this process may use, {default_jobs()} here; 1 = one process)")
     parser.add_argument("--scheduler", metavar="ADDRESS",
                         help=f"check the files on the Dask scheduler at ADDRESS: tcp://HOST:PORT, or local:N to start "
                              f"N local worker processes (default ${SCHEDULER_ENV}; needs usd-xform[dask])")
@@ -136,7 +148,7 @@ def run(args: argparse.Namespace) -> int:
         raise UsageError("--jobs and --scheduler do not go together: on a cluster the Dask workers' threads "
                          "decide how many files run at once")
     address = None if args.jobs is not None else scheduler_address(args.scheduler)
-    jobs = args.jobs or 1
+    jobs = args.jobs or default_jobs()
     options = CheckOptions(select=args.select, extend_select=args.extend_select, ignore=args.ignore,
                            shear_tolerance=args.shear_tolerance, time=args.time,
                            max_instance_findings=args.max_instance_findings or None)

@@ -13,9 +13,10 @@ lists every such asset, from three sources:
   does (:func:`asset_identifier`).
 * value clips, which composition opens silently: ``Usd.ClipsAPI`` on each prim with
   clip metadata (``assetPaths``, the clips a template expands to, a template that
-  matches no file, ``manifestAssetPath``).  Prims are scanned only when a layer of the
-  stage authors an asset that is not among the stage's layers (clip layers that
-  opened are), so a stage without broken clips pays one ``UsdUtils`` walk per layer.
+  matches no file, ``manifestAssetPath``).  Every prim is asked whether it authors
+  clips (one ``HasAuthoredMetadata`` each, split over ``jobs`` processes by
+  :func:`usd_xform.read.forked.map_ranges`): cheaper than any walk of the layers
+  (``UsdUtils.ExtractExternalReferences`` reads every attribute value of a layer).
 
 :func:`layer_dependencies` (the layer-format assets one layer authors, resolved) is
 also what the service vets an input's dependencies with.
@@ -29,6 +30,7 @@ from dataclasses import dataclass, replace
 
 from pxr import Ar, Pcp, Sdf, Tf, Usd, UsdUtils
 
+from usd_xform.read.forked import map_ranges
 from usd_xform.read.opening import captured_diagnostics, usd_error_reason
 
 __all__ = ["LayerDependency", "UnresolvedLayer", "asset_identifier", "layer_dependencies", "unresolved_layers"]
@@ -202,23 +204,6 @@ def _composition_failures(stage: Usd.Stage) -> Iterator[UnresolvedLayer]:
             yield UnresolvedLayer("sublayer", written, identifier, layer_id, prim, resolved, why)
 
 
-def _may_have_broken_clips(stage: Usd.Stage) -> bool:
-    """Whether a layer of ``stage`` lists (among its references, where value-clip assets
-    are listed) an asset that is not a layer of the stage: clip layers that opened are."""
-    used = stage.GetUsedLayers()
-    loaded = {layer.identifier for layer in used}
-    for layer in used:
-        if layer.anonymous:
-            continue
-        try:
-            dependencies = layer_dependencies(layer)
-        except Tf.ErrorException:
-            return True
-        if any(d.kind == "reference" and d.identifier not in loaded for d in dependencies):
-            return True
-    return False
-
-
 def _opens(resolved: str) -> str | None:
     """None when the layer at ``resolved`` opens, else why not (one line)."""
     try:
@@ -238,10 +223,18 @@ def _clip_layer(prim: Usd.Prim, clip_set: str) -> str:
     return prim.GetStage().GetRootLayer().identifier
 
 
-def _clip_failures(stage: Usd.Stage) -> Iterator[UnresolvedLayer]:
-    for prim in Usd.PrimRange(stage.GetPseudoRoot(), Usd.TraverseInstanceProxies()):
-        if not prim.HasAuthoredMetadata("clips"):
-            continue
+def _clip_prims(stage: Usd.Stage, jobs: int) -> list[Usd.Prim]:
+    """The prims (instance proxies included) that author value clips, in stage order."""
+    prims = list(Usd.PrimRange(stage.GetPseudoRoot(), Usd.TraverseInstanceProxies()))
+
+    def authoring(start: int, stop: int) -> list[int]:
+        return [i for i in range(start, stop) if prims[i].HasAuthoredMetadata("clips")]
+
+    return [prims[i] for part in map_ranges(authoring, len(prims), jobs) for i in part]
+
+
+def _clip_failures(stage: Usd.Stage, jobs: int) -> Iterator[UnresolvedLayer]:
+    for prim in _clip_prims(stage, jobs):
         api = Usd.ClipsAPI(prim)
         path = str(prim.GetPath())
         for clip_set in sorted(api.GetClips()):
@@ -265,12 +258,12 @@ def _clip_failures(stage: Usd.Stage) -> Iterator[UnresolvedLayer]:
                     yield UnresolvedLayer(kind, written, asset.resolvedPath, layer_id, path, True, why)
 
 
-def unresolved_layers(stage: Usd.Stage) -> list[UnresolvedLayer]:
+def unresolved_layers(stage: Usd.Stage, jobs: int = 1) -> list[UnresolvedLayer]:
     """Every sublayer, reference, payload and value-clip asset of ``stage`` that did
-    not resolve or did not open (see the module docstring), by prim then arc order."""
+    not resolve or did not open (see the module docstring), by prim then arc order;
+    ``jobs`` processes look for the prims with clips."""
     found = list(_composition_failures(stage))
-    if _may_have_broken_clips(stage):
-        found += _clip_failures(stage)
+    found += _clip_failures(stage, jobs)
     sizes: dict[str, int] = {}
     for prim in {u.prim for u in found}:
         top = stage.GetPseudoRoot() if prim == "/" else stage.GetPrimAtPath(prim)

@@ -203,14 +203,16 @@ class StageXforms:
         """``(row, sample times, default authored)`` of the rows ``start:stop`` whose
         ops have time samples (or spline knots)."""
         found = []
+        failed = set((np.flatnonzero(self._failed[start:stop]) + start).tolist())
+        prims, xformable = self.prims, UsdGeom.Xformable
         with captured_diagnostics():
             for i in range(start, stop):
-                if self._failed[i]:  # usd-core refused the stack: the ops it would use
+                if i in failed:  # usd-core refused the stack: the ops it would use
                     found.append((i, *sample_info(op.attribute for op in self.stacks[i].ops)))
                     continue
-                xformable = UsdGeom.Xformable(self.prims[i])
-                if xformable.GetTimeSamples():
-                    found.append((i, *sample_info(op.GetAttr() for op in xformable.GetOrderedXformOps())))
+                prim = xformable(prims[i])
+                if prim.GetTimeSamples():
+                    found.append((i, *sample_info(op.GetAttr() for op in prim.GetOrderedXformOps())))
         return [(i, times, default) for i, times, default in found if len(times)]
 
     def map_ranges(self, read: Callable[[int, int], T]) -> list[T]:
