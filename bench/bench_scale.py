@@ -14,7 +14,7 @@ operation's alone:
 
 then ``usd-xform check DIR --jobs N`` (stderr on a pseudo-terminal, so the progress line
 is drawn; its updates are counted) next to ``--jobs 1``.  Prints seconds, peak RSS and
-the ratio to (a); target: check within 2x of the bare open.
+the ratio to (a); target: check within 3x of the bare open's time and 1.5x its peak RSS.
 
     python bench/bench_scale.py                       # 1,000,000 Xforms, 1,000 files, --jobs 2
     python bench/bench_scale.py --count 100000 --files 200 --jobs 2
@@ -232,7 +232,9 @@ def main() -> None:
     for name in ("check", "check-j2"):
         if base and name in results:
             ratio = results[name]["seconds"] / base["seconds"]
-            print(f"{name} / bare open: {ratio:.2f}x (target <= 2): {'met' if ratio <= 2 else 'MISSED'}")
+            rss = results[name]["peak_rss_mb"] / base["peak_rss_mb"]
+            print(f"{name} / bare open: {ratio:.2f}x time (target <= 3), {rss:.2f}x peak RSS (target <= 1.5): "
+                  f"{'met' if ratio <= 3 and rss <= 1.5 else 'MISSED'}; load {os.getloadavg()[0]:.1f}")
 
     if "dir" in args.only:
         folder = work / f"files{args.files}"

@@ -99,6 +99,13 @@ def test_random_hierarchies(seed):
     for time in xforms.times.tolist():  # only animated subtrees are recomputed: same numbers
         full = worlds_from_locals(xforms.local(time), xforms.parent_index, xforms.resets)
         np.testing.assert_array_equal(xforms.world(time), full)
+    prims = [stage.GetPrimAtPath(path) for path in xforms.paths]
+    for time in [None, *xforms.times.tolist(), 1.7]:  # some rows, unsorted and repeated: as usd-core computes them
+        rows = rng.integers(0, len(xforms), size=25)
+        assert_close(xforms.local_of(rows, time), gf_locals([prims[i] for i in rows], time), what=f"local_of at {time}")
+        assert_close(xforms.world_of(rows, time), gf_worlds([prims[i] for i in rows], time), what=f"world_of at {time}")
+        np.testing.assert_array_equal(xforms.local_of(rows, time), xforms.local(time)[rows])
+        np.testing.assert_array_equal(xforms.world_of(rows, time), xforms.world(time)[rows])
 
 
 def test_parents_skip_scopes_and_untyped_prims():

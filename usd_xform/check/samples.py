@@ -191,11 +191,17 @@ def _local_row_index(ctx: CheckContext) -> tuple[np.ndarray, np.ndarray]:
 
 
 def _matrices_at(rows: np.ndarray, times: np.ndarray, source: Callable) -> np.ndarray:
-    """``source(time)[rows]`` gathered per distinct time, shape (R, 4, 4)."""
+    """``source(rows, time)`` gathered per distinct time, shape (R, 4, 4)
+    (``StageXforms.local_of``: only the rows asked for are gathered)."""
     out = np.empty((len(rows), 4, 4))
     for t, members in _by_time(times):
-        out[members] = source(_time(t))[rows[members]]
+        out[members] = source(rows[members], _time(t))
     return out
+
+
+def _paths(ctx: CheckContext) -> np.ndarray:
+    """``ctx.xforms.paths`` as an object array, shape (N,) (cached on the context)."""
+    return ctx.shared("path_array", lambda ctx: np.array(ctx.xforms.paths, dtype=object))
 
 
 def _by_time(times: np.ndarray):
@@ -217,10 +223,10 @@ def local_rows(ctx: CheckContext) -> MatrixRows:
     def compute(ctx: CheckContext) -> MatrixRows:
         xf = ctx.xforms
         rows, times = _local_row_index(ctx)
-        paths = np.array(xf.paths, dtype=object)
+        paths = _paths(ctx)
         result = MatrixRows(
             what="local matrix",
-            matrices=_matrices_at(rows, times, xf.local),
+            matrices=_matrices_at(rows, times, xf.local_of),
             prim=paths[rows] if len(rows) else np.zeros(0, dtype=object),
             time=times,
             ctx=ctx,
@@ -309,7 +315,7 @@ def _local_flags_at(xf, time: float, default: tuple, ctx: CheckContext) -> tuple
     the time-sampled prims' recomputed (the others' locals are the same)."""
     rows = xf.animated
     out = tuple(flag.copy() for flag in default)
-    for flag, at in zip(out, _local_flags(xf.local(time)[rows], ctx)):
+    for flag, at in zip(out, _local_flags(xf.local_of(rows, time), ctx)):
         flag[rows] = at
     return out
 
@@ -345,11 +351,11 @@ def world_rows(ctx: CheckContext) -> WorldRows:
             stop = start + len(members)
             time = _time(t)
             sheared, non_finite, flags = default if time is None else _local_flags_at(xf, time, default, ctx)
-            worlds[start:stop] = xf.world(time)[members]
+            worlds[start:stop] = xf.world_of(members, time)
             orthogonal[start:stop] = ~sheared[members] & ~non_finite[members]
             ancestor[start:stop] = _nearest_flagged_ancestor(flags, parent)[members]
             start = stop
-        paths = np.array(xf.paths, dtype=object)
+        paths = _paths(ctx)
         return WorldRows(
             what="world matrix",
             matrices=worlds,
@@ -505,7 +511,7 @@ def quaternion_rows(ctx: CheckContext) -> list[QuaternionRows]:
     found = []
     orient = orient_samples(ctx)
     if len(orient.prim_index):
-        paths = np.array(ctx.xforms.paths, dtype=object)
+        paths = _paths(ctx)
         found.append(QuaternionRows("orient op", orient.values, paths[orient.prim_index], orient.time, orient.attr,
                                     orient.precision))
     for skel in ctx.skeletons:

@@ -257,6 +257,13 @@ class StageXforms:
             return self._default_local
         return _with_rows(self._default_local, self.animated, self._animated_locals(float(time)))
 
+    def local_of(self, rows: np.ndarray, time: float | None = None) -> np.ndarray:
+        """``local(time)[rows]`` without building the whole (N, 4, 4) array: shape
+        (len(rows), 4, 4), a new array."""
+        if time is None or not len(self.animated):
+            return self._default_local[rows]
+        return _rows_of(self._default_local, rows, self.animated, self._animated_locals(float(time)))
+
     def _animated_locals(self, time: float) -> np.ndarray:
         """Locals of the :attr:`animated` rows at ``time``, shape (A, 4, 4) (kept)."""
         cached = self._locals.get(time)
@@ -341,6 +348,14 @@ class StageXforms:
             return self._default_world
         return _with_rows(self._default_world, self._affected_rows(), self._affected_worlds(float(time)))
 
+    def world_of(self, rows: np.ndarray, time: float | None = None) -> np.ndarray:
+        """``world(time)[rows]`` without building the whole (N, 4, 4) array: shape
+        (len(rows), 4, 4), a new array."""
+        base = self.world(None)
+        if time is None or not len(self.animated):
+            return base[rows]
+        return _rows_of(base, rows, self._affected_rows(), self._affected_worlds(float(time)))
+
     def iter_op_values(self, samples: bool = True) -> Iterator[OpValue]:
         """Every authored op value: for each prim, each op, its default value (if
         authored; ``time`` None) and then, with ``samples``, each time sample in order.
@@ -395,6 +410,17 @@ def _with_rows(base: np.ndarray, rows: np.ndarray, values: np.ndarray) -> np.nda
     out = base.copy()
     out[rows] = values
     out.flags.writeable = False
+    return out
+
+
+def _rows_of(base: np.ndarray, rows: np.ndarray, changed: np.ndarray, values: np.ndarray) -> np.ndarray:
+    """``base[rows]`` with, where a row is among the sorted ``changed`` rows, its row of
+    ``values`` (``values[k]`` belongs to ``changed[k]``) instead."""
+    out = base[rows]
+    if len(changed) and len(rows):
+        position = np.minimum(np.searchsorted(changed, rows), len(changed) - 1)
+        hit = changed[position] == rows
+        out[hit] = values[position[hit]]
     return out
 
 
