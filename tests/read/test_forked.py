@@ -87,9 +87,10 @@ def _stage(tmp_path, count: int = 400) -> Usd.Stage:
     return open_stage(tmp_path / "many.usdc")
 
 
-def test_read_stage_with_jobs_equals_one_process_and_usd_core(small_ranges, tmp_path):
+@pytest.mark.parametrize("samples", [False, True])
+def test_read_stage_with_jobs_equals_one_process_and_usd_core(small_ranges, tmp_path, samples):
     stage = _stage(tmp_path)
-    one, split = read_stage(stage), read_stage(stage, jobs=3)
+    one, split = read_stage(stage), read_stage(stage, jobs=3, samples=samples)
     assert split.paths == one.paths
     np.testing.assert_array_equal(split.parent_index, one.parent_index)
     np.testing.assert_array_equal(split.resets, one.resets)

@@ -157,7 +157,8 @@ def test_instance_proxies_are_read():
     check_against_usd(xforms, [None, *xforms.times.tolist()])
 
 
-def test_sample_times_default_authored_and_rereads():
+@pytest.mark.parametrize("eager", [False, True])
+def test_sample_times_default_authored_and_rereads(eager):
     stage = Usd.Stage.CreateInMemory()
     rng = np.random.default_rng(1)
     static = UsdGeom.Xform.Define(stage, "/Static")
@@ -169,7 +170,8 @@ def test_sample_times_default_authored_and_rereads():
     add_op(only, rng, "orient", samples=(2.0, 4.0, 6.0), default=False)
     unused = UsdGeom.Xform.Define(stage, "/UnusedSampled")
     unused.GetPrim().CreateAttribute("xformOp:translate:spare", Sdf.ValueTypeNames.Double3).Set((1, 2, 3), 9.0)
-    xforms = read_stage(stage)
+    xforms = read_stage(stage, samples=eager)  # found in the locals' pass, or on first use
+    assert (xforms._sample_times is not None) == eager
     assert [t.tolist() for t in xforms.sample_times] == [[], [0.0, 4.0], [2.0, 4.0, 6.0], []]
     assert xforms.default_authored.tolist() == [True, True, False, True]
     assert xforms.animated.tolist() == [1, 2]

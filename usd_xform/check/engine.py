@@ -18,6 +18,7 @@ from pxr import Tf, Usd
 from usd_xform.check.instances import instance_checks
 from usd_xform.check.options import CheckOptions, FixOptions
 from usd_xform.check.prototypes import group_instances
+from usd_xform.check.stacks import signature_pass
 from usd_xform.check.rules import CheckContext, FixSafety, Rule, selected_rules
 from usd_xform.errors import UsdXformError
 from usd_xform.isolation import IsolatedPool, Leftovers, Limits
@@ -60,7 +61,8 @@ def _check_stage(stage: Usd.Stage, file: str, options: CheckOptions | None, rule
     options = options or CheckOptions()
     if rules is None:
         rules = selected_rules(options)
-    xforms = read_stage(stage, jobs=jobs)
+    # every check reads the sample times and the op-stack shapes: in the pass that reads the locals
+    xforms = read_stage(stage, jobs=jobs, samples=True, extra=signature_pass(stage))
     ctx = CheckContext(file=file, stage=stage, xforms=xforms, skeletons=read_skeletons(stage, xforms.skeleton_prims),
                        options=options, instancers=read_instancers(stage, xforms.instancer_prims),
                        geom_binds=read_geom_binds(stage, xforms.skel_root_prims))

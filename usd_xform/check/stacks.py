@@ -13,6 +13,7 @@ prims.
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass
 from functools import partial
 from operator import methodcaller
@@ -92,13 +93,27 @@ def _order_key(tokens) -> tuple | str:
     return (len(tokens), text) if text.count(", ") == max(len(tokens) - 1, 0) else repr(tokens)
 
 
-def _group_rows(prims: list[Usd.Prim], skip: np.ndarray, start: int, stop: int) -> dict[tuple, list[int]]:
-    """The rows ``start:stop`` but those ``skip`` (N,) bool marks, by op-stack
-    signature, keys in order of first row."""
+def _group_rows(prims: list[Usd.Prim], skip: np.ndarray | None, start: int, stop: int) -> dict[tuple, list[int]]:
+    """The rows ``start:stop`` but those ``skip`` (N,) bool marks (None: none), by
+    op-stack signature, keys in order of first row."""
     groups: dict[tuple, list[int]] = {}
-    for i in np.flatnonzero(~skip[start:stop]).tolist():
-        groups.setdefault(_signature(prims[start + i]), []).append(start + i)
+    rows = range(start, stop) if skip is None else (np.flatnonzero(~skip[start:stop]) + start).tolist()
+    for i in rows:
+        groups.setdefault(_signature(prims[i]), []).append(i)
     return groups
+
+
+def signature_pass(stage: Usd.Stage) -> Callable[[list[Usd.Prim], int, int], dict] | None:
+    """The op-stack grouping as an ``extra`` pass of :func:`usd_xform.read.read_stage`
+    (read with the locals, in the same processes), where every row is grouped: on a
+    stage without native instances (:func:`usd_xform.check.prototypes.repeated_rows`
+    marks none).  None elsewhere: :func:`stack_groups` then reads after the repeated
+    instance proxies are known."""
+    return None if stage.GetPrototypes() else partial(_group_rows_of, None)
+
+
+def _group_rows_of(skip: np.ndarray | None, prims: list[Usd.Prim], start: int, stop: int) -> dict[tuple, list[int]]:
+    return _group_rows(prims, skip, start, stop)
 
 
 def stack_groups(ctx: CheckContext) -> list[StackGroup]:
@@ -107,7 +122,10 @@ def stack_groups(ctx: CheckContext) -> list[StackGroup]:
 
     def compute(ctx: CheckContext) -> list[StackGroup]:
         groups: dict[tuple, list[int]] = {}
-        for part in ctx.xforms.map_ranges(partial(_group_rows, ctx.xforms.prims, repeated_rows(ctx))):  # rows in order
+        parts = ctx.xforms.extra_parts  # read with the locals (signature_pass)
+        if parts is None:
+            parts = ctx.xforms.map_ranges(partial(_group_rows, ctx.xforms.prims, repeated_rows(ctx)))
+        for part in parts:  # rows in order
             for key, rows in part.items():
                 groups.setdefault(key, []).extend(rows)
         return [

@@ -17,7 +17,7 @@ from collections import OrderedDict
 from collections.abc import Callable, Iterator, Sequence
 from dataclasses import dataclass, field
 from functools import partial
-from typing import NamedTuple, TypeVar, overload
+from typing import Any, NamedTuple, TypeVar, overload
 
 import numpy as np
 from pxr import Gf, Tf, Usd, UsdGeom, UsdSkel, Vt
@@ -139,6 +139,8 @@ class StageXforms:
         :func:`usd_xform.read.read_geom_binds`), in stage order.
     jobs : int
         Processes the per-prim passes use (:meth:`map_ranges`).
+    extra_parts : list or None
+        What ``read_stage(extra=...)`` returned per range, in row order.
     """
 
     stage: Usd.Stage
@@ -153,6 +155,7 @@ class StageXforms:
     instancer_prims: list[Usd.Prim] = field(default_factory=list)
     skel_root_prims: list[Usd.Prim] = field(default_factory=list)
     jobs: int = 1
+    extra_parts: list | None = None
     _sample_times: list[np.ndarray] | None = field(default=None, repr=False)
     _default_authored: np.ndarray | None = field(default=None, repr=False)
     _animated: np.ndarray | None = field(default=None, repr=False)
@@ -187,33 +190,23 @@ class StageXforms:
         return self._default_authored
 
     def _discover_samples(self) -> None:
+        found = []
+        if _stage_has_time_samples(self.stage):
+            refused = set(np.flatnonzero(self._failed).tolist())
+            found = [row for part in self.map_ranges(partial(_samples_of, self.prims, refused)) for row in part]
+        self._set_samples(found)
+
+    def _set_samples(self, found: list[tuple[int, np.ndarray, bool]]) -> None:
+        """Keep the sample times :func:`_samples_of` found (rows in order)."""
         n = len(self.prims)
         times = [_NO_TIMES] * n
         authored = np.ones(n, dtype=bool)
-        if _stage_has_time_samples(self.stage):
-            for part in self.map_ranges(self._samples_of):
-                for i, own, default in part:
-                    times[i], authored[i] = own, default
+        for i, own, default in found:
+            times[i], authored[i] = own, default
         self._sample_times, self._default_authored = times, authored
-        self._animated = np.array([i for i, t in enumerate(times) if len(t)], dtype=np.int64)
-        self._times = np.unique(np.concatenate([np.zeros(0), *(times[i] for i in self._animated)]))
+        self._animated = np.array([i for i, _, _ in found], dtype=np.int64)
+        self._times = np.unique(np.concatenate([np.zeros(0), *(own for _, own, _ in found)]))
         self._animated.flags.writeable = self._times.flags.writeable = False
-
-    def _samples_of(self, start: int, stop: int) -> list[tuple[int, np.ndarray, bool]]:
-        """``(row, sample times, default authored)`` of the rows ``start:stop`` whose
-        ops have time samples (or spline knots)."""
-        found = []
-        failed = set((np.flatnonzero(self._failed[start:stop]) + start).tolist())
-        prims, xformable = self.prims, UsdGeom.Xformable
-        with captured_diagnostics():
-            for i in range(start, stop):
-                if i in failed:  # usd-core refused the stack: the ops it would use
-                    found.append((i, *sample_info(op.attribute for op in self.stacks[i].ops)))
-                    continue
-                prim = xformable(prims[i])
-                if prim.GetTimeSamples():
-                    found.append((i, *sample_info(op.GetAttr() for op in prim.GetOrderedXformOps())))
-        return [(i, times, default) for i, times, default in found if len(times)]
 
     def map_ranges(self, read: Callable[[int, int], T]) -> list[T]:
         """``read(start, stop)`` over ranges of the rows, split over :attr:`jobs`
@@ -491,7 +484,25 @@ def _xformables(stage: Usd.Stage) -> _Traversal:
     return found
 
 
-def read_stage(stage: Usd.Stage, times=None, jobs: int = 1) -> StageXforms:
+def _samples_of(prims: list[Usd.Prim], refused: set[int], start: int, stop: int) -> list[tuple[int, np.ndarray, bool]]:
+    """``(row, sample times, default authored)`` of the rows ``start:stop`` whose ops
+    have time samples (or spline knots); ``refused`` holds the rows whose stacks usd-core
+    refused, whose ops are read as :func:`read_op_stack` finds them."""
+    found = []
+    xformable = UsdGeom.Xformable
+    with captured_diagnostics():
+        for i in range(start, stop):
+            if i in refused:  # usd-core refused the stack: the ops it would use
+                found.append((i, *sample_info(op.attribute for op in read_op_stack(prims[i]).ops)))
+                continue
+            prim = xformable(prims[i])
+            if prim.GetTimeSamples():
+                found.append((i, *sample_info(op.GetAttr() for op in prim.GetOrderedXformOps())))
+    return [(i, times, default) for i, times, default in found if len(times)]
+
+
+def read_stage(stage: Usd.Stage, times=None, jobs: int = 1, samples: bool = False,
+               extra: Callable[[list[Usd.Prim], int, int], Any] | None = None) -> StageXforms:
     """Read every Xformable of ``stage``: hierarchy, resets, sample times and locals.
 
     Parameters
@@ -503,6 +514,13 @@ def read_stage(stage: Usd.Stage, times=None, jobs: int = 1) -> StageXforms:
     jobs : int, default 1
         Processes that read the prims (this one included; see
         :mod:`usd_xform.read.forked`), for this and the later per-prim passes.
+    samples : bool, default False
+        Find the prims' sample times now, in the same pass over the prims as their
+        locals (they are otherwise found on first use of ``sample_times``).
+    extra : callable, optional
+        ``extra(prims, start, stop)``, run on every range of the same pass (in the
+        process reading that range); its results, in row order, are
+        :attr:`StageXforms.extra_parts`.  It must only read, and return what pickles cheaply.
 
     Returns
     -------
@@ -512,7 +530,8 @@ def read_stage(stage: Usd.Stage, times=None, jobs: int = 1) -> StageXforms:
     """
     traversal = _xformables(stage)
     prims = traversal.xformables
-    parts = map_ranges(partial(_read_locals, prims), len(prims), jobs)
+    samples = samples and _stage_has_time_samples(stage)
+    parts = map_ranges(partial(_read_locals, prims, samples, extra), len(prims), jobs)
     paths = [path for part in parts for path in part[0]]
     local, resets, failed = (np.concatenate([part[k] for part in parts]) for k in (1, 2, 3))
     index: dict[str, int] = {}
@@ -543,15 +562,20 @@ def read_stage(stage: Usd.Stage, times=None, jobs: int = 1) -> StageXforms:
         _default_local=local,
         _failed=failed,
         _index=index,
+        extra_parts=None if extra is None else [part[5] for part in parts],
     )
+    if samples:
+        xforms._set_samples([row for part in parts for row in part[4]])
     for time in times or ():
         xforms.local(time)
     return xforms
 
 
-def _read_locals(prims: list[Usd.Prim], start: int, stop: int) -> tuple[list[str], np.ndarray, np.ndarray, np.ndarray]:
+def _read_locals(prims: list[Usd.Prim], samples: bool, extra: Callable | None, start: int, stop: int) -> tuple:
     """Of ``prims[start:stop]``: paths, default-time locals (K, 4, 4) float64, resets (K,)
-    bool, and where usd-core refused the stack (K,) bool (their locals: identity)."""
+    bool, where usd-core refused the stack (K,) bool (their locals: identity), with
+    ``samples`` the :func:`_samples_of` rows (else an empty list), and ``extra(prims,
+    start, stop)`` (None without it)."""
     n = stop - start
     local = np.empty((n, 4, 4))
     resets = np.zeros(n, dtype=bool)
@@ -572,4 +596,5 @@ def _read_locals(prims: list[Usd.Prim], start: int, stop: int) -> tuple[list[str
             resets[chunk] = [r is not None and r[1] for r in results]
             matrices = Vt.Matrix4dArray([_IDENTITY if r is None else r[0] for r in results])
             local[chunk] = np.asarray(matrices).reshape(-1, 4, 4)
-    return paths, local, resets, failed
+    found = _samples_of(prims, set((np.flatnonzero(failed) + start).tolist()), start, stop) if samples else []
+    return paths, local, resets, failed, found, None if extra is None else extra(prims, start, stop)
