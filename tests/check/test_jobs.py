@@ -25,3 +25,26 @@ def test_findings_do_not_depend_on_jobs(tmp_path, monkeypatch):
     assert one.error is None and split.error is None
     assert len({f.rule for f in one.findings}) >= 5
     assert [f.model_dump() for f in split.findings] == [f.model_dump() for f in one.findings]
+
+
+@pytest.mark.parametrize("jobs", [1, 3])
+def test_op_stack_groups_read_with_the_locals_equal_the_separate_pass(tmp_path, monkeypatch, jobs):
+    """On a stage without native instances the check groups op stacks in read_stage's
+    pass (``signature_pass``); the groups are those of the separate pass."""
+    from usd_xform.check.rules import CheckContext
+    from usd_xform.check.stacks import signature_pass, stack_groups
+    from usd_xform.read import read_stage
+
+    stage = Usd.Stage.CreateInMemory()
+    random_hierarchy(stage, np.random.default_rng(5), 300)
+    monkeypatch.setattr(forked, "MIN_ROWS_PER_JOB", 50)
+    extra = signature_pass(stage)
+    assert extra is not None
+    groups = {}
+    for how, xforms in (("with the locals", read_stage(stage, jobs=jobs, samples=True, extra=extra)),
+                        ("apart", read_stage(stage, jobs=jobs))):
+        ctx = CheckContext(file="x", stage=stage, xforms=xforms, skeletons=[])
+        groups[how] = [(g.stack.prim, g.stack.order, g.members.tolist()) for g in stack_groups(ctx)]
+        assert xforms.extra_parts is None  # taken by stack_groups
+    assert groups["with the locals"] == groups["apart"]
+    assert len(groups["apart"]) > 3

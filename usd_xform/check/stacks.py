@@ -122,7 +122,7 @@ def stack_groups(ctx: CheckContext) -> list[StackGroup]:
 
     def compute(ctx: CheckContext) -> list[StackGroup]:
         groups: dict[tuple, list[int]] = {}
-        parts = ctx.xforms.extra_parts  # read with the locals (signature_pass)
+        parts, ctx.xforms.extra_parts = ctx.xforms.extra_parts, None  # read with the locals (signature_pass): taken
         if parts is None:
             parts = ctx.xforms.map_ranges(partial(_group_rows, ctx.xforms.prims, repeated_rows(ctx)))
         for part in parts:  # rows in order
