@@ -38,7 +38,8 @@ def test_op_stack_groups_read_with_the_locals_equal_the_separate_pass(tmp_path, 
     stage = Usd.Stage.CreateInMemory()
     random_hierarchy(stage, np.random.default_rng(5), 300)
     monkeypatch.setattr(forked, "MIN_ROWS_PER_JOB", 50)
-    extra = signature_pass(stage)
+    assert signature_pass(stage, ["XF001", "XF002"]) is None  # no rule reads op stacks: not read
+    extra = signature_pass(stage, ["XF001", "XF012"])
     assert extra is not None
     groups = {}
     for how, xforms in (("with the locals", read_stage(stage, jobs=jobs, samples=True, extra=extra)),
@@ -48,3 +49,17 @@ def test_op_stack_groups_read_with_the_locals_equal_the_separate_pass(tmp_path, 
         assert xforms.extra_parts is None  # taken by stack_groups
     assert groups["with the locals"] == groups["apart"]
     assert len(groups["apart"]) > 3
+
+
+def test_every_rule_reading_op_stacks_is_a_stack_rule():
+    """A rule that reads the op-stack groups (or orient values, grouped by them) is in
+    STACK_RULES, so that the check reads the stacks with the locals for it."""
+    import inspect
+
+    from usd_xform.check import rules as registry
+    from usd_xform.check.stacks import STACK_RULES
+
+    reading = {rule.code for rule in registry.all_rules()
+               if any(name in inspect.getsource(inspect.getmodule(rule.check))
+                      for name in ("stacks.", "quaternion_rows", "orient_samples", "rotate_tracks"))}
+    assert reading == STACK_RULES

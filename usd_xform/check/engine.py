@@ -62,7 +62,7 @@ def _check_stage(stage: Usd.Stage, file: str, options: CheckOptions | None, rule
     if rules is None:
         rules = selected_rules(options)
     # every check reads the sample times and the op-stack shapes: in the pass that reads the locals
-    xforms = read_stage(stage, jobs=jobs, samples=True, extra=signature_pass(stage))
+    xforms = read_stage(stage, jobs=jobs, samples=True, extra=signature_pass(stage, [rule.code for rule in rules]))
     ctx = CheckContext(file=file, stage=stage, xforms=xforms, skeletons=read_skeletons(stage, xforms.skeleton_prims),
                        options=options, instancers=read_instancers(stage, xforms.instancer_prims),
                        geom_binds=read_geom_binds(stage, xforms.skel_root_prims))

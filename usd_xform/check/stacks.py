@@ -103,13 +103,22 @@ def _group_rows(prims: list[Usd.Prim], skip: np.ndarray | None, start: int, stop
     return groups
 
 
-def signature_pass(stage: Usd.Stage) -> Callable[[list[Usd.Prim], int, int], dict] | None:
+#: The rules that read :func:`stack_groups` (the matrix rules only for the op a finding
+#: names): a check running one of them reads the op stacks with the locals.  A rule
+#: left out still gets its groups, from a pass of their own.
+STACK_RULES = frozenset(("XF006", "XF008", "XF009", "XF010", "XF011", "XF012", "XF013", "XF014", "XF015"))
+
+
+def signature_pass(stage: Usd.Stage, codes) -> Callable[[list[Usd.Prim], int, int], dict] | None:
     """The op-stack grouping as an ``extra`` pass of :func:`usd_xform.read.read_stage`
-    (read with the locals, in the same processes), where every row is grouped: on a
-    stage without native instances (:func:`usd_xform.check.prototypes.repeated_rows`
-    marks none).  None elsewhere: :func:`stack_groups` then reads after the repeated
+    (read with the locals, in the same processes) when one of the rule ``codes`` reads
+    the groups (:data:`STACK_RULES`) and every row is grouped: on a stage without native
+    instances (:func:`usd_xform.check.prototypes.repeated_rows` marks none).  None
+    elsewhere: :func:`stack_groups` then reads on first use, after the repeated
     instance proxies are known."""
-    return None if stage.GetPrototypes() else partial(_group_rows_of, None)
+    if STACK_RULES.isdisjoint(codes) or stage.GetPrototypes():
+        return None
+    return partial(_group_rows_of, None)
 
 
 def _group_rows_of(skip: np.ndarray | None, prims: list[Usd.Prim], start: int, stop: int) -> dict[tuple, list[int]]:
