@@ -72,7 +72,9 @@ def _one_line(result: subprocess.CompletedProcess, command: str, file: str, reas
 
 def test_a_file_usd_core_opens_forever_is_stopped_by_the_timeout(files: Files):
     started = time.monotonic()
-    result = cli("check", "--timeout", TIMEOUT, files.forever, "sheared.usda", cwd=files.folder)
+    # one worker: beside the never-ending open (a core and 250 MB a second), a second worker's
+    # start and read of the small file can outlast the 1 s limit on a loaded machine
+    result = cli("check", "--jobs", "1", "--timeout", TIMEOUT, files.forever, "sheared.usda", cwd=files.folder)
     assert time.monotonic() - started < 15
     _one_line(result, "check", files.forever, f"stopped after the {TIMEOUT} s time limit")
     assert "sheared.usda: /World/Sheared: XF001 sheared-local" in result.stdout
