@@ -99,6 +99,13 @@ def test_random_hierarchies(seed):
     for time in xforms.times.tolist():  # only animated subtrees are recomputed: same numbers
         full = worlds_from_locals(xforms.local(time), xforms.parent_index, xforms.resets)
         np.testing.assert_array_equal(xforms.world(time), full)
+    prims = [stage.GetPrimAtPath(path) for path in xforms.paths]
+    for time in [None, *xforms.times.tolist(), 1.7]:  # some rows, unsorted and repeated: as usd-core computes them
+        rows = rng.integers(0, len(xforms), size=25)
+        assert_close(xforms.local_of(rows, time), gf_locals([prims[i] for i in rows], time), what=f"local_of at {time}")
+        assert_close(xforms.world_of(rows, time), gf_worlds([prims[i] for i in rows], time), what=f"world_of at {time}")
+        np.testing.assert_array_equal(xforms.local_of(rows, time), xforms.local(time)[rows])
+        np.testing.assert_array_equal(xforms.world_of(rows, time), xforms.world(time)[rows])
 
 
 def test_parents_skip_scopes_and_untyped_prims():
@@ -150,7 +157,8 @@ def test_instance_proxies_are_read():
     check_against_usd(xforms, [None, *xforms.times.tolist()])
 
 
-def test_sample_times_default_authored_and_rereads():
+@pytest.mark.parametrize("eager", [False, True])
+def test_sample_times_default_authored_and_rereads(eager):
     stage = Usd.Stage.CreateInMemory()
     rng = np.random.default_rng(1)
     static = UsdGeom.Xform.Define(stage, "/Static")
@@ -162,7 +170,8 @@ def test_sample_times_default_authored_and_rereads():
     add_op(only, rng, "orient", samples=(2.0, 4.0, 6.0), default=False)
     unused = UsdGeom.Xform.Define(stage, "/UnusedSampled")
     unused.GetPrim().CreateAttribute("xformOp:translate:spare", Sdf.ValueTypeNames.Double3).Set((1, 2, 3), 9.0)
-    xforms = read_stage(stage)
+    xforms = read_stage(stage, samples=eager)  # found in the locals' pass, or on first use
+    assert (xforms._sample_times is not None) == eager
     assert [t.tolist() for t in xforms.sample_times] == [[], [0.0, 4.0], [2.0, 4.0, 6.0], []]
     assert xforms.default_authored.tolist() == [True, True, False, True]
     assert xforms.animated.tolist() == [1, 2]

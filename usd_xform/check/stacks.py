@@ -13,6 +13,7 @@ prims.
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass
 from functools import partial
 from operator import methodcaller
@@ -27,6 +28,7 @@ from usd_xform.read.forked import map_ranges
 from usd_xform.read.opening import token_strings
 
 _OP_NAMESPACE = "xformOp:"
+_ORDER = "xformOpOrder"
 _is_op_name = methodcaller("startswith", _OP_NAMESPACE)
 
 #: Gf quaternion types and the Vt arrays that convert a list of them in one call;
@@ -70,8 +72,12 @@ class StackGroup:
 
 
 def _signature(prim: Usd.Prim) -> tuple:
-    order = prim.GetAttribute("xformOpOrder")
-    return _order_key(order.Get() if order else None), tuple(filter(_is_op_name, prim.GetAuthoredPropertyNames()))
+    """``(xformOpOrder key, authored xformOp: names)``.  An xformOpOrder that is not
+    authored has no value (the schema gives it no fallback), so it is read only where
+    the prim authors it."""
+    names = prim.GetAuthoredPropertyNames()
+    order = prim.GetAttribute(_ORDER).Get() if _ORDER in names else None
+    return _order_key(order), tuple(filter(_is_op_name, names))
 
 
 def _order_key(tokens) -> tuple | str:
@@ -87,13 +93,36 @@ def _order_key(tokens) -> tuple | str:
     return (len(tokens), text) if text.count(", ") == max(len(tokens) - 1, 0) else repr(tokens)
 
 
-def _group_rows(prims: list[Usd.Prim], skip: np.ndarray, start: int, stop: int) -> dict[tuple, list[int]]:
-    """The rows ``start:stop`` but those ``skip`` (N,) bool marks, by op-stack
-    signature, keys in order of first row."""
+def _group_rows(prims: list[Usd.Prim], skip: np.ndarray | None, start: int, stop: int) -> dict[tuple, list[int]]:
+    """The rows ``start:stop`` but those ``skip`` (N,) bool marks (None: none), by
+    op-stack signature, keys in order of first row."""
     groups: dict[tuple, list[int]] = {}
-    for i in np.flatnonzero(~skip[start:stop]).tolist():
-        groups.setdefault(_signature(prims[start + i]), []).append(start + i)
+    rows = range(start, stop) if skip is None else (np.flatnonzero(~skip[start:stop]) + start).tolist()
+    for i in rows:
+        groups.setdefault(_signature(prims[i]), []).append(i)
     return groups
+
+
+#: The rules that read :func:`stack_groups` (the matrix rules only for the op a finding
+#: names): a check running one of them reads the op stacks with the locals.  A rule
+#: left out still gets its groups, from a pass of their own.
+STACK_RULES = frozenset(("XF006", "XF008", "XF009", "XF010", "XF011", "XF012", "XF013", "XF014", "XF015"))
+
+
+def signature_pass(stage: Usd.Stage, codes) -> Callable[[list[Usd.Prim], int, int], dict] | None:
+    """The op-stack grouping as an ``extra`` pass of :func:`usd_xform.read.read_stage`
+    (read with the locals, in the same processes) when one of the rule ``codes`` reads
+    the groups (:data:`STACK_RULES`) and every row is grouped: on a stage without native
+    instances (:func:`usd_xform.check.prototypes.repeated_rows` marks none).  None
+    elsewhere: :func:`stack_groups` then reads on first use, after the repeated
+    instance proxies are known."""
+    if STACK_RULES.isdisjoint(codes) or stage.GetPrototypes():
+        return None
+    return partial(_group_rows_of, None)
+
+
+def _group_rows_of(skip: np.ndarray | None, prims: list[Usd.Prim], start: int, stop: int) -> dict[tuple, list[int]]:
+    return _group_rows(prims, skip, start, stop)
 
 
 def stack_groups(ctx: CheckContext) -> list[StackGroup]:
@@ -102,7 +131,10 @@ def stack_groups(ctx: CheckContext) -> list[StackGroup]:
 
     def compute(ctx: CheckContext) -> list[StackGroup]:
         groups: dict[tuple, list[int]] = {}
-        for part in ctx.xforms.map_ranges(partial(_group_rows, ctx.xforms.prims, repeated_rows(ctx))):  # rows in order
+        parts, ctx.xforms.extra_parts = ctx.xforms.extra_parts, None  # read with the locals (signature_pass): taken
+        if parts is None:
+            parts = ctx.xforms.map_ranges(partial(_group_rows, ctx.xforms.prims, repeated_rows(ctx)))
+        for part in parts:  # rows in order
             for key, rows in part.items():
                 groups.setdefault(key, []).extend(rows)
         return [
@@ -140,21 +172,25 @@ def _op_samples(ctx: CheckContext, wanted, members_of, with_default: bool, conve
     """Every value of the ops of types ``wanted`` of the prims ``members_of(group)``:
     per value its prim row, op, time (None = default), in order of group, prim, op,
     then time (default first), and ``convert(values)`` of the Gf values usd-core gives.
-    Read over ``ctx.xforms.jobs`` processes."""
+    Read over ``ctx.xforms.jobs`` processes; the time samples only of the prims whose
+    ops have some (``StageXforms.sample_times``)."""
     reads = []  # (row, op), in report order
     for group in stack_groups(ctx):
         ops = [op for op in group.stack.ops if op.op_type in wanted]
         if ops:
             reads += [(i, op) for i in members_of(group).tolist() for op in ops]
     prims, names = ctx.xforms.prims, [op.attr_name for _, op in reads]
+    sample_times = ctx.xforms.sample_times
     default = Usd.TimeCode.Default()
 
     def read(start: int, stop: int) -> tuple[list[int], list[float | None], object]:
         which, times, values = [], [], []
         for k in range(start, stop):
-            attr = prims[reads[k][0]].GetAttribute(names[k])
+            row = reads[k][0]
+            attr = prims[row].GetAttribute(names[k])
             found = [(None, attr.Get(default))] if with_default else []
-            found += [(float(t), attr.Get(t)) for t in attr.GetTimeSamples()]
+            if len(sample_times[row]):
+                found += [(float(t), attr.Get(t)) for t in attr.GetTimeSamples()]
             for t, value in found:
                 if value is not None:
                     which.append(k)
