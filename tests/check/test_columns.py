@@ -163,3 +163,23 @@ def test_values_the_encoders_write_differently_render_as_materialized():
     report = FileReport(file=f"%s {odd}.usda", findings=findings)
     assert isinstance(report.findings, Findings) and len(report.findings.batches) == 1
     assert_renders_as_materialized([report, FileReport(file="b.usda", findings=findings[3:9])], checked=False)
+
+
+@pytest.mark.parametrize("positions", [[], [0], [1, 0], [0, 2, 3]], ids=["none", "first", "reversed", "some"])
+def test_a_selection_of_the_findings_renders_only_those(write_usda, positions):
+    # what --fix keeps (the findings not fixed) is a take of the engine's findings
+    report = check_file(write_usda("f.usda", _flood_usda(2)), ALL)
+    for findings in (report.findings, Findings.of(list(report.findings)[:4])):
+        kept = findings.take(positions)
+        assert list(kept) == [list(findings)[k] for k in positions]
+        rendered = assert_renders_as_materialized([report.model_copy(update={"findings": kept})], checked=False)
+        assert len(json.loads(render_json(rendered))["findings"]) == len(positions)
+
+
+def test_fixed_findings_are_not_rendered(write_usda, tmp_path):
+    bad = write_usda("q.usda", xform("Spin", 'quatf xformOp:orient = (2, 0, 0, 0)\nuniform token[] xformOpOrder = ["xformOp:orient"]'))
+    from usd_xform.check.engine import FixOptions
+
+    report = check_file(bad, CheckOptions(), FixOptions(mode="output", output=str(tmp_path / "q.fixed.usda")))
+    assert [f.code for f in report.fixed] == ["XF006"] and not report.findings
+    assert json.loads(render_json(CheckReport.of([report])))["findings"] == []

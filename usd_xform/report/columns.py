@@ -290,7 +290,7 @@ class Findings(Sequence[Finding]):
         """``per_batch(batch)`` (one value per row) for every batch, the values gathered
         in report order: how renderers write every row of a batch at once."""
         values = [per_batch(b) for b in self.batches]
-        if len(values) == 1 and np.array_equal(self.where[:, 1], np.arange(len(self))):
+        if len(values) == 1 and len(values[0]) == len(self) and np.array_equal(self.where[:, 1], np.arange(len(self))):
             return values[0]
         flat = np.empty(sum(map(len, values)), dtype=object)
         flat[:] = [v for part in values for v in part]
