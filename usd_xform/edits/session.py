@@ -250,13 +250,18 @@ class EditSession:
         try:
             if not work.is_file():  # usd-core would make the folders again, or append to nothing
                 raise OSError(errno.ENOENT, f"its work file {work.name} was removed")
-            with captured_diagnostics():
-                saved = self.edit_layer.Save()
-            if not saved:
-                raise OSError(0, "saving the layer failed")
-            os.chmod(work, _file_mode(dest))
-            os.replace(work, dest)
-            discard.detach()
+            if _is_text(work) or not self.edit_layer.dirty:
+                with captured_diagnostics():
+                    saved = self.edit_layer.Save()
+                if not saved:
+                    raise OSError(0, "saving the layer failed")
+                os.chmod(work, _file_mode(dest))
+                os.replace(work, dest)
+                discard.detach()
+            else:
+                with captured_diagnostics():
+                    atomic_write(dest, lambda tmp: _export(self.edit_layer, tmp, self._encoding(dest)))
+                discard()
         except BaseException:
             discard()
             raise
