@@ -314,8 +314,9 @@ def _text(path_or_layer) -> str:
     ("s.usda", "o.usda", b"#usda"), ("s.usda", "o.usd", b"#usda"),
 ])
 def test_a_work_file_saved_in_place_holds_exactly_the_edited_layer(tmp_path, src_name, out_name, magic):
-    """The input copied by file, read once and saved in place (a crate appends) equals
-    the same edits made on an in-memory copy and exported: every spec, value and sample."""
+    """The input copied by file, read once and saved in place (a crate: exported beside
+    it) equals the same edits made on an in-memory copy and exported: every spec, value
+    and sample."""
     src = tmp_path / src_name
     if src.suffix == ".usd":
         _crate_scene(tmp_path / "s.usdc")

@@ -48,13 +48,16 @@ root layer, made in one of two ways:
 
 * a *work file*, when the destination keeps the input's encoding (text to ``.usda``,
   crate to ``.usdc``, either to ``.usd``): the input file is copied byte for byte to a
-  hidden temporary file beside the destination, the layer is read from there, and
-  :meth:`EditSession.save` saves that layer in place (usd-core's own save: a crate
-  layer keeps the values already in the file, appends what changed and rewrites its
-  tables) and renames it over the destination.  The layer is read once and held
-  once, with no in-memory copy to export.  A work file that is not saved is removed
-  by :meth:`EditSession.close` (or on leaving a ``with`` block, or when the session
-  is garbage-collected); only a process killed outright leaves it (``.OUT.*``);
+  hidden temporary file beside the destination and the layer is read from there (once,
+  values on demand).  :meth:`EditSession.save` saves a text layer in place and renames
+  the work file over the destination; an edited crate layer is exported to a second
+  hidden file beside the destination, renamed over it, and the work file is removed
+  (a crate saved in place would append the changed values and keep the replaced ones
+  as dead bytes, so the file would grow with every edit; the export is as compact as
+  any fresh export); with nothing edited the work file, the input's bytes, is the
+  output.  A work file that is not saved is removed by :meth:`EditSession.close` (or
+  on leaving a ``with`` block, or when the session is garbage-collected); only a
+  process killed outright leaves it (``.OUT.*``);
 * otherwise (a package, or a change of encoding) an unsaved in-memory copy of the
   input's root layer, identified as a file beside the input, exported on save.
 
@@ -244,24 +247,32 @@ class EditSession:
         return dest
 
     def _save_work_file(self, dest: Path) -> None:
-        """Save the edit layer into its work file and move that over ``dest``."""
+        """Write the edit layer to ``dest`` through its work file, which is gone after.
+
+        A text layer is saved into its work file (usd-core writes it whole) and that
+        replaces ``dest``; so does the work file of a layer nothing edited (the input's
+        bytes).  An edited crate layer is exported to a new file beside ``dest``
+        instead (:func:`atomic_write`): a crate saved in place appends the changed
+        values and keeps those they replace as dead bytes (a mirror of an animation
+        doubles the file, and each later edit grows it again), an export writes only
+        what the layer holds."""
         work, discard = self._work, self._discard
         self._work = self._discard = None
         try:
-            if not work.is_file():  # usd-core would make the folders again, or append to nothing
+            if not work.is_file():  # usd-core would make the folders again, or read a file gone
                 raise OSError(errno.ENOENT, f"its work file {work.name} was removed")
-            if _is_text(work) or not self.edit_layer.dirty:
-                with captured_diagnostics():
-                    saved = self.edit_layer.Save()
-                if not saved:
-                    raise OSError(0, "saving the layer failed")
-                os.chmod(work, _file_mode(dest))
-                os.replace(work, dest)
-                discard.detach()
-            else:
+            if self.edit_layer.dirty and not _is_text(work):
                 with captured_diagnostics():
                     atomic_write(dest, lambda tmp: _export(self.edit_layer, tmp, self._encoding(dest)))
                 discard()
+                return
+            with captured_diagnostics():
+                saved = self.edit_layer.Save()
+            if not saved:
+                raise OSError(0, "saving the layer failed")
+            os.chmod(work, _file_mode(dest))
+            os.replace(work, dest)
+            discard.detach()
         except BaseException:
             discard()
             raise
