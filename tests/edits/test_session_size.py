@@ -145,3 +145,19 @@ def test_a_crate_save_failing_half_way_leaves_the_old_output_and_no_work_file(tm
     assert "o.usdc: cannot write" in proc.stdout
     assert sorted(p.name for p in out_dir.iterdir()) == ["o.usdc"], "no half-written output, no work file"
     assert (out_dir / "o.usdc").read_bytes() == b"the previous output"
+
+
+def test_after_a_crate_output_the_stage_stays_readable_and_saves_again(tmp_path):
+    src = _array_scene(tmp_path / "s.usdc")
+    out = tmp_path / "o.usdc"
+    session = EditSession.open(src, "output", out)
+    _edit_all(session.stage, 0)
+    session.save()
+    first = out.read_bytes()
+    out.unlink()
+    np.testing.assert_array_equal(  # read from the layer whose work file is gone
+        np.asarray(session.stage.GetPrimAtPath("/World/P7").GetAttribute("weights").Get()), _values(0, 7)[1])
+    session.save()
+    assert out.read_bytes() == first
+    _assert_holds(out, 0)
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["o.usdc", "s.usdc"]
