@@ -256,7 +256,9 @@ def skeleton_phase(name: str, path: str, out_dir: str) -> dict:
         mode = "overlay" if name == "skel-overlay" else "output"
         report = mirror_file(path, options, output=os.path.join(out_dir, f"{name}.usdc"), mode=mode)
         rig = report.rigs[0]
-        result.update(pairs=len(rig.pairs), samples=rig.animation.samples, joints_written=rig.animation.joints)
+        result.update(pairs=len(rig.pairs), samples=rig.animation.samples, joints_written=rig.animation.joints,
+                      output_mb=round(os.path.getsize(os.path.join(out_dir, f"{name}.usdc")) / 1e6, 2),
+                      input_mb=round(os.path.getsize(path) / 1e6, 2))
     else:
         raise ValueError(name)
     result["seconds"] = time.perf_counter() - start

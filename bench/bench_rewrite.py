@@ -244,6 +244,8 @@ def every_phase(name: str, stage_path: str, targets_path: str, out_dir: str, mod
                                        for f in {r.op_form for r in report.targets}}.items()))
         result["max_residual"] = report.max_residual_world_error
         result["max_xformcache_error"] = _verify(output, targets_path)
+        result["output_mb"] = round(os.path.getsize(output) / 1e6, 2)  # an edited crate: as compact as an export
+        result["input_mb"] = round(os.path.getsize(stage_path) / 1e6, 2)
         return result
     else:
         raise ValueError(name)
