@@ -54,8 +54,9 @@ root layer, made in one of two ways:
   hidden file beside the destination, renamed over it, and the work file is removed
   (a crate saved in place would append the changed values and keep the replaced ones
   as dead bytes, so the file would grow with every edit; the export is as compact as
-  any fresh export); with nothing edited the work file, the input's bytes, is the
-  output.  A work file that is not saved is removed by :meth:`EditSession.close` (or
+  any fresh export, for about the same CPU time, while usd-core holds a copy of the
+  layer's data as it writes); with nothing edited the work file, the input's bytes, is
+  the output.  A work file that is not saved is removed by :meth:`EditSession.close` (or
   on leaving a ``with`` block, or when the session is garbage-collected); only a
   process killed outright leaves it (``.OUT.*``);
 * otherwise (a package, or a change of encoding) an unsaved in-memory copy of the
