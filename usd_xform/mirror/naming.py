@@ -65,6 +65,9 @@ from __future__ import annotations
 import re
 from collections.abc import Iterable, Sequence
 from dataclasses import dataclass
+from functools import lru_cache
+
+import numpy as np
 
 from usd_xform.errors import UsageError
 
@@ -86,22 +89,43 @@ class SidePattern:
         Each token to its partner token (both directions).
     left : frozenset
         The tokens that mean "left".
+    plain : bool
+        Whether ``regex`` reads a name only through its tokens (non-empty, without
+        digits or newlines) and single characters of context next to them, tested
+        against ``^``, ``$`` and classes of ASCII letters, digits and ``_`` (as every
+        built-in pattern and every ``LEFT=RIGHT`` pattern does).  Such a pattern
+        matches a name as it matches the name with each run of digits cut to one
+        (``Left17_3`` as ``Left0_0``), and names joined by newlines under
+        ``re.MULTILINE`` as each name alone, which lets many names be read at once
+        (:class:`PathSides`).  ``False`` (the default) reads every name alone.
     """
 
     name: str
     regex: re.Pattern
     swap: dict
     left: frozenset
+    plain: bool = False
 
     @classmethod
-    def of(cls, name: str, pairs: Sequence[tuple[str, str]], before: str = "", after: str = "") -> "SidePattern":
+    def of(
+        cls,
+        name: str,
+        pairs: Sequence[tuple[str, str]],
+        before: str = "",
+        after: str = "",
+        plain: bool | None = None,
+    ) -> "SidePattern":
         """A pattern from ``(left, right)`` token pairs with lookbehind ``before`` and
-        lookahead ``after`` regex context (without the ``(?<=``/``(?=`` wrappers)."""
+        lookahead ``after`` regex context (without the ``(?<=``/``(?=`` wrappers).
+        ``plain`` (see the class) defaults to whether the pattern is literal tokens
+        alone (no context) without digits or newlines."""
         tokens = sorted({t for pair in pairs for t in pair}, key=len, reverse=True)
         body = "|".join(re.escape(t) for t in tokens)
         regex = re.compile(f"{before}(?:{body}){after}")
         swap = {left: right for left, right in pairs} | {right: left for left, right in pairs}
-        return cls(name, regex, swap, frozenset(left for left, _ in pairs))
+        if plain is None:
+            plain = not before and not after and all(t and not re.search(r"[0-9\n]", t) for t in tokens)
+        return cls(name, regex, swap, frozenset(left for left, _ in pairs), plain)
 
     def side(self, path: str) -> str | None:
         """``"left"``/``"right"`` from the first token in ``path``, or ``None``."""
@@ -127,62 +151,29 @@ class SidePattern:
         return self.regex.sub(lambda m: self.swap[m.group(0)], component)
 
 
-class _PathSides:
-    """:meth:`SidePattern.side` and :meth:`SidePattern.swapped` of many paths, from the
-    (memoised) answer for the path's parent and its leaf: the components above a leaf
-    (a rig's groups, a limb's chain) are searched once, not once per path.  A token is
-    never empty, so an empty component has no side and swaps to itself."""
-
-    def __init__(self, pattern: SidePattern) -> None:
-        self.pattern = pattern
-        self.sides: dict[str, str | None] = {"": None}
-        self.swaps: dict[str, str] = {"": ""}
-
-    def side(self, parent: str, leaf: str) -> str | None:
-        """The side of ``parent + "/" + leaf`` (``parent`` may be empty)."""
-        side = self.sides.get(parent, _UNKNOWN)
-        if side is _UNKNOWN:
-            side = self.sides[parent] = self.side(*_split(parent))
-        return side if side is not None else self.pattern.component_side(leaf)
-
-    def swapped(self, parent: str, sep: str, leaf: str) -> str:
-        """The swapped path of ``parent + sep + leaf``."""
-        swapped = self.swaps.get(parent)
-        if swapped is None:
-            swapped = self.swaps[parent] = self.swapped(*parent.rpartition("/"))
-        return swapped + sep + self.pattern.swapped_component(leaf)
-
-
-def _split(path: str) -> tuple[str, str]:
-    parent, _, leaf = path.rpartition("/")
-    return parent, leaf
-
-
-_UNKNOWN = object()
-
-
 #: The built-in conventions, in the order they are tried.
 BUILTIN_PATTERNS: tuple[SidePattern, ...] = (
     # LeftArm, mixamorig_LeftArm, mixamorigLeftArm, left_arm, arm_left, LEFT_ARM
-    SidePattern.of("Left/Right", [("Left", "Right")], r"(?<![A-Z])", r"(?![a-z])"),
-    SidePattern.of("left/right", [("left", "right")], r"(?<![A-Za-z])", r"(?![a-z])"),
-    SidePattern.of("LEFT/RIGHT", [("LEFT", "RIGHT")], r"(?<![A-Z])", r"(?![A-Z])"),
-    SidePattern.of("_L_/_R_", [("L", "R"), ("l", "r")], r"(?<=_)", r"(?=_)"),
-    SidePattern.of("L_/R_", [("L", "R")], r"^", r"(?=_)"),
-    SidePattern.of("l_/r_", [("l", "r")], r"^", r"(?=_)"),
-    SidePattern.of("_L/_R", [("L", "R")], r"(?<=_)", r"$"),
-    SidePattern.of("_l/_r", [("l", "r")], r"(?<=_)", r"$"),
-    SidePattern.of("Lf/Rt", [("Lf", "Rt")], r"(?<![A-Za-z])", r"(?![a-z])"),
+    SidePattern.of("Left/Right", [("Left", "Right")], r"(?<![A-Z])", r"(?![a-z])", plain=True),
+    SidePattern.of("left/right", [("left", "right")], r"(?<![A-Za-z])", r"(?![a-z])", plain=True),
+    SidePattern.of("LEFT/RIGHT", [("LEFT", "RIGHT")], r"(?<![A-Z])", r"(?![A-Z])", plain=True),
+    SidePattern.of("_L_/_R_", [("L", "R"), ("l", "r")], r"(?<=_)", r"(?=_)", plain=True),
+    SidePattern.of("L_/R_", [("L", "R")], r"^", r"(?=_)", plain=True),
+    SidePattern.of("l_/r_", [("l", "r")], r"^", r"(?=_)", plain=True),
+    SidePattern.of("_L/_R", [("L", "R")], r"(?<=_)", r"$", plain=True),
+    SidePattern.of("_l/_r", [("l", "r")], r"(?<=_)", r"$", plain=True),
+    SidePattern.of("Lf/Rt", [("Lf", "Rt")], r"(?<![A-Za-z])", r"(?![a-z])", plain=True),
     # LEye/REye, LShldr (a lone letter before a capital), lShldr/rShldr
-    SidePattern.of("L/R", [("L", "R"), ("l", "r")], r"(?<![A-Za-z0-9])", r"(?=[A-Z])"),
+    SidePattern.of("L/R", [("L", "R"), ("l", "r")], r"(?<![A-Za-z0-9])", r"(?=[A-Z])", plain=True),
     # thighL, armL_01, footR2: a lone capital after a lower-case word (not URL, ball, meshLOD)
-    SidePattern.of("armL/armR", [("L", "R")], r"(?<=[a-z])", r"(?![A-Za-z])"),
+    SidePattern.of("armL/armR", [("L", "R")], r"(?<=[a-z])", r"(?![A-Za-z])", plain=True),
     # rightback_leg_geom, leftfoot: a side word run into a lower-case word (not leftover)
     SidePattern.of(
         "leftback/rightback",
         [("left", "right")],
         r"(?<![A-Za-z])",
         r"(?=[a-z])(?!(?:over|y|ist|eous|ful|ly|ness)s?(?![a-z]))",
+        plain=True,
     ),
 )
 
@@ -230,45 +221,186 @@ def side_token_paths(paths: Sequence[str], patterns: Sequence[SidePattern] = BUI
     return [i for i, mask in enumerate(side_token_masks(paths, patterns)) if mask]
 
 
+@dataclass(frozen=True)
+class NamePair:
+    """Indices of a left and a right path and the pattern that paired them."""
+
+    left: int
+    right: int
+    pattern: str
+
+
+_DIGITS = re.compile(r"[0-9]+")
+_CODE = {None: 0, LEFT: 1, RIGHT: 2}  # a side as PathSides stores it
+
+
+def _joined(names: Sequence[str]) -> str | None:
+    """``names`` joined by newlines, or ``None`` when a name holds one (or there are none)."""
+    text = "\n".join(names)
+    return text if names and text.count("\n") == len(names) - 1 else None
+
+
+@lru_cache(maxsize=None)
+def _multiline(regex: re.Pattern) -> re.Pattern:
+    return re.compile(regex.pattern, regex.flags | re.MULTILINE)
+
+
+def _swapped_components(pattern: SidePattern, names: Sequence[str]) -> list[str]:
+    """:meth:`SidePattern.swapped_component` of each of ``names``: for a plain pattern
+    one substitution over the names joined by newlines."""
+    text = _joined(names) if pattern.plain else None
+    if text is None:
+        return [pattern.swapped_component(name) for name in names]
+    return _multiline(pattern.regex).sub(lambda m: pattern.swap[m.group(0)], text).split("\n")
+
+
+def _name_sides(names: list[str], patterns: Sequence[SidePattern]) -> np.ndarray:
+    """The side of each of the distinct ``names`` (single components) under each
+    pattern, shape (len(names), len(patterns)) int8: 0 no token, 1 left, 2 right (the
+    first token's).  With plain patterns only, each name is read as its key (runs of
+    digits cut to one, :class:`SidePattern`), so ``Left0_0`` ... ``Left999_9`` are
+    searched once; only the keys some pattern finds a token in are searched pattern by
+    pattern."""
+    keys = names
+    if all(p.plain for p in patterns):
+        text = _joined(names)
+        keys = _DIGITS.sub("0", text).split("\n") if text is not None else names
+    distinct = list(dict.fromkeys(keys))
+    sides = np.zeros((len(distinct), len(patterns)), dtype=np.int8)
+    sided = sided_names(distinct, patterns)
+    if not sided:
+        return np.zeros((len(names), len(patterns)), dtype=np.int8)
+    row = {key: k for k, key in enumerate(distinct)}
+    for key in sided:
+        sides[row[key]] = [_CODE[p.component_side(key)] for p in patterns]
+    return sides[[row[key] for key in keys]] if keys is not names else sides
+
+
+class PathSides:
+    """The side of each of many paths under each pattern, and the name pairs.
+
+    The paths and the prefixes above them that are not paths themselves (a Scope
+    above Xforms, a rig root) are *nodes*, each its parent node (-1 at the top), the
+    separator before its leaf (``"/"``, or ``""`` for a top component) and its leaf.
+    A node's side under a pattern is its parent's when the parent has one, else its
+    leaf's (:func:`_name_sides`, each distinct leaf read once); it is carried down all
+    levels at once by pointer jumping, shape (nodes, patterns).  The swapped path of a
+    left node is its parent's swapped path (or the parent, without a token) and its
+    swapped leaf, the leaves swapped together (:func:`_swapped_components`).  A token
+    is never empty, except in a user regex: a pattern that finds a token in ``""``
+    (the empty prefix of ``/World``) sets that bit in every path's mask, never a side.
+
+    Attributes
+    ----------
+    paths : sequence of str
+    patterns : sequence of SidePattern
+    sides : numpy.ndarray
+        Shape (len(paths), len(patterns)) int8: 0 no token, 1 left, 2 right.
+    """
+
+    def __init__(self, paths: Sequence[str], patterns: Sequence[SidePattern] = BUILTIN_PATTERNS) -> None:
+        self.paths, self.patterns = paths, patterns
+        strings = list(dict.fromkeys(paths))
+        node_of = {s: n for n, s in enumerate(strings)}
+        splits = [s.rpartition("/") for s in strings]
+        found = splits
+        while missing := list(dict.fromkeys(parent for parent, _, _ in found if parent and parent not in node_of)):
+            node_of.update((m, len(strings) + k) for k, m in enumerate(missing))
+            strings += missing
+            found = [m.rpartition("/") for m in missing]
+            splits += found
+        self._strings, self._seps = strings, [sep for _, sep, _ in splits]
+        self._parent = np.array([node_of[parent] if parent else -1 for parent, _, _ in splits], dtype=np.int64)
+        leaves = [leaf for _, _, leaf in splits]
+        self._names = list(dict.fromkeys(leaves))
+        name_row = {name: k for k, name in enumerate(self._names)}
+        self._leaf = np.array([name_row[leaf] for leaf in leaves], dtype=np.int64)
+        self._name_sides = _name_sides(self._names, patterns)
+        self._node_sides = self._carried(self._name_sides[self._leaf])
+        self._node = np.array([node_of[p] for p in paths], dtype=np.int64)
+        self.sides = self._node_sides[self._node]
+        self._empty = [bool(p.regex.search("")) for p in patterns]
+
+    def _carried(self, sides: np.ndarray) -> np.ndarray:
+        """Each node's side: its outermost component's with a side (pointer jumping
+        over ``parent``; ``sides`` as the leaves give them, shape (nodes, patterns))."""
+        if not sides.any():
+            return sides
+        count = len(sides)
+        sides = np.concatenate([sides, np.zeros((1, sides.shape[1]), dtype=sides.dtype)])
+        up = np.append(np.where(self._parent < 0, count, self._parent), count)
+        while (up < count).any():
+            above = sides[up]  # the outermost side from up (excluded) ... to the node
+            sides = np.where(above != 0, above, sides)
+            up = up[up]
+        return sides[:count]
+
+    def sided(self) -> np.ndarray:
+        """Whether each path has a side token of some pattern, shape (len(paths),) bool."""
+        return (self.sides != 0).any(axis=1) | any(self._empty)
+
+    def masks(self) -> list[int]:
+        """:func:`side_token_masks` of the paths."""
+        bits = (self.sides != 0) | np.array(self._empty, dtype=bool)
+        if bits.shape[1] < 63:
+            return (bits.astype(np.int64) << np.arange(bits.shape[1], dtype=np.int64)).sum(axis=1).tolist()
+        masks = [0] * len(bits)
+        for k in range(bits.shape[1]):
+            for i in np.flatnonzero(bits[:, k]).tolist():
+                masks[i] |= 1 << k
+        return masks
+
+    def _swapped(self, k: int) -> dict[int, str]:
+        """The swapped path (pattern ``k``) of every left node, parents first."""
+        pattern, left = self.patterns[k], np.flatnonzero(self._node_sides[:, k] == 1)
+        tokened = np.unique(self._leaf[left])
+        tokened = tokened[self._name_sides[tokened, k] != 0]  # the leaves with a token to swap
+        swapped_name = dict(zip(tokened.tolist(), _swapped_components(pattern, [self._names[n] for n in tokened])))
+        depth = np.array([self._strings[n].count("/") for n in left.tolist()], dtype=np.int64)
+        order = left[np.argsort(depth, kind="stable")]
+        strings, seps, names = self._strings, self._seps, self._names
+        swapped: dict[int, str] = {}
+        for n, p, name in zip(order.tolist(), self._parent[order].tolist(), self._leaf[order].tolist()):
+            above = "" if p < 0 else swapped.get(p, strings[p])  # a left node's parent is left or has no token
+            swapped[n] = above + seps[n] + swapped_name.get(name, names[name])
+        return swapped
+
+    def pair_rows(self) -> tuple[list[int], list[int], list[int]]:
+        """The name pairs as columns: left and right path indices and the index of the
+        pattern that paired them, ordered by the left index (:func:`pair_by_name`)."""
+        if not self.sides.any():
+            return [], [], []
+        index = {p: i for i, p in enumerate(self.paths)}
+        node = self._node.tolist()
+        partner: dict[int, int] = {}
+        found = []
+        for k in range(len(self.patterns)):
+            lefts = np.flatnonzero(self.sides[:, k] == 1).tolist()
+            if not lefts:
+                continue
+            swapped = self._swapped(k)
+            for i in lefts:
+                if i in partner:
+                    continue
+                j = index.get(swapped[node[i]])
+                if j is None or j == i or j in partner:
+                    continue
+                partner[i], partner[j] = j, i
+                found.append((i, j, k))
+        found.sort()
+        return [i for i, _, _ in found], [j for _, j, _ in found], [k for _, _, k in found]
+
+    def pairs(self) -> list[NamePair]:
+        """:func:`pair_by_name` of the paths."""
+        names = [p.name for p in self.patterns]
+        return [NamePair(i, j, names[k]) for i, j, k in zip(*self.pair_rows())]
+
+
 def side_token_masks(paths: Sequence[str], patterns: Sequence[SidePattern] = BUILTIN_PATTERNS) -> list[int]:
     """For each of the ``paths``, the patterns that find a side token in some component
-    of it, as bits (bit ``k`` = ``patterns[k]``; 0 = no side under any pattern).
-
-    A path's components are its leaf and its parent path's components, so each
-    distinct name is searched once (one combined regex over all names, then each
-    pattern over the names that matched it) and each path's mask is its leaf's or'ed
-    with its parent's; prefixes are visited only where a parent path is not itself one
-    of ``paths`` (a Scope above Xforms, a rig root).
-    """
-    split: dict[str, tuple] = {}  # every path and prefix (but "") -> (parent prefix, "/", leaf)
-    pending = set(paths) - {""}
-    while pending:
-        found = {path: path.rpartition("/") for path in pending}
-        split.update(found)
-        pending = {parent for parent, _, _ in found.values() if parent and parent not in split}
-    sided = sided_names({leaf for _, _, leaf in split.values()} | {""}, patterns)
-    if not sided:
-        return [0] * len(paths)
-    name_mask = dict.fromkeys(sided, 0)
-    for bit, pattern in enumerate(patterns):
-        for name in filter(pattern.regex.search, sided):
-            name_mask[name] |= 1 << bit
-    empty = name_mask.get("", 0)  # a pattern that matches an empty component
-    mask_of: dict[str, int] = {"": empty}
-
-    def lookup(path: str) -> int:
-        chain = []
-        while path not in mask_of:
-            chain.append(path)
-            path = split[path][0]
-        mask = mask_of[path]
-        for prefix in reversed(chain):
-            mask |= name_mask.get(split[prefix][2], 0)
-            mask_of[prefix] = mask
-        return mask
-
-    return [lookup(path) for path in paths]
-
+    of it, as bits (bit ``k`` = ``patterns[k]``; 0 = no side under any pattern); see
+    :class:`PathSides`."""
+    return PathSides(paths, patterns).masks()
 
 def placement_key(path: str, patterns: Sequence[SidePattern] = BUILTIN_PATTERNS, mask: int = -1) -> str:
     """``path`` with every side token of every pattern removed (``LeftArm/Hand`` ->
@@ -321,20 +453,7 @@ def patterns_for(specs: Sequence[str] | None = None, builtins: bool = True) -> l
     return patterns
 
 
-@dataclass(frozen=True)
-class NamePair:
-    """Indices of a left and a right path and the pattern that paired them."""
-
-    left: int
-    right: int
-    pattern: str
-
-
-def pair_by_name(
-    paths: Sequence[str],
-    patterns: Sequence[SidePattern] = BUILTIN_PATTERNS,
-    masks: Sequence[int] | None = None,
-) -> list[NamePair]:
+def pair_by_name(paths: Sequence[str], patterns: Sequence[SidePattern] = BUILTIN_PATTERNS) -> list[NamePair]:
     """Pair ``paths`` by swapping side tokens on the whole path.
 
     Parameters
@@ -343,40 +462,14 @@ def pair_by_name(
         Joint paths (``Hips/LeftUpLeg``) or prim paths; ``/``-separated.
     patterns : sequence of SidePattern
         Tried in order; a path is paired by the first that finds an existing partner.
-    masks : sequence of int, optional
-        ``side_token_masks(paths, patterns)`` when the caller has it already.
 
     Returns
     -------
     list of NamePair
-        Each path in at most one pair, ordered by the left path's index.
+        Each path in at most one pair, ordered by the left path's index (as
+        :meth:`PathSides.pairs`, which also gives the paths' masks).
     """
-    if masks is None:
-        masks = side_token_masks(paths, patterns)
-    by_pattern: list[list[int]] = [[] for _ in patterns]  # the paths each pattern finds a token in
-    for i, mask in enumerate(masks):
-        while mask:
-            low = mask & -mask
-            by_pattern[low.bit_length() - 1].append(i)
-            mask ^= low
-    if not any(by_pattern):
-        return []
-    index = {p: i for i, p in enumerate(paths)}
-    partner: dict[int, NamePair] = {}
-    for pattern, candidates in zip(patterns, by_pattern):
-        sides = _PathSides(pattern)
-        for i in candidates:
-            if i in partner:
-                continue
-            parent, sep, leaf = paths[i].rpartition("/")
-            if sides.side(parent, leaf) != LEFT:
-                continue
-            j = index.get(sides.swapped(parent, sep, leaf))
-            if j is None or j == i or j in partner:
-                continue
-            partner[i] = partner[j] = NamePair(i, j, pattern.name)
-    return sorted({id(p): p for p in partner.values()}.values(), key=lambda p: p.left)
-
+    return PathSides(paths, patterns).pairs()
 
 def pair_by_leaf_name(
     paths: Sequence[str],

@@ -23,14 +23,7 @@ import numpy as np
 from usd_xform.conventions import Plane
 from usd_xform.errors import UsageError
 from usd_xform.mirror.geometric import pair_by_position
-from usd_xform.mirror.naming import (
-    SidePattern,
-    pair_by_leaf_name,
-    pair_by_name,
-    placement_key,
-    side_of,
-    side_token_masks,
-)
+from usd_xform.mirror.naming import PathSides, SidePattern, pair_by_leaf_name, placement_key, side_of
 from usd_xform.mirror.plane import PlaneFit, fit_offset, fit_plane, plane_errors, rig_size
 
 #: Default geometric tolerance, as a fraction of the rig size (bounding-box diagonal).
@@ -119,14 +112,6 @@ def _pair_by_structure(paths, parent_index, candidates, mate: dict, rights: set,
     return found
 
 
-def _positions(positions: np.ndarray, pairs: list[tuple[int, int]]) -> tuple[np.ndarray, np.ndarray]:
-    """Left and right positions of ``pairs``, each shape (K, 3)."""
-    if not pairs:
-        return np.zeros((0, 3)), np.zeros((0, 3))
-    index = np.array(pairs, dtype=np.int64)
-    return positions[index[:, 0]], positions[index[:, 1]]
-
-
 def _plane_by_position(parent_index, positions, offset, tolerance, sided, places, where):
     """Without name pairs: try each plane (through the rig's median along its normal,
     or at ``offset``) and keep the one that pairs the most joints by position."""
@@ -213,11 +198,13 @@ def find_pairs(
     size = rig_size(positions)
     tolerance = position_tolerance * size
     where = where or "rig"
-    masks = side_token_masks(paths, patterns)
-    named = pair_by_name(paths, patterns, masks)
-    known = [(p.left, p.right) for p in named]
-    left, right = _positions(positions, known)
-    sided = np.array(masks, dtype=bool)  # a side token under some pattern
+    sides = PathSides(paths, patterns)
+    masks = sides.masks()
+    lefts, rights, by = sides.pair_rows()
+    named = bool(lefts)
+    known = list(zip(lefts, rights))
+    left, right = positions[lefts], positions[rights]
+    sided = sides.sided()  # a side token under some pattern
     fitted = plane is None or str(plane) == "auto"
     if not fitted:
         fit = PlaneFit(Plane(plane), float(offset or 0.0), np.zeros(0))
@@ -237,16 +224,23 @@ def find_pairs(
         sign = -1.0 if named and np.median(left[:, fit.plane.normal_axis] - fit.offset) < 0 else 1.0
         result = pair_by_position(parent_index, positions, known, fit.plane, fit.offset, tolerance, sign, sided, places)
 
-    pairs = [Pair(p.left, p.right, f"name:{p.pattern}", 0.0) for p in named]
+    # the pairs as columns (left, right, method), in the order they are found
+    by_name = [f"name:{p.name}" for p in patterns]
+    methods = [by_name[k] for k in by]
     if result is not None:
-        pairs += [Pair(i, j, "geometric", 0.0) for i, j, _ in result.pairs]
+        lefts += [i for i, _, _ in result.pairs]
+        rights += [j for _, j, _ in result.pairs]
+        methods += ["geometric"] * len(result.pairs)
         center, remaining = result.center, result.unpaired
     else:
-        paired = {i for p in pairs for i in (p.left, p.right)}
-        center, remaining = [], [i for i in range(len(paths)) if i not in paired]
-    mate = {i: i for i in center} | {p.left: p.right for p in pairs} | {p.right: p.left for p in pairs}
-    structural = _pair_by_structure(paths, parent_index, remaining, mate, {p.right for p in pairs}, patterns, sided)
-    pairs += [Pair(i, j, "structure", 0.0) for i, j in structural]
+        free = np.ones(len(paths), dtype=bool)
+        free[lefts] = free[rights] = False
+        center, remaining = [], np.flatnonzero(free).tolist()
+    mate = {i: i for i in center} | dict(zip(lefts, rights)) | dict(zip(rights, lefts))
+    structural = _pair_by_structure(paths, parent_index, remaining, mate, set(rights), patterns, sided)
+    lefts += [i for i, _ in structural]
+    rights += [j for _, j in structural]
+    methods += ["structure"] * len(structural)
     remaining = [i for i in remaining if i not in mate]
 
     def compatible(i: int, j: int) -> bool:
@@ -254,18 +248,21 @@ def find_pairs(
         return (pi < 0 and pj < 0) or (pi >= 0 and mate.get(pi) == pj)
 
     leaves = pair_by_leaf_name(paths, remaining, compatible, patterns)
-    pairs += [Pair(p.left, p.right, f"name:{p.pattern}", 0.0) for p in leaves]
+    lefts += [p.left for p in leaves]
+    rights += [p.right for p in leaves]
+    methods += [f"name:{p.pattern}" for p in leaves]
     leaf_paired = {i for p in leaves for i in (p.left, p.right)}
     unpaired = [i for i in remaining if i not in leaf_paired]
 
-    all_left, all_right = _positions(positions, [(p.left, p.right) for p in pairs])
-    if fitted and offset is None and len(pairs) > len(named):
+    all_left, all_right = positions[lefts], positions[rights]
+    if fitted and offset is None and len(lefts) > len(by):
         fit = PlaneFit(fit.plane, fit_offset(all_left, all_right, fit.plane), np.zeros(0))
     errors = plane_errors(all_left, all_right, fit.plane, fit.offset)
     fit = PlaneFit(fit.plane, fit.offset, errors)
-    pairs = [Pair(p.left, p.right, p.method, float(e)) for p, e in zip(pairs, errors)]
+    order = np.argsort(np.array(lefts, dtype=np.int64), kind="stable").tolist()
+    pairs = [Pair(lefts[k], rights[k], methods[k], e) for k, e in zip(order, errors[order].tolist())]
     return Pairing(
-        pairs=sorted(pairs, key=lambda p: p.left),
+        pairs=pairs,
         center=sorted(center),
         unpaired=sorted(unpaired),
         plane=fit,
