@@ -90,12 +90,12 @@ class SidePattern:
     left : frozenset
         The tokens that mean "left".
     plain : bool
-        Whether ``regex`` reads a name only through its tokens (non-empty, without
-        digits or newlines) and single characters of context next to them, tested
+        Whether ``regex`` (without capture groups) reads a name only through its
+        tokens (non-empty, without digits or newlines) and single characters of context next to them, tested
         against ``^``, ``$`` and classes of ASCII letters, digits and ``_`` (as every
         built-in pattern and every ``LEFT=RIGHT`` pattern does).  Such a pattern
-        matches a name as it matches the name with each run of digits cut to one
-        (``Left17_3`` as ``Left0_0``), and names joined by newlines under
+        matches a name as it matches the name with every ASCII digit read as ``0``
+        (``Left17_3`` as ``Left00_0``), and names joined by newlines under
         ``re.MULTILINE`` as each name alone, which lets many names be read at once
         (:class:`PathSides`).  ``False`` (the default) reads every name alone.
     """
@@ -230,41 +230,43 @@ class NamePair:
     pattern: str
 
 
-_DIGITS = re.compile(r"[0-9]+")
+_ZEROS = bytes.maketrans(b"123456789", b"000000000")  # every ASCII digit to 0 (UTF-8 keeps them single bytes)
 _CODE = {None: 0, LEFT: 1, RIGHT: 2}  # a side as PathSides stores it
 
 
-def _joined(names: Sequence[str]) -> str | None:
-    """``names`` joined by newlines, or ``None`` when a name holds one (or there are none)."""
-    text = "\n".join(names)
-    return text if names and text.count("\n") == len(names) - 1 else None
-
-
 @lru_cache(maxsize=None)
-def _multiline(regex: re.Pattern) -> re.Pattern:
-    return re.compile(regex.pattern, regex.flags | re.MULTILINE)
+def _lines(regex: re.Pattern) -> re.Pattern:
+    """``regex`` captured whole, with ``^``/``$`` at every line."""
+    return re.compile(f"({regex.pattern})", regex.flags | re.MULTILINE)
 
 
-def _swapped_components(pattern: SidePattern, names: Sequence[str]) -> list[str]:
-    """:meth:`SidePattern.swapped_component` of each of ``names``: for a plain pattern
-    one substitution over the names joined by newlines."""
-    text = _joined(names) if pattern.plain else None
-    if text is None:
-        return [pattern.swapped_component(name) for name in names]
-    return _multiline(pattern.regex).sub(lambda m: pattern.swap[m.group(0)], text).split("\n")
+def _swapped_names(pattern: SidePattern, names: Sequence[str]) -> list[str]:
+    """:meth:`SidePattern.swapped_component` of each of ``names``.  For a plain
+    pattern (without capture groups) one split over the names as lines: the tokens
+    are every other piece, each swapped by one dict lookup."""
+    text = "\n".join(names) if pattern.plain and not pattern.regex.groups else ""
+    if not names or text.count("\n") != len(names) - 1:
+        return [pattern.swapped_component(name) for name in names]  # not plain, or a name holds a newline
+    pieces = _lines(pattern.regex).split(text)
+    pieces[1::2] = map(pattern.swap.__getitem__, pieces[1::2])
+    return "".join(pieces).split("\n")
+
+
+def _digits_as_zeros(text: str) -> str:
+    return text.encode("utf-8", "surrogatepass").translate(_ZEROS).decode("utf-8", "surrogatepass")
 
 
 def _name_sides(names: list[str], patterns: Sequence[SidePattern]) -> np.ndarray:
     """The side of each of the distinct ``names`` (single components) under each
     pattern, shape (len(names), len(patterns)) int8: 0 no token, 1 left, 2 right (the
-    first token's).  With plain patterns only, each name is read as its key (runs of
-    digits cut to one, :class:`SidePattern`), so ``Left0_0`` ... ``Left999_9`` are
+    first token's).  With plain patterns only, each name is read as its key (every
+    digit read as 0, :class:`SidePattern`), so ``Left10_1`` ... ``Left99_9`` are
     searched once; only the keys some pattern finds a token in are searched pattern by
     pattern."""
     keys = names
-    if all(p.plain for p in patterns):
-        text = _joined(names)
-        keys = _DIGITS.sub("0", text).split("\n") if text is not None else names
+    text = "\n".join(names) if all(p.plain for p in patterns) else ""
+    if names and text.count("\n") == len(names) - 1:  # (no name holds a newline)
+        keys = _digits_as_zeros(text).split("\n")
     distinct = list(dict.fromkeys(keys))
     sides = np.zeros((len(distinct), len(patterns)), dtype=np.int8)
     sided = sided_names(distinct, patterns)
@@ -280,15 +282,16 @@ class PathSides:
     """The side of each of many paths under each pattern, and the name pairs.
 
     The paths and the prefixes above them that are not paths themselves (a Scope
-    above Xforms, a rig root) are *nodes*, each its parent node (-1 at the top), the
-    separator before its leaf (``"/"``, or ``""`` for a top component) and its leaf.
-    A node's side under a pattern is its parent's when the parent has one, else its
-    leaf's (:func:`_name_sides`, each distinct leaf read once); it is carried down all
-    levels at once by pointer jumping, shape (nodes, patterns).  The swapped path of a
-    left node is its parent's swapped path (or the parent, without a token) and its
-    swapped leaf, the leaves swapped together (:func:`_swapped_components`).  A token
-    is never empty, except in a user regex: a pattern that finds a token in ``""``
-    (the empty prefix of ``/World``) sets that bit in every path's mask, never a side.
+    above Xforms, a rig root) are *nodes*, each with its parent node (-1 at the top)
+    and its leaf.  A node's side under a pattern is its parent's when the parent has
+    one, else its leaf's (:func:`_name_sides`: each distinct leaf read once); it is
+    carried down all levels at once by pointer jumping over arrays of shape (nodes,
+    patterns).  The swapped path of a left node is its parent's swapped path (or the
+    parent itself, which then has no token) and its swapped leaf, the leaves swapped
+    together (:func:`_swapped_names`); each pattern pairs its left paths in index
+    order with the paths those name.  A token is never empty, except in a user regex: a pattern that finds a
+    token in ``""`` (the empty prefix of ``/World``) sets that bit in every path's
+    mask, never a side.
 
     Attributes
     ----------
@@ -301,6 +304,7 @@ class PathSides:
     def __init__(self, paths: Sequence[str], patterns: Sequence[SidePattern] = BUILTIN_PATTERNS) -> None:
         self.paths, self.patterns = paths, patterns
         strings = list(dict.fromkeys(paths))
+        distinct = len(strings) == len(paths)
         node_of = {s: n for n, s in enumerate(strings)}
         splits = [s.rpartition("/") for s in strings]
         found = splits
@@ -317,7 +321,7 @@ class PathSides:
         self._leaf = np.array([name_row[leaf] for leaf in leaves], dtype=np.int64)
         self._name_sides = _name_sides(self._names, patterns)
         self._node_sides = self._carried(self._name_sides[self._leaf])
-        self._node = np.array([node_of[p] for p in paths], dtype=np.int64)
+        self._node = np.arange(len(paths)) if distinct else np.array([node_of[p] for p in paths], dtype=np.int64)
         self.sides = self._node_sides[self._node]
         self._empty = [bool(p.regex.search("")) for p in patterns]
 
@@ -355,7 +359,7 @@ class PathSides:
         pattern, left = self.patterns[k], np.flatnonzero(self._node_sides[:, k] == 1)
         tokened = np.unique(self._leaf[left])
         tokened = tokened[self._name_sides[tokened, k] != 0]  # the leaves with a token to swap
-        swapped_name = dict(zip(tokened.tolist(), _swapped_components(pattern, [self._names[n] for n in tokened])))
+        swapped_name = dict(zip(tokened.tolist(), _swapped_names(pattern, [self._names[n] for n in tokened])))
         depth = np.array([self._strings[n].count("/") for n in left.tolist()], dtype=np.int64)
         order = left[np.argsort(depth, kind="stable")]
         strings, seps, names = self._strings, self._seps, self._names
@@ -376,9 +380,7 @@ class PathSides:
         found = []
         for k in range(len(self.patterns)):
             lefts = np.flatnonzero(self.sides[:, k] == 1).tolist()
-            if not lefts:
-                continue
-            swapped = self._swapped(k)
+            swapped = self._swapped(k) if lefts else {}
             for i in lefts:
                 if i in partner:
                     continue
@@ -401,6 +403,7 @@ def side_token_masks(paths: Sequence[str], patterns: Sequence[SidePattern] = BUI
     of it, as bits (bit ``k`` = ``patterns[k]``; 0 = no side under any pattern); see
     :class:`PathSides`."""
     return PathSides(paths, patterns).masks()
+
 
 def placement_key(path: str, patterns: Sequence[SidePattern] = BUILTIN_PATTERNS, mask: int = -1) -> str:
     """``path`` with every side token of every pattern removed (``LeftArm/Hand`` ->
