@@ -244,8 +244,8 @@ def _swapped_names(pattern: SidePattern, names: Sequence[str]) -> list[str]:
     """:meth:`SidePattern.swapped_component` of each of ``names``.  For a plain
     pattern (without capture groups) one split over the names as lines: the tokens
     are every other piece, each swapped by one dict lookup."""
-    text = "\n".join(names) if pattern.plain and not pattern.regex.groups else ""
-    if not names or text.count("\n") != len(names) - 1:
+    text = "\n".join(names) if pattern.plain and not pattern.regex.groups else None
+    if not names or text is None or text.count("\n") != len(names) - 1:
         return [pattern.swapped_component(name) for name in names]  # not plain, or a name holds a newline
     pieces = _lines(pattern.regex).split(text)
     pieces[1::2] = map(pattern.swap.__getitem__, pieces[1::2])
@@ -264,9 +264,10 @@ def _name_sides(names: list[str], patterns: Sequence[SidePattern]) -> np.ndarray
     searched once; only the keys some pattern finds a token in are searched pattern by
     pattern."""
     keys = names
-    text = "\n".join(names) if all(p.plain for p in patterns) else ""
-    if names and text.count("\n") == len(names) - 1:  # (no name holds a newline)
-        keys = _digits_as_zeros(text).split("\n")
+    if names and all(p.plain for p in patterns):
+        text = "\n".join(names)
+        if text.count("\n") == len(names) - 1:  # no name holds a newline
+            keys = _digits_as_zeros(text).split("\n")
     distinct = list(dict.fromkeys(keys))
     sides = np.zeros((len(distinct), len(patterns)), dtype=np.int8)
     sided = sided_names(distinct, patterns)
