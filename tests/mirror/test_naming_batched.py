@@ -14,11 +14,12 @@ from usd_xform.mirror.naming import (
     NamePair,
     PathSides,
     SidePattern,
+    _name_sides,
+    _swapped_names,
     pair_by_name,
     patterns_for,
     side_token_masks,
 )
-from usd_xform.mirror.naming import _name_sides, _swapped_names
 
 SIDES = [("Left", "Right"), ("left", "right"), ("LEFT", "RIGHT"), ("L", "R"), ("l", "r"), ("Lf", "Rt"), ("Lft", "Rgt"),
          ("izq", "der"), ("Gauche", "Droite")]

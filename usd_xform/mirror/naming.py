@@ -65,7 +65,8 @@ from __future__ import annotations
 import re
 from collections.abc import Iterable, Sequence
 from dataclasses import dataclass
-from functools import lru_cache
+from functools import cache
+from itertools import repeat
 
 import numpy as np
 
@@ -234,7 +235,7 @@ _ZEROS = bytes.maketrans(b"123456789", b"000000000")  # every ASCII digit to 0 (
 _CODE = {None: 0, LEFT: 1, RIGHT: 2}  # a side as PathSides stores it
 
 
-@lru_cache(maxsize=None)
+@cache
 def _lines(regex: re.Pattern) -> re.Pattern:
     """``regex`` captured whole, with ``^``/``$`` at every line."""
     return re.compile(f"({regex.pattern})", regex.flags | re.MULTILINE)
@@ -306,20 +307,23 @@ class PathSides:
         self.paths, self.patterns = paths, patterns
         strings = list(dict.fromkeys(paths))
         distinct = len(strings) == len(paths)
-        node_of = {s: n for n, s in enumerate(strings)}
-        splits = [s.rpartition("/") for s in strings]
+        node_of = dict(zip(strings, range(len(strings))))
+        splits = list(map(str.rpartition, strings, repeat("/")))
         found = splits
         while missing := list(dict.fromkeys(parent for parent, _, _ in found if parent and parent not in node_of)):
-            node_of.update((m, len(strings) + k) for k, m in enumerate(missing))
+            node_of.update(zip(missing, range(len(strings), len(strings) + len(missing))))
             strings += missing
-            found = [m.rpartition("/") for m in missing]
+            found = list(map(str.rpartition, missing, repeat("/")))
             splits += found
-        self._strings, self._seps = strings, [sep for _, sep, _ in splits]
-        self._parent = np.array([node_of[parent] if parent else -1 for parent, _, _ in splits], dtype=np.int64)
-        leaves = [leaf for _, _, leaf in splits]
+        parents, seps, leaves = zip(*splits) if splits else ((), (), ())
+        top = node_of.pop("", None)  # the path "" (if any) is nobody's parent: "/World" is at the top
+        self._strings, self._seps = strings, seps
+        self._parent = np.fromiter(map(node_of.get, parents, repeat(-1)), dtype=np.int64, count=len(parents))
+        if top is not None:
+            node_of[""] = top
         self._names = list(dict.fromkeys(leaves))
-        name_row = {name: k for k, name in enumerate(self._names)}
-        self._leaf = np.array([name_row[leaf] for leaf in leaves], dtype=np.int64)
+        name_row = dict(zip(self._names, range(len(self._names))))
+        self._leaf = np.fromiter(map(name_row.__getitem__, leaves), dtype=np.int64, count=len(leaves))
         self._name_sides = _name_sides(self._names, patterns)
         self._node_sides = self._carried(self._name_sides[self._leaf])
         self._node = np.arange(len(paths)) if distinct else np.array([node_of[p] for p in paths], dtype=np.int64)
@@ -355,19 +359,22 @@ class PathSides:
                 masks[i] |= 1 << k
         return masks
 
-    def _swapped(self, k: int) -> dict[int, str]:
-        """The swapped path (pattern ``k``) of every left node, parents first."""
+    def _swapped(self, k: int) -> list[str]:
+        """The swapped path (pattern ``k``) of every left node (the others: the node
+        itself), the parents first."""
         pattern, left = self.patterns[k], np.flatnonzero(self._node_sides[:, k] == 1)
-        tokened = np.unique(self._leaf[left])
-        tokened = tokened[self._name_sides[tokened, k] != 0]  # the leaves with a token to swap
-        swapped_name = dict(zip(tokened.tolist(), _swapped_names(pattern, [self._names[n] for n in tokened])))
-        depth = np.array([self._strings[n].count("/") for n in left.tolist()], dtype=np.int64)
+        tokened = np.zeros(len(self._names), dtype=bool)
+        tokened[self._leaf[left]] = True
+        tokened = np.flatnonzero(tokened & (self._name_sides[:, k] != 0))  # the leaves with a token to swap
+        leaf_swapped = list(self._names)
+        for n, name in zip(tokened.tolist(), _swapped_names(pattern, [self._names[n] for n in tokened])):
+            leaf_swapped[n] = name
+        depth = np.fromiter(map(str.count, [self._strings[n] for n in left.tolist()], repeat("/")), dtype=np.int64)
         order = left[np.argsort(depth, kind="stable")]
-        strings, seps, names = self._strings, self._seps, self._names
-        swapped: dict[int, str] = {}
+        swapped = [*self._strings, ""]  # [-1]: above a top node; a left node's parent is left or has no token
+        seps = self._seps
         for n, p, name in zip(order.tolist(), self._parent[order].tolist(), self._leaf[order].tolist()):
-            above = "" if p < 0 else swapped.get(p, strings[p])  # a left node's parent is left or has no token
-            swapped[n] = above + seps[n] + swapped_name.get(name, names[name])
+            swapped[n] = swapped[p] + seps[n] + leaf_swapped[name]
         return swapped
 
     def pair_rows(self) -> tuple[list[int], list[int], list[int]]:
@@ -381,7 +388,7 @@ class PathSides:
         found = []
         for k in range(len(self.patterns)):
             lefts = np.flatnonzero(self.sides[:, k] == 1).tolist()
-            swapped = self._swapped(k) if lefts else {}
+            swapped = self._swapped(k) if lefts else []
             for i in lefts:
                 if i in partner:
                     continue
