@@ -7,11 +7,11 @@ from __future__ import annotations
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
+from tests.mirror.test_naming_prefilter import _reference_pairs
 from usd_xform.mirror.naming import (
     BUILTIN_PATTERNS,
     LEFT,
     RIGHT,
-    NamePair,
     PathSides,
     SidePattern,
     _name_sides,
@@ -74,20 +74,9 @@ def rigs(draw):
 
 
 def _reference(paths, patterns):
-    """Every pattern on every whole path, one at a time."""
-    index = {p: i for i, p in enumerate(paths)}
-    partner = {}
-    for pattern in patterns:
-        for i, path in enumerate(paths):
-            if i in partner or pattern.side(path) != LEFT:
-                continue
-            j = index.get(pattern.swapped(path))
-            if j is None or j == i or j in partner:
-                continue
-            partner[i] = partner[j] = NamePair(i, j, pattern.name)
-    pairs = sorted({id(p): p for p in partner.values()}.values(), key=lambda p: p.left)
+    """Every pattern on every whole path, one at a time: the pairs and the masks."""
     masks = [sum(1 << k for k, p in enumerate(patterns) if p.side(path) is not None) for path in paths]
-    return pairs, masks
+    return _reference_pairs(paths, patterns), masks
 
 
 @settings(max_examples=300, deadline=None)
