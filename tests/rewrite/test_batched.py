@@ -145,14 +145,7 @@ def test_overlay_adds_the_transform_op_in_the_batch(tmp_path, monkeypatch):
     report = _both(monkeypatch, tmp_path / "n.usda", spec, tmp_path, mode="overlay")
     kept = [t for t in report.targets if any("its ops are kept" in n for n in t.notes)]
     assert kept and all(t.ops[-1] == "xformOp:transform" and len(t.ops) > 1 for t in kept)
-    one_by_one = []
-    author_local = batch.author_local
-
-    def spy(*args, **kwargs):
-        one_by_one.append(author_local(*args, **kwargs))
-        return one_by_one[-1]
-
-    monkeypatch.setattr(batch, "author_local", spy)
+    one_by_one = _author_local_calls(monkeypatch)
     rewrite_file(tmp_path / "n.usda", spec, output=tmp_path / "again.usdc", mode="overlay")
     assert not [r for r in one_by_one if any("its ops are kept" in n for n in r.notes)]
 
@@ -167,13 +160,19 @@ def test_stacks_given_the_ops_they_lack_in_the_batch(tmp_path, monkeypatch, mode
     spec = {"targets": [{"prim": p, "world": scaled_rigid(rng).tolist()} for p in paths[1::3]]}
     report = _both(monkeypatch, tmp_path / "n.usda", spec, tmp_path, mode=mode)
     assert [t for t in report.targets if any(n.startswith("added xformOp:") for n in t.notes)]
-    one_by_one = []
+    one_by_one = _author_local_calls(monkeypatch)
+    rewrite_file(tmp_path / "n.usda", spec, output=tmp_path / "again.usdc", mode=mode)
+    assert not [r for r in one_by_one if any(n.startswith("added xformOp:") for n in r.notes)]
+
+
+def _author_local_calls(monkeypatch) -> list:
+    """What ``author_local`` returns from now on, one entry per call the batch makes."""
+    calls = []
     author_local = batch.author_local
 
     def spy(*args, **kwargs):
-        one_by_one.append(author_local(*args, **kwargs))
-        return one_by_one[-1]
+        calls.append(author_local(*args, **kwargs))
+        return calls[-1]
 
     monkeypatch.setattr(batch, "author_local", spy)
-    rewrite_file(tmp_path / "n.usda", spec, output=tmp_path / "again.usdc", mode=mode)
-    assert not [r for r in one_by_one if any(n.startswith("added xformOp:") for n in r.notes)]
+    return calls

@@ -16,7 +16,6 @@ from __future__ import annotations
 from collections.abc import Callable
 from dataclasses import dataclass
 from functools import partial
-from operator import methodcaller
 
 import numpy as np
 from pxr import Gf, Usd, UsdGeom, Vt
@@ -25,11 +24,7 @@ from usd_xform.check.prototypes import repeated_rows
 from usd_xform.check.rules._base import CheckContext
 from usd_xform.read import OpStack, captured_diagnostics, op_value, read_op_stack
 from usd_xform.read.forked import map_ranges
-from usd_xform.read.opening import token_strings
-
-_OP_NAMESPACE = "xformOp:"
-_ORDER = "xformOpOrder"
-_is_op_name = methodcaller("startswith", _OP_NAMESPACE)
+from usd_xform.read.opstack import stack_signature
 
 #: Gf quaternion types and the Vt arrays that convert a list of them in one call;
 #: the arrays' memory holds ``(x, y, z, w)`` per quaternion.
@@ -71,35 +66,13 @@ class StackGroup:
         return self._common_api
 
 
-def _signature(prim: Usd.Prim) -> tuple:
-    """``(xformOpOrder key, authored xformOp: names)``.  An xformOpOrder that is not
-    authored has no value (the schema gives it no fallback), so it is read only where
-    the prim authors it."""
-    names = prim.GetAuthoredPropertyNames()
-    order = prim.GetAttribute(_ORDER).Get() if _ORDER in names else None
-    return _order_key(order), tuple(filter(_is_op_name, names))
-
-
-def _order_key(tokens) -> tuple | str:
-    """An exact, hashable key of an xformOpOrder value (a VtTokenArray hashes by
-    identity).  ``str()`` joins the tokens with ", ", far cheaper than a tuple of them
-    or ``repr()``; it is exact when no token holds ", " itself, which the count shows."""
-    if not isinstance(tokens, Vt.TokenArray):
-        return repr(tokens)
-    try:
-        text = str(tokens)
-    except UnicodeDecodeError:  # a corrupt file's token that is not UTF-8
-        return tuple(token_strings(tokens))
-    return (len(tokens), text) if text.count(", ") == max(len(tokens) - 1, 0) else repr(tokens)
-
-
 def _group_rows(prims: list[Usd.Prim], skip: np.ndarray | None, start: int, stop: int) -> dict[tuple, list[int]]:
     """The rows ``start:stop`` but those ``skip`` (N,) bool marks (None: none), by
     op-stack signature, keys in order of first row."""
     groups: dict[tuple, list[int]] = {}
     rows = range(start, stop) if skip is None else (np.flatnonzero(~skip[start:stop]) + start).tolist()
     for i in rows:
-        groups.setdefault(_signature(prims[i]), []).append(i)
+        groups.setdefault(stack_signature(prims[i]), []).append(i)
     return groups
 
 

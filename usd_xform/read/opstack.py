@@ -313,9 +313,11 @@ def stack_signature(prim: Usd.Prim) -> tuple:
     """What a prim's op stack shape depends on, hashable: its ``xformOpOrder`` value
     and the names of its authored ``xformOp:`` properties (two usd-core calls).  Prims
     of one signature have the same ops, issues and unused names, up to their
-    attributes' value types."""
-    order = prim.GetAttribute("xformOpOrder")
-    return _order_key(order.Get() if order else None), tuple(filter(_is_op_name, prim.GetAuthoredPropertyNames()))
+    attributes' value types.  An xformOpOrder that is not authored has no value (the
+    schema gives it no fallback), so it is read only where the prim authors it."""
+    names = prim.GetAuthoredPropertyNames()
+    order = prim.GetAttribute("xformOpOrder").Get() if "xformOpOrder" in names else None
+    return _order_key(order), tuple(filter(_is_op_name, names))
 
 
 def _order_key(tokens) -> tuple | str:
