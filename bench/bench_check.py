@@ -57,8 +57,9 @@ print(len(prims))
 
 #: Functions whose time counts as the findings part of ``check_file`` (where they
 #: exist: how findings are made may change), as ``module:qualified name``.
-FINDINGS_PARTS = ("usd_xform.check.rules._base:Rule.finding", "usd_xform.check.engine:group_instances",
-                  "usd_xform.check.engine:_attach_layers", "usd_xform.check.engine:_sort_key")
+FINDINGS_PARTS = ("usd_xform.check.rules._base:Rule.finding", "usd_xform.check.rules._base:Rule.batch",
+                  "usd_xform.check.rules._base:Rule.batch_at", "usd_xform.check.engine:_fold_instances",
+                  "usd_xform.check.engine:_attach_layers", "usd_xform.check.engine:_sorted")
 #: The reading passes timed inside ``check_file``.
 READING_PARTS = ("usd_xform.check.engine:open_stage", "usd_xform.check.engine:read_stage",
                  "usd_xform.read.xforms:StageXforms._discover_samples", "usd_xform.check.stacks:stack_groups",
