@@ -2,7 +2,7 @@
 """Set-up and entry point for a fresh machine that has only python3.
 
     python3 dev.py serve [usd-xform serve options]   # the HTTP service on http://127.0.0.1:8000
-    python3 dev.py test  [pytest options]            # the whole test suite
+    python3 dev.py test  [pytest options]            # the whole test suite, on every core
 
 Each command creates ``.venv`` beside this file when it is missing, installs the
 package (editable, with the test extras) when ``pyproject.toml`` changed since the
@@ -40,6 +40,13 @@ def _ensure_env() -> None:
     STAMP.write_text(digest)
 
 
+def _parallel(pytest_args: list[str]) -> list[str]:
+    """pytest-xdist options: one worker per core, a test file's tests on one worker
+    (they share its module fixtures), unless the caller chose ``-n`` or ``-p no:xdist``."""
+    chosen = any(a.startswith(("-n", "--numprocesses", "--dist")) or a == "no:xdist" for a in pytest_args)
+    return [] if chosen else ["-n", "auto", "--dist", "loadfile"]
+
+
 def main(argv: list[str]) -> int:
     if not argv or argv[0] in {"-h", "--help"}:
         print(__doc__)
@@ -47,7 +54,7 @@ def main(argv: list[str]) -> int:
     _ensure_env()
     command, rest = argv[0], argv[1:]
     if command == "test":
-        cmd = [str(PYTHON), "-m", "pytest", *rest]
+        cmd = [str(PYTHON), "-m", "pytest", *_parallel(rest), *rest]
     elif command == "serve":
         cmd = [str(BIN / "usd-xform"), "serve", *rest]
     else:
