@@ -18,7 +18,7 @@ from dataclasses import dataclass
 from typing import Literal
 
 import numpy as np
-from pydantic import BaseModel, Field
+from pydantic import BaseModel, Field, TypeAdapter
 
 from usd_xform.conventions import MirrorMode, Plane
 from usd_xform.errors import TargetError, UsageError
@@ -92,6 +92,10 @@ class PairReport(BaseModel):
     rotated: float | None = None
     left_position: list[float] | None = None
     right_position: list[float] | None = None
+
+
+#: Validates a rig's pair reports in one call (a skeleton may have thousands).
+_PAIR_REPORTS = TypeAdapter(list[PairReport])
 
 
 class UnpairedReport(BaseModel):
@@ -344,11 +348,11 @@ def rig_report(measure: RigMeasure, mode: MirrorMode | None, options: MirrorOpti
     angles = [None] * len(lefts) if fit is None else _finite_or_none(np.asarray(fit.angles, dtype=np.float64))
     left_positions, right_positions = rig.matrices[lefts, 3, :3].tolist(), rig.matrices[rights, 3, :3].tolist()
     labels = rig.labels
-    pairs = [
-        PairReport(left=labels[p.left], right=labels[p.right], method=p.method, position_error=p.position_error,
-                   angle_error=angle, left_position=left, right_position=right)
+    pairs = _PAIR_REPORTS.validate_python([
+        {"left": labels[p.left], "right": labels[p.right], "method": p.method, "position_error": p.position_error,
+         "angle_error": angle, "left_position": left, "right_position": right}
         for p, angle, left, right in zip(pairing.pairs, angles, left_positions, right_positions)
-    ]
+    ])
     plane = pairing.plane
     return RigReport(
         kind=rig.kind,
@@ -378,19 +382,29 @@ def _finite_or_none(values: np.ndarray) -> list:
     return [v if finite else None for v, finite in zip(values.tolist(), np.isfinite(values).tolist())]
 
 
-def _changes(report: RigReport, before: np.ndarray, after: np.ndarray, targets: np.ndarray, measure: RigMeasure) -> None:
+def _changes(report: RigReport, before: np.ndarray, after: np.ndarray, targets: np.ndarray, measure: RigMeasure,
+             pair_angles: np.ndarray | None = None) -> None:
     """Fill ``moved`` / ``rotated`` per pair from the targets' space matrices: the
-    largest change of its joints that are targets (rotated: of the finite angles)."""
+    largest change of its joints that are targets (rotated: of the finite angles).
+
+    ``pair_angles`` (P,), when given, are the pairs' rotations already measured: where
+    every target's ``before`` is its row of the rig's matrices and its ``after`` their
+    mirror image, the angle of each target of a pair is the fit's angle of the pair
+    (mirroring is its own inverse and keeps angles), so ``before`` and ``after`` are
+    not orthonormalised again."""
     if not len(report.pairs):
         return
     moved = np.linalg.norm(after[:, 3, :3] - before[:, 3, :3], axis=-1)
-    rotated, _ = frame_angles(before, after)
     slot = np.full(len(measure.rig.labels), -1, dtype=np.int64)  # joint -> its row of the targets
     slot[np.asarray(targets, dtype=np.int64)] = np.arange(len(targets))
     rows = np.stack([slot[measure.rights], slot[measure.lefts]])  # (2, P)
     hit = rows >= 0
     pair_moved = np.where(hit, moved[np.maximum(rows, 0)], -np.inf).max(axis=0)
-    angles = np.where(hit, rotated[np.maximum(rows, 0)], np.nan)
+    if pair_angles is None:
+        rotated, _ = frame_angles(before, after)
+        angles = np.where(hit, rotated[np.maximum(rows, 0)], np.nan)
+    else:
+        angles = np.where(hit, np.asarray(pair_angles, dtype=np.float64), np.nan)
     finite = np.isfinite(angles)
     pair_rotated = np.where(finite, angles, -np.inf).max(axis=0)
     pair_rotated[~finite.any(axis=0)] = np.nan
@@ -412,7 +426,9 @@ def _apply_skeleton(stage, measure: RigMeasure, mode: MirrorMode, sources, targe
         before, after = result.rest_space_before[targets], result.rest_space_after[targets]
     if result.rest is not None:
         report.written.append(f"{skel.path}.restTransforms")
-    _changes(report, before, after, targets, measure)
+    # the targets' before are their rows of the rig's matrices (skel_space_reference), their after the mirror of
+    # their sources' rows: the chosen mode's fit measured those angles
+    _changes(report, before, after, targets, measure, measure.fit_of(mode).angles)
     if result.animation is not None:
         anim = result.animation
         if anim.residual > 1e-9:
