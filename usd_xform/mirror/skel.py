@@ -72,18 +72,34 @@ def _mirror(plane: Plane, mode: MirrorMode, offset: float):
 
 @dataclass
 class AnimationMirror:
-    """The mirrored animation: the values of the animated target joints, and the
-    animation's own arrays for the others (``(T, K, ...)``, the animation's joint
-    order; not copied)."""
+    """The mirrored animation: which animated target joints are written and their
+    values, and the animation's own arrays for the others (``(T, K, ...)``, the
+    animation's joint order; not copied).
+
+    The first ``len(direct_rows)`` of ``written`` take the values of their sources'
+    rows ``direct_rows`` times ``signs`` (:func:`_local_rule`: no array of their own);
+    the others' values are ``translations`` / ``rotations`` / ``scales``.
+    """
 
     times: list  # (T,) time codes; [None] for an animation with only default values
-    written: list  # animation joint indices (into K) that were mirrored, (W,)
-    translations: np.ndarray  # (T, W, 3) mirrored, of the written joints
-    rotations: np.ndarray  # (T, W, 4) (w, x, y, z)
-    scales: np.ndarray  # (T, W, 3)
+    written: list  # animation joint indices (into K) that were mirrored, (W,): the direct ones first
+    direct_rows: np.ndarray  # (D,) animation rows of the sources of written[:D]
+    signs: tuple | None  # per channel, the direct ones' signs: translation (3,), quaternion (4,) wxyz, scale (3,)
+    translations: np.ndarray  # (T, W - D, 3) mirrored, of written[D:]
+    rotations: np.ndarray  # (T, W - D, 4) (w, x, y, z)
+    scales: np.ndarray  # (T, W - D, 3)
     source: tuple  # the animation's (translations, rotations, scales), each (T, K, n)
     not_animated: list  # skeleton joint indices of targets the animation does not drive
     residual: float  # max |compose(t, q, s) - mirrored local| (shear UsdSkel cannot hold)
+
+    def mirrored(self, channel: int) -> np.ndarray:
+        """Channel ``channel`` (0 translations, 1 rotations, 2 scales) of every written
+        joint, (T, W, n) float64, in the order of ``written``."""
+        composed = (self.translations, self.rotations, self.scales)[channel]
+        if not len(self.direct_rows):
+            return composed
+        direct = np.take(self.source[channel], self.direct_rows, axis=1) * self.signs[channel]
+        return np.concatenate([direct, composed], axis=1)
 
 
 @dataclass
@@ -279,15 +295,12 @@ def _mirror_animation(skel, sources, targets, is_target, plane: Plane, mode: Mir
               & (animated_rows[source] >= 0) & (rule is not None))
     order = np.concatenate([np.flatnonzero(direct), np.flatnonzero(~direct)])  # the direct ones first
     written, joints, source, split = written[order], joints[order], source[order], int(direct.sum())
-    out = [np.empty((len(translations), len(written), n)) for n in (3, 4, 3)]
-    if split:
-        rows = animated_rows[source[:split]]
-        for whole, channel, sign in zip(out, channels, (rule[0], rule[1], 1.0)):
-            np.multiply(np.take(channel, rows, axis=1), sign, out=whole[:, :split])
+    out = [np.empty((len(translations), len(written) - split, n)) for n in (3, 4, 3)]
     residual = _mirror_composed(skel, channels, joints[split:], sources, targets, source_of, is_target, animated_rows,
-                                _mirror(plane, mode, offset), [whole[:, split:] for whole in out])
-    return AnimationMirror(times, written.tolist(), out[0], out[1], out[2], channels,
-                           targets[animated_rows[targets] < 0].tolist(), residual)
+                                _mirror(plane, mode, offset), out)
+    signs = None if rule is None else (rule[0], rule[1], np.ones(3))
+    return AnimationMirror(times, written.tolist(), animated_rows[source[:split]], signs, out[0], out[1], out[2],
+                           channels, targets[animated_rows[targets] < 0].tolist(), residual)
 
 
 def mirror_skeleton(skel, sources, targets, plane: Plane, mode: MirrorMode, offset: float) -> SkeletonMirror:
@@ -334,45 +347,64 @@ _VT_ARRAYS = {
 }
 
 
-def _vt_arrays(attr: Usd.Attribute, animation: AnimationMirror, channel: int, frames: list[int]) -> list:
-    """Channel ``channel`` of ``animation`` at the samples ``frames``, with the mirrored
-    joints in, as Vt arrays of ``attr``'s type (Vt quaternions are ``(x, y, z, w)``);
-    built frame by frame in one buffer of ``attr``'s dtype, which each Vt array copies."""
-    array_type, dtype = _VT_ARRAYS[str(attr.GetTypeName())]
-    source = animation.source[channel]
-    mirrored = (animation.translations, animation.rotations, animation.scales)[channel]
-    written = np.asarray(animation.written, dtype=np.int64)
-    quaternion = str(attr.GetTypeName()).startswith("quat")
-    buffer = np.empty(source.shape[1:], dtype=dtype)
-    arrays = []
-    for k in frames:
-        if quaternion:
-            buffer[:, :3], buffer[:, 3] = source[k, :, 1:], source[k, :, 0]
-            buffer[written, :3], buffer[written, 3] = mirrored[k, :, 1:], mirrored[k, :, 0]
-        else:
-            buffer[...] = source[k]
-            buffer[written] = mirrored[k]
-        arrays.append(array_type.FromNumpy(buffer))
-    return arrays
-
-
-def _channel_edits(attr: Usd.Attribute, animation: AnimationMirror, channel: int) -> list[tuple[float | None, object]]:
-    """The ``(time, Vt array)`` values to author for channel ``channel``, keeping the
-    attribute's shape of data: at each of its time samples (the animation's times hold
-    them all), or a default for an attribute without samples unless its mirrored values
-    vary over time (then a sample at every time); ``None`` is the default time."""
-    times = animation.times
-    if times == [None]:
-        return [(None, _vt_arrays(attr, animation, channel, [0])[0])]
-    authored = set(attr.GetTimeSamples())
-    if authored:
-        frames = [(k, float(t)) for k, t in enumerate(times) if float(t) in authored]
+def _vt_order(out: np.ndarray, values: np.ndarray, quaternion: bool) -> None:
+    """``out[...] = values``, quaternions turned from ``(w, x, y, z)`` to Vt's ``(x, y, z, w)``."""
+    if quaternion:
+        out[..., :3], out[..., 3] = values[..., 1:], values[..., 0]
     else:
-        mirrored = (animation.translations, animation.rotations, animation.scales)[channel]
+        out[...] = values
+
+
+def _channel_values(type_name: str, animation: AnimationMirror, channel: int, frames) -> np.ndarray:
+    """Channel ``channel`` of ``animation`` at the samples ``frames`` (a slice or
+    indices) with the mirrored joints in, shape (F, K, n) in the dtype of the attribute
+    type ``type_name`` and Vt's component order: the animation's values cast once, the
+    direct joints' sources' values times their signs (exact: a sign change), then the
+    composed joints' values."""
+    _, dtype = _VT_ARRAYS[type_name]
+    quaternion = type_name.startswith("quat")
+    source = animation.source[channel][frames]
+    values = np.empty(source.shape, dtype=dtype)
+    _vt_order(values, source, quaternion)
+    written = np.asarray(animation.written, dtype=np.int64)
+    split = len(animation.direct_rows)
+    if split:
+        sign = np.empty(source.shape[-1], dtype=dtype)
+        _vt_order(sign, np.asarray(animation.signs[channel]), quaternion)
+        values[:, written[:split]] = values[:, animation.direct_rows] * sign  # the sources' values, read first
+    if len(written) > split:
+        composed = (animation.translations, animation.rotations, animation.scales)[channel][frames]
+        in_order = np.empty(composed.shape, dtype=dtype)
+        _vt_order(in_order, composed, quaternion)
+        values[:, written[split:]] = in_order
+    return values
+
+
+def _channel_edits(type_name: str, authored: set, animation: AnimationMirror,
+                   channel: int) -> list[tuple[float | None, object]]:
+    """The ``(time, Vt array)`` values to author for channel ``channel`` on an
+    attribute of type ``type_name`` with the time samples ``authored``, keeping its
+    shape of data: at each of its time samples (the animation's times hold them all),
+    or a default for an attribute without samples unless its mirrored values vary over
+    time (then a sample at every time); ``None`` is the default time.  One Vt array per
+    time, each a copy of its frame of :func:`_channel_values`."""
+    array_type, _ = _VT_ARRAYS[type_name]
+    times = animation.times
+
+    def default() -> list:
+        return [(None, array_type.FromNumpy(_channel_values(type_name, animation, channel, slice(0, 1))[0]))]
+
+    if times == [None]:
+        return default()
+    if authored:
+        frames = [k for k, t in enumerate(times) if float(t) in authored]
+    else:
+        mirrored = animation.mirrored(channel)
         if np.abs(mirrored - mirrored[:1]).max(initial=0.0) <= 1e-9:
-            return [(None, _vt_arrays(attr, animation, channel, [0])[0])]
-        frames = [(k, float(t)) for k, t in enumerate(times)]
-    return list(zip([t for _, t in frames], _vt_arrays(attr, animation, channel, [k for k, _ in frames])))
+            return default()
+        frames = list(range(len(times)))
+    values = _channel_values(type_name, animation, channel, slice(None) if len(frames) == len(times) else frames)
+    return [(float(times[k]), array_type.FromNumpy(value)) for k, value in zip(frames, values)]
 
 
 def _edit_spec(attr: Usd.Attribute) -> Sdf.AttributeSpec:
@@ -405,12 +437,15 @@ def write_skeleton(stage: Usd.Stage, skel, result: SkeletonMirror) -> int:
         return 0
     animation = UsdSkel.Animation(stage.GetPrimAtPath(anim.path))
     attrs = (animation.CreateTranslationsAttr(), animation.CreateRotationsAttr(), animation.CreateScalesAttr())
-    edits = [(_edit_spec(attr), _channel_edits(attr, anim_result, channel)) for channel, attr in enumerate(attrs)]
+    channels = [(_edit_spec(attr), str(attr.GetTypeName()), set(attr.GetTimeSamples())) for attr in attrs]
+    samples = 0
     with Sdf.ChangeBlock():
-        for spec, values in edits:
+        for channel, (spec, type_name, authored) in enumerate(channels):  # one channel's buffer at a time
+            values = _channel_edits(type_name, authored, anim_result, channel)
             for time, value in values:
                 if time is None:
                     spec.default = value
                 else:
                     spec.layer.SetTimeSample(spec.path, time, value)
-    return max(len(values) for _, values in edits)
+            samples = max(samples, len(values))
+    return samples
