@@ -169,6 +169,28 @@ def test_invalid_topology_is_reported():
     assert any("invalid joint topology" in i for i in data.issues)
 
 
+TOPOLOGIES = [
+    ["A/B", "A"], ["A", "A/B", "A"], ["A", "B/C", "B"], ["A", "A/B/C"], [], ["A/B/C", "A/B", "A"],
+    ["Hips", "Hips/Spine", "Hips/Spine/Neck", "Hips/Left_Leg", "Tail/Tip"], ["_a1", "_a1/b_2", "_a1/b_2/c"],
+    ["A", "A//B"], ["/A", "/A/B"], ["A", "A/B.c"], ["Hé", "Hé/B"], ["1A", "1A/B"], ["A", "A/../B"],
+]
+
+
+@pytest.mark.parametrize("joints", TOPOLOGIES, ids=[",".join(j) or "none" for j in TOPOLOGIES])
+def test_joint_topology_is_usd_cores(joints):
+    """Parents and validity as UsdSkel.Topology gives them, whether the joint paths are
+    read as strings (identifiers only) or handed to usd-core (anything else)."""
+    from usd_xform.read.opening import captured_diagnostics
+    from usd_xform.read.skeletons import _topology
+
+    tokens = Vt.TokenArray(joints)
+    with captured_diagnostics():
+        topology = UsdSkel.Topology(tokens)
+        parents, ok, reason = _topology(tokens, list(joints))
+    assert parents.tolist() == list(topology.GetParentIndices())
+    assert (ok, reason) == tuple(topology.Validate())
+
+
 def test_empty_skeleton():
     stage = Usd.Stage.CreateInMemory()
     UsdSkel.Skeleton.Define(stage, "/Skel")

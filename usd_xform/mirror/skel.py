@@ -31,6 +31,7 @@ from pxr import Sdf, Usd, UsdSkel, Vt
 from usd_xform.conventions import MirrorMode, Plane
 from usd_xform.edits import set_value
 from usd_xform.mirror.pose import mirror_targets, repose
+from usd_xform.read.skeletons import channel_float64
 from usd_xform.xmath import (
     affine_inverse,
     compose_matrix,
@@ -54,16 +55,19 @@ def skel_space_reference(skel) -> np.ndarray:
     return worlds_from_locals(np.asarray(skel.rest, dtype=np.float64), skel.parent_index)
 
 
-def _samples(anim) -> tuple[list, np.ndarray, np.ndarray, np.ndarray]:
-    """Times (``None`` for the default value) and (T, K, ...) arrays of an animation:
-    its time samples, or its default values when it has none."""
+def _samples(anim) -> tuple[list, tuple]:
+    """Times (``None`` for the default value) and the (T, K, n) arrays of an animation
+    as read (:attr:`usd_xform.read.AnimationData.samples`: float32, float32 ``(x, y, z,
+    w)``, float16): its time samples, or its default values when it has none."""
     if len(anim.times):
-        return [float(t) for t in anim.times], anim.translations, anim.rotations, anim.scales
+        return [float(t) for t in anim.times], anim.samples
     k = len(anim.joints)
     t = anim.default_translations if anim.default_translations is not None else np.zeros((k, 3))
     q = anim.default_rotations if anim.default_rotations is not None else np.tile([1.0, 0, 0, 0], (k, 1))
     s = anim.default_scales if anim.default_scales is not None else np.ones((k, 3))
-    return [None], t[None], q[None], s[None]
+    xyzw = np.empty((k, 4), dtype=np.float32)
+    _vt_order(xyzw, q, True)
+    return [None], (t.astype(np.float32)[None], xyzw[None], s.astype(np.float16)[None])  # read as these: exact
 
 
 def _mirror(plane: Plane, mode: MirrorMode, offset: float):
@@ -88,7 +92,7 @@ class AnimationMirror:
     translations: np.ndarray  # (T, W - D, 3) mirrored, of written[D:]
     rotations: np.ndarray  # (T, W - D, 4) (w, x, y, z)
     scales: np.ndarray  # (T, W - D, 3)
-    source: tuple  # the animation's (translations, rotations, scales), each (T, K, n)
+    source: tuple  # the animation's (translations, rotations, scales) as read (:func:`_samples`), each (T, K, n)
     not_animated: list  # skeleton joint indices of targets the animation does not drive
     residual: float  # max |compose(t, q, s) - mirrored local| (shear UsdSkel cannot hold)
 
@@ -98,7 +102,7 @@ class AnimationMirror:
         composed = (self.translations, self.rotations, self.scales)[channel]
         if not len(self.direct_rows):
             return composed
-        direct = np.take(self.source[channel], self.direct_rows, axis=1) * self.signs[channel]
+        direct = channel_float64(np.take(self.source[channel], self.direct_rows, axis=1)) * self.signs[channel]
         return np.concatenate([direct, composed], axis=1)
 
 
@@ -217,7 +221,7 @@ def _joint_major_locals(skel, channels, frames: slice, sub: _SubSkeleton, animat
     local = np.repeat(rest[:, None], frames.stop - frames.start, axis=1)
     rows = animated_rows[sub.joints]
     driven = np.flatnonzero((rows >= 0) & (sub.to_sources | ~sub.is_target))
-    translations, rotations, scales = (np.swapaxes(c[frames, rows[driven]], 0, 1) for c in channels)
+    translations, rotations, scales = (channel_float64(np.swapaxes(c[frames, rows[driven]], 0, 1)) for c in channels)
     local[driven] = compose_matrix(translate=translations, quaternion=rotations, scale=scales)
     return local
 
@@ -280,8 +284,7 @@ def _mirror_animation(skel, sources, targets, is_target, plane: Plane, mode: Mir
     through skeleton space (:func:`_mirror_composed`)."""
     anim = skel.animation
     parent = np.asarray(skel.parent_index, dtype=np.int64)
-    times, translations, rotations, scales = _samples(anim)
-    channels = (translations, rotations, scales)
+    times, channels = _samples(anim)
     index = np.asarray(anim.joint_index, dtype=np.int64)
     animated_rows = _animated_rows(anim, len(parent))
     source_of = np.full(len(parent), -1, dtype=np.int64)
@@ -295,7 +298,7 @@ def _mirror_animation(skel, sources, targets, is_target, plane: Plane, mode: Mir
               & (animated_rows[source] >= 0) & (rule is not None))
     order = np.concatenate([np.flatnonzero(direct), np.flatnonzero(~direct)])  # the direct ones first
     written, joints, source, split = written[order], joints[order], source[order], int(direct.sum())
-    out = [np.empty((len(translations), len(written) - split, n)) for n in (3, 4, 3)]
+    out = [np.empty((len(times), len(written) - split, n)) for n in (3, 4, 3)]
     residual = _mirror_composed(skel, channels, joints[split:], sources, targets, source_of, is_target, animated_rows,
                                 _mirror(plane, mode, offset), out)
     signs = None if rule is None else (rule[0], rule[1], np.ones(3))
@@ -358,18 +361,16 @@ def _vt_order(out: np.ndarray, values: np.ndarray, quaternion: bool) -> None:
 def _channel_values(type_name: str, animation: AnimationMirror, channel: int, frames) -> np.ndarray:
     """Channel ``channel`` of ``animation`` at the samples ``frames`` (a slice or
     indices) with the mirrored joints in, shape (F, K, n) in the dtype of the attribute
-    type ``type_name`` and Vt's component order: the animation's values cast once, the
-    direct joints' sources' values times their signs (exact: a sign change), then the
-    composed joints' values."""
+    type ``type_name`` and Vt's component order: a copy of the animation's values as
+    read, the direct joints' sources' values times their signs (exact: a sign change),
+    then the composed joints' values."""
     _, dtype = _VT_ARRAYS[type_name]
     quaternion = type_name.startswith("quat")
-    source = animation.source[channel][frames]
-    values = np.empty(source.shape, dtype=dtype)
-    _vt_order(values, source, quaternion)
+    values = np.array(animation.source[channel][frames], dtype=dtype)
     written = np.asarray(animation.written, dtype=np.int64)
     split = len(animation.direct_rows)
     if split:
-        sign = np.empty(source.shape[-1], dtype=dtype)
+        sign = np.empty(values.shape[-1], dtype=dtype)
         _vt_order(sign, np.asarray(animation.signs[channel]), quaternion)
         values[:, written[:split]] = values[:, animation.direct_rows] * sign  # the sources' values, read first
     if len(written) > split:

@@ -22,8 +22,10 @@ A value is of the right type only when it is the schema's (``matrix4d[]``,
 
 from __future__ import annotations
 
+import re
 from collections.abc import Iterable
 from dataclasses import dataclass, field
+from functools import cached_property
 
 import numpy as np
 from pxr import Sdf, Usd, UsdGeom, UsdSkel, Vt
@@ -31,9 +33,7 @@ from pxr import Sdf, Usd, UsdGeom, UsdSkel, Vt
 from usd_xform.read.opening import captured_diagnostics, token_strings
 from usd_xform.xmath import worlds_from_locals
 
-__all__ = ["AnimationData", "ArrayIssue", "SkeletonData", "read_skeletons"]
-
-_IDENTITY_QUATERNION = np.array([1.0, 0.0, 0.0, 0.0])
+__all__ = ["AnimationData", "ArrayIssue", "SkeletonData", "channel_float64", "read_skeletons"]
 
 
 @dataclass(frozen=True)
@@ -109,9 +109,13 @@ class AnimationData:
         has no such joint.
     times : ndarray, shape (T,) float64
         Sorted union of the time samples of translations, rotations and scales.
+    samples : tuple of 3 ndarrays
+        The translations, rotations and scales at ``times`` as read: (T, K, 3) float32,
+        (T, K, 4) float32 ``(x, y, z, w)`` (Vt's order) and (T, K, 3) float16, filled
+        with identity values where absent or short.
     translations, scales : ndarray, shape (T, K, 3) float64
     rotations : ndarray, shape (T, K, 4) float64
-        ``(w, x, y, z)`` as authored.
+        ``(w, x, y, z)`` as authored: ``samples`` in float64, made on first use.
     valid : ndarray, shape (T,) bool
         False at a time where some array is missing or of the wrong length (and was
         filled with identity values).
@@ -127,15 +131,36 @@ class AnimationData:
     joints: list[str]
     joint_index: np.ndarray
     times: np.ndarray
-    translations: np.ndarray
-    rotations: np.ndarray
-    scales: np.ndarray
+    samples: tuple = field(repr=False)
     valid: np.ndarray
     default_translations: np.ndarray | None
     default_rotations: np.ndarray | None
     default_scales: np.ndarray | None
     issues: list[str] = field(default_factory=list)
     array_issues: list[ArrayIssue] = field(default_factory=list)
+
+    @cached_property
+    def translations(self) -> np.ndarray:
+        return channel_float64(self.samples[0])
+
+    @cached_property
+    def rotations(self) -> np.ndarray:
+        return channel_float64(self.samples[1])
+
+    @cached_property
+    def scales(self) -> np.ndarray:
+        return channel_float64(self.samples[2])
+
+
+def channel_float64(values: np.ndarray) -> np.ndarray:
+    """SkelAnimation values as read (any float dtype): translations or scales (..., 3),
+    or Vt's ``(x, y, z, w)`` quaternions (..., 4), in float64 (exact), quaternions
+    ``(w, x, y, z)``."""
+    if values.shape[-1] != 4:
+        return values.astype(np.float64)
+    out = np.empty(values.shape, dtype=np.float64)
+    out[..., 0], out[..., 1:] = values[..., 3], values[..., :3]
+    return out
 
 
 @dataclass(eq=False)
@@ -278,30 +303,33 @@ def _matrices(attribute: Usd.Attribute, count: int, what: str, where: str, issue
 
 @dataclass(frozen=True)
 class _Channel:
-    """One SkelAnimation array: schema getter, value class and type name, width, identity."""
+    """One SkelAnimation array: schema getter, value class and type name, width, dtype,
+    identity (in Vt's component order)."""
 
     getter: str
     array_type: type
     type_name: str
     width: int
+    dtype: type
     fill: np.ndarray
     name: str
 
 
 _CHANNELS = (
-    _Channel("GetTranslationsAttr", Vt.Vec3fArray, "float3[]", 3, np.zeros(3), "translations"),
-    _Channel("GetRotationsAttr", Vt.QuatfArray, "quatf[]", 4, _IDENTITY_QUATERNION, "rotations"),
-    _Channel("GetScalesAttr", Vt.Vec3hArray, "half3[]", 3, np.ones(3), "scales"),
+    _Channel("GetTranslationsAttr", Vt.Vec3fArray, "float3[]", 3, np.float32, np.zeros(3), "translations"),
+    _Channel("GetRotationsAttr", Vt.QuatfArray, "quatf[]", 4, np.float32, np.array([0.0, 0.0, 0.0, 1.0]), "rotations"),
+    _Channel("GetScalesAttr", Vt.Vec3hArray, "half3[]", 3, np.float16, np.ones(3), "scales"),
 )
 
 
 def _channel(attribute: Usd.Attribute, codes: list[Usd.TimeCode | float], count: int,
              channel: _Channel) -> tuple[np.ndarray, list[int | None], list[tuple[int, object]]]:
-    """One animation array at each time as (T, count, width), identity-filled where
-    absent, short or of the wrong type; with the authored lengths (None: no usable
-    value at that time) and the ``(time index, value)`` of the wrong-typed values."""
+    """One animation array at each time as read, (T, count, width) of the channel's
+    dtype in Vt's component order, identity-filled where absent, short or of the wrong
+    type; with the authored lengths (None: no usable value at that time) and the
+    ``(time index, value)`` of the wrong-typed values."""
     query = Usd.AttributeQuery(attribute) if attribute else None
-    out = np.empty((len(codes), count, channel.width))
+    out = np.empty((len(codes), count, channel.width), dtype=channel.dtype)
     lengths: list[int | None] = []
     wrong: list[tuple[int, object]] = []
     for k, code in enumerate(codes):
@@ -311,14 +339,11 @@ def _channel(attribute: Usd.Attribute, codes: list[Usd.TimeCode | float], count:
             value = None
         n = 0 if value is None else min(count, len(value))
         if n:
-            array = np.asarray(value[:n] if n < len(value) else value).reshape(n, channel.width)  # a view when whole
-            if channel.width == 4:  # Gf quats are (x, y, z, w)
-                out[k, :n, 0], out[k, :n, 1:] = array[:, 3], array[:, :3]
-            else:
-                out[k, :n] = array
+            out[k, :n] = np.asarray(value[:n] if n < len(value) else value).reshape(n, channel.width)
         out[k, n:] = channel.fill
         lengths.append(None if value is None else len(value))
     return out, lengths, wrong
+
 
 
 def _read_animation(prim: Usd.Prim, skeleton_joints: list[str], skeleton_tokens: Vt.TokenArray) -> AnimationData:
@@ -351,7 +376,7 @@ def _read_animation(prim: Usd.Prim, skeleton_joints: list[str], skeleton_tokens:
     for attribute, channel in zip(attributes, _CHANNELS):
         name = channel.name
         default, (length,), wrong_default = _channel(attribute, [Usd.TimeCode.Default()], count, channel)
-        defaults.append(None if length is None else default[0])
+        defaults.append(None if length is None else channel_float64(default[0]))
         if wrong_default:
             _report(issues, array_issues, _type_issue(where, attribute, wrong_default[0][1], channel.type_name))
         if length is not None and length != count:
@@ -375,9 +400,7 @@ def _read_animation(prim: Usd.Prim, skeleton_joints: list[str], skeleton_tokens:
         joints=joints,
         joint_index=joint_index,
         times=np.array(times, dtype=np.float64),
-        translations=stacked[0],
-        rotations=stacked[1],
-        scales=stacked[2],
+        samples=tuple(stacked),
         valid=valid,
         default_translations=defaults[0],
         default_rotations=defaults[1],
@@ -451,6 +474,37 @@ def _animation_source(prim: Usd.Prim, topology_ok: bool) -> Usd.Prim | None:
     return source.GetPrimInPrototype() if source.IsInstanceProxy() else source  # usd-core's query names the prototype
 
 
+#: Joint paths made of identifiers only (``Hips/Spine``), one a line: ``SdfPath`` reads
+#: them as relative prim paths whose ancestors are their ``/``-prefixes.
+_PLAIN_JOINTS = re.compile(r"(?:[A-Za-z_][A-Za-z0-9_]*(?:/[A-Za-z_][A-Za-z0-9_]*)*\n)*\Z")
+
+
+def _topology(tokens: Vt.TokenArray, joints: list[str]) -> tuple[np.ndarray, bool, str]:
+    """``UsdSkel.Topology(tokens)``: parent indices (J,) int64 and ``Validate()``'s
+    ``(ok, reason)``.  For joint paths of identifiers only the same rule runs on the
+    strings (a joint's parent is its nearest ``/``-prefix that is a joint, the last of
+    equal joints; a parent must come before its child), about ten times faster than
+    building the ``SdfPath`` of every joint; other paths go to usd-core."""
+    if _PLAIN_JOINTS.match("".join(f"{j}\n" for j in joints)) is None:
+        topology = UsdSkel.Topology(tokens)  # from the tokens as read: no str -> token conversion
+        ok, reason = topology.Validate()
+        return np.asarray(topology.GetParentIndices(), dtype=np.int64).reshape(len(joints)), ok, reason
+    row = {joint: i for i, joint in enumerate(joints)}
+    parents = []
+    for joint in joints:
+        prefix = joint.rpartition("/")[0]
+        while prefix and prefix not in row:
+            prefix = prefix.rpartition("/")[0]
+        parents.append(row[prefix] if prefix else -1)
+    parent_index = np.array(parents, dtype=np.int64)
+    late = np.flatnonzero(parent_index >= np.arange(len(joints)))
+    if not len(late):
+        return parent_index, True, ""
+    i = int(late[0])  # a joint is never its own parent here: its prefixes are shorter
+    return parent_index, False, (f"Joint {i} has mis-ordered parent {parent_index[i]}. Joints are expected to be "
+                                 f"ordered with parent joints always coming before children.")
+
+
 def _read_skeleton(prim: Usd.Prim, xform_cache: UsdGeom.XformCache) -> SkeletonData:
     skeleton = UsdSkel.Skeleton(prim)
     where = prim.GetPath().pathString
@@ -460,11 +514,9 @@ def _read_skeleton(prim: Usd.Prim, xform_cache: UsdGeom.XformCache) -> SkeletonD
     joints = token_strings(tokens) or []
     if not joints:
         issues.append(f"{where}: Skeleton has no joints")
-    topology = UsdSkel.Topology(tokens)  # from the tokens as read: no str -> token conversion
-    ok, reason = topology.Validate()
+    parent_index, ok, reason = _topology(tokens, joints)
     if not ok:
         issues.append(f"{where}: invalid joint topology: {' '.join(reason.split())}")
-    parent_index = np.asarray(topology.GetParentIndices(), dtype=np.int64).reshape(len(joints))
 
     bind = _matrices(skeleton.GetBindTransformsAttr(), len(joints), "bindTransforms", where, issues, array_issues)
     rest = _matrices(skeleton.GetRestTransformsAttr(), len(joints), "restTransforms", where, issues, array_issues)
