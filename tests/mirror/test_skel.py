@@ -119,6 +119,54 @@ def test_from_right_and_swap(tmp_path):
         )
 
 
+def _rotation_degrees(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """Degrees between the nearest rotations (SVD polar factors, handedness taken out)
+    of the upper 3x3 of ``a`` and ``b`` (N, 4, 4)."""
+    def rotation(m):
+        u, _, vt = np.linalg.svd(m[:, :3, :3] * np.sign(np.linalg.det(m[:, :3, :3]))[:, None, None])
+        return u @ vt
+
+    relative = rotation(a) @ np.swapaxes(rotation(b), 1, 2)
+    return np.degrees(np.arccos(np.clip((np.trace(relative, axis1=1, axis2=2) - 1) / 2, -1, 1)))
+
+
+@pytest.mark.parametrize("bind", [True, False], ids=["bind", "rest-only"])
+@pytest.mark.parametrize("direction", ["left", "right", "swap"])
+def test_pair_changes_are_the_targets_changes_per_usd_core(tmp_path, bind, direction):
+    """Each pair's ``moved`` / ``rotated`` is the largest change of its target joints'
+    skeleton-space matrices (bind, or the rest pose without one), as usd-core reads
+    the input and the output."""
+    from pxr import Usd
+
+    layout, path = _rig(tmp_path, "behavior", "yz", "Left/Right", offset=0.0, scramble_bind=True)
+    if not bind:
+        stage = Usd.Stage.Open(str(path))
+        stage.GetPrimAtPath("/Rig/Skel").GetAttribute("bindTransforms").Clear()
+        stage.Save()
+    out = tmp_path / "out.usda"
+    options = MirrorOptions(mode="behavior", plane="yz", source="right" if direction == "right" else "left",
+                            swap=direction == "swap")
+    report = mirror_file(path, options, output=out)
+
+    def spaces(file):
+        _, query = skel_query(file)
+        if bind:
+            return np.array(query.GetSkeleton().GetBindTransformsAttr().Get(), dtype=np.float64)
+        return skel_spaces(query, at_rest=True)
+
+    before, after = spaces(path), spaces(out)
+    moved = np.linalg.norm(after[:, 3, :3] - before[:, 3, :3], axis=1)
+    rotated = _rotation_degrees(before, after)
+    targets = {"left": layout.right, "right": layout.left, "swap": layout.left + layout.right}[direction]
+    names = layout.names
+    pairs = report.rigs[0].pairs
+    assert len(pairs) == len(layout.left) and max(p.rotated for p in pairs) > 1.0
+    for pair in pairs:
+        joints = [j for j in (names.index(pair.left), names.index(pair.right)) if j in targets]
+        assert pair.moved == pytest.approx(max(moved[joints]), abs=1e-9)
+        assert pair.rotated == pytest.approx(max(rotated[joints]), abs=1e-4)
+
+
 def test_overlay_holds_only_the_edits_and_the_input_is_untouched(tmp_path):
     layout, path = _rig(tmp_path, "reflection", "yz", "L/R")
     original = path.read_bytes()

@@ -340,19 +340,31 @@ def _mode_report(measure: RigMeasure, mode: MirrorMode | None, options: MirrorOp
     )
 
 
-def rig_report(measure: RigMeasure, mode: MirrorMode | None, options: MirrorOptions, direction: str = "") -> RigReport:
-    """The report of a measured rig (no changes filled in)."""
+def _pair_reports(measure: RigMeasure, mode: MirrorMode | None, changes: tuple[list, list] | None = None) -> list:
+    """The rig's :class:`PairReport` list (validated in one call); ``changes`` are the
+    pairs' ``moved`` and ``rotated`` (None where not filled in)."""
     rig, pairing = measure.rig, measure.pairing
     fit = measure.fit_of(mode) if mode is not None else None
     lefts, rights = measure.lefts, measure.rights
     angles = [None] * len(lefts) if fit is None else _finite_or_none(np.asarray(fit.angles, dtype=np.float64))
     left_positions, right_positions = rig.matrices[lefts, 3, :3].tolist(), rig.matrices[rights, 3, :3].tolist()
+    moved, rotated = changes or ([None] * len(lefts), [None] * len(lefts))
     labels = rig.labels
-    pairs = _PAIR_REPORTS.validate_python([
+    return _PAIR_REPORTS.validate_python([
         {"left": labels[p.left], "right": labels[p.right], "method": p.method, "position_error": p.position_error,
-         "angle_error": angle, "left_position": left, "right_position": right}
-        for p, angle, left, right in zip(pairing.pairs, angles, left_positions, right_positions)
+         "angle_error": angle, "moved": m, "rotated": r, "left_position": left, "right_position": right}
+        for p, angle, m, r, left, right in zip(pairing.pairs, angles, moved, rotated, left_positions, right_positions)
     ])
+
+
+def rig_report(measure: RigMeasure, mode: MirrorMode | None, options: MirrorOptions, direction: str = "") -> RigReport:
+    """The report of a measured rig (no changes filled in)."""
+    return _rig_report(measure, mode, options, direction, _pair_reports(measure, mode))
+
+
+def _rig_report(measure: RigMeasure, mode: MirrorMode | None, options: MirrorOptions, direction: str,
+                pairs: list) -> RigReport:
+    rig, pairing = measure.rig, measure.pairing
     plane = pairing.plane
     return RigReport(
         kind=rig.kind,
@@ -382,18 +394,17 @@ def _finite_or_none(values: np.ndarray) -> list:
     return [v if finite else None for v, finite in zip(values.tolist(), np.isfinite(values).tolist())]
 
 
-def _changes(report: RigReport, before: np.ndarray, after: np.ndarray, targets: np.ndarray, measure: RigMeasure,
-             pair_angles: np.ndarray | None = None) -> None:
-    """Fill ``moved`` / ``rotated`` per pair from the targets' space matrices: the
-    largest change of its joints that are targets (rotated: of the finite angles).
+def _changes(before: np.ndarray, after: np.ndarray, targets: np.ndarray, measure: RigMeasure,
+             pair_angles: np.ndarray | None = None) -> tuple[list, list]:
+    """``moved`` / ``rotated`` per pair (None where no joint of the pair is a target)
+    from the targets' space matrices: the largest change of its joints that are
+    targets (rotated: of the finite angles, None if none is).
 
     ``pair_angles`` (P,), when given, are the pairs' rotations already measured: where
     every target's ``before`` is its row of the rig's matrices and its ``after`` their
     mirror image, the angle of each target of a pair is the fit's angle of the pair
     (mirroring is its own inverse and keeps angles), so ``before`` and ``after`` are
     not orthonormalised again."""
-    if not len(report.pairs):
-        return
     moved = np.linalg.norm(after[:, 3, :3] - before[:, 3, :3], axis=-1)
     slot = np.full(len(measure.rig.labels), -1, dtype=np.int64)  # joint -> its row of the targets
     slot[np.asarray(targets, dtype=np.int64)] = np.arange(len(targets))
@@ -408,13 +419,16 @@ def _changes(report: RigReport, before: np.ndarray, after: np.ndarray, targets: 
     finite = np.isfinite(angles)
     pair_rotated = np.where(finite, angles, -np.inf).max(axis=0)
     pair_rotated[~finite.any(axis=0)] = np.nan
-    changes = zip(report.pairs, hit.any(axis=0).tolist(), pair_moved.tolist(), _finite_or_none(pair_rotated))
-    for pair, any_hit, m, r in changes:
-        if any_hit:
-            pair.moved, pair.rotated = m, r
+    any_hit = hit.any(axis=0)
+    moved_list = [m if h else None for m, h in zip(pair_moved.tolist(), any_hit.tolist())]
+    rotated_list = [r if h else None for r, h in zip(_finite_or_none(pair_rotated), any_hit.tolist())]
+    return moved_list, rotated_list
 
 
-def _apply_skeleton(stage, measure: RigMeasure, mode: MirrorMode, sources, targets, report: RigReport) -> None:
+def _apply_skeleton(stage, measure: RigMeasure, mode: MirrorMode, sources, targets,
+                    report: RigReport) -> tuple[list, list]:
+    """Mirror and write a skeleton, fill ``report`` in but its pairs; returns the pairs'
+    changes (:func:`_changes`)."""
     skel = measure.rig.skel
     plane = measure.pairing.plane
     result = mirror_skeleton(skel, sources, targets, plane.plane, mode, plane.offset)
@@ -428,7 +442,7 @@ def _apply_skeleton(stage, measure: RigMeasure, mode: MirrorMode, sources, targe
         report.written.append(f"{skel.path}.restTransforms")
     # the targets' before are their rows of the rig's matrices (skel_space_reference), their after the mirror of
     # their sources' rows: the chosen mode's fit measured those angles
-    _changes(report, before, after, targets, measure, measure.fit_of(mode).angles)
+    changes = _changes(before, after, targets, measure, measure.fit_of(mode).angles)
     if result.animation is not None:
         anim = result.animation
         if anim.residual > 1e-9:
@@ -445,13 +459,16 @@ def _apply_skeleton(stage, measure: RigMeasure, mode: MirrorMode, sources, targe
         )
         if anim.written:
             report.written.append(f"{skel.animation.path}.translations/rotations/scales")
+    return changes
 
 
-def _apply_xform(stage, measure: RigMeasure, mode: MirrorMode, sources, targets, report, options) -> None:
+def _apply_xform(stage, measure: RigMeasure, mode: MirrorMode, sources, targets, report, options) -> tuple[list, list]:
+    """Mirror and write an Xform rig, fill ``report`` in but its pairs; returns the
+    pairs' changes (:func:`_changes`)."""
     plane = measure.pairing.plane
     rig = measure.rig
     result = mirror_xforms(stage, rig.xforms, rig.xrig, sources, targets, plane.plane, mode, plane.offset, options.ops, options.time)
-    _changes(report, result.before, result.after, targets, measure)
+    changes = _changes(result.before, result.after, targets, measure)
     report.written.extend(measure.rig.labels[t] for t in targets)
     report.residual = max((r.residual for per_target in result.results for r in per_target), default=0.0)
     for target, per_target in zip(targets, result.results):
@@ -465,6 +482,7 @@ def _apply_xform(stage, measure: RigMeasure, mode: MirrorMode, sources, targets,
         for how, reasons in sorted(fallbacks.items()):
             report.notes.append(f"{label}: {how} ({'; '.join(sorted(reasons))})")
         report.notes.extend(sorted({f"{label}: {note}" for r in per_target for note in r.notes}))
+    return changes
 
 
 def measure_file(input_path, options: MirrorOptions | None = None) -> MirrorReport:
@@ -523,11 +541,12 @@ def mirror_file(input_path, options: MirrorOptions | None = None, output=None, m
     report = MirrorReport(file=str(input_path), edit_mode=session.mode.value, skipped=skipped)
     for measure, chosen in plans:
         sources, targets, direction = _direction(measure, options)
-        rig_rep = rig_report(measure, chosen, options, direction)
+        rig_rep = _rig_report(measure, chosen, options, direction, pairs=[])
         if measure.rig.kind == "skeleton":
-            _apply_skeleton(stage, measure, chosen, sources, targets, rig_rep)
+            changes = _apply_skeleton(stage, measure, chosen, sources, targets, rig_rep)
         else:
-            _apply_xform(stage, measure, chosen, sources, targets, rig_rep, options)
+            changes = _apply_xform(stage, measure, chosen, sources, targets, rig_rep, options)
+        rig_rep.pairs = _pair_reports(measure, chosen, changes)  # once, with the changes
         report.rigs.append(rig_rep)
     report.output = str(session.save())
     return report

@@ -15,7 +15,7 @@ from collections.abc import Iterator
 from contextlib import contextmanager
 from pathlib import Path
 
-from pxr import Tf, Usd
+from pxr import Tf, Usd, Vt
 
 from usd_xform.errors import InputError
 
@@ -67,6 +67,11 @@ def token_strings(value) -> list[str] | None:
     raising ``UnicodeDecodeError``."""
     if value is None or isinstance(value, (str, bytes)) or not hasattr(value, "__len__"):
         return None
+    if isinstance(value, Vt.TokenArray):
+        try:
+            return list(value)  # str already, in one call
+        except UnicodeDecodeError:
+            pass
     out = []
     for i in range(len(value)):
         try:

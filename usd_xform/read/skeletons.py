@@ -474,9 +474,9 @@ def _animation_source(prim: Usd.Prim, topology_ok: bool) -> Usd.Prim | None:
     return source.GetPrimInPrototype() if source.IsInstanceProxy() else source  # usd-core's query names the prototype
 
 
-#: Joint paths made of identifiers only (``Hips/Spine``), one a line: ``SdfPath`` reads
-#: them as relative prim paths whose ancestors are their ``/``-prefixes.
-_PLAIN_JOINTS = re.compile(r"(?:[A-Za-z_][A-Za-z0-9_]*(?:/[A-Za-z_][A-Za-z0-9_]*)*\n)*\Z")
+#: A joint path made of identifiers only (``Hips/Spine``): ``SdfPath`` reads it as a
+#: relative prim path whose ancestors are its ``/``-prefixes.
+_PLAIN_JOINT = re.compile(r"[A-Za-z_][A-Za-z0-9_]*(?:/[A-Za-z_][A-Za-z0-9_]*)*")
 
 
 def _topology(tokens: Vt.TokenArray, joints: list[str]) -> tuple[np.ndarray, bool, str]:
@@ -485,7 +485,7 @@ def _topology(tokens: Vt.TokenArray, joints: list[str]) -> tuple[np.ndarray, boo
     strings (a joint's parent is its nearest ``/``-prefix that is a joint, the last of
     equal joints; a parent must come before its child), about ten times faster than
     building the ``SdfPath`` of every joint; other paths go to usd-core."""
-    if _PLAIN_JOINTS.match("".join(f"{j}\n" for j in joints)) is None:
+    if not all(map(_PLAIN_JOINT.fullmatch, joints)):
         topology = UsdSkel.Topology(tokens)  # from the tokens as read: no str -> token conversion
         ok, reason = topology.Validate()
         return np.asarray(topology.GetParentIndices(), dtype=np.int64).reshape(len(joints)), ok, reason
