@@ -9,6 +9,7 @@ from pathlib import Path
 import numpy as np
 from pxr import Gf, Sdf, Usd, UsdGeom, UsdSkel, Vt
 
+from usd_xform.read.skeletons import prefix_parents as parents_of  # each path's nearest ancestor among them
 from usd_xform.xmath import decompose_matrix
 
 AXIS = {"yz": 0, "xz": 1, "xy": 2}
@@ -320,14 +321,3 @@ class Robot:
         m[self.right] = reference_mirror(m[self.left], "xz", mode)
         return m
 
-
-def parents_of(names: list[str]) -> list[int]:
-    """Each path's nearest ancestor among ``names`` (-1 for none)."""
-    index = {name: i for i, name in enumerate(names)}
-    out = []
-    for name in names:
-        parent = name.rpartition("/")[0]
-        while parent and parent not in index:
-            parent = parent.rpartition("/")[0]
-        out.append(index.get(parent, -1))
-    return out

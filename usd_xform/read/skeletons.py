@@ -479,6 +479,19 @@ def _animation_source(prim: Usd.Prim, topology_ok: bool) -> Usd.Prim | None:
 _PLAIN_JOINT = re.compile(r"[A-Za-z_][A-Za-z0-9_]*(?:/[A-Za-z_][A-Za-z0-9_]*)*")
 
 
+def prefix_parents(paths: list[str]) -> list[int]:
+    """Each of ``paths``'s nearest ``/``-prefix among them (the last of equal paths),
+    -1 for none: ``["A", "A/B/C"] -> [-1, 0]``."""
+    row = {path: i for i, path in enumerate(paths)}
+    parents = []
+    for path in paths:
+        prefix = path.rpartition("/")[0]
+        while prefix and prefix not in row:
+            prefix = prefix.rpartition("/")[0]
+        parents.append(row[prefix] if prefix else -1)
+    return parents
+
+
 def _topology(tokens: Vt.TokenArray, joints: list[str]) -> tuple[np.ndarray, bool, str]:
     """``UsdSkel.Topology(tokens)``: parent indices (J,) int64 and ``Validate()``'s
     ``(ok, reason)``.  For joint paths of identifiers only the same rule runs on the
@@ -489,14 +502,7 @@ def _topology(tokens: Vt.TokenArray, joints: list[str]) -> tuple[np.ndarray, boo
         topology = UsdSkel.Topology(tokens)  # from the tokens as read: no str -> token conversion
         ok, reason = topology.Validate()
         return np.asarray(topology.GetParentIndices(), dtype=np.int64).reshape(len(joints)), ok, reason
-    row = {joint: i for i, joint in enumerate(joints)}
-    parents = []
-    for joint in joints:
-        prefix = joint.rpartition("/")[0]
-        while prefix and prefix not in row:
-            prefix = prefix.rpartition("/")[0]
-        parents.append(row[prefix] if prefix else -1)
-    parent_index = np.array(parents, dtype=np.int64)
+    parent_index = np.array(prefix_parents(joints), dtype=np.int64)
     late = np.flatnonzero(parent_index >= np.arange(len(joints)))
     if not len(late):
         return parent_index, True, ""
