@@ -358,27 +358,37 @@ def _vt_order(out: np.ndarray, values: np.ndarray, quaternion: bool) -> None:
         out[...] = values
 
 
-def _channel_values(type_name: str, animation: AnimationMirror, channel: int, frames) -> np.ndarray:
-    """Channel ``channel`` of ``animation`` at the samples ``frames`` (a slice or
-    indices) with the mirrored joints in, shape (F, K, n) in the dtype of the attribute
-    type ``type_name`` and Vt's component order: a copy of the animation's values as
-    read, the direct joints' sources' values times their signs (exact: a sign change),
-    then the composed joints' values."""
-    _, dtype = _VT_ARRAYS[type_name]
+def _vt_arrays(type_name: str, animation: AnimationMirror, channel: int, frames: list[int]) -> list:
+    """Channel ``channel`` of ``animation`` at the samples ``frames`` with the mirrored
+    joints in, as Vt arrays of the attribute type ``type_name`` (Vt's component order).
+    Built frame by frame in one (K, n) buffer of its dtype, which each Vt array copies
+    (a frame stays in cache): the animation's values as read, the direct joints'
+    sources' values times their signs (exact: a sign change), the composed joints'
+    values cast."""
+    array_type, dtype = _VT_ARRAYS[type_name]
     quaternion = type_name.startswith("quat")
-    values = np.array(animation.source[channel][frames], dtype=dtype)
+    source = animation.source[channel]
     written = np.asarray(animation.written, dtype=np.int64)
     split = len(animation.direct_rows)
+    direct, rows, placed = written[:split], animation.direct_rows, written[split:]
+    sign = np.empty(source.shape[-1], dtype=dtype)
     if split:
-        sign = np.empty(values.shape[-1], dtype=dtype)
         _vt_order(sign, np.asarray(animation.signs[channel]), quaternion)
-        values[:, written[:split]] = values[:, animation.direct_rows] * sign  # the sources' values, read first
-    if len(written) > split:
-        composed = (animation.translations, animation.rotations, animation.scales)[channel][frames]
-        in_order = np.empty(composed.shape, dtype=dtype)
-        _vt_order(in_order, composed, quaternion)
-        values[:, written[split:]] = in_order
-    return values
+    composed = (animation.translations, animation.rotations, animation.scales)[channel]
+    buffer = np.empty(source.shape[1:], dtype=dtype)
+    sources = np.empty((split, source.shape[-1]), dtype=dtype)
+    in_order = np.empty((len(placed), source.shape[-1]), dtype=dtype)
+    arrays = []
+    for k in frames:
+        buffer[...] = source[k]
+        if split:
+            np.take(buffer, rows, axis=0, out=sources)  # the sources' values, read before any is replaced
+            buffer[direct] = np.multiply(sources, sign, out=sources)
+        if len(placed):
+            _vt_order(in_order, composed[k], quaternion)
+            buffer[placed] = in_order
+        arrays.append(array_type.FromNumpy(buffer))
+    return arrays
 
 
 def _channel_edits(type_name: str, authored: set, animation: AnimationMirror,
@@ -387,25 +397,18 @@ def _channel_edits(type_name: str, authored: set, animation: AnimationMirror,
     attribute of type ``type_name`` with the time samples ``authored``, keeping its
     shape of data: at each of its time samples (the animation's times hold them all),
     or a default for an attribute without samples unless its mirrored values vary over
-    time (then a sample at every time); ``None`` is the default time.  One Vt array per
-    time, each a copy of its frame of :func:`_channel_values`."""
-    array_type, _ = _VT_ARRAYS[type_name]
+    time (then a sample at every time); ``None`` is the default time (:func:`_vt_arrays`)."""
     times = animation.times
-
-    def default() -> list:
-        return [(None, array_type.FromNumpy(_channel_values(type_name, animation, channel, slice(0, 1))[0]))]
-
     if times == [None]:
-        return default()
+        return [(None, _vt_arrays(type_name, animation, channel, [0])[0])]
     if authored:
         frames = [k for k, t in enumerate(times) if float(t) in authored]
     else:
         mirrored = animation.mirrored(channel)
         if np.abs(mirrored - mirrored[:1]).max(initial=0.0) <= 1e-9:
-            return default()
+            return [(None, _vt_arrays(type_name, animation, channel, [0])[0])]
         frames = list(range(len(times)))
-    values = _channel_values(type_name, animation, channel, slice(None) if len(frames) == len(times) else frames)
-    return [(float(times[k]), array_type.FromNumpy(value)) for k, value in zip(frames, values)]
+    return [(float(times[k]), value) for k, value in zip(frames, _vt_arrays(type_name, animation, channel, frames))]
 
 
 def _edit_spec(attr: Usd.Attribute) -> Sdf.AttributeSpec:
