@@ -378,15 +378,18 @@ def _vt_arrays(type_name: str, animation: AnimationMirror, channel: int, frames:
     buffer = np.empty(source.shape[1:], dtype=dtype)
     sources = np.empty((split, source.shape[-1]), dtype=dtype)
     in_order = np.empty((len(placed), source.shape[-1]), dtype=dtype)
+    row = np.dtype((np.void, buffer.itemsize * buffer.shape[-1]))  # a joint's n values as one item: whole rows copied
+    buffer_rows, source_rows, placed_rows = (a.view(row)[:, 0] for a in (buffer, sources, in_order))
     arrays = []
     for k in frames:
         buffer[...] = source[k]
         if split:
-            np.take(buffer, rows, axis=0, out=sources)  # the sources' values, read before any is replaced
-            buffer[direct] = np.multiply(sources, sign, out=sources)
+            np.take(buffer_rows, rows, out=source_rows)  # the sources' values, read before any is replaced
+            np.multiply(sources, sign, out=sources)
+            buffer_rows[direct] = source_rows
         if len(placed):
             _vt_order(in_order, composed[k], quaternion)
-            buffer[placed] = in_order
+            buffer_rows[placed] = placed_rows
         arrays.append(array_type.FromNumpy(buffer))
     return arrays
 
