@@ -73,7 +73,7 @@ from dataclasses import dataclass, field, replace
 import numpy as np
 from pxr import Gf, Sdf, Usd, UsdGeom
 
-from usd_xform.edits.solve import EXACT_TOLERANCE, FREE_TYPES, ROTATE_ABC, ROTATE_AXIS, Unrepresentable, solve_stack
+from usd_xform.edits.solve import EXACT_TOLERANCE, FREE_TYPES, ROTATE_ABC, ROTATE_AXIS, Solution, Unrepresentable, solve_stack
 from usd_xform.edits.values import set_value, times_array
 from usd_xform.errors import TargetError, UsageError
 from usd_xform.read import OpStack, read_op_stack
@@ -531,8 +531,25 @@ def _reshape(xformable: UsdGeom.Xformable, stack: OpStack, shape: list[_Op] | No
 
 def _solve_all(shape: list[_Op], stack: OpStack, targets) -> list[dict[int, np.ndarray]]:
     """The values of ``shape``'s free ops for each ``(time, local)`` of ``targets``
-    (its fixed ops as ``stack`` has them then); raises :class:`Unrepresentable`."""
-    return [_solve(_with_fixed(shape, _ops_of(stack, t)), m) for t, m in targets]
+    (its fixed ops as ``stack`` has them then); raises :class:`Unrepresentable` (the
+    reason of the first target, in order, that fails).  The targets whose ops have a
+    value at the same positions are solved as one batch (:func:`solve_stack` is row
+    by row: the values are those of a batch of one)."""
+    rows = [_with_fixed(shape, _ops_of(stack, t)) for t, _ in targets]
+    groups: dict[tuple[bool, ...], list[int]] = {}
+    for r, ops in enumerate(rows):
+        groups.setdefault(tuple(op.current is None for op in ops), []).append(r)
+    solved: list[tuple[Solution, int] | None] = [None] * len(rows)
+    for missing, members in groups.items():
+        matrices = np.array([[op.matrix for op in rows[r]] for r in members]).reshape(len(members), len(shape), 4, 4)
+        currents = [None if none else np.array([np.asarray(rows[r][i].current, dtype=np.float64) for r in members])
+                    for i, none in enumerate(missing)]
+        solution = solve_stack(rows[members[0]], matrices, currents, np.array([targets[r][1] for r in members]))
+        for position, r in enumerate(members):
+            solved[r] = (solution, position)
+    for solution, position in solved:
+        solution.raise_for(position)
+    return [{i: value[position] for i, value in solution.values.items()} for solution, position in solved]
 
 
 def _held_elsewhere(prim: Usd.Prim, names) -> bool:
