@@ -63,22 +63,25 @@ def _randomize(prim, rng) -> None:
 
 def _build(path, rng) -> list[str]:
     """A layer of prims of every stack shape: static and animated, with values or
-    without (an op attribute left unset)."""
+    without (an op attribute left unset); ``hidden``: animated, its first op with
+    samples only (no default), to be written at the default time."""
     stage = Usd.Stage.CreateNew(str(path))
     paths = []
     for name, build in sorted(ALL_STACKS.items()):
-        for variant in ("static", "animated", "unset"):
+        for variant in ("static", "animated", "unset", "hidden"):
             xf = UsdGeom.Xform.Define(stage, f"/Root/{name}_{variant}")
             build(xf)
             prim = xf.GetPrim()
             _randomize(prim, rng)
             ops = UsdGeom.Xformable(prim).GetOrderedXformOps()
-            if variant == "animated" and ops:
+            if variant in ("animated", "hidden") and ops:
                 op = ops[0]
                 value = op.Get()
                 if value is not None:
                     for t in ANIMATED_TIMES[:2]:
                         op.GetAttr().Set(value, Usd.TimeCode(t))
+                    if variant == "hidden":
+                        op.GetAttr().ClearDefault()
             if variant == "unset" and ops:
                 ops[-1].GetAttr().Clear()
             paths.append(prim.GetPath().pathString)
@@ -217,6 +220,10 @@ def test_batch_writes_most_prims_in_the_batch(tmp_path, monkeypatch):
     called = {prim.GetPath().pathString for prim in calls}
     assert len(called) < len(paths)
     assert not called & {p for p in plain if "empty" not in p and "translate_only" not in p and "_animated" not in p}
+    # a time-sampled stack written at the default time: solved, or given its transform op, in the batch
+    hidden = {p for k, p in enumerate(paths) if p.endswith("_hidden") and k % 4 in (0, 3)
+              and not any(name in p for name in ("empty", "translate_only", "rotate_x", "rotate_zy"))}
+    assert hidden and not called & hidden
 
 
 def test_batch_rejects_what_author_local_rejects(tmp_path):

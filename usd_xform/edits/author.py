@@ -83,6 +83,8 @@ __all__ = ["AuthorResult", "EXACT_TOLERANCE", "OP_FORMS", "author_local"]
 
 #: The forms :func:`author_local` can write.
 OP_FORMS = ("preserve", "common", "matrix")
+#: The note of a default-time write on a prim whose ops are time-sampled.
+HIDDEN_DEFAULT_NOTE = "the prim's ops are time-sampled: the default value written is hidden by the samples"
 #: The value of each free op type that evaluates to the identity.
 _IDENTITY_VALUES = {
     "translate": np.zeros(3), "scale": np.ones(3), "orient": np.array([1.0, 0.0, 0.0, 0.0]),
@@ -200,7 +202,7 @@ def author_local(prim: Usd.Prim, local, time: float | None = None, ops: str = "p
     current = _ops_of(stack, time)
     notes = []
     if time is None and len(stack.sample_times()):
-        notes.append("the prim's ops are time-sampled: the default value written is hidden by the samples")
+        notes.append(HIDDEN_DEFAULT_NOTE)
 
     fallback = None
     if ops == "preserve":
@@ -525,8 +527,13 @@ def _reshape(xformable: UsdGeom.Xformable, stack: OpStack, shape: list[_Op] | No
         notes.append(f"{', '.join(stale)} stay authored in a weaker layer, unused (this layer cannot remove them)")
     baked = tuple(t for t in existing if t != time)
     if baked:
-        notes.append(f"the stack changed shape: {len(baked)} existing sample(s) baked into it")
+        notes.append(baked_note(baked))
     return _result(form, xformable, targets, reduced, fallback=fallback, baked=baked, notes=notes)
+
+
+def baked_note(baked: tuple) -> str:
+    """The note of a stack that changed shape with the existing samples ``baked`` into it."""
+    return f"the stack changed shape: {len(baked)} existing sample(s) baked into it"
 
 
 def _solve_all(shape: list[_Op], stack: OpStack, targets) -> list[dict[int, np.ndarray]]:

@@ -37,6 +37,7 @@ import numpy as np
 from pxr import Gf, Sdf, Usd, UsdGeom, Vt
 
 from usd_xform.edits.author import (
+    HIDDEN_DEFAULT_NOTE,
     _IDENTITY_VALUES,
     _REMAINDER_NAMES,
     _augment,
@@ -50,6 +51,7 @@ from usd_xform.edits.author import (
     _value_type,
     affine_rows,
     author_local,
+    baked_note,
     exact_affine,
     editable,
     free_flags,
@@ -176,8 +178,6 @@ def _plan(k: int, prim: Usd.Prim, stack: OpStack, written: list, keep: list, row
     if len(set(written)) != len(written) or stack.issues:
         return None  # a time written twice solves the second time from the first
     sample_times = stack.sample_times() if sample_times is None else np.asarray(sample_times, dtype=np.float64)
-    if written == [None] and len(sample_times):
-        return None
     codes = [_DEFAULT if t is None else Usd.TimeCode(t) for t in written]
     values = [[info.attribute.Get(code) for info in stack.ops] for code in codes]
     if len(written) > 1 and any(v is None for per_time in values for v in per_time):
@@ -223,6 +223,12 @@ def _shape_of(stack: OpStack, ops: str, order) -> list[_Op] | None:
     return shape if [o.shape_key() for o in wanted] == [o.shape_key() for o in shape] else None
 
 
+def _hidden(plan: _Plan) -> bool:
+    """Whether ``plan`` writes the default time of a time-sampled stack (the samples
+    hide what is written: ``author_local`` says so in a note)."""
+    return plan.times == [None] and len(plan.sample_times) > 0
+
+
 def _alone(stage: Usd.Stage, layer: Sdf.Layer) -> bool:
     """Whether ``layer`` holds every opinion of ``stage`` (the others are empty)."""
     return all(used == layer or used.empty for used in stage.GetUsedLayers())
@@ -231,10 +237,11 @@ def _alone(stage: Usd.Stage, layer: Sdf.Layer) -> bool:
 def _replaceable(plan: _Plan, why, ops: str) -> bool:
     """Whether the batch writes the fallback of ``plan`` as ``author_local`` does: in
     ``preserve`` form, when the solver refused the matrix for a reason no added op
-    removes, on a static stack written at one time, with no ``xformOp:transform``
-    attribute other than the stack's own (and the edit layer holding every opinion:
-    the caller's part).  ``author_local`` then gives the prim a single transform op."""
-    if ops != "preserve" or why.missing or len(plan.times) != 1 or len(plan.sample_times):
+    removes, on a stack written at one time (static, or time-sampled and written at
+    the default time), with no ``xformOp:transform`` attribute other than the stack's
+    own (and the edit layer holding every opinion: the caller's part).
+    ``author_local`` then gives the prim a single transform op, its samples baked in."""
+    if ops != "preserve" or why.missing or len(plan.times) != 1 or (len(plan.sample_times) and not _hidden(plan)):
         return False
     names = {info.attr_name for info in plan.stack.ops}
     return "xformOp:transform" in names or not plan.prim.HasAttribute("xformOp:transform")
@@ -445,6 +452,8 @@ def _write(layer: Sdf.Layer, plans: list[_Plan], local: np.ndarray) -> None:
             entries = {}
             if plan.times != [None]:
                 entries = _kept_samples(layer, attr, plan, info)
+            elif _hidden(plan):
+                entries = _copied_samples(layer, attr)
             entries.update(written)
             path = prim_path.AppendProperty(info.attr_name)
             spec = None if owner is None else layer.GetAttributeAtPath(path)
@@ -491,22 +500,37 @@ def _write(layer: Sdf.Layer, plans: list[_Plan], local: np.ndarray) -> None:
 
 
 def _replacement(plan: _Plan, local: Gf.Matrix4d) -> tuple:
-    """What ``author_local``'s fallback writes for ``plan`` (a static stack written at
-    one time): its op attributes removed, xformOpOrder ``[!resetXformStack!,]
+    """What ``author_local``'s fallback writes for ``plan`` (a stack written at one
+    time): its op attributes removed, xformOpOrder ``[!resetXformStack!,]
     xformOp:transform``, the transform holding ``local`` at the written time and the
-    current local at the stack's default (when it has one) and at the prim's other
-    kept times.  Returns ``(prim path, removed names, order, transform op name,
-    {time: value})``."""
+    current local at the stack's default (when it has one), at the prim's other kept
+    times and (a time-sampled stack written at the default time) at its sample
+    times.  Returns ``(prim path, removed names, order, transform op name, {time: value})``."""
     time = plan.times[0]
     baked = ([None] if any(v is not None for v in plan.values[0]) else []) + [t for t in plan.keep if t != time]
+    baked = [t for t in baked + (plan.sample_times.tolist() if _hidden(plan) else []) if t != time]
     entries = {}
-    if [t for t in baked if t != time]:
-        current = _gf_value("transform", "double", np.array(UsdGeom.Xformable(plan.prim).GetLocalTransformation()))
-        entries = {t: current for t in baked if t != time}
+    if baked:
+        xformable = UsdGeom.Xformable(plan.prim)
+        if len(plan.sample_times):  # the local of each time
+            entries = {t: _gf_value("transform", "double", np.array(xformable.GetLocalTransformation(Usd.TimeCode(t))))
+                       for t in baked}
+        else:  # one local at every time
+            current = _gf_value("transform", "double", np.array(xformable.GetLocalTransformation()))
+            entries = {t: current for t in baked}
     entries[time] = local
     names = sorted({info.attr_name for info in plan.stack.ops} - {"xformOp:transform"})
     order = Vt.TokenArray(([RESET_TOKEN] if plan.stack.reset else []) + ["xformOp:transform"])
     return plan.prim.GetPath(), names, order, "xformOp:transform", entries
+
+
+def _copied_samples(layer: Sdf.Layer, attr: Usd.Attribute) -> dict:
+    """The samples ``set_value`` copies onto ``layer`` before a default-time write:
+    the attribute's composed samples when ``layer`` holds none of them ({} else)."""
+    composed = attr.GetTimeSamples()
+    if not composed or layer.GetNumTimeSamplesForPath(attr.GetPath()):
+        return {}
+    return {t: attr.Get(Usd.TimeCode(t)) for t in composed}
 
 
 def _kept_samples(layer: Sdf.Layer, attr: Usd.Attribute, plan: _Plan, info) -> dict:
@@ -547,15 +571,17 @@ def _results(plans: list[_Plan], ops: str, orders: dict) -> list[list[AuthorResu
                     f"and {plan.remainder} added for what they cannot hold")
             results.append([AuthorResult("matrix", order, plan.fallback, None, plan.residual[0], (), (note,))])
             continue
+        hidden = (HIDDEN_DEFAULT_NOTE,) if _hidden(plan) else ()
         if plan.fallback is not None:
             baked = (None,) if plan.times != [None] and any(v is not None for v in plan.values[0]) else ()
-            notes = (f"the stack changed shape: {len(baked)} existing sample(s) baked into it",) if baked else ()
+            baked = tuple(plan.sample_times.tolist()) if hidden else baked
+            notes = hidden + ((baked_note(baked),) if baked else ())
             ops_written = orders.setdefault(("!resetXformStack!",) * plan.stack.reset + ("xformOp:transform",),
                                             ("!resetXformStack!",) * plan.stack.reset + ("xformOp:transform",))
             results.append([AuthorResult("matrix", ops_written, plan.fallback, None, 0.0, baked, notes)])
             continue
         order = tuple(plan.stack.order)
         order = orders.setdefault(order, order)
-        results.append([AuthorResult(ops, order, None, residual if reduced else None, residual)
+        results.append([AuthorResult(ops, order, None, residual if reduced else None, residual, (), hidden)
                         for residual, reduced in zip(plan.residual, plan.reduced)])
     return results

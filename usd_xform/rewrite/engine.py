@@ -164,14 +164,15 @@ def rewrite_stage(stage: Usd.Stage, spec: TargetsSpec | Mapping, *, ops: str = "
     targeted = {job.prim.GetPath() for job in jobs}
     kept = {job.index: _children_worlds(job, targeted) for job in jobs} if keep_children else {}
 
-    _check_parents(jobs)
+    unedited = _Worlds()  # the stage before any edit: the parent check's, and the first level's
+    _check_parents(jobs, unedited)
     moved = {job.index for job in jobs if not job.reset and graph.up(job.prim.GetPath()) is not None}
     batch = _batch_times(jobs, kept)
 
     solved: dict[tuple[int, float | None], tuple] = {}  # (job index, time) -> (world, aim fallback, old local, outcome)
     kept_outcomes: dict[int, list] = {}  # job index -> [(child, time, outcome)]
-    for level in levels:
-        worlds = _Worlds()  # the edits of the levels before are in
+    for number, level in enumerate(levels):
+        worlds = unedited if number == 0 else _Worlds()  # the edits of the levels before are in
         entries = [(job, t) for job in level for t in job.times]
         requested = [_requested_world(stage, job, t, worlds) for job, t in entries]
         parents = worlds.parents([(job.prim, t) for job, t in entries])
@@ -287,9 +288,10 @@ def _resolve(stage: Usd.Stage, index: int, target: Target, default_time) -> _Job
 
 
 def _prim_at(stage: Usd.Stage, path: str, what: str) -> Usd.Prim:
-    if not Sdf.Path.IsValidPathString(path) or not (Sdf.Path(path).IsAbsolutePath() and Sdf.Path(path).IsPrimPath()):
+    sdf_path = Sdf.Path(path) if Sdf.Path.IsValidPathString(path) else None
+    if sdf_path is None or not (sdf_path.IsAbsolutePath() and sdf_path.IsPrimPath()):
         raise TargetError(f"{what}: {path!r} is not an absolute prim path")
-    prim = stage.GetPrimAtPath(path)
+    prim = stage.GetPrimAtPath(sdf_path)
     if not prim or not prim.IsActive():
         raise TargetError(f"{what}: no prim at {path}" + (" (inactive)" if prim else ""))
     return prim
@@ -320,6 +322,7 @@ class _Movers:
         self.stage = stage
         self.by_path: dict[Sdf.Path, list[_Job]] = {}
         self._up: dict[Sdf.Path, Sdf.Path | None] = {}
+        self._resets: dict[Sdf.Path, bool] = {}  # path -> whether it resets the xform stack (the jobs' known)
 
     def up(self, path: Sdf.Path) -> Sdf.Path | None:
         """The nearest targeted prim among the movers of ``path`` (itself excluded), or None."""
@@ -327,7 +330,10 @@ class _Movers:
         found = None
         while path not in self._up:
             chain.append(path)
-            if _resets(self.stage.GetPrimAtPath(path)):
+            resets = self._resets.get(path)
+            if resets is None:
+                resets = _resets(self.stage.GetPrimAtPath(path))
+            if resets:
                 break
             parent = path.GetParentPath()
             if parent.isEmpty or parent == Sdf.Path.absoluteRootPath:
@@ -358,6 +364,7 @@ class _Movers:
         the levels before it)."""
         for job in jobs:
             self.by_path.setdefault(job.prim.GetPath(), []).append(job)
+            self._resets[job.prim.GetPath()] = job.reset
         dependents: dict[int, list[_Job]] = {job.index: [] for job in jobs}
         depends: dict[int, list[_Job]] = {}
         pending: dict[int, int] = {}
@@ -392,11 +399,12 @@ class _Movers:
 
 
 def _resets(prim: Usd.Prim) -> bool:
-    """Whether ``prim`` is an Xformable whose xformOpOrder holds ``!resetXformStack!``."""
-    if not prim or not prim.IsA(UsdGeom.Xformable):
+    """Whether ``prim`` is an Xformable whose xformOpOrder holds ``!resetXformStack!``
+    (the order read first: most prims have none, and then need no type check)."""
+    if not prim:
         return False
     order = prim.GetAttribute("xformOpOrder").Get()
-    if not order:
+    if not order or not prim.IsA(UsdGeom.Xformable):
         return False
     try:
         if RESET_TOKEN not in str(order):  # one call; a token holding it as a substring is looked at below
@@ -485,12 +493,13 @@ def _singular(M: np.ndarray) -> np.ndarray:
     return metrics.singular | metrics.non_finite
 
 
-def _check_parents(jobs: list[_Job]) -> None:
-    """Refuse, before any edit, a target whose parent world is singular at one of its times."""
+def _check_parents(jobs: list[_Job], worlds: _Worlds) -> None:
+    """Refuse, before any edit, a target whose parent world is singular at one of its
+    times (``worlds``: of the stage before any edit)."""
     checks = [(job, t) for job in jobs if not job.reset for t in job.times]
     if not checks:
         return
-    singular = _singular(_Worlds().parents([(job.prim, t) for job, t in checks]))
+    singular = _singular(worlds.parents([(job.prim, t) for job, t in checks]))
     for (job, t), bad in zip(checks, singular):
         if bad:
             raise TargetError(f"{job.name}: the parent world at time {_time_text(t)} is singular")
