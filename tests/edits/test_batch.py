@@ -206,12 +206,16 @@ def test_batch_matches_author_local(tmp_path, mode, ops, monkeypatch):
         row += max(1, len(written))
 
 
-def test_batch_writes_most_prims_in_the_batch(tmp_path, monkeypatch):
-    """The plain case (a stack that holds the matrix) does not go through author_local."""
+@pytest.mark.parametrize("mode", ["output", "overlay"])
+def test_batch_writes_most_prims_in_the_batch(tmp_path, monkeypatch, mode):
+    """The plain case (a stack that holds the matrix) does not go through author_local,
+    nor does a time-sampled stack written at the default time (its values; or, where
+    the stack cannot hold the matrix, the transform op with its samples baked in:
+    replacing the stack in output mode, after it in an overlay)."""
     rng = np.random.default_rng(3)
     source = tmp_path / "mixed.usda"
     paths = _build(source, rng)
-    session = EditSession.open(source, "output", tmp_path / "out.usda")
+    session = EditSession.open(source, mode, tmp_path / "out.usda")
     times, local = _requests(session.stage, paths, rng)
     calls = []
     monkeypatch.setattr(batch_module, "author_local", lambda prim, *a, **k: calls.append(prim) or author_local(prim, *a, **k))

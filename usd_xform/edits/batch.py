@@ -89,6 +89,7 @@ class _Plan:
     solved: list | None = None  # per time: {op index: value} of the values that change
     residual: list | None = None  # per time: largest |evaluated - requested| of the stack as written
     reduced: list | None = None  # per time: whether a float/half value is written
+    baked: np.ndarray | None = None  # (S, 4, 4): the locals at its sample times, for the rows after ``times``
 
 
 def author_locals(prims: Sequence[Usd.Prim], times: Sequence[Sequence[float]], local, ops: str = "preserve",
@@ -274,6 +275,10 @@ def _solve_plans(plans: list[_Plan], local: np.ndarray, ops: str, order, replace
             elif (name := _remainder_name(plan, why, ops)) is not None:
                 plan.fallback, plan.remainder = str(why), name
                 remainders.setdefault((key, has_value, name), []).append((plan, 0))
+                if _hidden(plan):  # its samples baked into the added op: one row per sample time
+                    _bake_rows(plan)
+                    for j in range(1, len(plan.values)):
+                        remainders.setdefault((key, tuple(v is not None for v in plan.values[j]), name), []).append((plan, j))
             else:
                 failed.add(plan.index)
     while grown:  # as author_local grows a stack until it holds the matrix or lacks nothing it can add
@@ -292,6 +297,16 @@ def _solve_plans(plans: list[_Plan], local: np.ndarray, ops: str, order, replace
                          free=True))
         failed.update(plan.index for plan, _, _ in _solve_members(shape, members, (*has_value, False), local))
     return [plan for plan in plans if plan.index not in failed]
+
+
+def _bake_rows(plan: _Plan) -> None:
+    """Give ``plan`` (a time-sampled stack written at the default time) a row per
+    sample time after its written one: its ops' values there (``values``) and its
+    local there (``baked``), what ``author_local`` bakes into an added op."""
+    xformable = UsdGeom.Xformable(plan.prim)
+    codes = [Usd.TimeCode(t) for t in plan.sample_times.tolist()]
+    plan.values = plan.values + [[info.attribute.Get(code) for info in plan.stack.ops] for code in codes]
+    plan.baked = np.array([xformable.GetLocalTransformation(code) for code in codes], dtype=np.float64).reshape(-1, 4, 4)
 
 
 def _grown(plan: _Plan, shape: list[_Op], source: list, why, ops: str) -> bool:
@@ -320,7 +335,8 @@ def _solve_members(shape: list[_Op], members: list[tuple[_Plan, int]], has_value
     which ops have a value there; ``source``: each op's index in the plans' stacks,
     the same by default) and store each solved row's changed values (``every``: all
     its free ops' values) as Gf values, its residual and precision flag on its plan;
-    returns ``(plan, time position, reason)`` of the rows that failed."""
+    returns ``(plan, time position, reason)`` of the rows that failed.  A position
+    past the plan's written times is a baked row (:func:`_bake_rows`)."""
     m = len(members)
     source = source or list(range(len(shape)))
     currents = [_column(op, [plan.values[j][k] for plan, j in members]) if has else None
@@ -328,7 +344,10 @@ def _solve_members(shape: list[_Op], members: list[tuple[_Plan, int]], has_value
     matrices = np.empty((m, len(shape), 4, 4))
     for i, (op, current) in enumerate(zip(shape, currents)):
         matrices[:, i] = np.eye(4) if current is None else op_matrix(op.op_type, current, inverse=op.inverse)
-    wanted = local[[plan.rows.start + j for plan, j in members]]
+    wanted = local[[plan.rows.start + min(j, len(plan.times) - 1) for plan, j in members]]
+    for r, (plan, j) in enumerate(members):
+        if j >= len(plan.times):
+            wanted[r] = plan.baked[j - len(plan.times)]
     solution = solve_stack(shape, matrices, currents, wanted)
     changed = {i: np.ones(m, dtype=bool) if currents[i] is None or every else ~same_values(v, currents[i])
                for i, v in solution.values.items()}
@@ -344,7 +363,8 @@ def _solve_members(shape: list[_Op], members: list[tuple[_Plan, int]], has_value
             failures.append((plan, j, solution.reasons[r]))
             continue
         if plan.solved is None:
-            plan.solved, plan.residual, plan.reduced = [None] * len(plan.times), [0.0] * len(plan.times), [False] * len(plan.times)
+            rows = len(plan.values)
+            plan.solved, plan.residual, plan.reduced = [None] * rows, [0.0] * rows, [False] * rows
         plan.solved[j] = {i: values[r] for i, values, rows in written if rows[r]}
         plan.residual[j], plan.reduced[j] = residual[r], row_reduced
     return failures
@@ -353,10 +373,11 @@ def _solve_members(shape: list[_Op], members: list[tuple[_Plan, int]], has_value
 def _remainder_name(plan: _Plan, why, ops: str) -> str | None:
     """The name of the transform op ``author_local`` adds after the ops of ``plan``
     when ``preserve`` cannot hold its matrix and a weaker layer holds the ops (which
-    the edit layer cannot remove; an overlay): for a static stack written at the
-    default time, a reason no added rotate/scale/translate removes, and a free name
-    (``xformOp:transform``, else ``xformOp:transform:remainder``); None otherwise."""
-    if ops != "preserve" or why.missing or plan.times != [None] or len(plan.sample_times) or not plan.stack.ops:
+    the edit layer cannot remove; an overlay): for a stack written at the default
+    time (a time-sampled one gets its samples baked into the op), a reason no added
+    rotate/scale/translate removes, and a free name (``xformOp:transform``, else
+    ``xformOp:transform:remainder``); None otherwise."""
+    if ops != "preserve" or why.missing or plan.times != [None] or not plan.stack.ops:
         return None
     if not _held_elsewhere(plan.prim, {info.attr_name for info in plan.stack.ops}):
         return None
@@ -435,7 +456,9 @@ def _write(layer: Sdf.Layer, plans: list[_Plan], local: np.ndarray) -> None:
             continue
         if plan.remainder is not None:
             order = Vt.TokenArray([RESET_TOKEN] * plan.stack.reset + [op.token for op in plan.stack.ops] + [plan.remainder])
-            replacements.append((plan.prim.GetPath(), [], order, plan.remainder, plan.solved[0][len(plan.stack.ops)]))
+            added = [solved[len(plan.stack.ops)] for solved in plan.solved]
+            entries = dict(zip([None, *plan.sample_times.tolist()], added)) if _hidden(plan) else added[0]
+            replacements.append((plan.prim.GetPath(), [], order, plan.remainder, entries))
             continue
         if plan.fallback is not None:
             replacements.append(_replacement(plan, next(matrices)))
@@ -565,13 +588,15 @@ def _results(plans: list[_Plan], ops: str, orders: dict) -> list[list[AuthorResu
             results.append([AuthorResult("preserve", order, None, residual if plan.reduced[0] else None, residual, (),
                                          (note,))])
             continue
+        hidden = (HIDDEN_DEFAULT_NOTE,) if _hidden(plan) else ()
         if plan.remainder is not None:
             order = ("!resetXformStack!",) * plan.stack.reset + tuple(op.token for op in plan.stack.ops) + (plan.remainder,)
             note = (f"its ops are kept (a weaker layer holds them, which this layer cannot remove) "
                     f"and {plan.remainder} added for what they cannot hold")
-            results.append([AuthorResult("matrix", order, plan.fallback, None, plan.residual[0], (), (note,))])
+            baked = tuple(plan.sample_times.tolist()) if hidden else ()
+            results.append([AuthorResult("matrix", order, plan.fallback, None, max(plan.residual), baked,
+                                         (*hidden, note, *((baked_note(baked),) if baked else ())))])
             continue
-        hidden = (HIDDEN_DEFAULT_NOTE,) if _hidden(plan) else ()
         if plan.fallback is not None:
             baked = (None,) if plan.times != [None] and any(v is not None for v in plan.values[0]) else ()
             baked = tuple(plan.sample_times.tolist()) if hidden else baked
