@@ -325,16 +325,16 @@ class _Movers:
         self._resets: dict[Sdf.Path, bool] = {}  # path -> whether it resets the xform stack (the jobs' known)
 
     def up(self, path: Sdf.Path) -> Sdf.Path | None:
-        """The nearest targeted prim among the movers of ``path`` (itself excluded), or None."""
+        """The nearest targeted prim among the movers of ``path`` (itself excluded), or None.
+
+        The chain of untargeted prims from ``path`` up to the nearest targeted ancestor
+        (or one already answered) is walked by path first; only when a targeted prim
+        is above it are the chain's prims read for a ``!resetXformStack!`` (a prim
+        that resets is moved by none of its ancestors, nor are the prims below it)."""
         chain = []
         found = None
         while path not in self._up:
             chain.append(path)
-            resets = self._resets.get(path)
-            if resets is None:
-                resets = _resets(self.stage.GetPrimAtPath(path))
-            if resets:
-                break
             parent = path.GetParentPath()
             if parent.isEmpty or parent == Sdf.Path.absoluteRootPath:
                 break
@@ -344,9 +344,15 @@ class _Movers:
             path = parent
         else:
             found = self._up[path]
-        for p in chain:
+        for p in reversed(chain):  # top down: below a reset, nothing above moves it
+            if found is not None:
+                resets = self._resets.get(p)
+                if resets is None:
+                    resets = _resets(self.stage.GetPrimAtPath(p))
+                if resets:
+                    found = None
             self._up[p] = found
-        return found
+        return self._up[chain[0]] if chain else found
 
     def nearest(self, prim: Usd.Prim, include_self: bool) -> list[_Job]:
         """The jobs on the nearest targeted prim among ``prim``'s movers (``prim``
