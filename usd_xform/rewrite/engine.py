@@ -169,7 +169,8 @@ def rewrite_stage(stage: Usd.Stage, spec: TargetsSpec | Mapping, *, ops: str = "
     moved = {job.index for job in jobs if not job.reset and graph.up(job.prim.GetPath()) is not None}
     batch = _batch_times(jobs, kept)
 
-    solved: dict[tuple[int, float | None], tuple] = {}  # (job index, time) -> (world, aim fallback, old local, outcome)
+    solved: dict[tuple[int, float | None], tuple] = {}  # (job index, time) -> (row of the level arrays, aim fallback, outcome)
+    requested_parts, old_parts = [], []  # per level: requested worlds and old locals (R, 4, 4), rows in solving order
     kept_outcomes: dict[int, list] = {}  # job index -> [(child, time, outcome)]
     for number, level in enumerate(levels):
         worlds = unedited if number == 0 else _Worlds()  # the edits of the levels before are in
@@ -181,11 +182,13 @@ def rewrite_stage(stage: Usd.Stage, spec: TargetsSpec | Mapping, *, ops: str = "
         if np.any(bad):
             job, t = entries[int(np.argmax(bad))]
             raise TargetError(f"{job.name}: the parent world at time {_time_text(t)} is singular")
-        local = local_from_world(np.array([world for world, _ in requested]), parents)
-        old = worlds.locals([(job.prim, t) for job, t in entries])
+        requested_parts.append(np.array([world for world, _ in requested]).reshape(-1, 4, 4))
+        local = local_from_world(requested_parts[-1], parents)
+        old_parts.append(worlds.locals([(job.prim, t) for job, t in entries]))
         outcomes = _author([(job.prim, t, m) for (job, t), m in zip(entries, local)], ops, batch)
-        for (job, t), (world, aim_fallback), before, outcome in zip(entries, requested, old, outcomes):
-            solved[(job.index, t)] = (world, aim_fallback, before, outcome)
+        first = len(solved)
+        for r, ((job, t), (_, aim_fallback), outcome) in enumerate(zip(entries, requested, outcomes), first):
+            solved[(job.index, t)] = (r, aim_fallback, outcome)
         if keep_children:
             worlds = _Worlds()
             rows = [(child, t, world) for job in level for child, by_time in kept[job.index].items()
@@ -202,18 +205,21 @@ def rewrite_stage(stage: Usd.Stage, spec: TargetsSpec | Mapping, *, ops: str = "
     worlds = _Worlds()
     rows = [(job.prim, t) for job in jobs for t in job.times]
     new_locals, new_worlds = worlds.locals(rows).tolist(), worlds.worlds(rows)
-    requested = np.array([solved[(job.index, t)][0] for job in jobs for t in job.times]).reshape(-1, 4, 4)
+    order = [solved[(job.index, t)][0] for job in jobs for t in job.times]
+    requested = np.concatenate(requested_parts or [np.zeros((0, 4, 4))])[order]
+    old_locals = np.concatenate(old_parts or [np.zeros((0, 4, 4))])[order].tolist()
     errors = np.abs(new_worlds - requested).max(axis=(1, 2), initial=0.0).tolist()
+    requested = requested.tolist()
     results: list[TargetResult] = []
     children: list[ChildResult] = []
     r = 0
     for job in jobs:
         path = job.prim.GetPath().pathString
         for t in job.times:
-            world, aim_fallback, old, outcome = solved[(job.index, t)]
+            _, aim_fallback, outcome = solved[(job.index, t)]
             results.append(TargetResult.model_construct(  # every field given, of its type
-                prim=path, kind=job.target.kind, time=t, requested_world=world.tolist(),
-                old_local=old.tolist(), new_local=new_locals[r], op_form=outcome.op_form,
+                prim=path, kind=job.target.kind, time=t, requested_world=requested[r],
+                old_local=old_locals[r], new_local=new_locals[r], op_form=outcome.op_form,
                 ops=list(outcome.ops), fallback=outcome.fallback, float_error=outcome.float_error,
                 residual_world_error=errors[r], baked_times=list(outcome.baked_times), aim_fallback=aim_fallback,
                 notes=list(outcome.notes)))
