@@ -364,9 +364,8 @@ def _population(mask: Iterable[str | Sdf.Path] | None) -> Usd.StagePopulationMas
     """The population mask of ``mask``'s absolute prim paths (None: the whole stage)."""
     if mask is None:
         return None
-    paths = [str(p) for p in mask]
-    return Usd.StagePopulationMask([Sdf.Path(p) for p in paths if Sdf.Path.IsValidPathString(p)
-                                    and Sdf.Path(p).IsAbsolutePath() and Sdf.Path(p).IsPrimPath()])
+    paths = [Sdf.Path(text) for text in map(str, mask) if Sdf.Path.IsValidPathString(text)]
+    return Usd.StagePopulationMask([path for path in paths if path.IsAbsolutePath() and path.IsPrimPath()])
 
 
 def _compose(root: Sdf.Layer, population: Usd.StagePopulationMask | None) -> Usd.Stage:
