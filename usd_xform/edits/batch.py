@@ -155,7 +155,8 @@ def author_locals(prims: Sequence[Usd.Prim], times: Sequence[Sequence[float]], l
             plan = _plan(k, prims[k], stack, written, keep, slice(starts[k], starts[k + 1]), known)
             if plan is not None:
                 plans.append(plan)
-        done = _solve_plans(plans, local, ops, order, replace=layer is not None and _alone(prims[0].GetStage(), layer))
+        done = _solve_plans(plans, local, ops, order, layer,
+                            replace=layer is not None and _alone(prims[0].GetStage(), layer))
         _write(layer, done, local)
         for plan, result in zip(done, _results(done, ops, orders)):
             results[plan.index] = result
@@ -248,12 +249,13 @@ def _replaceable(plan: _Plan, why, ops: str) -> bool:
     return "xformOp:transform" in names or not plan.prim.HasAttribute("xformOp:transform")
 
 
-def _solve_plans(plans: list[_Plan], local: np.ndarray, ops: str, order, replace: bool) -> list[_Plan]:
+def _solve_plans(plans: list[_Plan], local: np.ndarray, ops: str, order, layer: Sdf.Layer | None,
+                 replace: bool) -> list[_Plan]:
     """Solve every (plan, time) row, grouped by shape; returns the plans all of whose
     rows solved, and those whose stack changes as ``author_local`` would change it
     when the solve refuses the matrix: (``replace``) replaced by a transform op
     (:func:`_replaceable`), or kept with a transform op added after its ops
-    (:func:`_remainder_name`); the others are left to ``author_local``."""
+    (:func:`_remainder_name`, ``layer``: the edit layer); the others are left to ``author_local``."""
     groups: dict[tuple, list[tuple[_Plan, int]]] = {}
     for plan in plans:
         key = id(plan.stack.order)  # read_op_stacks shares it between the stacks of one shape and value types
@@ -272,7 +274,7 @@ def _solve_plans(plans: list[_Plan], local: np.ndarray, ops: str, order, replace
                 grown.setdefault((key, has_value, tuple(op.token for op in plan.shape)), []).append((plan, 0))
             elif replace and _replaceable(plan, why, ops):
                 plan.fallback = str(why)
-            elif (name := _remainder_name(plan, why, ops)) is not None:
+            elif (name := _remainder_name(plan, why, ops, layer)) is not None:
                 plan.fallback, plan.remainder = str(why), name
                 remainders.setdefault((key, has_value, name), []).append((plan, 0))
                 if _hidden(plan):  # its samples baked into the added op: one row per sample time
@@ -370,7 +372,7 @@ def _solve_members(shape: list[_Op], members: list[tuple[_Plan, int]], has_value
     return failures
 
 
-def _remainder_name(plan: _Plan, why, ops: str) -> str | None:
+def _remainder_name(plan: _Plan, why, ops: str, layer: Sdf.Layer) -> str | None:
     """The name of the transform op ``author_local`` adds after the ops of ``plan``
     when ``preserve`` cannot hold its matrix and a weaker layer holds the ops (which
     the edit layer cannot remove; an overlay): for a stack written at the default
@@ -379,7 +381,10 @@ def _remainder_name(plan: _Plan, why, ops: str) -> str | None:
     ``xformOp:transform:remainder``); None otherwise."""
     if ops != "preserve" or why.missing or plan.times != [None] or not plan.stack.ops:
         return None
-    if not _held_elsewhere(plan.prim, {info.attr_name for info in plan.stack.ops}):
+    # the ops are authored: when the edit layer has no spec of the first, a weaker layer holds it
+    first = plan.stack.ops[0].attribute
+    if layer.GetAttributeAtPath(first.GetPath()) is not None and not _held_elsewhere(
+            plan.prim, {info.attr_name for info in plan.stack.ops}):
         return None
     return next((n for n in _REMAINDER_NAMES if not plan.prim.HasAttribute(n)), None)
 

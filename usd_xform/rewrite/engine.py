@@ -38,8 +38,6 @@ from pxr import Sdf, Usd, UsdGeom, Vt
 from usd_xform.edits import OP_FORMS, AuthorResult, EditMode, EditSession, author_local, author_locals
 from usd_xform.errors import TargetError, UsageError
 from usd_xform.read import read_op_stack
-from usd_xform.read.opening import token_strings
-from usd_xform.read.opstack import RESET_TOKEN
 from usd_xform.rewrite.report import ChildResult, RewriteReport, TargetResult
 from usd_xform.rewrite.targets import Target, TargetsSpec, load_targets, parse_targets
 from usd_xform.xmath import aim_matrix, local_from_world, matrix_metrics
@@ -412,18 +410,9 @@ class _Movers:
 
 def _resets(prim: Usd.Prim) -> bool:
     """Whether ``prim`` is an Xformable whose xformOpOrder holds ``!resetXformStack!``
-    (the order read first: most prims have none, and then need no type check)."""
-    if not prim:
-        return False
-    order = prim.GetAttribute("xformOpOrder").Get()
-    if not order or not prim.IsA(UsdGeom.Xformable):
-        return False
-    try:
-        if RESET_TOKEN not in str(order):  # one call; a token holding it as a substring is looked at below
-            return False
-    except UnicodeDecodeError:
-        pass
-    return RESET_TOKEN in token_strings(order)
+    (usd-core's test of the order first, one call: most prims do not reset, and then
+    need no type check)."""
+    return bool(prim) and UsdGeom.Xformable(prim).GetResetXformStack() and prim.IsA(UsdGeom.Xformable)
 
 
 def _movers_of(prim: Usd.Prim, include_self: bool) -> list[Sdf.Path]:
