@@ -490,22 +490,15 @@ def _write(layer: Sdf.Layer, plans: list[_Plan], local: np.ndarray) -> None:
     with Sdf.ChangeBlock():
         for prim_path, order, values in grown:
             owner = Sdf.CreatePrimInLayer(layer, prim_path)
-            if "xformOpOrder" not in owner.attributes:
-                Sdf.AttributeSpec(owner, "xformOpOrder", Sdf.ValueTypeNames.TokenArray, Sdf.VariabilityUniform)
-            owner.attributes["xformOpOrder"].default = order
+            _spec_of(owner, "xformOpOrder", Sdf.ValueTypeNames.TokenArray, Sdf.VariabilityUniform).default = order
             for name, type_name, value in values:
-                spec = owner.attributes[name] if name in owner.attributes else Sdf.AttributeSpec(owner, name, type_name)
-                spec.default = value
+                _spec_of(owner, name, type_name).default = value
         for prim_path, removed, order, name, entries in replacements:
             owner = Sdf.CreatePrimInLayer(layer, prim_path)
             for removed_name in removed:
                 owner.RemoveProperty(owner.properties[removed_name])
-            if name not in owner.attributes:
-                Sdf.AttributeSpec(owner, name, Sdf.ValueTypeNames.Matrix4d)
-            if "xformOpOrder" not in owner.attributes:
-                Sdf.AttributeSpec(owner, "xformOpOrder", Sdf.ValueTypeNames.TokenArray, Sdf.VariabilityUniform)
-            owner.attributes["xformOpOrder"].default = order
-            spec = owner.attributes[name]
+            spec = _spec_of(owner, name, Sdf.ValueTypeNames.Matrix4d)
+            _spec_of(owner, "xformOpOrder", Sdf.ValueTypeNames.TokenArray, Sdf.VariabilityUniform).default = order
             if not isinstance(entries, dict):
                 spec.default = entries
                 continue
@@ -525,6 +518,13 @@ def _write(layer: Sdf.Layer, plans: list[_Plan], local: np.ndarray) -> None:
                     spec.default = value
                 else:
                     layer.SetTimeSample(path, t, value)
+
+
+def _spec_of(owner: Sdf.PrimSpec, name: str, type_name: Sdf.ValueTypeName,
+             variability=Sdf.VariabilityVarying) -> Sdf.AttributeSpec:
+    """``owner``'s attribute spec ``name``, created (of ``type_name``) when it has none."""
+    spec = owner.attributes.get(name)
+    return spec if spec is not None else Sdf.AttributeSpec(owner, name, type_name, variability)
 
 
 def _replacement(plan: _Plan, local: Gf.Matrix4d) -> tuple:
