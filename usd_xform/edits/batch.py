@@ -15,13 +15,17 @@ batched instead:
 4. the residual is the numpy evaluation of each stack as written (the values rounded
    to their attributes' precision), which agrees with usd-core's to ~1e-12.
 
-A prim the batch cannot write as ``author_local`` would in its plain case goes
-through ``author_local`` itself: a stack whose shape cannot hold the matrix
-(``preserve`` adds ops or falls back to a transform op; ``common``/``matrix`` on a
-stack of another shape), a malformed stack, a default-time write on an animated
-stack, a prim written at several times whose ops lack a value at one of them or
-at the same time twice, an edit target that maps paths, and every invalid request
-(which raises there).
+A prim the batch cannot write as ``author_local`` would goes through
+``author_local`` itself: a stack whose shape cannot hold the matrix where the
+batch does not change it as ``author_local`` does (``preserve``'s added ops on a
+static stack written at the default time, its transform op replacing a stack
+written at one time when the edit layer holds every opinion, or after the ops a
+weaker layer holds; ``common``/``matrix`` on a stack of another shape), a
+malformed stack, a prim written at several times whose ops lack a value at one of
+them or at the same time twice, an edit target that maps paths, and every invalid
+request (which raises there).  A default-time write on a time-sampled stack is in
+the batch (``author_local``'s note says the samples hide it); its transform op,
+when it gets one, holds every sample time's local.
 
 Prims are processed in chunks (:data:`CHUNK` prims), so memory stays bounded
 whatever the number of prims.
