@@ -73,7 +73,7 @@ from dataclasses import dataclass, field, replace
 import numpy as np
 from pxr import Gf, Sdf, Usd, UsdGeom
 
-from usd_xform.edits.solve import EXACT_TOLERANCE, FREE_TYPES, ROTATE_ABC, ROTATE_AXIS, Unrepresentable, solve_stack
+from usd_xform.edits.solve import EXACT_TOLERANCE, FREE_TYPES, ROTATE_ABC, ROTATE_AXIS, Solution, Unrepresentable, solve_stack
 from usd_xform.edits.values import set_value, times_array
 from usd_xform.errors import TargetError, UsageError
 from usd_xform.read import OpStack, read_op_stack
@@ -83,6 +83,8 @@ __all__ = ["AuthorResult", "EXACT_TOLERANCE", "OP_FORMS", "author_local"]
 
 #: The forms :func:`author_local` can write.
 OP_FORMS = ("preserve", "common", "matrix")
+#: The note of a default-time write on a prim whose ops are time-sampled.
+HIDDEN_DEFAULT_NOTE = "the prim's ops are time-sampled: the default value written is hidden by the samples"
 #: The value of each free op type that evaluates to the identity.
 _IDENTITY_VALUES = {
     "translate": np.zeros(3), "scale": np.ones(3), "orient": np.array([1.0, 0.0, 0.0, 0.0]),
@@ -200,7 +202,7 @@ def author_local(prim: Usd.Prim, local, time: float | None = None, ops: str = "p
     current = _ops_of(stack, time)
     notes = []
     if time is None and len(stack.sample_times()):
-        notes.append("the prim's ops are time-sampled: the default value written is hidden by the samples")
+        notes.append(HIDDEN_DEFAULT_NOTE)
 
     fallback = None
     if ops == "preserve":
@@ -525,14 +527,36 @@ def _reshape(xformable: UsdGeom.Xformable, stack: OpStack, shape: list[_Op] | No
         notes.append(f"{', '.join(stale)} stay authored in a weaker layer, unused (this layer cannot remove them)")
     baked = tuple(t for t in existing if t != time)
     if baked:
-        notes.append(f"the stack changed shape: {len(baked)} existing sample(s) baked into it")
+        notes.append(baked_note(baked))
     return _result(form, xformable, targets, reduced, fallback=fallback, baked=baked, notes=notes)
+
+
+def baked_note(baked: tuple) -> str:
+    """The note of a stack that changed shape with the existing samples ``baked`` into it."""
+    return f"the stack changed shape: {len(baked)} existing sample(s) baked into it"
 
 
 def _solve_all(shape: list[_Op], stack: OpStack, targets) -> list[dict[int, np.ndarray]]:
     """The values of ``shape``'s free ops for each ``(time, local)`` of ``targets``
-    (its fixed ops as ``stack`` has them then); raises :class:`Unrepresentable`."""
-    return [_solve(_with_fixed(shape, _ops_of(stack, t)), m) for t, m in targets]
+    (its fixed ops as ``stack`` has them then); raises :class:`Unrepresentable` (the
+    reason of the first target, in order, that fails).  The targets whose ops have a
+    value at the same positions are solved as one batch (:func:`solve_stack` is row
+    by row: the values are those of a batch of one)."""
+    rows = [_with_fixed(shape, _ops_of(stack, t)) for t, _ in targets]
+    groups: dict[tuple[bool, ...], list[int]] = {}
+    for r, ops in enumerate(rows):
+        groups.setdefault(tuple(op.current is None for op in ops), []).append(r)
+    solved: list[tuple[Solution, int] | None] = [None] * len(rows)
+    for missing, members in groups.items():
+        matrices = np.array([[op.matrix for op in rows[r]] for r in members]).reshape(len(members), len(shape), 4, 4)
+        currents = [None if none else np.array([np.asarray(rows[r][i].current, dtype=np.float64) for r in members])
+                    for i, none in enumerate(missing)]
+        solution = solve_stack(rows[members[0]], matrices, currents, np.array([targets[r][1] for r in members]))
+        for position, r in enumerate(members):
+            solved[r] = (solution, position)
+    for solution, position in solved:
+        solution.raise_for(position)
+    return [{i: value[position] for i, value in solution.values.items()} for solution, position in solved]
 
 
 def _held_elsewhere(prim: Usd.Prim, names) -> bool:

@@ -15,13 +15,17 @@ batched instead:
 4. the residual is the numpy evaluation of each stack as written (the values rounded
    to their attributes' precision), which agrees with usd-core's to ~1e-12.
 
-A prim the batch cannot write as ``author_local`` would in its plain case goes
-through ``author_local`` itself: a stack whose shape cannot hold the matrix
-(``preserve`` adds ops or falls back to a transform op; ``common``/``matrix`` on a
-stack of another shape), a malformed stack, a default-time write on an animated
-stack, a prim written at several times whose ops lack a value at one of them or
-at the same time twice, an edit target that maps paths, and every invalid request
-(which raises there).
+A prim the batch cannot write as ``author_local`` would goes through
+``author_local`` itself: a stack whose shape cannot hold the matrix where the
+batch does not change it as ``author_local`` does (``preserve``'s added ops on a
+static stack written at the default time, its transform op replacing a stack
+written at one time when the edit layer holds every opinion, or after the ops a
+weaker layer holds; ``common``/``matrix`` on a stack of another shape), a
+malformed stack, a prim written at several times whose ops lack a value at one of
+them or at the same time twice, an edit target that maps paths, and every invalid
+request (which raises there).  A default-time write on a time-sampled stack is in
+the batch (``author_local``'s note says the samples hide it); its transform op,
+when it gets one, holds every sample time's local.
 
 Prims are processed in chunks (:data:`CHUNK` prims), so memory stays bounded
 whatever the number of prims.
@@ -37,6 +41,7 @@ import numpy as np
 from pxr import Gf, Sdf, Usd, UsdGeom, Vt
 
 from usd_xform.edits.author import (
+    HIDDEN_DEFAULT_NOTE,
     _IDENTITY_VALUES,
     _REMAINDER_NAMES,
     _augment,
@@ -50,6 +55,7 @@ from usd_xform.edits.author import (
     _value_type,
     affine_rows,
     author_local,
+    baked_note,
     exact_affine,
     editable,
     free_flags,
@@ -87,6 +93,7 @@ class _Plan:
     solved: list | None = None  # per time: {op index: value} of the values that change
     residual: list | None = None  # per time: largest |evaluated - requested| of the stack as written
     reduced: list | None = None  # per time: whether a float/half value is written
+    baked: np.ndarray | None = None  # (S, 4, 4): the locals at its sample times, for the rows after ``times``
 
 
 def author_locals(prims: Sequence[Usd.Prim], times: Sequence[Sequence[float]], local, ops: str = "preserve",
@@ -152,7 +159,8 @@ def author_locals(prims: Sequence[Usd.Prim], times: Sequence[Sequence[float]], l
             plan = _plan(k, prims[k], stack, written, keep, slice(starts[k], starts[k + 1]), known)
             if plan is not None:
                 plans.append(plan)
-        done = _solve_plans(plans, local, ops, order, replace=layer is not None and _alone(prims[0].GetStage(), layer))
+        done = _solve_plans(plans, local, ops, order, layer,
+                            replace=layer is not None and _alone(prims[0].GetStage(), layer))
         _write(layer, done, local)
         for plan, result in zip(done, _results(done, ops, orders)):
             results[plan.index] = result
@@ -176,8 +184,6 @@ def _plan(k: int, prim: Usd.Prim, stack: OpStack, written: list, keep: list, row
     if len(set(written)) != len(written) or stack.issues:
         return None  # a time written twice solves the second time from the first
     sample_times = stack.sample_times() if sample_times is None else np.asarray(sample_times, dtype=np.float64)
-    if written == [None] and len(sample_times):
-        return None
     codes = [_DEFAULT if t is None else Usd.TimeCode(t) for t in written]
     values = [[info.attribute.Get(code) for info in stack.ops] for code in codes]
     if len(written) > 1 and any(v is None for per_time in values for v in per_time):
@@ -223,6 +229,12 @@ def _shape_of(stack: OpStack, ops: str, order) -> list[_Op] | None:
     return shape if [o.shape_key() for o in wanted] == [o.shape_key() for o in shape] else None
 
 
+def _hidden(plan: _Plan) -> bool:
+    """Whether ``plan`` writes the default time of a time-sampled stack (the samples
+    hide what is written: ``author_local`` says so in a note)."""
+    return plan.times == [None] and len(plan.sample_times) > 0
+
+
 def _alone(stage: Usd.Stage, layer: Sdf.Layer) -> bool:
     """Whether ``layer`` holds every opinion of ``stage`` (the others are empty)."""
     return all(used == layer or used.empty for used in stage.GetUsedLayers())
@@ -231,21 +243,23 @@ def _alone(stage: Usd.Stage, layer: Sdf.Layer) -> bool:
 def _replaceable(plan: _Plan, why, ops: str) -> bool:
     """Whether the batch writes the fallback of ``plan`` as ``author_local`` does: in
     ``preserve`` form, when the solver refused the matrix for a reason no added op
-    removes, on a static stack written at one time, with no ``xformOp:transform``
-    attribute other than the stack's own (and the edit layer holding every opinion:
-    the caller's part).  ``author_local`` then gives the prim a single transform op."""
-    if ops != "preserve" or why.missing or len(plan.times) != 1 or len(plan.sample_times):
+    removes, on a stack written at one time (static, or time-sampled and written at
+    the default time), with no ``xformOp:transform`` attribute other than the stack's
+    own (and the edit layer holding every opinion: the caller's part).
+    ``author_local`` then gives the prim a single transform op, its samples baked in."""
+    if ops != "preserve" or why.missing or len(plan.times) != 1 or (len(plan.sample_times) and not _hidden(plan)):
         return False
     names = {info.attr_name for info in plan.stack.ops}
     return "xformOp:transform" in names or not plan.prim.HasAttribute("xformOp:transform")
 
 
-def _solve_plans(plans: list[_Plan], local: np.ndarray, ops: str, order, replace: bool) -> list[_Plan]:
+def _solve_plans(plans: list[_Plan], local: np.ndarray, ops: str, order, layer: Sdf.Layer | None,
+                 replace: bool) -> list[_Plan]:
     """Solve every (plan, time) row, grouped by shape; returns the plans all of whose
     rows solved, and those whose stack changes as ``author_local`` would change it
     when the solve refuses the matrix: (``replace``) replaced by a transform op
     (:func:`_replaceable`), or kept with a transform op added after its ops
-    (:func:`_remainder_name`); the others are left to ``author_local``."""
+    (:func:`_remainder_name`, ``layer``: the edit layer); the others are left to ``author_local``."""
     groups: dict[tuple, list[tuple[_Plan, int]]] = {}
     for plan in plans:
         key = id(plan.stack.order)  # read_op_stacks shares it between the stacks of one shape and value types
@@ -264,9 +278,13 @@ def _solve_plans(plans: list[_Plan], local: np.ndarray, ops: str, order, replace
                 grown.setdefault((key, has_value, tuple(op.token for op in plan.shape)), []).append((plan, 0))
             elif replace and _replaceable(plan, why, ops):
                 plan.fallback = str(why)
-            elif (name := _remainder_name(plan, why, ops)) is not None:
+            elif (name := _remainder_name(plan, why, ops, layer)) is not None:
                 plan.fallback, plan.remainder = str(why), name
                 remainders.setdefault((key, has_value, name), []).append((plan, 0))
+                if _hidden(plan):  # its samples baked into the added op: one row per sample time
+                    _bake_rows(plan)
+                    for j in range(1, len(plan.values)):
+                        remainders.setdefault((key, tuple(v is not None for v in plan.values[j]), name), []).append((plan, j))
             else:
                 failed.add(plan.index)
     while grown:  # as author_local grows a stack until it holds the matrix or lacks nothing it can add
@@ -285,6 +303,16 @@ def _solve_plans(plans: list[_Plan], local: np.ndarray, ops: str, order, replace
                          free=True))
         failed.update(plan.index for plan, _, _ in _solve_members(shape, members, (*has_value, False), local))
     return [plan for plan in plans if plan.index not in failed]
+
+
+def _bake_rows(plan: _Plan) -> None:
+    """Give ``plan`` (a time-sampled stack written at the default time) a row per
+    sample time after its written one: its ops' values there (``values``) and its
+    local there (``baked``), what ``author_local`` bakes into an added op."""
+    xformable = UsdGeom.Xformable(plan.prim)
+    codes = [Usd.TimeCode(t) for t in plan.sample_times.tolist()]
+    plan.values = plan.values + [[info.attribute.Get(code) for info in plan.stack.ops] for code in codes]
+    plan.baked = np.array([xformable.GetLocalTransformation(code) for code in codes], dtype=np.float64).reshape(-1, 4, 4)
 
 
 def _grown(plan: _Plan, shape: list[_Op], source: list, why, ops: str) -> bool:
@@ -313,7 +341,8 @@ def _solve_members(shape: list[_Op], members: list[tuple[_Plan, int]], has_value
     which ops have a value there; ``source``: each op's index in the plans' stacks,
     the same by default) and store each solved row's changed values (``every``: all
     its free ops' values) as Gf values, its residual and precision flag on its plan;
-    returns ``(plan, time position, reason)`` of the rows that failed."""
+    returns ``(plan, time position, reason)`` of the rows that failed.  A position
+    past the plan's written times is a baked row (:func:`_bake_rows`)."""
     m = len(members)
     source = source or list(range(len(shape)))
     currents = [_column(op, [plan.values[j][k] for plan, j in members]) if has else None
@@ -321,7 +350,10 @@ def _solve_members(shape: list[_Op], members: list[tuple[_Plan, int]], has_value
     matrices = np.empty((m, len(shape), 4, 4))
     for i, (op, current) in enumerate(zip(shape, currents)):
         matrices[:, i] = np.eye(4) if current is None else op_matrix(op.op_type, current, inverse=op.inverse)
-    wanted = local[[plan.rows.start + j for plan, j in members]]
+    wanted = local[[plan.rows.start + min(j, len(plan.times) - 1) for plan, j in members]]
+    for r, (plan, j) in enumerate(members):
+        if j >= len(plan.times):
+            wanted[r] = plan.baked[j - len(plan.times)]
     solution = solve_stack(shape, matrices, currents, wanted)
     changed = {i: np.ones(m, dtype=bool) if currents[i] is None or every else ~same_values(v, currents[i])
                for i, v in solution.values.items()}
@@ -337,21 +369,26 @@ def _solve_members(shape: list[_Op], members: list[tuple[_Plan, int]], has_value
             failures.append((plan, j, solution.reasons[r]))
             continue
         if plan.solved is None:
-            plan.solved, plan.residual, plan.reduced = [None] * len(plan.times), [0.0] * len(plan.times), [False] * len(plan.times)
+            rows = len(plan.values)
+            plan.solved, plan.residual, plan.reduced = [None] * rows, [0.0] * rows, [False] * rows
         plan.solved[j] = {i: values[r] for i, values, rows in written if rows[r]}
         plan.residual[j], plan.reduced[j] = residual[r], row_reduced
     return failures
 
 
-def _remainder_name(plan: _Plan, why, ops: str) -> str | None:
+def _remainder_name(plan: _Plan, why, ops: str, layer: Sdf.Layer) -> str | None:
     """The name of the transform op ``author_local`` adds after the ops of ``plan``
     when ``preserve`` cannot hold its matrix and a weaker layer holds the ops (which
-    the edit layer cannot remove; an overlay): for a static stack written at the
-    default time, a reason no added rotate/scale/translate removes, and a free name
-    (``xformOp:transform``, else ``xformOp:transform:remainder``); None otherwise."""
-    if ops != "preserve" or why.missing or plan.times != [None] or len(plan.sample_times) or not plan.stack.ops:
+    the edit layer cannot remove; an overlay): for a stack written at the default
+    time (a time-sampled one gets its samples baked into the op), a reason no added
+    rotate/scale/translate removes, and a free name (``xformOp:transform``, else
+    ``xformOp:transform:remainder``); None otherwise."""
+    if ops != "preserve" or why.missing or plan.times != [None] or not plan.stack.ops:
         return None
-    if not _held_elsewhere(plan.prim, {info.attr_name for info in plan.stack.ops}):
+    # the ops are authored: when the edit layer has no spec of the first, a weaker layer holds it
+    first = plan.stack.ops[0].attribute
+    if layer.GetAttributeAtPath(first.GetPath()) is not None and not _held_elsewhere(
+            plan.prim, {info.attr_name for info in plan.stack.ops}):
         return None
     return next((n for n in _REMAINDER_NAMES if not plan.prim.HasAttribute(n)), None)
 
@@ -428,7 +465,9 @@ def _write(layer: Sdf.Layer, plans: list[_Plan], local: np.ndarray) -> None:
             continue
         if plan.remainder is not None:
             order = Vt.TokenArray([RESET_TOKEN] * plan.stack.reset + [op.token for op in plan.stack.ops] + [plan.remainder])
-            replacements.append((plan.prim.GetPath(), [], order, plan.remainder, plan.solved[0][len(plan.stack.ops)]))
+            added = [solved[len(plan.stack.ops)] for solved in plan.solved]
+            entries = dict(zip([None, *plan.sample_times.tolist()], added)) if _hidden(plan) else added[0]
+            replacements.append((plan.prim.GetPath(), [], order, plan.remainder, entries))
             continue
         if plan.fallback is not None:
             replacements.append(_replacement(plan, next(matrices)))
@@ -445,6 +484,8 @@ def _write(layer: Sdf.Layer, plans: list[_Plan], local: np.ndarray) -> None:
             entries = {}
             if plan.times != [None]:
                 entries = _kept_samples(layer, attr, plan, info)
+            elif _hidden(plan):
+                entries = _copied_samples(layer, attr)
             entries.update(written)
             path = prim_path.AppendProperty(info.attr_name)
             spec = None if owner is None else layer.GetAttributeAtPath(path)
@@ -453,22 +494,15 @@ def _write(layer: Sdf.Layer, plans: list[_Plan], local: np.ndarray) -> None:
     with Sdf.ChangeBlock():
         for prim_path, order, values in grown:
             owner = Sdf.CreatePrimInLayer(layer, prim_path)
-            if "xformOpOrder" not in owner.attributes:
-                Sdf.AttributeSpec(owner, "xformOpOrder", Sdf.ValueTypeNames.TokenArray, Sdf.VariabilityUniform)
-            owner.attributes["xformOpOrder"].default = order
+            _spec_of(owner, "xformOpOrder", Sdf.ValueTypeNames.TokenArray, Sdf.VariabilityUniform).default = order
             for name, type_name, value in values:
-                spec = owner.attributes[name] if name in owner.attributes else Sdf.AttributeSpec(owner, name, type_name)
-                spec.default = value
+                _spec_of(owner, name, type_name).default = value
         for prim_path, removed, order, name, entries in replacements:
             owner = Sdf.CreatePrimInLayer(layer, prim_path)
             for removed_name in removed:
                 owner.RemoveProperty(owner.properties[removed_name])
-            if name not in owner.attributes:
-                Sdf.AttributeSpec(owner, name, Sdf.ValueTypeNames.Matrix4d)
-            if "xformOpOrder" not in owner.attributes:
-                Sdf.AttributeSpec(owner, "xformOpOrder", Sdf.ValueTypeNames.TokenArray, Sdf.VariabilityUniform)
-            owner.attributes["xformOpOrder"].default = order
-            spec = owner.attributes[name]
+            spec = _spec_of(owner, name, Sdf.ValueTypeNames.Matrix4d)
+            _spec_of(owner, "xformOpOrder", Sdf.ValueTypeNames.TokenArray, Sdf.VariabilityUniform).default = order
             if not isinstance(entries, dict):
                 spec.default = entries
                 continue
@@ -490,23 +524,45 @@ def _write(layer: Sdf.Layer, plans: list[_Plan], local: np.ndarray) -> None:
                     layer.SetTimeSample(path, t, value)
 
 
+def _spec_of(owner: Sdf.PrimSpec, name: str, type_name: Sdf.ValueTypeName,
+             variability=Sdf.VariabilityVarying) -> Sdf.AttributeSpec:
+    """``owner``'s attribute spec ``name``, created (of ``type_name``) when it has none."""
+    spec = owner.attributes.get(name)
+    return spec if spec is not None else Sdf.AttributeSpec(owner, name, type_name, variability)
+
+
 def _replacement(plan: _Plan, local: Gf.Matrix4d) -> tuple:
-    """What ``author_local``'s fallback writes for ``plan`` (a static stack written at
-    one time): its op attributes removed, xformOpOrder ``[!resetXformStack!,]
+    """What ``author_local``'s fallback writes for ``plan`` (a stack written at one
+    time): its op attributes removed, xformOpOrder ``[!resetXformStack!,]
     xformOp:transform``, the transform holding ``local`` at the written time and the
-    current local at the stack's default (when it has one) and at the prim's other
-    kept times.  Returns ``(prim path, removed names, order, transform op name,
-    {time: value})``."""
+    current local at the stack's default (when it has one), at the prim's other kept
+    times and (a time-sampled stack written at the default time) at its sample
+    times.  Returns ``(prim path, removed names, order, transform op name, {time: value})``."""
     time = plan.times[0]
     baked = ([None] if any(v is not None for v in plan.values[0]) else []) + [t for t in plan.keep if t != time]
+    baked = [t for t in baked + (plan.sample_times.tolist() if _hidden(plan) else []) if t != time]
     entries = {}
-    if [t for t in baked if t != time]:
-        current = _gf_value("transform", "double", np.array(UsdGeom.Xformable(plan.prim).GetLocalTransformation()))
-        entries = {t: current for t in baked if t != time}
+    if baked:
+        xformable = UsdGeom.Xformable(plan.prim)
+        if len(plan.sample_times):  # the local of each time
+            entries = {t: _gf_value("transform", "double", np.array(xformable.GetLocalTransformation(Usd.TimeCode(t))))
+                       for t in baked}
+        else:  # one local at every time
+            current = _gf_value("transform", "double", np.array(xformable.GetLocalTransformation()))
+            entries = {t: current for t in baked}
     entries[time] = local
     names = sorted({info.attr_name for info in plan.stack.ops} - {"xformOp:transform"})
     order = Vt.TokenArray(([RESET_TOKEN] if plan.stack.reset else []) + ["xformOp:transform"])
     return plan.prim.GetPath(), names, order, "xformOp:transform", entries
+
+
+def _copied_samples(layer: Sdf.Layer, attr: Usd.Attribute) -> dict:
+    """The samples ``set_value`` copies onto ``layer`` before a default-time write:
+    the attribute's composed samples when ``layer`` holds none of them ({} else)."""
+    composed = attr.GetTimeSamples()
+    if not composed or layer.GetNumTimeSamplesForPath(attr.GetPath()):
+        return {}
+    return {t: attr.Get(Usd.TimeCode(t)) for t in composed}
 
 
 def _kept_samples(layer: Sdf.Layer, attr: Usd.Attribute, plan: _Plan, info) -> dict:
@@ -541,21 +597,25 @@ def _results(plans: list[_Plan], ops: str, orders: dict) -> list[list[AuthorResu
             results.append([AuthorResult("preserve", order, None, residual if plan.reduced[0] else None, residual, (),
                                          (note,))])
             continue
+        hidden = (HIDDEN_DEFAULT_NOTE,) if _hidden(plan) else ()
         if plan.remainder is not None:
             order = ("!resetXformStack!",) * plan.stack.reset + tuple(op.token for op in plan.stack.ops) + (plan.remainder,)
             note = (f"its ops are kept (a weaker layer holds them, which this layer cannot remove) "
                     f"and {plan.remainder} added for what they cannot hold")
-            results.append([AuthorResult("matrix", order, plan.fallback, None, plan.residual[0], (), (note,))])
+            baked = tuple(plan.sample_times.tolist()) if hidden else ()
+            results.append([AuthorResult("matrix", order, plan.fallback, None, max(plan.residual), baked,
+                                         (*hidden, note, *((baked_note(baked),) if baked else ())))])
             continue
         if plan.fallback is not None:
             baked = (None,) if plan.times != [None] and any(v is not None for v in plan.values[0]) else ()
-            notes = (f"the stack changed shape: {len(baked)} existing sample(s) baked into it",) if baked else ()
+            baked = tuple(plan.sample_times.tolist()) if hidden else baked
+            notes = hidden + ((baked_note(baked),) if baked else ())
             ops_written = orders.setdefault(("!resetXformStack!",) * plan.stack.reset + ("xformOp:transform",),
                                             ("!resetXformStack!",) * plan.stack.reset + ("xformOp:transform",))
             results.append([AuthorResult("matrix", ops_written, plan.fallback, None, 0.0, baked, notes)])
             continue
         order = tuple(plan.stack.order)
         order = orders.setdefault(order, order)
-        results.append([AuthorResult(ops, order, None, residual if reduced else None, residual)
+        results.append([AuthorResult(ops, order, None, residual if reduced else None, residual, (), hidden)
                         for residual, reduced in zip(plan.residual, plan.reduced)])
     return results

@@ -38,8 +38,6 @@ from pxr import Sdf, Usd, UsdGeom, Vt
 from usd_xform.edits import OP_FORMS, AuthorResult, EditMode, EditSession, author_local, author_locals
 from usd_xform.errors import TargetError, UsageError
 from usd_xform.read import read_op_stack
-from usd_xform.read.opening import token_strings
-from usd_xform.read.opstack import RESET_TOKEN
 from usd_xform.rewrite.report import ChildResult, RewriteReport, TargetResult
 from usd_xform.rewrite.targets import Target, TargetsSpec, load_targets, parse_targets
 from usd_xform.xmath import aim_matrix, local_from_world, matrix_metrics
@@ -164,14 +162,16 @@ def rewrite_stage(stage: Usd.Stage, spec: TargetsSpec | Mapping, *, ops: str = "
     targeted = {job.prim.GetPath() for job in jobs}
     kept = {job.index: _children_worlds(job, targeted) for job in jobs} if keep_children else {}
 
-    _check_parents(jobs)
+    unedited = _Worlds()  # the stage before any edit: the parent check's, and the first level's
+    _check_parents(jobs, unedited)
     moved = {job.index for job in jobs if not job.reset and graph.up(job.prim.GetPath()) is not None}
     batch = _batch_times(jobs, kept)
 
-    solved: dict[tuple[int, float | None], tuple] = {}  # (job index, time) -> (world, aim fallback, old local, outcome)
+    solved: dict[tuple[int, float | None], tuple] = {}  # (job index, time) -> (row of the level arrays, aim fallback, outcome)
+    requested_parts, old_parts = [], []  # per level: requested worlds and old locals (R, 4, 4), rows in solving order
     kept_outcomes: dict[int, list] = {}  # job index -> [(child, time, outcome)]
-    for level in levels:
-        worlds = _Worlds()  # the edits of the levels before are in
+    for number, level in enumerate(levels):
+        worlds = unedited if number == 0 else _Worlds()  # the edits of the levels before are in
         entries = [(job, t) for job in level for t in job.times]
         requested = [_requested_world(stage, job, t, worlds) for job, t in entries]
         parents = worlds.parents([(job.prim, t) for job, t in entries])
@@ -180,11 +180,13 @@ def rewrite_stage(stage: Usd.Stage, spec: TargetsSpec | Mapping, *, ops: str = "
         if np.any(bad):
             job, t = entries[int(np.argmax(bad))]
             raise TargetError(f"{job.name}: the parent world at time {_time_text(t)} is singular")
-        local = local_from_world(np.array([world for world, _ in requested]), parents)
-        old = worlds.locals([(job.prim, t) for job, t in entries])
+        requested_parts.append(np.array([world for world, _ in requested]).reshape(-1, 4, 4))
+        local = local_from_world(requested_parts[-1], parents)
+        old_parts.append(worlds.locals([(job.prim, t) for job, t in entries]))
         outcomes = _author([(job.prim, t, m) for (job, t), m in zip(entries, local)], ops, batch)
-        for (job, t), (world, aim_fallback), before, outcome in zip(entries, requested, old, outcomes):
-            solved[(job.index, t)] = (world, aim_fallback, before, outcome)
+        first = len(solved)
+        for r, ((job, t), (_, aim_fallback), outcome) in enumerate(zip(entries, requested, outcomes), first):
+            solved[(job.index, t)] = (r, aim_fallback, outcome)
         if keep_children:
             worlds = _Worlds()
             rows = [(child, t, world) for job in level for child, by_time in kept[job.index].items()
@@ -201,18 +203,21 @@ def rewrite_stage(stage: Usd.Stage, spec: TargetsSpec | Mapping, *, ops: str = "
     worlds = _Worlds()
     rows = [(job.prim, t) for job in jobs for t in job.times]
     new_locals, new_worlds = worlds.locals(rows).tolist(), worlds.worlds(rows)
-    requested = np.array([solved[(job.index, t)][0] for job in jobs for t in job.times]).reshape(-1, 4, 4)
+    order = [solved[(job.index, t)][0] for job in jobs for t in job.times]
+    requested = np.concatenate(requested_parts or [np.zeros((0, 4, 4))])[order]
+    old_locals = np.concatenate(old_parts or [np.zeros((0, 4, 4))])[order].tolist()
     errors = np.abs(new_worlds - requested).max(axis=(1, 2), initial=0.0).tolist()
+    requested = requested.tolist()
     results: list[TargetResult] = []
     children: list[ChildResult] = []
     r = 0
     for job in jobs:
         path = job.prim.GetPath().pathString
         for t in job.times:
-            world, aim_fallback, old, outcome = solved[(job.index, t)]
+            _, aim_fallback, outcome = solved[(job.index, t)]
             results.append(TargetResult.model_construct(  # every field given, of its type
-                prim=path, kind=job.target.kind, time=t, requested_world=world.tolist(),
-                old_local=old.tolist(), new_local=new_locals[r], op_form=outcome.op_form,
+                prim=path, kind=job.target.kind, time=t, requested_world=requested[r],
+                old_local=old_locals[r], new_local=new_locals[r], op_form=outcome.op_form,
                 ops=list(outcome.ops), fallback=outcome.fallback, float_error=outcome.float_error,
                 residual_world_error=errors[r], baked_times=list(outcome.baked_times), aim_fallback=aim_fallback,
                 notes=list(outcome.notes)))
@@ -287,9 +292,10 @@ def _resolve(stage: Usd.Stage, index: int, target: Target, default_time) -> _Job
 
 
 def _prim_at(stage: Usd.Stage, path: str, what: str) -> Usd.Prim:
-    if not Sdf.Path.IsValidPathString(path) or not (Sdf.Path(path).IsAbsolutePath() and Sdf.Path(path).IsPrimPath()):
+    sdf_path = Sdf.Path(path) if Sdf.Path.IsValidPathString(path) else None
+    if sdf_path is None or not (sdf_path.IsAbsolutePath() and sdf_path.IsPrimPath()):
         raise TargetError(f"{what}: {path!r} is not an absolute prim path")
-    prim = stage.GetPrimAtPath(path)
+    prim = stage.GetPrimAtPath(sdf_path)
     if not prim or not prim.IsActive():
         raise TargetError(f"{what}: no prim at {path}" + (" (inactive)" if prim else ""))
     return prim
@@ -320,15 +326,19 @@ class _Movers:
         self.stage = stage
         self.by_path: dict[Sdf.Path, list[_Job]] = {}
         self._up: dict[Sdf.Path, Sdf.Path | None] = {}
+        self._resets: dict[Sdf.Path, bool] = {}  # path -> whether it resets the xform stack (the jobs' known)
 
     def up(self, path: Sdf.Path) -> Sdf.Path | None:
-        """The nearest targeted prim among the movers of ``path`` (itself excluded), or None."""
+        """The nearest targeted prim among the movers of ``path`` (itself excluded), or None.
+
+        The chain of untargeted prims from ``path`` up to the nearest targeted ancestor
+        (or one already answered) is walked by path first; only when a targeted prim
+        is above it are the chain's prims read for a ``!resetXformStack!`` (a prim
+        that resets is moved by none of its ancestors, nor are the prims below it)."""
         chain = []
         found = None
         while path not in self._up:
             chain.append(path)
-            if _resets(self.stage.GetPrimAtPath(path)):
-                break
             parent = path.GetParentPath()
             if parent.isEmpty or parent == Sdf.Path.absoluteRootPath:
                 break
@@ -338,9 +348,15 @@ class _Movers:
             path = parent
         else:
             found = self._up[path]
-        for p in chain:
+        for p in reversed(chain):  # top down: below a reset, nothing above moves it
+            if found is not None:
+                resets = self._resets.get(p)
+                if resets is None:
+                    resets = _resets(self.stage.GetPrimAtPath(p))
+                if resets:
+                    found = None
             self._up[p] = found
-        return found
+        return self._up[chain[0]] if chain else found
 
     def nearest(self, prim: Usd.Prim, include_self: bool) -> list[_Job]:
         """The jobs on the nearest targeted prim among ``prim``'s movers (``prim``
@@ -358,6 +374,7 @@ class _Movers:
         the levels before it)."""
         for job in jobs:
             self.by_path.setdefault(job.prim.GetPath(), []).append(job)
+            self._resets[job.prim.GetPath()] = job.reset
         dependents: dict[int, list[_Job]] = {job.index: [] for job in jobs}
         depends: dict[int, list[_Job]] = {}
         pending: dict[int, int] = {}
@@ -392,18 +409,10 @@ class _Movers:
 
 
 def _resets(prim: Usd.Prim) -> bool:
-    """Whether ``prim`` is an Xformable whose xformOpOrder holds ``!resetXformStack!``."""
-    if not prim or not prim.IsA(UsdGeom.Xformable):
-        return False
-    order = prim.GetAttribute("xformOpOrder").Get()
-    if not order:
-        return False
-    try:
-        if RESET_TOKEN not in str(order):  # one call; a token holding it as a substring is looked at below
-            return False
-    except UnicodeDecodeError:
-        pass
-    return RESET_TOKEN in token_strings(order)
+    """Whether ``prim`` is an Xformable whose xformOpOrder holds ``!resetXformStack!``
+    (usd-core's test of the order first, one call: most prims do not reset, and then
+    need no type check)."""
+    return bool(prim) and UsdGeom.Xformable(prim).GetResetXformStack() and prim.IsA(UsdGeom.Xformable)
 
 
 def _movers_of(prim: Usd.Prim, include_self: bool) -> list[Sdf.Path]:
@@ -485,12 +494,13 @@ def _singular(M: np.ndarray) -> np.ndarray:
     return metrics.singular | metrics.non_finite
 
 
-def _check_parents(jobs: list[_Job]) -> None:
-    """Refuse, before any edit, a target whose parent world is singular at one of its times."""
+def _check_parents(jobs: list[_Job], worlds: _Worlds) -> None:
+    """Refuse, before any edit, a target whose parent world is singular at one of its
+    times (``worlds``: of the stage before any edit)."""
     checks = [(job, t) for job in jobs if not job.reset for t in job.times]
     if not checks:
         return
-    singular = _singular(_Worlds().parents([(job.prim, t) for job, t in checks]))
+    singular = _singular(worlds.parents([(job.prim, t) for job, t in checks]))
     for (job, t), bad in zip(checks, singular):
         if bad:
             raise TargetError(f"{job.name}: the parent world at time {_time_text(t)} is singular")
