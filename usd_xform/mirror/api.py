@@ -240,7 +240,7 @@ def find_rigs(stage, options: MirrorOptions, xforms=None, skeletons=None) -> lis
         ]
     xforms = xforms if xforms is not None else read_stage(stage)
     xrig = xform_rig(xforms, options.root)
-    spaces, _ = rig_spaces(xforms, xrig, options.time)
+    spaces = rig_spaces(xforms, xrig, options.time, outer=False)
     labels = [xforms.paths[r] for r in xrig.rows]
     return [Rig("xform", xrig.root, xrig.names, labels, xrig.parent_index, spaces, xrig=xrig, xforms=xforms)]
 
