@@ -67,14 +67,54 @@ _AFFINE_COLUMN = np.array([0.0, 0.0, 0.0, 1.0])
 METRICS_CHUNK = 1 << 16
 
 
-def _metrics(matrices: np.ndarray, ctx: CheckContext) -> Metrics:
+def _chunks(matrices):
+    """``matrices`` (an ndarray or :class:`GatheredMatrices`, (R, 4, 4)) as ndarrays of
+    at most :data:`METRICS_CHUNK` rows."""
+    for k in range(0, max(len(matrices), 1), METRICS_CHUNK):
+        yield matrices[k:k + METRICS_CHUNK]
+
+
+def _metrics(matrices, ctx: CheckContext) -> Metrics:
     """:func:`usd_xform.xmath.matrix_metrics` of (R, 4, 4) ``matrices``, in chunks."""
     tolerance = ctx.options.singular_tolerance
-    if len(matrices) <= METRICS_CHUNK:
-        return matrix_metrics(matrices, singular_tolerance=tolerance)
-    parts = [matrix_metrics(matrices[k:k + METRICS_CHUNK], singular_tolerance=tolerance)
-             for k in range(0, len(matrices), METRICS_CHUNK)]
+    parts = [matrix_metrics(chunk, singular_tolerance=tolerance) for chunk in _chunks(matrices)]
+    if len(parts) == 1:
+        return parts[0]
     return Metrics(**{f.name: np.concatenate([getattr(p, f.name) for p in parts]) for f in fields(Metrics)})
+
+
+class GatheredMatrices:
+    """The (R, 4, 4) matrices of a prim source, read where they are kept instead of
+    copied: row ``k`` is ``source(rows[k:k + 1], time)[0]`` at time ``times[k]`` (NaN =
+    default), ``source`` a :class:`usd_xform.read.StageXforms` ``local_of`` or
+    ``world_of``.  A million-prim stage's locals and worlds then exist once, and the
+    metrics gather them a chunk at a time.
+
+    Indexing with an int, a slice, an index or mask array, or a tuple starting with one
+    of those (``m[hits, :, 3]``) returns a new ndarray of those rows.
+    """
+
+    def __init__(self, rows: np.ndarray, times: np.ndarray, source: Callable):
+        self._rows, self._times, self._source = rows, times, source
+
+    @property
+    def shape(self) -> tuple[int, int, int]:
+        return (len(self._rows), 4, 4)
+
+    def __len__(self) -> int:
+        return len(self._rows)
+
+    def __getitem__(self, index) -> np.ndarray:
+        rest = ()
+        if isinstance(index, tuple):
+            index, rest = index[0], index[1:]
+        if isinstance(index, slice):
+            positions = np.arange(*index.indices(len(self)))
+        else:
+            positions = np.arange(len(self))[index]
+        if positions.ndim == 0:
+            return _matrices_at(self._rows[[positions]], self._times[[positions]], self._source)[0][rest]
+        return _matrices_at(self._rows[positions], self._times[positions], self._source)[(slice(None), *rest)]
 
 
 def _time(value: float) -> float | None:
@@ -89,7 +129,7 @@ class MatrixRows:
     ----------
     what : str
         How messages name the matrix (``local matrix``, ``bind transform``, ...).
-    matrices : ndarray, shape (R, 4, 4)
+    matrices : ndarray or GatheredMatrices, shape (R, 4, 4)
     prim : ndarray of object, shape (R,)
         Prim path per row (the prim, the Skeleton or the SkelAnimation).
     time : ndarray, shape (R,)
@@ -108,7 +148,7 @@ class MatrixRows:
     """
 
     what: str
-    matrices: np.ndarray
+    matrices: np.ndarray | GatheredMatrices
     prim: np.ndarray
     time: np.ndarray
     ctx: CheckContext = field(repr=False)
@@ -140,7 +180,7 @@ class MatrixRows:
     @cached_property
     def projective(self) -> np.ndarray:
         """Rows whose last column is not (0, 0, 0, 1) beyond :data:`PROJECTIVE_TOLERANCE`."""
-        return is_projective(self.matrices)
+        return np.concatenate([is_projective(chunk) for chunk in _chunks(self.matrices)])
 
     def label(self, site: dict) -> str:
         """How a message names the matrix of ``site``: ``what``, plus the responsible
@@ -226,7 +266,7 @@ def local_rows(ctx: CheckContext) -> MatrixRows:
         paths = _paths(ctx)
         result = MatrixRows(
             what="local matrix",
-            matrices=_matrices_at(rows, times, xf.local_of),
+            matrices=GatheredMatrices(rows, times, xf.local_of),
             prim=paths[rows] if len(rows) else np.zeros(0, dtype=object),
             time=times,
             ctx=ctx,
@@ -342,7 +382,6 @@ def world_rows(ctx: CheckContext) -> WorldRows:
             parts.append((t, rows))
         rows = np.concatenate([np.zeros(0, dtype=np.int64), *(r for _, r in parts)])
         times = np.concatenate([np.zeros(0), *(np.full(len(r), t) for t, r in parts)])
-        worlds = np.empty((len(rows), 4, 4))
         orthogonal = np.empty(len(rows), dtype=bool)
         ancestor = np.empty(len(rows), dtype=np.int64)
         start = 0
@@ -351,14 +390,13 @@ def world_rows(ctx: CheckContext) -> WorldRows:
             stop = start + len(members)
             time = _time(t)
             sheared, non_finite, flags = default if time is None else _local_flags_at(xf, time, default, ctx)
-            worlds[start:stop] = xf.world_of(members, time)
             orthogonal[start:stop] = ~sheared[members] & ~non_finite[members]
             ancestor[start:stop] = _nearest_flagged_ancestor(flags, parent)[members]
             start = stop
         paths = _paths(ctx)
         return WorldRows(
             what="world matrix",
-            matrices=worlds,
+            matrices=GatheredMatrices(rows, times, xf.world_of),
             prim=paths[rows] if len(rows) else np.zeros(0, dtype=object),
             time=times,
             ctx=ctx,

@@ -66,14 +66,15 @@ class StackGroup:
         return self._common_api
 
 
-def _group_rows(prims: list[Usd.Prim], skip: np.ndarray | None, start: int, stop: int) -> dict[tuple, list[int]]:
+def _group_rows(prims: list[Usd.Prim], skip: np.ndarray | None, start: int, stop: int) -> dict[tuple, np.ndarray]:
     """The rows ``start:stop`` but those ``skip`` (N,) bool marks (None: none), by
-    op-stack signature, keys in order of first row."""
+    op-stack signature, keys in order of first row; each group's rows an int64 array
+    (8 bytes a row to keep and to pickle back from a forked reader, not a Python int)."""
     groups: dict[tuple, list[int]] = {}
     rows = range(start, stop) if skip is None else (np.flatnonzero(~skip[start:stop]) + start).tolist()
     for i in rows:
         groups.setdefault(stack_signature(prims[i]), []).append(i)
-    return groups
+    return {key: np.array(members, dtype=np.int64) for key, members in groups.items()}
 
 
 #: The rules that read :func:`stack_groups` (the matrix rules only for the op a finding
@@ -94,7 +95,7 @@ def signature_pass(stage: Usd.Stage, codes) -> Callable[[list[Usd.Prim], int, in
     return partial(_group_rows_of, None)
 
 
-def _group_rows_of(skip: np.ndarray | None, prims: list[Usd.Prim], start: int, stop: int) -> dict[tuple, list[int]]:
+def _group_rows_of(skip: np.ndarray | None, prims: list[Usd.Prim], start: int, stop: int) -> dict[tuple, np.ndarray]:
     return _group_rows(prims, skip, start, stop)
 
 
@@ -103,15 +104,15 @@ def stack_groups(ctx: CheckContext) -> list[StackGroup]:
     (cached on the context)."""
 
     def compute(ctx: CheckContext) -> list[StackGroup]:
-        groups: dict[tuple, list[int]] = {}
+        groups: dict[tuple, list[np.ndarray]] = {}
         parts, ctx.xforms.extra_parts = ctx.xforms.extra_parts, None  # read with the locals (signature_pass): taken
         if parts is None:
             parts = ctx.xforms.map_ranges(partial(_group_rows, ctx.xforms.prims, repeated_rows(ctx)))
         for part in parts:  # rows in order
             for key, rows in part.items():
-                groups.setdefault(key, []).extend(rows)
+                groups.setdefault(key, []).append(rows)
         return [
-            StackGroup(read_op_stack(ctx.xforms.prims[rows[0]]), np.array(rows, dtype=np.int64))
+            StackGroup(read_op_stack(ctx.xforms.prims[int(rows[0][0])]), np.concatenate(rows))
             for rows in groups.values()
         ]
 

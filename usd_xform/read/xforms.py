@@ -162,7 +162,7 @@ class StageXforms:
     _times: np.ndarray | None = field(default=None, repr=False)
     _locals: OrderedDict = field(default_factory=OrderedDict, repr=False)
     _worlds: OrderedDict = field(default_factory=OrderedDict, repr=False)
-    _index: dict[str, int] = field(default_factory=dict, repr=False)
+    _index: dict[str, int] | None = field(default=None, repr=False)
     _op_values: dict[str, OpValues] | None = field(default=None, repr=False)
     _animated_cache: UsdGeom.XformCache | None = field(default=None, repr=False)
     _affected: np.ndarray | None = field(default=None, repr=False)
@@ -217,7 +217,10 @@ class StageXforms:
         return len(self.paths)
 
     def index(self, path: str) -> int:
-        """Row of the prim at ``path``; raises KeyError if it is not an Xformable here."""
+        """Row of the prim at ``path``; raises KeyError if it is not an Xformable here
+        (the first call builds the path -> row map)."""
+        if self._index is None:
+            self._index = dict(zip(self.paths, range(len(self.paths))))
         return self._index[path]
 
     @property
@@ -534,15 +537,6 @@ def read_stage(stage: Usd.Stage, times=None, jobs: int = 1, samples: bool = Fals
     parts = map_ranges(partial(_read_locals, prims, samples, extra), len(prims), jobs)
     paths = [path for part in parts for path in part[0]]
     local, resets, failed = (np.concatenate([part[k] for part in parts]) for k in (1, 2, 3))
-    index: dict[str, int] = {}
-    parents = []
-    for i, path in enumerate(paths):  # nearest Xformable ancestor: listed before, by path
-        parent = path.rpartition("/")[0]
-        while parent and parent not in index:
-            parent = parent.rpartition("/")[0]
-        parents.append(index.get(parent, -1))
-        index[path] = i
-
     stacks = _Stacks(prims)
     for i in np.flatnonzero(failed).tolist():  # usd-core refused: numpy from the ops it would use
         resets[i] = stacks[i].reset
@@ -552,7 +546,7 @@ def read_stage(stage: Usd.Stage, times=None, jobs: int = 1, samples: bool = Fals
         stage=stage,
         prims=prims,
         paths=paths,
-        parent_index=np.array(parents, dtype=np.int64),
+        parent_index=_parent_rows(paths),
         resets=resets,
         stacks=stacks,
         skeleton_prims=traversal.skeletons,
@@ -561,7 +555,6 @@ def read_stage(stage: Usd.Stage, times=None, jobs: int = 1, samples: bool = Fals
         jobs=jobs,
         _default_local=local,
         _failed=failed,
-        _index=index,
         extra_parts=None if extra is None else [part[5] for part in parts],
     )
     if samples:
@@ -569,6 +562,22 @@ def read_stage(stage: Usd.Stage, times=None, jobs: int = 1, samples: bool = Fals
     for time in times or ():
         xforms.local(time)
     return xforms
+
+
+def _parent_rows(paths: list[str]) -> np.ndarray:
+    """Row of each path's nearest ancestor among ``paths`` (-1: none), shape (N,) int64.
+
+    ``paths`` are in a traversal's depth-first pre-order: an ancestor comes before its
+    descendants and a subtree's paths are contiguous, so the listed ancestors of the
+    current path are a stack (no path -> row map is built)."""
+    parents = []
+    stack: list[tuple[str, int]] = []  # (path + "/", row) of the listed ancestors of the current path
+    for i, path in enumerate(paths):
+        while stack and not path.startswith(stack[-1][0]):
+            stack.pop()
+        parents.append(stack[-1][1] if stack else -1)
+        stack.append((path + "/", i))
+    return np.array(parents, dtype=np.int64)
 
 
 def _read_locals(prims: list[Usd.Prim], samples: bool, extra: Callable | None, start: int, stop: int) -> tuple:
