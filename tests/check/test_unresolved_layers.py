@@ -204,3 +204,25 @@ def test_a_missing_reference_empties_the_stage_but_not_the_report(tmp_path):
     assert proc.returncode == 1 and "XF019 unresolved-layer" in proc.stdout
     assert subprocess.run([sys.executable, "-m", "usd_xform", "check", str(shot), "--ignore", "XF019"],
                           capture_output=True, text=True, timeout=120).returncode == 0
+
+
+@pytest.mark.skipif(not sys.platform.startswith("linux"), reason="reads are forked on Linux only")
+@pytest.mark.parametrize("jobs", [1, 3])
+def test_clip_prims_found_with_the_locals_are_those_of_the_separate_probe(monkeypatch, jobs):
+    """read_stage(clips=True) asks every prim (Xformable or not) in its pass over the
+    Xformables, split over processes: the prims, in stage order, of the separate probe."""
+    from usd_xform.read import forked, read_stage
+    from usd_xform.read.composition import _clip_prims
+
+    stage = Usd.Stage.CreateInMemory()
+    for k in range(120):
+        kind = ("Xform", "Scope", "")[k % 3]
+        path = f"/World/G{k // 10}/P{k}" if kind else f"/Loose{k}"
+        prim = stage.DefinePrim(path, kind)
+        if k % 7 in (0, 4):  # clips on every kind of prim, here and there
+            Usd.ClipsAPI(prim).SetClipAssetPaths(Sdf.AssetPathArray([f"./clip{k}.usda"]))
+    monkeypatch.setattr(forked, "MIN_ROWS_PER_JOB", 10)  # so that the 40-odd Xformables are split
+    found = read_stage(stage, jobs=jobs, clips=True).clip_prims
+    expected = _clip_prims(stage, 1)
+    assert len(expected) == 35 and [p.GetPath() for p in found] == [p.GetPath() for p in expected]
+    assert read_stage(stage).clip_prims is None

@@ -15,7 +15,8 @@ lists every such asset, from three sources:
   clip metadata (``assetPaths``, the clips a template expands to, a template that
   matches no file, ``manifestAssetPath``).  Every prim is asked whether it authors
   clips (one ``HasAuthoredMetadata`` each, split over ``jobs`` processes by
-  :func:`usd_xform.read.forked.map_ranges`): cheaper than any walk of the layers
+  :func:`usd_xform.read.forked.map_ranges`, or asked by :func:`usd_xform.read.read_stage`
+  in its pass over the prims): cheaper than any walk of the layers
   (``UsdUtils.ExtractExternalReferences`` reads every attribute value of a layer).
 
 :func:`layer_dependencies` (the layer-format assets one layer authors, resolved) is
@@ -233,8 +234,8 @@ def _clip_prims(stage: Usd.Stage, jobs: int) -> list[Usd.Prim]:
     return [prims[i] for part in map_ranges(authoring, len(prims), jobs) for i in part]
 
 
-def _clip_failures(stage: Usd.Stage, jobs: int) -> Iterator[UnresolvedLayer]:
-    for prim in _clip_prims(stage, jobs):
+def _clip_failures(prims: list[Usd.Prim]) -> Iterator[UnresolvedLayer]:
+    for prim in prims:
         api = Usd.ClipsAPI(prim)
         path = str(prim.GetPath())
         for clip_set in sorted(api.GetClips()):
@@ -258,12 +259,13 @@ def _clip_failures(stage: Usd.Stage, jobs: int) -> Iterator[UnresolvedLayer]:
                     yield UnresolvedLayer(kind, written, asset.resolvedPath, layer_id, path, True, why)
 
 
-def unresolved_layers(stage: Usd.Stage, jobs: int = 1) -> list[UnresolvedLayer]:
+def unresolved_layers(stage: Usd.Stage, jobs: int = 1, clip_prims: list[Usd.Prim] | None = None) -> list[UnresolvedLayer]:
     """Every sublayer, reference, payload and value-clip asset of ``stage`` that did
     not resolve or did not open (see the module docstring), by prim then arc order;
-    ``jobs`` processes look for the prims with clips."""
+    ``jobs`` processes look for the prims with clips, unless ``clip_prims`` lists them
+    (in stage order; ``read_stage(clips=True)`` finds them while reading the prims)."""
     found = list(_composition_failures(stage))
-    found += _clip_failures(stage, jobs)
+    found += _clip_failures(_clip_prims(stage, jobs) if clip_prims is None else clip_prims)
     sizes: dict[str, int] = {}
     for prim in {u.prim for u in found}:
         top = stage.GetPseudoRoot() if prim == "/" else stage.GetPrimAtPath(prim)

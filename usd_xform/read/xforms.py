@@ -141,6 +141,9 @@ class StageXforms:
         Processes the per-prim passes use (:meth:`map_ranges`).
     extra_parts : list or None
         What ``read_stage(extra=...)`` returned per range, in row order.
+    clip_prims : list of Usd.Prim or None
+        With ``read_stage(clips=True)``: every prim of the stage (not only Xformables;
+        instance proxies included) that authors value clips, in stage order.
     """
 
     stage: Usd.Stage
@@ -156,6 +159,7 @@ class StageXforms:
     skel_root_prims: list[Usd.Prim] = field(default_factory=list)
     jobs: int = 1
     extra_parts: list | None = None
+    clip_prims: list[Usd.Prim] | None = None
     _sample_times: list[np.ndarray] | None = field(default=None, repr=False)
     _default_authored: np.ndarray | None = field(default=None, repr=False)
     _animated: np.ndarray | None = field(default=None, repr=False)
@@ -190,22 +194,25 @@ class StageXforms:
         return self._default_authored
 
     def _discover_samples(self) -> None:
-        found = []
+        found = _Samples.joined([])
         if _stage_has_time_samples(self.stage):
-            refused = set(np.flatnonzero(self._failed).tolist())
-            found = [row for part in self.map_ranges(partial(_samples_of, self.prims, refused)) for row in part]
+            failed, prims = self._failed, self.prims
+            found = _Samples.joined(self.map_ranges(
+                lambda start, stop: _samples_of(prims, failed[start:stop].tolist(), start, stop)))
         self._set_samples(found)
 
-    def _set_samples(self, found: list[tuple[int, np.ndarray, bool]]) -> None:
+    def _set_samples(self, found: _Samples) -> None:
         """Keep the sample times :func:`_samples_of` found (rows in order)."""
         n = len(self.prims)
         times = [_NO_TIMES] * n
         authored = np.ones(n, dtype=bool)
-        for i, own, default in found:
-            times[i], authored[i] = own, default
+        own = np.split(found.times, np.cumsum(found.counts)[:-1]) if len(found.rows) else []
+        for i, row_times in zip(found.rows.tolist(), own):
+            times[i] = row_times
+        authored[found.rows] = found.default
         self._sample_times, self._default_authored = times, authored
-        self._animated = np.array([i for i, _, _ in found], dtype=np.int64)
-        self._times = np.unique(np.concatenate([np.zeros(0), *(own for _, own, _ in found)]))
+        self._animated = found.rows
+        self._times = np.unique(found.times)
         self._animated.flags.writeable = self._times.flags.writeable = False
 
     def map_ranges(self, read: Callable[[int, int], T]) -> list[T]:
@@ -218,6 +225,8 @@ class StageXforms:
 
     def index(self, path: str) -> int:
         """Row of the prim at ``path``; raises KeyError if it is not an Xformable here."""
+        if len(self._index) != len(self.paths):  # built on first use
+            self._index = dict(zip(self.paths, range(len(self.paths))))
         return self._index[path]
 
     @property
@@ -458,51 +467,85 @@ def _kind_of(type_name: str) -> tuple[bool, ...] | None:
 @dataclass
 class _Traversal:
     """The Xformables of a stage in traversal order, and the Skeletons, PointInstancers
-    and SkelRoots among them."""
+    and SkelRoots among them; with ``others``, the other prims (the pseudo-root
+    included), each with how many Xformables come before it (``other_after``)."""
 
     xformables: list[Usd.Prim] = field(default_factory=list)
     skeletons: list[Usd.Prim] = field(default_factory=list)
     instancers: list[Usd.Prim] = field(default_factory=list)
     skel_roots: list[Usd.Prim] = field(default_factory=list)
+    others: list[Usd.Prim] = field(default_factory=list)
+    other_after: list[int] = field(default_factory=list)
 
 
-def _xformables(stage: Usd.Stage) -> _Traversal:
+def _xformables(stage: Usd.Stage, others: bool = False) -> _Traversal:
     """One pass over ``stage`` (instance proxies included): one usd-core call per prim
-    (its type name), as ``Usd.Prim.IsA`` decides from it."""
+    (its type name), as ``Usd.Prim.IsA`` decides from it.  ``others``: keep the other
+    prims too."""
     found = _Traversal()
     kinds = (found.skeletons, found.instancers, found.skel_roots)
+    xformables = found.xformables
     for prim in Usd.PrimRange(stage.GetPseudoRoot(), Usd.TraverseInstanceProxies()):
         kind = _kind_of(prim.GetTypeName())
         if kind is None:
             kind = tuple(prim.IsA(s) for s in _SCHEMAS)
         if kind[0]:
-            found.xformables.append(prim)
+            xformables.append(prim)
             if kind[1] or kind[2] or kind[3]:
                 for into, flag in zip(kinds, kind[1:]):
                     if flag:
                         into.append(prim)
+        elif others:
+            found.others.append(prim)
+            found.other_after.append(len(xformables))
     return found
 
 
-def _samples_of(prims: list[Usd.Prim], refused: set[int], start: int, stop: int) -> list[tuple[int, np.ndarray, bool]]:
-    """``(row, sample times, default authored)`` of the rows ``start:stop`` whose ops
-    have time samples (or spline knots); ``refused`` holds the rows whose stacks usd-core
-    refused, whose ops are read as :func:`read_op_stack` finds them."""
-    found = []
+class _Samples(NamedTuple):
+    """The time-sampled rows of a range, as arrays: ``rows`` (A,) int64 in order, their
+    sample times concatenated ``times`` (sum of ``counts``,) float64 with ``counts``
+    (A,) int64 per row, and ``default`` (A,) bool (every animated op also has a default
+    value)."""
+
+    rows: np.ndarray
+    counts: np.ndarray
+    times: np.ndarray
+    default: np.ndarray
+
+    @staticmethod
+    def joined(parts: Sequence[_Samples]) -> _Samples:
+        return _Samples(*(np.concatenate([np.zeros(0, dtype=dtype), *(p[k] for p in parts)])
+                          for k, dtype in enumerate((np.int64, np.int64, np.float64, bool))))
+
+
+def _samples_of(prims: list[Usd.Prim], refused: Sequence[bool], start: int, stop: int) -> _Samples:
+    """The rows ``start:stop`` whose ops have time samples (or spline knots);
+    ``refused[i - start]`` is True where usd-core refused the stack of row ``i``, whose
+    ops are then read as :func:`read_op_stack` finds them.  One
+    ``UsdGeom.Xformable.GetTimeSamples`` per other prim."""
+    rows, counts, times, default = [], [], [], []
     xformable = UsdGeom.Xformable
     with captured_diagnostics():
         for i in range(start, stop):
-            if i in refused:  # usd-core refused the stack: the ops it would use
-                found.append((i, *sample_info(op.attribute for op in read_op_stack(prims[i]).ops)))
-                continue
-            prim = xformable(prims[i])
-            if prim.GetTimeSamples():
-                found.append((i, *sample_info(op.GetAttr() for op in prim.GetOrderedXformOps())))
-    return [(i, times, default) for i, times, default in found if len(times)]
+            if refused[i - start]:  # usd-core refused the stack: the ops it would use
+                attributes = [op.attribute for op in read_op_stack(prims[i]).ops]
+            else:
+                prim = xformable(prims[i])
+                if not prim.GetTimeSamples():
+                    continue
+                attributes = [op.GetAttr() for op in prim.GetOrderedXformOps()]
+            own, authored = sample_info(attributes)
+            if len(own):
+                rows.append(i)
+                counts.append(len(own))
+                times.append(own)
+                default.append(authored)
+    return _Samples(np.array(rows, dtype=np.int64), np.array(counts, dtype=np.int64),
+                    np.concatenate([np.zeros(0), *times]), np.array(default, dtype=bool))
 
 
 def read_stage(stage: Usd.Stage, times=None, jobs: int = 1, samples: bool = False,
-               extra: Callable[[list[Usd.Prim], int, int], Any] | None = None) -> StageXforms:
+               extra: Callable[[list[Usd.Prim], int, int], Any] | None = None, clips: bool = False) -> StageXforms:
     """Read every Xformable of ``stage``: hierarchy, resets, sample times and locals.
 
     Parameters
@@ -521,6 +564,9 @@ def read_stage(stage: Usd.Stage, times=None, jobs: int = 1, samples: bool = Fals
         ``extra(prims, start, stop)``, run on every range of the same pass (in the
         process reading that range); its results, in row order, are
         :attr:`StageXforms.extra_parts`.  It must only read, and return what pickles cheaply.
+    clips : bool, default False
+        Find, in the same pass, every prim of the stage (Xformable or not, instance
+        proxies included) that authors value clips: :attr:`StageXforms.clip_prims`.
 
     Returns
     -------
@@ -528,21 +574,13 @@ def read_stage(stage: Usd.Stage, times=None, jobs: int = 1, samples: bool = Fals
         Agrees with ``UsdGeom.Xformable.GetLocalTransformation`` and
         ``UsdGeom.XformCache.GetLocalToWorldTransform`` at every time.
     """
-    traversal = _xformables(stage)
+    traversal = _xformables(stage, others=clips)
     prims = traversal.xformables
     samples = samples and _stage_has_time_samples(stage)
-    parts = map_ranges(partial(_read_locals, prims, samples, extra), len(prims), jobs)
-    paths = [path for part in parts for path in part[0]]
-    local, resets, failed = (np.concatenate([part[k] for part in parts]) for k in (1, 2, 3))
-    index: dict[str, int] = {}
-    parents = []
-    for i, path in enumerate(paths):  # nearest Xformable ancestor: listed before, by path
-        parent = path.rpartition("/")[0]
-        while parent and parent not in index:
-            parent = parent.rpartition("/")[0]
-        parents.append(index.get(parent, -1))
-        index[path] = i
-
+    read = partial(_read_locals, prims, traversal.others if clips else None, samples, extra)
+    parts = map_ranges(read, len(prims), jobs)
+    paths = [path for part in parts for path in part.paths]
+    local, resets, failed = (np.concatenate([getattr(part, k) for part in parts]) for k in ("local", "resets", "failed"))
     stacks = _Stacks(prims)
     for i in np.flatnonzero(failed).tolist():  # usd-core refused: numpy from the ops it would use
         resets[i] = stacks[i].reset
@@ -552,7 +590,7 @@ def read_stage(stage: Usd.Stage, times=None, jobs: int = 1, samples: bool = Fals
         stage=stage,
         prims=prims,
         paths=paths,
-        parent_index=np.array(parents, dtype=np.int64),
+        parent_index=_parents(paths),
         resets=resets,
         stacks=stacks,
         skeleton_prims=traversal.skeletons,
@@ -561,21 +599,57 @@ def read_stage(stage: Usd.Stage, times=None, jobs: int = 1, samples: bool = Fals
         jobs=jobs,
         _default_local=local,
         _failed=failed,
-        _index=index,
-        extra_parts=None if extra is None else [part[5] for part in parts],
+        extra_parts=None if extra is None else [part.extra for part in parts],
+        clip_prims=_clip_prims(traversal, [part.clips for part in parts]) if clips else None,
     )
     if samples:
-        xforms._set_samples([row for part in parts for row in part[4]])
+        xforms._set_samples(_Samples.joined([part.samples for part in parts]))
     for time in times or ():
         xforms.local(time)
     return xforms
 
 
-def _read_locals(prims: list[Usd.Prim], samples: bool, extra: Callable | None, start: int, stop: int) -> tuple:
-    """Of ``prims[start:stop]``: paths, default-time locals (K, 4, 4) float64, resets (K,)
-    bool, where usd-core refused the stack (K,) bool (their locals: identity), with
-    ``samples`` the :func:`_samples_of` rows (else an empty list), and ``extra(prims,
-    start, stop)`` (None without it)."""
+def _parents(paths: list[str]) -> np.ndarray:
+    """Per path (in depth-first order), the row of the nearest ancestor among ``paths``;
+    -1 for none.  ``open_ancestors``: the chain of ancestors of the previous path."""
+    parents = np.empty(len(paths), dtype=np.int64)
+    open_ancestors: list[tuple[str, int]] = []  # (path + "/", row), the outermost first
+    for i, path in enumerate(paths):
+        while open_ancestors and not path.startswith(open_ancestors[-1][0]):
+            open_ancestors.pop()
+        parents[i] = open_ancestors[-1][1] if open_ancestors else -1
+        open_ancestors.append((path + "/", i))
+    return parents
+
+
+def _clip_prims(traversal: _Traversal, parts: list[tuple[list[int], list[int]]]) -> list[Usd.Prim]:
+    """The prims :func:`_read_locals` found authoring clips, in traversal order."""
+    rows = [i for part in parts for i in part[0]]
+    others = [k for part in parts for k in part[1]]
+    keyed = [((i, 1, 0), traversal.xformables[i]) for i in rows]
+    keyed += [((traversal.other_after[k], 0, k), traversal.others[k]) for k in others]
+    return [prim for _, prim in sorted(keyed, key=lambda item: item[0])]
+
+
+class _Part(NamedTuple):
+    """What :func:`_read_locals` reads of a range of K rows."""
+
+    paths: list[str]
+    local: np.ndarray  # (K, 4, 4) float64; identity where failed
+    resets: np.ndarray  # (K,) bool
+    failed: np.ndarray  # (K,) bool: usd-core refused the stack
+    samples: _Samples | None
+    extra: Any
+    clips: tuple[list[int], list[int]] | None  # rows, and indices into the others, authoring clips
+
+
+def _read_locals(prims: list[Usd.Prim], others: list[Usd.Prim] | None, samples: bool, extra: Callable | None,
+                 start: int, stop: int) -> _Part:
+    """Of ``prims[start:stop]``: paths, default-time locals, resets, where usd-core
+    refused the stack; with ``samples`` the :func:`_samples_of` rows; ``extra(prims,
+    start, stop)`` (None without it); with ``others``, the rows and the ``others``
+    (their share ``len(others) * start // len(prims)`` up to the same of ``stop``)
+    that author value clips."""
     n = stop - start
     local = np.empty((n, 4, 4))
     resets = np.zeros(n, dtype=bool)
@@ -596,5 +670,11 @@ def _read_locals(prims: list[Usd.Prim], samples: bool, extra: Callable | None, s
             resets[chunk] = [r is not None and r[1] for r in results]
             matrices = Vt.Matrix4dArray([_IDENTITY if r is None else r[0] for r in results])
             local[chunk] = np.asarray(matrices).reshape(-1, 4, 4)
-    found = _samples_of(prims, set((np.flatnonzero(failed) + start).tolist()), start, stop) if samples else []
-    return paths, local, resets, failed, found, None if extra is None else extra(prims, start, stop)
+    found = _samples_of(prims, failed.tolist(), start, stop) if samples else None
+    clips = None
+    if others is not None:
+        total = len(prims)
+        share = range(len(others) * start // total, len(others) * stop // total) if total else range(len(others))
+        clips = ([i for i in range(start, stop) if prims[i].HasAuthoredMetadata("clips")],
+                 [k for k in share if others[k].HasAuthoredMetadata("clips")])
+    return _Part(paths, local, resets, failed, found, None if extra is None else extra(prims, start, stop), clips)

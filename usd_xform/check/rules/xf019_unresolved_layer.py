@@ -69,7 +69,7 @@ def _where(prim: str, count: int) -> str:
 
 def check(ctx: CheckContext) -> Iterator[Finding]:
     root = ctx.stage.GetRootLayer().identifier
-    for u in unresolved_layers(ctx.stage, jobs=ctx.xforms.jobs):
+    for u in unresolved_layers(ctx.stage, jobs=ctx.xforms.jobs, clip_prims=ctx.xforms.clip_prims):
         outcome = f"did not {'open' if u.resolved else 'resolve'} ({u.why})"
         source = "" if u.layer == root else f" of {u.layer}" if u.kind == "sublayer" else f" (authored in {u.layer})"
         finding = RULE.finding(
