@@ -485,8 +485,12 @@ def _xformables(stage: Usd.Stage, others: bool = False) -> _Traversal:
     found = _Traversal()
     kinds = (found.skeletons, found.instancers, found.skel_roots)
     xformables = found.xformables
+    known = _KINDS.get
     for prim in Usd.PrimRange(stage.GetPseudoRoot(), Usd.TraverseInstanceProxies()):
-        kind = _kind_of(prim.GetTypeName())
+        type_name = prim.GetTypeName()
+        kind = known(type_name, _KINDS)  # (a function call per prim costs as much as the lookup)
+        if kind is _KINDS:
+            kind = _kind_of(type_name)
         if kind is None:
             kind = tuple(prim.IsA(s) for s in _SCHEMAS)
         if kind[0]:
