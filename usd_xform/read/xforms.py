@@ -614,8 +614,9 @@ def read_stage(stage: Usd.Stage, times=None, jobs: int = 1, samples: bool = Fals
 
 
 def _parents(paths: list[str]) -> np.ndarray:
-    """Per path (in depth-first order), the row of the nearest ancestor among ``paths``;
-    -1 for none.  ``open_ancestors``: the chain of ancestors of the previous path."""
+    """Per path (in depth-first order), the row of its nearest ancestor among ``paths``;
+    -1 for none.  One walk: the ancestors among ``paths`` of the previous path are a chain,
+    whose head holds those of the next one."""
     parents = np.empty(len(paths), dtype=np.int64)
     open_ancestors: list[tuple[str, int]] = []  # (path + "/", row), the outermost first
     for i, path in enumerate(paths):
