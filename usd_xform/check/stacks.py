@@ -71,8 +71,8 @@ def _group_rows(prims: list[Usd.Prim], skip: np.ndarray | None, start: int, stop
     op-stack signature, keys in order of first row."""
     groups: dict[tuple, list[int]] = {}
     rows = range(start, stop) if skip is None else (np.flatnonzero(~skip[start:stop]) + start).tolist()
-    for i in rows:
-        groups.setdefault(stack_signature(prims[i]), []).append(i)
+    for i, key in zip(rows, map(stack_signature, map(prims.__getitem__, rows))):
+        groups.setdefault(key, []).append(i)
     return groups
 
 

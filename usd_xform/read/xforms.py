@@ -17,6 +17,8 @@ from collections import OrderedDict
 from collections.abc import Callable, Iterator, Sequence
 from dataclasses import dataclass, field
 from functools import partial
+from itertools import compress
+from operator import attrgetter, methodcaller
 from typing import Any, NamedTuple, TypeVar, overload
 
 import numpy as np
@@ -530,14 +532,13 @@ def _samples_of(prims: list[Usd.Prim], refused: Sequence[bool], start: int, stop
     rows, counts, times, default = [], [], [], []
     xformable = UsdGeom.Xformable
     with captured_diagnostics():
-        for i in range(start, stop):
+        asked = range(start, stop) if not any(refused) else [i for i in range(start, stop) if not refused[i - start]]
+        sampled = compress(asked, map(xformable.GetTimeSamples, map(xformable, map(prims.__getitem__, asked))))
+        for i in sorted([*sampled, *(i for i in range(start, stop) if refused[i - start])]):
             if refused[i - start]:  # usd-core refused the stack: the ops it would use
                 attributes = [op.attribute for op in read_op_stack(prims[i]).ops]
             else:
-                prim = xformable(prims[i])
-                if not prim.GetTimeSamples():
-                    continue
-                attributes = [op.GetAttr() for op in prim.GetOrderedXformOps()]
+                attributes = [op.GetAttr() for op in xformable(prims[i]).GetOrderedXformOps()]
             own, authored = sample_info(attributes)
             if len(own):
                 rows.append(i)
@@ -636,6 +637,10 @@ def _clip_prims(traversal: _Traversal, parts: list[tuple[list[int], list[int]]])
     return [prim for _, prim in sorted(keyed, key=lambda item: item[0])]
 
 
+_path_string = attrgetter("pathString")
+_has_clips = methodcaller("HasAuthoredMetadata", "clips")
+
+
 class _Part(NamedTuple):
     """What :func:`_read_locals` reads of a range of K rows."""
 
@@ -659,7 +664,7 @@ def _read_locals(prims: list[Usd.Prim], others: list[Usd.Prim] | None, samples: 
     local = np.empty((n, 4, 4))
     resets = np.zeros(n, dtype=bool)
     failed = np.zeros(n, dtype=bool)
-    paths = [prim.GetPath().pathString for prim in prims[start:stop]]
+    paths = list(map(_path_string, map(Usd.Prim.GetPath, prims[start:stop])))
     cache = UsdGeom.XformCache()
     with captured_diagnostics():
         for offset in range(0, n, _CHUNK):
@@ -680,6 +685,6 @@ def _read_locals(prims: list[Usd.Prim], others: list[Usd.Prim] | None, samples: 
     if others is not None:
         total = len(prims)
         share = range(len(others) * start // total, len(others) * stop // total) if total else range(len(others))
-        clips = ([i for i in range(start, stop) if prims[i].HasAuthoredMetadata("clips")],
-                 [k for k in share if others[k].HasAuthoredMetadata("clips")])
+        clips = (list(compress(range(start, stop), map(_has_clips, prims[start:stop]))),
+                 list(compress(share, map(_has_clips, others[share.start:share.stop]))))
     return _Part(paths, local, resets, failed, found, None if extra is None else extra(prims, start, stop), clips)
