@@ -63,3 +63,40 @@ def test_every_rule_reading_op_stacks_is_a_stack_rule():
                if any(name in inspect.getsource(inspect.getmodule(rule.check))
                       for name in ("stacks.", "quaternion_rows", "orient_samples", "rotate_tracks"))}
     assert reading == STACK_RULES
+
+
+def test_op_stack_groups_are_those_of_the_signature_keys():
+    """The grouping tells xformOpOrder values apart by ``==``: the groups (and their
+    order) are those of one ``stack_signature`` key per prim, also for orders whose
+    tokens hold ", " (one token "a, b" against two), an empty token, an empty or
+    unauthored order and one of another value type."""
+    from pxr import Sdf, Vt
+
+    from usd_xform.check.stacks import _group_rows
+    from usd_xform.read.opstack import stack_signature
+
+    stage = Usd.Stage.CreateInMemory()
+    orders = [["xformOp:translate", "xformOp:scale"], ["xformOp:scale", "xformOp:translate"], ["xformOp:translate, xformOp:scale"],
+              [], [""], None, "string", ["xformOp:translate"], ["!resetXformStack!", "xformOp:translate"]]
+    prims = []
+    for k in range(60):
+        prim = stage.DefinePrim(f"/P{k}", "Xform")
+        for name in ("xformOp:translate", "xformOp:scale")[: 1 + k % 2]:
+            prim.CreateAttribute(name, Sdf.ValueTypeNames.Double3).Set((1.0, 2.0, 3.0))
+        order = orders[(k * 7) % len(orders)]
+        if order == "string":  # not a token[] (as a corrupt file may hold): authored in the layer
+            spec = Sdf.AttributeSpec(stage.GetRootLayer().GetPrimAtPath(prim.GetPath()), "xformOpOrder",
+                                     Sdf.ValueTypeNames.String)
+            spec.default = ", ".join(orders[0])
+        elif order is not None:
+            prim.CreateAttribute("xformOpOrder", Sdf.ValueTypeNames.TokenArray).Set(Vt.TokenArray(order))
+        prims.append(prim)
+    expected: dict = {}
+    for i, prim in enumerate(prims):
+        expected.setdefault(stack_signature(prim), []).append(i)
+    grouped = _group_rows(prims, None, 0, len(prims))
+    assert list(grouped.items()) == list(expected.items())
+    assert len(grouped) >= 15
+    skip = np.zeros(len(prims), dtype=bool)
+    skip[::3] = True
+    assert sorted(sum(_group_rows(prims, skip, 10, 50).values(), [])) == [i for i in range(10, 50) if not skip[i]]

@@ -24,7 +24,7 @@ from usd_xform.check.prototypes import repeated_rows
 from usd_xform.check.rules._base import CheckContext
 from usd_xform.read import OpStack, captured_diagnostics, op_value, read_op_stack
 from usd_xform.read.forked import map_ranges
-from usd_xform.read.opstack import stack_signature
+from usd_xform.read.opstack import order_key, stack_parts
 
 #: Gf quaternion types and the Vt arrays that convert a list of them in one call;
 #: the arrays' memory holds ``(x, y, z, w)`` per quaternion.
@@ -68,12 +68,28 @@ class StackGroup:
 
 def _group_rows(prims: list[Usd.Prim], skip: np.ndarray | None, start: int, stop: int) -> dict[tuple, list[int]]:
     """The rows ``start:stop`` but those ``skip`` (N,) bool marks (None: none), by
-    op-stack signature, keys in order of first row."""
-    groups: dict[tuple, list[int]] = {}
+    op-stack signature (:func:`usd_xform.read.opstack.stack_signature`), keys in order
+    of first row.  The xformOpOrder values of one set of op names are told apart by
+    ``==`` (far cheaper than a key per prim); each distinct one becomes a key once."""
     rows = range(start, stop) if skip is None else (np.flatnonzero(~skip[start:stop]) + start).tolist()
-    for i, key in zip(rows, map(stack_signature, map(prims.__getitem__, rows))):
-        groups.setdefault(key, []).append(i)
-    return groups
+    by_names: dict[tuple, list[tuple[object, list[int]]]] = {}  # op names -> [(xformOpOrder value, rows)]
+    for i, (order, names) in zip(rows, map(stack_parts, map(prims.__getitem__, rows))):
+        orders = by_names.setdefault(names, [])
+        for value, members in orders:
+            if _same_order(value, order):
+                members.append(i)
+                break
+        else:
+            orders.append((order, [i]))
+    groups = [((order_key(order), names), members) for names, orders in by_names.items() for order, members in orders]
+    return dict(sorted(groups, key=lambda group: group[1][0]))
+
+
+def _same_order(a, b) -> bool:
+    """Whether two xformOpOrder values give the same :func:`~usd_xform.read.opstack.order_key`."""
+    if isinstance(a, Vt.TokenArray) and isinstance(b, Vt.TokenArray):
+        return a == b
+    return order_key(a) == order_key(b)
 
 
 #: The rules that read :func:`stack_groups` (the matrix rules only for the op a finding

@@ -45,6 +45,8 @@ __all__ = [
     "read_op_stack",
     "read_op_stacks",
     "sample_info",
+    "order_key",
+    "stack_parts",
     "stack_signature",
 ]
 
@@ -309,18 +311,24 @@ def read_op_stack(prim: Usd.Prim) -> OpStack:
 _is_op_name = methodcaller("startswith", OP_PREFIX)
 
 
-def stack_signature(prim: Usd.Prim) -> tuple:
-    """What a prim's op stack shape depends on, hashable: its ``xformOpOrder`` value
-    and the names of its authored ``xformOp:`` properties (two usd-core calls).  Prims
-    of one signature have the same ops, issues and unused names, up to their
-    attributes' value types.  An xformOpOrder that is not authored has no value (the
-    schema gives it no fallback), so it is read only where the prim authors it."""
+def stack_parts(prim: Usd.Prim) -> tuple:
+    """What a prim's op stack shape depends on: its ``xformOpOrder`` value (None where
+    not authored: the schema gives it no fallback, so it is read only where the prim
+    authors it) and the names of its authored ``xformOp:`` properties, a tuple (two
+    usd-core calls).  :func:`stack_signature` makes them one hashable key."""
     names = prim.GetAuthoredPropertyNames()
     order = prim.GetAttribute("xformOpOrder").Get() if "xformOpOrder" in names else None
-    return _order_key(order), tuple(filter(_is_op_name, names))
+    return order, tuple(filter(_is_op_name, names))
 
 
-def _order_key(tokens) -> tuple | str:
+def stack_signature(prim: Usd.Prim) -> tuple:
+    """:func:`stack_parts` as one hashable key.  Prims of one signature have the same
+    ops, issues and unused names, up to their attributes' value types."""
+    order, names = stack_parts(prim)
+    return order_key(order), names
+
+
+def order_key(tokens) -> tuple | str:
     """An exact, hashable key of an xformOpOrder value (a VtTokenArray hashes by
     identity).  ``str()`` joins the tokens with ", ", far cheaper than a tuple of them;
     it is exact when no token holds ", " itself, which the count shows."""
