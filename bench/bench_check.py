@@ -13,8 +13,9 @@ Baseline (``naive``): ``Usd.Stage.Open`` + a traversal collecting the Xformables
 transforms does.  Each figure comes from a fresh process:
 
 * in-process: the naive read and ``check_file`` (default rules) timed after the
-  imports, with ``jobs=1`` and with the CLI's default (one per usable core,
-  ``len(os.sched_getaffinity(0))``); ``check_file`` split into the reading and rules
+  imports (``check_file``'s call only: not the bench's own count of the findings by
+  rule, which makes a Finding object of each), with ``jobs=1`` and with the CLI's
+  default (one per usable core, ``len(os.sched_getaffinity(0))``); ``check_file`` split into the reading and rules
   part and the findings part (building findings, folding instances, attaching layers,
   the report), and the reading into its passes;
 * end to end: ``usd-xform check FILE --format json > /dev/null`` with ``--jobs 1`` and
@@ -99,6 +100,7 @@ def phase(name: str, path: str, jobs: int) -> dict:
             _wrap(spec, reading)
         start = time.perf_counter()
         report = check_file(path, jobs=jobs)
+        out["seconds"] = time.perf_counter() - start  # not the counting below (it makes every Finding)
         if report.error:
             raise SystemExit(report.error)
         out["findings"] = len(report.findings)
@@ -107,7 +109,7 @@ def phase(name: str, path: str, jobs: int) -> dict:
         out["reading_seconds"] = dict(reading)
     else:
         raise ValueError(name)
-    out["seconds"] = time.perf_counter() - start
+    out.setdefault("seconds", time.perf_counter() - start)
     out["peak_rss_mb"] = peak_rss_mb()
     return out
 
