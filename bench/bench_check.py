@@ -15,9 +15,9 @@ transforms does.  Each figure comes from a fresh process:
 * in-process: the naive read and ``check_file`` (default rules) timed after the
   imports (``check_file``'s call only: not the bench's own count of the findings by
   rule, which makes a Finding object of each), with ``jobs=1`` and with the CLI's
-  default (one per usable core, ``len(os.sched_getaffinity(0))``); ``check_file`` split into the reading and rules
-  part and the findings part (building findings, folding instances, attaching layers,
-  the report), and the reading into its passes;
+  default (one per usable core, ``len(os.sched_getaffinity(0))``); ``check_file``
+  split into the reading and rules part and the findings part (building findings,
+  folding instances, attaching layers, the report), and the reading into its passes;
 * end to end: ``usd-xform check FILE --format json > /dev/null`` with ``--jobs 1`` and
   the default, against the naive read run as a script the same way (interpreter start
   and imports included in both).
