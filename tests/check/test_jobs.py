@@ -69,10 +69,11 @@ def test_op_stack_groups_are_those_of_the_signature_keys():
     """The grouping tells xformOpOrder values apart by ``==``: the groups (and their
     order) are those of one ``stack_signature`` key per prim, also for orders whose
     tokens hold ", " (one token "a, b" against two), an empty token, an empty or
-    unauthored order and one of another value type."""
+    unauthored order, one of another value type, and more distinct orders of the same
+    op names than it compares (the rest are grouped by key)."""
     from pxr import Sdf, Vt
 
-    from usd_xform.check.stacks import _group_rows
+    from usd_xform.check.stacks import _COMPARED_ORDERS, _group_rows
     from usd_xform.read.opstack import stack_signature
 
     stage = Usd.Stage.CreateInMemory()
@@ -91,12 +92,21 @@ def test_op_stack_groups_are_those_of_the_signature_keys():
         elif order is not None:
             prim.CreateAttribute("xformOpOrder", Sdf.ValueTypeNames.TokenArray).Set(Vt.TokenArray(order))
         prims.append(prim)
+    for k in range(3 * _COMPARED_ORDERS):  # more distinct orders of the same op names than are compared
+        prim = stage.DefinePrim(f"/Q{k}", "Xform")
+        prim.CreateAttribute("xformOp:translate", Sdf.ValueTypeNames.Double3).Set((1.0, 2.0, 3.0))
+        repeats = 1 + k % (2 * _COMPARED_ORDERS)
+        prim.CreateAttribute("xformOpOrder", Sdf.ValueTypeNames.TokenArray).Set(Vt.TokenArray(["xformOp:translate"] * repeats))
+        prims.append(prim)
     expected: dict = {}
     for i, prim in enumerate(prims):
         expected.setdefault(stack_signature(prim), []).append(i)
-    grouped = _group_rows(prims, None, 0, len(prims))
-    assert list(grouped.items()) == list(expected.items())
-    assert len(grouped) >= 15
+
+    def grouping(skip, start, stop):
+        return [(key, rows.tolist()) for key, rows in _group_rows(prims, skip, start, stop).items()]
+
+    assert grouping(None, 0, len(prims)) == list(expected.items())
+    assert len(expected) >= 15 + 2 * _COMPARED_ORDERS
     skip = np.zeros(len(prims), dtype=bool)
     skip[::3] = True
-    assert sorted(sum(_group_rows(prims, skip, 10, 50).values(), [])) == [i for i in range(10, 50) if not skip[i]]
+    assert sorted(i for _, rows in grouping(skip, 10, 50) for i in rows) == [i for i in range(10, 50) if not skip[i]]
