@@ -98,6 +98,25 @@ def test_worlds_from_locals_matches_xform_cache():
     np.testing.assert_allclose(plain[child], locals_[child] @ plain[parents[child]])
 
 
+def test_a_level_wider_than_one_matmul_is_exact():
+    """A level of more nodes than :func:`worlds_from_locals` multiplies at once (it
+    splits them) gives each node its own product, bit for bit; resets among them too."""
+    from usd_xform.xmath._space import _LEVEL_CHUNK
+
+    rng = np.random.default_rng(5)
+    n = 2 * _LEVEL_CHUNK + 7
+    locals_ = np.tile(np.eye(4), (n + 2, 1, 1))
+    locals_[:, :3, :3] = rng.normal(size=(n + 2, 3, 3))
+    locals_[:, 3, :3] = rng.normal(size=(n + 2, 3))
+    parents = np.concatenate([[-1, 0], rng.integers(0, 2, size=n)])  # two levels: 0, then 1, then n nodes
+    resets = np.zeros(n + 2, dtype=bool)
+    resets[rng.choice(np.arange(2, n + 2), 100, replace=False)] = True
+    worlds = worlds_from_locals(locals_, parents, resets)
+    top = np.stack([locals_[0], locals_[1] @ locals_[0]])
+    expected = np.where(resets[2:, None, None], locals_[2:], locals_[2:] @ top[parents[2:]])
+    assert np.array_equal(worlds[2:], expected)
+
+
 def test_depths_and_ordering_errors():
     np.testing.assert_array_equal(depths_from_parents([-1, 0, 1, 0, -1, 4, 2]), [0, 1, 2, 1, 0, 1, 3])
     with pytest.raises(ValueError, match=r"parent_index\[1\] = 2"):

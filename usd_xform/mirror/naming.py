@@ -280,6 +280,14 @@ def _name_sides(names: list[str], patterns: Sequence[SidePattern]) -> np.ndarray
     return sides[[row[key] for key in keys]] if keys is not names else sides
 
 
+def _parent_of(path: str) -> str:
+    return path.rpartition("/")[0]
+
+
+def _leaf_of(path: str) -> str:
+    return path.rpartition("/")[2]
+
+
 class PathSides:
     """The side of each of many paths under each pattern, and the name pairs.
 
@@ -305,28 +313,32 @@ class PathSides:
 
     def __init__(self, paths: Sequence[str], patterns: Sequence[SidePattern] = BUILTIN_PATTERNS) -> None:
         self.paths, self.patterns = paths, patterns
-        strings = list(dict.fromkeys(paths))
-        distinct = len(strings) == len(paths)
-        node_of = dict(zip(strings, range(len(strings))))
-        splits = list(map(str.rpartition, strings, repeat("/")))
-        found = splits
-        while missing := list(dict.fromkeys(parent for parent, _, _ in found if parent and parent not in node_of)):
+        node_of = dict(zip(paths, range(len(paths))))
+        distinct = len(node_of) == len(paths)
+        strings = list(node_of)
+        if not distinct:  # a node per distinct path, numbered in order of first appearance
+            node_of = dict(zip(strings, range(len(strings))))
+        found = strings  # the nodes whose parents may be missing; parents and leaves are cut anew per pass,
+        while missing := list(dict.fromkeys(  # never kept as one tuple per node
+                parent for parent in map(_parent_of, found) if parent and parent not in node_of)):
             node_of.update(zip(missing, range(len(strings), len(strings) + len(missing))))
             strings += missing
-            found = list(map(str.rpartition, missing, repeat("/")))
-            splits += found
-        parents, seps, leaves = zip(*splits) if splits else ((), (), ())
+            found = missing
         top = node_of.pop("", None)  # the path "" (if any) is nobody's parent: "/World" is at the top
-        self._strings, self._seps = strings, seps
-        self._parent = np.fromiter(map(node_of.get, parents, repeat(-1)), dtype=np.int64, count=len(parents))
+        self._strings = strings
+        self._seps = ["/" if "/" in node else "" for node in strings]
+        self._parent = np.fromiter(map(node_of.get, map(_parent_of, strings), repeat(-1)), dtype=np.int64,
+                                   count=len(strings))
         if top is not None:
             node_of[""] = top
-        self._names = list(dict.fromkeys(leaves))
-        name_row = dict(zip(self._names, range(len(self._names))))
-        self._leaf = np.fromiter(map(name_row.__getitem__, leaves), dtype=np.int64, count=len(leaves))
+        name_row: dict[str, int] = {}  # each distinct leaf, numbered in order of first appearance
+        self._leaf = np.fromiter((name_row.setdefault(leaf, len(name_row)) for leaf in map(_leaf_of, strings)),
+                                 dtype=np.int64, count=len(strings))
+        self._names = list(name_row)
         self._name_sides = _name_sides(self._names, patterns)
         self._node_sides = self._carried(self._name_sides[self._leaf])
         self._node = np.arange(len(paths)) if distinct else np.array([node_of[p] for p in paths], dtype=np.int64)
+        self._row_of = node_of if distinct else None  # path -> row (a value past the paths: a node that is no path)
         self.sides = self._node_sides[self._node]
         self._empty = [bool(p.regex.search("")) for p in patterns]
 
@@ -382,7 +394,8 @@ class PathSides:
         pattern that paired them, ordered by the left index (:func:`pair_by_name`)."""
         if not self.sides.any():
             return [], [], []
-        index = {p: i for i, p in enumerate(self.paths)}
+        index = self._row_of if self._row_of is not None else {p: i for i, p in enumerate(self.paths)}
+        rows = len(self.paths)
         node = self._node.tolist()
         partner: dict[int, int] = {}
         found = []
@@ -393,7 +406,7 @@ class PathSides:
                 if i in partner:
                     continue
                 j = index.get(swapped[node[i]])
-                if j is None or j == i or j in partner:
+                if j is None or j >= rows or j == i or j in partner:
                     continue
                 partner[i], partner[j] = j, i
                 found.append((i, j, k))

@@ -236,6 +236,12 @@ def worlds_from_locals(locals_, parent_index, resets=None) -> np.ndarray:
     bounds = np.searchsorted(depth[order], np.arange(1, depth.max() + 2))
     with np.errstate(invalid="ignore", over="ignore"):  # NaN/Inf locals propagate, silently
         for start, stop in zip(bounds[:-1], bounds[1:]):
-            level = order[start:stop]
-            worlds[level] = locals_[level] @ worlds[parent[level]]
+            for at in range(start, stop, _LEVEL_CHUNK):  # a wide level's gathers stay small
+                level = order[at:min(stop, at + _LEVEL_CHUNK)]
+                worlds[level] = locals_[level] @ worlds[parent[level]]
     return worlds
+
+
+#: Nodes of one level multiplied per ``matmul`` in :func:`worlds_from_locals`: its
+#: temporaries (two gathers and the product) are 3 * 128 bytes a node, 25 MB at most.
+_LEVEL_CHUNK = 1 << 16
