@@ -81,3 +81,23 @@ def test_fit_modes_equals_frame_angles_of_each_mirrored_source(plane):
         expected, mismatch = frame_angles(mirror_matrix(source, plane, fit.mode.value, 1.5), target)
         np.testing.assert_allclose(fit.angles, expected, atol=1e-9, equal_nan=True)
         np.testing.assert_array_equal(fit.mismatch, mismatch)
+
+
+def test_fit_modes_over_more_pairs_than_one_batch_is_the_batches_joined():
+    """fit_modes measures the pairs in batches of ``_PAIRS_CHUNK``: over more pairs,
+    every mode's angles and mismatches are those of each batch alone, in order."""
+    from usd_xform.mirror.convention import _PAIRS_CHUNK
+
+    rng = np.random.default_rng(3)
+    n = 2 * _PAIRS_CHUNK + 5
+    source = frames(rng, rng.normal(size=(n, 3)))
+    target = reference_mirror(source, "yz", "behavior", 0.0)
+    target[::3] = frames(rng, rng.normal(size=(len(target[::3]), 3)))
+    target[1::11, 0, :3] *= -1.0
+    whole = {fit.mode: fit for fit in fit_modes(source, target, Plane.YZ)}
+    pieces = [{fit.mode: fit for fit in fit_modes(source[k:k + _PAIRS_CHUNK], target[k:k + _PAIRS_CHUNK], Plane.YZ)}
+              for k in range(0, n, _PAIRS_CHUNK)]
+    for mode, fit in whole.items():
+        np.testing.assert_array_equal(fit.angles, np.concatenate([p[mode].angles for p in pieces]))
+        np.testing.assert_array_equal(fit.mismatch, np.concatenate([p[mode].mismatch for p in pieces]))
+    assert len(whole) == len(MirrorMode) and whole[MirrorMode.BEHAVIOR].count >= n // 2

@@ -169,13 +169,21 @@ def fit_modes(
     """
     source = np.asarray(source, dtype=np.float64).reshape(-1, 4, 4)
     target = np.asarray(target, dtype=np.float64).reshape(-1, 4, 4)
-    fits = []
-    sources, targets = _Frames.of(source), _Frames.of(target)  # orthonormalised once for every mode
-    for mode in modes:
-        mode = MirrorMode(mode)
-        angles, mismatch = _angles_between(sources.mirrored(plane, mode), targets)
-        fits.append(ModeFit(mode, angles, mismatch, tolerance))
+    modes = [MirrorMode(mode) for mode in modes]
+    parts: list[list[tuple[np.ndarray, np.ndarray]]] = [[] for _ in modes]
+    for k in range(0, max(len(source), 1), _PAIRS_CHUNK):  # bounded temporaries on a million-prim rig
+        chunk = slice(k, k + _PAIRS_CHUNK)
+        sources, targets = _Frames.of(source[chunk]), _Frames.of(target[chunk])  # orthonormalised once for every mode
+        for found, mode in zip(parts, modes):
+            found.append(_angles_between(sources.mirrored(plane, mode), targets))
+    fits = [ModeFit(mode, np.concatenate([a for a, _ in found]), np.concatenate([m for _, m in found]), tolerance)
+            for found, mode in zip(parts, modes)]
     return sorted(fits, key=lambda f: (-f.count, np.nan_to_num(f.median, nan=np.inf)))
+
+
+#: Pairs measured per batch in :func:`fit_modes` (its temporaries are a few (K, 4, 4)
+#: arrays per mode).
+_PAIRS_CHUNK = 1 << 16
 
 
 def choose_mode(fits: list[ModeFit], min_fraction: float = MIN_FIT_FRACTION, where: str = "") -> MirrorMode:
