@@ -101,3 +101,13 @@ def test_fit_modes_over_more_pairs_than_one_batch_is_the_batches_joined():
         np.testing.assert_array_equal(fit.angles, np.concatenate([p[mode].angles for p in pieces]))
         np.testing.assert_array_equal(fit.mismatch, np.concatenate([p[mode].mismatch for p in pieces]))
     assert len(whole) == len(MirrorMode) and whole[MirrorMode.BEHAVIOR].count >= n // 2
+
+
+def test_fit_modes_of_rows_is_fit_modes_of_the_gathered_pairs():
+    rng = np.random.default_rng(4)
+    matrices = frames(rng, rng.normal(size=(40, 3)))
+    lefts, rights = rng.permutation(40)[:15], rng.permutation(40)[:15]
+    by_rows = {f.mode: f for f in fit_modes(matrices, matrices, Plane.XY, 0.2, rows=(lefts, rights))}
+    for fit in fit_modes(matrices[lefts], matrices[rights], Plane.XY, 0.2):
+        np.testing.assert_array_equal(by_rows[fit.mode].angles, fit.angles)
+        np.testing.assert_array_equal(by_rows[fit.mode].mismatch, fit.mismatch)

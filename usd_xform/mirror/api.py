@@ -282,11 +282,10 @@ def measure_rig(rig: Rig, options: MirrorOptions) -> RigMeasure:
         geometric=options.geometric,
         where=rig.path,
     )
-    lefts = [p.left for p in pairing.pairs]
-    rights = [p.right for p in pairing.pairs]
-    fits = fit_modes(
-        rig.matrices[lefts], rig.matrices[rights], pairing.plane.plane, pairing.plane.offset, options.angle_tolerance
-    )
+    rows = tuple(np.fromiter((getattr(p, side) for p in pairing.pairs), dtype=np.int64, count=len(pairing.pairs))
+                 for side in ("left", "right"))
+    fits = fit_modes(rig.matrices, rig.matrices, pairing.plane.plane, pairing.plane.offset, options.angle_tolerance,
+                     rows=rows)
     return RigMeasure(rig, pairing, fits)
 
 

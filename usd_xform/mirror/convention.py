@@ -148,6 +148,7 @@ def fit_modes(
     offset: float = 0.0,
     tolerance: float = ANGLE_TOLERANCE_DEG,
     modes: Iterable[MirrorMode] = tuple(MirrorMode),
+    rows: tuple[np.ndarray, np.ndarray] | None = None,
 ) -> list[ModeFit]:
     """Measure every mode on the pairs ``source[k] -> target[k]``.
 
@@ -156,7 +157,10 @@ def fit_modes(
     source, target : array-like, shape (K, 4, 4)
         The pairs' matrices in the mirroring space (skeleton space, world, or the
         root's space).  Every mode is its own inverse, so the direction does not
-        matter.
+        matter.  With ``rows``, any (N, 4, 4) arrays (a rig's matrices, twice).
+    rows : pair of int arrays of shape (K,), optional
+        The pairs' rows in ``source`` and in ``target``: the pairs are
+        ``source[rows[0][k]] -> target[rows[1][k]]``, gathered a batch at a time.
     plane, offset : Plane, float
         The plane (frames do not depend on its offset).
     tolerance : float
@@ -169,11 +173,15 @@ def fit_modes(
     """
     source = np.asarray(source, dtype=np.float64).reshape(-1, 4, 4)
     target = np.asarray(target, dtype=np.float64).reshape(-1, 4, 4)
+    if rows is None:
+        rows = (np.arange(len(source)), np.arange(len(target)))
+    source_rows, target_rows = (np.asarray(r, dtype=np.int64) for r in rows)
     modes = [MirrorMode(mode) for mode in modes]
     parts: list[list[tuple[np.ndarray, np.ndarray]]] = [[] for _ in modes]
-    for k in range(0, max(len(source), 1), _PAIRS_CHUNK):  # bounded temporaries on a million-prim rig
+    for k in range(0, max(len(source_rows), 1), _PAIRS_CHUNK):  # bounded temporaries on a million-prim rig
         chunk = slice(k, k + _PAIRS_CHUNK)
-        sources, targets = _Frames.of(source[chunk]), _Frames.of(target[chunk])  # orthonormalised once for every mode
+        # orthonormalised once for every mode
+        sources, targets = _Frames.of(source[source_rows[chunk]]), _Frames.of(target[target_rows[chunk]])
         for found, mode in zip(parts, modes):
             found.append(_angles_between(sources.mirrored(plane, mode), targets))
     fits = [ModeFit(mode, np.concatenate([a for a, _ in found]), np.concatenate([m for _, m in found]), tolerance)
