@@ -539,8 +539,8 @@ def _replacement(plan: _Plan, local: Gf.Matrix4d) -> tuple:
     times and (a time-sampled stack written at the default time) at its sample
     times.  Returns ``(prim path, removed names, order, transform op name, {time: value})``."""
     time = plan.times[0]
-    baked = ([None] if any(v is not None for v in plan.values[0]) else []) + [t for t in plan.keep if t != time]
-    baked = [t for t in baked + (plan.sample_times.tolist() if _hidden(plan) else []) if t != time]
+    default = [None] if any(v is not None for v in plan.values[0]) else []
+    baked = [t for t in default + plan.keep + (plan.sample_times.tolist() if _hidden(plan) else []) if t != time]
     entries = {}
     if baked:
         xformable = UsdGeom.Xformable(plan.prim)

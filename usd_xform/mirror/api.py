@@ -33,7 +33,7 @@ from usd_xform.mirror.convention import (
 from usd_xform.mirror.naming import patterns_for
 from usd_xform.mirror.pairing import POSITION_TOLERANCE, Pairing, find_pairs
 from usd_xform.mirror.skel import mirror_skeleton, skel_space_reference, write_skeleton
-from usd_xform.mirror.xform import XformRig, mirror_xforms, rig_spaces, xform_rig
+from usd_xform.mirror.xform import XformRig, measured_spaces, mirror_xforms, xform_rig
 
 
 class MirrorOptions(BaseModel):
@@ -244,7 +244,7 @@ def find_rigs(stage, options: MirrorOptions, xforms=None, skeletons=None) -> lis
         ]
     xforms = xforms if xforms is not None else read_stage(stage)
     xrig = xform_rig(xforms, options.root)
-    spaces = rig_spaces(xforms, xrig, options.time, outer=False)
+    spaces = measured_spaces(xforms, xrig, options.time)
     labels = [xforms.paths[r] for r in xrig.rows]
     return [Rig("xform", xrig.root, xrig.names, labels, xrig.parent_index, spaces, xrig=xrig, xforms=xforms)]
 

@@ -89,37 +89,36 @@ def xform_rig(xforms, root: str | None = None) -> XformRig:
     return XformRig(root, rows, names, parent_index, outer, root_row)
 
 
-def rig_spaces(xforms, rig: XformRig, time: float | None = None, outer: bool = True):
+def rig_spaces(xforms, rig: XformRig, time: float | None = None) -> tuple[np.ndarray, np.ndarray]:
     """Space matrices of the rig's prims and, for rig roots, of what they hang under.
-
-    Parameters
-    ----------
-    outer : bool, default True
-        Also return the outer spaces (the mirror needs them; measuring does not).
 
     Returns
     -------
     spaces : ndarray, shape (M, 4, 4)
-        ``world @ inv(root_world)``.  Without ``outer``, for a rig whose root is the
-        stage's (no root prim: the space is world space), the worlds themselves
-        (read-only; the whole stage's world array when the rig is every prim), not a copy.
+        ``world @ inv(root_world)``.
     outer : ndarray, shape (M, 4, 4)
-        With ``outer`` only.  For each rig root, its outside parent's space matrix
-        (``inv(root_world)`` for no parent or a reset: the root space seen from world space).
+        For each rig root, its outside parent's space matrix (``inv(root_world)`` for
+        no parent or a reset: the root space seen from world space).
     """
     world = xforms.world(time)
-    if not outer and rig.root_row < 0:
-        return world if len(rig.rows) == len(world) else world[rig.rows]
-    root_world = world[rig.root_row] if rig.root_row >= 0 else np.eye(4)
-    to_space = affine_inverse(root_world)
-    spaces = world[rig.rows]
-    np.matmul(spaces, to_space, out=spaces)
-    if not outer:
-        return spaces
-    outer_spaces = np.broadcast_to(to_space, spaces.shape).copy()
-    hangs = np.flatnonzero(rig.outer_parent >= 0)
-    outer_spaces[hangs] = world[rig.outer_parent[hangs]] @ to_space
-    return spaces, outer_spaces
+    to_space = affine_inverse(world[rig.root_row] if rig.root_row >= 0 else np.eye(4))
+    spaces = world[rig.rows] @ to_space
+    outer = np.broadcast_to(to_space, spaces.shape).copy()
+    hangs = np.flatnonzero(rig.outer_parent >= 0)  # only the roots under an outside parent have their own
+    outer[hangs] = world[rig.outer_parent[hangs]] @ to_space
+    return spaces, outer
+
+
+def measured_spaces(xforms, rig: XformRig, time: float | None = None) -> np.ndarray:
+    """The spaces of :func:`rig_spaces` for measuring a rig, shape (M, 4, 4).  For a rig
+    whose root is the stage's (no root prim: its space is world space) the worlds
+    themselves, read-only (the whole stage's world array when the rig is every prim),
+    without a copy nor the product with the identity (which differs only in the sign
+    of zeros)."""
+    world = xforms.world(time)
+    if rig.root_row >= 0:
+        return world[rig.rows] @ affine_inverse(world[rig.root_row])
+    return world if len(rig.rows) == len(world) else world[rig.rows]
 
 
 def _relevant_times(xforms, rig: XformRig, sources: np.ndarray, targets: np.ndarray) -> list[np.ndarray]:

@@ -345,7 +345,6 @@ def _channel(attribute: Usd.Attribute, codes: list[Usd.TimeCode | float], count:
     return out, lengths, wrong
 
 
-
 def _read_animation(prim: Usd.Prim, skeleton_joints: list[str], skeleton_tokens: Vt.TokenArray) -> AnimationData:
     """The animation ``prim`` bound to a skeleton of joints ``skeleton_joints`` (as read:
     ``skeleton_tokens``)."""

@@ -168,7 +168,7 @@ class StageXforms:
     _times: np.ndarray | None = field(default=None, repr=False)
     _locals: OrderedDict = field(default_factory=OrderedDict, repr=False)
     _worlds: OrderedDict = field(default_factory=OrderedDict, repr=False)
-    _index: dict[str, int] = field(default_factory=dict, repr=False)
+    _index: dict[str, int] | None = field(default=None, repr=False)
     _op_values: dict[str, OpValues] | None = field(default=None, repr=False)
     _animated_cache: UsdGeom.XformCache | None = field(default=None, repr=False)
     _affected: np.ndarray | None = field(default=None, repr=False)
@@ -227,7 +227,7 @@ class StageXforms:
 
     def index(self, path: str) -> int:
         """Row of the prim at ``path``; raises KeyError if it is not an Xformable here."""
-        if len(self._index) != len(self.paths):  # built on first use
+        if self._index is None:  # built on first use
             self._index = dict(zip(self.paths, range(len(self.paths))))
         return self._index[path]
 
