@@ -18,8 +18,9 @@ each mirror above its floor.
 Every phase runs in a fresh process and reports its own seconds and peak RSS
 (``VmHWM`` from ``/proc/self/status``).  The Xform mirror writes in ``--mode`` (output,
 the default, overlay or in_place); ``--floors`` adds usd-core's own floor of that
-mode (``edit_floors.py``: open + save with nothing edited, open + one edit + save),
-each next to the bare open.
+mode (``edit_floors.py``: open + save with nothing edited, open + one edit + save, open
++ an edit of each of the rig's ``COUNT / 2`` targets + save: the floor of any mirror that
+writes them), each next to the bare open.
 
     python bench/bench_mirror.py --count 20000 --only bare mirror --floors    # the 20k-prim rig row
     python bench/bench_mirror.py --count 20000 --only bare mirror --floors --mode overlay
@@ -42,7 +43,15 @@ from pathlib import Path
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 from bench_read import peak_rss_mb, print_phase_table, run_phase_command  # noqa: E402
 from bench_scale import build  # noqa: E402
-from edit_floors import FLOOR_MODES, FLOOR_PHASES, floor_phase, print_cpu_ratios, print_floors  # noqa: E402
+from edit_floors import (  # noqa: E402
+    FLOOR_MODES,
+    FLOOR_PHASES,
+    floor_phase,
+    floor_phases,
+    is_floor_phase,
+    print_cpu_ratios,
+    print_floors,
+)
 
 PHASES = ("bare", "mirror", "per-prim", "measure", "check")
 SKELETON_PHASES = ("skel-read", "skel-floor", "skel-mirror", "skel-floor-overlay", "skel-overlay")
@@ -104,7 +113,7 @@ def phase(name: str, path: str, out_dir: str, mode: str = "output") -> dict:
 
     result: dict = {"phase": name}
     options = MirrorOptions(plane="yz", mode="behavior", source="left", geometric=False)
-    if name in FLOOR_PHASES:
+    if is_floor_phase(name):
         return {"phase": name, **floor_phase(name, path), "peak_rss_mb": peak_rss_mb()}
     start, cpu = time.perf_counter(), time.process_time()
     if name == "bare":
@@ -183,14 +192,14 @@ def main() -> None:
             build(str(stage), args.count)
         only = args.only or ["bare", "mirror", "measure", "check"]
     if args.floors and not args.skeleton:
-        only = [*only, "bare", f"floor-{args.mode}-0", f"floor-{args.mode}-1"]
+        only = [*only, "bare", *floor_phases(args.mode, args.count // 2)]  # the rig's pairs: its targets
     results = {name: run_phase(name, str(stage), str(work), args.phase_timeout, args.mode)
-               for name in PHASES + FLOOR_PHASES + SKELETON_PHASES if name in only}
+               for name in dict.fromkeys([*PHASES, *FLOOR_PHASES, *SKELETON_PHASES, *only]) if name in only}
     print(f"load average {os.getloadavg()[0]:.2f} (1 min) after the phases")
     print_phase_table(results, baseline="skel-read" if args.skeleton else "bare")
     if not args.skeleton:
         print_cpu_ratios(results)
-    if any(name in results for name in FLOOR_PHASES):
+    if any(is_floor_phase(name) for name in results):
         print_floors(results, modes=[args.mode])
     if "mirror" in results and "per-prim" in results:
         print(f"batched mirror speed-up over per-prim: {results['per-prim']['seconds'] / results['mirror']['seconds']:.1f}x")

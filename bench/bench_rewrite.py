@@ -30,7 +30,8 @@ process each; then verifies every target's world with usd-core (``XformCache``).
 
 ``--mode`` picks the edit mode of that rewrite (output, the default, overlay or in_place);
 ``--floors`` adds usd-core's own floor of that mode (``edit_floors.py``: open + save with
-nothing edited, open + one edit + save), next to the bare open.
+nothing edited, open + one edit + save, open + an edit of each target's prim + save: the
+floor of any rewrite of that many prims), next to the bare open.
 """
 
 from __future__ import annotations
@@ -49,7 +50,7 @@ from pxr import Gf, Sdf, Usd, UsdGeom
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 from bench_read import _xformables, peak_rss_mb, print_phase_table, run_phase_command  # noqa: E402
 from bench_read import build as build_nested  # noqa: E402
-from edit_floors import FLOOR_MODES, FLOOR_PHASES, floor_phase, print_cpu_ratios, print_floors  # noqa: E402
+from edit_floors import FLOOR_MODES, floor_phase, floor_phases, is_floor_phase, print_cpu_ratios, print_floors  # noqa: E402
 
 from usd_xform.rewrite import rewrite_stage  # noqa: E402
 
@@ -226,7 +227,7 @@ def every_phase(name: str, stage_path: str, targets_path: str, out_dir: str, mod
     start, cpu = time.perf_counter(), time.process_time()
     if name == "bare":
         result["xformables"] = len(_xformables(Usd.Stage.Open(stage_path)))
-    elif name in FLOOR_PHASES:
+    elif is_floor_phase(name):
         return {"phase": name, **floor_phase(name, stage_path), "peak_rss_mb": peak_rss_mb()}
     elif name == "rewrite":
         output = os.path.join(out_dir, f"rewritten-{mode}.usdc")
@@ -280,7 +281,9 @@ def every_nth(count: int, every: int, keep: str | None, mode: str = "output", fl
         with open(targets_path, "w") as f:
             json.dump(world_targets(paths), f)
     results = {}
-    for name in ("bare", "rewrite", *((f"floor-{mode}-0", f"floor-{mode}-1") if floors else ())):
+    with open(targets_path) as f:
+        edits = len(json.load(f)["targets"])
+    for name in ("bare", "rewrite", *(floor_phases(mode, edits) if floors else ())):
         command = [sys.executable, __file__, "--every-phase", name, "--file", stage_path,
                    "--targets-file", targets_path, "--out", work, "--mode", mode]
         results[name] = run_phase_command(name, command)

@@ -37,7 +37,7 @@ from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 from bench_read import peak_rss_mb, print_phase_table, run_phase_command  # noqa: E402
-from edit_floors import FLOOR_MODES, FLOOR_PHASES, floor_phase, print_cpu_ratios, print_floors  # noqa: E402
+from edit_floors import FLOOR_MODES, floor_phase, floor_phases, is_floor_phase, print_cpu_ratios, print_floors  # noqa: E402
 
 GROUP = 1000  # prims per group
 REWRITE_TARGETS = 1000
@@ -91,7 +91,7 @@ def phase(name: str, path: str, out_dir: str, count: int, edit_mode: str = "outp
     from usd_xform.mirror.api import MirrorOptions, mirror_file
     from usd_xform.rewrite import rewrite_file
 
-    if name in FLOOR_PHASES:
+    if is_floor_phase(name):
         return {"phase": name, **floor_phase(name, path), "peak_rss_mb": peak_rss_mb()}
     result: dict = {"phase": name, "rss_after_imports_mb": peak_rss_mb()}
     output = os.path.join(out_dir, f"{name}-{edit_mode}.usdc")
@@ -206,7 +206,8 @@ def main() -> None:
     parser.add_argument("--edit-mode", default="output", choices=FLOOR_MODES,
                         help="edit mode of the mirror and rewrite phases (output)")
     parser.add_argument("--floors", action="store_true",
-                        help="also time usd-core's floor of --edit-mode (edit_floors.py: open + save, open + one edit + save)")
+                        help="also time usd-core's floor of --edit-mode (edit_floors.py: open + save, open + one edit"
+                             " + save, open + an edit of each of the mirror's COUNT/2 targets + save)")
     parser.add_argument("--phase", help=argparse.SUPPRESS)
     parser.add_argument("--stage", help=argparse.SUPPRESS)
     parser.add_argument("--out", help=argparse.SUPPRESS)
@@ -238,7 +239,7 @@ def main() -> None:
         print(f"built {stage.name}: {args.count} Xforms, {stage.stat().st_size / 2**20:.0f} MiB, "
               f"{time.perf_counter() - start:.1f} s")
     results = {}
-    floors = (f"floor-{args.edit_mode}-0", f"floor-{args.edit_mode}-1") if args.floors else ()
+    floors = floor_phases(args.edit_mode, args.count // 2) if args.floors else ()  # the mirror's targets
     for name in ("bare", "check", "check-j2", "mirror", "rewrite", *floors):
         if name in args.only or name in floors:
             results[name] = run_phase(name, str(stage), str(work), args.count, profile=name in args.profile,

@@ -4,7 +4,10 @@ of that file costs in usd-core whatever the edit, next to the bare open.
 Each floor phase opens the stage (``Usd.Stage.Open``, as the bare open does; the
 stage must be composed to read the worlds an edit needs), traverses it, makes
 ``edits`` edits (0: none; 1: one ``xformOp:translate`` default of the first
-Xformable), and writes the result the way the mode writes (as
+Xformable, through ``Usd``; N > 1: an ``xformOp:translate`` default on each of the
+first N Xformables, through ``Sdf`` in one ``Sdf.ChangeBlock``, the cheapest way
+usd-core authors N values: a spec found or created and one value set per prim, so
+the floor of any edit of N prims), and writes the result the way the mode writes (as
 :class:`usd_xform.edits.EditSession` does it, in usd-core calls only):
 
 ``output``
@@ -17,7 +20,7 @@ Xformable), and writes the result the way the mode writes (as
 ``in_place``
     the stage opened on (a copy of) the input, the edit, the layer exported beside it.
 
-    from edit_floors import floor_phase, FLOOR_PHASES   # phases "floor-<mode>-<edits>"
+    from edit_floors import floor_phase, floor_phases, is_floor_phase   # "floor-<mode>-<edits>"
 
 Run as a script, it compares the two ways of writing an edited crate layer, each phase
 in a fresh process, on ``bench_read.py``'s stage of ``--count`` Xforms: ``save`` (the
@@ -39,8 +42,21 @@ import shutil
 import time
 
 FLOOR_MODES = ("output", "overlay", "in_place")
-#: Phase names: ``floor-<mode>-0`` (nothing edited) and ``floor-<mode>-1`` (one edit).
+#: Phase names: ``floor-<mode>-0`` (nothing edited) and ``floor-<mode>-1`` (one edit);
+#: ``floor-<mode>-<N>`` (N edits) is a floor phase too (:func:`is_floor_phase`).
 FLOOR_PHASES = tuple(f"floor-{mode}-{edits}" for mode in FLOOR_MODES for edits in (0, 1))
+
+
+def floor_phases(mode: str, edits: int = 1) -> list[str]:
+    """The floor phases of ``mode``: nothing edited, one edit and, when ``edits`` > 1,
+    ``edits`` edits (the number of prims the measured operation edits)."""
+    return [f"floor-{mode}-{n}" for n in sorted({0, 1, edits})]
+
+
+def is_floor_phase(name: str) -> bool:
+    """Whether ``name`` is ``floor-<mode>-<edits>``."""
+    parts = name.split("-")
+    return len(parts) == 3 and parts[0] == "floor" and parts[1] in FLOOR_MODES and parts[2].isdigit()
 
 
 def floor_work_files(stage_path: str) -> dict[str, str]:
@@ -51,7 +67,7 @@ def floor_work_files(stage_path: str) -> dict[str, str]:
 
 
 def floor_phase(name: str, stage_path: str) -> dict:
-    """Run the floor phase ``name`` (one of :data:`FLOOR_PHASES`) on ``stage_path`` in
+    """Run the floor phase ``name`` (``floor-<mode>-<edits>``) on ``stage_path`` in
     this process; returns ``{"seconds": wall seconds, "cpu_seconds": this process's CPU
     seconds, "xformables": count}``.  The files
     it writes are removed before it returns (not timed)."""
@@ -73,10 +89,12 @@ def floor_phase(name: str, stage_path: str) -> dict:
     else:
         stage = Usd.Stage.Open(files["inplace"])
     xformables = [p for p in stage.Traverse() if p.IsA(UsdGeom.Xformable)]
-    if edits:
+    if edits == 1:
         prim = xformables[0]
         attr = prim.GetAttribute("xformOp:translate") or UsdGeom.Xformable(prim).AddTranslateOp(opSuffix="floor")
         attr.Set(Gf.Vec3d(1.0, 2.0, 3.0))
+    elif edits:
+        _author_translates(stage.GetRootLayer(), [p.GetPath() for p in xformables[:edits]])
     if mode == "overlay":
         stage.GetRootLayer().Save(force=not edits)
     else:
@@ -86,6 +104,20 @@ def floor_phase(name: str, stage_path: str) -> dict:
         if os.path.exists(path):
             os.remove(path)
     return {"seconds": seconds, "cpu_seconds": cpu, "xformables": len(xformables)}
+
+
+def _author_translates(layer, paths) -> None:
+    """An ``xformOp:translate`` default on each prim path in ``layer``: the spec found
+    (or the prim and attribute specs created), one value set, in one change block."""
+    from pxr import Gf, Sdf
+
+    name, double3 = "xformOp:translate", Sdf.ValueTypeNames.Double3
+    with Sdf.ChangeBlock():
+        for i, path in enumerate(paths):
+            spec = layer.GetAttributeAtPath(path.AppendProperty(name))
+            if spec is None:
+                spec = Sdf.AttributeSpec(Sdf.CreatePrimInLayer(layer, path), name, double3)
+            spec.default = Gf.Vec3d(1.0, i, 3.0)
 
 
 def _write(layer, path: str, way: str, force: bool = False) -> None:
@@ -151,10 +183,11 @@ def print_floors(results: dict[str, dict], base: str = "bare", modes=FLOOR_MODES
     and CPU where both have it)."""
     for mode in modes:
         cells = []
-        for edits, what in ((0, "open+save"), (1, "open+1 edit+save")):
-            r = results.get(f"floor-{mode}-{edits}")
-            if r is not None:
-                cells.append(f"{what} {_ratios(r, results[base])}")
+        counts = sorted(int(name.rsplit("-", 1)[1]) for name in results
+                        if is_floor_phase(name) and name.split("-")[1] == mode)
+        for edits in counts:
+            what = {0: "open+save", 1: "open+1 edit+save"}.get(edits, f"open+{edits:,} edits+save")
+            cells.append(f"{what} {_ratios(results[f'floor-{mode}-{edits}'], results[base])}")
         if cells:
             print(f"usd-core floor, {mode:<9}: " + "; ".join(cells) + " the bare open")
 
