@@ -27,6 +27,52 @@ def test_findings_do_not_depend_on_jobs(tmp_path, monkeypatch):
     assert [f.model_dump() for f in split.findings] == [f.model_dump() for f in one.findings]
 
 
+def _pid_rule(code: str, fail_in_child: bool = False):
+    """A rule ``code`` whose one finding on ``/World`` says which process ran it (and,
+    with ``fail_in_child``, that raises in any other process than the test's)."""
+    import os
+
+    from usd_xform.check.rules import Rule
+    from usd_xform.report.finding import Severity
+
+    here = os.getpid()
+
+    def check(ctx):
+        if fail_in_child and os.getpid() != here:
+            raise RuntimeError("a rule failing in the child")
+        yield rule.finding(ctx, "/World", str(os.getpid()))
+
+    rule = Rule(code=code, slug=f"pid-{code.lower()}", severity=Severity.WARNING, summary="pid", doc="", check=check)
+    return rule
+
+
+@pytest.mark.skipif(not sys.platform.startswith("linux"), reason="rules are forked on Linux only")
+@pytest.mark.parametrize("fail_in_child", [False, True])
+def test_the_forked_rules_run_in_a_child_beside_the_others(tmp_path, monkeypatch, fail_in_child):
+    """With the prims read by more than one process, the rules of FORKED_RULES run in a
+    forked child, the others here; when one fails in the child, the child's rules run
+    again here."""
+    import os
+
+    from usd_xform.check.engine import FORKED_RULES, check_stage
+
+    stage = Usd.Stage.CreateInMemory()
+    random_hierarchy(stage, np.random.default_rng(3), 200)
+    rules = [_pid_rule("XF001"), _pid_rule("XF020", fail_in_child), _pid_rule("XF006"), _pid_rule("XF002")]
+    assert {"XF006", "XF020"} <= FORKED_RULES and FORKED_RULES.isdisjoint({"XF001", "XF002"})
+    one = {f.code: f.message for f in check_stage(stage, "x.usda", rules=rules, jobs=2)}
+    assert set(one.values()) == {str(os.getpid())}  # too few prims to split: all here
+    monkeypatch.setattr(forked, "MIN_ROWS_PER_JOB", 50)
+    split = check_stage(stage, "x.usda", rules=rules, jobs=2)
+    assert [f.code for f in split] == ["XF001", "XF002", "XF006", "XF020"]  # the report's order
+    ran = {f.code: int(f.message) for f in split}
+    assert ran["XF001"] == ran["XF002"] == os.getpid()
+    if fail_in_child:  # the child's rules all run again here
+        assert ran["XF006"] == ran["XF020"] == os.getpid()
+    else:
+        assert ran["XF006"] == ran["XF020"] != os.getpid()
+
+
 @pytest.mark.parametrize("jobs", [1, 3])
 def test_op_stack_groups_read_with_the_locals_equal_the_separate_pass(tmp_path, monkeypatch, jobs):
     """On a stage without native instances the check groups op stacks in read_stage's

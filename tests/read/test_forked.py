@@ -39,6 +39,14 @@ def test_ranges_cover_the_rows_in_order_and_run_in_children(small_ranges):
     assert parts[0][2] == here and len({pid for _, _, pid in parts} - {here}) == 2
 
 
+def test_split_ranges_as_given_run_in_children():
+    here = os.getpid()
+    parts = forked.map_split(lambda start, stop: (start, stop, os.getpid()), [0, 5, 6, 40])
+    assert [(start, stop) for start, stop, _ in parts] == [(0, 5), (5, 6), (6, 40)]
+    assert parts[0][2] == here and len({pid for _, _, pid in parts} - {here}) == 2
+    assert forked.map_split(lambda start, stop: (start, stop, os.getpid()), [0, 7]) == [(0, 7, here)]
+
+
 @pytest.mark.parametrize("how", ["raise", "exit", "kill"])
 def test_a_failing_child_has_its_range_read_here(small_ranges, how):
     here = os.getpid()

@@ -19,11 +19,12 @@ from pxr import Tf, Usd
 from usd_xform.check.instances import instance_checks
 from usd_xform.check.options import CheckOptions, FixOptions
 from usd_xform.check.prototypes import group_instances
-from usd_xform.check.stacks import signature_pass
+from usd_xform.check.stacks import STACK_RULES, signature_pass
 from usd_xform.check.rules import CheckContext, FixSafety, Rule, selected_rules
 from usd_xform.errors import UsdXformError
 from usd_xform.isolation import IsolatedPool, Leftovers, Limits
 from usd_xform.read import USD_SUFFIXES, open_stage, read_geom_binds, read_instancers, read_skeletons, read_stage
+from usd_xform.read.forked import map_split, usable_jobs
 from usd_xform.read.opening import OUT_OF_MEMORY, captured_diagnostics, usd_error_reason
 from usd_xform.report.columns import FindingBatch, Findings, batches_of
 from usd_xform.report.models import Checked, CheckReport, FileReport
@@ -63,9 +64,34 @@ def _check_stage(stage: Usd.Stage, file: str, options: CheckOptions | None, rule
     ctx = CheckContext(file=file, stage=stage, xforms=xforms, skeletons=read_skeletons(stage, xforms.skeleton_prims),
                        options=options, instancers=read_instancers(stage, xforms.instancer_prims),
                        geom_binds=read_geom_binds(stage, xforms.skel_root_prims))
-    batches = _fold_instances(stage, [batch for rule in rules for batch in batches_of(rule.check(ctx))], rules)
+    batches = _fold_instances(stage, [batch for found in _run_rules(ctx, rules, jobs) for batch in found], rules)
     _attach_layers(stage, batches)
     return _sorted(batches), _checked(ctx)
+
+
+#: The rules that share no intermediate result with the others (they read the op-stack
+#: groups and op values, or pair the hierarchy by name): with more than one job they run
+#: in a forked child, beside the others.
+FORKED_RULES = STACK_RULES | {"XF020"}
+
+
+def _run_rules(ctx: CheckContext, rules: Sequence[Rule], jobs: int) -> list[list[FindingBatch]]:
+    """Per rule of ``rules``, its finding batches.  When ``jobs`` processes read the
+    stage (:func:`usd_xform.read.forked.usable_jobs`: a large one), the rules of
+    :data:`FORKED_RULES` run in a forked child while this process runs the others: the
+    findings are the same (a child that fails has its rules run here)."""
+    forked = [rule for rule in rules if rule.code in FORKED_RULES]
+    here = [rule for rule in rules if rule.code not in FORKED_RULES]
+    if usable_jobs(jobs, len(ctx.xforms)) < 2 or not forked or not here:
+        return [list(batches_of(rule.check(ctx))) for rule in rules]
+    ordered = here + forked
+
+    def run(start: int, stop: int) -> list[list[FindingBatch]]:
+        return [list(batches_of(rule.check(ctx))) for rule in ordered[start:stop]]
+
+    found = dict(zip(map(id, ordered), (part for parts in map_split(run, [0, len(here), len(ordered)])
+                                         for part in parts)))
+    return [found[id(rule)] for rule in rules]
 
 
 def _fold_instances(stage: Usd.Stage, batches: list[FindingBatch], rules: Sequence[Rule]) -> list[FindingBatch]:

@@ -21,12 +21,12 @@ import select
 import signal
 import sys
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from typing import TypeVar
 
 from usd_xform.isolation import die_with_parent
 
-__all__ = ["MIN_ROWS_PER_JOB", "map_ranges", "usable_jobs"]
+__all__ = ["MIN_ROWS_PER_JOB", "map_ranges", "map_split", "usable_jobs"]
 
 T = TypeVar("T")
 
@@ -62,18 +62,26 @@ def map_ranges(read: Callable[[int, int], T], n: int, jobs: int = 1) -> list[T]:
         Processes to use at most (this one included).
     """
     jobs = usable_jobs(jobs, n)
-    bounds = [n * k // jobs for k in range(jobs + 1)]
-    if jobs == 1:
-        return [read(0, n)]
+    return map_split(read, [n * k // jobs for k in range(jobs + 1)])
+
+
+def map_split(read: Callable[[int, int], T], bounds: Sequence[int]) -> list[T]:
+    """``[read(bounds[k], bounds[k + 1]) for k in range(len(bounds) - 1)]``, in order:
+    the first range read in this process, each other one in a forked child (as
+    :func:`map_ranges`, on ranges the caller chose: for work whose rows are not alike,
+    such as rules).  One process where ``fork`` is not available."""
+    if len(bounds) <= 2 or not sys.platform.startswith("linux"):
+        return [read(bounds[k], bounds[k + 1]) for k in range(len(bounds) - 1)]
     gc.freeze()  # children must not touch (and so copy) every object for a collection
     try:
-        children = [_fork(read, bounds[k], bounds[k + 1]) for k in range(1, jobs)]
+        children = [_fork(read, bounds[k], bounds[k + 1]) for k in range(1, len(bounds) - 1)]
     finally:
         gc.unfreeze()
     try:
         started = time.monotonic()
         results = [read(bounds[0], bounds[1])]
-        # a child far slower than this process on a range of the same size is stuck
+        # a child far slower than this process is taken for stuck (its range is then read
+        # here: the same result, later)
         deadline = time.monotonic() + max(STUCK_SECONDS, STUCK_FACTOR * (time.monotonic() - started))
         for k, child in enumerate(children, 1):
             result = _collect(*child, deadline)
