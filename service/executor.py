@@ -4,10 +4,15 @@ The :class:`service.jobrunner.JobRunner` takes queued jobs from the store and ha
 each to an executor as a :class:`JobSpec`.  An executor implements three things
 (:class:`JobExecutor`):
 
-* **submit**: ``await executor.run(spec, progress)`` runs the whole job and returns
-  its answer, the same dict as the synchronous endpoint's worker job (with
+* **submit**: ``await executor.run(spec, progress, report_file)`` runs the whole job
+  and returns its answer, the same dict as the synchronous endpoint's worker job (with
   ``output["written"]``, the server-side path of the resulting layer, when one was
-  written).  A job that cannot produce an answer raises a
+  written).  An executor whose workers share the service's disk has a one-file job
+  write its report to ``report_file`` (the answer's ``report`` is then a
+  :class:`~service.answers.JSONFile` naming it, as the synchronous endpoints have it
+  written to their request directory): 100k findings are not sent back through a pipe
+  to be written there again.  Others return it in the answer
+  (:class:`~service.answers.RawJSON`).  A job that cannot produce an answer raises a
   :class:`service.workers.PoolError` (a :class:`~service.workers.JobError` with the
   job's status and one-line message, :class:`~service.workers.JobTimeout`,
   :class:`~service.workers.WorkerCrashed`); the runner records it as the job's error.
@@ -80,7 +85,7 @@ class JobExecutor(Protocol):
 
     async def close(self) -> None: ...
 
-    async def run(self, spec: JobSpec, progress: Progress) -> dict[str, Any]: ...
+    async def run(self, spec: JobSpec, progress: Progress, report_file: str | None = None) -> dict[str, Any]: ...
 
 
 class _WorkerCalls:
@@ -89,15 +94,18 @@ class _WorkerCalls:
     the executor's ``_call(target, timeout, **kwargs)``."""
 
     slots: int
+    #: Whether the workers write to the service's disk (a one-file job's ``report_file``).
+    local_files = False
 
     async def _call(self, target: str, timeout: float, **kwargs: Any) -> Any:
         raise NotImplementedError
 
-    async def run(self, spec: JobSpec, progress: Progress) -> dict[str, Any]:
+    async def run(self, spec: JobSpec, progress: Progress, report_file: str | None = None) -> dict[str, Any]:
         if spec.directory:
             return await self._check_directory(spec, progress)
         await progress(0, 1)
-        result = await self._call(f"service.jobs:{spec.operation}", spec.timeout, **spec.args)
+        written = {"report_file": report_file} if report_file is not None and self.local_files else {}
+        result = await self._call(f"service.jobs:{spec.operation}", spec.timeout, **spec.args, **written)
         await progress(1, 1)
         return result
 
@@ -137,6 +145,8 @@ class LocalExecutor(_WorkerCalls):
     """Jobs in the service's worker pool, holding at most ``slots`` of its workers at
     once (the rest keep serving the synchronous endpoints).  The pool is owned by the
     app: :meth:`start` and :meth:`close` leave it alone."""
+
+    local_files = True
 
     def __init__(self, pool: WorkerPool, slots: int) -> None:
         self.pool = pool

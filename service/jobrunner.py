@@ -4,7 +4,8 @@
 whenever one of its ``concurrency`` places is free, runs it on the executor
 (:mod:`service.executor`) and records how it ended:
 
-* ``succeeded``: the report, as the worker rendered it, goes to ``<job dir>/report.json``,
+* ``succeeded``: the report, as the worker rendered it, goes to ``<job dir>/report.json``
+  (a local worker writes it beside, to ``.report.json.part``, and it is moved in),
   the rest of the answer to ``<job dir>/result.json`` and the resulting
   layer, unless written to ``output.path``, to ``<job dir>/out/``; a result larger
   than ``max_result_bytes`` (answer and layer) fails the job instead (413,
@@ -14,7 +15,8 @@ whenever one of its ``concurrency`` places is free, runs it on the executor
 * cancelled (:meth:`JobRunner.cancel`): the task running the job is cancelled and
   the executor stops its worker.
 
-Either way the job's upload (``<job dir>/in``) is removed once it has ended.
+Either way the job's upload (``<job dir>/in``) and a report left partial are removed
+once it has ended.
 Stopping the service (:meth:`JobRunner.close`) stops the running jobs the same
 way but queues them again, and :meth:`JobRunner.start` requeues what a crash left
 running, so a restart loses nothing (every operation writes its outputs
@@ -133,7 +135,7 @@ class JobRunner:
             await self.store.progress(record.id, done, total)
 
         try:
-            result = await self.executor.run(spec, progress)
+            result = await self.executor.run(spec, progress, str(_partial(directory / REPORT_FILE)))
             await self._succeed(record.id, spec, directory, result)
         except asyncio.CancelledError:
             if self._closing:
@@ -146,6 +148,7 @@ class JobRunner:
             log.exception("job %s failed unexpectedly", record.id)
             await self._fail(record.id, 500, type(exc).__name__, f"internal error: {type(exc).__name__}: {exc}")
         shutil.rmtree(directory / UPLOAD_DIR, ignore_errors=True)
+        _partial(directory / REPORT_FILE).unlink(missing_ok=True)  # a worker that wrote it, then failed
 
     async def _fail(self, job_id: str, status: int, kind: str, detail: str) -> None:
         await self.store.finish(job_id, "failed", {"status": status, "error": kind, "detail": " ".join(detail.split())})
@@ -166,8 +169,9 @@ class JobRunner:
 
 def _keep_result(directory: Path, result: dict[str, Any], spec: JobSpec) -> int:
     """Move the resulting layer into ``directory/out`` (unless it went to
-    ``output.path``), write the report (the worker's :class:`~service.answers.RawJSON`)
-    and the rest of the answer atomically; returns the bytes kept."""
+    ``output.path``), keep the report (the worker's :class:`~service.answers.RawJSON`
+    written, or its :class:`~service.answers.JSONFile` moved into place) and write the
+    rest of the answer, atomically; returns the bytes kept."""
     size = 0
     output = result.get("output")
     destination = ((spec.args.get("options") or {}).get("output") or {}).get("path")
@@ -183,12 +187,21 @@ def _keep_result(directory: Path, result: dict[str, Any], spec: JobSpec) -> int:
         output["written"] = f"{OUTPUT_DIR}/{kept.name}"
         size += kept.stat().st_size
     report = result.pop("report")
-    size += _write(directory / REPORT_FILE, report.data)
+    if isinstance(report, JSONFile):  # written by the worker, beside where it is kept
+        os.replace(report.path, directory / REPORT_FILE)
+        size += (directory / REPORT_FILE).stat().st_size
+    else:
+        size += _write(directory / REPORT_FILE, report.data)
     return size + _write(directory / RESULT_FILE, json.dumps(result).encode())
 
 
+def _partial(path: Path) -> Path:
+    """Where ``path`` is written before it is moved into place."""
+    return path.with_name(f".{path.name}.part")
+
+
 def _write(path: Path, data: bytes) -> int:
-    work = path.with_name(f".{path.name}.part")
+    work = _partial(path)
     work.write_bytes(data)
     os.replace(work, path)
     return len(data)
