@@ -8,9 +8,23 @@ the way composition resolves it (:func:`usd_xform.read.layer_dependencies`: ``Ar
 is recorded and never opened.  Only ``Sdf`` layers are opened here, never a stage,
 so no file outside is read (expanding a clip template lists its directory, wherever
 that is, but opens nothing).  Non-layer assets (textures, ...) are not opened by
-composition and are not vetted.  A dependency inside the roots that does not exist
-(a relative layer an upload did not include) is not refused here: the check reports
-it (rule ``unresolved-layer``), the other operations compose without it.
+composition and are not vetted.  A layer-format asset-valued attribute or metadatum
+(``asset a = @x.usda@``) is not opened by composition either, but is vetted like a
+reference (``ExtractExternalReferences`` lists it among them), deliberately: a layer
+beyond the roots is refused wherever an asset path of the input names it.  Value clips
+count wherever a prim spec authors them, variants included; the legacy clip keys
+(``clipAssetPaths``, ...) are not composed by usd-core and are not vetted.  A
+dependency inside the roots that does not exist (a relative layer an upload did not
+include) is not refused here: the check reports it (rule ``unresolved-layer``), the
+other operations compose without it.
+
+Cost: reading the input's layer, which the stage then reuses, and one
+``ExtractExternalReferences`` per layer, which reads every prim's metadata and every
+property's fields (0.7 s on 100k Xforms).  No cheaper screen is put in front of it:
+``Sdf.Layer.GetCompositionAssetDependencies`` (0.2 s) lists no value clips, and a walk
+of the prim specs from Python to find them (variants included) costs more than
+``ExtractExternalReferences`` itself (0.9 s: ``Sdf.Layer.Traverse`` calls back for every
+spec, properties included).
 """
 
 from __future__ import annotations
