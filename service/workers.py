@@ -29,6 +29,7 @@ to the worker's stderr, not to the client.
 from __future__ import annotations
 
 import asyncio
+import gc
 import importlib
 import logging
 import multiprocessing
@@ -108,6 +109,7 @@ def _worker_main(conn: Connection, memory_limit: int, preload: tuple[str, ...]) 
         resource.setrlimit(resource.RLIMIT_AS, (memory_limit, memory_limit))
     for name in preload:
         importlib.import_module(name)
+    gc.freeze()  # what the modules hold lives as long as the worker: no collection scans it
     conn.send(("ready", os.getpid()))
     while True:
         try:
@@ -124,6 +126,7 @@ def _worker_main(conn: Connection, memory_limit: int, preload: tuple[str, ...]) 
         except Exception as exc:  # noqa: BLE001 - e.g. an unpicklable result
             conn.send(("error", type(exc).__name__, f"internal error: result not transferable: {_one_line(exc)}", 500, None))
         _after_reply.clear()
+        gc.collect()  # the job's reference cycles (a composed stage is one), not the next job's to free
         if recycle:
             return
 
@@ -135,8 +138,11 @@ _after_reply: list[Any] = []
 def free_after_reply(*values: Any) -> None:
     """Keep ``values`` alive until this worker has sent the reply of the job it runs:
     freeing a large report (100k findings) and its layer takes a noticeable part of a
-    second that the client need not wait for.  (Where this module sends no reply, as
-    on a Dask worker, they go when the next job starts, or with the process.)"""
+    second that the client need not wait for.  After the reply the worker also collects
+    the reference cycles the job left: a composed stage is one (holding its layers), and
+    would otherwise wait for a full collection in the middle of a later job, its memory
+    counted against that job's limit.  (Where this module sends no reply, as on a Dask
+    worker, the values go when the next job starts, or with the process.)"""
     _after_reply.extend(values)
 
 

@@ -3,8 +3,10 @@
 from __future__ import annotations
 
 import ctypes
+import gc
 import os
 import time
+from pathlib import Path
 
 from usd_xform.errors import InputError
 
@@ -49,3 +51,30 @@ def unpicklable():
 
 def environment(names: list[str]) -> list[str | None]:
     return [os.environ.get(name) for name in names]
+
+
+class _Marker:
+    """Writes ``path`` when freed."""
+
+    def __init__(self, path: str) -> None:
+        self.path = path
+        self.cycle = self
+
+    def __del__(self) -> None:
+        Path(self.path).write_text("freed")
+
+
+_held: list[_Marker] = []
+
+
+def leave_cycle(path: str) -> None:
+    """Leave unreachable an old reference cycle (one a full collection frees), as a checked
+    stage is: it is made reachable, aged past the young generations, then let go."""
+    _held.append(_Marker(path))
+    gc.collect()
+    gc.collect()
+    _held.clear()
+
+
+def exists(path: str) -> bool:
+    return os.path.exists(path)

@@ -118,6 +118,18 @@ def test_a_cancelled_request_gives_its_worker_back():
     assert pid > 0 and stats.restarts == {}
 
 
+def test_a_job_s_reference_cycles_are_freed_before_the_next_job(tmp_path):
+    marker = str(tmp_path / "freed")
+
+    async def body(pool):
+        first = await pool.run("pool_jobs:pid")
+        await pool.run("pool_jobs:leave_cycle", path=marker)
+        return first, await pool.run("pool_jobs:exists", path=marker), await pool.run("pool_jobs:pid")
+
+    first, freed, last = run(_with_pool(body))
+    assert freed and first == last  # by the worker that ran the job, after its reply
+
+
 def test_a_worker_that_died_idle_is_replaced_before_it_gets_a_job():
     async def body(pool):
         first = await pool.run("pool_jobs:pid")
