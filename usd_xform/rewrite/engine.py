@@ -21,8 +21,11 @@ keeps its value until it is written and no sample stands in for another time.
 Every check (unknown or non-Xformable prims, instance proxies, a reference to the
 prim itself or one of the descendants that move with it, a singular parent world, a cycle, a prim
 targeted twice at one time) raises :class:`usd_xform.errors.TargetError` before
-anything is saved.  World matrices are read from usd-core (``UsdGeom.XformCache``)
-for the few prims involved, after the edits made so far.
+anything is saved.  World matrices are usd-core's (``UsdGeom.XformCache``), bit for
+bit, after the edits made so far: the locals of the targets, the prims they refer to
+and the prims between them and a targeted ancestor are read once before any edit and
+again after their own edits, and composed as ``XformCache`` composes them
+(:class:`_Graph`).
 """
 
 from __future__ import annotations
@@ -54,7 +57,7 @@ class _Job:
     prim: Usd.Prim
     refs: dict[str, Usd.Prim]  # "match" / "at" / "up" -> prim
     times: list[float | None] = field(default_factory=list)
-    reset: bool = False
+    reset: bool = False  # whether the prim resets the xform stack: read by _Graph, with its local
 
     @property
     def name(self) -> str:
@@ -156,22 +159,19 @@ def rewrite_stage(stage: Usd.Stage, spec: TargetsSpec | Mapping, *, ops: str = "
     spec = _spec(spec)
     if ops not in OP_FORMS:
         raise UsageError(f"unknown op form {ops!r} (expected one of {', '.join(OP_FORMS)})")
-    graph = _Movers(stage)
-    jobs, levels = graph.ordered([_resolve(stage, i, t, spec.time) for i, t in enumerate(spec.targets)])
+    jobs = [_resolve(stage, i, t, spec.time) for i, t in enumerate(spec.targets)]
+    worlds = _Graph(jobs)  # read before any edit, kept up to date by refresh()
+    jobs, levels, moved = worlds.ordered(jobs)
     _check_duplicates(jobs)
     targeted = {job.prim.GetPath() for job in jobs}
     kept = {job.index: _children_worlds(job, targeted) for job in jobs} if keep_children else {}
-
-    unedited = _Worlds()  # the stage before any edit: the parent check's, and the first level's
-    _check_parents(jobs, unedited)
-    moved = {job.index for job in jobs if not job.reset and graph.up(job.prim.GetPath()) is not None}
+    _check_parents(jobs, worlds)
     batch = _batch_times(jobs, kept)
 
     solved: dict[tuple[int, float | None], tuple] = {}  # (job index, time) -> (row of the level arrays, aim fallback, outcome)
     requested_parts, old_parts = [], []  # per level: requested worlds and old locals (R, 4, 4), rows in solving order
     kept_outcomes: dict[int, list] = {}  # job index -> [(child, time, outcome)]
-    for number, level in enumerate(levels):
-        worlds = unedited if number == 0 else _Worlds()  # the edits of the levels before are in
+    for level in levels:  # ``worlds``: with the edits of the levels before
         entries = [(job, t) for job in level for t in job.times]
         requested = [_requested_world(stage, job, t, worlds) for job, t in entries]
         parents = worlds.parents([(job.prim, t) for job, t in entries])
@@ -187,20 +187,21 @@ def rewrite_stage(stage: Usd.Stage, spec: TargetsSpec | Mapping, *, ops: str = "
         first = len(solved)
         for r, ((job, t), (_, aim_fallback), outcome) in enumerate(zip(entries, requested, outcomes), first):
             solved[(job.index, t)] = (r, aim_fallback, outcome)
+        written = [job.prim for job in level]
         if keep_children:
-            worlds = _Worlds()
             rows = [(child, t, world) for job in level for child, by_time in kept[job.index].items()
                     for t, world in by_time.items()]
             if rows:
                 local = local_from_world(np.array([world for _, _, world in rows]),
-                                         worlds.parents([(child, t) for child, t, _ in rows]))
+                                         _Worlds().parents([(child, t) for child, t, _ in rows]))
                 rows = [(child, t, m) for (child, t, _), m in zip(rows, local)]
             outcomes = iter(_author(rows, ops, batch))
             for job in level:
                 kept_outcomes[job.index] = [(child, t, next(outcomes))
                                             for child, by_time in kept[job.index].items() for t in by_time]
+                written += list(kept[job.index])
+        worlds.refresh(written)
 
-    worlds = _Worlds()
     rows = [(job.prim, t) for job in jobs for t in job.times]
     new_locals, new_worlds = worlds.locals(rows).tolist(), worlds.worlds(rows)
     order = [solved[(job.index, t)][0] for job in jobs for t in job.times]
@@ -210,6 +211,7 @@ def rewrite_stage(stage: Usd.Stage, spec: TargetsSpec | Mapping, *, ops: str = "
     requested = requested.tolist()
     results: list[TargetResult] = []
     children: list[ChildResult] = []
+    children_worlds = _Worlds()
     r = 0
     for job in jobs:
         path = job.prim.GetPath().pathString
@@ -226,7 +228,7 @@ def rewrite_stage(stage: Usd.Stage, spec: TargetsSpec | Mapping, *, ops: str = "
             children.append(ChildResult(
                 prim=str(child.GetPath()), parent_target=str(job.prim.GetPath()), time=t, op_form=outcome.op_form,
                 fallback=outcome.fallback, float_error=outcome.float_error,
-                residual_world_error=_error(worlds.world(child, t), kept[job.index][child][t])))
+                residual_world_error=_error(children_worlds.world(child, t), kept[job.index][child][t])))
     return results, children
 
 
@@ -286,7 +288,7 @@ def _resolve(stage: Usd.Stage, index: int, target: Target, default_time) -> _Job
             what = "the prim itself" if ref.GetPath() == prim.GetPath() else "a descendant of the prim"
             label = {"match": "match target", "at": "aim target", "up": "up object"}[role]
             raise TargetError(f"{name}: {label} {ref.GetPath()} is {what}, which moves with it")
-    job = _Job(index, target, prim, refs, reset=_resets(prim))
+    job = _Job(index, target, prim, refs)
     job.times = _times(target.time_spec(default_time), [prim, *refs.values()])
     return job
 
@@ -317,76 +319,108 @@ def _times(spec, prims: list[Usd.Prim]) -> list[float | None]:
     return sorted(times) or [None]
 
 
-class _Movers:
-    """Which targets move which prims, on one stage: for a prim, the nearest targeted
-    prim among its movers (:func:`_movers_of`), memoized, so that ordering N targets
-    walks each ancestor once."""
+class _Graph:
+    """Which targets move which prims, and the worlds of the prims the solve reads, as
+    usd-core composes them, kept up to date through the edits.
 
-    def __init__(self, stage: Usd.Stage) -> None:
-        self.stage = stage
-        self.by_path: dict[Sdf.Path, list[_Job]] = {}
-        self._up: dict[Sdf.Path, Sdf.Path | None] = {}
-        self._resets: dict[Sdf.Path, bool] = {}  # path -> whether it resets the xform stack (the jobs' known)
+    Rows: every target prim and every prim a target refers to and, below a targeted
+    prim, the prims between it and them (parents before children).  A row with a
+    targeted ancestor (a *chain* row) takes its world from its parent row; the others
+    (*tops*) from usd-core's parent world (``XformCache.GetParentToWorldTransform``),
+    read once: nothing above a top is ever edited (the edits are targets and their
+    children).  At every time a target is solved at, the rows it needs (a
+    :class:`_Frame`) are read before any edit, locals and ``!resetXformStack!`` by
+    ``XformCache.GetLocalTransformation``, and their worlds composed as ``XformCache``
+    composes them, so that they are its matrices bit for bit; :meth:`refresh` reads
+    the edited rows again and recomposes the worlds below them.  The nearest targeted
+    prim among a row's movers (its ancestors up to a reset) follows from the rows: one
+    read of each prim under a target orders the targets and gives their worlds."""
 
-    def up(self, path: Sdf.Path) -> Sdf.Path | None:
-        """The nearest targeted prim among the movers of ``path`` (itself excluded), or None.
+    def __init__(self, jobs: list[_Job]) -> None:
+        self.by_prim: dict[Usd.Prim, list[_Job]] = {}
+        for job in jobs:
+            self.by_prim.setdefault(job.prim, []).append(job)
+        needed: dict[Usd.Prim, set] = {}  # prim -> the times its world or local is read at
+        for job in jobs:
+            for prim in (job.prim, *job.refs.values()):
+                times = needed.get(prim)
+                if times is None:
+                    needed[prim] = set(job.times)
+                else:
+                    times.update(job.times)
+        self.index: dict[Usd.Prim, int] = {}
+        self.prims: list[Usd.Prim] = []
+        self.parent: list[int] = []  # per row, its parent row; -1 for a top
+        self.depth: list[int] = []
+        nearest: dict[Usd.Prim, Usd.Prim | None] = {jobs[0].prim.GetStage().GetPseudoRoot(): None} if jobs else {}
+        for prim in sorted(needed, key=lambda p: p.GetPath().pathElementCount):  # ancestors first
+            chain, above = [], prim.GetParent()
+            while above and above not in nearest and above not in self.by_prim:  # the nearest targeted ancestor
+                chain.append(above)
+                above = above.GetParent()
+            mover = above if above in self.by_prim else nearest.get(above)
+            nearest[prim] = mover
+            up = -1
+            if mover is not None:  # ``above`` is a row: the chain between becomes rows, top down
+                up = self.index[above]
+                for between in reversed(chain):
+                    nearest[between] = mover
+                    up = self._add(between, up)
+            else:
+                nearest.update(dict.fromkeys(chain))
+            self._add(prim, up)
+        self.resets = np.zeros(len(self.prims), dtype=bool)  # filled by the frames: every row is read at a time
+        rows_at: dict[float | None, list[int]] = {}
+        for prim, times in needed.items():
+            for t in times:
+                rows_at.setdefault(t, []).append(self.index[prim])
+        self.frames = {t: _Frame(self, rows, t) for t, rows in rows_at.items()}
+        for job in jobs:
+            job.reset = bool(self.resets[self.index[job.prim]])
 
-        The chain of untargeted prims from ``path`` up to the nearest targeted ancestor
-        (or one already answered) is walked by path first; only when a targeted prim
-        is above it are the chain's prims read for a ``!resetXformStack!`` (a prim
-        that resets is moved by none of its ancestors, nor are the prims below it)."""
-        chain = []
-        found = None
-        while path not in self._up:
-            chain.append(path)
-            parent = path.GetParentPath()
-            if parent.isEmpty or parent == Sdf.Path.absoluteRootPath:
-                break
-            if parent in self.by_path:
-                found = parent
-                break
-            path = parent
-        else:
-            found = self._up[path]
-        for p in reversed(chain):  # top down: below a reset, nothing above moves it
-            if found is not None:
-                resets = self._resets.get(p)
-                if resets is None:
-                    resets = _resets(self.stage.GetPrimAtPath(p))
-                if resets:
-                    found = None
-            self._up[p] = found
-        return self._up[chain[0]] if chain else found
+    def _add(self, prim: Usd.Prim, up: int) -> int:
+        self.index[prim] = row = len(self.prims)
+        self.prims.append(prim)
+        self.parent.append(up)
+        self.depth.append(0 if up < 0 else self.depth[up] + 1)
+        return row
 
-    def nearest(self, prim: Usd.Prim, include_self: bool) -> list[_Job]:
-        """The jobs on the nearest targeted prim among ``prim``'s movers (``prim``
-        itself first when ``include_self``): every job that moves it is one of them or
-        comes before them."""
-        path = prim.GetPath()
-        if not (include_self and path in self.by_path):
-            path = self.up(path)
-        return self.by_path.get(path, []) if path is not None else []
+    def _mover_rows(self) -> list[int]:
+        """Per row, the row of the nearest targeted prim among its movers, -1 for none."""
+        mover: list[int] = []
+        targeted = [prim in self.by_prim for prim in self.prims]
+        for up, reset in zip(self.parent, self.resets.tolist()):
+            mover.append(-1 if up < 0 or reset else up if targeted[up] else mover[up])
+        return mover
 
-    def ordered(self, jobs: list[_Job]) -> tuple[list[_Job], list[list[_Job]]]:
+    def ordered(self, jobs: list[_Job]) -> tuple[list[_Job], list[list[_Job]], set[int]]:
         """Jobs in an order where each comes after the jobs that move it or its
         references (a topological sort; ties by path, then by position in the
-        request), and the same jobs by level (a level's jobs depend only on those of
-        the levels before it)."""
-        for job in jobs:
-            self.by_path.setdefault(job.prim.GetPath(), []).append(job)
-            self._resets[job.prim.GetPath()] = job.reset
+        request), the same jobs by level (a level's jobs depend only on those of
+        the levels before it), and the indices of the jobs a targeted prim moves."""
+        mover = self._mover_rows()
+
+        def nearest(prim: Usd.Prim, include_self: bool) -> list[_Job]:
+            if include_self and prim in self.by_prim:
+                return self.by_prim[prim]
+            row = mover[self.index[prim]]
+            return self.by_prim[self.prims[row]] if row >= 0 else []
+
         dependents: dict[int, list[_Job]] = {job.index: [] for job in jobs}
         depends: dict[int, list[_Job]] = {}
         pending: dict[int, int] = {}
+        moved = set()
         for job in jobs:
-            movers = {m.index: m for m in self.nearest(job.prim, include_self=False)}
+            movers = {m.index: m for m in nearest(job.prim, include_self=False)}
+            if movers:
+                moved.add(job.index)
             for ref in job.refs.values():
-                movers.update({m.index: m for m in self.nearest(ref, include_self=True)})
+                movers.update({m.index: m for m in nearest(ref, include_self=True)})
             movers.pop(job.index, None)
             pending[job.index] = len(movers)
             depends[job.index] = list(movers.values())
-            for mover in movers.values():
-                dependents[mover.index].append(job)
+            for m in movers.values():
+                dependents[m.index].append(job)
         ready = [(j.prim.GetPath().pathString, j.index, j) for j in jobs if pending[j.index] == 0]
         heapq.heapify(ready)
         done: list[_Job] = []
@@ -405,7 +439,120 @@ class _Movers:
         levels: list[list[_Job]] = [[] for _ in range(1 + max(level.values(), default=-1))]
         for job in done:
             levels[level[job.index]].append(job)
-        return done, levels
+        return done, levels, moved
+
+    def refresh(self, prims: list[Usd.Prim]) -> None:
+        """After edits of ``prims``: read their rows again, recompose the worlds below."""
+        rows = [self.index[prim] for prim in prims if prim in self.index]
+        if rows:
+            for frame in self.frames.values():
+                frame.refresh(rows)
+
+    def _at(self, rows: list[tuple[Usd.Prim, float | None]], read) -> np.ndarray:
+        """``read(frame, positions)`` for the ``(prim, time)`` rows, shape (R, 4, 4)."""
+        out = np.empty((len(rows), 4, 4))
+        by_time: dict[float | None, tuple[list[int], list[int]]] = {}
+        for k, (prim, t) in enumerate(rows):
+            into, at = by_time.setdefault(t, ([], []))
+            into.append(k)
+            at.append(self.index[prim])
+        for t, (into, at) in by_time.items():
+            frame = self.frames[t]
+            out[into] = read(frame, frame.position[at])
+        return out
+
+    def world(self, prim: Usd.Prim, t: float | None) -> np.ndarray:
+        return self.worlds([(prim, t)])[0]
+
+    def worlds(self, rows: list[tuple[Usd.Prim, float | None]]) -> np.ndarray:
+        """The worlds of the ``(prim, time)`` rows now, shape (R, 4, 4)."""
+        return self._at(rows, lambda frame, at: frame.world[at])
+
+    def parents(self, rows: list[tuple[Usd.Prim, float | None]]) -> np.ndarray:
+        """The parent worlds (``XformCache.GetParentToWorldTransform``) of the rows now, shape (R, 4, 4)."""
+        return self._at(rows, _Frame.parent_worlds)
+
+    def locals(self, rows: list[tuple[Usd.Prim, float | None]]) -> np.ndarray:
+        """The locals of the rows now, shape (R, 4, 4)."""
+        return self._at(rows, lambda frame, at: frame.local[at])
+
+
+class _Frame:
+    """The rows of a :class:`_Graph` read at one time: those of the prims read there
+    and their parent rows.  Arrays by position (``position[row]``, -1 for a row not
+    here): ``local`` and ``world`` (F, 4, 4); ``anchor`` (F, 4, 4), a top's parent
+    world (identity elsewhere); ``parent`` (F,), the parent row's position, -1 for a top."""
+
+    def __init__(self, graph: _Graph, rows: list[int], t: float | None) -> None:
+        self.time = t
+        self.prims = graph.prims
+        here = [False] * len(graph.prims)
+        for row in rows:
+            here[row] = True
+        for row in range(len(here) - 1, -1, -1):  # children come after their parents
+            up = graph.parent[row]
+            if here[row] and up >= 0:
+                here[up] = True
+        self.rows = np.flatnonzero(here)
+        self.position = np.full(len(here), -1, dtype=np.int64)
+        self.position[self.rows] = np.arange(len(self.rows))
+        up = np.array(graph.parent, dtype=np.int64)[self.rows]
+        self.parent = np.where(up >= 0, self.position[up], -1)
+        depth = np.array(graph.depth, dtype=np.int64)[self.rows]
+        order = np.argsort(depth, kind="stable")
+        self.levels = np.split(order, np.searchsorted(depth[order], np.arange(1, depth.max(initial=0) + 1)))
+        cache = UsdGeom.XformCache(_time_code(t))
+        self.local, self.reset = self._read(cache, self.rows.tolist())
+        graph.resets[self.rows] = self.reset
+        self.anchor = np.tile(np.eye(4), (len(self.rows), 1, 1))
+        tops = np.flatnonzero(self.parent < 0)
+        self.anchor[tops] = _matrices([cache.GetParentToWorldTransform(self.prims[r]) for r in self.rows[tops].tolist()])
+        self.world = np.empty_like(self.local)
+        self._compose(None)
+
+    def _read(self, cache: UsdGeom.XformCache, rows: list[int]) -> tuple[np.ndarray, np.ndarray]:
+        """Locals (R, 4, 4) and resets (R,) of graph rows ``rows`` from ``cache``."""
+        read = list(map(cache.GetLocalTransformation, map(self.prims.__getitem__, rows)))
+        return _matrices([m for m, _ in read]), np.array([reset for _, reset in read], dtype=bool)
+
+    def refresh(self, rows: list[int]) -> None:
+        """Read graph rows ``rows`` (those here) again with a new XformCache, and
+        recompose their worlds and the worlds below them."""
+        at = self.position[rows]
+        at = at[at >= 0]
+        if not len(at):
+            return
+        self.local[at] = self._read(UsdGeom.XformCache(_time_code(self.time)), self.rows[at].tolist())[0]
+        dirty = np.zeros(len(self.rows), dtype=bool)
+        dirty[at] = True
+        self._compose(dirty)
+
+    def _compose(self, dirty: np.ndarray | None) -> None:
+        """``world = local * parent world`` (Gf's product, as XformCache composes it;
+        a top's parent world is its anchor; a reset's world is its local), level by
+        level, at every position or only at the ``dirty`` ones and those below them."""
+        for level in self.levels:
+            up = self.parent[level]
+            if dirty is not None:
+                dirty[level] |= (up >= 0) & dirty[np.maximum(up, 0)]
+                level, up = level[dirty[level]], up[dirty[level]]
+                if not len(level):
+                    continue
+            base = self.anchor[level]
+            inner = up >= 0
+            base[inner] = self.world[up[inner]]
+            local = self.local[level]
+            world = np.array(Vt.Matrix4dArray.FromNumpy(local) * Vt.Matrix4dArray.FromNumpy(base)).reshape(-1, 4, 4)
+            world[self.reset[level]] = local[self.reset[level]]
+            self.world[level] = world
+
+    def parent_worlds(self, at: np.ndarray) -> np.ndarray:
+        """The parent worlds of positions ``at``, shape (len(at), 4, 4)."""
+        up = self.parent[at]
+        out = self.anchor[at]
+        inner = up >= 0
+        out[inner] = self.world[up[inner]]
+        return out
 
 
 def _resets(prim: Usd.Prim) -> bool:
@@ -466,9 +613,6 @@ class _Worlds:
 
     def world(self, prim: Usd.Prim, t: float | None) -> np.ndarray:
         return self.worlds([(prim, t)])[0]
-
-    def parent(self, prim: Usd.Prim, t: float | None) -> np.ndarray:
-        return self.parents([(prim, t)])[0]
 
     def worlds(self, rows: list[tuple[Usd.Prim, float | None]]) -> np.ndarray:
         """The worlds of the ``(prim, time)`` rows, shape (R, 4, 4)."""
