@@ -91,7 +91,8 @@ def test_levels_follow_the_targeted_movers(tmp_path):
     _scene(tmp_path / "s.usda")
     stage = Usd.Stage.Open(str(tmp_path / "s.usda"))
     spec = engine._spec(_spec())
-    jobs = [engine._resolve(stage, i, t, spec.time) for i, t in enumerate(spec.targets)]
+    paths = engine._named_paths(spec)
+    jobs = [engine._resolve(stage, i, t, spec.time, paths) for i, t in enumerate(spec.targets)]
     done, levels, moved = engine._Graph(jobs).ordered(jobs)
     assert [[str(job.prim.GetPath()) for job in level] for level in levels] == [
         ["/World/A", "/World/A/R/E", "/World/P"],

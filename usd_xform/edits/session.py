@@ -93,7 +93,7 @@ from usd_xform.errors import InputError, OutputError, UsageError
 from usd_xform.read import captured_diagnostics, open_stage
 from usd_xform.read.opening import check_usd_file
 
-__all__ = ["EditMode", "EditSession", "LAYER_SUFFIXES", "OUTPUT_SUFFIXES"]
+__all__ = ["EditMode", "EditSession", "LAYER_SUFFIXES", "OUTPUT_SUFFIXES", "prim_paths"]
 
 #: Extensions a plain layer can be written as.
 LAYER_SUFFIXES = (".usda", ".usdc", ".usd")
@@ -364,8 +364,18 @@ def _population(mask: Iterable[str | Sdf.Path] | None) -> Usd.StagePopulationMas
     """The population mask of ``mask``'s absolute prim paths (None: the whole stage)."""
     if mask is None:
         return None
-    paths = [Sdf.Path(text) for text in map(str, mask) if Sdf.Path.IsValidPathString(text)]
-    return Usd.StagePopulationMask([path for path in paths if path.IsAbsolutePath() and path.IsPrimPath()])
+    mask = list(mask)
+    texts = [item for item in mask if not isinstance(item, Sdf.Path)]
+    paths = [path for path in mask if isinstance(path, Sdf.Path) and path.IsAbsolutePath() and path.IsPrimPath()]
+    return Usd.StagePopulationMask(paths + [path for path in prim_paths(map(str, texts)) if path is not None])
+
+
+def prim_paths(texts: Iterable[str]) -> list[Sdf.Path | None]:
+    """Each text as an absolute prim path, None where it is not one (parsed once,
+    usd-core's warnings about ill-formed paths captured)."""
+    with captured_diagnostics():
+        paths = list(map(Sdf.Path, texts))
+    return [path if path.IsAbsolutePath() and path.IsPrimPath() else None for path in paths]
 
 
 def _compose(root: Sdf.Layer, population: Usd.StagePopulationMask | None) -> Usd.Stage:

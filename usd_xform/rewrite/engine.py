@@ -39,6 +39,7 @@ import numpy as np
 from pxr import Sdf, Usd, UsdGeom, Vt
 
 from usd_xform.edits import OP_FORMS, AuthorResult, EditMode, EditSession, author_local, author_locals
+from usd_xform.edits.session import prim_paths
 from usd_xform.errors import TargetError, UsageError
 from usd_xform.read import read_op_stack
 from usd_xform.rewrite.report import ChildResult, RewriteReport, TargetResult
@@ -104,8 +105,9 @@ def rewrite_file(input_path: str | os.PathLike, targets: TargetsSpec | Mapping |
     spec = _spec(targets)
     if ops not in OP_FORMS:
         raise UsageError(f"unknown op form {ops!r} (expected one of {', '.join(OP_FORMS)})")
-    with EditSession.open(input_path, mode, output, mask=_prims_named(spec)) as session:
-        results, children = rewrite_stage(session.stage, spec, ops=ops, keep_children=keep_children)
+    paths = _named_paths(spec)
+    with EditSession.open(input_path, mode, output, mask=[p for p in paths.values() if p is not None]) as session:
+        results, children = _rewrite(session.stage, spec, ops, keep_children, paths)
         written = session.save()
     return RewriteReport(
         input=str(session.input_path), output=str(written), mode=session.mode.value, ops=ops,
@@ -124,6 +126,12 @@ def _prims_named(spec: TargetsSpec) -> list[str]:
         if target.aim is not None:
             paths += [target.aim.at if isinstance(target.aim.at, str) else None, target.aim.up.object]
     return [p for p in paths if p is not None]
+
+
+def _named_paths(spec: TargetsSpec) -> dict[str, Sdf.Path | None]:
+    """The prim paths ``spec`` names, parsed once (None: not an absolute prim path)."""
+    texts = _prims_named(spec)
+    return dict(zip(texts, prim_paths(texts)))
 
 
 def _spec(targets) -> TargetsSpec:
@@ -159,7 +167,14 @@ def rewrite_stage(stage: Usd.Stage, spec: TargetsSpec | Mapping, *, ops: str = "
     spec = _spec(spec)
     if ops not in OP_FORMS:
         raise UsageError(f"unknown op form {ops!r} (expected one of {', '.join(OP_FORMS)})")
-    jobs = [_resolve(stage, i, t, spec.time) for i, t in enumerate(spec.targets)]
+    return _rewrite(stage, spec, ops, keep_children, _named_paths(spec))
+
+
+def _rewrite(stage: Usd.Stage, spec: TargetsSpec, ops: str, keep_children: bool,
+             paths: dict[str, Sdf.Path | None]) -> tuple[list[TargetResult], list[ChildResult]]:
+    """:func:`rewrite_stage` of a validated ``spec`` whose prim paths are ``paths``
+    (:func:`_named_paths`)."""
+    jobs = [_resolve(stage, i, t, spec.time, paths) for i, t in enumerate(spec.targets)]
     worlds = _Graph(jobs)  # read before any edit, kept up to date by refresh()
     jobs, levels, moved = worlds.ordered(jobs)
     _check_duplicates(jobs)
@@ -268,8 +283,8 @@ def _author(rows: list[tuple[Usd.Prim, float | None, np.ndarray]], ops: str,
 # ---------------------------------------------------------------------------------------
 
 
-def _resolve(stage: Usd.Stage, index: int, target: Target, default_time) -> _Job:
-    prim = _prim_at(stage, target.prim, f"target {index}")
+def _resolve(stage: Usd.Stage, index: int, target: Target, default_time, paths: dict[str, Sdf.Path | None]) -> _Job:
+    prim = _prim_at(stage, target.prim, paths[target.prim], f"target {index}")
     name = f"target {index} ({target.prim})"
     if not prim.IsA(UsdGeom.Xformable):
         raise TargetError(f"{name}: not an Xformable prim ({prim.GetTypeName() or 'untyped'})")
@@ -277,12 +292,12 @@ def _resolve(stage: Usd.Stage, index: int, target: Target, default_time) -> _Job
         raise TargetError(f"{name}: is an instance proxy (inside an instance) and cannot be edited")
     refs: dict[str, Usd.Prim] = {}
     if target.match is not None:
-        refs["match"] = _prim_at(stage, target.match, f"{name}: match")
+        refs["match"] = _prim_at(stage, target.match, paths[target.match], f"{name}: match")
     elif target.aim is not None:
         if isinstance(target.aim.at, str):
-            refs["at"] = _prim_at(stage, target.aim.at, f"{name}: aim at")
+            refs["at"] = _prim_at(stage, target.aim.at, paths[target.aim.at], f"{name}: aim at")
         if target.aim.up.object is not None and target.aim.up.mode in ("object", "object-rotation"):
-            refs["up"] = _prim_at(stage, target.aim.up.object, f"{name}: up object")
+            refs["up"] = _prim_at(stage, target.aim.up.object, paths[target.aim.up.object], f"{name}: up object")
     for role, ref in refs.items():
         if prim.GetPath() in _movers_of(ref, include_self=True):
             what = "the prim itself" if ref.GetPath() == prim.GetPath() else "a descendant of the prim"
@@ -293,9 +308,9 @@ def _resolve(stage: Usd.Stage, index: int, target: Target, default_time) -> _Job
     return job
 
 
-def _prim_at(stage: Usd.Stage, path: str, what: str) -> Usd.Prim:
-    sdf_path = Sdf.Path(path) if Sdf.Path.IsValidPathString(path) else None
-    if sdf_path is None or not (sdf_path.IsAbsolutePath() and sdf_path.IsPrimPath()):
+def _prim_at(stage: Usd.Stage, path: str, sdf_path: Sdf.Path | None, what: str) -> Usd.Prim:
+    """The active prim at ``path`` (``sdf_path``: parsed, None when not an absolute prim path)."""
+    if sdf_path is None:
         raise TargetError(f"{what}: {path!r} is not an absolute prim path")
     prim = stage.GetPrimAtPath(sdf_path)
     if not prim or not prim.IsActive():
