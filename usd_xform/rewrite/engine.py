@@ -56,13 +56,14 @@ class _Job:
     index: int
     target: Target
     prim: Usd.Prim
+    path: str  # the prim's path
     refs: dict[str, Usd.Prim]  # "match" / "at" / "up" -> prim
     times: list[float | None] = field(default_factory=list)
     reset: bool = False  # whether the prim resets the xform stack: read by _Graph, with its local
 
     @property
     def name(self) -> str:
-        return f"target {self.index} ({self.prim.GetPath()})"
+        return f"target {self.index} ({self.path})"
 
 
 def rewrite_file(input_path: str | os.PathLike, targets: TargetsSpec | Mapping | str | os.PathLike, *,
@@ -229,7 +230,7 @@ def _rewrite(stage: Usd.Stage, spec: TargetsSpec, ops: str, keep_children: bool,
     children_worlds = _Worlds()
     r = 0
     for job in jobs:
-        path = job.prim.GetPath().pathString
+        path = job.path
         for t in job.times:
             _, aim_fallback, outcome = solved[(job.index, t)]
             results.append(TargetResult.model_construct(  # every field given, of its type
@@ -241,7 +242,7 @@ def _rewrite(stage: Usd.Stage, spec: TargetsSpec, ops: str, keep_children: bool,
             r += 1
         for child, t, outcome in kept_outcomes.get(job.index, []):
             children.append(ChildResult(
-                prim=str(child.GetPath()), parent_target=str(job.prim.GetPath()), time=t, op_form=outcome.op_form,
+                prim=str(child.GetPath()), parent_target=job.path, time=t, op_form=outcome.op_form,
                 fallback=outcome.fallback, float_error=outcome.float_error,
                 residual_world_error=_error(children_worlds.world(child, t), kept[job.index][child][t])))
     return results, children
@@ -303,7 +304,7 @@ def _resolve(stage: Usd.Stage, index: int, target: Target, default_time, paths: 
             what = "the prim itself" if ref.GetPath() == prim.GetPath() else "a descendant of the prim"
             label = {"match": "match target", "at": "aim target", "up": "up object"}[role]
             raise TargetError(f"{name}: {label} {ref.GetPath()} is {what}, which moves with it")
-    job = _Job(index, target, prim, refs)
+    job = _Job(index, target, prim, prim.GetPath().pathString, refs)
     job.times = _times(target.time_spec(default_time), [prim, *refs.values()])
     return job
 
@@ -436,7 +437,7 @@ class _Graph:
             depends[job.index] = list(movers.values())
             for m in movers.values():
                 dependents[m.index].append(job)
-        ready = [(j.prim.GetPath().pathString, j.index, j) for j in jobs if pending[j.index] == 0]
+        ready = [(j.path, j.index, j) for j in jobs if pending[j.index] == 0]
         heapq.heapify(ready)
         done: list[_Job] = []
         level: dict[int, int] = {}
@@ -447,7 +448,7 @@ class _Graph:
             for dependent in dependents[job.index]:
                 pending[dependent.index] -= 1
                 if pending[dependent.index] == 0:
-                    heapq.heappush(ready, (dependent.prim.GetPath().pathString, dependent.index, dependent))
+                    heapq.heappush(ready, (dependent.path, dependent.index, dependent))
         if len(done) < len(jobs):
             names = ", ".join(j.name for j in jobs if pending[j.index] > 0)
             raise TargetError(f"targets depend on each other in a cycle: {names}")
@@ -465,15 +466,14 @@ class _Graph:
 
     def _at(self, rows: list[tuple[Usd.Prim, float | None]], read) -> np.ndarray:
         """``read(frame, positions)`` for the ``(prim, time)`` rows, shape (R, 4, 4)."""
+        at = np.array([self.index[prim] for prim, _ in rows], dtype=np.int64)
+        times = [t for _, t in rows]
+        distinct = dict.fromkeys(times)
         out = np.empty((len(rows), 4, 4))
-        by_time: dict[float | None, tuple[list[int], list[int]]] = {}
-        for k, (prim, t) in enumerate(rows):
-            into, at = by_time.setdefault(t, ([], []))
-            into.append(k)
-            at.append(self.index[prim])
-        for t, (into, at) in by_time.items():
+        for t in distinct:
+            into = np.arange(len(rows)) if len(distinct) == 1 else np.array([k for k, u in enumerate(times) if u == t])
             frame = self.frames[t]
-            out[into] = read(frame, frame.position[at])
+            out[into] = read(frame, frame.position[at[into]])
         return out
 
     def world(self, prim: Usd.Prim, t: float | None) -> np.ndarray:
@@ -593,7 +593,7 @@ def _check_duplicates(jobs: list[_Job]) -> None:
     seen: dict[tuple[str, float | None], _Job] = {}
     for job in jobs:
         for t in job.times:
-            key = (job.prim.GetPath().pathString, t)
+            key = (job.path, t)
             if key in seen:
                 raise TargetError(f"{job.name}: the prim is already targeted at time {_time_text(t)} "
                                   f"by target {seen[key].index}")

@@ -102,13 +102,15 @@ class Target(_Model):
 
     @model_validator(mode="after")
     def _one_kind(self) -> Target:
-        given = [k for k in ("world", "match", "aim") if getattr(self, k) is not None]
-        if len(given) != 1:
+        world = self.world
+        if (world is None) + (self.match is None) + (self.aim is None) != 2:
+            given = [k for k in ("world", "match", "aim") if getattr(self, k) is not None]
             raise ValueError(f"give exactly one of world, match, aim (got {', '.join(given) or 'none'})")
-        if self.world is not None:
-            if not _finite([v for row in self.world for v in row]):
+        if world is not None:
+            r0, r1, r2, r3 = world
+            if not _finite(r0 + r1 + r2 + r3):
                 raise ValueError("world matrix must be finite")
-            if [row[3] for row in self.world] != [0, 0, 0, 1]:
+            if (r0[3], r1[3], r2[3], r3[3]) != (0, 0, 0, 1):
                 raise ValueError("world matrix must be affine (last column 0, 0, 0, 1; rows, row vectors)")
         return self
 
