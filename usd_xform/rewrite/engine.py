@@ -196,7 +196,7 @@ def _rewrite(stage: Usd.Stage, spec: TargetsSpec, ops: str, keep_children: bool,
         if np.any(bad):
             job, t = entries[int(np.argmax(bad))]
             raise TargetError(f"{job.name}: the parent world at time {_time_text(t)} is singular")
-        requested_parts.append(np.array([world for world, _ in requested]).reshape(-1, 4, 4))
+        requested_parts.append(np.array([world for world, _ in requested], dtype=np.float64).reshape(-1, 4, 4))
         local = local_from_world(requested_parts[-1], parents)
         old_parts.append(worlds.locals([(job.prim, t) for job, t in entries]))
         outcomes = _author([(job.prim, t, m) for (job, t), m in zip(entries, local)], ops, batch)
@@ -653,7 +653,7 @@ def _singular(M: np.ndarray) -> np.ndarray:
     return metrics.singular | metrics.non_finite
 
 
-def _check_parents(jobs: list[_Job], worlds: _Worlds) -> None:
+def _check_parents(jobs: list[_Job], worlds: _Graph) -> None:
     """Refuse, before any edit, a target whose parent world is singular at one of its
     times (``worlds``: of the stage before any edit)."""
     checks = [(job, t) for job in jobs if not job.reset for t in job.times]
@@ -669,12 +669,13 @@ def _error(a: np.ndarray, b: np.ndarray) -> float:
     return float(np.max(np.abs(a - b)))
 
 
-def _requested_world(stage: Usd.Stage, job: _Job, t: float | None, worlds: _Worlds) -> tuple[np.ndarray, bool]:
-    """The world matrix ``job`` asks for at ``t`` (after the edits so far), and whether
-    an aim used its fallback."""
+def _requested_world(stage: Usd.Stage, job: _Job, t: float | None, worlds: _Graph) -> tuple[np.ndarray | list, bool]:
+    """The world matrix ``job`` asks for at ``t`` (after the edits so far; a ``world``
+    target's as given, rows of floats, converted with the level's), and whether an aim
+    used its fallback."""
     target = job.target
     if target.world is not None:
-        return np.array(target.world, dtype=np.float64), False
+        return target.world, False
     if target.match is not None:
         return worlds.world(job.refs["match"], t), False
     aim = target.aim
