@@ -356,41 +356,46 @@ class _Graph:
         self.by_prim: dict[Usd.Prim, list[_Job]] = {}
         for job in jobs:
             self.by_prim.setdefault(job.prim, []).append(job)
-        needed: dict[Usd.Prim, set] = {}  # prim -> the times its world or local is read at
+        needed: dict[str, tuple[Usd.Prim, set]] = {}  # path -> (prim, the times its world or local is read at)
         for job in jobs:
-            for prim in (job.prim, *job.refs.values()):
-                times = needed.get(prim)
-                if times is None:
-                    needed[prim] = set(job.times)
+            for prim, path in ((job.prim, job.path), *((ref, ref.GetPath().pathString) for ref in job.refs.values())):
+                entry = needed.get(path)
+                if entry is None:
+                    needed[path] = (prim, set(job.times))
                 else:
-                    times.update(job.times)
+                    entry[1].update(job.times)
         self.index: dict[Usd.Prim, int] = {}
         self.prims: list[Usd.Prim] = []
         self.parent: list[int] = []  # per row, its parent row; -1 for a top
         self.depth: list[int] = []
-        nearest: dict[Usd.Prim, Usd.Prim | None] = {jobs[0].prim.GetStage().GetPseudoRoot(): None} if jobs else {}
-        for prim in sorted(needed, key=lambda p: p.GetPath().pathElementCount):  # ancestors first
-            chain, above = [], prim.GetParent()
-            while above and above not in nearest and above not in self.by_prim:  # the nearest targeted ancestor
-                chain.append(above)
-                above = above.GetParent()
-            mover = above if above in self.by_prim else nearest.get(above)
-            nearest[prim] = mover
+        rows: dict[str, int] = {}  # path -> row
+        targeted = {job.path for job in jobs}
+        outer: list[str] = []  # the targeted ancestors of the path at hand, outermost first, each with "/" added
+        for path in sorted(needed, key=_depth_first):  # ancestors first
+            while outer and not path.startswith(outer[-1]):
+                outer.pop()
+            prim = needed[path][0]
             up = -1
-            if mover is not None:  # ``above`` is a row: the chain between becomes rows, top down
-                up = self.index[above]
-                for between in reversed(chain):
-                    nearest[between] = mover
-                    up = self._add(between, up)
-            else:
-                nearest.update(dict.fromkeys(chain))
-            self._add(prim, up)
+            if outer:  # under a targeted prim: the prims between become rows, top down
+                chain, cut = [], path.rfind("/")
+                while path[:cut] not in rows:  # up to the nearest row (the targeted prim at the latest)
+                    chain.append(path[:cut])
+                    cut = path.rfind("/", 0, cut)
+                up = rows[path[:cut]]
+                ancestors = [prim.GetParent()]
+                while len(ancestors) < len(chain):
+                    ancestors.append(ancestors[-1].GetParent())
+                for prefix, ancestor in zip(reversed(chain), reversed(ancestors)):
+                    up = rows[prefix] = self._add(ancestor, up)
+            rows[path] = self._add(prim, up)
+            if path in targeted:
+                outer.append(path + "/")
         self.resets = np.zeros(len(self.prims), dtype=bool)  # filled by the frames: every row is read at a time
         rows_at: dict[float | None, list[int]] = {}
-        for prim, times in needed.items():
+        for path, (_, times) in needed.items():
             for t in times:
-                rows_at.setdefault(t, []).append(self.index[prim])
-        self.frames = {t: _Frame(self, rows, t) for t, rows in rows_at.items()}
+                rows_at.setdefault(t, []).append(rows[path])
+        self.frames = {t: _Frame(self, at, t) for t, at in rows_at.items()}
         for job in jobs:
             job.reset = bool(self.resets[self.index[job.prim]])
 
@@ -490,6 +495,11 @@ class _Graph:
     def locals(self, rows: list[tuple[Usd.Prim, float | None]]) -> np.ndarray:
         """The locals of the rows now, shape (R, 4, 4)."""
         return self._at(rows, lambda frame, at: frame.local[at])
+
+
+def _depth_first(path: str) -> str:
+    """A sort key of prim path strings that puts every prim right before its descendants."""
+    return path.replace("/", "\0")
 
 
 class _Frame:
