@@ -165,13 +165,20 @@ def parse_targets(data: TargetsSpec | dict[str, Any], source: str = "targets") -
     try:
         return TargetsSpec.model_validate(data)
     except ValidationError as exc:
-        error = exc.errors()[0]
-        message = error["msg"].removeprefix("Value error, ")
-        raise UsageError(f"{source}: {_where(error)}: {message}") from None
+        raise _usage_error(exc, source) from None
+
+
+def _usage_error(exc: ValidationError, source: str) -> UsageError:
+    error = exc.errors()[0]
+    message = error["msg"].removeprefix("Value error, ")
+    return UsageError(f"{source}: {_where(error)}: {message}")
 
 
 def load_targets(path: str | os.PathLike) -> TargetsSpec:
-    """Read and validate a targets JSON file.
+    """Read and validate a targets JSON file (parsed and validated in one pass by
+    pydantic; a file that pass refuses as JSON or as an object is read again by the
+    ``json`` module, which says where it is not JSON, and validated as
+    :func:`parse_targets` validates it).
 
     Raises
     ------
@@ -179,11 +186,20 @@ def load_targets(path: str | os.PathLike) -> TargetsSpec:
         The file is missing or unreadable, not JSON, or not a valid targets document.
     """
     try:
-        with open(path, encoding="utf-8") as f:
-            data = json.load(f)
+        with open(path, "rb") as f:
+            raw = f.read()
     except FileNotFoundError:
         raise UsageError(f"{path}: no such targets file") from None
-    except (OSError, UnicodeDecodeError) as exc:
+    except OSError as exc:
+        raise UsageError(f"{path}: cannot read the targets file ({exc})") from None
+    try:
+        return TargetsSpec.model_validate_json(raw)
+    except ValidationError as exc:
+        if exc.errors()[0]["type"] not in ("json_invalid", "model_type"):  # not JSON, or not an object
+            raise _usage_error(exc, str(path)) from None
+    try:
+        data = json.loads(raw.decode("utf-8"))
+    except UnicodeDecodeError as exc:
         raise UsageError(f"{path}: cannot read the targets file ({exc})") from None
     except json.JSONDecodeError as exc:
         raise UsageError(f"{path}: not JSON (line {exc.lineno}, column {exc.colno}: {exc.msg})") from None
