@@ -21,8 +21,11 @@ keeps its value until it is written and no sample stands in for another time.
 Every check (unknown or non-Xformable prims, instance proxies, a reference to the
 prim itself or one of the descendants that move with it, a singular parent world, a cycle, a prim
 targeted twice at one time) raises :class:`usd_xform.errors.TargetError` before
-anything is saved.  World matrices are read from usd-core (``UsdGeom.XformCache``)
-for the few prims involved, after the edits made so far.
+anything is saved.  World matrices are usd-core's (``UsdGeom.XformCache``), bit for
+bit, after the edits made so far: the locals of the targets, the prims they refer to
+and the prims between them and a targeted ancestor are read once before any edit and
+again after their own edits, and composed as ``XformCache`` composes them
+(:class:`_Graph`).
 """
 
 from __future__ import annotations
@@ -36,6 +39,7 @@ import numpy as np
 from pxr import Sdf, Usd, UsdGeom, Vt
 
 from usd_xform.edits import OP_FORMS, AuthorResult, EditMode, EditSession, author_local, author_locals
+from usd_xform.edits.session import prim_paths
 from usd_xform.errors import TargetError, UsageError
 from usd_xform.read import read_op_stack
 from usd_xform.rewrite.report import ChildResult, RewriteReport, TargetResult
@@ -52,13 +56,14 @@ class _Job:
     index: int
     target: Target
     prim: Usd.Prim
+    path: str  # the prim's path
     refs: dict[str, Usd.Prim]  # "match" / "at" / "up" -> prim
     times: list[float | None] = field(default_factory=list)
-    reset: bool = False
+    reset: bool = False  # whether the prim resets the xform stack: read by _Graph, with its local
 
     @property
     def name(self) -> str:
-        return f"target {self.index} ({self.prim.GetPath()})"
+        return f"target {self.index} ({self.path})"
 
 
 def rewrite_file(input_path: str | os.PathLike, targets: TargetsSpec | Mapping | str | os.PathLike, *,
@@ -101,8 +106,9 @@ def rewrite_file(input_path: str | os.PathLike, targets: TargetsSpec | Mapping |
     spec = _spec(targets)
     if ops not in OP_FORMS:
         raise UsageError(f"unknown op form {ops!r} (expected one of {', '.join(OP_FORMS)})")
-    with EditSession.open(input_path, mode, output, mask=_prims_named(spec)) as session:
-        results, children = rewrite_stage(session.stage, spec, ops=ops, keep_children=keep_children)
+    paths = _named_paths(spec)
+    with EditSession.open(input_path, mode, output, mask=[p for p in paths.values() if p is not None]) as session:
+        results, children = _rewrite(session.stage, spec, ops, keep_children, paths)
         written = session.save()
     return RewriteReport(
         input=str(session.input_path), output=str(written), mode=session.mode.value, ops=ops,
@@ -121,6 +127,12 @@ def _prims_named(spec: TargetsSpec) -> list[str]:
         if target.aim is not None:
             paths += [target.aim.at if isinstance(target.aim.at, str) else None, target.aim.up.object]
     return [p for p in paths if p is not None]
+
+
+def _named_paths(spec: TargetsSpec) -> dict[str, Sdf.Path | None]:
+    """The prim paths ``spec`` names, parsed once (None: not an absolute prim path)."""
+    texts = _prims_named(spec)
+    return dict(zip(texts, prim_paths(texts)))
 
 
 def _spec(targets) -> TargetsSpec:
@@ -156,22 +168,26 @@ def rewrite_stage(stage: Usd.Stage, spec: TargetsSpec | Mapping, *, ops: str = "
     spec = _spec(spec)
     if ops not in OP_FORMS:
         raise UsageError(f"unknown op form {ops!r} (expected one of {', '.join(OP_FORMS)})")
-    graph = _Movers(stage)
-    jobs, levels = graph.ordered([_resolve(stage, i, t, spec.time) for i, t in enumerate(spec.targets)])
+    return _rewrite(stage, spec, ops, keep_children, _named_paths(spec))
+
+
+def _rewrite(stage: Usd.Stage, spec: TargetsSpec, ops: str, keep_children: bool,
+             paths: dict[str, Sdf.Path | None]) -> tuple[list[TargetResult], list[ChildResult]]:
+    """:func:`rewrite_stage` of a validated ``spec`` whose prim paths are ``paths``
+    (:func:`_named_paths`)."""
+    jobs = [_resolve(stage, i, t, spec.time, paths) for i, t in enumerate(spec.targets)]
+    worlds = _Graph(jobs)  # read before any edit, kept up to date by refresh()
+    jobs, levels, moved = worlds.ordered(jobs)
     _check_duplicates(jobs)
     targeted = {job.prim.GetPath() for job in jobs}
     kept = {job.index: _children_worlds(job, targeted) for job in jobs} if keep_children else {}
-
-    unedited = _Worlds()  # the stage before any edit: the parent check's, and the first level's
-    _check_parents(jobs, unedited)
-    moved = {job.index for job in jobs if not job.reset and graph.up(job.prim.GetPath()) is not None}
+    _check_parents(jobs, worlds)
     batch = _batch_times(jobs, kept)
 
     solved: dict[tuple[int, float | None], tuple] = {}  # (job index, time) -> (row of the level arrays, aim fallback, outcome)
     requested_parts, old_parts = [], []  # per level: requested worlds and old locals (R, 4, 4), rows in solving order
     kept_outcomes: dict[int, list] = {}  # job index -> [(child, time, outcome)]
-    for number, level in enumerate(levels):
-        worlds = unedited if number == 0 else _Worlds()  # the edits of the levels before are in
+    for level in levels:  # ``worlds``: with the edits of the levels before
         entries = [(job, t) for job in level for t in job.times]
         requested = [_requested_world(stage, job, t, worlds) for job, t in entries]
         parents = worlds.parents([(job.prim, t) for job, t in entries])
@@ -180,27 +196,28 @@ def rewrite_stage(stage: Usd.Stage, spec: TargetsSpec | Mapping, *, ops: str = "
         if np.any(bad):
             job, t = entries[int(np.argmax(bad))]
             raise TargetError(f"{job.name}: the parent world at time {_time_text(t)} is singular")
-        requested_parts.append(np.array([world for world, _ in requested]).reshape(-1, 4, 4))
+        requested_parts.append(np.array([world for world, _ in requested], dtype=np.float64).reshape(-1, 4, 4))
         local = local_from_world(requested_parts[-1], parents)
         old_parts.append(worlds.locals([(job.prim, t) for job, t in entries]))
         outcomes = _author([(job.prim, t, m) for (job, t), m in zip(entries, local)], ops, batch)
         first = len(solved)
         for r, ((job, t), (_, aim_fallback), outcome) in enumerate(zip(entries, requested, outcomes), first):
             solved[(job.index, t)] = (r, aim_fallback, outcome)
+        written = [job.prim for job in level]
         if keep_children:
-            worlds = _Worlds()
             rows = [(child, t, world) for job in level for child, by_time in kept[job.index].items()
                     for t, world in by_time.items()]
             if rows:
                 local = local_from_world(np.array([world for _, _, world in rows]),
-                                         worlds.parents([(child, t) for child, t, _ in rows]))
+                                         _Worlds().parents([(child, t) for child, t, _ in rows]))
                 rows = [(child, t, m) for (child, t, _), m in zip(rows, local)]
             outcomes = iter(_author(rows, ops, batch))
             for job in level:
                 kept_outcomes[job.index] = [(child, t, next(outcomes))
                                             for child, by_time in kept[job.index].items() for t in by_time]
+                written += list(kept[job.index])
+        worlds.refresh(written)
 
-    worlds = _Worlds()
     rows = [(job.prim, t) for job in jobs for t in job.times]
     new_locals, new_worlds = worlds.locals(rows).tolist(), worlds.worlds(rows)
     order = [solved[(job.index, t)][0] for job in jobs for t in job.times]
@@ -210,9 +227,10 @@ def rewrite_stage(stage: Usd.Stage, spec: TargetsSpec | Mapping, *, ops: str = "
     requested = requested.tolist()
     results: list[TargetResult] = []
     children: list[ChildResult] = []
+    children_worlds = _Worlds()
     r = 0
     for job in jobs:
-        path = job.prim.GetPath().pathString
+        path = job.path
         for t in job.times:
             _, aim_fallback, outcome = solved[(job.index, t)]
             results.append(TargetResult.model_construct(  # every field given, of its type
@@ -224,9 +242,9 @@ def rewrite_stage(stage: Usd.Stage, spec: TargetsSpec | Mapping, *, ops: str = "
             r += 1
         for child, t, outcome in kept_outcomes.get(job.index, []):
             children.append(ChildResult(
-                prim=str(child.GetPath()), parent_target=str(job.prim.GetPath()), time=t, op_form=outcome.op_form,
+                prim=str(child.GetPath()), parent_target=job.path, time=t, op_form=outcome.op_form,
                 fallback=outcome.fallback, float_error=outcome.float_error,
-                residual_world_error=_error(worlds.world(child, t), kept[job.index][child][t])))
+                residual_world_error=_error(children_worlds.world(child, t), kept[job.index][child][t])))
     return results, children
 
 
@@ -266,8 +284,8 @@ def _author(rows: list[tuple[Usd.Prim, float | None, np.ndarray]], ops: str,
 # ---------------------------------------------------------------------------------------
 
 
-def _resolve(stage: Usd.Stage, index: int, target: Target, default_time) -> _Job:
-    prim = _prim_at(stage, target.prim, f"target {index}")
+def _resolve(stage: Usd.Stage, index: int, target: Target, default_time, paths: dict[str, Sdf.Path | None]) -> _Job:
+    prim = _prim_at(stage, target.prim, paths[target.prim], f"target {index}")
     name = f"target {index} ({target.prim})"
     if not prim.IsA(UsdGeom.Xformable):
         raise TargetError(f"{name}: not an Xformable prim ({prim.GetTypeName() or 'untyped'})")
@@ -275,25 +293,25 @@ def _resolve(stage: Usd.Stage, index: int, target: Target, default_time) -> _Job
         raise TargetError(f"{name}: is an instance proxy (inside an instance) and cannot be edited")
     refs: dict[str, Usd.Prim] = {}
     if target.match is not None:
-        refs["match"] = _prim_at(stage, target.match, f"{name}: match")
+        refs["match"] = _prim_at(stage, target.match, paths[target.match], f"{name}: match")
     elif target.aim is not None:
         if isinstance(target.aim.at, str):
-            refs["at"] = _prim_at(stage, target.aim.at, f"{name}: aim at")
+            refs["at"] = _prim_at(stage, target.aim.at, paths[target.aim.at], f"{name}: aim at")
         if target.aim.up.object is not None and target.aim.up.mode in ("object", "object-rotation"):
-            refs["up"] = _prim_at(stage, target.aim.up.object, f"{name}: up object")
+            refs["up"] = _prim_at(stage, target.aim.up.object, paths[target.aim.up.object], f"{name}: up object")
     for role, ref in refs.items():
         if prim.GetPath() in _movers_of(ref, include_self=True):
             what = "the prim itself" if ref.GetPath() == prim.GetPath() else "a descendant of the prim"
             label = {"match": "match target", "at": "aim target", "up": "up object"}[role]
             raise TargetError(f"{name}: {label} {ref.GetPath()} is {what}, which moves with it")
-    job = _Job(index, target, prim, refs, reset=_resets(prim))
+    job = _Job(index, target, prim, prim.GetPath().pathString, refs)
     job.times = _times(target.time_spec(default_time), [prim, *refs.values()])
     return job
 
 
-def _prim_at(stage: Usd.Stage, path: str, what: str) -> Usd.Prim:
-    sdf_path = Sdf.Path(path) if Sdf.Path.IsValidPathString(path) else None
-    if sdf_path is None or not (sdf_path.IsAbsolutePath() and sdf_path.IsPrimPath()):
+def _prim_at(stage: Usd.Stage, path: str, sdf_path: Sdf.Path | None, what: str) -> Usd.Prim:
+    """The active prim at ``path`` (``sdf_path``: parsed, None when not an absolute prim path)."""
+    if sdf_path is None:
         raise TargetError(f"{what}: {path!r} is not an absolute prim path")
     prim = stage.GetPrimAtPath(sdf_path)
     if not prim or not prim.IsActive():
@@ -317,77 +335,114 @@ def _times(spec, prims: list[Usd.Prim]) -> list[float | None]:
     return sorted(times) or [None]
 
 
-class _Movers:
-    """Which targets move which prims, on one stage: for a prim, the nearest targeted
-    prim among its movers (:func:`_movers_of`), memoized, so that ordering N targets
-    walks each ancestor once."""
+class _Graph:
+    """Which targets move which prims, and the worlds of the prims the solve reads, as
+    usd-core composes them, kept up to date through the edits.
 
-    def __init__(self, stage: Usd.Stage) -> None:
-        self.stage = stage
-        self.by_path: dict[Sdf.Path, list[_Job]] = {}
-        self._up: dict[Sdf.Path, Sdf.Path | None] = {}
-        self._resets: dict[Sdf.Path, bool] = {}  # path -> whether it resets the xform stack (the jobs' known)
+    Rows: every target prim and every prim a target refers to and, below a targeted
+    prim, the prims between it and them (parents before children).  A row with a
+    targeted ancestor (a *chain* row) takes its world from its parent row; the others
+    (*tops*) from usd-core's parent world (``XformCache.GetParentToWorldTransform``),
+    read once: nothing above a top is ever edited (the edits are targets and their
+    children).  At every time a target is solved at, the rows it needs (a
+    :class:`_Frame`) are read before any edit, locals and ``!resetXformStack!`` by
+    ``XformCache.GetLocalTransformation``, and their worlds composed as ``XformCache``
+    composes them, so that they are its matrices bit for bit; :meth:`refresh` reads
+    the edited rows again and recomposes the worlds below them.  The nearest targeted
+    prim among a row's movers (its ancestors up to a reset) follows from the rows: one
+    read of each prim under a target orders the targets and gives their worlds."""
 
-    def up(self, path: Sdf.Path) -> Sdf.Path | None:
-        """The nearest targeted prim among the movers of ``path`` (itself excluded), or None.
+    def __init__(self, jobs: list[_Job]) -> None:
+        self.by_prim: dict[Usd.Prim, list[_Job]] = {}
+        for job in jobs:
+            self.by_prim.setdefault(job.prim, []).append(job)
+        needed: dict[str, tuple[Usd.Prim, set]] = {}  # path -> (prim, the times its world or local is read at)
+        for job in jobs:
+            for prim, path in ((job.prim, job.path), *((ref, ref.GetPath().pathString) for ref in job.refs.values())):
+                entry = needed.get(path)
+                if entry is None:
+                    needed[path] = (prim, set(job.times))
+                else:
+                    entry[1].update(job.times)
+        self.index: dict[Usd.Prim, int] = {}
+        self.prims: list[Usd.Prim] = []
+        self.parent: list[int] = []  # per row, its parent row; -1 for a top
+        self.depth: list[int] = []
+        rows: dict[str, int] = {}  # path -> row
+        targeted = {job.path for job in jobs}
+        outer: list[str] = []  # the targeted ancestors of the path at hand, outermost first, each with "/" added
+        for path in sorted(needed, key=_depth_first):  # ancestors first
+            while outer and not path.startswith(outer[-1]):
+                outer.pop()
+            prim = needed[path][0]
+            up = -1
+            if outer:  # under a targeted prim: the prims between become rows, top down
+                chain, cut = [], path.rfind("/")
+                while path[:cut] not in rows:  # up to the nearest row (the targeted prim at the latest)
+                    chain.append(path[:cut])
+                    cut = path.rfind("/", 0, cut)
+                up = rows[path[:cut]]
+                ancestors = [prim.GetParent()]
+                while len(ancestors) < len(chain):
+                    ancestors.append(ancestors[-1].GetParent())
+                for prefix, ancestor in zip(reversed(chain), reversed(ancestors)):
+                    up = rows[prefix] = self._add(ancestor, up)
+            rows[path] = self._add(prim, up)
+            if path in targeted:
+                outer.append(path + "/")
+        self.resets = np.zeros(len(self.prims), dtype=bool)  # filled by the frames: every row is read at a time
+        rows_at: dict[float | None, list[int]] = {}
+        for path, (_, times) in needed.items():
+            for t in times:
+                rows_at.setdefault(t, []).append(rows[path])
+        self.frames = {t: _Frame(self, at, t) for t, at in rows_at.items()}
+        for job in jobs:
+            job.reset = bool(self.resets[self.index[job.prim]])
 
-        The chain of untargeted prims from ``path`` up to the nearest targeted ancestor
-        (or one already answered) is walked by path first; only when a targeted prim
-        is above it are the chain's prims read for a ``!resetXformStack!`` (a prim
-        that resets is moved by none of its ancestors, nor are the prims below it)."""
-        chain = []
-        found = None
-        while path not in self._up:
-            chain.append(path)
-            parent = path.GetParentPath()
-            if parent.isEmpty or parent == Sdf.Path.absoluteRootPath:
-                break
-            if parent in self.by_path:
-                found = parent
-                break
-            path = parent
-        else:
-            found = self._up[path]
-        for p in reversed(chain):  # top down: below a reset, nothing above moves it
-            if found is not None:
-                resets = self._resets.get(p)
-                if resets is None:
-                    resets = _resets(self.stage.GetPrimAtPath(p))
-                if resets:
-                    found = None
-            self._up[p] = found
-        return self._up[chain[0]] if chain else found
+    def _add(self, prim: Usd.Prim, up: int) -> int:
+        self.index[prim] = row = len(self.prims)
+        self.prims.append(prim)
+        self.parent.append(up)
+        self.depth.append(0 if up < 0 else self.depth[up] + 1)
+        return row
 
-    def nearest(self, prim: Usd.Prim, include_self: bool) -> list[_Job]:
-        """The jobs on the nearest targeted prim among ``prim``'s movers (``prim``
-        itself first when ``include_self``): every job that moves it is one of them or
-        comes before them."""
-        path = prim.GetPath()
-        if not (include_self and path in self.by_path):
-            path = self.up(path)
-        return self.by_path.get(path, []) if path is not None else []
+    def _mover_rows(self) -> list[int]:
+        """Per row, the row of the nearest targeted prim among its movers, -1 for none."""
+        mover: list[int] = []
+        targeted = [prim in self.by_prim for prim in self.prims]
+        for up, reset in zip(self.parent, self.resets.tolist()):
+            mover.append(-1 if up < 0 or reset else up if targeted[up] else mover[up])
+        return mover
 
-    def ordered(self, jobs: list[_Job]) -> tuple[list[_Job], list[list[_Job]]]:
+    def ordered(self, jobs: list[_Job]) -> tuple[list[_Job], list[list[_Job]], set[int]]:
         """Jobs in an order where each comes after the jobs that move it or its
         references (a topological sort; ties by path, then by position in the
-        request), and the same jobs by level (a level's jobs depend only on those of
-        the levels before it)."""
-        for job in jobs:
-            self.by_path.setdefault(job.prim.GetPath(), []).append(job)
-            self._resets[job.prim.GetPath()] = job.reset
+        request), the same jobs by level (a level's jobs depend only on those of
+        the levels before it), and the indices of the jobs a targeted prim moves."""
+        mover = self._mover_rows()
+
+        def nearest(prim: Usd.Prim, include_self: bool) -> list[_Job]:
+            if include_self and prim in self.by_prim:
+                return self.by_prim[prim]
+            row = mover[self.index[prim]]
+            return self.by_prim[self.prims[row]] if row >= 0 else []
+
         dependents: dict[int, list[_Job]] = {job.index: [] for job in jobs}
         depends: dict[int, list[_Job]] = {}
         pending: dict[int, int] = {}
+        moved = set()
         for job in jobs:
-            movers = {m.index: m for m in self.nearest(job.prim, include_self=False)}
+            movers = {m.index: m for m in nearest(job.prim, include_self=False)}
+            if movers:
+                moved.add(job.index)
             for ref in job.refs.values():
-                movers.update({m.index: m for m in self.nearest(ref, include_self=True)})
+                movers.update({m.index: m for m in nearest(ref, include_self=True)})
             movers.pop(job.index, None)
             pending[job.index] = len(movers)
             depends[job.index] = list(movers.values())
-            for mover in movers.values():
-                dependents[mover.index].append(job)
-        ready = [(j.prim.GetPath().pathString, j.index, j) for j in jobs if pending[j.index] == 0]
+            for m in movers.values():
+                dependents[m.index].append(job)
+        ready = [(j.path, j.index, j) for j in jobs if pending[j.index] == 0]
         heapq.heapify(ready)
         done: list[_Job] = []
         level: dict[int, int] = {}
@@ -398,14 +453,131 @@ class _Movers:
             for dependent in dependents[job.index]:
                 pending[dependent.index] -= 1
                 if pending[dependent.index] == 0:
-                    heapq.heappush(ready, (dependent.prim.GetPath().pathString, dependent.index, dependent))
+                    heapq.heappush(ready, (dependent.path, dependent.index, dependent))
         if len(done) < len(jobs):
             names = ", ".join(j.name for j in jobs if pending[j.index] > 0)
             raise TargetError(f"targets depend on each other in a cycle: {names}")
         levels: list[list[_Job]] = [[] for _ in range(1 + max(level.values(), default=-1))]
         for job in done:
             levels[level[job.index]].append(job)
-        return done, levels
+        return done, levels, moved
+
+    def refresh(self, prims: list[Usd.Prim]) -> None:
+        """After edits of ``prims``: read their rows again, recompose the worlds below."""
+        rows = [self.index[prim] for prim in prims if prim in self.index]
+        if rows:
+            for frame in self.frames.values():
+                frame.refresh(rows)
+
+    def _at(self, rows: list[tuple[Usd.Prim, float | None]], read) -> np.ndarray:
+        """``read(frame, positions)`` for the ``(prim, time)`` rows, shape (R, 4, 4)."""
+        at = np.array([self.index[prim] for prim, _ in rows], dtype=np.int64)
+        times = [t for _, t in rows]
+        distinct = dict.fromkeys(times)
+        out = np.empty((len(rows), 4, 4))
+        for t in distinct:
+            into = np.arange(len(rows)) if len(distinct) == 1 else np.array([k for k, u in enumerate(times) if u == t])
+            frame = self.frames[t]
+            out[into] = read(frame, frame.position[at[into]])
+        return out
+
+    def world(self, prim: Usd.Prim, t: float | None) -> np.ndarray:
+        return self.worlds([(prim, t)])[0]
+
+    def worlds(self, rows: list[tuple[Usd.Prim, float | None]]) -> np.ndarray:
+        """The worlds of the ``(prim, time)`` rows now, shape (R, 4, 4)."""
+        return self._at(rows, lambda frame, at: frame.world[at])
+
+    def parents(self, rows: list[tuple[Usd.Prim, float | None]]) -> np.ndarray:
+        """The parent worlds (``XformCache.GetParentToWorldTransform``) of the rows now, shape (R, 4, 4)."""
+        return self._at(rows, _Frame.parent_worlds)
+
+    def locals(self, rows: list[tuple[Usd.Prim, float | None]]) -> np.ndarray:
+        """The locals of the rows now, shape (R, 4, 4)."""
+        return self._at(rows, lambda frame, at: frame.local[at])
+
+
+def _depth_first(path: str) -> str:
+    """A sort key of prim path strings that puts every prim right before its descendants."""
+    return path.replace("/", "\0")
+
+
+class _Frame:
+    """The rows of a :class:`_Graph` read at one time: those of the prims read there
+    and their parent rows.  Arrays by position (``position[row]``, -1 for a row not
+    here): ``local`` and ``world`` (F, 4, 4); ``anchor`` (F, 4, 4), a top's parent
+    world (identity elsewhere); ``parent`` (F,), the parent row's position, -1 for a top."""
+
+    def __init__(self, graph: _Graph, rows: list[int], t: float | None) -> None:
+        self.time = t
+        self.prims = graph.prims
+        here = [False] * len(graph.prims)
+        for row in rows:
+            here[row] = True
+        for row in range(len(here) - 1, -1, -1):  # children come after their parents
+            up = graph.parent[row]
+            if here[row] and up >= 0:
+                here[up] = True
+        self.rows = np.flatnonzero(here)
+        self.position = np.full(len(here), -1, dtype=np.int64)
+        self.position[self.rows] = np.arange(len(self.rows))
+        up = np.array(graph.parent, dtype=np.int64)[self.rows]
+        self.parent = np.where(up >= 0, self.position[up], -1)
+        depth = np.array(graph.depth, dtype=np.int64)[self.rows]
+        order = np.argsort(depth, kind="stable")
+        self.levels = np.split(order, np.searchsorted(depth[order], np.arange(1, depth.max(initial=0) + 1)))
+        cache = UsdGeom.XformCache(_time_code(t))
+        self.local, self.reset = self._read(cache, self.rows.tolist())
+        graph.resets[self.rows] = self.reset
+        self.anchor = np.tile(np.eye(4), (len(self.rows), 1, 1))
+        tops = np.flatnonzero(self.parent < 0)
+        self.anchor[tops] = _matrices([cache.GetParentToWorldTransform(self.prims[r]) for r in self.rows[tops].tolist()])
+        self.world = np.empty_like(self.local)
+        self._compose(None)
+
+    def _read(self, cache: UsdGeom.XformCache, rows: list[int]) -> tuple[np.ndarray, np.ndarray]:
+        """Locals (R, 4, 4) and resets (R,) of graph rows ``rows`` from ``cache``."""
+        read = list(map(cache.GetLocalTransformation, map(self.prims.__getitem__, rows)))
+        return _matrices([m for m, _ in read]), np.array([reset for _, reset in read], dtype=bool)
+
+    def refresh(self, rows: list[int]) -> None:
+        """Read graph rows ``rows`` (those here) again with a new XformCache, and
+        recompose their worlds and the worlds below them."""
+        at = self.position[rows]
+        at = at[at >= 0]
+        if not len(at):
+            return
+        self.local[at] = self._read(UsdGeom.XformCache(_time_code(self.time)), self.rows[at].tolist())[0]
+        dirty = np.zeros(len(self.rows), dtype=bool)
+        dirty[at] = True
+        self._compose(dirty)
+
+    def _compose(self, dirty: np.ndarray | None) -> None:
+        """``world = local * parent world`` (Gf's product, as XformCache composes it;
+        a top's parent world is its anchor; a reset's world is its local), level by
+        level, at every position or only at the ``dirty`` ones and those below them."""
+        for level in self.levels:
+            up = self.parent[level]
+            if dirty is not None:
+                dirty[level] |= (up >= 0) & dirty[np.maximum(up, 0)]
+                level, up = level[dirty[level]], up[dirty[level]]
+                if not len(level):
+                    continue
+            base = self.anchor[level]
+            inner = up >= 0
+            base[inner] = self.world[up[inner]]
+            local = self.local[level]
+            world = np.array(Vt.Matrix4dArray.FromNumpy(local) * Vt.Matrix4dArray.FromNumpy(base)).reshape(-1, 4, 4)
+            world[self.reset[level]] = local[self.reset[level]]
+            self.world[level] = world
+
+    def parent_worlds(self, at: np.ndarray) -> np.ndarray:
+        """The parent worlds of positions ``at``, shape (len(at), 4, 4)."""
+        up = self.parent[at]
+        out = self.anchor[at]
+        inner = up >= 0
+        out[inner] = self.world[up[inner]]
+        return out
 
 
 def _resets(prim: Usd.Prim) -> bool:
@@ -431,7 +603,7 @@ def _check_duplicates(jobs: list[_Job]) -> None:
     seen: dict[tuple[str, float | None], _Job] = {}
     for job in jobs:
         for t in job.times:
-            key = (job.prim.GetPath().pathString, t)
+            key = (job.path, t)
             if key in seen:
                 raise TargetError(f"{job.name}: the prim is already targeted at time {_time_text(t)} "
                                   f"by target {seen[key].index}")
@@ -467,9 +639,6 @@ class _Worlds:
     def world(self, prim: Usd.Prim, t: float | None) -> np.ndarray:
         return self.worlds([(prim, t)])[0]
 
-    def parent(self, prim: Usd.Prim, t: float | None) -> np.ndarray:
-        return self.parents([(prim, t)])[0]
-
     def worlds(self, rows: list[tuple[Usd.Prim, float | None]]) -> np.ndarray:
         """The worlds of the ``(prim, time)`` rows, shape (R, 4, 4)."""
         return _matrices([self._cache(t).GetLocalToWorldTransform(prim) for prim, t in rows])
@@ -494,7 +663,7 @@ def _singular(M: np.ndarray) -> np.ndarray:
     return metrics.singular | metrics.non_finite
 
 
-def _check_parents(jobs: list[_Job], worlds: _Worlds) -> None:
+def _check_parents(jobs: list[_Job], worlds: _Graph) -> None:
     """Refuse, before any edit, a target whose parent world is singular at one of its
     times (``worlds``: of the stage before any edit)."""
     checks = [(job, t) for job in jobs if not job.reset for t in job.times]
@@ -510,12 +679,13 @@ def _error(a: np.ndarray, b: np.ndarray) -> float:
     return float(np.max(np.abs(a - b)))
 
 
-def _requested_world(stage: Usd.Stage, job: _Job, t: float | None, worlds: _Worlds) -> tuple[np.ndarray, bool]:
-    """The world matrix ``job`` asks for at ``t`` (after the edits so far), and whether
-    an aim used its fallback."""
+def _requested_world(stage: Usd.Stage, job: _Job, t: float | None, worlds: _Graph) -> tuple[np.ndarray | list, bool]:
+    """The world matrix ``job`` asks for at ``t`` (after the edits so far; a ``world``
+    target's as given, rows of floats, converted with the level's), and whether an aim
+    used its fallback."""
     target = job.target
     if target.world is not None:
-        return np.array(target.world, dtype=np.float64), False
+        return target.world, False
     if target.match is not None:
         return worlds.world(job.refs["match"], t), False
     aim = target.aim
