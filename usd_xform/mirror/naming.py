@@ -62,11 +62,11 @@ its own paths.
 
 from __future__ import annotations
 
+import operator
 import re
 from collections.abc import Iterable, Sequence
 from dataclasses import dataclass
 from functools import cache
-from itertools import repeat
 
 import numpy as np
 
@@ -258,7 +258,7 @@ def _digits_as_zeros(text: str) -> str:
 
 
 def _name_sides(names: list[str], patterns: Sequence[SidePattern]) -> np.ndarray:
-    """The side of each of the distinct ``names`` (single components) under each
+    """The side of each of ``names`` (single components, repeats allowed) under each
     pattern, shape (len(names), len(patterns)) int8: 0 no token, 1 left, 2 right (the
     first token's).  With plain patterns only, each name is read as its key (every
     digit read as 0, :class:`SidePattern`), so ``Left10_1`` ... ``Left99_9`` are
@@ -277,7 +277,7 @@ def _name_sides(names: list[str], patterns: Sequence[SidePattern]) -> np.ndarray
     row = {key: k for k, key in enumerate(distinct)}
     for key in sided:
         sides[row[key]] = [_CODE[p.component_side(key)] for p in patterns]
-    return sides[[row[key] for key in keys]] if keys is not names else sides
+    return sides if len(distinct) == len(keys) else sides[[row[key] for key in keys]]
 
 
 def _parent_of(path: str) -> str:
@@ -288,20 +288,97 @@ def _leaf_of(path: str) -> str:
     return path.rpartition("/")[2]
 
 
+#: Strings per pass of :class:`PathSides` (bounds the temporary strings it makes).
+_CHUNK = 1 << 16
+
+
+def _chunked(items: Sequence) -> Iterable[Sequence]:
+    for start in range(0, len(items), _CHUNK):
+        yield items[start:start + _CHUNK]
+
+
+def _hashes(strings: Iterable[str], count: int) -> np.ndarray:
+    return np.fromiter(map(hash, strings), dtype=np.int64, count=count)
+
+
+def _depths(parent: np.ndarray) -> np.ndarray:
+    """Depth of each node of a forest given in any order (roots 0), by pointer jumping."""
+    depth = (parent >= 0).astype(np.int64)
+    up = parent.copy()
+    while len(live := np.flatnonzero(up >= 0)):
+        above = up[live]
+        depth[live] += depth[above]  # the distance to ``up``, then beyond it
+        up[live] = up[above]
+    return depth
+
+
+class _StringIndex:
+    """The node of a string, without a dict of a million strings: the nodes' string
+    hashes sorted, each hit checked against the node's string (the few nodes whose
+    different strings share a hash are told apart by a dict of those alone).
+
+    ``string(n)`` gives node ``n``'s string; ``hashes`` their ``hash()``, shape (N,)
+    int64.  Equal strings are found as the first node of them; ``last`` gives that
+    node the last one (``None`` when all strings differ)."""
+
+    def __init__(self, string, hashes: np.ndarray) -> None:
+        self.string = string
+        order = np.argsort(hashes, kind="stable")
+        keys = hashes[order]
+        self.last = None
+        self._clash: dict[int, dict[str, int]] = {}
+        repeated = np.flatnonzero(keys[1:] == keys[:-1])
+        if len(repeated):  # equal strings, or different strings of one hash: told apart by string
+            shared = np.unique(np.concatenate([order[repeated], order[repeated + 1]]))
+            groups: dict[int, dict[str, list[int]]] = {}
+            for n, h in zip(shared.tolist(), hashes[shared].tolist()):
+                groups.setdefault(h, {}).setdefault(string(n), []).append(n)
+            first, self.last = np.arange(len(hashes)), np.arange(len(hashes))
+            for h, by_string in groups.items():
+                for nodes in by_string.values():
+                    first[nodes], self.last[nodes[0]] = nodes[0], nodes[-1]
+                if len(by_string) > 1:
+                    self._clash[h] = {s: nodes[0] for s, nodes in by_string.items()}
+            order = order[first[order] == order]
+            keys = hashes[order]
+        self._keys, self._nodes = keys, order
+
+    def find(self, strings: Sequence[str]) -> np.ndarray:
+        """The node of each of ``strings``, -1 for none, shape (len(strings),) int64."""
+        hashes = _hashes(strings, len(strings))
+        if not len(self._keys):
+            return np.full(len(strings), -1, dtype=np.int64)
+        at = np.minimum(np.searchsorted(self._keys, hashes), len(self._keys) - 1)
+        nodes = np.where(self._keys[at] == hashes, self._nodes[at], -1)
+        hits = np.flatnonzero(nodes >= 0)
+        same = np.fromiter(map(str.__eq__, [strings[k] for k in hits.tolist()], map(self.string, nodes[hits].tolist())),
+                           dtype=bool, count=len(hits))
+        for k in hits[~same].tolist():  # an equal hash of another string
+            nodes[k] = self._clash.get(int(hashes[k]), {}).get(strings[k], -1)
+        return nodes
+
+
 class PathSides:
     """The side of each of many paths under each pattern, and the name pairs.
 
     The paths and the prefixes above them that are not paths themselves (a Scope
-    above Xforms, a rig root) are *nodes*, each with its parent node (-1 at the top)
-    and its leaf.  A node's side under a pattern is its parent's when the parent has
-    one, else its leaf's (:func:`_name_sides`: each distinct leaf read once); it is
-    carried down all levels at once by pointer jumping over arrays of shape (nodes,
-    patterns).  The swapped path of a left node is its parent's swapped path (or the
-    parent itself, which then has no token) and its swapped leaf, the leaves swapped
-    together (:func:`_swapped_names`); each pattern pairs its left paths in index
-    order with the paths those name.  A token is never empty, except in a user regex: a pattern that finds a
-    token in ``""`` (the empty prefix of ``/World``) sets that bit in every path's
-    mask, never a side.
+    above Xforms, a rig root) are *nodes*: node ``i`` is path ``i`` (equal paths are
+    equal nodes), the prefixes follow.  Nodes are arrays, not a dict of strings: each
+    has its parent node (-1 at the top), found by the hash of its parent prefix
+    (:class:`_StringIndex`), and its leaf's sides (:func:`_name_sides`, the leaves
+    cut and read a chunk of nodes at a time).  A node's side under a pattern is its
+    parent's when the parent has one, else its leaf's; it is carried down all levels
+    at once by pointer jumping over arrays of shape (nodes, patterns).  The swapped
+    path of a left node is its parent's swapped path (or the parent itself, which then
+    has no token) and its swapped leaf (:func:`_swapped_names`); it is made level by
+    level, a chunk at a time, and only its node is kept (the string too for the few
+    left nodes with children whose swapped path is no node).  Each pattern pairs its
+    left paths in index order with the last path of the swapped string.  A token is
+    never empty, except in a user regex: a pattern that finds a token in ``""`` (the
+    empty prefix of ``/World``) sets that bit in every path's mask, never a side.
+
+    ``paths`` is read by index and in order (a lazy sequence of strings, such as
+    :attr:`usd_xform.mirror.xform.XformRig.names`, is read a few times, never copied).
 
     Attributes
     ----------
@@ -313,34 +390,43 @@ class PathSides:
 
     def __init__(self, paths: Sequence[str], patterns: Sequence[SidePattern] = BUILTIN_PATTERNS) -> None:
         self.paths, self.patterns = paths, patterns
-        node_of = dict(zip(paths, range(len(paths))))
-        distinct = len(node_of) == len(paths)
-        strings = list(node_of)
-        if not distinct:  # a node per distinct path, numbered in order of first appearance
-            node_of = dict(zip(strings, range(len(strings))))
-        found = strings  # the nodes whose parents may be missing; parents and leaves are cut anew per pass,
-        while missing := list(dict.fromkeys(  # never kept as one tuple per node
-                parent for parent in map(_parent_of, found) if parent and parent not in node_of)):
-            node_of.update(zip(missing, range(len(strings), len(strings) + len(missing))))
-            strings += missing
-            found = missing
-        top = node_of.pop("", None)  # the path "" (if any) is nobody's parent: "/World" is at the top
-        self._strings = strings
-        self._seps = ["/" if "/" in node else "" for node in strings]
-        self._parent = np.fromiter(map(node_of.get, map(_parent_of, strings), repeat(-1)), dtype=np.int64,
-                                   count=len(strings))
-        if top is not None:
-            node_of[""] = top
-        name_row: dict[str, int] = {}  # each distinct leaf, numbered in order of first appearance
-        self._leaf = np.fromiter((name_row.setdefault(leaf, len(name_row)) for leaf in map(_leaf_of, strings)),
-                                 dtype=np.int64, count=len(strings))
-        self._names = list(name_row)
-        self._name_sides = _name_sides(self._names, patterns)
-        self._node_sides = self._carried(self._name_sides[self._leaf])
-        self._node = np.arange(len(paths)) if distinct else np.array([node_of[p] for p in paths], dtype=np.int64)
-        self._row_of = node_of if distinct else None  # path -> row (a value past the paths: a node that is no path)
-        self.sides = self._node_sides[self._node]
+        self._rows = rows = len(paths)
+        self._extra: list[str] = []  # the prefixes that are no path
+        hashes = _hashes(paths, rows)
+        self._index = _StringIndex(self._string, hashes)
+        parents, found = [], range(rows)  # the nodes whose parents are to find, per pass
+        while len(found):
+            parent = np.concatenate([np.zeros(0, dtype=np.int64), *(self._find_parents(chunk) for chunk in _chunked(found))])
+            parents.append(parent)
+            missing = np.flatnonzero(parent == -2)
+            if not len(missing):
+                break
+            prefixes = list(dict.fromkeys(_parent_of(self._string(n)) for n in np.asarray(found)[missing].tolist()))
+            start = rows + len(self._extra)
+            self._extra += prefixes
+            hashes = np.concatenate([hashes, _hashes(prefixes, len(prefixes))])
+            self._index = _StringIndex(self._string, hashes)
+            parent[missing] = self._index.find([_parent_of(self._string(n)) for n in np.asarray(found)[missing].tolist()])
+            found = range(start, start + len(prefixes))
+        self._parent = np.concatenate(parents) if parents else np.zeros(0, dtype=np.int64)
+        count = len(self._parent)
+        leaf_sides = np.zeros((count, len(patterns)), dtype=np.int8)
+        for start in range(0, count, _CHUNK):
+            leaves = [_leaf_of(self._string(n)) for n in range(start, min(start + _CHUNK, count))]
+            leaf_sides[start:start + len(leaves)] = _name_sides(leaves, patterns)
+        self._node_sides = self._carried(leaf_sides)
+        self.sides = self._node_sides[:rows]
         self._empty = [bool(p.regex.search("")) for p in patterns]
+
+    def _string(self, node: int) -> str:
+        return self.paths[node] if node < self._rows else self._extra[node - self._rows]
+
+    def _find_parents(self, nodes: Sequence[int]) -> np.ndarray:
+        """The parent node of each of ``nodes``: -1 at the top, -2 for a prefix that is no node yet."""
+        prefixes = [_parent_of(self._string(n)) for n in nodes]
+        parent = self._index.find(prefixes)
+        top = np.fromiter(map(operator.not_, prefixes), dtype=bool, count=len(prefixes))
+        return np.where(top, -1, np.where(parent < 0, -2, parent))
 
     def _carried(self, sides: np.ndarray) -> np.ndarray:
         """Each node's side: its outermost component's with a side (pointer jumping
@@ -371,52 +457,80 @@ class PathSides:
                 masks[i] |= 1 << k
         return masks
 
-    def _swapped(self, k: int) -> list[str]:
-        """The swapped path (pattern ``k``) of every left node (the others: the node
-        itself), the parents first."""
-        pattern, left = self.patterns[k], np.flatnonzero(self._node_sides[:, k] == 1)
-        tokened = np.zeros(len(self._names), dtype=bool)
-        tokened[self._leaf[left]] = True
-        tokened = np.flatnonzero(tokened & (self._name_sides[:, k] != 0))  # the leaves with a token to swap
-        leaf_swapped = list(self._names)
-        for n, name in zip(tokened.tolist(), _swapped_names(pattern, [self._names[n] for n in tokened])):
-            leaf_swapped[n] = name
-        depth = np.fromiter(map(str.count, [self._strings[n] for n in left.tolist()], repeat("/")), dtype=np.int64)
-        order = left[np.argsort(depth, kind="stable")]
-        swapped = [*self._strings, ""]  # [-1]: above a top node; a left node's parent is left or has no token
-        seps = self._seps
-        for n, p, name in zip(order.tolist(), self._parent[order].tolist(), self._leaf[order].tolist()):
-            swapped[n] = swapped[p] + seps[n] + leaf_swapped[name]
+    def _swapped(self, k: int, depth: np.ndarray, has_child: np.ndarray) -> np.ndarray:
+        """Per node, the node of its swapped path under pattern ``k`` (-1: no node; left
+        nodes only, the others -1), found level by level from the top (``depth`` and
+        ``has_child`` per node)."""
+        pattern, sides = self.patterns[k], self._node_sides[:, k]
+        swapped = np.full(len(sides), -1, dtype=np.int64)
+        left = np.flatnonzero(sides == 1)
+        left = left[np.argsort(depth[left], kind="stable")]
+        kept: dict[int, str] = {}  # the swapped path of a left node with children that is no node
+
+        def prefix(parent: int) -> str:
+            if parent < 0:
+                return ""
+            if sides[parent] != 1:  # no token: the parent itself
+                return self._string(parent)
+            return self._string(int(swapped[parent])) if swapped[parent] >= 0 else kept[parent]
+
+        levels = np.flatnonzero(np.diff(depth[left])) + 1
+        for level in np.split(left, levels):
+            for chunk in _chunked(level):
+                parents, first = np.unique(self._parent[chunk], return_inverse=True)
+                above = [prefix(p) for p in parents.tolist()]
+                cut = [self._string(n).rpartition("/") for n in chunk.tolist()]
+                leaves = _swapped_names(pattern, [leaf for _, _, leaf in cut])
+                strings = [above[a] + sep + leaf for a, (_, sep, _), leaf in zip(first.tolist(), cut, leaves)]
+                swapped[chunk] = nodes = self._index.find(strings)
+                for at in np.flatnonzero((nodes < 0) & has_child[chunk]).tolist():
+                    kept[int(chunk[at])] = strings[at]
         return swapped
 
-    def pair_rows(self) -> tuple[list[int], list[int], list[int]]:
+    def pair_rows(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """The name pairs as columns: left and right path indices and the index of the
-        pattern that paired them, ordered by the left index (:func:`pair_by_name`)."""
+        pattern that paired them, each shape (P,) int64, ordered by the left index
+        (:func:`pair_by_name`).  A pattern's left paths take their partners in index
+        order, each path in one pair at most: all at once when no two of them want the
+        same path, else one by one."""
+        rows = self._rows
+        empty = np.zeros(0, dtype=np.int64)
         if not self.sides.any():
-            return [], [], []
-        index = self._row_of if self._row_of is not None else {p: i for i, p in enumerate(self.paths)}
-        rows = len(self.paths)
-        node = self._node.tolist()
-        partner: dict[int, int] = {}
-        found = []
+            return empty, empty, empty
+        depth = _depths(self._parent)
+        has_child = np.zeros(len(depth), dtype=bool)
+        has_child[self._parent[self._parent >= 0]] = True
+        used = np.zeros(rows, dtype=bool)
+        found = [(empty, empty, empty)]
         for k in range(len(self.patterns)):
-            lefts = np.flatnonzero(self.sides[:, k] == 1).tolist()
-            swapped = self._swapped(k) if lefts else []
-            for i in lefts:
-                if i in partner:
-                    continue
-                j = index.get(swapped[node[i]])
-                if j is None or j >= rows or j == i or j in partner:
-                    continue
-                partner[i], partner[j] = j, i
-                found.append((i, j, k))
-        found.sort()
-        return [i for i, _, _ in found], [j for _, j, _ in found], [k for _, _, k in found]
+            lefts = np.flatnonzero(self.sides[:, k] == 1)
+            if not len(lefts):
+                continue
+            rights = self._swapped(k, depth, has_child)[lefts]
+            rights = np.where(rights < rows, rights, -1)  # a prefix that is no path
+            if self._index.last is not None:
+                rights = np.where(rights >= 0, self._index.last[rights], -1)  # the last of equal paths
+            keep = (rights >= 0) & (rights != lefts)
+            lefts, rights = lefts[keep], rights[keep]
+            keep = ~used[lefts] & ~used[rights]
+            lefts, rights = lefts[keep], rights[keep]
+            both = np.concatenate([lefts, rights])
+            if len(np.unique(both)) < len(both):  # some want the same path: in index order
+                keep = np.zeros(len(lefts), dtype=bool)
+                for at, (i, j) in enumerate(zip(lefts.tolist(), rights.tolist())):
+                    if not (used[i] or used[j]):
+                        used[i] = used[j] = keep[at] = True
+                lefts, rights = lefts[keep], rights[keep]
+            used[lefts] = used[rights] = True
+            found.append((lefts, rights, np.full(len(lefts), k, dtype=np.int64)))
+        lefts, rights, by = (np.concatenate(column) for column in zip(*found))
+        order = np.argsort(lefts, kind="stable")
+        return lefts[order], rights[order], by[order]
 
     def pairs(self) -> list[NamePair]:
         """:func:`pair_by_name` of the paths."""
         names = [p.name for p in self.patterns]
-        return [NamePair(i, j, names[k]) for i, j, k in zip(*self.pair_rows())]
+        return [NamePair(i, j, names[k]) for i, j, k in zip(*(c.tolist() for c in self.pair_rows()))]
 
 
 def side_token_masks(paths: Sequence[str], patterns: Sequence[SidePattern] = BUILTIN_PATTERNS) -> list[int]:

@@ -15,7 +15,7 @@ whose leaf names swap into each other pair when their parents are mirror images
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Iterator, Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -41,13 +41,51 @@ class Pair:
     position_error: float
 
 
+class Pairs(Sequence):
+    """The pairs of a :class:`Pairing` as columns, read as a sequence of :class:`Pair`
+    (each made on access: a million-prim rig keeps four arrays, not half a million
+    objects).
+
+    Attributes
+    ----------
+    left, right : ndarray of int64, shape (P,)
+        Joint indices.
+    method : ndarray of object (str), shape (P,)
+    position_error : ndarray of float64, shape (P,)
+    """
+
+    def __init__(self, left: np.ndarray, right: np.ndarray, method: np.ndarray, position_error: np.ndarray) -> None:
+        self.left, self.right, self.method, self.position_error = left, right, method, position_error
+
+    def __len__(self) -> int:
+        return len(self.left)
+
+    def __getitem__(self, k):
+        if isinstance(k, slice):
+            return [self[i] for i in range(*k.indices(len(self)))]
+        return Pair(int(self.left[k]), int(self.right[k]), self.method[k], float(self.position_error[k]))
+
+    def __iter__(self) -> Iterator[Pair]:
+        columns = (self.left.tolist(), self.right.tolist(), self.method.tolist(), self.position_error.tolist())
+        return (Pair(*row) for row in zip(*columns))
+
+    def __eq__(self, other) -> bool:
+        return isinstance(other, Sequence) and list(self) == list(other)
+
+    __hash__ = None
+
+    def __repr__(self) -> str:
+        return f"Pairs({list(self)!r})"
+
+
 @dataclass(frozen=True)
 class Pairing:
     """The pairs, the plane, and what stayed unpaired.
 
     Attributes
     ----------
-    pairs : list of Pair
+    pairs : Pairs
+        A sequence of :class:`Pair`, ordered by the left index.
     center : list of int
         Unpaired joints on the plane (their own mirror image).
     unpaired : list of int
@@ -71,15 +109,17 @@ class Pairing:
     tolerance: float
 
 
-def _pair_by_structure(paths, parent_index, candidates, mate: dict, rights: set, patterns, sided) -> list[tuple[int, int]]:
+def _pair_by_structure(paths, parent_index, candidates, mate: np.ndarray, is_right: np.ndarray, patterns,
+                       sided) -> list[tuple[int, int]]:
     """Pair, top-down, a left-named and a right-named joint when they are the only
     such unpaired children of two mirrored parents (HumanIK's ``Fight_LeftFoot`` and
     ``Fight_s_genrig_RightFoot`` under the paired legs, whatever their positions).
-    A pair's sides follow its parents' (``rights``: the right joints of the pairs so
-    far): below a right parent, the left-named child is the right one.  A joint with a
-    twin at its place below the other parent (``rightback_leg_geom`` and
-    ``back_leg_geom``) is left to its twin, never paired with a neighbour.  ``mate`` and
-    ``rights`` are updated with the new pairs; ``sided`` (shape (N,) bool) marks the
+    A pair's sides follow its parents' (``is_right``, shape (N,) bool: the right joints
+    of the pairs so far): below a right parent, the left-named child is the right one.
+    A joint with a twin at its place below the other parent (``rightback_leg_geom`` and
+    ``back_leg_geom``) is left to its twin, never paired with a neighbour.  ``mate``
+    (shape (N,) int: each joint's partner, itself for a center joint, -1 for none) and
+    ``is_right`` are updated with the new pairs; ``sided`` (shape (N,) bool) marks the
     paths with a side token (only those can have a sided leaf)."""
     free = set(candidates)
     sides = {i: side_of(paths[i].rsplit("/", 1)[-1], patterns) for i in free if sided[i]}
@@ -93,8 +133,8 @@ def _pair_by_structure(paths, parent_index, candidates, mate: dict, rights: set,
             if i in free:
                 by_parent.setdefault((int(parent_index[i]), side), []).append(i)
         for (parent, side), lefts in sorted(by_parent.items()):
-            partner = mate.get(parent)
-            if side != "left" or partner is None or partner == parent or len(lefts) != 1:
+            partner = int(mate[parent])
+            if side != "left" or partner < 0 or partner == parent or len(lefts) != 1:
                 continue
             named_right = by_parent.get((partner, "right"), [])
             if (
@@ -103,10 +143,10 @@ def _pair_by_structure(paths, parent_index, candidates, mate: dict, rights: set,
                 and named_right[0] in free
                 and not _twin_elsewhere(paths, parent_index, lefts[0], named_right[0], patterns)
             ):
-                i, j = (named_right[0], lefts[0]) if parent in rights else (lefts[0], named_right[0])
+                i, j = (named_right[0], lefts[0]) if is_right[parent] else (lefts[0], named_right[0])
                 found.append((i, j))
                 mate[i], mate[j] = j, i
-                rights.add(j)
+                is_right[j] = True
                 free -= {i, j}
                 changed = True
     return found
@@ -155,6 +195,12 @@ def _twin_elsewhere(paths, parent_index, i: int, j: int, patterns) -> bool:
     return False
 
 
+def _columns(pairs: list[tuple[int, int]], method: str) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """``(left, right)`` pairs as the columns :func:`find_pairs` gathers."""
+    rows = np.array(pairs, dtype=np.int64).reshape(-1, 2)
+    return rows[:, 0], rows[:, 1], np.full(len(rows), method, dtype=object)
+
+
 def find_pairs(
     paths: Sequence[str],
     parent_index: np.ndarray,
@@ -199,10 +245,8 @@ def find_pairs(
     tolerance = position_tolerance * size
     where = where or "rig"
     sides = PathSides(paths, patterns)
-    masks = sides.masks()
     lefts, rights, by = sides.pair_rows()
-    named = bool(lefts)
-    known = list(zip(lefts, rights))
+    named = len(lefts) > 0
     left, right = positions[lefts], positions[rights]
     sided = sides.sided()  # a side token under some pattern
     fitted = plane is None or str(plane) == "auto"
@@ -217,7 +261,8 @@ def find_pairs(
         fit = None
     result, places = None, None
     if geometric:
-        places = _places(paths, parent_index, masks, patterns, {i for pair in known for i in pair})
+        known = list(zip(lefts.tolist(), rights.tolist()))
+        places = _places(paths, parent_index, sides.masks(), patterns, {i for pair in known for i in pair})
     if fit is None:  # no names at all: the plane that pairs the most joints by position
         fit, result = _plane_by_position(parent_index, positions, offset, tolerance, sided, places, where)
     elif geometric:
@@ -225,42 +270,42 @@ def find_pairs(
         result = pair_by_position(parent_index, positions, known, fit.plane, fit.offset, tolerance, sign, sided, places)
 
     # the pairs as columns (left, right, method), in the order they are found
-    by_name = [f"name:{p.name}" for p in patterns]
-    methods = [by_name[k] for k in by]
+    columns = [(lefts, rights, np.array([f"name:{p.name}" for p in patterns], dtype=object)[by])]
     if result is not None:
-        lefts += [i for i, _, _ in result.pairs]
-        rights += [j for _, j, _ in result.pairs]
-        methods += ["geometric"] * len(result.pairs)
+        columns.append(_columns([(i, j) for i, j, _ in result.pairs], "geometric"))
         center, remaining = result.center, result.unpaired
     else:
         free = np.ones(len(paths), dtype=bool)
         free[lefts] = free[rights] = False
         center, remaining = [], np.flatnonzero(free).tolist()
-    mate = {i: i for i in center} | dict(zip(lefts, rights)) | dict(zip(rights, lefts))
-    structural = _pair_by_structure(paths, parent_index, remaining, mate, set(rights), patterns, sided)
-    lefts += [i for i, _ in structural]
-    rights += [j for _, j in structural]
-    methods += ["structure"] * len(structural)
-    remaining = [i for i in remaining if i not in mate]
+    mate = np.full(len(paths), -1, dtype=np.int64)  # each joint's partner (a center joint: itself)
+    mate[center] = center
+    paired_left, paired_right = (np.concatenate(c) for c in list(zip(*columns))[:2])
+    mate[paired_left], mate[paired_right] = paired_right, paired_left
+    is_right = np.zeros(len(paths), dtype=bool)
+    is_right[paired_right] = True
+    structural = _pair_by_structure(paths, parent_index, remaining, mate, is_right, patterns, sided)
+    columns.append(_columns(structural, "structure"))
+    remaining = [i for i in remaining if mate[i] < 0]
 
     def compatible(i: int, j: int) -> bool:
         pi, pj = int(parent_index[i]), int(parent_index[j])
-        return (pi < 0 and pj < 0) or (pi >= 0 and mate.get(pi) == pj)
+        return (pi < 0 and pj < 0) or (pi >= 0 and mate[pi] == pj)
 
     leaves = pair_by_leaf_name(paths, remaining, compatible, patterns)
-    lefts += [p.left for p in leaves]
-    rights += [p.right for p in leaves]
-    methods += [f"name:{p.pattern}" for p in leaves]
+    columns.append((np.array([p.left for p in leaves], dtype=np.int64), np.array([p.right for p in leaves], dtype=np.int64),
+                    np.array([f"name:{p.pattern}" for p in leaves], dtype=object)))
     leaf_paired = {i for p in leaves for i in (p.left, p.right)}
     unpaired = [i for i in remaining if i not in leaf_paired]
 
+    lefts, rights, methods = (np.concatenate(c) for c in zip(*columns))
     all_left, all_right = positions[lefts], positions[rights]
     if fitted and offset is None and len(lefts) > len(by):
         fit = PlaneFit(fit.plane, fit_offset(all_left, all_right, fit.plane), np.zeros(0))
     errors = plane_errors(all_left, all_right, fit.plane, fit.offset)
     fit = PlaneFit(fit.plane, fit.offset, errors)
-    order = np.argsort(np.array(lefts, dtype=np.int64), kind="stable").tolist()
-    pairs = [Pair(lefts[k], rights[k], methods[k], e) for k, e in zip(order, errors[order].tolist())]
+    order = np.argsort(lefts, kind="stable")
+    pairs = Pairs(lefts[order], rights[order], methods[order], errors[order])
     return Pairing(
         pairs=pairs,
         center=sorted(center),
