@@ -33,7 +33,7 @@ from usd_xform.mirror.convention import (
 from usd_xform.mirror.naming import patterns_for
 from usd_xform.mirror.pairing import POSITION_TOLERANCE, Pairing, find_pairs
 from usd_xform.mirror.skel import mirror_skeleton, skel_space_reference, write_skeleton
-from usd_xform.mirror.xform import XformRig, measured_spaces, mirror_xforms, xform_rig
+from usd_xform.mirror.xform import RowPaths, XformRig, measured_spaces, mirror_xforms, xform_rig
 
 
 class MirrorOptions(BaseModel):
@@ -177,8 +177,8 @@ class Rig:
 
     kind: str
     path: str
-    names: list  # what pairing reads (joint paths / prim paths below the root)
-    labels: list  # what reports show (joint paths / absolute prim paths)
+    names: list  # what pairing reads (joint paths / prim paths below the root; a RowPaths for Xforms)
+    labels: list  # what reports show (joint paths / absolute prim paths; a RowPaths for Xforms)
     parent_index: np.ndarray
     matrices: np.ndarray  # (N, 4, 4) skeleton space / root space
     skel: object = None  # usd_xform.read.SkeletonData for a skeleton
@@ -196,11 +196,11 @@ class RigMeasure:
 
     @property
     def lefts(self) -> np.ndarray:
-        return np.array([p.left for p in self.pairing.pairs], dtype=np.int64)
+        return self.pairing.pairs.left.copy()
 
     @property
     def rights(self) -> np.ndarray:
-        return np.array([p.right for p in self.pairing.pairs], dtype=np.int64)
+        return self.pairing.pairs.right.copy()
 
     def fit_of(self, mode: MirrorMode) -> ModeFit:
         return next(f for f in self.fits if f.mode is MirrorMode(mode))
@@ -245,7 +245,7 @@ def find_rigs(stage, options: MirrorOptions, xforms=None, skeletons=None) -> lis
     xforms = xforms if xforms is not None else read_stage(stage)
     xrig = xform_rig(xforms, options.root)
     spaces = measured_spaces(xforms, xrig, options.time)
-    labels = [xforms.paths[r] for r in xrig.rows]
+    labels = RowPaths(xforms.paths, xrig.rows)
     return [Rig("xform", xrig.root, xrig.names, labels, xrig.parent_index, spaces, xrig=xrig, xforms=xforms)]
 
 
@@ -282,10 +282,8 @@ def measure_rig(rig: Rig, options: MirrorOptions) -> RigMeasure:
         geometric=options.geometric,
         where=rig.path,
     )
-    rows = tuple(np.fromiter((getattr(p, side) for p in pairing.pairs), dtype=np.int64, count=len(pairing.pairs))
-                 for side in ("left", "right"))
     fits = fit_modes(rig.matrices, rig.matrices, pairing.plane.plane, pairing.plane.offset, options.angle_tolerance,
-                     rows=rows)
+                     rows=(pairing.pairs.left, pairing.pairs.right))
     return RigMeasure(rig, pairing, fits)
 
 

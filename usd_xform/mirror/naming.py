@@ -67,6 +67,7 @@ import re
 from collections.abc import Iterable, Sequence
 from dataclasses import dataclass
 from functools import cache
+from itertools import repeat
 
 import numpy as np
 
@@ -289,7 +290,7 @@ def _leaf_of(path: str) -> str:
 
 
 #: Strings per pass of :class:`PathSides` (bounds the temporary strings it makes).
-_CHUNK = 1 << 16
+_CHUNK = 1 << 14
 
 
 def _chunked(items: Sequence) -> Iterable[Sequence]:
@@ -301,28 +302,17 @@ def _hashes(strings: Iterable[str], count: int) -> np.ndarray:
     return np.fromiter(map(hash, strings), dtype=np.int64, count=count)
 
 
-def _depths(parent: np.ndarray) -> np.ndarray:
-    """Depth of each node of a forest given in any order (roots 0), by pointer jumping."""
-    depth = (parent >= 0).astype(np.int64)
-    up = parent.copy()
-    while len(live := np.flatnonzero(up >= 0)):
-        above = up[live]
-        depth[live] += depth[above]  # the distance to ``up``, then beyond it
-        up[live] = up[above]
-    return depth
-
-
 class _StringIndex:
     """The node of a string, without a dict of a million strings: the nodes' string
     hashes sorted, each hit checked against the node's string (the few nodes whose
     different strings share a hash are told apart by a dict of those alone).
 
-    ``string(n)`` gives node ``n``'s string; ``hashes`` their ``hash()``, shape (N,)
+    ``strings(nodes)`` gives the strings of a list of nodes; ``hashes`` their ``hash()``, shape (N,)
     int64.  Equal strings are found as the first node of them; ``last`` gives that
     node the last one (``None`` when all strings differ)."""
 
-    def __init__(self, string, hashes: np.ndarray) -> None:
-        self.string = string
+    def __init__(self, strings, hashes: np.ndarray) -> None:
+        self.strings = strings
         order = np.argsort(hashes, kind="stable")
         keys = hashes[order]
         self.last = None
@@ -331,8 +321,8 @@ class _StringIndex:
         if len(repeated):  # equal strings, or different strings of one hash: told apart by string
             shared = np.unique(np.concatenate([order[repeated], order[repeated + 1]]))
             groups: dict[int, dict[str, list[int]]] = {}
-            for n, h in zip(shared.tolist(), hashes[shared].tolist()):
-                groups.setdefault(h, {}).setdefault(string(n), []).append(n)
+            for n, h, text in zip(shared.tolist(), hashes[shared].tolist(), strings(shared.tolist())):
+                groups.setdefault(h, {}).setdefault(text, []).append(n)
             first, self.last = np.arange(len(hashes)), np.arange(len(hashes))
             for h, by_string in groups.items():
                 for nodes in by_string.values():
@@ -341,7 +331,7 @@ class _StringIndex:
                     self._clash[h] = {s: nodes[0] for s, nodes in by_string.items()}
             order = order[first[order] == order]
             keys = hashes[order]
-        self._keys, self._nodes = keys, order
+        self._keys, self._nodes = keys, order.astype(np.int32) if len(order) < 2**31 else order
 
     def find(self, strings: Sequence[str]) -> np.ndarray:
         """The node of each of ``strings``, -1 for none, shape (len(strings),) int64."""
@@ -351,7 +341,9 @@ class _StringIndex:
         at = np.minimum(np.searchsorted(self._keys, hashes), len(self._keys) - 1)
         nodes = np.where(self._keys[at] == hashes, self._nodes[at], -1)
         hits = np.flatnonzero(nodes >= 0)
-        same = np.fromiter(map(str.__eq__, [strings[k] for k in hits.tolist()], map(self.string, nodes[hits].tolist())),
+        found, at = np.unique(nodes[hits], return_inverse=True)  # each node's string made once (many children, one parent)
+        texts = self.strings(found.tolist())
+        same = np.fromiter(map(str.__eq__, [strings[k] for k in hits.tolist()], map(texts.__getitem__, at.tolist())),
                            dtype=bool, count=len(hits))
         for k in hits[~same].tolist():  # an equal hash of another string
             nodes[k] = self._clash.get(int(hashes[k]), {}).get(strings[k], -1)
@@ -393,27 +385,23 @@ class PathSides:
         self._rows = rows = len(paths)
         self._extra: list[str] = []  # the prefixes that are no path
         hashes = _hashes(paths, rows)
-        self._index = _StringIndex(self._string, hashes)
-        parents, found = [], range(rows)  # the nodes whose parents are to find, per pass
-        while len(found):
-            parent = np.concatenate([np.zeros(0, dtype=np.int64), *(self._find_parents(chunk) for chunk in _chunked(found))])
-            parents.append(parent)
-            missing = np.flatnonzero(parent == -2)
-            if not len(missing):
-                break
-            prefixes = list(dict.fromkeys(_parent_of(self._string(n)) for n in np.asarray(found)[missing].tolist()))
-            start = rows + len(self._extra)
-            self._extra += prefixes
-            hashes = np.concatenate([hashes, _hashes(prefixes, len(prefixes))])
-            self._index = _StringIndex(self._string, hashes)
-            parent[missing] = self._index.find([_parent_of(self._string(n)) for n in np.asarray(found)[missing].tolist()])
-            found = range(start, start + len(prefixes))
-        self._parent = np.concatenate(parents) if parents else np.zeros(0, dtype=np.int64)
-        count = len(self._parent)
-        leaf_sides = np.zeros((count, len(patterns)), dtype=np.int8)
-        for start in range(0, count, _CHUNK):
-            leaves = [_leaf_of(self._string(n)) for n in range(start, min(start + _CHUNK, count))]
-            leaf_sides[start:start + len(leaves)] = _name_sides(leaves, patterns)
+        self._index = _StringIndex(self._strings, hashes)
+        parts = []  # per pass over new nodes: their parents, depths and leaves' sides
+        start, stop = 0, rows
+        while start < stop:
+            part, missing = self._read_nodes(start, stop)
+            parts.append(part)
+            prefixes = list(dict.fromkeys(prefix for _, prefix in missing))
+            if prefixes:
+                self._extra += prefixes
+                hashes = np.concatenate([hashes, _hashes(prefixes, len(prefixes))])
+                self._index = _StringIndex(self._strings, hashes)
+                part[0][[at for at, _ in missing]] = self._index.find([prefix for _, prefix in missing])
+            start, stop = stop, rows + len(self._extra)
+        del hashes
+        self._parent, self._depth, leaf_sides = (
+            column[0] if len(column) == 1 else np.concatenate(column) for column in zip(*parts)
+        ) if parts else (np.zeros(0, dtype=np.int64), np.zeros(0, dtype=np.int32), np.zeros((0, len(patterns)), np.int8))
         self._node_sides = self._carried(leaf_sides)
         self.sides = self._node_sides[:rows]
         self._empty = [bool(p.regex.search("")) for p in patterns]
@@ -421,26 +409,54 @@ class PathSides:
     def _string(self, node: int) -> str:
         return self.paths[node] if node < self._rows else self._extra[node - self._rows]
 
-    def _find_parents(self, nodes: Sequence[int]) -> np.ndarray:
-        """The parent node of each of ``nodes``: -1 at the top, -2 for a prefix that is no node yet."""
-        prefixes = [_parent_of(self._string(n)) for n in nodes]
-        parent = self._index.find(prefixes)
-        top = np.fromiter(map(operator.not_, prefixes), dtype=bool, count=len(prefixes))
-        return np.where(top, -1, np.where(parent < 0, -2, parent))
+    def _strings(self, nodes: list[int]) -> list[str]:
+        if not nodes or max(nodes) < self._rows:
+            return list(map(self.paths.__getitem__, nodes))
+        return list(map(self._string, nodes))
+
+    def _read_nodes(self, start: int, stop: int) -> tuple[tuple[np.ndarray, np.ndarray, np.ndarray], list]:
+        """Nodes ``start`` to ``stop``, a chunk of strings at a time: their parent nodes
+        (-1 at the top), depths (the parents' plus one; ``/`` separators, a leading one
+        not counted) and leaves' sides (:func:`_name_sides`), and the ``(position,
+        prefix)`` of those whose parent prefix is no node yet (parent -2 until found)."""
+        count = stop - start
+        parent = np.empty(count, dtype=np.int64)
+        depth = np.empty(count, dtype=np.int32)
+        sides = np.empty((count, len(self.patterns)), dtype=np.int8)
+        missing = []
+        for at in range(0, count, _CHUNK):
+            first, last = start + at, min(start + at + _CHUNK, stop)  # all paths, or all prefixes
+            strings = list(self.paths[first:last] if last <= self._rows else self._extra[first - self._rows:last - self._rows])
+            cut = [string.rpartition("/") for string in strings]
+            prefixes = [head for head, _, _ in cut]
+            found = self._index.find(prefixes)
+            top = np.fromiter(map(operator.not_, prefixes), dtype=bool, count=len(prefixes))
+            found[top] = -1
+            for k in np.flatnonzero((found < 0) & ~top).tolist():
+                missing.append((at + k, prefixes[k]))
+                found[k] = -2
+            end = at + len(strings)
+            parent[at:end] = found
+            depth[at:end] = np.fromiter(map(str.count, strings, repeat("/")), dtype=np.int32, count=len(strings))
+            depth[at:end] -= np.fromiter(map(str.startswith, strings, repeat("/")), dtype=bool, count=len(strings))
+            sides[at:end] = _name_sides([leaf for _, _, leaf in cut], self.patterns)
+        return (parent, depth, sides), missing
 
     def _carried(self, sides: np.ndarray) -> np.ndarray:
-        """Each node's side: its outermost component's with a side (pointer jumping
-        over ``parent``; ``sides`` as the leaves give them, shape (nodes, patterns))."""
-        if not sides.any():
+        """Each node's side: its outermost component's with a side (``sides`` as the
+        leaves give them, shape (nodes, patterns), carried down level by level, in place)."""
+        carried = sides.any(axis=1)  # whether a node has a side under some pattern (so far)
+        if not carried.any():
             return sides
-        count = len(sides)
-        sides = np.concatenate([sides, np.zeros((1, sides.shape[1]), dtype=sides.dtype)])
-        up = np.append(np.where(self._parent < 0, count, self._parent), count)
-        while (up < count).any():
-            above = sides[up]  # the outermost side from up (excluded) ... to the node
-            sides = np.where(above != 0, above, sides)
-            up = up[up]
-        return sides[:count]
+        order = np.argsort(self._depth, kind="stable")
+        for level in np.split(order, np.flatnonzero(np.diff(self._depth[order])) + 1)[1:]:  # below the top
+            parents = self._parent[level]
+            below = np.flatnonzero(carried[parents])  # only below a sided parent does anything change
+            if len(below):
+                nodes, above = level[below], sides[parents[below]]
+                sides[nodes] = np.where(above != 0, above, sides[nodes])
+                carried[nodes] = True
+        return sides
 
     def sided(self) -> np.ndarray:
         """Whether each path has a side token of some pattern, shape (len(paths),) bool."""
@@ -462,7 +478,7 @@ class PathSides:
         nodes only, the others -1), found level by level from the top (``depth`` and
         ``has_child`` per node)."""
         pattern, sides = self.patterns[k], self._node_sides[:, k]
-        swapped = np.full(len(sides), -1, dtype=np.int64)
+        swapped = np.full(len(sides), -1, dtype=np.int64 if len(sides) >= 2**31 else np.int32)
         left = np.flatnonzero(sides == 1)
         left = left[np.argsort(depth[left], kind="stable")]
         kept: dict[int, str] = {}  # the swapped path of a left node with children that is no node
@@ -479,7 +495,7 @@ class PathSides:
             for chunk in _chunked(level):
                 parents, first = np.unique(self._parent[chunk], return_inverse=True)
                 above = [prefix(p) for p in parents.tolist()]
-                cut = [self._string(n).rpartition("/") for n in chunk.tolist()]
+                cut = [string.rpartition("/") for string in self._strings(chunk.tolist())]
                 leaves = _swapped_names(pattern, [leaf for _, _, leaf in cut])
                 strings = [above[a] + sep + leaf for a, (_, sep, _), leaf in zip(first.tolist(), cut, leaves)]
                 swapped[chunk] = nodes = self._index.find(strings)
@@ -497,7 +513,7 @@ class PathSides:
         empty = np.zeros(0, dtype=np.int64)
         if not self.sides.any():
             return empty, empty, empty
-        depth = _depths(self._parent)
+        depth = self._depth
         has_child = np.zeros(len(depth), dtype=bool)
         has_child[self._parent[self._parent >= 0]] = True
         used = np.zeros(rows, dtype=bool)
@@ -514,8 +530,9 @@ class PathSides:
             lefts, rights = lefts[keep], rights[keep]
             keep = ~used[lefts] & ~used[rights]
             lefts, rights = lefts[keep], rights[keep]
-            both = np.concatenate([lefts, rights])
-            if len(np.unique(both)) < len(both):  # some want the same path: in index order
+            wanted = np.zeros(rows, dtype=bool)
+            wanted[rights] = True
+            if wanted.sum() < len(rights) or wanted[lefts].any():  # some want the same path: in index order
                 keep = np.zeros(len(lefts), dtype=bool)
                 for at, (i, j) in enumerate(zip(lefts.tolist(), rights.tolist())):
                     if not (used[i] or used[j]):

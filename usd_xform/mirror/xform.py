@@ -13,6 +13,7 @@ default time when none of them is animated.
 
 from __future__ import annotations
 
+from collections.abc import Iterator, Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -21,6 +22,50 @@ from usd_xform.conventions import MirrorMode, Plane
 from usd_xform.errors import TargetError
 from usd_xform.mirror.pose import mirror_targets, repose
 from usd_xform.xmath import affine_inverse, mirror_matrix
+
+
+class RowPaths(Sequence):
+    """The paths of rows of a :class:`usd_xform.read.StageXforms`, each without its
+    first ``cut`` characters, made on access: a million-prim rig keeps its row array,
+    not a million strings (``cut=0`` gives the stage's own path strings).
+
+    Parameters
+    ----------
+    paths : list of str
+        ``StageXforms.paths``.
+    rows : ndarray of int, shape (M,)
+        Ascending rows.
+    cut : int
+    """
+
+    _CHUNK = 1 << 16
+
+    def __init__(self, paths: list, rows: np.ndarray, cut: int = 0) -> None:
+        self._paths, self._rows, self._cut = paths, rows, cut
+        self._every = len(rows) == len(paths)  # ascending distinct rows: all of them, in order
+
+    def __len__(self) -> int:
+        return len(self._rows)
+
+    def __getitem__(self, i):
+        cut = self._cut
+        if isinstance(i, slice):
+            paths = self._paths[i] if self._every else [self._paths[r] for r in self._rows[i].tolist()]
+            return [p[cut:] for p in paths] if cut else paths
+        return self._paths[i if self._every else int(self._rows[i])][cut:]
+
+    def __iter__(self) -> Iterator[str]:
+        cut = self._cut
+        if self._every:
+            yield from (p[cut:] for p in self._paths) if cut else self._paths
+            return
+        for start in range(0, len(self._rows), self._CHUNK):
+            yield from (self._paths[r][cut:] for r in self._rows[start:start + self._CHUNK].tolist())
+
+    def __eq__(self, other) -> bool:
+        return isinstance(other, Sequence) and list(self) == list(other)
+
+    __hash__ = None
 
 
 @dataclass(frozen=True)
@@ -33,8 +78,8 @@ class XformRig:
         The root prim path (``/`` for the whole stage).
     rows : ndarray of int, shape (M,)
         Rows of the rig's prims in the StageXforms, parents first.
-    names : list of str
-        Their paths relative to the root (what name pairing reads).
+    names : RowPaths
+        Their paths relative to the root (what name pairing reads), a sequence of str.
     parent_index : ndarray of int, shape (M,)
         Parent within the rig; -1 when the parent is outside it or the prim resets
         the xform stack.
@@ -68,7 +113,8 @@ def xform_rig(xforms, root: str | None = None) -> XformRig:
         if not prim or not prim.IsValid():
             raise TargetError(f"--root {root}: no such prim")
     prefix = "/" if root == "/" else root + "/"
-    rows = np.array([i for i, p in enumerate(xforms.paths) if p.startswith(prefix) and p != root], dtype=np.int64)
+    paths = xforms.paths
+    rows = np.flatnonzero(np.fromiter((p.startswith(prefix) and p != root for p in paths), dtype=bool, count=len(paths)))
     if not len(rows):
         raise TargetError(f"--root {root}: no Xformable prims below it")
     local_row = np.full(len(xforms.paths), -1, dtype=np.int64)
@@ -80,13 +126,13 @@ def xform_rig(xforms, root: str | None = None) -> XformRig:
     outer = np.where((parent_index < 0) & ~resets, parents, -1)
     root_row = -1
     path = root
-    while path not in ("", "/"):
-        if path in xforms.paths:
-            root_row = xforms.index(path)
+    while path not in ("", "/"):  # one scan of the paths per ancestor (no index of every path)
+        try:
+            root_row = paths.index(path)
             break
-        path = path.rsplit("/", 1)[0]
-    names = [xforms.paths[r][len(prefix) :] for r in rows]
-    return XformRig(root, rows, names, parent_index, outer, root_row)
+        except ValueError:
+            path = path.rsplit("/", 1)[0]
+    return XformRig(root, rows, RowPaths(paths, rows, len(prefix)), parent_index, outer, root_row)
 
 
 def rig_spaces(xforms, rig: XformRig, time: float | None = None) -> tuple[np.ndarray, np.ndarray]:

@@ -84,12 +84,12 @@ def check(ctx: CheckContext) -> Iterable[Finding]:
         follow = f"{fit.count}/{len(fit.angles)}"  # once: counting is a pass over every pair
         position_limit = POSITION_TOLERANCE * pairing.size
         plane = pairing.plane
-        for k, pair in enumerate(pairing.pairs):
-            angle = float(fit.angles[k])
-            bad_angle = not np.isfinite(angle) or angle > fit.tolerance
-            bad_position = pair.position_error > position_limit
-            if not (bad_angle or bad_position):
-                continue
+        angles = np.asarray(fit.angles, dtype=np.float64)
+        bad_angles = ~np.isfinite(angles) | (angles > fit.tolerance)
+        bad_positions = pairing.pairs.position_error > position_limit
+        for k in np.flatnonzero(bad_angles | bad_positions).tolist():  # only the reported pairs as objects
+            pair, angle = pairing.pairs[k], float(angles[k])
+            bad_angle, bad_position = bool(bad_angles[k]), bool(bad_positions[k])
             left, right = rig.labels[pair.left], rig.labels[pair.right]
             parts = []
             if bad_angle:
