@@ -256,9 +256,15 @@ def _validate(rig: Rig) -> None:
     bad = np.flatnonzero(parents >= np.arange(len(parents)))
     if len(bad):
         raise UsageError(f"{rig.path}: invalid joint order: {rig.labels[bad[0]]} is listed before its parent")
-    broken = np.flatnonzero(~np.isfinite(rig.matrices).all(axis=(1, 2)))
+    chunks = range(0, len(rig.matrices), _FINITE_CHUNK)  # bounded temporaries on a million-prim rig
+    broken = np.flatnonzero(np.concatenate([np.zeros(0, dtype=bool), *(
+        ~np.isfinite(rig.matrices[k:k + _FINITE_CHUNK]).all(axis=(1, 2)) for k in chunks)]))
     if len(broken):
         raise UsageError(f"{rig.path}: non-finite transform on {rig.labels[broken[0]]} ({len(broken)} joints)")
+
+
+#: Matrices per finiteness test in :func:`_validate`.
+_FINITE_CHUNK = 1 << 16
 
 
 def measure_rig(rig: Rig, options: MirrorOptions) -> RigMeasure:

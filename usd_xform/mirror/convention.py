@@ -191,7 +191,7 @@ def fit_modes(
 
 #: Pairs measured per batch in :func:`fit_modes` (its temporaries are a few (K, 4, 4)
 #: arrays per mode).
-_PAIRS_CHUNK = 1 << 16
+_PAIRS_CHUNK = 1 << 14
 
 
 def choose_mode(fits: list[ModeFit], min_fraction: float = MIN_FIT_FRACTION, where: str = "") -> MirrorMode:

@@ -246,9 +246,11 @@ def find_pairs(
     where = where or "rig"
     sides = PathSides(paths, patterns)
     lefts, rights, by = sides.pair_rows()
+    sided = sides.sided()  # a side token under some pattern
+    masks = sides.masks() if geometric else None
+    del sides  # its arrays are a few per path
     named = len(lefts) > 0
     left, right = positions[lefts], positions[rights]
-    sided = sides.sided()  # a side token under some pattern
     fitted = plane is None or str(plane) == "auto"
     if not fitted:
         fit = PlaneFit(Plane(plane), float(offset or 0.0), np.zeros(0))
@@ -262,12 +264,13 @@ def find_pairs(
     result, places = None, None
     if geometric:
         known = list(zip(lefts.tolist(), rights.tolist()))
-        places = _places(paths, parent_index, sides.masks(), patterns, {i for pair in known for i in pair})
+        places = _places(paths, parent_index, masks, patterns, {i for pair in known for i in pair})
     if fit is None:  # no names at all: the plane that pairs the most joints by position
         fit, result = _plane_by_position(parent_index, positions, offset, tolerance, sided, places, where)
     elif geometric:
         sign = -1.0 if named and np.median(left[:, fit.plane.normal_axis] - fit.offset) < 0 else 1.0
         result = pair_by_position(parent_index, positions, known, fit.plane, fit.offset, tolerance, sign, sided, places)
+    del left, right, masks, places  # done with: the positions are gathered again below, with the other pairs
 
     # the pairs as columns (left, right, method), in the order they are found
     columns = [(lefts, rights, np.array([f"name:{p.name}" for p in patterns], dtype=object)[by])]

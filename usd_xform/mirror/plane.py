@@ -92,7 +92,15 @@ class PlaneFit:
 
 def plane_errors(left: np.ndarray, right: np.ndarray, plane: Plane, offset: float = 0.0) -> np.ndarray:
     """``|reflect(left) - right|`` per pair; ``left``, ``right`` shape (K, 3) -> (K,)."""
-    return np.linalg.norm(reflect_points(left, plane, offset) - np.asarray(right, dtype=np.float64), axis=-1)
+    left, right = np.asarray(left, dtype=np.float64), np.asarray(right, dtype=np.float64)
+    if left.ndim != 2 or len(left) <= _ERRORS_CHUNK:
+        return np.linalg.norm(reflect_points(left, plane, offset) - right, axis=-1)
+    return np.concatenate([plane_errors(left[k:k + _ERRORS_CHUNK], right[k:k + _ERRORS_CHUNK], plane, offset)
+                           for k in range(0, len(left), _ERRORS_CHUNK)])
+
+
+#: Pairs per batch of :func:`plane_errors` (bounded temporaries at half a million pairs).
+_ERRORS_CHUNK = 1 << 14
 
 
 def fit_offset(left: np.ndarray, right: np.ndarray, plane: Plane) -> float:
