@@ -1,5 +1,6 @@
 """The batched arrays the rules share, computed once per file and cached on the
-:class:`~usd_xform.check.rules.CheckContext`.
+:class:`~usd_xform.check.rules.CheckContext` (the prim worlds, which one rule reads, are
+not kept: :func:`world_rows`).
 
 Everything a matrix rule looks at is a :class:`MatrixRows`: a stack of (R, 4, 4)
 matrices with, per row, where it comes from (prim, joint, attribute, time).  One call
@@ -362,50 +363,48 @@ def _local_flags_at(xf, time: float, default: tuple, ctx: CheckContext) -> tuple
 
 def world_rows(ctx: CheckContext) -> WorldRows:
     """Every prim world matrix to check, with its local's orthogonality and the
-    ancestor a shear would come from."""
-
-    def compute(ctx: CheckContext) -> WorldRows:
-        xf = ctx.xforms
-        n = len(xf)
-        parent = _effective_parents(ctx)
-        levels = _levels(parent)
-        local = local_rows(ctx)
-        parts: list[tuple[float, np.ndarray]] = []
-        for t, members in _by_time(local.time):
-            has = np.zeros(n, dtype=bool)
-            has[local.prim_index[members]] = True
-            if np.isnan(t):
-                authored = _propagate(xf.default_authored, parent, levels, np.logical_and)
-                rows = np.flatnonzero(_propagate(has, parent, levels, np.logical_or) & authored)
-            else:
-                rows = np.flatnonzero(_propagate(has, parent, levels, np.logical_or))
-            parts.append((t, rows))
-        rows = np.concatenate([np.zeros(0, dtype=np.int64), *(r for _, r in parts)])
-        times = np.concatenate([np.zeros(0), *(np.full(len(r), t) for t, r in parts)])
-        orthogonal = np.empty(len(rows), dtype=bool)
-        ancestor = np.empty(len(rows), dtype=np.int64)
-        start = 0
-        default = _local_flags(xf.local(), ctx)
-        for t, members in parts:
-            stop = start + len(members)
-            time = _time(t)
-            sheared, non_finite, flags = default if time is None else _local_flags_at(xf, time, default, ctx)
-            orthogonal[start:stop] = ~sheared[members] & ~non_finite[members]
-            ancestor[start:stop] = _nearest_flagged_ancestor(flags, parent)[members]
-            start = stop
-        paths = _paths(ctx)
-        return WorldRows(
-            what="world matrix",
-            matrices=GatheredMatrices(rows, times, xf.world_of),
-            prim=paths[rows] if len(rows) else np.zeros(0, dtype=object),
-            time=times,
-            ctx=ctx,
-            prim_index=rows,
-            local_orthogonal=orthogonal,
-            ancestor=ancestor,
-        )
-
-    return ctx.shared("world_rows", compute)
+    ancestor a shear would come from.  Not cached on the context: one rule reads them
+    (``sheared-world``), and the rows and their metrics are about 60 bytes a row, which
+    a million-prim check would keep through every later rule."""
+    xf = ctx.xforms
+    n = len(xf)
+    parent = _effective_parents(ctx)
+    levels = _levels(parent)
+    local = local_rows(ctx)
+    parts: list[tuple[float, np.ndarray]] = []
+    for t, members in _by_time(local.time):
+        has = np.zeros(n, dtype=bool)
+        has[local.prim_index[members]] = True
+        if np.isnan(t):
+            authored = _propagate(xf.default_authored, parent, levels, np.logical_and)
+            rows = np.flatnonzero(_propagate(has, parent, levels, np.logical_or) & authored)
+        else:
+            rows = np.flatnonzero(_propagate(has, parent, levels, np.logical_or))
+        parts.append((t, rows))
+    rows = np.concatenate([np.zeros(0, dtype=np.int64), *(r for _, r in parts)])
+    times = np.concatenate([np.zeros(0), *(np.full(len(r), t) for t, r in parts)])
+    orthogonal = np.empty(len(rows), dtype=bool)
+    ancestor = np.empty(len(rows), dtype=np.int64)
+    start = 0
+    default = _local_flags(xf.local(), ctx)
+    for t, members in parts:
+        stop = start + len(members)
+        time = _time(t)
+        sheared, non_finite, flags = default if time is None else _local_flags_at(xf, time, default, ctx)
+        orthogonal[start:stop] = ~sheared[members] & ~non_finite[members]
+        ancestor[start:stop] = _nearest_flagged_ancestor(flags, parent)[members]
+        start = stop
+    paths = _paths(ctx)
+    return WorldRows(
+        what="world matrix",
+        matrices=GatheredMatrices(rows, times, xf.world_of),
+        prim=paths[rows] if len(rows) else np.zeros(0, dtype=object),
+        time=times,
+        ctx=ctx,
+        prim_index=rows,
+        local_orthogonal=orthogonal,
+        ancestor=ancestor,
+    )
 
 
 # -- skeletons --------------------------------------------------------------------

@@ -82,10 +82,11 @@ class XformRig:
         Their paths relative to the root (what name pairing reads), a sequence of str.
     parent_index : ndarray of int, shape (M,)
         Parent within the rig; -1 when the parent is outside it or the prim resets
-        the xform stack.
+        the xform stack (for the whole stage without resets, the StageXforms' own
+        array, read-only).
     outer_parent : ndarray of int, shape (M,)
         For rig roots, the StageXforms row of the parent outside the rig (-1 for
-        none or a reset).
+        none or a reset; for the whole stage without resets, a read-only -1 view).
     root_row : int
         Row of the root (or its nearest Xformable ancestor), -1 for none.
     """
@@ -117,13 +118,19 @@ def xform_rig(xforms, root: str | None = None) -> XformRig:
     rows = np.flatnonzero(np.fromiter((p.startswith(prefix) and p != root for p in paths), dtype=bool, count=len(paths)))
     if not len(rows):
         raise TargetError(f"--root {root}: no Xformable prims below it")
-    local_row = np.full(len(xforms.paths), -1, dtype=np.int64)
-    local_row[rows] = np.arange(len(rows))
-    parents = np.asarray(xforms.parent_index, dtype=np.int64)[rows]
-    resets = np.asarray(xforms.resets, dtype=bool)[rows]
-    parent_index = np.where(parents >= 0, local_row[np.maximum(parents, 0)], -1)
-    parent_index[resets] = -1
-    outer = np.where((parent_index < 0) & ~resets, parents, -1)
+    parents = np.asarray(xforms.parent_index, dtype=np.int64)
+    resets = np.asarray(xforms.resets, dtype=bool)
+    if len(rows) == len(paths) and not resets.any():  # the whole stage: its parents (read-only), none outside
+        parent_index = parents.view()
+        parent_index.flags.writeable = False
+        outer = np.broadcast_to(np.int64(-1), rows.shape)
+    else:
+        local_row = np.full(len(paths), -1, dtype=np.int64)
+        local_row[rows] = np.arange(len(rows))
+        parents, resets = parents[rows], resets[rows]
+        parent_index = np.where(parents >= 0, local_row[np.maximum(parents, 0)], -1)
+        parent_index[resets] = -1
+        outer = np.where((parent_index < 0) & ~resets, parents, -1)
     root_row = -1
     path = root
     while path not in ("", "/"):  # one scan of the paths per ancestor (no index of every path)
