@@ -10,7 +10,7 @@ from usd_xform.errors import UsageError
 from usd_xform.mirror.geometric import depths, near_pairs, pair_by_position
 from usd_xform.mirror.naming import BUILTIN_PATTERNS
 from usd_xform.mirror.pairing import find_pairs
-from usd_xform.mirror.plane import fit_plane, reflect_points, rig_size
+from usd_xform.mirror.plane import fit_plane, plane_errors, reflect_points, rig_size
 
 RNG = np.random.default_rng(22)
 
@@ -236,3 +236,19 @@ def test_a_side_word_without_its_twin_by_name_pairs_with_its_place_not_a_neighbo
         expected[("torso/left_back_leg/back_leg_geom", "torso/right_back_leg/rightback_leg_geom")] = "geometric"
     assert methods == expected
     assert 4 in pairing.unpaired
+
+
+def test_plane_errors_in_batches_equal_the_whole():
+    """plane_errors measures (and with ``rows`` gathers) large inputs a batch at a time:
+    the batches joined are the one-shot errors, bit for bit."""
+    from usd_xform.mirror.plane import _ERRORS_CHUNK
+
+    rng = np.random.default_rng(4)
+    n = 2 * _ERRORS_CHUNK + 7
+    left, right = rng.normal(size=(n, 3)) * 10, rng.normal(size=(n, 3)) * 10
+    whole = np.linalg.norm(reflect_points(left, Plane.XZ, 0.3) - right, axis=-1)
+    assert np.array_equal(plane_errors(left, right, Plane.XZ, 0.3), whole)
+    points = np.concatenate([left, right])
+    lefts, rights = rng.permutation(n), rng.permutation(n) + n
+    rows = plane_errors(points, points, Plane.XZ, 0.3, rows=(lefts, rights))
+    assert np.array_equal(rows, np.linalg.norm(reflect_points(points[lefts], Plane.XZ, 0.3) - points[rights], axis=-1))

@@ -302,10 +302,9 @@ def find_pairs(
     unpaired = [i for i in remaining if i not in leaf_paired]
 
     lefts, rights, methods = (np.concatenate(c) for c in zip(*columns))
-    all_left, all_right = positions[lefts], positions[rights]
     if fitted and offset is None and len(lefts) > len(by):
-        fit = PlaneFit(fit.plane, fit_offset(all_left, all_right, fit.plane), np.zeros(0))
-    errors = plane_errors(all_left, all_right, fit.plane, fit.offset)
+        fit = PlaneFit(fit.plane, fit_offset(positions[lefts], positions[rights], fit.plane), np.zeros(0))
+    errors = plane_errors(positions, positions, fit.plane, fit.offset, rows=(lefts, rights))
     fit = PlaneFit(fit.plane, fit.offset, errors)
     order = np.argsort(lefts, kind="stable")
     pairs = Pairs(lefts[order], rights[order], methods[order], errors[order])

@@ -90,13 +90,21 @@ class PlaneFit:
         return float(np.sqrt(np.mean(self.errors**2))) if self.errors.size else 0.0
 
 
-def plane_errors(left: np.ndarray, right: np.ndarray, plane: Plane, offset: float = 0.0) -> np.ndarray:
-    """``|reflect(left) - right|`` per pair; ``left``, ``right`` shape (K, 3) -> (K,)."""
+def plane_errors(left: np.ndarray, right: np.ndarray, plane: Plane, offset: float = 0.0,
+                 rows: tuple[np.ndarray, np.ndarray] | None = None) -> np.ndarray:
+    """``|reflect(left) - right|`` per pair; ``left``, ``right`` shape (K, 3) -> (K,).
+    With ``rows`` (two int arrays of shape (K,)), ``left`` and ``right`` are any (N, 3)
+    points and the pairs are ``left[rows[0][k]]``, ``right[rows[1][k]]``.  Large inputs
+    are measured (and gathered) a batch at a time."""
     left, right = np.asarray(left, dtype=np.float64), np.asarray(right, dtype=np.float64)
-    if left.ndim != 2 or len(left) <= _ERRORS_CHUNK:
+    if rows is None and (left.ndim != 2 or len(left) <= _ERRORS_CHUNK):
         return np.linalg.norm(reflect_points(left, plane, offset) - right, axis=-1)
-    return np.concatenate([plane_errors(left[k:k + _ERRORS_CHUNK], right[k:k + _ERRORS_CHUNK], plane, offset)
-                           for k in range(0, len(left), _ERRORS_CHUNK)])
+    batches = [slice(k, k + _ERRORS_CHUNK) for k in range(0, len(left) if rows is None else len(rows[0]), _ERRORS_CHUNK)]
+    if rows is None:
+        pairs = ((left[batch], right[batch]) for batch in batches)
+    else:
+        pairs = ((left[rows[0][batch]], right[rows[1][batch]]) for batch in batches)
+    return np.concatenate([np.zeros(0), *(plane_errors(a, b, plane, offset) for a, b in pairs)])
 
 
 #: Pairs per batch of :func:`plane_errors` (bounded temporaries at half a million pairs).
