@@ -281,21 +281,8 @@ def _name_sides(names: list[str], patterns: Sequence[SidePattern]) -> np.ndarray
     return sides if len(distinct) == len(keys) else sides[[row[key] for key in keys]]
 
 
-def _parent_of(path: str) -> str:
-    return path.rpartition("/")[0]
-
-
-def _leaf_of(path: str) -> str:
-    return path.rpartition("/")[2]
-
-
 #: Strings per pass of :class:`PathSides` (bounds the temporary strings it makes).
 _CHUNK = 1 << 14
-
-
-def _chunked(items: Sequence) -> Iterable[Sequence]:
-    for start in range(0, len(items), _CHUNK):
-        yield items[start:start + _CHUNK]
 
 
 def _hashes(strings: Iterable[str], count: int) -> np.ndarray:
@@ -307,9 +294,9 @@ class _StringIndex:
     hashes sorted, each hit checked against the node's string (the few nodes whose
     different strings share a hash are told apart by a dict of those alone).
 
-    ``strings(nodes)`` gives the strings of a list of nodes; ``hashes`` their ``hash()``, shape (N,)
-    int64.  Equal strings are found as the first node of them; ``last`` gives that
-    node the last one (``None`` when all strings differ)."""
+    ``strings(nodes)`` gives the strings of a list of nodes; ``hashes`` are the nodes'
+    ``hash()``, shape (N,) int64.  Equal strings are found as the first node of them;
+    ``last`` gives that node the last one (``None`` when all strings differ)."""
 
     def __init__(self, strings, hashes: np.ndarray) -> None:
         self.strings = strings
@@ -341,8 +328,8 @@ class _StringIndex:
         at = np.minimum(np.searchsorted(self._keys, hashes), len(self._keys) - 1)
         nodes = np.where(self._keys[at] == hashes, self._nodes[at], -1)
         hits = np.flatnonzero(nodes >= 0)
-        found, at = np.unique(nodes[hits], return_inverse=True)  # each node's string made once (many children, one parent)
-        texts = self.strings(found.tolist())
+        found, at = np.unique(nodes[hits], return_inverse=True)  # each node's string made once:
+        texts = self.strings(found.tolist())  # many children ask for one parent
         same = np.fromiter(map(str.__eq__, [strings[k] for k in hits.tolist()], map(texts.__getitem__, at.tolist())),
                            dtype=bool, count=len(hits))
         for k in hits[~same].tolist():  # an equal hash of another string
@@ -359,8 +346,8 @@ class PathSides:
     has its parent node (-1 at the top), found by the hash of its parent prefix
     (:class:`_StringIndex`), and its leaf's sides (:func:`_name_sides`, the leaves
     cut and read a chunk of nodes at a time).  A node's side under a pattern is its
-    parent's when the parent has one, else its leaf's; it is carried down all levels
-    at once by pointer jumping over arrays of shape (nodes, patterns).  The swapped
+    parent's when the parent has one, else its leaf's; it is carried down level by
+    level over arrays of shape (nodes, patterns), only below sided parents.  The swapped
     path of a left node is its parent's swapped path (or the parent itself, which then
     has no token) and its swapped leaf (:func:`_swapped_names`); it is made level by
     level, a chunk at a time, and only its node is kept (the string too for the few
@@ -492,7 +479,7 @@ class PathSides:
 
         levels = np.flatnonzero(np.diff(depth[left])) + 1
         for level in np.split(left, levels):
-            for chunk in _chunked(level):
+            for chunk in (level[k:k + _CHUNK] for k in range(0, len(level), _CHUNK)):
                 parents, first = np.unique(self._parent[chunk], return_inverse=True)
                 above = [prefix(p) for p in parents.tolist()]
                 cut = [string.rpartition("/") for string in self._strings(chunk.tolist())]
