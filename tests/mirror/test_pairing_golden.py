@@ -19,6 +19,7 @@ import pytest
 
 from usd_xform.mirror.naming import BUILTIN_PATTERNS, PathSides, patterns_for
 from usd_xform.mirror.pairing import find_pairs
+from usd_xform.read.skeletons import prefix_parents
 
 GOLDEN = Path(__file__).with_name("pairing_golden.json")
 
@@ -73,12 +74,7 @@ def _cases():
         if case % 4 == 1:  # repeated paths
             paths += [paths[int(i)] for i in rng.integers(0, len(paths), size=4)]
         index = {p: i for i, p in enumerate(paths)}
-        parents = []
-        for path in paths:
-            up = path.rpartition("/")[0]
-            while up and up not in index:
-                up = up.rpartition("/")[0]
-            parents.append(index.get(up, -1))
+        parents = prefix_parents(paths)
         positions = rng.normal(size=(len(paths), 3)) * 5
         for i, path in enumerate(paths):  # twins at mirrored places, with a little noise
             j = index.get(twins.get(path), i)
