@@ -17,7 +17,8 @@ rule and cause, each matrix finding drawn as its basis axes beside what the fix
 makes of them.  -o/--overlay/--in-place name where --fix writes the fixed layer.
 
 Files are checked --jobs at a time (default: one per CPU this process may use); a
-single large file has its prims read by --jobs processes instead (--jobs 1: one).
+single large file has its prims read by --jobs processes instead, and its op-stack
+rules and asymmetric-pair run in a second process beside the others (--jobs 1: one).
 Each file is read in a worker process: a file on which usd-core hangs (stopped
 after --timeout, default 600 s), runs out of memory (--max-memory) or crashes is
 reported as that file's one-line error, and the other files are still checked.
