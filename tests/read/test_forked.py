@@ -47,6 +47,20 @@ def test_split_ranges_as_given_run_in_children():
     assert forked.map_split(lambda start, stop: (start, stop, os.getpid()), [0, 7]) == [(0, 7, here)]
 
 
+def test_a_split_child_slower_than_this_process_is_waited_for(monkeypatch):
+    """``stuck=False``: a child is not stopped for taking longer than this process."""
+    monkeypatch.setattr(forked, "STUCK_SECONDS", 0.2)
+    here = os.getpid()
+
+    def read(start, stop):
+        if os.getpid() != here:
+            time.sleep(1.0)
+        return start, os.getpid()
+
+    assert forked.map_split(read, [0, 1, 2])[1][1] == here  # taken for stuck: read again here
+    assert forked.map_split(read, [0, 1, 2], stuck=False)[1][1] != here
+
+
 @pytest.mark.parametrize("how", ["raise", "exit", "kill"])
 def test_a_failing_child_has_its_range_read_here(small_ranges, how):
     here = os.getpid()

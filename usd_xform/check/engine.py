@@ -79,7 +79,8 @@ def _run_rules(ctx: CheckContext, rules: Sequence[Rule], jobs: int) -> list[list
     """Per rule of ``rules``, its finding batches.  When ``jobs`` processes read the
     stage (:func:`usd_xform.read.forked.usable_jobs`: a large one), the rules of
     :data:`FORKED_RULES` run in a forked child while this process runs the others: the
-    findings are the same (a child that fails has its rules run here)."""
+    findings are the same (a child that fails has its rules run here; one that takes
+    longer than this process is waited for, its rules are other work)."""
     forked = [rule for rule in rules if rule.code in FORKED_RULES]
     here = [rule for rule in rules if rule.code not in FORKED_RULES]
     if usable_jobs(jobs, len(ctx.xforms)) < 2 or not forked or not here:
@@ -89,7 +90,7 @@ def _run_rules(ctx: CheckContext, rules: Sequence[Rule], jobs: int) -> list[list
     def run(start: int, stop: int) -> list[list[FindingBatch]]:
         return [list(batches_of(rule.check(ctx))) for rule in ordered[start:stop]]
 
-    found = dict(zip(map(id, ordered), (part for parts in map_split(run, [0, len(here), len(ordered)])
+    found = dict(zip(map(id, ordered), (part for parts in map_split(run, [0, len(here), len(ordered)], stuck=False)
                                          for part in parts)))
     return [found[id(rule)] for rule in rules]
 

@@ -65,11 +65,13 @@ def map_ranges(read: Callable[[int, int], T], n: int, jobs: int = 1) -> list[T]:
     return map_split(read, [n * k // jobs for k in range(jobs + 1)])
 
 
-def map_split(read: Callable[[int, int], T], bounds: Sequence[int]) -> list[T]:
+def map_split(read: Callable[[int, int], T], bounds: Sequence[int], stuck: bool = True) -> list[T]:
     """``[read(bounds[k], bounds[k + 1]) for k in range(len(bounds) - 1)]``, in order:
     the first range read in this process, each other one in a forked child (as
-    :func:`map_ranges`, on ranges the caller chose: for work whose rows are not alike,
-    such as rules).  One process where ``fork`` is not available."""
+    :func:`map_ranges`, on ranges the caller chose).  One process where ``fork`` is not
+    available.  ``stuck=False`` waits for every child as long as it runs, for work
+    whose ranges differ (such as rules): a child is then not taken for stuck for being
+    slower than this process."""
     if len(bounds) <= 2 or not sys.platform.startswith("linux"):
         return [read(bounds[k], bounds[k + 1]) for k in range(len(bounds) - 1)]
     gc.freeze()  # children must not touch (and so copy) every object for a collection
@@ -82,7 +84,8 @@ def map_split(read: Callable[[int, int], T], bounds: Sequence[int]) -> list[T]:
         results = [read(bounds[0], bounds[1])]
         # a child far slower than this process is taken for stuck (its range is then read
         # here: the same result, later)
-        deadline = time.monotonic() + max(STUCK_SECONDS, STUCK_FACTOR * (time.monotonic() - started))
+        patience = max(STUCK_SECONDS, STUCK_FACTOR * (time.monotonic() - started))
+        deadline = time.monotonic() + patience if stuck else None
         for k, child in enumerate(children, 1):
             result = _collect(*child, deadline)
             results.append(read(bounds[k], bounds[k + 1]) if result is _FAILED else result)
@@ -115,12 +118,13 @@ def _fork(read: Callable, start: int, stop: int) -> tuple[int, int]:
     return pid, readable
 
 
-def _collect(pid: int, readable: int, deadline: float):
+def _collect(pid: int, readable: int, deadline: float | None):
     """The result of the child ``pid``, or ``_FAILED`` if it failed, died or has not
-    finished by ``deadline`` (``time.monotonic()``; it is then stopped)."""
+    finished by ``deadline`` (``time.monotonic()``, None: no limit; it is then stopped)."""
     chunks = []
     while True:
-        ready, _, _ = select.select([readable], [], [], max(0.0, deadline - time.monotonic()))
+        wait = None if deadline is None else max(0.0, deadline - time.monotonic())
+        ready, _, _ = select.select([readable], [], [], wait)
         if not ready:
             os.kill(pid, signal.SIGKILL)
             os.waitpid(pid, 0)
