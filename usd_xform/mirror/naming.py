@@ -289,6 +289,13 @@ def _hashes(strings: Iterable[str], count: int) -> np.ndarray:
     return np.fromiter(map(hash, strings), dtype=np.int64, count=count)
 
 
+def _by_depth(nodes: np.ndarray, depth: np.ndarray) -> list[np.ndarray]:
+    """``nodes`` split into levels of one ``depth[node]`` each, the shallowest first,
+    in node order within a level."""
+    nodes = nodes[np.argsort(depth[nodes], kind="stable")]
+    return np.split(nodes, np.flatnonzero(np.diff(depth[nodes])) + 1)
+
+
 class _StringIndex:
     """The node of a string, without a dict of a million strings: the nodes' string
     hashes sorted, each hit checked against the node's string (the few nodes whose
@@ -435,8 +442,7 @@ class PathSides:
         carried = sides.any(axis=1)  # whether a node has a side under some pattern (so far)
         if not carried.any():
             return sides
-        order = np.argsort(self._depth, kind="stable")
-        for level in np.split(order, np.flatnonzero(np.diff(self._depth[order])) + 1)[1:]:  # below the top
+        for level in _by_depth(np.arange(len(self._depth)), self._depth)[1:]:  # below the top
             parents = self._parent[level]
             below = np.flatnonzero(carried[parents])  # only below a sided parent does anything change
             if len(below):
@@ -466,8 +472,6 @@ class PathSides:
         ``has_child`` per node)."""
         pattern, sides = self.patterns[k], self._node_sides[:, k]
         swapped = np.full(len(sides), -1, dtype=np.int64 if len(sides) >= 2**31 else np.int32)
-        left = np.flatnonzero(sides == 1)
-        left = left[np.argsort(depth[left], kind="stable")]
         kept: dict[int, str] = {}  # the swapped path of a left node with children that is no node
 
         def prefix(parent: int) -> str:
@@ -477,8 +481,7 @@ class PathSides:
                 return self._string(parent)
             return self._string(int(swapped[parent])) if swapped[parent] >= 0 else kept[parent]
 
-        levels = np.flatnonzero(np.diff(depth[left])) + 1
-        for level in np.split(left, levels):
+        for level in _by_depth(np.flatnonzero(sides == 1), depth):
             for chunk in (level[k:k + _CHUNK] for k in range(0, len(level), _CHUNK)):
                 parents, first = np.unique(self._parent[chunk], return_inverse=True)
                 above = [prefix(p) for p in parents.tolist()]
