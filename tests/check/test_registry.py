@@ -35,6 +35,9 @@ STABLE = {
     "XF018": "instancer-proto-index",
     "XF019": "unresolved-layer",
     "XF020": "asymmetric-pair",
+    "XF021": "layer-units-mismatch",
+    "XF022": "layer-up-axis-mismatch",
+    "XF023": "invalid-stage-metrics",
 }
 
 
@@ -62,6 +65,8 @@ def test_fix_safety_of_the_fixable_rules():
         "non-unit-quaternion": "safe",
         "op-order-missing-op": "safe",
         "euler-discontinuity": "unsafe",
+        "layer-units-mismatch": "unsafe",
+        "layer-up-axis-mismatch": "unsafe",
     }
 
 
@@ -69,7 +74,7 @@ def test_lookup_by_slug_or_code_and_selection():
     assert get_rule("sheared-local") is get_rule("XF001") is get_rule("xf001")
     assert [r.code for r in select_rules(["singular", "XF001"], ["xf001"])] == ["XF004"]
     assert len(select_rules(None, ["unused-op"])) == len(STABLE) - 1 - len(OFF_BY_DEFAULT)
-    with pytest.raises(UsageError, match=r"unknown rule 'sheared'; valid rules: XF001 sheared-local, .*XF020 asymmetric-pair"):
+    with pytest.raises(UsageError, match=r"unknown rule 'sheared'; valid rules: XF001 sheared-local, .*XF023 invalid-stage-metrics"):
         get_rule("sheared")
 
 

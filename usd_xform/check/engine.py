@@ -57,10 +57,11 @@ def _check_stage(stage: Usd.Stage, file: str, options: CheckOptions | None, rule
     options = options or CheckOptions()
     if rules is None:
         rules = selected_rules(options)
-    # every check reads the sample times and the op-stack shapes (and XF019 the prims with
-    # value clips): in the pass that reads the locals
+    # every check reads the sample times and the op-stack shapes (and XF019, XF021 and XF022
+    # the prims with value clips): in the pass that reads the locals
     codes = [rule.code for rule in rules]
-    xforms = read_stage(stage, jobs=jobs, samples=True, extra=signature_pass(stage, codes), clips="XF019" in codes)
+    xforms = read_stage(stage, jobs=jobs, samples=True, extra=signature_pass(stage, codes),
+                        clips=bool({"XF019", "XF021", "XF022"} & set(codes)))
     ctx = CheckContext(file=file, stage=stage, xforms=xforms, skeletons=read_skeletons(stage, xforms.skeleton_prims),
                        options=options, instancers=read_instancers(stage, xforms.instancer_prims),
                        geom_binds=read_geom_binds(stage, xforms.skel_root_prims))

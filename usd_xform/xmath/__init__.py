@@ -19,7 +19,8 @@ Where each convention is defined exactly:
 * the four mirror conventions (``behavior``, ``orientation``, ``symmetric``,
   ``reflection``) and plane offsets: :func:`mirror_matrix`;
 * metric definitions and tolerances: :class:`Metrics`;
-* aim world-up modes and fallbacks: :func:`aim_matrix`.
+* aim world-up modes and fallbacks: :func:`aim_matrix`;
+* what corrects an arc between layer stacks of other units or up axis: :func:`judge_arcs`.
 """
 
 from __future__ import annotations
@@ -40,6 +41,16 @@ from ._space import (
     local_from_world,
     world_from_local,
     worlds_from_locals,
+)
+from ._units import (
+    UNITS_TOLERANCE,
+    UP_AXES,
+    Judgement,
+    arc_corrective,
+    judge_arcs,
+    rotation_between,
+    up_axis_rotation,
+    up_vector,
 )
 
 __all__ = [
@@ -83,6 +94,15 @@ __all__ = [
     # mirror
     "mirror_matrix",
     "reflection_matrix",
+    # units and up axis
+    "UNITS_TOLERANCE",
+    "UP_AXES",
+    "Judgement",
+    "arc_corrective",
+    "judge_arcs",
+    "rotation_between",
+    "up_axis_rotation",
+    "up_vector",
     # aim
     "AIM_PARALLEL_TOLERANCE",
     "WORLD_UP_MODES",
