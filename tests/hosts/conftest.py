@@ -31,10 +31,16 @@ LAYERED = {
                             '    quatf xformOp:orient.timeSamples = {1: (2, 0, 0, 0), 2: (1, 0, 0, 0)}\n}\n',
     "base.usda": HEADER + 'def Xform "Spin"\n{\n    quatf xformOp:orient = (1, 0, 0, 0)\n'
                           '    uniform token[] xformOpOrder = ["xformOp:orient"]\n}\n',
+    # XF021 and XF022: a metre, Z-up asset referenced into a Y-up shot of USD's fallback units
+    "units.usda": HEADER + 'def Xform "Chair" (\n    references = @./units_asset.usda@\n)\n{\n}\n',
+    "units_asset.usda": '#usda 1.0\n(\n    defaultPrim = "Asset"\n    metersPerUnit = 1\n    upAxis = "Z"\n)\n\n'
+                        'def Xform "Asset"\n{\n}\n',
+    # XF023
+    "units_invalid.usda": '#usda 1.0\n(\n    upAxis = "X"\n)\n\ndef Xform "Root"\n{\n}\n',
 }
 
-#: The layers ``layered.usda`` sublayers (not checked on their own).
-SUBLAYERS = ("strong.usda", "base.usda")
+#: The layers ``layered.usda`` sublayers and ``units.usda`` references (not checked on their own).
+SUBLAYERS = ("strong.usda", "base.usda", "units_asset.usda")
 
 
 def write_asymmetric_rig(path: Path) -> None:
