@@ -88,7 +88,7 @@ def arc_data(arc: MetricsArc) -> dict:
     """The arc and both sides' values, for a finding's ``data``."""
     return {
         "arc": arc.kind, "asset": arc.target.layer, "target_path": arc.target_path, "introduced_by": arc.layer,
-        "introducing_layer_stack": arc.introducing.layer,
+        "introducing_layer_stack": arc.introducing.layer, "factor": arc.factor,
         "target_meters_per_unit": arc.target.meters_per_unit,
         "target_meters_per_unit_authored": arc.target.authored_meters_per_unit is not None,
         "introducing_meters_per_unit": arc.introducing.meters_per_unit,
