@@ -13,9 +13,9 @@ introducing stack's (any rotation about that axis and any translation is placeme
 
 The fix (:func:`correct_arc`, unsafe) authors the corrective as the innermost ops of
 the arc's prim, named as Omniverse's Metrics Assembler names them
-(:data:`CORRECTIVE_SUFFIXES`): ``xformOp:scale:unitsResolve`` and
+(:data:`usd_xform.edits.units.CORRECTIVE_SUFFIXES`): ``xformOp:scale:unitsResolve`` and
 ``xformOp:rotateX:unitsResolve`` (another axis of rotation ``rotateXYZ``, a corrective that
-is no scaled rotation ``transform``); correctives already there are replaced.
+is no scaled rotation ``transform``); the innermost correctives already there are replaced.
 """
 
 from __future__ import annotations
@@ -25,18 +25,18 @@ from collections.abc import Iterator
 from dataclasses import dataclass
 
 import numpy as np
-from pxr import Gf, Sdf, Usd, UsdGeom, Vt
+from pxr import Gf, Usd, UsdGeom
 
 from usd_xform.check.rules import CheckContext, Finding, Rule
+from usd_xform.edits.units import (
+    plain_value,
+    author_corrective,
+    corrective_op_values,
+    stack_local,
+    trailing_correctives,
+)
 from usd_xform.read.metrics import MetricsArc, StageMetrics, asset_root_local, read_metrics
-from usd_xform.xmath import arc_corrective, euler_from_matrix, judge_arcs, up_vector
-
-#: Op suffixes that name a units or up-axis corrective: Omniverse's Metrics Assembler
-#: (``unitsResolve``, the ones authored here) and Scene Optimizer (``upAxisCorrection``).
-CORRECTIVE_SUFFIXES = ("unitsResolve", "upAxisCorrection")
-#: The suffix of the ops the fix authors.
-CORRECTIVE_SUFFIX = "unitsResolve"
-
+from usd_xform.xmath import arc_corrective, judge_arcs, up_vector
 
 @dataclass
 class UnitsPass:
@@ -99,68 +99,17 @@ def arc_data(arc: MetricsArc) -> dict:
     }
 
 
-def _corrective_ops(C: np.ndarray) -> list[tuple[str, object]]:
-    """``[(op name, value)]`` of the corrective ``C`` (3, 3), innermost last: a uniform
-    scale (left out when 1), then a rotation about X (or a ``rotateXYZ``); a ``C`` that is
-    no scaled rotation becomes one ``transform`` op."""
-    det = float(np.linalg.det(C))
-    s = float(np.linalg.norm(C, axis=1).mean()) if det > 0 else 0.0  # exact for a scaled identity
-    R = C / s if s else C
-    if not s or np.abs(R @ R.T - np.eye(3)).max() > 1e-9:
-        M = np.eye(4)
-        M[:3, :3] = C
-        return [(f"xformOp:transform:{CORRECTIVE_SUFFIX}", Gf.Matrix4d(M.tolist()))]
-    ops: list[tuple[str, object]] = []
-    if abs(s - 1.0) > 1e-12:
-        ops.append((f"xformOp:scale:{CORRECTIVE_SUFFIX}", Gf.Vec3d(s, s, s)))
-    if np.abs(R - np.eye(3)).max() > 1e-12:
-        if abs(R[0, 0] - 1.0) <= 1e-12:  # about X: the Metrics Assembler's op
-            ops.append((f"xformOp:rotateX:{CORRECTIVE_SUFFIX}", float(np.degrees(np.arctan2(R[1, 2], R[1, 1])))))
-        else:
-            ops.append((f"xformOp:rotateXYZ:{CORRECTIVE_SUFFIX}", Gf.Vec3d(*euler_from_matrix(R, "XYZ").tolist())))
-    return ops
-
-
 def corrective_ops(arc_values: dict, local: np.ndarray, asset: np.ndarray) -> tuple[np.ndarray, list]:
     """``(C (3, 3), ops)``: the corrective of an arc (``arc_values`` as :func:`arc_data`
     has them) for a prim whose local without correctives is ``local`` (4, 4), and the ops
-    that author it (:func:`_corrective_ops`); C is NaN when none can be made."""
+    that author it (:func:`usd_xform.edits.units.corrective_op_values`); C is NaN when none can be made."""
     units = abs(arc_values["target_meters_per_unit"] / arc_values["introducing_meters_per_unit"] - 1.0) > 1e-12
     up = arc_values["target_up_axis"] != arc_values["introducing_up_axis"]
     C = arc_corrective(local[:3, :3], asset[:3, :3],
                        arc_values["target_meters_per_unit"] / arc_values["introducing_meters_per_unit"],
                        up_vector(arc_values["target_up_axis"]), up_vector(arc_values["introducing_up_axis"]),
                        units=units, up=up)
-    return C, ([] if not np.isfinite(C).all() else _corrective_ops(C))
-
-
-def is_corrective(op_name: str) -> bool:
-    """Whether an xformOp name (``xformOp:scale:unitsResolve``, ``!invert!...``) is a corrective's."""
-    return op_name.rsplit(":", 1)[-1] in CORRECTIVE_SUFFIXES and op_name.count(":") >= 2
-
-
-def _stack_local(ops: list[UsdGeom.XformOp], time: Usd.TimeCode) -> np.ndarray:
-    """The product of ``ops`` (outermost first) at ``time``, as usd-core evaluates them."""
-    M = np.eye(4)
-    for op in ops:
-        M = np.array(op.GetOpTransform(time)) @ M
-    return M
-
-
-_VALUE_TYPES = {"scale": Sdf.ValueTypeNames.Double3, "rotateX": Sdf.ValueTypeNames.Double,
-                "rotateXYZ": Sdf.ValueTypeNames.Double3, "transform": Sdf.ValueTypeNames.Matrix4d}
-
-
-def _author_corrective(prim: Usd.Prim, kept: list[UsdGeom.XformOp], reset: bool, ops: list) -> None:
-    from usd_xform.edits import set_value
-
-    for name, value in ops:
-        attr = prim.GetAttribute(name)
-        if not attr:
-            attr = prim.CreateAttribute(name, _VALUE_TYPES[name.split(":")[1]], custom=False)
-        set_value(attr, value)
-    order = (["!resetXformStack!"] if reset else []) + [op.GetOpName() for op in kept] + [name for name, _ in ops]
-    set_value(UsdGeom.Xformable(prim).GetXformOpOrderAttr(), Vt.TokenArray(order))
+    return C, ([] if not np.isfinite(C).all() else corrective_op_values(C))
 
 
 def correct_prim(prim: Usd.Prim, arc_values: dict, asset: np.ndarray) -> bool:
@@ -171,11 +120,11 @@ def correct_prim(prim: Usd.Prim, arc_values: dict, asset: np.ndarray) -> bool:
     xformable = UsdGeom.Xformable(prim)
     time = Usd.TimeCode.EarliestTime()
     ops = xformable.GetOrderedXformOps()
-    kept = [op for op in ops if not is_corrective(op.GetOpName())]
-    C, new_ops = corrective_ops(arc_values, _stack_local(kept, time), asset)
+    kept = ops[:trailing_correctives(ops)]
+    C, new_ops = corrective_ops(arc_values, stack_local(kept, time), asset)
     if not new_ops:
         return False
-    _author_corrective(prim, kept, xformable.GetResetXformStack(), new_ops)
+    author_corrective(prim, kept, xformable.GetResetXformStack(), new_ops)
     return corrected(arc_values, np.array(xformable.GetLocalTransformation(time)), asset)
 
 
@@ -232,7 +181,7 @@ def mismatch_findings(rule: Rule, ctx: CheckContext, units: bool) -> Iterator[Fi
         if arc.asset_ops:
             data["asset_root"] = found.asset[i].tolist()
         C, ops = corrective_ops(data, _without_correctives(ctx.stage, arc.prim, found.local[i]), found.asset[i])
-        data["corrective"] = {name: _plain(value) for name, value in ops}
+        data["corrective"] = {name: plain_value(value) for name, value in ops}
         if np.isfinite(C).all():
             data["corrective_matrix"] = C.tolist()
         entries.append((arc, _prim_message(arc, i, found, units, ops), data))
@@ -245,23 +194,13 @@ def mismatch_findings(rule: Rule, ctx: CheckContext, units: bool) -> Iterator[Fi
 
 
 def _without_correctives(stage: Usd.Stage, path: str, local: np.ndarray) -> np.ndarray:
-    """The prim's local without the corrective ops it has (``local`` when it has none)."""
+    """The prim's local without its innermost corrective ops (``local`` when it has none)."""
     prim = stage.GetPrimAtPath(path)
     if not prim or not prim.IsA(UsdGeom.Xformable):
         return local
     ops = UsdGeom.Xformable(prim).GetOrderedXformOps()
-    if not any(is_corrective(op.GetOpName()) for op in ops):
-        return local
-    return _stack_local([op for op in ops if not is_corrective(op.GetOpName())], Usd.TimeCode.EarliestTime())
-
-
-def _plain(value) -> object:
-    """An op value as JSON-friendly numbers."""
-    if isinstance(value, Gf.Matrix4d):
-        return np.array(value).tolist()
-    if isinstance(value, Gf.Vec3d):
-        return list(value)
-    return value
+    start = trailing_correctives(ops)
+    return local if start == len(ops) else stack_local(ops[:start], Usd.TimeCode.EarliestTime())
 
 
 def _ops_text(ops: list) -> str:
@@ -269,7 +208,7 @@ def _ops_text(ops: list) -> str:
         return "no corrective can be made (a sheared or unevenly scaled placement)"
     parts = []
     for name, value in ops:
-        v = _plain(value)
+        v = plain_value(value)
         parts.append(f"{name} = {v[0]:g}" if name.startswith("xformOp:scale") else
                      f"{name} = {v:g}" if isinstance(v, float) else name)
     return "the corrective is " + ", ".join(parts)
@@ -335,5 +274,5 @@ def _json_value(value) -> object:
     return str(value)
 
 
-__all__ = ["CORRECTIVE_SUFFIXES", "UnitsPass", "correct_arc", "corrected", "corrective_ops", "invalid_findings",
-           "is_corrective", "mismatch_findings", "units_pass"]
+__all__ = ["UnitsPass", "correct_arc", "corrected", "corrective_ops", "invalid_findings", "mismatch_findings",
+           "units_pass"]

@@ -23,6 +23,7 @@ SUBCOMMANDS = {
     "mirror": "mirror left/right joints of skeletons and Xform hierarchies",
     "rewrite": "put prims on world-space targets by recomputing their local transforms",
     "decompose": "print translate/rotate/scale/shear of prims' local transforms",
+    "units": "convert an asset's metersPerUnit / upAxis, keeping every point in place",
     "rules": "list the check rules and their docs",
     "plugin-path": "print the UsdValidation plugin directory (for PXR_PLUGINPATH_NAME)",
     "serve": "run the HTTP service",
