@@ -28,6 +28,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
+from functools import cached_property
 from typing import Any
 
 import numpy as np
@@ -58,7 +59,7 @@ class LayerMetrics:
     authored_meters_per_unit: Any = None
     authored_up_axis: Any = None
 
-    @property
+    @cached_property
     def meters_per_unit(self) -> float:
         value = self.authored_meters_per_unit
         if value is None:
@@ -72,6 +73,10 @@ class LayerMetrics:
     def up_axis(self) -> str:
         return FALLBACK_UP_AXIS if self.authored_up_axis is None else str(self.authored_up_axis)
 
+    @cached_property
+    def valid(self) -> bool:
+        return not self.problems()
+
     def problems(self) -> list[str]:
         """What is invalid about the authored values (empty: nothing)."""
         found = []
@@ -81,10 +86,6 @@ class LayerMetrics:
         if self.up_axis not in ("Y", "Z"):
             found.append(f"upAxis {self.authored_up_axis!r} is neither \"Y\" nor \"Z\"")
         return found
-
-    @property
-    def valid(self) -> bool:
-        return not self.problems()
 
     def describe_units(self) -> str:
         """``1 m/unit`` or ``0.01 m/unit (not authored: USD's fallback)``."""
