@@ -272,3 +272,24 @@ def test_cli_fix_reports_and_exit_codes(tmp_path, assets):
     assert fixed.returncode == 0, fixed.stdout + fixed.stderr
     assert "fixed 2 finding(s)" in fixed.stderr
     _assert_lands(out, "/Shot/Plain", assets["m_z"], (1, 0, 0))
+
+
+@pytest.mark.corpus
+def test_the_corpus_mixes_no_metrics(corpus):
+    """Every arc of the corpus (usd-wg's simpleAssetScene: 539 references, each asset's payload,
+    sublayer and nested reference; maya-usd's point-instanced CubeModel references; the usd-wg
+    transform tests' axis.usda) joins two layer stacks that both author 0.01 m/unit and the same
+    up axis: the walk sees them, and none is reported."""
+    from usd_xform.read import open_stage
+    from usd_xform.read.metrics import read_metrics
+
+    scene = corpus / "usdwg/intent-vfx/scenes/simpleAssetScene.usd"
+    metrics = read_metrics(open_stage(str(scene)))
+    kinds = [a.kind for a in metrics.arcs]
+    assert kinds.count("reference") == 2 * 539 and kinds.count("payload") == 539 and kinds.count("sublayer") == 539
+    assert all(a.target.meters_per_unit == a.introducing.meters_per_unit == 0.01 for a in metrics.arcs)
+    assert all(a.target.authored_meters_per_unit is not None for a in metrics.arcs)
+    run = subprocess.run([sys.executable, "-m", "usd_xform", "check", str(corpus), "--select", ",".join(CODES.values()),
+                          "--format", "json", "--jobs", "2"], capture_output=True, text=True, timeout=600)
+    assert run.returncode == 0, run.stderr
+    assert '"findings":[]' in run.stdout.replace(" ", "")
