@@ -293,3 +293,43 @@ def test_the_corpus_mixes_no_metrics(corpus):
                           "--format", "json", "--jobs", "2"], capture_output=True, text=True, timeout=600)
     assert run.returncode == 0, run.stderr
     assert '"findings":[]' in run.stdout.replace(" ", "")
+
+
+def _arcs(stage_path, traverse):
+    from usd_xform.read import open_stage
+    from usd_xform.read.metrics import read_metrics
+
+    return read_metrics(open_stage(str(stage_path)), traverse=traverse).arcs
+
+
+def test_the_arcs_found_from_the_specs_are_those_of_a_traversal(tmp_path, assets, corpus):
+    """The specs' walk (mapped through each arc) and the traversal of every prim find the same
+    arcs: nested, instanced, payloads, variants, and the corpus's scenes."""
+    nested = _nested_asset(tmp_path, assets["cm_y"], with_corrective=False)
+    shot = write_shot(tmp_path / "shot.usda", 1.0, "Y", [
+        ("/Shot/N", nested, "reference", None), ("/Shot/P", assets["cm_z"], "payload", None),
+        *[(f"/Shot/I{i}", nested, "instanceable", None) for i in range(3)]])
+    stage = Usd.Stage.Open(str(shot))
+    variants = stage.GetPrimAtPath("/Shot/N").GetVariantSets().AddVariantSet("look")
+    variants.AddVariant("big")
+    variants.SetVariantSelection("big")
+    with variants.GetVariantEditContext():
+        UsdGeom.Xform.Define(stage, "/Shot/N/V").GetPrim().GetReferences().AddReference(str(assets["m_z"]))
+    stage.GetRootLayer().Save()
+    files = [shot, corpus / "usdwg/intent-vfx/scenes/simpleAssetScene.usd",
+             corpus / "mayausd/test/testSamples/pointInstances/PointInstancer_Grid_14.usda"]
+    for path in files:
+        fast = _arcs(path, traverse=False)
+        assert fast and fast == _arcs(path, traverse=True), path
+    assert {a.prim for a in _arcs(shot, False)} >= {"/Shot/N", "/Shot/N/Part", "/Shot/N/V", "/Shot/I2/Part"}
+
+
+def test_inherited_arcs_are_found_by_the_traversal(tmp_path, assets):
+    shot = write_shot(tmp_path / "shot.usda", 1.0, "Y", [])
+    stage = Usd.Stage.Open(str(shot))
+    klass = stage.CreateClassPrim("/_Tree")
+    klass.GetReferences().AddReference(str(assets["cm_y"]))
+    tree = UsdGeom.Xform.Define(stage, "/Shot/Tree").GetPrim()
+    tree.GetInherits().AddInherit("/_Tree")
+    stage.GetRootLayer().Save()
+    assert "/Shot/Tree" in {f.prim for f in _check(shot).findings}

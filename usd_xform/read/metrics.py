@@ -8,12 +8,19 @@ one pass:
 
 * the metrics of the stage (its root layer; USD's fallbacks 0.01 and ``Y`` when
   unauthored, :class:`LayerMetrics` says which values were authored);
-* every reference and payload arc to another layer stack: the prims that have one
-  are found by ``HasAuthoredReferences`` / ``HasAuthoredPayloads`` (two metadata
-  lookups per prim, instance proxies included), and their prim index nodes that are
-  not due to an ancestor are the arcs of that prim: a nested arc (an asset's own
+* every reference and payload arc to another layer stack: the prim index nodes of a
+  prim that are not due to an ancestor are its arcs; a nested arc (an asset's own
   reference, composed into the stage) is judged against the layer stack that
-  introduced it (the node's parent), not against the stage;
+  introduced it (the node's parent), not against the stage.  The prims that may have
+  arcs are found from the specs (:func:`_arc_specs`: one walk of each layer's prim
+  specs, a few microseconds per spec, against some 9 us per composed prim for a
+  traversal asking each prim ``HasAuthoredReferences`` / ``HasAuthoredPayloads``: on the
+  benchmark's 21,000-prim shot 26 ms against 186 ms; a referenced asset's layers are
+  walked once however often it is referenced): the root layer
+  stack's arc specs are stage prims, an arc target's arc specs below its target path are
+  mapped to the stage below the arc's prim, and so on down.  A layer that authors
+  inherits or specializes (whose arcs compose away from their specs) makes it the
+  traversal of every prim (instance proxies included), as ``traverse=True`` does;
 * every sublayer of the stage's own layer stack (``/``) and of each arc's target layer
   stack, against that stack's root layer;
 * the layers of the value clips of the prims ``clip_prims`` lists, against the layer
@@ -220,6 +227,7 @@ class _Reader:
         self.layers: dict[str, LayerMetrics] = {}
         self.arcs: list[MetricsArc] = []
         self._stacks: dict[str, list[tuple[Sdf.Layer, Sdf.Layer]]] = {}
+        self._specs: dict[str, list[Sdf.Path] | None] = {}
 
     def metrics(self, layer: Sdf.Layer) -> LayerMetrics:
         found = self.layers.get(layer.identifier)
@@ -246,7 +254,23 @@ class _Reader:
         for sublayer, parent in self.sublayers(stack):
             self.arcs.append(MetricsArc("sublayer", prim, parent.identifier, self.metrics(sublayer), root, **where))
 
-    def add_prim(self, prim: Usd.Prim, seen_targets: set) -> None:
+    def stack_arc_paths(self, stack: Pcp.LayerStack) -> list[Sdf.Path] | None:
+        """The prim paths (variant selections stripped) where a layer of ``stack`` authors
+        references or payloads; None when one authors inherits or specializes."""
+        found: set[Sdf.Path] = set()
+        for layer in stack.layers:
+            key = layer.identifier
+            if key not in self._specs:
+                self._specs[key] = _arc_specs(layer)
+            paths = self._specs[key]
+            if paths is None:
+                return None
+            found.update(paths)
+        return sorted(found)
+
+    def add_prim(self, prim: Usd.Prim, seen_targets: set) -> list[tuple[Pcp.LayerStack, Sdf.Path]]:
+        """The prim's arcs (kept in :attr:`arcs`); returns each arc's target stack and path."""
+        targets = []
         path = str(prim.GetPath())
         instance, proxy = prim.IsInstance(), prim.IsInstanceProxy()
         pending = list(reversed(prim.GetPrimIndex().rootNode.children))
@@ -263,10 +287,12 @@ class _Reader:
             self.arcs.append(MetricsArc(
                 kind, path, _introducing_layer(parent, kind), self.metrics(target_stack.identifier.rootLayer),
                 self.metrics(intro_stack.identifier.rootLayer), str(node.path), instance, proxy, _authors_ops(node)))
+            targets.append((target_stack, node.path))
             key = (target_stack.identifier.rootLayer.identifier, path)
             if key not in seen_targets:
                 seen_targets.add(key)
                 self.add_sublayers(target_stack, path, instance=instance, proxy=proxy)
+        return targets
 
     def add_clips(self, prim: Usd.Prim) -> None:
         api = Usd.ClipsAPI(prim)
@@ -323,19 +349,71 @@ def _clip_layer_stack(prim: Usd.Prim, clip_set: str) -> tuple[Sdf.Layer, Pcp.Lay
     return None
 
 
-def read_metrics(stage: Usd.Stage, clip_prims: list[Usd.Prim] | None = None) -> StageMetrics:
-    """The stage's metrics and every arc's (see the module docstring), in stage order:
-    the stage's sublayers first (prim ``/``), then per prim its references and payloads
+def _arc_specs(layer: Sdf.Layer) -> list[Sdf.Path] | None:
+    """The prim paths (variant selections stripped) of ``layer``'s specs that author
+    references or payloads; None when a spec authors inherits or specializes."""
+    found: list[Sdf.Path] = []
+    composed_elsewhere = []
+
+    def visit(path: Sdf.Path) -> None:
+        if composed_elsewhere or not (path.IsPrimPath() or path.IsPrimVariantSelectionPath()):
+            return
+        spec = layer.GetPrimAtPath(path)
+        if not spec:  # e.g. a variant set's own path
+            return
+        if spec.hasReferences or spec.hasPayloads:
+            found.append(path.StripAllVariantSelections())
+        if spec.HasInfo("inheritPaths") or spec.HasInfo("specializes"):
+            composed_elsewhere.append(path)
+
+    layer.Traverse(Sdf.Path.absoluteRootPath, visit)
+    return None if composed_elsewhere else found
+
+
+def _prims_from_specs(stage: Usd.Stage, reader: _Reader, root_stack: Pcp.LayerStack, seen: set) -> bool:
+    """Add the arcs of the prims the specs point at (see the module docstring); False
+    (nothing added) when a layer authors inherits or specializes."""
+    paths = reader.stack_arc_paths(root_stack)
+    if paths is None:
+        return False
+    pending = list(reversed(paths))
+    visited: set[Sdf.Path] = set()
+    while pending:
+        path = pending.pop()
+        if path in visited:
+            continue
+        visited.add(path)
+        prim = stage.GetPrimAtPath(path)
+        if not prim or not prim.IsActive():
+            continue
+        for stack, target in reader.add_prim(prim, seen):
+            below = reader.stack_arc_paths(stack)
+            if below is None:
+                del reader.arcs[:]
+                return False
+            pending += [p.ReplacePrefix(target, path) for p in reversed(below) if p.HasPrefix(target)]
+    return True
+
+
+def read_metrics(stage: Usd.Stage, clip_prims: list[Usd.Prim] | None = None, traverse: bool = False) -> StageMetrics:
+    """The stage's metrics and every arc's (see the module docstring): the stage's
+    sublayers first (prim ``/``), then per prim (by path) its references and payloads
     (strongest first) followed by the sublayers of their targets, then the clips of
-    ``clip_prims``."""
+    ``clip_prims``.  ``traverse``: find the prims with arcs by asking every prim (what
+    a stage whose layers author inherits or specializes gets anyway); the same arcs."""
     reader = _Reader(stage)
     root_stack = stage.GetPseudoRoot().GetPrimIndex().rootNode.layerStack
     stage_metrics = reader.metrics(stage.GetRootLayer())
     reader.add_sublayers(root_stack, "/")
+    sublayers = list(reader.arcs)
     seen: set = set()
-    for prim in Usd.PrimRange(stage.GetPseudoRoot(), Usd.TraverseInstanceProxies()):
-        if prim.HasAuthoredReferences() or prim.HasAuthoredPayloads():
-            reader.add_prim(prim, seen)
+    if traverse or not _prims_from_specs(stage, reader, root_stack, seen):
+        reader.arcs, seen = list(sublayers), set()
+        for prim in Usd.PrimRange(stage.GetPseudoRoot(), Usd.TraverseInstanceProxies()):
+            if prim.HasAuthoredReferences() or prim.HasAuthoredPayloads():
+                reader.add_prim(prim, seen)
+    prim_arcs = sorted(reader.arcs[len(sublayers):], key=lambda a: Sdf.Path(a.prim))
+    reader.arcs = sublayers + prim_arcs
     for prim in clip_prims or ():
         reader.add_clips(prim)
     return StageMetrics(stage_metrics, reader.arcs, reader.layers, stage)
