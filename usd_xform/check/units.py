@@ -64,9 +64,11 @@ def _differs(arc: MetricsArc) -> bool:
     return arc.target.valid and arc.introducing.valid and (arc.units_differ or arc.up_differs)
 
 
-def _judge(metrics: StageMetrics) -> UnitsPass:
+def judge(metrics: StageMetrics, xforms=None) -> UnitsPass:
+    """The mismatched arcs of ``metrics`` judged at once (``xforms``: the check's
+    :class:`usd_xform.read.StageXforms`, whose locals are reused)."""
     arcs = [a for a in metrics.arcs if a.prim_arc and _differs(a)]
-    local, asset = metrics.locals(arcs)
+    local, asset = metrics.locals(arcs, xforms)
     judged = judge_arcs(local[:, :3, :3], asset[:, :3, :3], np.array([a.factor for a in arcs]),
                         np.array([up_vector(a.target.up_axis) for a in arcs]).reshape(-1, 3),
                         np.array([up_vector(a.introducing.up_axis) for a in arcs]).reshape(-1, 3))
@@ -76,7 +78,7 @@ def _judge(metrics: StageMetrics) -> UnitsPass:
 
 def units_pass(ctx: CheckContext) -> UnitsPass:
     """The shared pass of the three rules (read once per check)."""
-    return ctx.shared("units", lambda c: _judge(read_metrics(c.stage, c.xforms.clip_prims)))
+    return ctx.shared("units", lambda c: judge(read_metrics(c.stage, c.xforms.clip_prims), c.xforms))
 
 
 def _arc_text(arc: MetricsArc) -> str:
@@ -274,5 +276,5 @@ def _json_value(value) -> object:
     return str(value)
 
 
-__all__ = ["UnitsPass", "correct_arc", "corrected", "corrective_ops", "invalid_findings", "mismatch_findings",
+__all__ = ["UnitsPass", "correct_arc", "judge", "corrected", "corrective_ops", "invalid_findings", "mismatch_findings",
            "units_pass"]

@@ -181,19 +181,34 @@ class StageMetrics:
     _usd: Any = None
     _roots: dict = field(default_factory=dict)
 
-    def locals(self, arcs: list[MetricsArc]) -> tuple[np.ndarray, np.ndarray]:
+    def locals(self, arcs: list[MetricsArc], xforms=None) -> tuple[np.ndarray, np.ndarray]:
         """``(local, asset)``: the arc prims' composed locals (A, 4, 4) at the earliest
-        authored time (``UsdGeom.XformCache``), and each target's own root local in its
-        own stage (identity unless :attr:`MetricsArc.asset_ops`; read from a stage of the
-        target masked to that prim, once per target)."""
+        authored time, and each target's own root local in its own stage (identity unless
+        :attr:`MetricsArc.asset_ops`; read from a stage of the target masked to that prim,
+        once per target).  With ``xforms`` (the check's
+        :class:`usd_xform.read.StageXforms`), the locals of its prims without samples are
+        its default-time rows; the others are read by ``UsdGeom.XformCache``."""
         stage = self._usd
-        cache = UsdGeom.XformCache(Usd.TimeCode.EarliestTime())
         local = np.tile(np.eye(4), (len(arcs), 1, 1))
-        asset = local.copy()
-        for i, arc in enumerate(arcs):
-            prim = stage.GetPrimAtPath(arc.prim)
+        known = np.full(len(arcs), -1, dtype=np.int64)
+        if xforms is not None and len(xforms):
+            animated = set(xforms.animated.tolist())
+            for i, arc in enumerate(arcs):
+                try:
+                    row = xforms.index(arc.prim)
+                except KeyError:
+                    continue
+                if row not in animated:
+                    known[i] = row
+            found = np.flatnonzero(known >= 0)
+            local[found] = xforms.local_of(known[found], None)
+        cache = UsdGeom.XformCache(Usd.TimeCode.EarliestTime())
+        for i in np.flatnonzero(known < 0).tolist():
+            prim = stage.GetPrimAtPath(arcs[i].prim)
             if prim and prim.IsA(UsdGeom.Xformable):
                 local[i] = np.array(cache.GetLocalTransformation(prim)[0])
+        asset = np.tile(np.eye(4), (len(arcs), 1, 1))
+        for i, arc in enumerate(arcs):
             if arc.asset_ops:
                 asset[i] = self.asset_root(arc.target.layer, arc.target_path)
         return local, asset
@@ -228,6 +243,9 @@ class _Reader:
         self.arcs: list[MetricsArc] = []
         self._stacks: dict[str, list[tuple[Sdf.Layer, Sdf.Layer]]] = {}
         self._specs: dict[str, list[Sdf.Path] | None] = {}
+        self._stack_paths: dict[str, list[Sdf.Path] | None] = {}
+        self._introducing: dict[tuple, str] = {}  # (stack root, path, kind) -> the layer authoring the arc
+        self._ops: dict[tuple, bool] = {}  # (target stack root, path) -> whether it authors xformOpOrder
 
     def metrics(self, layer: Sdf.Layer) -> LayerMetrics:
         found = self.layers.get(layer.identifier)
@@ -256,7 +274,13 @@ class _Reader:
 
     def stack_arc_paths(self, stack: Pcp.LayerStack) -> list[Sdf.Path] | None:
         """The prim paths (variant selections stripped) where a layer of ``stack`` authors
-        references or payloads; None when one authors inherits or specializes."""
+        references or payloads; None when one authors inherits or specializes (cached)."""
+        stack_key = stack.identifier.rootLayer.identifier
+        if stack_key not in self._stack_paths:
+            self._stack_paths[stack_key] = self._arc_paths(stack)
+        return self._stack_paths[stack_key]
+
+    def _arc_paths(self, stack: Pcp.LayerStack) -> list[Sdf.Path] | None:
         found: set[Sdf.Path] = set()
         for layer in stack.layers:
             key = layer.identifier
@@ -282,13 +306,22 @@ class _Reader:
                 continue
             parent = node.parent
             target_stack, intro_stack = node.layerStack, parent.layerStack
-            if target_stack.identifier == intro_stack.identifier:
+            target_id, intro_id = target_stack.identifier, intro_stack.identifier
+            if target_id == intro_id:
                 continue  # an internal reference: the same metrics
+            target_root, intro_root = target_id.rootLayer, intro_id.rootLayer
+            node_path, parent_path = node.path, parent.path
+            intro_key = (intro_root.identifier, parent_path, kind)
+            if intro_key not in self._introducing:
+                self._introducing[intro_key] = _introducing_layer(parent, kind)
+            ops_key = (target_root.identifier, node_path)
+            if ops_key not in self._ops:
+                self._ops[ops_key] = _authors_ops(node)
             self.arcs.append(MetricsArc(
-                kind, path, _introducing_layer(parent, kind), self.metrics(target_stack.identifier.rootLayer),
-                self.metrics(intro_stack.identifier.rootLayer), str(node.path), instance, proxy, _authors_ops(node)))
-            targets.append((target_stack, node.path))
-            key = (target_stack.identifier.rootLayer.identifier, path)
+                kind, path, self._introducing[intro_key], self.metrics(target_root), self.metrics(intro_root),
+                str(node_path), instance, proxy, self._ops[ops_key]))
+            targets.append((target_stack, node_path))
+            key = (target_root.identifier, path)
             if key not in seen_targets:
                 seen_targets.add(key)
                 self.add_sublayers(target_stack, path, instance=instance, proxy=proxy)
@@ -397,7 +430,7 @@ def _prims_from_specs(stage: Usd.Stage, reader: _Reader, root_stack: Pcp.LayerSt
 
 def read_metrics(stage: Usd.Stage, clip_prims: list[Usd.Prim] | None = None, traverse: bool = False) -> StageMetrics:
     """The stage's metrics and every arc's (see the module docstring): the stage's
-    sublayers first (prim ``/``), then per prim (by path) its references and payloads
+    sublayers first (prim ``/``), then per prim (sorted by path) its references and payloads
     (strongest first) followed by the sublayers of their targets, then the clips of
     ``clip_prims``.  ``traverse``: find the prims with arcs by asking every prim (what
     a stage whose layers author inherits or specializes gets anyway); the same arcs."""
@@ -412,7 +445,7 @@ def read_metrics(stage: Usd.Stage, clip_prims: list[Usd.Prim] | None = None, tra
         for prim in Usd.PrimRange(stage.GetPseudoRoot(), Usd.TraverseInstanceProxies()):
             if prim.HasAuthoredReferences() or prim.HasAuthoredPayloads():
                 reader.add_prim(prim, seen)
-    prim_arcs = sorted(reader.arcs[len(sublayers):], key=lambda a: Sdf.Path(a.prim))
+    prim_arcs = sorted(reader.arcs[len(sublayers):], key=lambda a: a.prim)
     reader.arcs = sublayers + prim_arcs
     for prim in clip_prims or ():
         reader.add_clips(prim)
