@@ -28,6 +28,7 @@ from typing import Any
 
 import numpy as np
 
+from usd_xform.report.corrective import corrective_html
 from usd_xform.report.models import CheckReport, Finding, Severity
 from usd_xform.report.page import (
     document,
@@ -217,6 +218,9 @@ def _card(finding: Finding, matrix: Any, fields: Sequence[str]) -> str:
         f"<div class='note'>{_DOT.join(where)}</div>"
         f"<div>{esc(finding.message)}</div>"
     )
+    drawing = corrective_html(finding)
+    if drawing is not None:
+        return f"<div class='card'>{head}{drawing}<div class='note'>{_data_text(finding.data)}</div></div>"
     M = None if matrix is None else np.asarray(matrix, dtype=np.float64)
     if M is None or M.shape != (4, 4):
         return f"<div class='card'>{head}<p class='note'>matrix not available</p>{_data_text(finding.data)}</div>"
