@@ -20,9 +20,10 @@ message says which value was not authored):
 Instanceable references are checked like any other; findings of the same arc on
 several native instances are one finding on the first (`data.instances`,
 `data.instance_paths`, `data.prims`).  `data` carries both sides' values (and whether
-each was authored), the arc, the layer that authored it, the corrective that would fix
-it (`corrective`: op name to value; `corrective_matrix`) and the prim's local
-(`matrix`).
+each was authored), the arc, the layer that authored it, the factor
+(`target_mpu / introducing_mpu`) and the corrective that would fix it (`corrective`: op
+name to value; `corrective_matrix`), and the prim's local (`matrix`; the HTML report
+draws the asset's axes before and after the corrective).
 
 ## Why is this bad?
 USD keeps linear units per layer stack and never reconciles them across composition;
