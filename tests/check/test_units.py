@@ -11,7 +11,7 @@ import sys
 
 import numpy as np
 import pytest
-from pxr import Gf, Usd, UsdGeom
+from pxr import Gf, Sdf, Usd, UsdGeom
 
 from usd_xform.check import CheckOptions, FixOptions, check_file
 from usd_xform.xmath import up_axis_rotation, up_vector
@@ -333,3 +333,33 @@ def test_inherited_arcs_are_found_by_the_traversal(tmp_path, assets):
     tree.GetInherits().AddInherit("/_Tree")
     stage.GetRootLayer().Save()
     assert "/Shot/Tree" in {f.prim for f in _check(shot).findings}
+
+
+def test_a_value_clip_in_other_units_is_reported_at_its_prim_without_a_fix(tmp_path):
+    clip = Usd.Stage.CreateNew(str(tmp_path / "clip_m.usda"))
+    clip.SetMetadata("metersPerUnit", 1.0)
+    UsdGeom.Xform.Define(clip, "/Clip").AddTranslateOp().Set(Gf.Vec3d(1, 0, 0), 1.0)
+    clip.GetRootLayer().Save()
+    shot = write_shot(tmp_path / "shot.usda", 0.01, "Y", [])
+    stage = Usd.Stage.Open(str(shot))
+    prim = UsdGeom.Xform.Define(stage, "/Shot/Animated").GetPrim()
+    clips = Usd.ClipsAPI(prim)
+    clips.SetClipAssetPaths([Sdf.AssetPath("./clip_m.usda")])
+    clips.SetClipPrimPath("/Clip")
+    clips.SetClipActive([(1.0, 0)])
+    clips.SetClipTimes([(1.0, 1.0)])
+    stage.GetRootLayer().Save()
+    (finding,) = _check(shot).findings
+    assert (finding.code, finding.prim, finding.data["arc"]) == ("XF021", "/Shot/Animated", "clip")
+    assert finding.data["asset"] == str(tmp_path / "clip_m.usda") and "value clip" in finding.message
+    assert _fix(shot, tmp_path / "fixed.usda").fixed == []
+
+
+def test_a_nested_arc_inside_instanceable_assets_is_one_finding_the_asset_must_fix(tmp_path, assets):
+    bad = _nested_asset(tmp_path, assets["cm_y"], with_corrective=False)
+    shot = write_shot(tmp_path / "shot.usda", 1.0, "Y", [(f"/Shot/I{i}", bad, "instanceable", None) for i in range(4)])
+    (finding,) = _check(shot).findings
+    assert (finding.code, finding.prim) == ("XF021", "/Shot/I0/Part") and finding.data["instances"] == 4
+    assert finding.layer == str(bad)
+    after = _fix(shot, tmp_path / "fixed.usda")
+    assert after.fixed == [] and [(f.code, f.prim) for f in after.findings] == [("XF021", "/Shot/I0/Part")]
