@@ -20,6 +20,7 @@ from usd_xform.check.instances import instance_checks
 from usd_xform.check.options import CheckOptions, FixOptions
 from usd_xform.check.prototypes import group_instances
 from usd_xform.check.stacks import STACK_RULES, signature_pass
+from usd_xform.check.suppressions import KEY as SUPPRESSIONS_KEY, UNUSED as UNUSED_SUPPRESSION, read_suppressions
 from usd_xform.check.rules import CheckContext, FixSafety, Rule, selected_rules
 from usd_xform.errors import UsdXformError
 from usd_xform.isolation import IsolatedPool, Leftovers, Limits
@@ -52,21 +53,36 @@ def check_stage(stage: Usd.Stage, file: str, options: CheckOptions | None = None
 
 
 def _check_stage(stage: Usd.Stage, file: str, options: CheckOptions | None, rules: Sequence[Rule] | None,
-                 jobs: int) -> tuple[Findings, Checked]:
-    """:func:`check_stage`, and what it checked."""
+                 jobs: int) -> tuple[Findings, Checked, Findings]:
+    """:func:`check_stage`, what it checked, and the findings suppressed in the asset
+    (:mod:`usd_xform.check.suppressions`; sorted as the others)."""
     options = options or CheckOptions()
     if rules is None:
         rules = selected_rules(options)
     # every check reads the sample times and the op-stack shapes (and XF019 the prims with
-    # value clips): in the pass that reads the locals
+    # value clips, the suppressions their prims): in the pass that reads the locals
     codes = [rule.code for rule in rules]
-    xforms = read_stage(stage, jobs=jobs, samples=True, extra=signature_pass(stage, codes), clips="XF019" in codes)
+    xforms = read_stage(stage, jobs=jobs, samples=True, extra=signature_pass(stage, codes), clips="XF019" in codes,
+                        custom_data=SUPPRESSIONS_KEY)
     ctx = CheckContext(file=file, stage=stage, xforms=xforms, skeletons=read_skeletons(stage, xforms.skeleton_prims),
                        options=options, instancers=read_instancers(stage, xforms.instancer_prims),
-                       geom_binds=read_geom_binds(stage, xforms.skel_root_prims))
-    batches = _fold_instances(stage, [batch for found in _run_rules(ctx, rules, jobs) for batch in found], rules)
-    _attach_layers(stage, batches)
-    return _sorted(batches), _checked(ctx)
+                       geom_binds=read_geom_binds(stage, xforms.skel_root_prims), selected=tuple(codes),
+                       suppressions=read_suppressions(xforms.custom_data_prims))
+    early = [rule for rule in rules if rule.code not in LATE_RULES]
+    batches = _fold_instances(stage, [batch for found in _run_rules(ctx, early, jobs) for batch in found], rules)
+    batches, suppressed = ctx.suppressions.apply(stage, batches)
+    for rule in rules:
+        if rule.code in LATE_RULES:  # their findings are matched against the entries naming them only
+            late, hidden = ctx.suppressions.apply(stage, _fold_instances(stage, list(batches_of(rule.check(ctx))), rules))
+            batches += late
+            suppressed += hidden
+    _attach_layers(stage, batches + suppressed)
+    return _sorted(batches), _checked(ctx), _sorted(suppressed)
+
+
+#: The rules that run after the others' findings were matched against the stage's
+#: suppressions (``unused-suppression`` reads which entries were used).
+LATE_RULES = {UNUSED_SUPPRESSION}
 
 
 #: The rules that share no intermediate result with the others (they read the op-stack
@@ -240,10 +256,10 @@ def check_file(path: str | os.PathLike, options: CheckOptions | None = None,
         with captured_diagnostics(), np.errstate(all="ignore"), warnings.catch_warnings():
             warnings.simplefilter("ignore", RuntimeWarning)
             rules = selected_rules(options)
-            findings, checked = _check_stage(open_stage(file), file, options, rules, jobs)
+            findings, checked, suppressed = _check_stage(open_stage(file), file, options, rules, jobs)
             if fix is None:
-                return FileReport(file=file, findings=findings, checked=checked)
-            return _fix(file, findings, rules, fix).model_copy(update={"checked": checked})
+                return FileReport(file=file, findings=findings, checked=checked, suppressed=suppressed)
+            return _fix(file, findings, rules, fix).model_copy(update={"checked": checked, "suppressed": suppressed})
     except UsdXformError as exc:
         return FileReport(file=file, error=_reason(exc, file))
     except Tf.ErrorException as exc:  # corrupt values, read lazily after the open succeeded

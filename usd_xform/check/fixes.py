@@ -131,4 +131,33 @@ def unroll_rotate(stage: Usd.Stage, finding: Finding) -> bool:
     return True
 
 
-__all__ = ["drop_op_order_entry", "normalize_orient", "orthonormalize_local", "unroll_rotate"]
+def remove_suppression_entry(stage: Usd.Stage, finding: Finding) -> bool:
+    """Remove the ``usdXform:ignore`` entry ``finding.data['entry']`` from the prim's
+    customData (the whole value for a malformed one) on the edit target; without
+    entries left the key goes, or, where a weaker layer still holds it, an empty
+    array is written over it."""
+    from usd_xform.check.suppressions import KEY
+
+    prim = stage.GetPrimAtPath(finding.prim)
+    if not prim or prim.IsInstanceProxy() or not prim.HasCustomDataKey(KEY):
+        return False
+    value = prim.GetCustomDataByKey(KEY)
+    entry = finding.data.get("entry")
+    left = []
+    if entry is not None:
+        left = [str(v) for v in value]
+        if entry in left:
+            del left[len(left) - 1 - left[::-1].index(entry)]
+    if left:
+        prim.SetCustomDataByKey(KEY, type(value)(left) if isinstance(value, (Vt.StringArray, Vt.TokenArray)) else Vt.StringArray(left))
+        return True
+    head = KEY.partition(":")[0]
+    prim.ClearCustomDataByKey(KEY)
+    if prim.HasCustomDataKey(head) and not prim.GetCustomDataByKey(head):
+        prim.ClearCustomDataByKey(head)
+    if prim.HasCustomDataKey(KEY):  # a weaker layer's opinion shows through
+        prim.SetCustomDataByKey(KEY, Vt.StringArray())
+    return True
+
+
+__all__ = ["drop_op_order_entry", "normalize_orient", "orthonormalize_local", "remove_suppression_entry", "unroll_rotate"]

@@ -40,7 +40,7 @@ SHOWN_INSTANCES = 5
 _PROTOTYPE_ROOT = "/__Prototype"
 
 
-def _stage_instances(stage: Usd.Stage) -> dict[str, list[str]]:
+def stage_instances(stage: Usd.Stage) -> dict[str, list[str]]:
     """Instance prim path -> the sorted paths of every stage-level instance of its prototype."""
     out: dict[str, list[str]] = {}
     for prototype in stage.GetPrototypes():
@@ -59,7 +59,7 @@ def repeated_rows(ctx: CheckContext) -> np.ndarray:
     def compute(ctx: CheckContext) -> np.ndarray:
         xf = ctx.xforms
         repeated = np.zeros(len(xf), dtype=bool)
-        instances = _stage_instances(ctx.stage)
+        instances = stage_instances(ctx.stage)
         paths = xf.paths
         for path, siblings in instances.items():
             if path == siblings[0]:
@@ -87,7 +87,7 @@ def _first_row_below(ctx: CheckContext, path: str) -> int:
     return len(ctx.xforms)
 
 
-def _instance_root(path: str, instances: dict[str, list[str]], cache: dict[str, str | None]) -> str | None:
+def instance_root(path: str, instances: dict[str, list[str]], cache: dict[str, str | None]) -> str | None:
     """The outermost instance strictly above ``path`` (None: not an instance proxy)."""
     if path in cache:
         return cache[path]
@@ -118,7 +118,7 @@ def group_instances(stage: Usd.Stage, findings: Sequence[Finding], rules: Iterab
     """``findings`` with those that repeat a prototype's problem in every instance
     folded into one (see the module docstring); order kept, with a group at the
     place of its first member."""
-    instances = _stage_instances(stage)
+    instances = stage_instances(stage)
     if not instances:
         return list(findings)
     per_instance = {rule.code for rule in rules if rule.per_instance}
@@ -126,7 +126,7 @@ def group_instances(stage: Usd.Stage, findings: Sequence[Finding], rules: Iterab
     out: list[Finding | None] = []
     groups: dict[tuple, tuple[int, str, Finding]] = {}  # key -> (slot in out, instance, member)
     for finding in findings:
-        root = None if finding.code in per_instance else _instance_root(finding.prim, instances, cache)
+        root = None if finding.code in per_instance else instance_root(finding.prim, instances, cache)
         ancestor = finding.data.get("ancestor") if root is not None else None
         if root is None or (ancestor is not None and not ancestor.startswith(root + "/")):
             out.append(finding)

@@ -146,6 +146,10 @@ class StageXforms:
     clip_prims : list of Usd.Prim or None
         With ``read_stage(clips=True)``: every prim of the stage (not only Xformables;
         instance proxies included) that authors value clips, in stage order.
+    custom_data_prims : list of Usd.Prim or None
+        With ``read_stage(custom_data=KEY)``: every prim of the stage (not only
+        Xformables; instance proxies included) whose composed customData has the key
+        path ``KEY``, in stage order.
     """
 
     stage: Usd.Stage
@@ -162,6 +166,7 @@ class StageXforms:
     jobs: int = 1
     extra_parts: list | None = None
     clip_prims: list[Usd.Prim] | None = None
+    custom_data_prims: list[Usd.Prim] | None = None
     _sample_times: list[np.ndarray] | None = field(default=None, repr=False)
     _default_authored: np.ndarray | None = field(default=None, repr=False)
     _animated: np.ndarray | None = field(default=None, repr=False)
@@ -550,7 +555,8 @@ def _samples_of(prims: list[Usd.Prim], refused: Sequence[bool], start: int, stop
 
 
 def read_stage(stage: Usd.Stage, times=None, jobs: int = 1, samples: bool = False,
-               extra: Callable[[list[Usd.Prim], int, int], Any] | None = None, clips: bool = False) -> StageXforms:
+               extra: Callable[[list[Usd.Prim], int, int], Any] | None = None, clips: bool = False,
+               custom_data: str | None = None) -> StageXforms:
     """Read every Xformable of ``stage``: hierarchy, resets, sample times and locals.
 
     Parameters
@@ -572,6 +578,10 @@ def read_stage(stage: Usd.Stage, times=None, jobs: int = 1, samples: bool = Fals
     clips : bool, default False
         Find, in the same pass, every prim of the stage (Xformable or not, instance
         proxies included) that authors value clips: :attr:`StageXforms.clip_prims`.
+    custom_data : str, optional
+        A customData key path: find, in the same pass, every prim of the stage
+        (Xformable or not, instance proxies included) whose composed customData has it
+        (one ``HasCustomDataKey`` per prim): :attr:`StageXforms.custom_data_prims`.
 
     Returns
     -------
@@ -579,10 +589,13 @@ def read_stage(stage: Usd.Stage, times=None, jobs: int = 1, samples: bool = Fals
         Agrees with ``UsdGeom.Xformable.GetLocalTransformation`` and
         ``UsdGeom.XformCache.GetLocalToWorldTransform`` at every time.
     """
-    traversal = _xformables(stage, others=clips)
+    probes = [_has_clips] if clips else []
+    if custom_data is not None:
+        probes.append(methodcaller("HasCustomDataKey", custom_data))
+    traversal = _xformables(stage, others=bool(probes))
     prims = traversal.xformables
     samples = samples and _stage_has_time_samples(stage)
-    read = partial(_read_locals, prims, traversal.others if clips else None, samples, extra)
+    read = partial(_read_locals, prims, traversal.others if probes else None, samples, extra, probes)
     parts = map_ranges(read, len(prims), jobs)
     paths = [path for part in parts for path in part.paths]
     local, resets, failed = (np.concatenate([getattr(part, k) for part in parts]) for k in ("local", "resets", "failed"))
@@ -605,7 +618,8 @@ def read_stage(stage: Usd.Stage, times=None, jobs: int = 1, samples: bool = Fals
         _default_local=local,
         _failed=failed,
         extra_parts=None if extra is None else [part.extra for part in parts],
-        clip_prims=_clip_prims(traversal, [part.clips for part in parts]) if clips else None,
+        clip_prims=_probed_prims(traversal, [part.probed[0] for part in parts]) if clips else None,
+        custom_data_prims=None if custom_data is None else _probed_prims(traversal, [part.probed[-1] for part in parts]),
     )
     if samples:
         xforms._set_samples(_Samples.joined([part.samples for part in parts]))
@@ -628,8 +642,8 @@ def _parents(paths: list[str]) -> np.ndarray:
     return parents
 
 
-def _clip_prims(traversal: _Traversal, parts: list[tuple[list[int], list[int]]]) -> list[Usd.Prim]:
-    """The prims :func:`_read_locals` found authoring clips, in traversal order."""
+def _probed_prims(traversal: _Traversal, parts: list[tuple[list[int], list[int]]]) -> list[Usd.Prim]:
+    """The prims one probe of :func:`_read_locals` accepted, in traversal order."""
     rows = [i for part in parts for i in part[0]]
     others = [k for part in parts for k in part[1]]
     keyed = [((i, 1, 0), traversal.xformables[i]) for i in rows]
@@ -650,16 +664,16 @@ class _Part(NamedTuple):
     failed: np.ndarray  # (K,) bool: usd-core refused the stack
     samples: _Samples | None
     extra: Any
-    clips: tuple[list[int], list[int]] | None  # rows, and indices into the others, authoring clips
+    probed: list[tuple[list[int], list[int]]]  # per probe: the rows, and indices into the others, it accepts
 
 
 def _read_locals(prims: list[Usd.Prim], others: list[Usd.Prim] | None, samples: bool, extra: Callable | None,
-                 start: int, stop: int) -> _Part:
+                 probes: Sequence[Callable[[Usd.Prim], bool]], start: int, stop: int) -> _Part:
     """Of ``prims[start:stop]``: paths, default-time locals, resets, where usd-core
     refused the stack; with ``samples`` the :func:`_samples_of` rows; ``extra(prims,
-    start, stop)`` (None without it); with ``others``, the rows and the ``others``
-    (their share ``len(others) * start // len(prims)`` up to the same of ``stop``)
-    that author value clips."""
+    start, stop)`` (None without it); per probe of ``probes``, the rows and the
+    ``others`` (their share ``len(others) * start // len(prims)`` up to the same of
+    ``stop``) it accepts."""
     n = stop - start
     local = np.empty((n, 4, 4))
     resets = np.zeros(n, dtype=bool)
@@ -681,10 +695,10 @@ def _read_locals(prims: list[Usd.Prim], others: list[Usd.Prim] | None, samples: 
             matrices = Vt.Matrix4dArray([_IDENTITY if r is None else r[0] for r in results])
             local[chunk] = np.asarray(matrices).reshape(-1, 4, 4)
     found = _samples_of(prims, failed.tolist(), start, stop) if samples else None
-    clips = None
-    if others is not None:
+    probed = []
+    if probes:
         total = len(prims)
         share = range(len(others) * start // total, len(others) * stop // total) if total else range(len(others))
-        clips = (list(compress(range(start, stop), map(_has_clips, prims[start:stop]))),
-                 list(compress(share, map(_has_clips, others[share.start:share.stop]))))
-    return _Part(paths, local, resets, failed, found, None if extra is None else extra(prims, start, stop), clips)
+        probed = [(list(compress(range(start, stop), map(probe, prims[start:stop]))),
+                   list(compress(share, map(probe, others[share.start:share.stop])))) for probe in probes]
+    return _Part(paths, local, resets, failed, found, None if extra is None else extra(prims, start, stop), probed)

@@ -13,7 +13,7 @@ from __future__ import annotations
 
 from collections import Counter
 
-from pydantic import BaseModel, Field
+from pydantic import BaseModel, Field, model_serializer
 
 from usd_xform.report.columns import Findings
 from usd_xform.report.finding import Finding, Severity
@@ -41,8 +41,23 @@ class FileError(BaseModel):
     message: str
 
 
+def _without_empty(data: dict, names: tuple[str, ...]) -> dict:
+    """``data`` (a model's dump) without the fields of ``names`` that are empty or zero:
+    a report of an asset without suppressions dumps as it did before they existed."""
+    for name in names:
+        if name in data and not data[name]:
+            del data[name]
+    return data
+
+
 class FileReport(BaseModel):
-    """The findings of one file (``error`` set when the file could not be read)."""
+    """The findings of one file (``error`` set when the file could not be read).
+
+    ``suppressed``: the findings that ``usdXform:ignore`` entries of the asset suppress
+    (:mod:`usd_xform.check.suppressions`), each with ``data["suppressed_by"]`` (the prim
+    holding the entry) and ``data["suppression"]`` (the entry); left out of the dump when
+    there are none.
+    """
 
     file: str
     findings: Findings = Field(default_factory=Findings)
@@ -50,10 +65,20 @@ class FileReport(BaseModel):
     fixed: list[Finding] = Field(default_factory=list, description="findings whose fix was applied")
     output: str | None = Field(default=None, description="where the fixed stage was written")
     checked: Checked = Field(default_factory=Checked, description="what was checked (zero for an unreadable file)")
+    suppressed: Findings = Field(default_factory=Findings, description="findings suppressed in the asset (usdXform:ignore)")
+
+    @model_serializer(mode="wrap")
+    def _dump(self, handler):
+        return _without_empty(handler(self), ("suppressed",))
 
 
 class Summary(BaseModel):
-    """Counts over a run: files checked, unreadable, findings per severity and rule."""
+    """Counts over a run: files checked, unreadable, findings per severity and rule.
+
+    ``suppressed`` counts the findings suppressed in the assets (not in ``findings``),
+    ``suppressed_by_file`` per file that has any; both are left out of the dump when
+    zero, so that a run without suppressions dumps as before they existed.
+    """
 
     files: int = 0
     files_with_findings: int = 0
@@ -63,6 +88,12 @@ class Summary(BaseModel):
     by_rule: dict[str, int] = Field(default_factory=dict)
     fixed: int = 0
     checked: Checked = Field(default_factory=Checked, description="the files' checked counts, summed")
+    suppressed: int = Field(default=0, description="findings suppressed in the assets (usdXform:ignore); left out when 0")
+    suppressed_by_file: dict[str, int] = Field(default_factory=dict, description="suppressed findings per file that has any")
+
+    @model_serializer(mode="wrap")
+    def _dump(self, handler):
+        return _without_empty(handler(self), ("suppressed", "suppressed_by_file"))
 
     @classmethod
     def of(cls, files: list[FileReport]) -> "Summary":
@@ -81,15 +112,20 @@ class Summary(BaseModel):
             by_rule=dict(sorted(rules.items())),
             fixed=sum(len(r.fixed) for r in files),
             checked=sum((r.checked for r in files), Checked()),
+            suppressed=sum(len(r.suppressed) for r in files),
+            suppressed_by_file={r.file: len(r.suppressed) for r in files if len(r.suppressed)},
         )
 
 
 class CheckReport(BaseModel):
-    """A whole run: every finding (file order, then as found) and the summary."""
+    """A whole run: every finding (file order, then as found) and the summary;
+    ``suppressed`` (not dumped: ``render_json(..., show_suppressed=True)`` writes it)
+    the findings suppressed in the assets, in the same order."""
 
     findings: Findings = Field(default_factory=Findings)
     summary: Summary = Field(default_factory=Summary)
     files: list[FileReport] = Field(default_factory=list, exclude=True)
+    suppressed: Findings = Field(default_factory=Findings, exclude=True)
 
     @classmethod
     def of(cls, files: list[FileReport]) -> "CheckReport":
@@ -97,6 +133,7 @@ class CheckReport(BaseModel):
             findings=Findings.concat([Findings.of(report.findings) for report in files]),
             summary=Summary.of(files),
             files=files,
+            suppressed=Findings.concat([Findings.of(report.suppressed) for report in files]),
         )
 
     def worst(self) -> Severity | None:

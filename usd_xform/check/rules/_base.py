@@ -63,6 +63,11 @@ class CheckContext:
     cache : dict
         Shared results between rules (batched metrics), keyed by name; see
         :mod:`usd_xform.check.samples`.
+    selected : tuple of str
+        The codes of the rules this check runs.
+    suppressions : usd_xform.check.suppressions.Suppressions or None
+        The stage's ``usdXform:ignore`` entries, marked used once the other rules'
+        findings were matched against them (what ``unused-suppression`` reads).
     """
 
     file: str
@@ -73,6 +78,8 @@ class CheckContext:
     instancers: list = field(default_factory=list)
     geom_binds: Any = None
     cache: dict = field(default_factory=dict)
+    selected: tuple = ()
+    suppressions: Any = None
 
     def shared(self, key: str, compute: Callable[["CheckContext"], Any]) -> Any:
         """``compute(self)``, once per context: how rules share batched arrays."""
