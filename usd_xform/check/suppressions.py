@@ -40,16 +40,14 @@ from pxr import Usd
 from usd_xform.check.prototypes import instance_root, stage_instances
 from usd_xform.check.rules import ALL, Rule, all_rules
 from usd_xform.report.columns import FindingBatch
+from usd_xform.report.finding import SUPPRESSED_BY, SUPPRESSION, SUPPRESSION_KEY
 
 __all__ = ["ALL", "KEY", "SUPPRESSED_BY", "SUPPRESSION", "Suppressions", "entry_layer", "read_suppressions"]
 
 #: The customData key path holding a prim's suppressions.
-KEY = "usdXform:ignore"
+KEY = SUPPRESSION_KEY
 #: The rule that reports unused entries (only an entry naming it silences it).
 UNUSED = "XF025"
-#: ``data`` keys a suppressed finding gets: the prim holding the entry, the entry as written.
-SUPPRESSED_BY, SUPPRESSION = "suppressed_by", "suppression"
-
 _SEPARATOR = "\x01"  # sorts before every character of a prim name
 
 

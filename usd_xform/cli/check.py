@@ -1,6 +1,6 @@
 """``usd-xform check PATH... [--format text|json|sarif|html] [--report FILE] [--fail-on LEVEL] [--select RULE,...]
 [--extend-select RULE,...] [--ignore RULE,...] [--shear-tolerance DEG] [--time T] [--jobs N | --scheduler ADDRESS]
-[--timeout SECONDS] [--max-memory MB] [--fix [--unsafe-fixes] (-o OUT | --overlay OUT | --in-place)]``.
+[--timeout SECONDS] [--max-memory MB] [--show-suppressed] [--fix [--unsafe-fixes] (-o OUT | --overlay OUT | --in-place)]``.
 
 Checks the transforms of every prim, joint and time sample of USD files; directories
 are walked for .usd/.usda/.usdc/.usdz files.  Exit status: 0 when no finding is at
@@ -9,6 +9,11 @@ input cannot be read (each such file is named on stderr; the others are still
 checked).  Rules are named by slug or code (see `usd-xform rules`); without --select
 the default selection runs (every rule but those marked off by default), --select
 ALL runs every rule, --extend-select adds rules to the selection.
+
+A prim's customData usdXform:ignore (a string[] of rule codes or slugs, or ALL)
+suppresses those rules' findings on the prim and everything below it, through
+references too; the summary counts them, --show-suppressed lists them, and
+unused-suppression (XF025) reports entries that suppress nothing (--fix removes them).
 
 The report goes to standard output, or with --report FILE to FILE (written
 atomically; a FILE ending in .html gets the HTML report unless --format says
@@ -89,6 +94,9 @@ def register(subparsers) -> None:
     parser.add_argument("--max-instance-findings", type=int, default=MAX_INSTANCE_FINDINGS, metavar="N",
                         help="list at most N findings of a rule per PointInstancer array, and count the others in one "
                              f"more finding (0: no limit; default {MAX_INSTANCE_FINDINGS})")
+    parser.add_argument("--show-suppressed", action="store_true",
+                        help="also list the findings suppressed by usdXform:ignore entries in the assets "
+                             "(text, json, sarif: with suppressions of kind inSource)")
     parser.add_argument("--time", type=float, metavar="T",
                         help="check only time code T (default: the default value and every authored sample)")
     parser.add_argument("--jobs", "-j", type=int, metavar="N",
@@ -125,17 +133,17 @@ def _progress(done: int, total: int, file: str) -> None:
     sys.stderr.flush()
 
 
-def _render(report, rules, fmt: str) -> str:
+def _render(report, rules, fmt: str, show_suppressed: bool) -> str:
     if fmt == "json":
-        return render_json(report)
+        return render_json(report, show_suppressed=show_suppressed)
     if fmt == "sarif":
-        return render_sarif(report, rules)
+        return render_sarif(report, rules, show_suppressed=show_suppressed)
     if fmt == "html":
         from usd_xform.check.matrices import finding_matrices
         from usd_xform.report.html import render_html
 
         return render_html(report, rules, matrices=finding_matrices)
-    return render_text(report)
+    return render_text(report, show_suppressed=show_suppressed)
 
 
 def run(args: argparse.Namespace) -> int:
@@ -164,7 +172,7 @@ def run(args: argparse.Namespace) -> int:
 
     for error in report.summary.errors:
         print(f"usd-xform check: {format_file(error.file)}: {error.message}", file=sys.stderr)
-    emit_report(args, _render(report, rules, report_format(args)))
+    emit_report(args, _render(report, rules, report_format(args), args.show_suppressed))
     for file_report in report.files:
         if file_report.output and file_report.fixed:
             print(f"usd-xform check: fixed {len(file_report.fixed)} finding(s) in {file_report.file} -> {file_report.output}",

@@ -52,6 +52,11 @@ class Finding(BaseModel):
     instance: int | None = None
 
 
+#: The customData key path of the suppressions in an asset (:mod:`usd_xform.check.suppressions`).
+SUPPRESSION_KEY = "usdXform:ignore"
+#: ``data`` keys of a suppressed finding: the prim holding the entry, the entry as written.
+SUPPRESSED_BY, SUPPRESSION = "suppressed_by", "suppression"
+
 #: The fields of a :class:`Finding`, in their (JSON) order.
 FINDING_FIELDS = tuple(Finding.model_fields)
 

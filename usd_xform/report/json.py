@@ -52,17 +52,19 @@ def finding_texts(batch: FindingBatch, indent: int | None = 2, level: int = 2) -
     return fill(PYDANTIC, skeleton, columns, len(batch), indent, " " * (indent or 0) * level)
 
 
-def render_json(report: CheckReport, indent: int | None = 2) -> str:
-    """The report as JSON text (ends with a newline)."""
-    findings = Findings.of(report.findings)
+def render_json(report: CheckReport, indent: int | None = 2, show_suppressed: bool = False) -> str:
+    """The report as JSON text (ends with a newline); with ``show_suppressed`` a
+    ``suppressed`` list (findings, as ``findings`` are written) follows ``findings``."""
     rest = report.model_dump_json(indent=indent, exclude={"findings"})
-    texts = findings.in_order(lambda batch: finding_texts(batch, indent))
     item, outer = ("\n" + " " * (2 * indent), "\n" + " " * indent) if indent is not None else ("", "")
-    key = '"findings": ' if indent is not None else '"findings":'
+    lists = [("findings", report.findings)] + ([("suppressed", report.suppressed)] if show_suppressed else [])
+    parts = []
+    for name, found in lists:
+        texts = Findings.of(found).in_order(lambda batch: finding_texts(batch, indent))
+        key = f'"{name}": ' if indent is not None else f'"{name}":'
+        parts.append(key + ("[" + item + ("," + item).join(texts) + outer + "]" if texts else "[]"))
     if rest == "{}":  # no other field
         tail = outer[:1] + "}"
     else:
         tail = "," + rest[1:]
-    if not texts:
-        return "".join(["{", outer, key, "[]", tail, "\n"])
-    return "".join(["{", outer, key, "[", item, ("," + item).join(texts), outer, "]", tail, "\n"])
+    return "".join(["{", outer, ("," + outer).join(parts), tail, "\n"])

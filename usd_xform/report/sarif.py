@@ -7,7 +7,10 @@ path, ``file://`` otherwise), and the prim (and joint) as logical locations.
 Measured values, time, attribute, layer and instance go to the result's ``properties``
 (an instance is also a logical location, ``/Instancer.positions[7]``); what was
 checked (:class:`~usd_xform.report.models.Checked`) goes to the run's ``properties``.
-Unreadable files become ``toolExecutionNotifications`` of the invocation.
+Unreadable files become ``toolExecutionNotifications`` of the invocation.  With
+``show_suppressed`` the findings suppressed in the asset follow the others, each with
+``suppressions``: one of kind ``inSource``, status ``accepted``, located at the prim
+holding the ``usdXform:ignore`` entry, the entry in its ``properties``.
 """
 
 from __future__ import annotations
@@ -20,6 +23,7 @@ from urllib.parse import quote
 
 from usd_xform.report._jsontext import STDLIB, Slot, fill
 from usd_xform.report.columns import FindingBatch, Findings
+from usd_xform.report.finding import SUPPRESSED_BY, SUPPRESSION, SUPPRESSION_KEY
 from usd_xform.report.models import CheckReport, Finding, Severity
 
 SARIF_SCHEMA = "https://docs.oasis-open.org/sarif/sarif/v2.1.0/errata01/os/schemas/sarif-schema-2.1.0.json"
@@ -59,6 +63,13 @@ def _rule_descriptor(rule: RuleLike) -> dict[str, Any]:
         "defaultConfiguration": {"level": _LEVEL[rule.severity]},
         "properties": {"fix": meta["fix"], "tags": ["transform"]},
     }
+
+
+def _suppression(prim: Any, entry: Any) -> dict[str, Any]:
+    """The SARIF ``suppression`` of a finding that entry ``entry`` on ``prim`` suppresses."""
+    return {"kind": "inSource", "status": "accepted",
+            "location": {"logicalLocations": [{"fullyQualifiedName": prim, "kind": "object"}]},
+            "properties": {"key": SUPPRESSION_KEY, "entry": entry}}
 
 
 def _result(finding: Finding, rule_index: dict[str, int], artifact_index: dict[str, int]) -> dict[str, Any]:
@@ -101,7 +112,17 @@ def _result(finding: Finding, rule_index: dict[str, int], artifact_index: dict[s
     }
     if finding.code in rule_index:
         result["ruleIndex"] = rule_index[finding.code]
+    if SUPPRESSED_BY in finding.data:
+        result["suppressions"] = [_suppression(finding.data[SUPPRESSED_BY], finding.data[SUPPRESSION])]
     return result
+
+
+def _shown(report: CheckReport, show_suppressed: bool) -> Findings:
+    """The findings that become results: the report's, then with ``show_suppressed``
+    the suppressed ones."""
+    if not show_suppressed:
+        return Findings.of(report.findings)
+    return Findings.concat([Findings.of(report.findings), Findings.of(report.suppressed)])
 
 
 def _artifacts(report: CheckReport, findings: Findings) -> list[str]:
@@ -113,10 +134,11 @@ def _artifacts(report: CheckReport, findings: Findings) -> list[str]:
     return files
 
 
-def _log(report: CheckReport, rules: Sequence[RuleLike], version: str, results: Any) -> dict[str, Any]:
-    """The SARIF log object for ``report``, with ``results`` as the run's results."""
+def _log(report: CheckReport, rules: Sequence[RuleLike], version: str, results: Any,
+         findings: Findings) -> dict[str, Any]:
+    """The SARIF log object for ``report``, with ``results`` (of ``findings``) as the run's results."""
     ordered = sorted(rules, key=lambda r: r.code)
-    files = _artifacts(report, Findings.of(report.findings))
+    files = _artifacts(report, findings)
     notifications = [
         {
             "level": "error",
@@ -150,17 +172,19 @@ def _log(report: CheckReport, rules: Sequence[RuleLike], version: str, results: 
     }
 
 
-def _indices(report: CheckReport, rules: Sequence[RuleLike]) -> tuple[dict[str, int], dict[str, int]]:
+def _indices(report: CheckReport, rules: Sequence[RuleLike], findings: Findings) -> tuple[dict[str, int], dict[str, int]]:
     """Rule code -> ``ruleIndex``, file -> artifact ``index``."""
     ordered = sorted(rules, key=lambda r: r.code)
-    files = _artifacts(report, Findings.of(report.findings))
+    files = _artifacts(report, findings)
     return {r.code: i for i, r in enumerate(ordered)}, {f: i for i, f in enumerate(files)}
 
 
-def sarif_log(report: CheckReport, rules: Sequence[RuleLike], version: str) -> dict[str, Any]:
-    """The SARIF log object for ``report``; ``rules`` are the rules that ran."""
-    rule_index, artifact_index = _indices(report, rules)
-    return _log(report, rules, version, [_result(f, rule_index, artifact_index) for f in report.findings])
+def sarif_log(report: CheckReport, rules: Sequence[RuleLike], version: str, show_suppressed: bool = False) -> dict[str, Any]:
+    """The SARIF log object for ``report``; ``rules`` are the rules that ran; with
+    ``show_suppressed`` the suppressed findings are results too (with ``suppressions``)."""
+    findings = _shown(report, show_suppressed)
+    rule_index, artifact_index = _indices(report, rules, findings)
+    return _log(report, rules, version, [_result(f, rule_index, artifact_index) for f in findings], findings)
 
 
 #: Result fields in ``properties`` beside rule, time and data, when set.
@@ -217,21 +241,24 @@ def _result_texts(batch: FindingBatch, rule_index: dict[str, int], artifact_inde
         }
         if batch.code in rule_index:
             result["ruleIndex"] = rule_index[batch.code]
+        if SUPPRESSED_BY in batch.data:
+            result["suppressions"] = [_suppression(data[SUPPRESSED_BY], data[SUPPRESSION])]
         picked = columns if len(rows) == len(batch) else [[column[i] for i in rows] for column in columns]
         for i, text in zip(rows, fill(STDLIB, result, picked, len(rows), 2, " " * 8)):
             out[i] = text
     return out
 
 
-def render_sarif(report: CheckReport, rules: Sequence[RuleLike], version: str | None = None) -> str:
+def render_sarif(report: CheckReport, rules: Sequence[RuleLike], version: str | None = None,
+                 show_suppressed: bool = False) -> str:
     """The report as SARIF 2.1.0 JSON text (ends with a newline): ``json.dumps`` of
     :func:`sarif_log` with ``indent=2``, its results written from the findings' columns."""
     if version is None:
         from usd_xform import __version__ as version
-    rule_index, artifact_index = _indices(report, rules)
-    findings = Findings.of(report.findings)
+    findings = _shown(report, show_suppressed)
+    rule_index, artifact_index = _indices(report, rules, findings)
     texts = findings.in_order(lambda batch: _result_texts(batch, rule_index, artifact_index))
-    document = json.dumps(_log(report, rules, version, Slot(0)), indent=2)
+    document = json.dumps(_log(report, rules, version, Slot(0), findings), indent=2)
     results = "[\n        " + ",\n        ".join(texts) + "\n      ]" if texts else "[]"
     return document.replace(_encode(Slot(0)), results, 1) + "\n"
 

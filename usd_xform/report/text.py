@@ -8,7 +8,9 @@ first instance (``data["instances"]``).  Findings of
 ``... and N more under /Ancestor`` line, since a non-uniformly scaled root shears
 nearly every descendant.  Unreadable files only count in the summary (the CLI names
 each on stderr).  The lines are written from the findings' columns, each one
-:func:`format_finding` of its finding.
+:func:`format_finding` of its finding.  Findings suppressed in the asset
+(``usdXform:ignore``) are counted in the summary when there are any, and listed after
+the others with ``show_suppressed``, each line ending ``(suppressed by ENTRY on PRIM)``.
 """
 
 from __future__ import annotations
@@ -18,6 +20,7 @@ import re
 import numpy as np
 
 from usd_xform.report.columns import FindingBatch, Findings
+from usd_xform.report.finding import SUPPRESSED_BY, SUPPRESSION
 from usd_xform.report.models import Checked, CheckReport, Finding
 
 #: Findings shown per sheared-world ancestor group before the "... and N more" line.
@@ -75,8 +78,15 @@ def _groups(batch: FindingBatch) -> list[tuple[str, str] | None]:
     return [None if a is None else (batch.file, a) for a in ancestors]
 
 
-def render_text(report: CheckReport) -> str:
-    """The report as text lines followed by a summary paragraph (ends with a newline)."""
+def _suppressed_lines(batch: FindingBatch) -> list[str]:
+    """:func:`_lines` of suppressed findings, with the entry that suppresses each."""
+    by = zip(batch.data[SUPPRESSION], batch.data[SUPPRESSED_BY])
+    return [f"{line} (suppressed by {entry} on {prim})" for line, (entry, prim) in zip(_lines(batch), by)]
+
+
+def render_text(report: CheckReport, show_suppressed: bool = False) -> str:
+    """The report as text lines followed by a summary paragraph (ends with a newline);
+    with ``show_suppressed`` the suppressed findings are listed after the others."""
     findings = Findings.of(report.findings)
     lines: list[str] = []
     groups: dict[tuple[str, str], int] = {}
@@ -90,6 +100,8 @@ def render_text(report: CheckReport) -> str:
     for (file, ancestor), size in groups.items():
         if size > GROUP_HEAD:
             lines.append(f"{format_file(file)}: ... and {size - GROUP_HEAD} more {_GROUPED_RULE} under {ancestor}")
+    if show_suppressed:
+        lines += Findings.of(report.suppressed).in_order(_suppressed_lines)
     if lines:
         lines.append("")
     lines.append(render_summary(report))
@@ -105,7 +117,8 @@ def render_checked(checked: Checked) -> str:
 
 def render_summary(report: CheckReport) -> str:
     """``Checked N files: E errors, W warnings, I info (...)``, what was checked (so that
-    an empty check shows), then per-rule counts."""
+    an empty check shows), the suppressed findings per file (several files), then
+    per-rule counts."""
     s = report.summary
     sev = s.by_severity
     head = (
@@ -116,7 +129,11 @@ def render_summary(report: CheckReport) -> str:
         head += f"; {len(s.errors)} file(s) could not be read"
     if s.fixed:
         head += f"; {s.fixed} fixed"
+    if s.suppressed:
+        head += f"; {s.suppressed} suppressed in the asset"
     parts = [head, "  " + render_checked(s.checked)]
+    if s.suppressed and s.files > 1:
+        parts.append("  suppressed: " + ", ".join(f"{n} in {format_file(f)}" for f, n in s.suppressed_by_file.items()))
     if s.by_rule:
         parts.append("  " + ", ".join(f"{rule}: {n}" for rule, n in s.by_rule.items()))
     return "\n".join(parts)
