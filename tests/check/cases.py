@@ -229,6 +229,17 @@ def SkelAnimation "Anim"
         xform("Stage", 'double3 xformOp:translate = (1, 0, 0)\nuniform token[] xformOpOrder = ["xformOp:translate"]'),
         [("/Set", None, None)],
     ),
+    Case(
+        # alone, the rule judges no entry's use (no other rule ran): only names and values
+        "unused-suppression",
+        'def Xform "Typo" (\n    customData = {\n        dictionary usdXform = {\n'
+        '            string[] ignore = ["XF03", "XF003"]\n        }\n    }\n)\n{\n}\n'
+        'def Xform "Wrong" (\n    customData = {\n        dictionary usdXform = {\n'
+        '            int ignore = 3\n        }\n    }\n)\n{\n}\n',
+        'def Xform "Prop" (\n    customData = {\n        dictionary usdXform = {\n'
+        '            string[] ignore = ["negative-determinant", "unused-suppression"]\n        }\n    }\n)\n{\n}\n',
+        [("/Typo", None, None), ("/Wrong", None, None)],
+    ),
 ]
 
 #: A skeleton with a reflected bind joint (Hips/R), a singular rest joint (Hips/L) and

@@ -35,6 +35,7 @@ STABLE = {
     "XF018": "instancer-proto-index",
     "XF019": "unresolved-layer",
     "XF020": "asymmetric-pair",
+    "XF025": "unused-suppression",
 }
 
 
@@ -62,6 +63,7 @@ def test_fix_safety_of_the_fixable_rules():
         "non-unit-quaternion": "safe",
         "op-order-missing-op": "safe",
         "euler-discontinuity": "unsafe",
+        "unused-suppression": "safe",
     }
 
 
