@@ -17,8 +17,13 @@ Stage: bench_scale's generated Xforms (``/World/G<g>/{Left,Right}<i>``, 1 in 100
 Prints seconds, the time inside the suppression steps (reading the entries, matching,
 unused-suppression) and the ratios (b)/(a), (c)/(a); target: (b)/(a) near 1.
 
+Then (d) ``reader``: in one fresh process, the reader's pass (``read_stage`` as the check
+calls it) without and with the customData probe, alternated ``--repeat`` times on the
+same open stage (best of each): the probe's own cost, less exposed to the machine's
+load than whole checks in separate processes.
+
     python bench/bench_suppressions.py                    # 100,000 Xforms
-    python bench/bench_suppressions.py --count 1000000 --repeat 1
+    python bench/bench_suppressions.py --count 1000000 --repeat 2 --only reader
 """
 
 from __future__ import annotations
@@ -35,6 +40,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 from bench_scale import GROUP, build  # noqa: E402
 
 PHASES = ("baseline", "check", "suppressed")
+READER = "reader"
 #: The suppression steps timed inside ``check_file``, as ``module:name``.
 STEPS = ("usd_xform.check.engine:read_suppressions", "usd_xform.check.suppressions:Suppressions.apply",
          "usd_xform.check.rules.xf025_unused_suppression:_entries")
@@ -73,6 +79,21 @@ def _timed(spec: str, timings: dict) -> None:
     setattr(owner, attr, timed)
 
 
+def reader(path: str, repeat: int) -> dict:
+    """Best seconds of the check's ``read_stage`` pass without and with the probe."""
+    from usd_xform.check.suppressions import KEY
+    from usd_xform.read import open_stage, read_stage
+
+    stage = open_stage(path)
+    best = {"without": float("inf"), "with": float("inf")}
+    for _ in range(repeat):
+        for name, key in (("without", None), ("with", KEY)):
+            start = time.perf_counter()
+            read_stage(stage, samples=True, clips=True, custom_data=key)
+            best[name] = min(best[name], time.perf_counter() - start)
+    return best
+
+
 def phase(name: str, path: str, jobs: int) -> dict:
     """Run one phase in this process; seconds of ``check_file`` after the imports."""
     from usd_xform.check import check_file, engine
@@ -102,10 +123,13 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--repeat", type=int, default=3, help="runs of each phase, best kept (default 3)")
     parser.add_argument("--jobs", type=int, default=1, help="check_file jobs (default 1)")
     parser.add_argument("--keep", metavar="DIR", help="build (or reuse) the stages in DIR")
+    parser.add_argument("--only", nargs="+", choices=(*PHASES, READER), default=(*PHASES, READER),
+                        help="run only these phases")
     parser.add_argument("--phase", nargs=3, metavar=("NAME", "PATH", "JOBS"), help=argparse.SUPPRESS)
     args = parser.parse_args(argv)
     if args.phase:
-        print(json.dumps(phase(args.phase[0], args.phase[1], int(args.phase[2]))))
+        name, path, number = args.phase
+        print(json.dumps(reader(path, int(number)) if name == READER else phase(name, path, int(number))))
         return 0
     with tempfile.TemporaryDirectory() as scratch:
         folder = Path(args.keep or scratch)
@@ -116,24 +140,37 @@ def main(argv: list[str] | None = None) -> int:
         if not overlay.exists():
             write_overlay(str(overlay), stage.name, args.count)
         inputs = {"baseline": stage, "check": stage, "suppressed": overlay}
-        runs: dict[str, list[dict]] = {name: [] for name in PHASES}
-        for _ in range(args.repeat):
-            for name in PHASES:
-                out = subprocess.run([sys.executable, __file__, "--phase", name, str(inputs[name]), str(args.jobs)],
-                                     capture_output=True, text=True, check=True)
-                runs[name].append(json.loads(out.stdout))
-    best = {name: min(results, key=lambda r: r["seconds"]) for name, results in runs.items()}
-    base = best["baseline"]["seconds"]
+        phases = [name for name in PHASES if name in args.only]
+        runs: dict[str, list[dict]] = {name: [] for name in phases}
+        for _ in range(args.repeat if phases else 0):
+            for name in phases:
+                runs[name].append(_run(name, inputs[name], args.jobs))
+        read = _run(READER, stage, args.repeat) if READER in args.only else None
     print(f"{args.count:,} Xforms, check_file jobs={args.jobs}, best of {args.repeat} fresh processes per phase")
-    for name in PHASES:
+    best = {name: min(results, key=lambda r: r["seconds"]) for name, results in runs.items()}
+    base = best["baseline"]["seconds"] if "baseline" in best else None
+    for name in phases:
         r = best[name]
         steps = ", ".join(f"{spec.rsplit(':', 1)[1]} {seconds:.3f}" for spec, seconds in r["steps"].items())
-        print(f"  {name:<10}: {r['seconds']:7.2f} s = {r['seconds'] / base:.3f}x baseline; {r['findings']} findings, "
+        ratio = f" = {r['seconds'] / base:.3f}x baseline" if base else ""
+        print(f"  {name:<10}: {r['seconds']:7.2f} s{ratio}; {r['findings']} findings, "
               f"{r['suppressed']} suppressed{'; steps ' + steps if steps else ''}")
         every = ", ".join(f"{run['seconds']:.2f}" for run in runs[name])
         print(f"               all runs: {every}")
-    print(f"overhead without suppressions (check / baseline): {best['check']['seconds'] / base:.3f}")
+    if base and "check" in best:
+        print(f"overhead without suppressions (check / baseline): {best['check']['seconds'] / base:.3f}")
+    if read is not None:
+        extra = read["with"] - read["without"]
+        share = f" = {extra / base:.2%} of the baseline check" if base else ""
+        print(f"  reader pass, best of {args.repeat} alternated: {read['without']:.2f} s without the probe, "
+              f"{read['with']:.2f} s with it: +{extra:.2f} s = {read['with'] / read['without']:.3f}x{share}")
     return 0
+
+
+def _run(name: str, path: Path, number: int) -> dict:
+    out = subprocess.run([sys.executable, __file__, "--phase", name, str(path), str(number)],
+                         capture_output=True, text=True, check=True)
+    return json.loads(out.stdout)
 
 
 if __name__ == "__main__":

@@ -16,7 +16,10 @@ rule, and the others take their rule's findings from that result:
 - Threads asking for the same stage wait for the one computing it.
 
 The check runs every registered rule with the default tolerances, whatever the host's
-selection: a host that runs one validator gets that rule's findings.
+selection: a host that runs one validator gets that rule's findings.  The asset's own
+suppressions (``usdXform:ignore``, :mod:`usd_xform.check.suppressions`) apply as in
+``usd-xform check``: :func:`~usd_xform.check.check_stage` leaves the suppressed findings
+out, and ``unused-suppression`` reports (and its fixer removes) the entries that suppress nothing.
 """
 
 from __future__ import annotations

@@ -86,6 +86,7 @@ class Suppressions:
     code: list[str | None] = field(default_factory=list)
     used: np.ndarray = field(default_factory=lambda: np.zeros(0, dtype=bool))
     malformed: list[tuple[str, str]] = field(default_factory=list)
+    _covers: dict = field(default_factory=dict, repr=False)
 
     def __len__(self) -> int:
         return len(self.prim)
@@ -96,7 +97,13 @@ class Suppressions:
     def _covering(self, code: str) -> tuple[np.ndarray, np.ndarray, np.ndarray] | None:
         """For the entries that can suppress ``code``: the sorted keys of their distinct
         prims, per such prim the entry credited there, and its nearest such ancestor
-        (index into the same arrays, -1 for none).  None when no entry covers ``code``."""
+        (index into the same arrays, -1 for none).  None when no entry covers ``code``.
+        Computed once per code."""
+        if code not in self._covers:
+            self._covers[code] = self._cover(code)
+        return self._covers[code]
+
+    def _cover(self, code: str) -> tuple[np.ndarray, np.ndarray, np.ndarray] | None:
         best: dict[str, int] = {}
         for i, (prim, named) in enumerate(zip(self.prim, self.code)):
             if named == code or (named == ALL and code != UNUSED):
