@@ -81,16 +81,25 @@ def _timed(spec: str, timings: dict) -> None:
 
 def reader(path: str, repeat: int) -> dict:
     """Best seconds of the check's ``read_stage`` pass without and with the probe."""
+    from operator import methodcaller
+
+    from pxr import Usd
+
     from usd_xform.check.suppressions import KEY
     from usd_xform.read import open_stage, read_stage
 
     stage = open_stage(path)
-    best = {"without": float("inf"), "with": float("inf")}
+    prims = list(Usd.PrimRange(stage.GetPseudoRoot(), Usd.TraverseInstanceProxies()))
+    probe = methodcaller("HasCustomDataKey", KEY)
+    best = {"without": float("inf"), "with": float("inf"), "probe": float("inf"), "prims": len(prims)}
     for _ in range(repeat):
         for name, key in (("without", None), ("with", KEY)):
             start = time.perf_counter()
             read_stage(stage, samples=True, clips=True, custom_data=key)
             best[name] = min(best[name], time.perf_counter() - start)
+        start = time.perf_counter()
+        list(map(probe, prims))
+        best["probe"] = min(best["probe"], time.perf_counter() - start)
     return best
 
 
@@ -164,6 +173,10 @@ def main(argv: list[str] | None = None) -> int:
         share = f" = {extra / base:.2%} of the baseline check" if base else ""
         print(f"  reader pass, best of {args.repeat} alternated: {read['without']:.2f} s without the probe, "
               f"{read['with']:.2f} s with it: +{extra:.2f} s = {read['with'] / read['without']:.3f}x{share}")
+        probe = read["probe"]
+        share = f" = {probe / base:.2%} of the baseline check" if base else ""
+        print(f"  the probe alone (HasCustomDataKey on {read['prims']:,} prims): {probe:.3f} s = "
+              f"{probe / read['without']:.2%} of the reader pass{share}")
     return 0
 
 
