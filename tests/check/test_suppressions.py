@@ -344,3 +344,17 @@ def test_usdvalidation_gets_the_suppressions_and_the_fixer(props, tmp_path):
     assert list(stage.GetPrimAtPath("/World/Other").GetCustomDataByKey(KEY)) == ["XF003"]
     again = UsdValidation.ValidationContext(keywords=["usdXform"]).Validate(stage)
     assert "unused-suppression" not in {e.GetName() for e in again}
+
+
+def test_prims_that_are_no_xformables_and_the_pseudo_root(write_usda):
+    """An entry on a Scope covers the arcs below it; a finding on ``/`` (a missing
+    sublayer of the stage) is never suppressed in the asset, not even by the default prim."""
+    path = write_usda("set.usda", 'def Scope "Set" (\n    customData = {\n        dictionary usdXform = {\n'
+                                  '            string[] ignore = ["unresolved-layer"]\n        }\n    }\n)\n{\n'
+                                  '    def Scope "Dressing" (\n        prepend references = @./missing.usda@\n    )\n    {\n    }\n}\n')
+    report = check_file(path)
+    assert report.findings == [] and _sites(report.suppressed) == [("/Set/Dressing", "XF019")]
+    rooted = path.with_name("rooted.usda")  # (another file: usd-core keeps the first layer it read)
+    rooted.write_text(path.read_text().replace('upAxis = "Y"', 'upAxis = "Y"\n    defaultPrim = "Set"\n    subLayers = [@./gone.usda@]'))
+    report = check_file(rooted)
+    assert _sites(report.findings) == [("/", "XF019")] and _sites(report.suppressed) == [("/Set/Dressing", "XF019")]
