@@ -1,6 +1,7 @@
 """Suppressions in the asset (``usdXform:ignore``): inheritance (prim and below, joints,
 instancer instances, through a reference, native instances), the summary counts,
-``--show-suppressed``, ``unused-suppression`` and its fix, and the UsdValidation host."""
+``--show-suppressed``, ``unused-suppression`` and its fix, and the UsdValidation and
+NVIDIA hosts (the service: tests/service/api/routes/test_check_suppressions_api.py)."""
 
 from __future__ import annotations
 
@@ -358,3 +359,13 @@ def test_prims_that_are_no_xformables_and_the_pseudo_root(write_usda):
     rooted.write_text(path.read_text().replace('upAxis = "Y"', 'upAxis = "Y"\n    defaultPrim = "Set"\n    subLayers = [@./gone.usda@]'))
     report = check_file(rooted)
     assert _sites(report.findings) == [("/", "XF019")] and _sites(report.suppressed) == [("/Set/Dressing", "XF019")]
+
+
+def test_nvidia_validator_gets_the_suppressions(props, tmp_path):
+    from tests.hosts.conftest import check_json
+    from tests.hosts.test_nvidia import expected_keys, issue_keys, validate
+
+    issues = issue_keys(validate(props, tmp_path))
+    assert issues == expected_keys(check_json([props]))
+    assert {(slug, prim) for slug, prim, _, _ in issues if slug == "negative-determinant"} == {
+        ("negative-determinant", "/World/PropB"), ("negative-determinant", "/World/Other")}
