@@ -38,6 +38,7 @@ STABLE = {
     "XF021": "layer-units-mismatch",
     "XF022": "layer-up-axis-mismatch",
     "XF023": "invalid-stage-metrics",
+    "XF025": "unused-suppression",
 }
 
 
@@ -67,6 +68,7 @@ def test_fix_safety_of_the_fixable_rules():
         "euler-discontinuity": "unsafe",
         "layer-units-mismatch": "unsafe",
         "layer-up-axis-mismatch": "unsafe",
+        "unused-suppression": "safe",
     }
 
 
