@@ -32,6 +32,8 @@ from usd_xform.report.models import Checked, CheckReport, FileReport
 if TYPE_CHECKING:
     import distributed
 
+    from usd_xform.check.cache import ResultCache
+
 __all__ = ["check_file", "check_paths", "check_stage", "collect_files"]
 
 def check_stage(stage: Usd.Stage, file: str, options: CheckOptions | None = None,
@@ -292,7 +294,8 @@ def check_paths(paths: Iterable[str | os.PathLike], options: CheckOptions | None
                 fix: FixOptions | None = None, jobs: int = 1,
                 progress: Callable[[int, int, str], None] | None = None,
                 limits: Limits | None = None, client: distributed.Client | None = None,
-                default_memory: bool = False) -> CheckReport:
+                default_memory: bool = False, options_of: Callable[[str], CheckOptions] | None = None,
+                cache: ResultCache | None = None) -> CheckReport:
     """Check files and directories (see :func:`collect_files`).
 
     Parameters
@@ -319,6 +322,14 @@ def check_paths(paths: Iterable[str | os.PathLike], options: CheckOptions | None
     default_memory : bool
         With a ``client`` and no ``limits.memory_mb``: each file gets its Dask
         worker's memory limit shared among its threads (instead of no limit).
+    options_of : callable, optional
+        ``options_of(file)``: each file's own options (a project config's,
+        :mod:`usd_xform.config`); default ``options`` for every file.
+    cache : ResultCache, optional
+        Take the reports of unchanged files from this result cache and store the
+        others' there (:mod:`usd_xform.check.cache`; not with ``fix``): only the
+        files whose entry is missing or stale are checked, on the workers or the
+        cluster, which write their entries.
 
     Returns
     -------
@@ -329,17 +340,27 @@ def check_paths(paths: Iterable[str | os.PathLike], options: CheckOptions | None
     options = options or CheckOptions()
     selected_rules(options)  # unknown names fail before any work
     files = collect_files(paths)
-    reports: list[FileReport | None] = [None] * len(files)
+    options_of = options_of or (lambda file: options)
+    from usd_xform.check.cache import check_and_store
+
+    caching = cache is not None and fix is None
+    reports: list[FileReport | None] = cache.lookups(files, options_of) if caching else [None] * len(files)
+    todo = [i for i, report in enumerate(reports) if report is None]
+    done = len(files) - len(todo)
+    if progress and done:
+        progress(done, len(files), files[max(i for i, report in enumerate(reports) if report is not None)])
     per_file = jobs if len(files) == 1 and client is None else 1
-    if client is None and limits is None and (jobs == 1 or len(files) < 2):
-        for i, f in enumerate(files):
-            reports[i] = check_file(f, options, fix, per_file)
+    calls = [(files[i], options_of(files[i]), fix, per_file, cache.entry(files[i], options_of(files[i])) if caching else None)
+             for i in todo]
+    if client is None and limits is None and (jobs == 1 or len(todo) < 2):
+        for i, call in zip(todo, calls):
+            reports[i] = check_and_store(*call)
+            done += 1
             if progress:
-                progress(i + 1, len(files), f)
+                progress(done, len(files), files[i])
         return CheckReport.of(reports)
     limits = limits or Limits()
-    written = {f: fix.output or f for f in files} if fix is not None else {}
-    calls = [(f, options, fix, per_file) for f in files]
+    written = {files[i]: fix.output or files[i] for i in todo} if fix is not None else {}
     leftovers = Leftovers(written.values()) if client is None else None  # (the cluster's workers remove theirs)
     failed: list[str] = []
     with ExitStack() as stack:
@@ -347,11 +368,12 @@ def check_paths(paths: Iterable[str | os.PathLike], options: CheckOptions | None
             from usd_xform.cluster import map_isolated
 
             outcomes = stack.enter_context(closing(map_isolated(
-                client, check_file, calls, limits, weights=[_size(f) for f in files],
-                writes=[written.get(f) for f in files], default_memory=default_memory, name="usd-xform-check")))
+                client, check_and_store, calls, limits, weights=[_size(files[i]) for i in todo],
+                writes=[written.get(files[i]) for i in todo], default_memory=default_memory, name="usd-xform-check")))
         else:
-            outcomes = stack.enter_context(IsolatedPool(max(1, min(jobs, len(files))), limits)).imap(check_file, calls)
-        for done, (i, outcome) in enumerate(outcomes, 1):
+            outcomes = stack.enter_context(IsolatedPool(max(1, min(jobs, len(todo))), limits)).imap(check_and_store, calls)
+        for k, outcome in outcomes:
+            i = todo[k]
             if outcome.exception is not None:  # check_file reports every failure: only a bug gets here
                 raise outcome.exception
             if outcome.error is not None and files[i] in written:
@@ -359,6 +381,7 @@ def check_paths(paths: Iterable[str | os.PathLike], options: CheckOptions | None
             reports[i] = outcome.value if outcome.ok else FileReport(file=files[i], error=outcome.error)
             if reports[i].error == OUT_OF_MEMORY and limits.memory_mb:
                 reports[i].error += f" (the {limits.memory_mb} MB limit per file)"
+            done += 1
             if progress:
                 progress(done, len(files), files[i])
     if leftovers is not None:  # every job has ended: what is left beside the failed files is theirs

@@ -24,6 +24,7 @@ SUBCOMMANDS = {
     "rewrite": "put prims on world-space targets by recomputing their local transforms",
     "decompose": "print translate/rotate/scale/shear of prims' local transforms",
     "rules": "list the check rules and their docs",
+    "config": "print the settings (usd-xform.toml, pyproject.toml) that govern a path",
     "plugin-path": "print the UsdValidation plugin directory (for PXR_PLUGINPATH_NAME)",
     "serve": "run the HTTP service",
 }

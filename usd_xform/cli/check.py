@@ -40,11 +40,14 @@ import os
 import sys
 from contextlib import nullcontext
 
-from usd_xform.check import CheckOptions, FixOptions, check_paths, collect_files, selected_rules
+from usd_xform.check import FixOptions, check_paths, collect_files, selected_rules
+from usd_xform.report.baseline import Comparison, compare, load_baseline, write_baseline
+from usd_xform.check.cache import ResultCache
 from usd_xform.check.options import MAX_INSTANCE_FINDINGS
 from usd_xform.cli._limits import CHECK_TIMEOUT, add_limit_options, limits_from
 from usd_xform.cli._output import add_output_options, add_report_options, emit_report, output_mode, report_format
 from usd_xform.cluster import SCHEDULER_ENV, connect, scheduler_address
+from usd_xform.config import Settings, setting_defaults
 from usd_xform.conventions import SHEAR_TOLERANCE_DEG
 from usd_xform.errors import UsageError
 from usd_xform.report import Severity, render_json, render_sarif, render_text
@@ -73,6 +76,22 @@ def register(subparsers) -> None:
         description=__doc__.split("\n\n", 1)[1],
         formatter_class=argparse.RawDescriptionHelpFormatter,
     )
+    _add_arguments(parser)
+    for action in parser._actions:  # what is not given is taken from the config, then the default
+        if action.option_strings and action.dest != "help":
+            action.default = argparse.SUPPRESS
+    parser.set_defaults(func=run)
+
+
+def settings_parser() -> argparse.ArgumentParser:
+    """The check's options with their defaults, alone: what :mod:`usd_xform.config`
+    derives the config keys, their types and defaults from."""
+    parser = argparse.ArgumentParser(prog="usd-xform check", add_help=False)
+    _add_arguments(parser)
+    return parser
+
+
+def _add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("paths", nargs="+", metavar="PATH", help="USD files or directories")
     add_report_options(parser, ("text", "json", "sarif", "html"))
     parser.add_argument("--fail-on", choices=FAIL_ON, default="error",
@@ -98,12 +117,23 @@ def register(subparsers) -> None:
                         help=f"check the files on the Dask scheduler at ADDRESS: tcp://HOST:PORT, or local:N to start "
                              f"N local worker processes (default ${SCHEDULER_ENV}; needs usd-xform[dask])")
     add_limit_options(parser, CHECK_TIMEOUT)
+    project = parser.add_argument_group("project (config, baseline, cache)")
+    project.add_argument("--config", metavar="FILE",
+                         help="take the settings from FILE for every file (default: the nearest usd-xform.toml, "
+                              ".usd-xform.toml or pyproject.toml [tool.usd-xform] upward from each file)")
+    project.add_argument("--isolated", action="store_true", help="read no config file")
+    project.add_argument("--baseline", metavar="FILE",
+                         help="findings recorded in FILE are known: they do not count toward --fail-on")
+    project.add_argument("--write-baseline", metavar="FILE",
+                         help="record this run's findings in FILE (atomically; entries of files not checked are kept)")
+    project.add_argument("--no-cache", action="store_true",
+                         help="neither read nor write the result cache (.usd-xform-cache/ beside the config, else "
+                              "$USD_XFORM_CACHE_DIR or $XDG_CACHE_HOME/usd-xform)")
     fixing = parser.add_argument_group("fixes")
     fixing.add_argument("--fix", action="store_true", help="apply the safe fixes")
     fixing.add_argument("--unsafe-fixes", action="store_true", help="with --fix, also apply fixes that change the look")
     where = fixing.add_mutually_exclusive_group()
     add_output_options(where, "the fixes (one input file)")
-    parser.set_defaults(func=run)
 
 
 def _fix_options(args: argparse.Namespace, files: list[str]) -> FixOptions | None:
@@ -125,46 +155,67 @@ def _progress(done: int, total: int, file: str) -> None:
     sys.stderr.flush()
 
 
-def _render(report, rules, fmt: str) -> str:
+def _render(report, rules, fmt: str, baseline: Comparison | None) -> str:
     if fmt == "json":
-        return render_json(report)
+        return render_json(report, baseline=baseline)
     if fmt == "sarif":
-        return render_sarif(report, rules)
+        return render_sarif(report, rules, baseline=baseline)
     if fmt == "html":
         from usd_xform.check.matrices import finding_matrices
         from usd_xform.report.html import render_html
 
         return render_html(report, rules, matrices=finding_matrices)
-    return render_text(report)
+    return render_text(report, baseline=baseline)
 
 
-def run(args: argparse.Namespace) -> int:
+def _settings(args: argparse.Namespace) -> tuple[argparse.Namespace, Settings]:
+    """Every option's value (the command line's, else the run's config's, else its
+    default) and the :class:`~usd_xform.config.Settings` behind them."""
+    given = vars(args)
+    keys = setting_defaults()
+    settings = Settings.of({d: v for d, v in given.items() if d in keys}, given.get("config"), given.get("isolated", False))
+    everything = {a.dest: a.default for a in settings_parser()._actions}
+    return argparse.Namespace(**{**everything, **settings.values(), **given}), settings
+
+
+def _validate(args: argparse.Namespace, settings: Settings) -> None:
     if args.shear_tolerance < 0:
-        raise UsageError(f"--shear-tolerance must be >= 0, got {args.shear_tolerance:g}")
+        raise UsageError(f"{settings.name('shear_tolerance')} must be >= 0, got {args.shear_tolerance:g}")
     if args.jobs is not None and args.jobs < 1:
-        raise UsageError(f"--jobs must be >= 1, got {args.jobs}")
+        raise UsageError(f"{settings.name('jobs')} must be >= 1, got {args.jobs}")
     if args.max_instance_findings < 0:
-        raise UsageError(f"--max-instance-findings must be >= 0, got {args.max_instance_findings}")
+        raise UsageError(f"{settings.name('max_instance_findings')} must be >= 0, got {args.max_instance_findings}")
     if args.jobs is not None and args.scheduler:
         raise UsageError("--jobs and --scheduler do not go together: on a cluster the Dask workers' threads "
                          "decide how many files run at once")
+
+
+def run(args: argparse.Namespace) -> int:
+    args, settings = _settings(args)
+    _validate(args, settings)
     address = None if args.jobs is not None else scheduler_address(args.scheduler)
     jobs = args.jobs or default_jobs()
-    options = CheckOptions(select=args.select, extend_select=args.extend_select, ignore=args.ignore,
-                           shear_tolerance=args.shear_tolerance, time=args.time,
-                           max_instance_findings=args.max_instance_findings or None)
-    rules = selected_rules(options)
     files = collect_files(args.paths)
+    per_file = {f: settings.file_options(f) for f in files}  # every config read (and refused) before any work
+    options = settings.file_options(".") if not files else per_file[files[0]]
+    rules = sorted({r.code: r for o in {o.model_dump_json(): o for o in [options, *per_file.values()]}.values()
+                    for r in selected_rules(o)}.values(), key=lambda r: r.code)
     fix = _fix_options(args, files)
+    baseline = load_baseline(args.baseline) if args.baseline else None
+    cache = None if args.no_cache or fix is not None else ResultCache(settings.discovery)
     limits = limits_from(args, workers=None if address else min(jobs, max(1, len(files))))
     progress = _progress if sys.stderr.isatty() else None
     with connect(address) if address else nullcontext() as client:
         report = check_paths(files, options, fix=fix, jobs=jobs, progress=progress, limits=limits, client=client,
-                             default_memory=args.max_memory is None)
+                             default_memory=args.max_memory is None, options_of=per_file.get, cache=cache)
 
     for error in report.summary.errors:
         print(f"usd-xform check: {format_file(error.file)}: {error.message}", file=sys.stderr)
-    emit_report(args, _render(report, rules, report_format(args)))
+    if args.write_baseline:
+        write_baseline(args.write_baseline, report, previous=baseline)
+        baseline = load_baseline(args.write_baseline)
+    compared = compare(report, baseline) if baseline is not None else None
+    emit_report(args, _render(report, rules, report_format(args), compared))
     for file_report in report.files:
         if file_report.output and file_report.fixed:
             print(f"usd-xform check: fixed {len(file_report.fixed)} finding(s) in {file_report.file} -> {file_report.output}",
@@ -172,7 +223,7 @@ def run(args: argparse.Namespace) -> int:
 
     if report.summary.errors:
         return 2
-    worst = report.worst()
+    worst = report.worst() if compared is None else compared.worst_new()
     if args.fail_on == "never" or worst is None:
         return 0
     return 1 if worst.rank >= Severity(args.fail_on).rank else 0

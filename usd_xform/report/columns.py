@@ -297,6 +297,14 @@ class Findings(Sequence[Finding]):
         starts = np.concatenate([[0], np.cumsum([len(part) for part in values])[:-1]]).astype(np.int64)
         return flat[starts[self.where[:, 0]] + self.where[:, 1]].tolist()
 
+    def scatter(self, values: Sequence) -> list[list]:
+        """``values`` (one per finding, report order) laid out as each batch's rows, the
+        inverse of :meth:`in_order` (None for a row this sequence does not hold)."""
+        out = [[None] * len(batch) for batch in self.batches]
+        for (batch, row), value in zip(self.where.tolist(), values):
+            out[batch][row] = value
+        return out
+
     def positions(self, keep: Callable[[FindingBatch], bool]) -> np.ndarray:
         """Report-order indices of the findings whose batch ``keep`` accepts."""
         accepted = np.array([keep(b) for b in self.batches] or [False], dtype=bool)

@@ -10,16 +10,19 @@ from __future__ import annotations
 
 import numpy as np
 
+from pydantic_core import to_json
+
 from usd_xform.report._jsontext import PYDANTIC, Slot, fill
+from usd_xform.report.baseline import Comparison
 from usd_xform.report.columns import FindingBatch, Findings
 from usd_xform.report.models import CheckReport
 
 __all__ = ["finding_texts", "render_json"]
 
 
-def _skeleton(batch: FindingBatch) -> tuple[dict, list[list]]:
+def _skeleton(batch: FindingBatch, states: list | None = None) -> tuple[dict, list[list]]:
     """The JSON shape of the batch's findings, with a :class:`Slot` per varying value,
-    and those values' columns."""
+    and those values' columns; with ``states`` (a baseline's, per row) a ``baseline`` key last."""
     columns: list[list] = []
 
     def slot(values: list | None):
@@ -42,21 +45,30 @@ def _skeleton(batch: FindingBatch) -> tuple[dict, list[list]]:
         "attr": slot(batch.attr),
         "layer": slot(batch.layer),
         "instance": slot(None if batch.instance is None else batch.instances()),
+        **({"baseline": slot(states)} if states is not None else {}),
     }, columns
 
 
-def finding_texts(batch: FindingBatch, indent: int | None = 2, level: int = 2) -> list[str]:
+def finding_texts(batch: FindingBatch, indent: int | None = 2, level: int = 2, states: list | None = None) -> list[str]:
     """Each finding of ``batch`` as ``model_dump_json`` writes it inside a document,
-    on a line at depth ``level`` (2: an item of the report's ``findings``)."""
-    skeleton, columns = _skeleton(batch)
+    on a line at depth ``level`` (2: an item of the report's ``findings``), with
+    ``states`` a ``baseline`` key after the finding's fields."""
+    skeleton, columns = _skeleton(batch, states)
     return fill(PYDANTIC, skeleton, columns, len(batch), indent, " " * (indent or 0) * level)
 
 
-def render_json(report: CheckReport, indent: int | None = 2) -> str:
-    """The report as JSON text (ends with a newline)."""
+def render_json(report: CheckReport, indent: int | None = 2, baseline: Comparison | None = None) -> str:
+    """The report as JSON text (ends with a newline).  With ``baseline``, each finding
+    has ``baseline`` (``new`` or ``unchanged``) and the document a last key
+    ``baseline`` (the file, and the ``new``, ``unchanged`` and ``absent`` counts);
+    without, neither is written."""
     findings = Findings.of(report.findings)
     rest = report.model_dump_json(indent=indent, exclude={"findings"})
-    texts = findings.in_order(lambda batch: finding_texts(batch, indent))
+    states = dict(zip(map(id, findings.batches), baseline.per_batch(findings))) if baseline is not None else {}
+    texts = findings.in_order(lambda batch: finding_texts(batch, indent, states=states.get(id(batch))))
+    if baseline is not None:
+        extra = to_json({"baseline": baseline.summary()}, indent=indent).decode()
+        rest = rest[:rest.rindex("}")].rstrip() + ("," if rest != "{}" else "") + extra[1:]
     item, outer = ("\n" + " " * (2 * indent), "\n" + " " * indent) if indent is not None else ("", "")
     key = '"findings": ' if indent is not None else '"findings":'
     if rest == "{}":  # no other field

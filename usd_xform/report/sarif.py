@@ -13,12 +13,14 @@ Unreadable files become ``toolExecutionNotifications`` of the invocation.
 from __future__ import annotations
 
 import json
+from collections import Counter
 from collections.abc import Sequence
 from pathlib import Path
 from typing import Any, Protocol
 from urllib.parse import quote
 
 from usd_xform.report._jsontext import STDLIB, Slot, fill
+from usd_xform.report.baseline import FINGERPRINT_KEY, Comparison, fingerprint_digest, partial_fingerprints
 from usd_xform.report.columns import FindingBatch, Findings
 from usd_xform.report.models import CheckReport, Finding, Severity
 
@@ -61,7 +63,8 @@ def _rule_descriptor(rule: RuleLike) -> dict[str, Any]:
     }
 
 
-def _result(finding: Finding, rule_index: dict[str, int], artifact_index: dict[str, int]) -> dict[str, Any]:
+def _result(finding: Finding, rule_index: dict[str, int], artifact_index: dict[str, int], fingerprint: str,
+            state: str | None = None) -> dict[str, Any]:
     logical = [{"fullyQualifiedName": finding.prim, "name": finding.prim.rsplit("/", 1)[-1] or "/", "kind": "object"}]
     if finding.joint:
         logical.append(
@@ -97,6 +100,8 @@ def _result(finding: Finding, rule_index: dict[str, int], artifact_index: dict[s
                 "logicalLocations": logical,
             }
         ],
+        "partialFingerprints": {FINGERPRINT_KEY: fingerprint},
+        **({"baselineState": state} if state is not None else {}),
         "properties": properties,
     }
     if finding.code in rule_index:
@@ -157,17 +162,49 @@ def _indices(report: CheckReport, rules: Sequence[RuleLike]) -> tuple[dict[str, 
     return {r.code: i for i, r in enumerate(ordered)}, {f: i for i, f in enumerate(files)}
 
 
-def sarif_log(report: CheckReport, rules: Sequence[RuleLike], version: str) -> dict[str, Any]:
-    """The SARIF log object for ``report``; ``rules`` are the rules that ran."""
+def sarif_log(report: CheckReport, rules: Sequence[RuleLike], version: str,
+              baseline: Comparison | None = None) -> dict[str, Any]:
+    """The SARIF log object for ``report``; ``rules`` are the rules that ran.  Every
+    result has ``partialFingerprints``; with ``baseline``, a ``baselineState`` too
+    (``new``, ``unchanged``), and the baseline's gone findings follow as ``absent`` results."""
     rule_index, artifact_index = _indices(report, rules)
-    return _log(report, rules, version, [_result(f, rule_index, artifact_index) for f in report.findings])
+    findings = Findings.of(report.findings)
+    states = baseline.states if baseline is not None else [None] * len(findings)
+    results = [_result(f, rule_index, artifact_index, fp, state)
+               for f, fp, state in zip(findings, partial_fingerprints(findings), states)]
+    return _log(report, rules, version, results + _absent_results(baseline, rule_index))
+
+
+def _absent_results(baseline: Comparison | None, rule_index: dict[str, int]) -> list[dict[str, Any]]:
+    """The baseline's gone findings as ``absent`` results (their file, prim and rule)."""
+    if baseline is None:
+        return []
+    out, seen = [], Counter()
+    for entry in baseline.absent:
+        key = tuple(entry[k] for k in ("prim", "code", "joint", "instance", "attr"))
+        digest = fingerprint_digest(key)
+        result: dict[str, Any] = {
+            "ruleId": entry["code"],
+            "message": {"text": entry.get("message") or f"{entry['code']} at {entry['prim']} (gone)"},
+            "locations": [{"physicalLocation": {"artifactLocation": {"uri": artifact_uri(entry["file"])}},
+                           "logicalLocations": [{"fullyQualifiedName": entry["prim"], "kind": "object"}]}],
+            "partialFingerprints": {FINGERPRINT_KEY: f"{digest}:{seen[(entry['file'], key)]}"},
+            "baselineState": "absent",
+            "properties": {"rule": entry.get("rule")},
+        }
+        seen[(entry["file"], key)] += 1
+        if entry["code"] in rule_index:
+            result["ruleIndex"] = rule_index[entry["code"]]
+        out.append(result)
+    return out
 
 
 #: Result fields in ``properties`` beside rule, time and data, when set.
 _OPTIONAL = ("attr", "joint", "layer", "instance")
 
 
-def _result_texts(batch: FindingBatch, rule_index: dict[str, int], artifact_index: dict[str, int]) -> list[str]:
+def _result_texts(batch: FindingBatch, rule_index: dict[str, int], artifact_index: dict[str, int],
+                  fingerprints: list[str], states: list[str] | None) -> list[str]:
     """The text of every finding's :func:`_result` in the document, from the columns:
     one skeleton per shape (whether a finding has a joint location, an instance
     location, and which optional properties), filled for the findings of that shape."""
@@ -180,6 +217,8 @@ def _result_texts(batch: FindingBatch, rule_index: dict[str, int], artifact_inde
     prim = slot(batch.prim)
     name = slot([p.rsplit("/", 1)[-1] or "/" for p in batch.prim])
     message, time = slot(batch.messages), slot(batch.times())
+    fingerprint = {FINGERPRINT_KEY: slot(fingerprints)}
+    state = {"baselineState": slot(states)} if states is not None else {}
     data = {key: slot(values) for key, values in batch.data.items()}
     optional = {key: batch.column(key) for key in _OPTIONAL if getattr(batch, key) is not None}
     properties = {key: slot(values) for key, values in optional.items()}
@@ -213,6 +252,8 @@ def _result_texts(batch: FindingBatch, rule_index: dict[str, int], artifact_inde
                     "logicalLocations": logical,
                 }
             ],
+            "partialFingerprints": fingerprint,
+            **state,
             "properties": {"rule": batch.rule, "time": time, "data": data, **kept},
         }
         if batch.code in rule_index:
@@ -223,14 +264,19 @@ def _result_texts(batch: FindingBatch, rule_index: dict[str, int], artifact_inde
     return out
 
 
-def render_sarif(report: CheckReport, rules: Sequence[RuleLike], version: str | None = None) -> str:
+def render_sarif(report: CheckReport, rules: Sequence[RuleLike], version: str | None = None,
+                 baseline: Comparison | None = None) -> str:
     """The report as SARIF 2.1.0 JSON text (ends with a newline): ``json.dumps`` of
     :func:`sarif_log` with ``indent=2``, its results written from the findings' columns."""
     if version is None:
         from usd_xform import __version__ as version
     rule_index, artifact_index = _indices(report, rules)
     findings = Findings.of(report.findings)
-    texts = findings.in_order(lambda batch: _result_texts(batch, rule_index, artifact_index))
+    fingerprints = dict(zip(map(id, findings.batches), findings.scatter(partial_fingerprints(findings))))
+    states = dict(zip(map(id, findings.batches), baseline.per_batch(findings))) if baseline is not None else {}
+    texts = findings.in_order(lambda batch: _result_texts(batch, rule_index, artifact_index, fingerprints[id(batch)],
+                                                          states.get(id(batch))))
+    texts += [json.dumps(result, indent=2).replace("\n", "\n        ") for result in _absent_results(baseline, rule_index)]
     document = json.dumps(_log(report, rules, version, Slot(0)), indent=2)
     results = "[\n        " + ",\n        ".join(texts) + "\n      ]" if texts else "[]"
     return document.replace(_encode(Slot(0)), results, 1) + "\n"

@@ -17,6 +17,7 @@ import re
 
 import numpy as np
 
+from usd_xform.report.baseline import Comparison
 from usd_xform.report.columns import FindingBatch, Findings
 from usd_xform.report.models import Checked, CheckReport, Finding
 
@@ -75,9 +76,13 @@ def _groups(batch: FindingBatch) -> list[tuple[str, str] | None]:
     return [None if a is None else (batch.file, a) for a in ancestors]
 
 
-def render_text(report: CheckReport) -> str:
-    """The report as text lines followed by a summary paragraph (ends with a newline)."""
+def render_text(report: CheckReport, baseline: Comparison | None = None) -> str:
+    """The report as text lines followed by a summary paragraph (ends with a newline).
+    With ``baseline``, only the new findings are listed, and the summary ends with
+    ``N new, M known (baseline), K gone``."""
     findings = Findings.of(report.findings)
+    if baseline is not None:
+        findings = findings.take(np.flatnonzero(np.array(baseline.states, dtype=object) == "new"))
     lines: list[str] = []
     groups: dict[tuple[str, str], int] = {}
     for line, group in zip(findings.in_order(_lines), findings.in_order(_groups)):
@@ -93,6 +98,8 @@ def render_text(report: CheckReport) -> str:
     if lines:
         lines.append("")
     lines.append(render_summary(report))
+    if baseline is not None:
+        lines.append(f"  {baseline.summary_line()}")
     return "\n".join(lines) + "\n"
 
 
