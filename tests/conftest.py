@@ -17,6 +17,30 @@ CORPUS = Path(os.environ.get("USD_XFORM_CORPUS", REPO.parent / "shared" / "corpu
 USD_SUFFIXES = (".usd", ".usda", ".usdc", ".usdz")
 
 
+def pytest_configure(config) -> None:
+    """Module and session fixtures' CLI runs, before any test's own cache: a cache
+    directory of this session's, removed at its end."""
+    import tempfile
+
+    config._usd_xform_cache = tempfile.mkdtemp(prefix="usd-xform-cache-")
+    os.environ["USD_XFORM_CACHE_DIR"] = config._usd_xform_cache
+
+
+def pytest_unconfigure(config) -> None:
+    import shutil
+
+    shutil.rmtree(getattr(config, "_usd_xform_cache", ""), ignore_errors=True)
+
+
+@pytest.fixture(autouse=True)
+def _result_cache(tmp_path_factory, monkeypatch) -> Path:
+    """Every test's CLI runs (subprocesses inherit the environment) keep their result
+    cache in a directory of their own, never in the repository or $HOME."""
+    directory = tmp_path_factory.mktemp("usd-xform-cache")
+    monkeypatch.setenv("USD_XFORM_CACHE_DIR", str(directory))
+    return directory
+
+
 def corpus_files() -> list[Path]:
     """Every USD file of the corpus, sorted; empty where the corpus is absent."""
     if not CORPUS.is_dir():

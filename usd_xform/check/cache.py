@@ -30,6 +30,7 @@ from __future__ import annotations
 import hashlib
 import json
 import os
+import stat
 from collections.abc import Iterable
 from pathlib import Path
 from typing import Any
@@ -63,6 +64,8 @@ def file_digest(path: str) -> str | None:
         path = path[:path.index("[")]
     digest = hashlib.sha256()
     try:
+        if not stat.S_ISREG(os.stat(path).st_mode):  # a FIFO, a device: never opened here
+            return None
         with open(path, "rb") as handle:
             while block := handle.read(_BLOCK):
                 digest.update(block)
