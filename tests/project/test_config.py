@@ -117,8 +117,7 @@ def test_bad_config_is_one_line_naming_file_and_key(repo, text, message, capsys,
 
 
 def test_bad_config_exits_2_before_any_file_is_checked(repo):
-    (repo / "props" / "usd-xform.toml").write_text("ignore = [
-")
+    (repo / "props" / "usd-xform.toml").write_text("ignore = [\n")
     proc = check(repo, ".")
     assert (proc.returncode, proc.stdout) == (2, "")
     assert proc.stderr.startswith(f"usd-xform check: {repo / 'props' / 'usd-xform.toml'}: invalid TOML")
