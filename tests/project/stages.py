@@ -16,6 +16,8 @@ def write_stage(path: Path, prims: dict[str, tuple[float, float, float]], refere
     stage = Usd.Stage.CreateNew(str(path))
     for prim_path, scale in prims.items():
         UsdGeom.Xform.Define(stage, prim_path).AddScaleOp().Set(Gf.Vec3f(*scale))
+    if prims:
+        stage.SetDefaultPrim(stage.GetPrimAtPath(next(iter(prims))))
     for prim_path, asset in dict(references).items():
         stage.DefinePrim(prim_path, "Xform").GetReferences().AddReference(asset)
     stage.GetRootLayer().Save()
