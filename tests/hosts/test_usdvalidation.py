@@ -157,9 +157,9 @@ def counted(monkeypatch):
     calls = []
     real = hosted._check
 
-    def check(stage, time):
-        calls.append(time)
-        return real(stage, time)
+    def check(stage, options, rules):
+        calls.append(options.time)
+        return real(stage, options, rules)
 
     monkeypatch.setattr(hosted, "_check", check)
     return calls

@@ -16,7 +16,13 @@ rule, and the others take their rule's findings from that result:
 - Threads asking for the same stage wait for the one computing it.
 
 The check runs every registered rule with the default tolerances, whatever the host's
-selection: a host that runs one validator gets that rule's findings.
+selection: a host that runs one validator gets that rule's findings.  A project config
+(:mod:`usd_xform.config`) found upward from the stage's root layer changes that: its
+tolerances apply, and its ``select`` (default: every rule), ``extend-select``,
+``ignore`` and the ``per-path-ignores`` matching the root layer decide which rules
+report anything (its ``time`` does not: the host's time range does).  A config that
+cannot be read is the check's one error.  The config is read again on every run, so
+an edited config applies to a stage checked again.
 """
 
 from __future__ import annotations
@@ -32,12 +38,14 @@ from pxr import Sdf, Tf, Usd
 
 from usd_xform.check.engine import check_stage
 from usd_xform.check.options import CheckOptions
-from usd_xform.check.rules import FixSafety, Rule, all_rules, get_rule
+from usd_xform.check.rules import ALL, FixSafety, Rule, all_rules, get_rule, select_rules
+from usd_xform.errors import UsageError
 from usd_xform.read.opening import captured_diagnostics
 from usd_xform.report.models import Finding
 from usd_xform.report.text import format_time
 
-__all__ = ["CheckResult", "apply_safe_fix", "describe", "host_name", "reported", "stage_check", "stage_file"]
+__all__ = ["CheckResult", "apply_safe_fix", "configured", "describe", "host_name", "reported", "stage_check",
+           "stage_file"]
 
 
 def host_name(rule: Rule) -> str:
@@ -93,12 +101,12 @@ class CheckResult:
 
 
 class _StageEntry:
-    """The results of one stage, by time restriction, and the listener that makes them stale."""
+    """The results of one stage, by time restriction and options, and the listener that makes them stale."""
 
     def __init__(self, stage: Usd.Stage) -> None:
         self.lock = threading.RLock()  # re-entrant: a thread may be handed another validator while it computes
-        self.fresh: dict[float | None, CheckResult] = {}
-        self.last: dict[float | None, CheckResult] = {}
+        self.fresh: dict[tuple, CheckResult] = {}
+        self.last: dict[tuple, CheckResult] = {}
         self.listener = Tf.Notice.Register(Usd.Notice.StageContentsChanged, self._changed, stage)
 
     def _changed(self, notice, sender) -> None:
@@ -130,20 +138,45 @@ def stage_check(stage: Usd.Stage, time: float | None = None) -> CheckResult:
     Never raises for what the stage holds: a failure of the check (corrupt values read
     lazily, out of memory, a bug met on this input) is the result's ``error``.
     """
+    try:
+        options, rules = configured(stage, time)
+    except UsageError as exc:
+        return CheckResult(error=f"the project config cannot be used: {exc}")
+    key = (time, options.model_dump_json(), tuple(r.code for r in rules))
     entry = _entry(stage)
     with entry.lock:
-        result = entry.fresh.get(time)
+        result = entry.fresh.get(key)
         if result is None:
-            result = _check(stage, time)
-            entry.fresh[time] = entry.last[time] = result
+            result = _check(stage, options, rules)
+            entry.fresh[key] = entry.last[key] = result
         return result
 
 
-def _check(stage: Usd.Stage, time: float | None) -> CheckResult:
+def configured(stage: Usd.Stage, time: float | None = None) -> tuple[CheckOptions, list[Rule]]:
+    """The options and rules of a host's check of ``stage``: the defaults and every rule,
+    or what the config governing the stage's root layer says (see the module docstring).
+
+    Raises
+    ------
+    UsageError
+        That config cannot be read, or is refused (the file and the key).
+    """
+    from usd_xform.config import FILE_SETTINGS, Discovery, options_from, setting_defaults
+
+    file = stage.GetRootLayer().realPath
+    config = Discovery().config_for(file) if file else None
+    if config is None:
+        return CheckOptions(time=time), all_rules()
+    values = {**setting_defaults(), **{d: v for d, v in config.values.items() if d in FILE_SETTINGS}}
+    options = options_from(values, config.ignores_for(file)).model_copy(update={"time": time})
+    return options, select_rules(options.select or [ALL], options.ignore, options.extend_select)
+
+
+def _check(stage: Usd.Stage, options: CheckOptions, rules: list[Rule]) -> CheckResult:
     try:
         with captured_diagnostics(), np.errstate(all="ignore"), warnings.catch_warnings():
             warnings.simplefilter("ignore", RuntimeWarning)
-            return CheckResult(check_stage(stage, stage_file(stage), CheckOptions(time=time), all_rules()))
+            return CheckResult(check_stage(stage, stage_file(stage), options, rules))
     except MemoryError:
         return CheckResult(error="out of memory while checking the stage")
     except Exception as exc:  # the host gets one error naming it, never a traceback
