@@ -128,6 +128,7 @@ class _WorkerCalls:
                     answer = await self._call(
                         "service.jobs:check_one", spec.timeout,
                         input_path=path, label=name, roots=args["roots"], options=args["options"],
+                        given=args.get("given"),
                     )
                     reports[index] = answer["report"]
                 except PoolError as exc:  # this file's failure (timeout, crash, refused dependency), not the job's

@@ -18,6 +18,10 @@ Each operation job is called with the same plain, picklable arguments:
 ``output``
     For operations that produce a layer: ``{"path", "mode", "format"}`` with ``path``
     the real destination; None otherwise.
+``given``
+    For a path input, the options its request set (None for an upload): a check takes
+    the others from the project config governing the file, looked for upward from it
+    but never above the asset root it is in (:func:`configured_options`).
 
 and returns a dict ``{"report": ..., "output": ... | None, "timing": ..., ...}`` whose
 ``report`` is :class:`service.answers.RawJSON`: rendered here, by the library's
@@ -70,6 +74,34 @@ _SERVICE_FIELDS = ("timeout", "output")
 _ANSWER_FIELDS = ("fail_on", "format", "fix")
 
 
+#: The jobs that take a path input's project config.
+_CONFIGURED = ("check", "check_one")
+#: Request options a project config may set: config dest -> request field.
+_CONFIG_FIELDS = {"select": "select", "extend_select": "extend_select", "ignore": "ignore",
+                  "shear_tolerance": "shear_tolerance", "time": "time", "max_instance_findings": "max_instance_findings",
+                  "fail_on": "fail_on"}
+
+
+def configured_options(input_path: str, roots: Sequence[str], options: dict, given: Sequence[str]) -> dict:
+    """``options`` of a check of the file ``input_path`` under the asset ``roots``, with
+    what the request did not set (``given``) taken from the project config governing
+    the file (:mod:`usd_xform.config`, looked for upward but not above the root the file
+    is in), and that config's ``per-path-ignores`` for the file added to ``ignore``."""
+    from usd_xform.config import Discovery
+
+    real = os.path.realpath(input_path)
+    inside = [r for r in map(os.path.realpath, roots) if real == r or real.startswith(r.rstrip(os.sep) + os.sep)]
+    config = Discovery(stop=max(inside, key=len)).config_for(real) if inside else None
+    if config is None:
+        return options
+    merged = dict(options)
+    for dest, field in _CONFIG_FIELDS.items():
+        if dest in config.values and field not in given:
+            merged[field] = config.values[dest] or None if dest == "max_instance_findings" else config.values[dest]
+    merged["ignore"] = list(merged.get("ignore") or []) + [c for c in config.ignores_for(real) if c not in (merged.get("ignore") or [])]
+    return merged
+
+
 class RuleNameInvalid(UsdXformError):
     """A ``select``, ``extend_select`` or ``ignore`` entry that names no rule."""
 
@@ -109,7 +141,7 @@ def operation(job: Callable[..., dict]) -> Callable[..., dict]:
 
     @functools.wraps(job)
     def run(input_path: str, label: str, roots: Sequence[str], options: dict, output: dict | None = None,
-            page: str = "json", report_file: str | None = None) -> dict:
+            page: str = "json", report_file: str | None = None, given: list[str] | None = None) -> dict:
         timing: dict[str, float] = {}
         relabel = Relabel(input_path, label, roots)
         options = {k: v for k, v in options.items() if k not in _SERVICE_FIELDS}
@@ -117,6 +149,8 @@ def operation(job: Callable[..., dict]) -> Callable[..., dict]:
             try:
                 if not is_inside(input_path, roots):  # a directory check's file may be a symlink
                     raise PathRefused(f"{label}: a symlink leads outside the allowed roots")
+                if given is not None and job.__name__ in _CONFIGURED:
+                    options = configured_options(input_path, roots, options, given)
                 with answers.timing(timing, "vet"):
                     layers = vet_dependencies(input_path, roots, label)
                 with answers.timing(timing, job.__name__):

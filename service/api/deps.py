@@ -94,12 +94,14 @@ class StagedInput:
     timing: dict[str, float] = field(default_factory=dict)
 
     def job_args(self) -> dict[str, Any]:
-        """The arguments every job of :mod:`service.jobs` takes."""
+        """The arguments every job of :mod:`service.jobs` takes; ``given`` (a path input's:
+        the options the request set, which win over the project config) is None for an upload."""
         return {
             "input_path": str(self.path),
             "label": self.label,
             "roots": self.roots,
             "options": self.options.model_dump(mode="json"),
+            "given": None if self.uploaded else sorted(self.options.model_fields_set),
         }
 
 
