@@ -1,6 +1,7 @@
 """``usd-xform check PATH... [--format text|json|sarif|html] [--report FILE] [--fail-on LEVEL] [--select RULE,...]
 [--extend-select RULE,...] [--ignore RULE,...] [--shear-tolerance DEG] [--time T] [--jobs N | --scheduler ADDRESS]
-[--timeout SECONDS] [--max-memory MB] [--fix [--unsafe-fixes] (-o OUT | --overlay OUT | --in-place)]``.
+[--timeout SECONDS] [--max-memory MB] [--config FILE | --isolated] [--baseline FILE] [--write-baseline FILE]
+[--no-cache] [--fix [--unsafe-fixes] (-o OUT | --overlay OUT | --in-place)]``.
 
 Checks the transforms of every prim, joint and time sample of USD files; directories
 are walked for .usd/.usda/.usdc/.usdz files.  Exit status: 0 when no finding is at
@@ -31,6 +32,16 @@ worker process there too, under the same limits, and the report is the same as
 here.  The cluster's worker threads decide how many files run at once: --jobs and
 --scheduler do not go together, and an explicit --jobs runs here even when
 $USD_XFORM_SCHEDULER is set.  Fixes work on a cluster too (the workers write them).
+
+Settings not given on the command line come from the project config: the nearest
+usd-xform.toml, .usd-xform.toml or pyproject.toml [tool.usd-xform] upward from each
+file (its keys are these options in kebab case, plus per-path-ignores; see
+`usd-xform config PATH`), --config FILE for every file, none with --isolated.
+--write-baseline FILE records the findings; with --baseline FILE the findings it
+records are known and do not count toward --fail-on (text lists the new ones and
+"N new, M known (baseline), K gone").  Unchanged files (bytes, composed layers,
+options) are taken from the result cache: $USD_XFORM_CACHE_DIR, else .usd-xform-cache/
+beside the config, else $XDG_CACHE_HOME/usd-xform; --no-cache turns it off.
 """
 
 from __future__ import annotations
@@ -127,8 +138,8 @@ def _add_arguments(parser: argparse.ArgumentParser) -> None:
     project.add_argument("--write-baseline", metavar="FILE",
                          help="record this run's findings in FILE (atomically; entries of files not checked are kept)")
     project.add_argument("--no-cache", action="store_true",
-                         help="neither read nor write the result cache (.usd-xform-cache/ beside the config, else "
-                              "$USD_XFORM_CACHE_DIR or $XDG_CACHE_HOME/usd-xform)")
+                         help="neither read nor write the result cache ($USD_XFORM_CACHE_DIR, else .usd-xform-cache/ "
+                              "beside the config, else $XDG_CACHE_HOME/usd-xform)")
     fixing = parser.add_argument_group("fixes")
     fixing.add_argument("--fix", action="store_true", help="apply the safe fixes")
     fixing.add_argument("--unsafe-fixes", action="store_true", help="with --fix, also apply fixes that change the look")
