@@ -12,7 +12,6 @@ import argparse
 import sys
 from pathlib import Path
 
-from usd_xform.errors import OutputError
 
 
 def add_output_options(group, what: str) -> None:
@@ -68,15 +67,9 @@ def emit_report(args: argparse.Namespace, text: str) -> None:
     if not args.report:
         sys.stdout.write(text if text.endswith("\n") else text + "\n")
         return
-    from usd_xform.edits.session import atomic_write
+    from usd_xform.edits.session import write_text_file
 
-    dest = Path(args.report)
-    if not dest.parent.is_dir():
-        raise OutputError(f"--report {args.report}: directory {dest.parent} does not exist")
-    try:
-        atomic_write(dest, lambda tmp: tmp.write_text(text, encoding="utf-8"))
-    except OSError as exc:
-        raise OutputError(f"--report {args.report}: cannot write: {exc.strerror or exc}") from None
+    write_text_file(Path(args.report), text, f"--report {args.report}")
 
 
 def emit_model_report(args: argparse.Namespace, report, render_text, render_html) -> None:

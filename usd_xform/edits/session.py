@@ -570,6 +570,17 @@ def atomic_write(dest: Path, write) -> None:
         raise
 
 
+def write_text_file(dest: Path, text: str, option: str) -> None:
+    """Write ``text`` to ``dest`` with :func:`atomic_write`; an :class:`OutputError`
+    naming ``option`` (``--report FILE``) when its directory is missing or it cannot be written."""
+    if not dest.parent.is_dir():
+        raise OutputError(f"{option}: directory {dest.parent} does not exist")
+    try:
+        atomic_write(dest, lambda tmp: tmp.write_text(text, encoding="utf-8"))
+    except OSError as exc:
+        raise OutputError(f"{option}: cannot write: {exc.strerror or exc}") from None
+
+
 def _file_mode(dest: Path) -> int:
     """Permissions for ``dest``: those of the file it replaces, else 0o666 less the umask."""
     try:

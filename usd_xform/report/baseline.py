@@ -31,7 +31,7 @@ from collections import Counter
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from usd_xform.errors import InputError, OutputError
+from usd_xform.errors import InputError
 from usd_xform.report.columns import FindingBatch, Findings
 from usd_xform.report.finding import Severity
 from usd_xform.report.models import CheckReport
@@ -134,7 +134,7 @@ def write_baseline(path: str | os.PathLike, report: CheckReport, previous: Basel
     """Record ``report``'s findings in the baseline file ``path`` (atomically).  The
     entries of files the run did not check, or could not read, are kept from the file
     already there (or ``previous``)."""
-    from usd_xform.edits.session import atomic_write
+    from usd_xform.edits.session import write_text_file
 
     target = Path(os.path.abspath(path))
     baseline = Baseline(target)
@@ -162,12 +162,7 @@ def write_baseline(path: str | os.PathLike, report: CheckReport, previous: Basel
     rows.sort(key=lambda r: (r["file"], r["prim"], r["code"], r["joint"] or "", r["instance"] if r["instance"] is not None
                              else -1, r["attr"] or ""))
     text = json.dumps({FORMAT_KEY: FORMAT_VERSION, "findings": rows}, indent=1, ensure_ascii=False) + "\n"
-    if not target.parent.is_dir():
-        raise OutputError(f"--write-baseline {path}: directory {target.parent} does not exist")
-    try:
-        atomic_write(target, lambda tmp: tmp.write_text(text, encoding="utf-8"))
-    except OSError as exc:
-        raise OutputError(f"--write-baseline {path}: cannot write: {exc.strerror or exc}") from None
+    write_text_file(target, text, f"--write-baseline {path}")
 
 
 @dataclass
