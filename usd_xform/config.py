@@ -292,8 +292,10 @@ class Discovery:
 
     def __init__(self, override: str | os.PathLike | None = None, isolated: bool = False,
                  stop: str | os.PathLike | None = None) -> None:
+        if override is not None and isolated:
+            raise UsageError("--config and --isolated do not go together (--isolated reads no config file)")
         self.isolated = isolated
-        self.override = load_config(override) if override is not None and not isolated else None
+        self.override = load_config(override) if override is not None else None
         self.stop = Path(os.path.abspath(stop)) if stop is not None else None
         self._directories: dict[Path, Path | None] = {}
         self._configs: dict[Path, Config] = {}

@@ -74,6 +74,8 @@ def test_config_option_and_isolated(repo, tmp_path):
     assert findings(check(repo, ".", "--config", other)) == [("/Z", "XF004")]  # one config for every file
     assert len(findings(check(repo, ".", "--isolated"))) == 4
     assert check(repo, ".", "--isolated").returncode == 1
+    both = check(repo, ".", "--isolated", "--config", other)
+    assert both.returncode == 2 and "--config and --isolated do not go together" in both.stderr
 
 
 def test_command_line_wins_over_the_config(repo):
