@@ -160,3 +160,25 @@ def test_keys_are_derived_from_the_check_options():
     longs = {o[2:] for a in settings_parser()._actions for o in a.option_strings if o.startswith("--")}
     assert keys == longs - NOT_KEYS
     assert {"select", "extend-select", "ignore", "fail-on", "shear-tolerance", "max-instance-findings"} <= keys
+
+
+@pytest.mark.parametrize("glob, path, matches", [
+    ("props/**", "props/a/b.usda", True),
+    ("props/*", "props/a/b.usda", False),
+    ("props/*", "props/b.usda", True),
+    ("**/b.usda", "b.usda", True),
+    ("**/b.usda", "x/y/b.usda", True),
+    ("b.usda", "x/y/b.usda", True),  # no slash: a file name anywhere
+    ("x/b.usda", "y/x/b.usda", False),
+    ("[ab].usda", "a.usda", True),
+    ("[!ab].usda", "a.usda", False),
+    ("?.usd?", "c.usdz", True),
+    ("*.usda", "c.usdc", False),
+])
+def test_per_path_ignore_globs(tmp_path, glob, path, matches):
+    from usd_xform.config import Config
+
+    config = Config(tmp_path / "usd-xform.toml", per_path_ignores=((glob, ("XF003",)),))
+    assert config.matches(glob, tmp_path / path) is matches
+    assert config.ignores_for(tmp_path / path) == (["XF003"] if matches else [])
+    assert config.ignores_for(tmp_path.parent / "elsewhere.usda") == []  # outside the config's directory
