@@ -170,7 +170,7 @@ def scans(cluster, tree: Path) -> Scans:
     """Three scans of the tree at once (so that their blocked opens wait together): here
     with two isolated workers, on the cluster, and on the cluster with a Dask worker
     killed once 30 results are back."""
-    args = [".", "--format", "json", "--timeout", TIMEOUT]
+    args = [".", "--format", "json", "--timeout", TIMEOUT, "--no-cache"]  # each scan checks every file itself
     on_cluster = [*args, "--scheduler", cluster.scheduler.address]
     local = _start([*args, "--jobs", "2"], tree, "local")
     plain = _start(on_cluster, tree, "cluster")
