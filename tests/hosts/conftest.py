@@ -89,3 +89,14 @@ def check_keys(findings: list[dict], *, file=True, layer=True) -> Counter:
         f = Finding(**data)
         keys[(f.file if file else None, f.rule, f.prim, f.severity.value, f.layer if layer else None, describe(f))] += 1
     return keys
+
+
+@pytest.fixture(scope="module")
+def context():
+    """A UsdValidation context of usd-xform's validators, in this process (registered once)."""
+    from pxr import UsdValidation
+
+    from usd_xform import usdvalidation
+
+    usdvalidation.register()
+    return UsdValidation.ValidationContext(keywords=["usdXform"])

@@ -143,12 +143,7 @@ def _rule(slug):
     return next(r for r in all_rules() if r.slug == slug)
 
 
-# In this process: register() once, then the shared check, time ranges and fixers.
-
-@pytest.fixture(scope="module")
-def context():
-    usdvalidation.register()
-    return UsdValidation.ValidationContext(keywords=["usdXform"])
+# In this process (the ``context`` fixture of conftest.py): the shared check, time ranges and fixers.
 
 
 @pytest.fixture

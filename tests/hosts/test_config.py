@@ -9,20 +9,12 @@ import sys
 from pathlib import Path
 
 import pytest
-from pxr import Usd, UsdValidation
+from pxr import Usd
 
-from usd_xform import usdvalidation
-
-from .stages import write_stage
+from tests.project.stages import write_stage
 
 NEG, ZERO = (-1.0, 1.0, 1.0), (0.0, 1.0, 1.0)
 NVIDIA = Path(sys.executable).with_name("nvidia_usd_validate")
-
-
-@pytest.fixture(scope="module")
-def context():
-    usdvalidation.register()
-    return UsdValidation.ValidationContext(keywords=["usdXform"])
 
 
 @pytest.fixture
