@@ -143,12 +143,7 @@ def _rule(slug):
     return next(r for r in all_rules() if r.slug == slug)
 
 
-# In this process: register() once, then the shared check, time ranges and fixers.
-
-@pytest.fixture(scope="module")
-def context():
-    usdvalidation.register()
-    return UsdValidation.ValidationContext(keywords=["usdXform"])
+# In this process (the ``context`` fixture of conftest.py): the shared check, time ranges and fixers.
 
 
 @pytest.fixture
@@ -157,9 +152,9 @@ def counted(monkeypatch):
     calls = []
     real = hosted._check
 
-    def check(stage, time):
-        calls.append(time)
-        return real(stage, time)
+    def check(stage, options, rules):
+        calls.append(options.time)
+        return real(stage, options, rules)
 
     monkeypatch.setattr(hosted, "_check", check)
     return calls

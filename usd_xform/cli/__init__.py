@@ -25,6 +25,7 @@ SUBCOMMANDS = {
     "decompose": "print translate/rotate/scale/shear of prims' local transforms",
     "units": "convert an asset's metersPerUnit / upAxis, keeping every point in place",
     "rules": "list the check rules and their docs",
+    "config": "print the settings (usd-xform.toml, pyproject.toml) that govern a path",
     "plugin-path": "print the UsdValidation plugin directory (for PXR_PLUGINPATH_NAME)",
     "serve": "run the HTTP service",
 }

@@ -19,6 +19,7 @@ import re
 
 import numpy as np
 
+from usd_xform.report.baseline import Comparison
 from usd_xform.report.columns import FindingBatch, Findings
 from usd_xform.report.finding import SUPPRESSED_BY, SUPPRESSION
 from usd_xform.report.models import Checked, CheckReport, Finding
@@ -84,10 +85,14 @@ def _suppressed_lines(batch: FindingBatch) -> list[str]:
     return [f"{line} (suppressed by {entry} on {prim})" for line, (entry, prim) in zip(_lines(batch), by)]
 
 
-def render_text(report: CheckReport, show_suppressed: bool = False) -> str:
+def render_text(report: CheckReport, show_suppressed: bool = False, baseline: Comparison | None = None) -> str:
     """The report as text lines followed by a summary paragraph (ends with a newline);
-    with ``show_suppressed`` the suppressed findings are listed after the others."""
+    with ``show_suppressed`` the suppressed findings are listed after the others.
+    With ``baseline``, only the new findings are listed, and the summary ends with
+    ``N new, M known (baseline), K gone``."""
     findings = Findings.of(report.findings)
+    if baseline is not None:
+        findings = findings.take(np.flatnonzero(np.array(baseline.states, dtype=object) == "new"))
     lines: list[str] = []
     groups: dict[tuple[str, str], int] = {}
     for line, group in zip(findings.in_order(_lines), findings.in_order(_groups)):
@@ -105,6 +110,8 @@ def render_text(report: CheckReport, show_suppressed: bool = False) -> str:
     if lines:
         lines.append("")
     lines.append(render_summary(report))
+    if baseline is not None:
+        lines.append(f"  {baseline.summary_line()}")
     return "\n".join(lines) + "\n"
 
 
