@@ -72,9 +72,10 @@ def Xform "Model"
 }
 """
 
-#: (prototype-relative prim, code) of every problem of the prototype.
+#: (prototype-relative prim, code) of every problem of the prototype folded per prototype
+#: (the missing reference of /Part is one XF019 over every prim that names it).
 PROTOTYPE_PROBLEMS = {("/Sheared", "XF001"), ("/Flip", "XF003"), ("/Spin", "XF006"), ("/Dangling", "XF008"),
-                      ("/Stretch/Rot", "XF002"), ("/Part", "XF019")}
+                      ("/Stretch/Rot", "XF002")}
 
 
 def write_scene(folder: Path, fmt: str = "usdc", groups: int = GROUPS) -> Path:
@@ -137,8 +138,27 @@ def test_one_finding_per_prototype_problem(scene, report):
     # the non-instanced reference keeps its own findings, and nothing else is repeated
     plain = {(f.prim.removeprefix("/World/Plain"), f.code) for f in report.findings if f.prim.startswith("/World/Plain/")}
     assert plain == PROTOTYPE_PROBLEMS
-    per_instance = [f for f in report.findings if "instances" not in f.data and not f.prim.startswith("/World/Plain")]
+    per_instance = [f for f in report.findings if "instances" not in f.data and not f.prim.startswith("/World/Plain")
+                    and f.code != "XF019"]
     assert {(f.prim.rsplit("/", 1)[1], f.code) for f in per_instance} == {("Turn", "XF002")}
+
+
+def test_a_missing_layer_inside_the_prototype_is_one_finding_on_every_prim_that_names_it(scene, report):
+    """usd-core reports the prototype's failed arc once; the finding counts it on every
+    instance and on the plain reference, and is not folded again per prototype."""
+    stage = Usd.Stage.Open(str(scene))
+    errors = [e for e in stage.GetCompositionErrors() if "missing_part" in str(e)]
+    assert len(errors) == 2  # one for the prototype, one for /World/Plain
+    (finding,) = [f for f in report.findings if f.code == "XF019"]
+    (prototype,) = stage.GetPrototypes()
+    named = sorted([str(p.GetPath()) + "/Part" for p in prototype.GetInstances()] + ["/World/Plain/Part"])
+    assert finding.prim == named[0] == _first_instance() + "/Part"
+    assert finding.data["prims"] == len(named) == GROUPS * PER_GROUP + 1
+    assert finding.data["prim_paths"] == named[:5]
+    assert "instances" not in finding.data and finding.data["asset_path"] == "./missing_part.usda"
+    assert finding.data["introduced_by"] == [str(scene.parent / "asset.usda")] and finding.layer == str(scene.parent / "asset.usda")
+    line = next(l for l in render_text(CheckReport.of([report])).splitlines() if "XF019" in l)
+    assert line.endswith(f"with their subtrees (0 prims composed below them) (on {len(named):,} prims)")
 
 
 def test_grouped_values_agree_with_usd_core(scene, report):
@@ -151,7 +171,6 @@ def test_grouped_values_agree_with_usd_core(scene, report):
     world = np.array(UsdGeom.XformCache().GetLocalToWorldTransform(stage.GetPrimAtPath(rot.prim)), dtype=np.float64)
     assert rot.data["shear_angle"] == pytest.approx(float(matrix_metrics(world).shear_angle), abs=1e-9)
     assert rot.data["ancestor"] == rot.prim.rsplit("/", 1)[0]  # Stretch, inside the prototype
-    assert by_code["XF019"].data["asset_path"] == "./missing_part.usda"
     assert stage.GetPrimAtPath(rot.prim).IsInstanceProxy()
 
 

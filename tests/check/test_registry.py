@@ -35,6 +35,7 @@ STABLE = {
     "XF018": "instancer-proto-index",
     "XF019": "unresolved-layer",
     "XF020": "asymmetric-pair",
+    "XF024": "unavailable-file-format",
 }
 
 

@@ -57,10 +57,11 @@ def _check_stage(stage: Usd.Stage, file: str, options: CheckOptions | None, rule
     options = options or CheckOptions()
     if rules is None:
         rules = selected_rules(options)
-    # every check reads the sample times and the op-stack shapes (and XF019 the prims with
+    # every check reads the sample times and the op-stack shapes (and XF019, XF024 the prims with
     # value clips): in the pass that reads the locals
     codes = [rule.code for rule in rules]
-    xforms = read_stage(stage, jobs=jobs, samples=True, extra=signature_pass(stage, codes), clips="XF019" in codes)
+    xforms = read_stage(stage, jobs=jobs, samples=True, extra=signature_pass(stage, codes),
+                        clips=not LAYER_RULES.isdisjoint(codes))
     ctx = CheckContext(file=file, stage=stage, xforms=xforms, skeletons=read_skeletons(stage, xforms.skeleton_prims),
                        options=options, instancers=read_instancers(stage, xforms.instancer_prims),
                        geom_binds=read_geom_binds(stage, xforms.skel_root_prims))
@@ -68,6 +69,9 @@ def _check_stage(stage: Usd.Stage, file: str, options: CheckOptions | None, rule
     _attach_layers(stage, batches)
     return _sorted(batches), _checked(ctx)
 
+
+#: The rules that read the file's failed arcs (value clips among them).
+LAYER_RULES = frozenset({"XF019", "XF024"})
 
 #: The rules that share no intermediate result with the others (they read the op-stack
 #: groups and op values, or pair the hierarchy by name): with more than one job they run

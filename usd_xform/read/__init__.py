@@ -10,7 +10,16 @@ from __future__ import annotations
 
 from usd_xform.read.binds import GEOM_BIND_TRANSFORM, GeomBinds, read_geom_binds
 from usd_xform.read.instancers import InstancerData, InstancerSample, read_instancers
-from usd_xform.read.composition import LayerDependency, UnresolvedLayer, asset_identifier, layer_dependencies, unresolved_layers
+from usd_xform.read.composition import (
+    LayerCause,
+    LayerDependency,
+    UnresolvedLayer,
+    asset_identifier,
+    layer_causes,
+    layer_dependencies,
+    unresolved_layers,
+)
+from usd_xform.read.file_formats import PLUGIN_FORMATS, FormatPlugin, missing_plugin
 from usd_xform.read.opening import USD_SUFFIXES, captured_diagnostics, composition_errors, open_stage
 from usd_xform.read.opstack import (
     ISSUE_KINDS,
@@ -38,10 +47,15 @@ __all__ = [
     "composition_errors",
     "open_stage",
     # composition that failed
+    "FormatPlugin",
+    "LayerCause",
     "LayerDependency",
+    "PLUGIN_FORMATS",
     "UnresolvedLayer",
     "asset_identifier",
+    "layer_causes",
     "layer_dependencies",
+    "missing_plugin",
     "unresolved_layers",
     # op stacks
     "OpInfo",

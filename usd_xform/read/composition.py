@@ -19,6 +19,15 @@ lists every such asset, from three sources:
   in its pass over the prims): cheaper than any walk of the layers
   (``UsdUtils.ExtractExternalReferences`` reads every attribute value of a layer).
 
+An arc inside a native instance is one composition error for the prototype; it is
+listed on that prim of every instance (nested instances included).  An asset that
+exists in a format this usd-core has no plugin for, one that other USD builds read
+(:mod:`usd_xform.read.file_formats`), carries its ``plugin``.
+
+:func:`layer_causes` folds the arcs into causes: one per asset and reason, naming the
+prims whose arcs name it; the assets of a format without its plugin are one cause per
+format.
+
 :func:`layer_dependencies` (the layer-format assets one layer authors, resolved) is
 also what the service vets an input's dependencies with.
 """
@@ -26,15 +35,20 @@ also what the service vets an input's dependencies with.
 from __future__ import annotations
 
 import re
-from collections.abc import Iterator
+from collections.abc import Iterable, Iterator
 from dataclasses import dataclass, replace
 
 from pxr import Ar, Pcp, Sdf, Tf, Usd, UsdUtils
 
+from usd_xform.read.file_formats import FormatPlugin, missing_plugin
 from usd_xform.read.forked import map_ranges
 from usd_xform.read.opening import captured_diagnostics, usd_error_reason
 
-__all__ = ["LayerDependency", "UnresolvedLayer", "asset_identifier", "layer_dependencies", "unresolved_layers"]
+__all__ = ["LayerCause", "LayerDependency", "UnresolvedLayer", "asset_identifier", "layer_causes", "layer_dependencies",
+           "unresolved_layers"]
+
+#: Prim paths a :class:`LayerCause` lists (``prim_paths``), the first in sorted order.
+SHOWN_PRIMS = 5
 
 #: Arc kinds of :class:`UnresolvedLayer`.
 ARC_KINDS = ("sublayer", "reference", "payload", "clip", "clip manifest", "clip template")
@@ -79,7 +93,7 @@ class UnresolvedLayer:
         The stage prim with the arc; ``/`` for a sublayer of the stage's own layer
         stack, whose opinions every prim lacks.  A sublayer of a referenced asset's
         layer stack gives one entry per prim that references (or has as payload) that
-        asset.
+        asset, an arc inside a native instance one per instance.
     resolved : bool
         False: no file was found (did not resolve); True: a file was found that
         usd-core could not read as a layer (did not open).
@@ -89,6 +103,10 @@ class UnresolvedLayer:
         Prims composed below ``prim`` (instance proxies included; for ``/``, every
         prim of the stage): they were composed without the asset's opinions.  What
         the asset itself would have brought cannot be known.
+    plugin : FormatPlugin or None
+        For a file that exists in a format this usd-core has no plugin for, and that
+        common USD builds read with one: that plugin (see
+        :func:`usd_xform.read.file_formats.missing_plugin`).
     """
 
     kind: str
@@ -99,6 +117,7 @@ class UnresolvedLayer:
     resolved: bool
     why: str
     prims_below: int = 0
+    plugin: FormatPlugin | None = None
 
 
 def asset_identifier(asset_path: str, layer: Sdf.Layer) -> tuple[str, str]:
@@ -180,6 +199,27 @@ def _introducing_prims(stage: Usd.Stage, layer_stack: Pcp.LayerStackIdentifier) 
     return found
 
 
+def _stage_paths(prim: Usd.Prim) -> list[str]:
+    """Every stage path of ``prim``: its own, or for a prim of a prototype, its path
+    below each instance of the prototype (instances inside prototypes expanded in turn)."""
+    if not prim.IsInPrototype():
+        return [str(prim.GetPath())]
+    top = prim
+    while not top.IsPrototype():
+        top = top.GetParent()
+    below = str(prim.GetPath())[len(str(top.GetPath())):]
+    return [path + below for instance in top.GetInstances() for path in _stage_paths(instance)]
+
+
+def _instance_copies(stage: Usd.Stage, path: str) -> list[str]:
+    """``[path]``, or for an instance proxy (usd-core reports a prototype's arc once, on
+    one of its instances) the same prim in every instance, sorted."""
+    prim = stage.GetPrimAtPath(path)
+    if not prim or not prim.IsInstanceProxy():
+        return [path]
+    return sorted(_stage_paths(prim.GetPrimInPrototype()))
+
+
 def _composition_failures(stage: Usd.Stage) -> Iterator[UnresolvedLayer]:
     root_stack = stage.GetPseudoRoot().GetPrimIndex().rootNode.layerStack.identifier
     for error in stage.GetCompositionErrors():
@@ -196,7 +236,8 @@ def _composition_failures(stage: Usd.Stage) -> Iterator[UnresolvedLayer]:
         if kind == "ErrorInvalidAssetPath":
             arc = match["arc"]
             written = _as_written(layer, match["path"], arc, identifier)
-            yield UnresolvedLayer(arc, written, identifier, layer_id, str(error.rootSite.path), resolved, why)
+            for prim in _instance_copies(stage, str(error.rootSite.path)):
+                yield UnresolvedLayer(arc, written, identifier, layer_id, prim, resolved, why)
             continue
         written = _as_written(layer, None, "sublayer", identifier)
         stack = error.rootSite.layerStack
@@ -259,6 +300,12 @@ def _clip_failures(prims: list[Usd.Prim]) -> Iterator[UnresolvedLayer]:
                     yield UnresolvedLayer(kind, written, asset.resolvedPath, layer_id, path, True, why)
 
 
+def _with_plugin(found: UnresolvedLayer) -> UnresolvedLayer:
+    """``found`` with its missing plugin, for a file this usd-core has no format for."""
+    plugin = missing_plugin(found.identifier) if found.resolved else None
+    return found if plugin is None else replace(found, plugin=plugin)
+
+
 def unresolved_layers(stage: Usd.Stage, jobs: int = 1, clip_prims: list[Usd.Prim] | None = None) -> list[UnresolvedLayer]:
     """Every sublayer, reference, payload and value-clip asset of ``stage`` that did
     not resolve or did not open (see the module docstring), by prim then arc order;
@@ -266,8 +313,97 @@ def unresolved_layers(stage: Usd.Stage, jobs: int = 1, clip_prims: list[Usd.Prim
     (in stage order; ``read_stage(clips=True)`` finds them while reading the prims)."""
     found = list(_composition_failures(stage))
     found += _clip_failures(_clip_prims(stage, jobs) if clip_prims is None else clip_prims)
-    sizes: dict[str, int] = {}
-    for prim in {u.prim for u in found}:
+    sizes = _subtree_sizes(stage, {u.prim for u in found})
+    return list(dict.fromkeys(_with_plugin(replace(u, prims_below=sizes[u.prim])) for u in found))
+
+
+def _subtree_sizes(stage: Usd.Stage, prims: Iterable[str]) -> dict[str, int]:
+    """Per prim path, the prims composed below it (instance proxies included; ``/``:
+    every prim of the stage; 0 for a path with no prim)."""
+    sizes = {}
+    for prim in prims:
         top = stage.GetPseudoRoot() if prim == "/" else stage.GetPrimAtPath(prim)
         sizes[prim] = sum(1 for _ in Usd.PrimRange(top, Usd.TraverseInstanceProxies())) - 1 if top else 0
-    return list(dict.fromkeys(replace(u, prims_below=sizes[u.prim]) for u in found))
+    return sizes
+
+
+@dataclass(frozen=True)
+class LayerCause:
+    """The arcs of one file that failed for one cause: one asset that did not resolve or
+    did not open, for one reason; or, for the assets whose format this usd-core has no
+    plugin for (:attr:`plugin`), every asset of that format.
+
+    Attributes
+    ----------
+    arcs : list of UnresolvedLayer
+        The arcs, by prim (sorted paths, ``/`` first) then as found; ``arcs[0]`` is the
+        first prim's and speaks for the cause (its kind, asset path as written,
+        identifier, layer, reason).
+    prims : list of str
+        The distinct prims whose arcs name it, sorted.
+    layers : list of str
+        The distinct layers that author those arcs, in the order of :attr:`arcs`.
+    kinds : list of str
+        The distinct arc kinds (:data:`ARC_KINDS`), in the order of :attr:`arcs`.
+    assets : list of str
+        The distinct asset identifiers, in the order of :attr:`arcs` (one, unless
+        :attr:`plugin`).
+    prims_below : int
+        Prims composed below the prims of :attr:`prims` that have none of them above
+        (each counted once): composed without the assets' opinions.
+    plugin : FormatPlugin or None
+        The missing plugin of the assets' format.
+    """
+
+    arcs: list[UnresolvedLayer]
+    prims: list[str]
+    layers: list[str]
+    kinds: list[str]
+    assets: list[str]
+    prims_below: int
+    plugin: FormatPlugin | None
+
+    @property
+    def first(self) -> UnresolvedLayer:
+        return self.arcs[0]
+
+    @property
+    def prim_paths(self) -> list[str]:
+        """The first :data:`SHOWN_PRIMS` of :attr:`prims`."""
+        return self.prims[:SHOWN_PRIMS]
+
+
+def _top_prims(paths: list[str]) -> list[str]:
+    """The ``paths`` none of whose ancestors is among them (``/`` is above all)."""
+    if "/" in paths:
+        return ["/"]
+    known = set(paths)
+
+    def has_ancestor(path: str) -> bool:
+        while (path := path.rpartition("/")[0]):
+            if path in known:
+                return True
+        return False
+
+    return [path for path in paths if not has_ancestor(path)]
+
+
+def layer_causes(found: Iterable[UnresolvedLayer]) -> list[LayerCause]:
+    """``found`` (:func:`unresolved_layers`) folded into causes: one per asset
+    identifier, ``resolved`` and reason; the assets with a missing plugin one per
+    format.  Ordered by their first prim, then as found."""
+    groups: dict[tuple, list[UnresolvedLayer]] = {}
+    for u in found:
+        key = ("plugin", u.plugin.extension) if u.plugin else ("asset", u.identifier, u.resolved, u.why)
+        groups.setdefault(key, []).append(u)
+    below = {u.prim: u.prims_below for arcs in groups.values() for u in arcs}
+    causes = []
+    for arcs in groups.values():
+        arcs = sorted(arcs, key=lambda u: u.prim)  # stable: arcs of one prim as found
+        prims = list(dict.fromkeys(u.prim for u in arcs))
+        causes.append(LayerCause(
+            arcs=arcs, prims=prims, layers=list(dict.fromkeys(u.layer for u in arcs)),
+            kinds=list(dict.fromkeys(u.kind for u in arcs)), assets=list(dict.fromkeys(u.identifier for u in arcs)),
+            prims_below=sum(below[p] for p in _top_prims(prims)), plugin=arcs[0].plugin,
+        ))
+    return sorted(causes, key=lambda c: c.first.prim)

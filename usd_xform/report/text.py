@@ -1,8 +1,10 @@
 """Plain-text rendering: one line per finding, then a summary.
 
-Line form: ``file: prim [(joint J)] [(instance I)] [@time]: CODE slug: message [(in N instances)]``;
-the last part for a finding inside a native instance's prototype, reported once on its
-first instance (``data["instances"]``).  Findings of
+Line form: ``file: prim [(joint J)] [(instance I)] [@time]: CODE slug: message [(in N instances)]
+[(on N prims)]``; the ``in`` part for a finding inside a native instance's prototype,
+reported once on its first instance (``data["instances"]``), the ``on`` part for one
+cause that many prims share, reported once on the first (``data["prims"]``, the layer
+rules).  Findings of
 ``sheared-world`` are grouped by the ancestor their shear comes from (``data
 ["ancestor"]``): the first :data:`GROUP_HEAD` of a group are printed, then one
 ``... and N more under /Ancestor`` line, since a non-uniformly scaled root shears
@@ -46,10 +48,15 @@ def format_finding(finding: Finding) -> str:
         where += f" (joint {finding.joint})"
     if finding.instance is not None:
         where += f" (instance {finding.instance})"
-    instances = finding.data.get("instances")
-    shared = f" (in {instances} instance{'' if instances == 1 else 's'})" if instances else ""
+    shared = _shared(finding.data.get("instances"), finding.data.get("prims"))
     return (f"{format_file(finding.file)}: {where}{format_time(finding.time)}: {finding.code} {finding.rule}: "
             f"{finding.message}{shared}")
+
+
+def _shared(instances: int | None, prims: int | None) -> str:
+    """`` (in N instances)`` and `` (on N prims)``, for the counts a finding has."""
+    text = f" (in {instances} instance{'' if instances == 1 else 's'})" if instances else ""
+    return text + (f" (on {prims:,} prim{'' if prims == 1 else 's'})" if prims else "")
 
 
 def _lines(batch: FindingBatch) -> list[str]:
@@ -60,9 +67,8 @@ def _lines(batch: FindingBatch) -> list[str]:
     if batch.instance is not None:
         where = [w if i is None else f"{w} (instance {i})" for w, i in zip(where, batch.instances())]
     times = [""] * len(batch) if np.isnan(batch.time).all() else [format_time(t) for t in batch.times()]
-    shared = [""] * len(batch)
-    if "instances" in batch.data:
-        shared = [f" (in {n} instance{'' if n == 1 else 's'})" if n else "" for n in batch.data["instances"]]
+    none = [None] * len(batch)
+    shared = list(map(_shared, batch.data.get("instances", none), batch.data.get("prims", none)))
     head, rule = f"{format_file(batch.file)}: ", f": {batch.code} {batch.rule}: "
     return [f"{head}{w}{t}{rule}{m}{s}" for w, t, m, s in zip(where, times, batch.messages, shared)]
 

@@ -7,20 +7,32 @@ or does not resolve, or exists but is not a layer usd-core can read; and every
 value-clip asset (`assetPaths`, the files a `templateAssetPath` expands to, a template
 that matches no file, `manifestAssetPath`) in the same state.
 
+One finding per file, asset and reason, however many prims name the asset: a missing
+animation layer that 548 prims reference is one finding "on 548 prims".  An asset that
+exists in a format this usd-core has no plugin for, but common USD builds read
+(MaterialX `.mtlx`, Alembic `.abc`, ...), is not this rule's: it is
+`unavailable-file-format` (XF024).  A file of a format no USD build reads as a layer
+(an image, a `.vdb` volume, a `.foo`) is.
+
 Where it is reported:
 
-* `prim`: the prim with the arc (for a clip, the prim with the `clips` metadata).  For a
-  sublayer of the stage's own layers, `/`: every prim lacks its opinions.  For a
-  sublayer of a referenced asset, each prim that references (or has as payload) that
-  asset.
-* `layer`: the layer that authors the arc (for a sublayer, the layer that lists it).
-* `data`: `arc` (`sublayer`, `reference`, `payload`, `clip`, `clip manifest`,
-  `clip template`), `asset_path` as written, `identifier` (the asset anchored at the
-  authoring layer, as composition resolves it), `resolved` (false: no file was found;
-  true: a file was found but did not open), `reason`, and `prims_below`: the prims
-  composed below `prim` (for `/`, every prim of the stage).  Those were checked
+* `prim`: the first prim (sorted paths) whose arc names the asset (for a clip, a prim
+  with the `clips` metadata).  For a sublayer of the stage's own layers, `/`: every
+  prim lacks its opinions.  For a sublayer of a referenced asset, the prims that
+  reference (or have as payload) that asset name it.  An arc inside a native instance
+  names it once per instance.
+* `layer`: the layer that authors the first prim's arc (for a sublayer, the layer that
+  lists it).
+* `data`: `prims` (how many prims' arcs name the asset; the text report says "(on N
+  prims)"), `prim_paths` (the first 5, sorted), `introduced_by` (every layer that
+  authors such an arc), `arc` (the first prim's: `sublayer`, `reference`, `payload`,
+  `clip`, `clip manifest`, `clip template`) and `arcs` (every kind), `asset_path` as
+  the first prim's arc writes it, `identifier` (the asset anchored at the authoring
+  layer, as composition resolves it), `resolved` (false: no file was found; true: a file
+  was found but did not open), `reason`, and `prims_below`: the prims composed below
+  those prims (each once; for `/`, every prim of the stage).  Those were checked
   without the asset's opinions; the prims and values the asset would have brought could
-  not be checked at all, and there is no knowing how many there are: the prim's whole
+  not be checked at all, and there is no knowing how many there are: each prim's whole
   subtree, as the asset would have composed it, is unchecked.
 
 ## Why is this bad?
@@ -53,31 +65,22 @@ from __future__ import annotations
 
 from collections.abc import Iterator
 
+from usd_xform.check.layers import cause_data, file_causes, source_text, where_text
 from usd_xform.check.rules import CheckContext, Finding, Rule, Severity, register
-from usd_xform.read import unresolved_layers
-
-
-def _prims(count: int) -> str:
-    return f"{count} prim{'' if count == 1 else 's'}"
-
-
-def _where(prim: str, count: int) -> str:
-    if prim == "/":
-        return f"every prim was checked without it ({_prims(count)})"
-    return f"{prim} and its whole subtree were checked without it ({_prims(count)} composed below it)"
 
 
 def check(ctx: CheckContext) -> Iterator[Finding]:
     root = ctx.stage.GetRootLayer().identifier
-    for u in unresolved_layers(ctx.stage, jobs=ctx.xforms.jobs, clip_prims=ctx.xforms.clip_prims):
+    for cause in file_causes(ctx):
+        if cause.plugin is not None:
+            continue  # unavailable-file-format
+        u = cause.first
         outcome = f"did not {'open' if u.resolved else 'resolve'} ({u.why})"
-        source = "" if u.layer == root else f" of {u.layer}" if u.kind == "sublayer" else f" (authored in {u.layer})"
         finding = RULE.finding(
             ctx,
             u.prim,
-            f"{u.kind} @{u.asset_path}@{source} {outcome}: {_where(u.prim, u.prims_below)}",
-            data={"arc": u.kind, "asset_path": u.asset_path, "identifier": u.identifier, "introduced_by": u.layer,
-                  "resolved": u.resolved, "reason": u.why, "prims_below": u.prims_below},
+            f"{u.kind} @{u.asset_path}@{source_text(cause, root)} {outcome}: {where_text(cause)}",
+            data={**cause_data(cause), "identifier": u.identifier, "resolved": u.resolved, "reason": u.why},
         )
         finding.layer = u.layer
         yield finding
@@ -91,5 +94,6 @@ RULE = register(
         summary="A sublayer, reference, payload or value clip whose asset did not resolve or did not open",
         doc=__doc__,
         check=check,
+        per_instance=True,  # one finding per asset already, every instance counted in data.prims
     )
 )
