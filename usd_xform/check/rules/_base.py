@@ -112,8 +112,9 @@ class Rule:
         one that is off runs only when selected by name or ``ALL``.
     per_instance : bool
         Whether a finding inside a native instance depends on the instance's place
-        (not only on the prototype's opinions): such findings are never folded into
-        one per prototype (:mod:`usd_xform.check.prototypes`).
+        (not only on the prototype's opinions), or already counts every instance (one
+        finding per cause over its prims, the layer rules): such findings are never
+        folded into one per prototype (:mod:`usd_xform.check.prototypes`).
     """
 
     code: str
