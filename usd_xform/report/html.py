@@ -11,7 +11,15 @@ at :data:`LISTED_PER_GROUP` per group and :data:`LISTED_TOTAL` per page, so that
 100k-finding report stays a page a browser opens; the page says what it left out.
 
 Findings are shown generically: every field of :class:`Finding` that is set (new fields
-appear as columns without changes here), and every ``data`` key as text.
+appear as columns without changes here), and every ``data`` key as text.  File paths
+(the ``file`` and ``layer`` fields, data values, paths inside messages) are shown
+relative to the checked files' common directory, the full path on hover
+(:class:`usd_xform.report.paths.PathView`); text wraps between words and between a
+path's names, never inside a word, so no column is narrower than its words and a
+report of long absolute paths fits a 1280 px window.  A field with one value on every
+row of a group's table (the file, often the layer) is said once above it, not repeated
+as a column.  The summary's counts (what was
+checked) are a list: ``663 prims · 2 joints · ...``.
 
 The matrices are not in the findings: the caller passes ``matrices``, a function from
 the findings to draw to their (4, 4) matrices (or None), e.g.
@@ -22,6 +30,7 @@ from that.
 
 from __future__ import annotations
 
+import os
 from collections import defaultdict
 from collections.abc import Callable, Sequence
 from typing import Any
@@ -30,14 +39,16 @@ import numpy as np
 
 from usd_xform.report.models import CheckReport, Finding, Severity
 from usd_xform.report.page import (
+    breakable,
     document,
     esc,
     matrix_table,
     number,
     severity_badge,
     table,
-    value_text,
+    value_html,
 )
+from usd_xform.report.paths import PathView
 from usd_xform.report.svg import AXIS_COLORS, frame_extent, frame_svg
 from usd_xform.xmath import matrix_from_quaternion, matrix_metrics, nearest_rotation, orthonormalize
 
@@ -185,21 +196,39 @@ def _extra_fields(findings: Sequence[Finding]) -> list[str]:
     return [n for n in names if any(getattr(f, n, None) is not None for f in findings)]
 
 
-def _data_text(data: dict) -> str:
-    return "<br>".join(f"<code>{esc(k)}</code>: {esc(value_text(v))}" for k, v in data.items())
+def _data_text(data: dict, paths: PathView) -> str:
+    return "<br>".join(f"<code>{esc(k)}</code>: {value_html(v, paths.path)}" for k, v in data.items())
 
 
-def _field_text(name: str, value: Any) -> str:
+#: Fields whose values are prim paths or joint names, and the length up to which such
+#: a value is not wrapped between its names.
+_NAME_FIELDS = ("prim", "joint")
+_KEPT_NAME = 40
+
+
+def _field_text(name: str, value: Any, paths: PathView) -> str:
     if name == "time":
         return esc("default" if value is None else number(value))
-    return f"<span class='mono'>{esc(value_text(value))}</span>"
+    if name in _NAME_FIELDS and isinstance(value, str):
+        return f"<span class='mono'>{breakable(value, _KEPT_NAME)}</span>"
+    return f"<span class='mono'>{value_html(value, paths.path)}</span>"
 
 
-def _finding_rows(findings: Sequence[Finding], fields: Sequence[str]) -> list[list[str]]:
+def _finding_rows(findings: Sequence[Finding], fields: Sequence[str], paths: PathView) -> list[list[str]]:
     return [
-        [_field_text(n, getattr(f, n, None)) for n in fields] + [esc(f.message), _data_text(f.data)]
+        [_field_text(n, getattr(f, n, None), paths) for n in fields] + [paths.text(f.message), _data_text(f.data, paths)]
         for f in findings
     ]
+
+
+def _counts_list(counts: dict) -> str:
+    """``{prims: 663, time_samples: 1}`` as a list: ``663 prims · 1 time sample``."""
+    items = []
+    for name, n in counts.items():
+        words = name.replace("_", " ")
+        words = words[:-1] if n == 1 and words.endswith("s") else words
+        items.append(f"<li>{esc(f'{n:,}' if isinstance(n, int) else n)} {esc(words)}</li>")
+    return f"<ul class='counts'>{''.join(items)}</ul>"
 
 
 def _metrics_text(M: np.ndarray) -> str:
@@ -209,17 +238,17 @@ def _metrics_text(M: np.ndarray) -> str:
     )
 
 
-def _card(finding: Finding, matrix: Any, fields: Sequence[str]) -> str:
-    where = [f"{esc(n)} <span class='mono'>{_field_text(n, getattr(finding, n, None))}</span>"
+def _card(finding: Finding, matrix: Any, fields: Sequence[str], paths: PathView) -> str:
+    where = [f"{esc(n)} <span class='mono'>{_field_text(n, getattr(finding, n, None), paths)}</span>"
              for n in fields if n != "prim"]
     head = (
-        f"<div class='where'>{esc(finding.prim)}</div>"
+        f"<div class='where'>{breakable(finding.prim, _KEPT_NAME)}</div>"
         f"<div class='note'>{_DOT.join(where)}</div>"
-        f"<div>{esc(finding.message)}</div>"
+        f"<div>{paths.text(finding.message)}</div>"
     )
     M = None if matrix is None else np.asarray(matrix, dtype=np.float64)
     if M is None or M.shape != (4, 4):
-        return f"<div class='card'>{head}<p class='note'>matrix not available</p>{_data_text(finding.data)}</div>"
+        return f"<div class='card words'>{head}<p class='note'>matrix not available</p>{_data_text(finding.data, paths)}</div>"
     ideal_fn, caption = IDEAL_FRAMES.get(finding.rule, (orthonormalize, "orthonormalized"))
     finite = bool(np.isfinite(M).all())
     ideal = ideal_fn(M) if finite else M
@@ -233,12 +262,12 @@ def _card(finding: Finding, matrix: Any, fields: Sequence[str]) -> str:
         + (matrix_table(ideal, f"{caption} ({_metrics_text(ideal)})") if finite else "")
     )
     return (
-        f"<div class='card'>{head}<div class='pair'>{pictures}<div>{numbers}</div></div>"
-        f"<div class='note'>{_data_text(finding.data)}</div></div>"
+        f"<div class='card words'>{head}<div class='pair'>{pictures}<div>{numbers}</div></div>"
+        f"<div class='note'>{_data_text(finding.data, paths)}</div></div>"
     )
 
 
-def _group_html(group: _Group, matrices: dict[int, Any], budget: list[int]) -> str:
+def _group_html(group: _Group, matrices: dict[int, Any], budget: list[int], paths: PathView) -> str:
     findings = group.findings
     drawn_ids = {id(f) for f in group.drawn}
     parts = [f"<h3>{esc(group.cause)} <span class='note'>({len(findings)} finding{'s' if len(findings) != 1 else ''})</span></h3>"]
@@ -247,11 +276,15 @@ def _group_html(group: _Group, matrices: dict[int, Any], budget: list[int]) -> s
     budget[0] -= len(shown)
     fields = _extra_fields([*group.drawn, *shown]) if group.drawn or shown else []
     if group.drawn:
-        cards = "".join(_card(f, matrices.get(id(f)), fields) for f in group.drawn)
+        cards = "".join(_card(f, matrices.get(id(f)), fields, paths) for f in group.drawn)
         parts.append(f"<div class='cards'>{cards}</div>")
     if rest:
         if shown:
-            parts.append(table([*fields, "message", "data"], _finding_rows(shown, fields)))
+            columns = [n for n in fields if len({repr(getattr(f, n, None)) for f in shown}) > 1]
+            said = [f"{esc(n)} {_field_text(n, getattr(shown[0], n, None), paths)}" for n in fields if n not in columns]
+            if said:  # one value on every row: said once, not a column
+                parts.append(f"<p class='note words'>{_DOT.join(said)}</p>")
+            parts.append(table([*columns, "message", "data"], _finding_rows(shown, columns, paths), "words"))
         if len(shown) < len(rest):
             parts.append(
                 f"<p class='note'>{len(rest) - len(shown)} more finding(s) of this group are not listed "
@@ -261,7 +294,8 @@ def _group_html(group: _Group, matrices: dict[int, Any], budget: list[int]) -> s
     return "".join(parts)
 
 
-def _rule_section(rule: str, groups: list[_Group], matrices: dict[int, Any], budget: list[int], docs: dict) -> str:
+def _rule_section(rule: str, groups: list[_Group], matrices: dict[int, Any], budget: list[int], docs: dict,
+                  paths: PathView) -> str:
     first = groups[0].findings[0]
     count = sum(len(g.findings) for g in groups)
     summary = docs.get(rule, "")
@@ -273,7 +307,7 @@ def _rule_section(rule: str, groups: list[_Group], matrices: dict[int, Any], bud
     if summary:
         parts.append(f"<p class='note'>{esc(summary)}</p>")
     for group in groups[:GROUPS_PER_RULE]:
-        parts.append(_group_html(group, matrices, budget))
+        parts.append(_group_html(group, matrices, budget, paths))
     if len(groups) > GROUPS_PER_RULE:
         hidden = groups[GROUPS_PER_RULE:]
         parts.append(
@@ -284,7 +318,8 @@ def _rule_section(rule: str, groups: list[_Group], matrices: dict[int, Any], bud
     return "".join(parts)
 
 
-def _summary_section(report: CheckReport, groups: dict[str, list[_Group]], drawn: int, docs: dict) -> str:
+def _summary_section(report: CheckReport, groups: dict[str, list[_Group]], drawn: int, docs: dict,
+                     paths: PathView) -> str:
     s = report.summary
     badges = " ".join(f"{severity_badge(sev)} {s.by_severity.get(sev, 0)}" for sev in (v.value for v in reversed(Severity)))
     facts = [
@@ -298,8 +333,11 @@ def _summary_section(report: CheckReport, groups: dict[str, list[_Group]], drawn
         facts.append(["could not be read", esc(len(s.errors))])
     extra = {k: v for k, v in s.model_dump(mode="json").items()
              if k not in {"files", "files_with_findings", "errors", "findings", "by_severity", "by_rule", "fixed"}}
-    facts += [[esc(k.replace("_", " ")), esc(value_text(v))] for k, v in extra.items()]
-    parts = ["<section id='summary'><h2>Summary</h2>", table(["", ""], facts)]
+    facts += [[esc(k.replace("_", " ")), _counts_list(v) if isinstance(v, dict) else value_html(v)]
+              for k, v in extra.items()]
+    if paths.base:
+        facts.insert(0, ["in", f"<span class='mono'>{breakable(paths.base)}</span>"])
+    parts = ["<section id='summary'><h2>Summary</h2>", table(["", ""], facts, "words")]
     if groups:
         rows = []
         for rule, rule_groups in groups.items():
@@ -311,12 +349,13 @@ def _summary_section(report: CheckReport, groups: dict[str, list[_Group]], drawn
                 esc(len(rule_groups)),
                 esc(docs.get(rule, "")),
             ])
-        parts.append(table(["severity", "rule", "findings", "causes", "what it means"], rows))
+        parts.append(table(["severity", "rule", "findings", "causes", "what it means"], rows, "words"))
     else:
         parts.append(f"<p>{severity_badge('ok')} no findings.</p>")
     if s.errors:
         parts.append("<h3>Files that could not be read</h3>")
-        parts.append(table(["file", "why"], [[f"<span class='mono'>{esc(e.file)}</span>", esc(e.message)] for e in s.errors]))
+        parts.append(table(["file", "why"], [[f"<span class='mono'>{paths.path(e.file)}</span>", paths.text(e.message)]
+                                             for e in s.errors], "words"))
     matrix_count = sum(g.drawable for rule_groups in groups.values() for g in rule_groups)
     if matrix_count:
         legend = "".join(f"<span style='color:{c}'>\u25a0 {n} row</span>" for c, n in zip(AXIS_COLORS, "XYZ"))
@@ -330,7 +369,7 @@ def _summary_section(report: CheckReport, groups: dict[str, list[_Group]], drawn
     return "".join(parts)
 
 
-def _fixed_section(report: CheckReport) -> str:
+def _fixed_section(report: CheckReport, paths: PathView) -> str:
     fixed = [f for r in report.files for f in r.fixed]
     if not fixed:
         return ""
@@ -338,9 +377,11 @@ def _fixed_section(report: CheckReport) -> str:
     fields = _extra_fields(shown)
     outputs = [(r.file, r.output) for r in report.files if r.fixed]
     parts = ["<section id='fixed'><h2>Fixed</h2>"]
-    parts.append(table(["file", "written to"], [[f"<span class='mono'>{esc(a)}</span>", f"<span class='mono'>{esc(b)}</span>"] for a, b in outputs]))
-    rows = [[f"{esc(f.code)} {esc(f.rule)}", *row] for f, row in zip(shown, _finding_rows(shown, fields))]
-    parts.append(table(["rule", *fields, "message", "data"], rows))
+    parts.append(table(["file", "written to"], [[f"<span class='mono'>{paths.path(a)}</span>",
+                                                  f"<span class='mono'>{value_html(b, paths.path)}</span>"]
+                                                 for a, b in outputs], "words"))
+    rows = [[f"{esc(f.code)} {esc(f.rule)}", *row] for f, row in zip(shown, _finding_rows(shown, fields, paths))]
+    parts.append(table(["rule", *fields, "message", "data"], rows, "words"))
     if len(shown) < len(fixed):
         parts.append(f"<p class='note'>{len(fixed) - len(shown)} more fixed finding(s) are not listed.</p>")
     parts.append("</section>")
@@ -368,12 +409,15 @@ def render_html(report: CheckReport, rules: Sequence[Any] = (), matrices: Matrix
     for f, m in zip(drawn, looked_up):
         carried = _data_matrix(f)
         by_id[id(f)] = carried if carried is not None else m
+    files = [r.file for r in report.files] or sorted({f.file for f in report.findings})
+    paths = PathView(files)
     budget = [LISTED_TOTAL]
-    sections = [_summary_section(report, groups, sum(1 for m in by_id.values() if m is not None), docs)]
-    sections += [_rule_section(rule, rule_groups, by_id, budget, docs) for rule, rule_groups in groups.items()]
-    fixed = _fixed_section(report)
+    sections = [_summary_section(report, groups, sum(1 for m in by_id.values() if m is not None), docs, paths)]
+    sections += [_rule_section(rule, rule_groups, by_id, budget, docs, paths) for rule, rule_groups in groups.items()]
+    fixed = _fixed_section(report, paths)
     if fixed:
         sections.append(fixed)
-    files = [r.file for r in report.files] or sorted({f.file for f in report.findings})
-    subtitle = ", ".join(files[:5]) + (f" and {len(files) - 5} more" if len(files) > 5 else "")
+    shown = [paths.relative(f) for f in files[:5]]
+    subtitle = (f"{paths.base}{os.sep}: " if paths.base else "") + ", ".join(shown) + (
+        f" and {len(files) - 5} more" if len(files) > 5 else "")
     return document(title, subtitle, sections)

@@ -12,7 +12,8 @@ from __future__ import annotations
 
 import html
 import math
-from collections.abc import Iterable
+import re
+from collections.abc import Callable, Iterable
 from typing import Any
 
 #: No loads, no scripts: inline styles and SVG only.
@@ -22,7 +23,7 @@ CSS = """
 body{font:14px/1.45 system-ui,-apple-system,"Segoe UI",Roboto,sans-serif;margin:0;color:#212529;background:#f8f9fa}
 header{background:#212529;color:#f8f9fa;padding:14px 24px}
 header h1{margin:0;font-size:20px}
-header p{margin:4px 0 0;color:#ced4da;word-break:break-all}
+header p{margin:4px 0 0;color:#ced4da;overflow-wrap:anywhere}
 main{padding:16px 24px;max-width:1400px}
 section{background:#fff;border:1px solid #dee2e6;border-radius:6px;margin:0 0 16px;padding:12px 16px}
 h2{font-size:17px;margin:4px 0 10px}
@@ -46,7 +47,15 @@ code,.mono{font-family:ui-monospace,SFMono-Regular,Menlo,monospace;font-size:12.
 details{margin:6px 0}
 summary{cursor:pointer;font-weight:600}
 .legend span{margin-right:14px}
+.words,.words code,.words .mono{word-break:normal;overflow-wrap:normal}
+.path{text-decoration:underline dotted #adb5bd}
+ul.counts{margin:0;padding:0;list-style:none}ul.counts li{display:inline}
+ul.counts li+li:before{content:"\\00b7";margin:0 6px;color:#868e96}
 """
+
+#: Longest run of characters :func:`breakable` leaves without a break opportunity.
+LONGEST_RUN = 64
+_RUN = re.compile(r"[^\s/]{%d,}" % (LONGEST_RUN + 1))
 
 
 def esc(value: Any) -> str:
@@ -66,17 +75,45 @@ def number(x: float | None, digits: int = 6) -> str:
 def value_text(value: Any) -> str:
     """Any JSON-like value as compact text (not escaped): numbers with :func:`number`,
     lists in brackets, mappings as ``key: value``."""
+    return _value(value, str, str)
+
+
+def value_html(value: Any, show: Callable[[str], str] = esc) -> str:
+    """:func:`value_text` as HTML: each string through ``show`` (default :func:`esc`),
+    the rest escaped."""
+    return _value(value, show, esc)
+
+
+def _value(value: Any, show: Callable[[str], str], plain: Callable[[str], str]) -> str:
     if value is None:
-        return "\u2014"
+        return plain("\u2014")
     if isinstance(value, bool):
-        return str(value).lower()
+        return plain(str(value).lower())
     if isinstance(value, float):
-        return number(value)
+        return plain(number(value))
     if isinstance(value, dict):
-        return "{" + ", ".join(f"{k}: {value_text(v)}" for k, v in value.items()) + "}"
+        return "{" + ", ".join(f"{plain(str(k))}: {_value(v, show, plain)}" for k, v in value.items()) + "}"
     if isinstance(value, list | tuple):
-        return "[" + ", ".join(value_text(v) for v in value) + "]"
-    return str(value)
+        return "[" + ", ".join(_value(v, show, plain) for v in value) + "]"
+    return show(value) if isinstance(value, str) else plain(str(value))
+
+
+def breakable(text: str, keep: int = 0) -> str:
+    """``text`` escaped, with a line-break opportunity (``<wbr>``) after every ``/``
+    and every :data:`LONGEST_RUN` characters of a longer run without a space or slash:
+    a path wraps between its names, never inside a word.  A text of at most ``keep``
+    characters stays whole (a prim path that fits is not broken up)."""
+    if len(text) <= keep:
+        return esc(text)
+
+    def pieces(part: str) -> str:
+        long = _RUN.fullmatch(part)
+        chunks = [part[i:i + LONGEST_RUN] for i in range(0, len(part), LONGEST_RUN)] if long else [part]
+        return "<wbr>".join(map(esc, chunks))
+
+    return "/<wbr>".join(
+        "".join(pieces(p) for p in re.split(r"(\s+)", segment)) for segment in text.split("/")
+    )
 
 
 def severity_badge(severity: str) -> str:
