@@ -140,8 +140,9 @@ def _hostile_strings_absent(page: str) -> None:
 def test_strings_from_the_file_are_escaped(problems, checked):
     page = render_html(checked, all_rules(), matrices=finding_matrices)
     _hostile_strings_absent(page)
-    assert "xformOp:bogus&lt;script&gt;alert(&#x27;token&#x27;)&lt;/script&gt;&amp;amp;&quot;q&quot;" in page
-    assert "report &lt;b&gt;&amp;amp; &#x27;x&#x27;&gt;.usda" in page  # the file, as the layer of findings too
+    text = re.sub(r"<wbr>|<span class='nw'>|</span>", "", page)  # the line-break markup around words
+    assert "xformOp:bogus&lt;script&gt;alert(&#x27;token&#x27;)&lt;/script&gt;&amp;amp;&quot;q&quot;" in text
+    assert "report &lt;b&gt;&amp;amp; &#x27;x&#x27;&gt;.usda" in text  # the file, as the layer of findings too
     assert any(f.layer and "<b>" in f.layer for f in checked.findings)
 
 

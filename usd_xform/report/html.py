@@ -336,7 +336,7 @@ def _summary_section(report: CheckReport, groups: dict[str, list[_Group]], drawn
     facts += [[esc(k.replace("_", " ")), _counts_list(v) if isinstance(v, dict) else value_html(v)]
               for k, v in extra.items()]
     if paths.base:
-        facts.insert(0, ["in", f"<span class='mono'>{breakable(paths.base)}</span>"])
+        facts.insert(0, ["files in", f"<span class='mono'>{breakable(paths.base)}</span>"])
     parts = ["<section id='summary'><h2>Summary</h2>", table(["", ""], facts, "words")]
     if groups:
         rows = []

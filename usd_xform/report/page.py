@@ -49,6 +49,7 @@ summary{cursor:pointer;font-weight:600}
 .legend span{margin-right:14px}
 .words,.words code,.words .mono{word-break:normal;overflow-wrap:normal}
 .path{text-decoration:underline dotted #adb5bd}
+.nw{white-space:nowrap}
 ul.counts{margin:0;padding:0;list-style:none}ul.counts li{display:inline}
 ul.counts li+li:before{content:"\\00b7";margin:0 6px;color:#868e96}
 """
@@ -56,6 +57,9 @@ ul.counts li+li:before{content:"\\00b7";margin:0 6px;color:#868e96}
 #: Longest run of characters :func:`breakable` leaves without a break opportunity.
 LONGEST_RUN = 64
 _RUN = re.compile(r"[^\s/]{%d,}" % (LONGEST_RUN + 1))
+#: Characters after or before which a browser may break a line inside a word
+#: (brackets, ``!``, ``?``, ``-``, ...): a word holding one is kept on one line.
+_BREAKS = re.compile(r"[^\w.:@'\"&<>=+*#$%^`~|]")
 
 
 def esc(value: Any) -> str:
@@ -100,16 +104,20 @@ def _value(value: Any, show: Callable[[str], str], plain: Callable[[str], str]) 
 
 def breakable(text: str, keep: int = 0) -> str:
     """``text`` escaped, with a line-break opportunity (``<wbr>``) after every ``/``
-    and every :data:`LONGEST_RUN` characters of a longer run without a space or slash:
-    a path wraps between its names, never inside a word.  A text of at most ``keep``
+    and every :data:`LONGEST_RUN` characters of a longer run without a space or slash,
+    and none elsewhere inside a word (one with brackets or dashes, where a browser
+    would break, is a ``nowrap`` span): a path wraps between its names, never inside a
+    word, so a table column is never narrower than its words.  A text of at most ``keep``
     characters stays whole (a prim path that fits is not broken up)."""
     if len(text) <= keep:
         return esc(text)
 
     def pieces(part: str) -> str:
+        if not part or part.isspace():
+            return esc(part)
         long = _RUN.fullmatch(part)
         chunks = [part[i:i + LONGEST_RUN] for i in range(0, len(part), LONGEST_RUN)] if long else [part]
-        return "<wbr>".join(map(esc, chunks))
+        return "<wbr>".join(f"<span class='nw'>{esc(c)}</span>" if _BREAKS.search(c) else esc(c) for c in chunks)
 
     return "/<wbr>".join(
         "".join(pieces(p) for p in re.split(r"(\s+)", segment)) for segment in text.split("/")
