@@ -24,7 +24,7 @@ def test_paths_under_the_folder_are_shortened_with_the_full_path_as_title():
     message = "sublayer @./x.usda@ of /show/seq/shot/b.usda did not open (Cannot read @/show/seq/c.usda:ARGS@)"
     html = view.text(message)
     assert 'title="/show/seq/shot/b.usda">shot/<wbr>b.usda</span> did not open' in html
-    assert '@<span class="path" title="/show/seq/c.usda">c.usda</span><span class='nw'>:ARGS@)</span>' in html
+    assert "@<span class=\"path\" title=\"/show/seq/c.usda\">c.usda</span><span class='nw'>:ARGS@)</span>" in html
     assert view.text("/show/sequel/z.usda") == breakable("/show/sequel/z.usda")  # a prefix of a name is no folder
     hostile = PathView(["/show/<b>&'x'.usda"])
     assert hostile.path("/show/<b>&'x'.usda") == (
