@@ -4,6 +4,11 @@ opened by usd-core (so the parser, not the test, decides what each stack is)."""
 from __future__ import annotations
 
 from dataclasses import dataclass
+from pathlib import Path
+
+#: A MaterialX look present on disk (this usd-core has no MaterialX plugin), named by its
+#: absolute path so that a case's stage may be written anywhere.
+LOOK = (Path(__file__).parent / "hero_look.mtlx").as_posix()
 
 HEADER = '#usda 1.0\n(\n    upAxis = "Y"\n)\n\n'
 
@@ -228,6 +233,13 @@ def SkelAnimation "Anim"
         'def Xform "Set" (\n    prepend references = @./no_such_asset.usda@\n)\n{\n}\n',
         xform("Stage", 'double3 xformOp:translate = (1, 0, 0)\nuniform token[] xformOpOrder = ["xformOp:translate"]'),
         [("/Set", None, None)],
+    ),
+    Case(
+        "unavailable-file-format",
+        f'def Xform "Hero" (\n    prepend references = @{LOOK}@</Hero>\n)\n{{\n}}\n'
+        f'def Xform "Sidekick" (\n    prepend references = @{LOOK}@</Hero>\n)\n{{\n}}\n',
+        xform("Stage", 'double3 xformOp:translate = (1, 0, 0)\nuniform token[] xformOpOrder = ["xformOp:translate"]'),
+        [("/Hero", None, None)],
     ),
 ]
 
