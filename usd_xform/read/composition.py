@@ -300,12 +300,6 @@ def _clip_failures(prims: list[Usd.Prim]) -> Iterator[UnresolvedLayer]:
                     yield UnresolvedLayer(kind, written, asset.resolvedPath, layer_id, path, True, why)
 
 
-def _with_plugin(found: UnresolvedLayer) -> UnresolvedLayer:
-    """``found`` with its missing plugin, for a file this usd-core has no format for."""
-    plugin = missing_plugin(found.identifier) if found.resolved else None
-    return found if plugin is None else replace(found, plugin=plugin)
-
-
 def unresolved_layers(stage: Usd.Stage, jobs: int = 1, clip_prims: list[Usd.Prim] | None = None) -> list[UnresolvedLayer]:
     """Every sublayer, reference, payload and value-clip asset of ``stage`` that did
     not resolve or did not open (see the module docstring), by prim then arc order;
@@ -314,16 +308,24 @@ def unresolved_layers(stage: Usd.Stage, jobs: int = 1, clip_prims: list[Usd.Prim
     found = list(_composition_failures(stage))
     found += _clip_failures(_clip_prims(stage, jobs) if clip_prims is None else clip_prims)
     sizes = _subtree_sizes(stage, {u.prim for u in found})
-    return list(dict.fromkeys(_with_plugin(replace(u, prims_below=sizes[u.prim])) for u in found))
+    plugins = {u.identifier: missing_plugin(u.identifier) for u in found if u.resolved}
+    return list(dict.fromkeys(replace(u, prims_below=sizes[u.prim], plugin=plugins.get(u.identifier)) for u in found))
 
 
 def _subtree_sizes(stage: Usd.Stage, prims: Iterable[str]) -> dict[str, int]:
     """Per prim path, the prims composed below it (instance proxies included; ``/``:
-    every prim of the stage; 0 for a path with no prim)."""
-    sizes = {}
-    for prim in prims:
-        top = stage.GetPseudoRoot() if prim == "/" else stage.GetPrimAtPath(prim)
-        sizes[prim] = sum(1 for _ in Usd.PrimRange(top, Usd.TraverseInstanceProxies())) - 1 if top else 0
+    every prim of the stage; 0 for a path with no prim).  The copies of a prototype's
+    prim in its instances have its size: counted once."""
+    sizes, counted = {}, {}
+    for path in prims:
+        top = stage.GetPseudoRoot() if path == "/" else stage.GetPrimAtPath(path)
+        if not top:
+            sizes[path] = 0
+            continue
+        key = top.GetPrimInPrototype().GetPath() if top.IsInstanceProxy() else top.GetPath()
+        if key not in counted:
+            counted[key] = sum(1 for _ in Usd.PrimRange(top, Usd.TraverseInstanceProxies())) - 1
+        sizes[path] = counted[key]
     return sizes
 
 
