@@ -238,3 +238,26 @@ def test_an_instanced_asset_with_an_mtlx_look_is_one_warning_counting_every_inst
     assert (finding.code, finding.prim, finding.data["prims"], finding.data["prim_paths"]) == (
         "XF024", named[0], 12, named[:5])
     assert "instances" not in finding.data
+
+
+def test_nested_instances_count_every_copy_of_the_arc(tmp_path):
+    """A bolt asset (its reference missing) instanced twice in a wheel, the wheel
+    instanced three times: six prims name the missing file, as usd-core's traversal of
+    the instance proxies finds them."""
+    (tmp_path / "bolt.usda").write_text('#usda 1.0\n(\n    defaultPrim = "Bolt"\n)\n\ndef Xform "Bolt"\n{\n'
+                                        '    def Xform "Thread" (\n        references = @./thread_missing.usda@\n'
+                                        '    )\n    {\n    }\n}\n')
+    bolts = "".join(f'    def Xform "Bolt{i}" (\n        instanceable = true\n        references = @./bolt.usda@\n'
+                    "    )\n    {\n    }\n" for i in range(2))
+    (tmp_path / "wheel.usda").write_text(f'#usda 1.0\n(\n    defaultPrim = "Wheel"\n)\n\ndef Xform "Wheel"\n{{\n{bolts}}}\n')
+    wheels = "".join(f'    def Xform "Wheel{i}" (\n        instanceable = true\n        references = @./wheel.usda@\n'
+                     "    )\n    {\n    }\n" for i in range(3))
+    (tmp_path / "car.usda").write_text(f'#usda 1.0\n\ndef Xform "Car"\n{{\n{wheels}}}\n')
+    stage = Usd.Stage.Open(str(tmp_path / "car.usda"))
+    named = sorted(str(p.GetPath()) for p in Usd.PrimRange(stage.GetPseudoRoot(), Usd.TraverseInstanceProxies())
+                   if p.GetName() == "Thread" and any(
+                       "thread_missing" in str(r.assetPath) for spec in p.GetPrimStack()
+                       for r in spec.referenceList.GetAddedOrExplicitItems()))
+    assert len(named) == 6
+    (finding,) = check_file(tmp_path / "car.usda", LAYER_RULES).findings
+    assert (finding.prim, finding.data["prims"], finding.data["prim_paths"]) == (named[0], 6, named[:5])
