@@ -7,6 +7,7 @@ are checked against usd-core's composition errors and ``Usd.ClipsAPI``."""
 from __future__ import annotations
 
 import json
+import re
 import subprocess
 import sys
 from pathlib import Path
@@ -15,6 +16,7 @@ import pytest
 from pxr import Sdf, Usd, Vt
 
 from usd_xform.check import CheckOptions, check_file
+from usd_xform.check.rules import get_rule
 from usd_xform.read import PLUGIN_FORMATS, layer_causes, missing_plugin, open_stage, unresolved_layers
 from usd_xform.report import render_text
 from usd_xform.report.models import CheckReport
@@ -221,6 +223,9 @@ def test_only_a_format_this_build_lacks_is_reported_missing():
     for asset in ("x.usda", "x.usdc", "x.usd", "x.usdz", "x.vdb", "x.foo", "x.exr", "noextension"):
         assert missing_plugin(asset) is None
     assert "vdb" not in PLUGIN_FORMATS
+    doc = get_rule("XF024").doc  # the formats the rule's doc lists (docs/rules.md) are the ones it reports
+    listed = set(re.findall(r"`\.(\w+)`", doc.split("The usd-core wheel")[0]))
+    assert listed == set(PLUGIN_FORMATS)
 
 
 def test_an_instanced_asset_with_an_mtlx_look_is_one_warning_counting_every_instance(tmp_path):
