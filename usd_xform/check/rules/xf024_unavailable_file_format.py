@@ -27,6 +27,11 @@ layer: OpenVDB `.vdb` is not listed, since USD names volumes in the `filePath`
 attribute of an `OpenVDBAsset`, which no arc opens, and OpenUSD has no layer plugin for
 it; nor are images or any other file an arc points at by mistake.
 
+A value clip set with no `manifestAssetPath` is the exception: usd-core opens every clip
+to make a manifest while it composes, and a clip it cannot read stops the stage from
+opening at all, so the file is reported as unreadable, naming the clip (author the
+manifest, as `usdstitchclips` does, and the clip is this rule's).
+
 Where it is reported:
 
 * `prim`: the first prim (sorted paths) whose arc names an asset of the format (`/` for
