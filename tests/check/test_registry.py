@@ -38,6 +38,7 @@ STABLE = {
     "XF021": "layer-units-mismatch",
     "XF022": "layer-up-axis-mismatch",
     "XF023": "invalid-stage-metrics",
+    "XF024": "unavailable-file-format",
     "XF025": "unused-suppression",
 }
 

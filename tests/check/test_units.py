@@ -216,7 +216,7 @@ def test_instanceable_references_group_into_one_finding_and_are_all_fixed(tmp_pa
     (grouped,) = _check(shot).findings
     assert grouped.prim == "/Shot/Tree_0" and grouped.data["instances"] == 7
     assert grouped.data["instance_paths"] == [f"/Shot/Tree_{i}" for i in range(5)]
-    assert grouped.data["prims"] == [f"/Shot/Tree_{i}" for i in range(7)]
+    assert grouped.data["arc_prims"] == [f"/Shot/Tree_{i}" for i in range(7)]
     out = tmp_path / "fixed.usda"
     assert len(_fix(shot, out).fixed) == 1
     for i in range(7):

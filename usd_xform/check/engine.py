@@ -61,11 +61,11 @@ def _check_stage(stage: Usd.Stage, file: str, options: CheckOptions | None, rule
     options = options or CheckOptions()
     if rules is None:
         rules = selected_rules(options)
-    # every check reads the sample times and the op-stack shapes (and XF019, XF021 and XF022
-    # the prims with value clips, the suppressions their prims): in the pass that reads the locals
+    # every check reads the sample times and the op-stack shapes (and XF019, XF021, XF022 and
+    # XF024 the prims with value clips, the suppressions their prims): in the pass that reads the locals
     codes = [rule.code for rule in rules]
     xforms = read_stage(stage, jobs=jobs, samples=True, extra=signature_pass(stage, codes),
-                        clips=bool({"XF019", "XF021", "XF022"} & set(codes)), custom_data=SUPPRESSIONS_KEY)
+                        clips=not CLIP_RULES.isdisjoint(codes), custom_data=SUPPRESSIONS_KEY)
     ctx = CheckContext(file=file, stage=stage, xforms=xforms, skeletons=read_skeletons(stage, xforms.skeleton_prims),
                        options=options, instancers=read_instancers(stage, xforms.instancer_prims),
                        geom_binds=read_geom_binds(stage, xforms.skel_root_prims), selected=tuple(codes),
@@ -86,6 +86,11 @@ def _check_stage(stage: Usd.Stage, file: str, options: CheckOptions | None, rule
 #: suppressions (``unused-suppression`` reads which entries were used).
 LATE_RULES = {UNUSED_SUPPRESSION}
 
+
+#: The rules that read the file's failed arcs (value clips among them).
+LAYER_RULES = frozenset({"XF019", "XF024"})
+#: The rules that read the prims with value clips: the failed arcs' and the units rules.
+CLIP_RULES = LAYER_RULES | {"XF021", "XF022"}
 
 #: The rules that share no intermediate result with the others (they read the op-stack
 #: groups and op values, or pair the hierarchy by name): with more than one job they run

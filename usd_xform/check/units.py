@@ -142,20 +142,20 @@ def corrected(arc_values: dict, local: np.ndarray, asset: np.ndarray) -> bool:
 
 def correct_arc(stage: Usd.Stage, finding: Finding) -> bool:
     """The unsafe fix of XF021 / XF022: the corrective on the arc's prim (every prim of a
-    grouped finding, ``data["prims"]``).  A sublayer or a clip has no prim to hold it,
+    grouped finding, ``data["arc_prims"]``).  A sublayer or a clip has no prim to hold it,
     an arc inside an instanceable asset can only be corrected in the asset: False."""
     data = finding.data
     if data.get("arc") not in ("reference", "payload"):
         return False
     asset = np.asarray(data["asset_root"], dtype=np.float64) if "asset_root" in data else np.eye(4)
-    results = [correct_prim(stage.GetPrimAtPath(path), data, asset) for path in data.get("prims") or [finding.prim]]
+    results = [correct_prim(stage.GetPrimAtPath(path), data, asset) for path in data.get("arc_prims") or [finding.prim]]
     return all(results)
 
 
 def _grouped(rule: Rule, ctx: CheckContext, entries: list[tuple[MetricsArc, str, dict]], key) -> Iterator[Finding]:
     """One finding per entry, except native instances with the same ``key``: one finding
     on the first of them, ``data`` counting (``instances``) and listing them
-    (``instance_paths``: the first 5; ``prims``: every one, what the fix corrects)."""
+    (``instance_paths``: the first 5; ``arc_prims``: every one, what the fix corrects)."""
     groups: dict = defaultdict(list)
     for arc, message, data in entries:
         groups[(key(arc, data), arc.prim) if not arc.instance else (key(arc, data),)].append((arc, message, data))
@@ -163,7 +163,7 @@ def _grouped(rule: Rule, ctx: CheckContext, entries: list[tuple[MetricsArc, str,
         arc, message, data = members[0]
         if len(members) > 1:
             paths = sorted(a.prim for a, _, _ in members)
-            data = {**data, "instances": len(paths), "instance_paths": paths[:5], "prims": paths}
+            data = {**data, "instances": len(paths), "instance_paths": paths[:5], "arc_prims": paths}
             message += f" (and {len(paths) - 1} more instance{'s' if len(paths) > 2 else ''} of the same arc)"
             arc = next(a for a in members if a[0].prim == paths[0])[0]
         finding = rule.finding(ctx, arc.prim, message, data=data)
