@@ -32,6 +32,7 @@ from usd_xform.mirror.convention import (
 )
 from usd_xform.mirror.naming import patterns_for
 from usd_xform.mirror.pairing import POSITION_TOLERANCE, Pairing, find_pairs
+from usd_xform.mirror.shapes import Symmetries, rig_symmetries
 from usd_xform.mirror.skel import mirror_skeleton, skel_space_reference, write_skeleton
 from usd_xform.mirror.xform import RowPaths, XformRig, measured_spaces, mirror_xforms, xform_rig
 
@@ -114,11 +115,13 @@ class PlaneReport(BaseModel):
 
 class ModeFitReport(BaseModel):
     mode: str
-    within: int
-    pairs: int
+    within: int = Field(description="pairs that follow the mode (their shape's symmetries allowed for)")
+    pairs: int = Field(description="pairs that vote: all but the inherited ones")
     max_angle: float | None
     median_angle: float | None
     other_handedness: int
+    inherited: int = Field(default=0, description="pairs off only as their parent pair is (their locals mirror): "
+                                                  "counted with that pair, not again")
 
 
 class ModeReport(BaseModel):
@@ -193,6 +196,7 @@ class RigMeasure:
     rig: Rig
     pairing: Pairing
     fits: list  # list of ModeFit, best first
+    symmetries: Symmetries | None = None  # per pair, its gprims' shape symmetry (Xform rigs)
 
     @property
     def lefts(self) -> np.ndarray:
@@ -268,7 +272,8 @@ _FINITE_CHUNK = 1 << 16
 
 
 def measure_rig(rig: Rig, options: MirrorOptions) -> RigMeasure:
-    """Pair ``rig``, find its plane, measure every mode.
+    """Pair ``rig``, find its plane, measure every mode (allowing for the pairs' shape
+    symmetries and inherited offsets, :mod:`usd_xform.mirror.convention`).
 
     Raises
     ------
@@ -288,9 +293,14 @@ def measure_rig(rig: Rig, options: MirrorOptions) -> RigMeasure:
         geometric=options.geometric,
         where=rig.path,
     )
+    pairs = pairing.pairs
+    symmetries = None
+    if rig.kind == "xform":
+        rows = rig.xrig.rows
+        symmetries = rig_symmetries(rig.xforms.prims, rig.xforms.shape_rows, rows[pairs.left], rows[pairs.right])
     fits = fit_modes(rig.matrices, rig.matrices, pairing.plane.plane, pairing.plane.offset, options.angle_tolerance,
-                     rows=(pairing.pairs.left, pairing.pairs.right))
-    return RigMeasure(rig, pairing, fits)
+                     rows=(pairs.left, pairs.right), symmetries=symmetries, parent_index=rig.parent_index)
+    return RigMeasure(rig, pairing, fits, symmetries)
 
 
 def measure_stage(stage, options: MirrorOptions | None = None, xforms=None, skeletons=None):
@@ -333,10 +343,11 @@ def _mode_report(measure: RigMeasure, mode: MirrorMode | None, options: MirrorOp
             ModeFitReport(
                 mode=f.mode.value,
                 within=f.count,
-                pairs=len(f.angles),
-                max_angle=value(f.max) if len(f.angles) else None,
-                median_angle=value(f.median) if len(f.angles) else None,
+                pairs=f.voters,
+                max_angle=value(f.max) if f.voters else None,
+                median_angle=value(f.median) if f.voters else None,
                 other_handedness=int(f.mismatch.sum()),
+                inherited=len(f.angles) - f.voters,
             )
             for f in measure.fits
         ],

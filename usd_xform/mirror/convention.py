@@ -9,6 +9,13 @@ cannot be rotated into each other: such a pair does not fit that mode at all
 
 Every mode reflects the position, so the position error is the same for all modes
 and is measured by :mod:`usd_xform.mirror.plane`.
+
+Two things are allowed for.  A pair's angle is taken less the symmetry of its gprims
+(:attr:`ModeFit.shaped`, :mod:`usd_xform.mirror.shapes`: a capsule turned about its own
+axis is the same capsule).  A pair off only because its parent pair is (its mirrored
+local fits, :mod:`usd_xform.mirror.causes`) is *inherited* and does not vote: a chain
+moved at its top counts once, against the mode, so the convention is the one most pairs
+follow and one bad chain cannot outvote it (:attr:`ModeFit.inherited`).
 """
 
 from __future__ import annotations
@@ -20,6 +27,8 @@ import numpy as np
 
 from usd_xform.conventions import MirrorMode, Plane
 from usd_xform.errors import UsageError
+from usd_xform.mirror.causes import inherited_frames, parent_pairs
+from usd_xform.mirror.shapes import Symmetries, residual_angles
 from usd_xform.xmath import mirror_matrix, nearest_rotation
 
 #: Default: a pair follows a mode when its frames agree within this many degrees.
@@ -103,41 +112,64 @@ class ModeFit:
         Handedness differs.
     tolerance : float
         Degrees.
+    shaped : ndarray, shape (K,), or None
+        Per pair, ``angles`` less its shape's symmetry; None: the same as ``angles``.
+    inherited : ndarray of bool, shape (K,), or None
+        Per pair, off only as its parent pair is (its mirrored local fits): it votes
+        with the pair it moved with, not again; None: none is.
     """
 
     mode: MirrorMode
     angles: np.ndarray
     mismatch: np.ndarray
     tolerance: float
+    shaped: np.ndarray | None = None
+    inherited: np.ndarray | None = None
+
+    @property
+    def world(self) -> np.ndarray:
+        """The angles less the pairs' shape symmetries (shape (K,))."""
+        return self.angles if self.shaped is None else self.shaped
 
     @property
     def fits(self) -> np.ndarray:
         """Per pair, whether it follows the mode within tolerance (shape (K,))."""
-        return self.angles <= self.tolerance  # NaN (no frame to compare) is never within
+        return self.world <= self.tolerance  # NaN (no frame to compare) is never within
 
     @property
     def count(self) -> int:
         return int(self.fits.sum())
 
     @property
+    def voters(self) -> int:
+        """The pairs that count: all but the inherited ones."""
+        return len(self.angles) - (int(self.inherited.sum()) if self.inherited is not None else 0)
+
+    @property
     def fraction(self) -> float:
-        return self.count / len(self.angles) if len(self.angles) else 0.0
+        return self.count / self.voters if self.voters else 0.0
+
+    def _voting(self) -> np.ndarray:
+        return self.world if self.inherited is None else self.world[~self.inherited]
 
     @property
     def max(self) -> float:
-        return float(np.nanmax(self.angles)) if len(self.angles) else 0.0
+        return float(np.nanmax(self._voting())) if self.voters else 0.0
 
     @property
     def median(self) -> float:
-        return float(np.nanmedian(self.angles)) if len(self.angles) else 0.0
+        return float(np.nanmedian(self._voting())) if self.voters else 0.0
 
     def describe(self) -> str:
-        """``behavior 21/30 within 1 deg (max 180, median 0.00)``."""
-        text = f"{self.mode.value} {self.count}/{len(self.angles)} within {self.tolerance:g} deg"
-        if len(self.angles):
+        """``behavior 21/30 within 1 deg (max 180, median 0.00)``; inherited pairs, which
+        do not vote, are not among the 30."""
+        text = f"{self.mode.value} {self.count}/{self.voters} within {self.tolerance:g} deg"
+        if self.voters:
             text += f" (max {self.max:.3g}, median {self.median:.3g}"
             mismatched = int(self.mismatch.sum())
-            text += f", {mismatched} of other handedness)" if mismatched else ")"
+            text += f", {mismatched} of other handedness" if mismatched else ""
+            inherited = len(self.angles) - self.voters
+            text += f", {inherited} moved with a parent pair)" if inherited else ")"
         return text
 
 
@@ -149,6 +181,8 @@ def fit_modes(
     tolerance: float = ANGLE_TOLERANCE_DEG,
     modes: Iterable[MirrorMode] = tuple(MirrorMode),
     rows: tuple[np.ndarray, np.ndarray] | None = None,
+    symmetries: Symmetries | None = None,
+    parent_index: np.ndarray | None = None,
 ) -> list[ModeFit]:
     """Measure every mode on the pairs ``source[k] -> target[k]``.
 
@@ -165,6 +199,11 @@ def fit_modes(
         The plane (frames do not depend on its offset).
     tolerance : float
         Degrees.
+    symmetries : Symmetries, optional
+        Per pair (shape (K,)), the symmetry of its gprims, allowed for in ``shaped``.
+    parent_index : array-like of int, shape (N,), optional
+        With ``rows`` into one rig's matrices (``source is target``): the rig's parents,
+        so that the pairs off only below an off parent pair are found (:attr:`ModeFit.inherited`).
 
     Returns
     -------
@@ -177,16 +216,77 @@ def fit_modes(
         rows = (np.arange(len(source)), np.arange(len(target)))
     source_rows, target_rows = (np.asarray(r, dtype=np.int64) for r in rows)
     modes = [MirrorMode(mode) for mode in modes]
-    parts: list[list[tuple[np.ndarray, np.ndarray]]] = [[] for _ in modes]
+    parts: list[list[tuple[np.ndarray, np.ndarray, np.ndarray]]] = [[] for _ in modes]
     for k in range(0, max(len(source_rows), 1), _PAIRS_CHUNK):  # bounded temporaries on a million-prim rig
         chunk = slice(k, k + _PAIRS_CHUNK)
         # orthonormalised once for every mode
         sources, targets = _Frames.of(source[source_rows[chunk]]), _Frames.of(target[target_rows[chunk]])
+        shapes = symmetries.take(np.arange(len(source_rows))[chunk]) if symmetries is not None else None
         for found, mode in zip(parts, modes):
-            found.append(_angles_between(sources.mirrored(plane, mode), targets))
-    fits = [ModeFit(mode, np.concatenate([a for a, _ in found]), np.concatenate([m for _, m in found]), tolerance)
-            for found, mode in zip(parts, modes)]
+            expected = sources.mirrored(plane, mode)
+            angles, mismatch = _angles_between(expected, targets)
+            shaped = angles if shapes is None else residual_angles(expected.rotation, targets.rotation, angles, shapes)
+            found.append((angles, mismatch, shaped))
+    parents = parent_pairs(parent_index, source_rows, target_rows) if parent_index is not None else None
+    fits = []
+    for found, mode in zip(parts, modes):
+        angles, mismatch, shaped = (np.concatenate(column) for column in zip(*found))
+        inherited = None
+        if parents is not None:
+            inherited = _inherited(source, parent_index, source_rows, target_rows, parents, angles, shaped,
+                                   plane, mode, offset, tolerance, symmetries)
+        fits.append(ModeFit(mode, angles, mismatch, tolerance, None if symmetries is None else shaped, inherited))
     return sorted(fits, key=lambda f: (-f.count, np.nan_to_num(f.median, nan=np.inf)))
+
+
+def inherited_errors(matrices: np.ndarray, parent_index: np.ndarray, left: np.ndarray, right: np.ndarray,
+                     plane: Plane, mode: MirrorMode, offset: float = 0.0,
+                     symmetries: Symmetries | None = None) -> tuple[np.ndarray, np.ndarray]:
+    """How far the right joints are from the frames their mirrored locals give
+    (:func:`usd_xform.mirror.causes.inherited_frames`), for pairs with a parent pair.
+
+    Parameters
+    ----------
+    matrices : ndarray, shape (N, 4, 4)
+    parent_index : ndarray of int, shape (N,)
+    left, right : ndarray of int, shape (K,)
+    symmetries : Symmetries, optional
+        Shape (K,): allowed for in the angles.
+
+    Returns
+    -------
+    angles : ndarray, shape (K,)
+        Degrees (as :func:`frame_angles`, less the pair's shape symmetry).
+    position_errors : ndarray, shape (K,)
+        Distances in the rig's space.
+    """
+    angles, errors = [np.zeros(0)], [np.zeros(0)]
+    for k in range(0, len(left), _PAIRS_CHUNK):
+        chunk = slice(k, k + _PAIRS_CHUNK)
+        inherited = inherited_frames(matrices, parent_index, left[chunk], right[chunk], plane, mode, offset)
+        authored = matrices[right[chunk]]
+        expected, targets = _Frames.of(inherited), _Frames.of(authored)
+        found, _ = _angles_between(expected, targets)
+        if symmetries is not None:
+            found = residual_angles(expected.rotation, targets.rotation, found, symmetries.take(np.arange(len(left))[chunk]))
+        angles.append(found)
+        errors.append(np.linalg.norm(inherited[:, 3, :3] - authored[:, 3, :3], axis=-1))
+    return np.concatenate(angles), np.concatenate(errors)
+
+
+def _inherited(matrices, parent_index, left, right, parents, angles, shaped, plane, mode, offset, tolerance,
+               symmetries) -> np.ndarray | None:
+    """:attr:`ModeFit.inherited` under ``mode``: the pairs off below a parent pair whose
+    frames are off, whose mirrored locals fit (:func:`inherited_errors`); None for none."""
+    moved = np.flatnonzero((parents >= 0) & ~(shaped <= tolerance))
+    moved = moved[~(angles[parents[moved]] <= tolerance)]  # the parent pair's frames are off (NaN: off)
+    if not len(moved):
+        return None
+    local, _ = inherited_errors(matrices, parent_index, left[moved], right[moved], plane, mode, offset,
+                                symmetries.take(moved) if symmetries is not None else None)
+    inherited = np.zeros(len(angles), dtype=bool)
+    inherited[moved] = local <= tolerance
+    return inherited if inherited.any() else None
 
 
 #: Pairs measured per batch in :func:`fit_modes` (its temporaries are a few (K, 4, 4)

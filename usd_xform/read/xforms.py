@@ -139,6 +139,9 @@ class StageXforms:
     skel_root_prims : list of Usd.Prim
         The ``UsdSkel.Root`` prims among ``prims`` (for
         :func:`usd_xform.read.read_geom_binds`), in stage order.
+    shape_rows : ndarray, shape (S,) int64
+        The rows of the gprims whose shape has a symmetry (:data:`SYMMETRIC_SHAPES`:
+        what :mod:`usd_xform.mirror.shapes` reads), ascending.
     jobs : int
         Processes the per-prim passes use (:meth:`map_ranges`).
     extra_parts : list or None
@@ -159,6 +162,7 @@ class StageXforms:
     _failed: np.ndarray = field(repr=False)
     instancer_prims: list[Usd.Prim] = field(default_factory=list)
     skel_root_prims: list[Usd.Prim] = field(default_factory=list)
+    shape_rows: np.ndarray = field(default_factory=lambda: np.zeros(0, dtype=np.int64))
     jobs: int = 1
     extra_parts: list | None = None
     clip_prims: list[Usd.Prim] | None = None
@@ -452,30 +456,37 @@ def _stage_has_time_samples(stage: Usd.Stage) -> bool:
 #: among Xformables that have their own readers.
 _SCHEMAS = (UsdGeom.Xformable, UsdSkel.Skeleton, UsdGeom.PointInstancer, UsdSkel.Root)
 
-#: Type name -> per schema of :data:`_SCHEMAS`, whether the type is one; None: ask each
-#: prim (a type unknown to the schema registry may still be one through the layer's
-#: ``fallbackPrimTypes``).
-_KINDS: dict[str, tuple[bool, ...] | None] = {"": (False,) * len(_SCHEMAS)}
+#: The gprim types whose shape has a symmetry (a rotation that draws the same shape),
+#: whose rows :func:`_xformables` keeps (:attr:`StageXforms.shape_rows`).
+SYMMETRIC_SHAPES = frozenset({"Sphere", "Capsule", "Capsule_1", "Cylinder", "Cylinder_1", "Cone", "Cube"})
+
+#: Type name -> per schema of :data:`_SCHEMAS`, whether the type is one, then whether it
+#: is one of :data:`SYMMETRIC_SHAPES`; None: ask each prim (a type unknown to the schema
+#: registry may still be one through the layer's ``fallbackPrimTypes``).
+_KINDS: dict[str, tuple[bool, ...] | None] = {"": (False,) * (len(_SCHEMAS) + 1)}
 
 
 def _kind_of(type_name: str) -> tuple[bool, ...] | None:
     kind = _KINDS.get(type_name, _KINDS)
     if kind is _KINDS:
         schema = Usd.SchemaRegistry.GetTypeFromName(type_name)
-        kind = _KINDS[type_name] = None if schema.isUnknown else tuple(schema.IsA(s) for s in _SCHEMAS)
+        kind = _KINDS[type_name] = None if schema.isUnknown else (
+            *(schema.IsA(s) for s in _SCHEMAS), type_name in SYMMETRIC_SHAPES)
     return kind
 
 
 @dataclass
 class _Traversal:
     """The Xformables of a stage in traversal order, and the Skeletons, PointInstancers
-    and SkelRoots among them; with ``others``, the other prims (the pseudo-root
-    included), each with how many Xformables come before it (``other_after``)."""
+    and SkelRoots among them, and the rows of the symmetric shapes; with ``others``, the
+    other prims (the pseudo-root included), each with how many Xformables come before it
+    (``other_after``)."""
 
     xformables: list[Usd.Prim] = field(default_factory=list)
     skeletons: list[Usd.Prim] = field(default_factory=list)
     instancers: list[Usd.Prim] = field(default_factory=list)
     skel_roots: list[Usd.Prim] = field(default_factory=list)
+    shape_rows: list[int] = field(default_factory=list)
     others: list[Usd.Prim] = field(default_factory=list)
     other_after: list[int] = field(default_factory=list)
 
@@ -494,13 +505,15 @@ def _xformables(stage: Usd.Stage, others: bool = False) -> _Traversal:
         if kind is _KINDS:
             kind = _kind_of(type_name)
         if kind is None:
-            kind = tuple(prim.IsA(s) for s in _SCHEMAS)
+            kind = (*(prim.IsA(s) for s in _SCHEMAS), False)
         if kind[0]:
             xformables.append(prim)
             if kind[1] or kind[2] or kind[3]:
-                for into, flag in zip(kinds, kind[1:]):
+                for into, flag in zip(kinds, kind[1:4]):
                     if flag:
                         into.append(prim)
+            elif kind[4]:
+                found.shape_rows.append(len(xformables) - 1)
         elif others:
             found.others.append(prim)
             found.other_after.append(len(xformables))
@@ -601,6 +614,7 @@ def read_stage(stage: Usd.Stage, times=None, jobs: int = 1, samples: bool = Fals
         skeleton_prims=traversal.skeletons,
         instancer_prims=traversal.instancers,
         skel_root_prims=traversal.skel_roots,
+        shape_rows=np.array(traversal.shape_rows, dtype=np.int64),
         jobs=jobs,
         _default_local=local,
         _failed=failed,

@@ -46,6 +46,8 @@ import numpy as np
 
 from usd_xform.check.rules import CheckContext, Finding, Rule, Severity, register
 from usd_xform.errors import TargetError, UsageError
+from usd_xform.mirror.causes import anchors, parent_pairs
+from usd_xform.mirror.convention import inherited_errors
 
 #: A pair is asymmetric beyond this many degrees ...
 ANGLE_TOLERANCE_DEG = 1.0
@@ -75,27 +77,74 @@ def _measures(ctx: CheckContext):
             continue  # nothing pairs: no rig to judge
 
 
+def _excused(measure, rows: np.ndarray) -> np.ndarray:
+    """Of the pairs ``rows``, those that are layout, not a rig: a model prim on either side
+    (kind component, assembly, group: assets placed in a set).  Shape (len(rows),) bool."""
+    rig = measure.rig
+    if rig.kind != "xform" or not len(rows):
+        return np.zeros(len(rows), dtype=bool)
+    prims, stage_rows = rig.xforms.prims, rig.xrig.rows
+    pairs = measure.pairing.pairs
+    return np.array([prims[stage_rows[a]].IsModel() or prims[stage_rows[b]].IsModel()
+                     for a, b in zip(pairs.left[rows].tolist(), pairs.right[rows].tolist())], dtype=bool)
+
+
+def _causes(measure, fit, position_limit: float):
+    """The reported pairs of a measured rig and, per pair, the cause it moved with
+    (:func:`usd_xform.mirror.causes.anchors`)."""
+    rig, pairing = measure.rig, measure.pairing
+    pairs, plane = pairing.pairs, pairing.plane
+    off_positions = pairs.position_error > position_limit
+    bad = ~(fit.angles <= fit.tolerance) | off_positions  # NaN: no frame to compare, off
+    reportable = ~(fit.world <= fit.tolerance) | off_positions
+    parents = parent_pairs(rig.parent_index, pairs.left, pairs.right)
+    below = np.flatnonzero(bad & (parents >= 0))
+    below = below[bad[parents[below]]]
+    angles, errors = inherited_errors(rig.matrices, rig.parent_index, pairs.left[below], pairs.right[below],
+                                      plane.plane, fit.mode, plane.offset,
+                                      measure.symmetries.take(below) if measure.symmetries is not None else None)
+    inherited = np.zeros(len(pairs), dtype=bool)
+    inherited[below] = (angles <= fit.tolerance) & (errors <= position_limit)
+    excused = np.zeros(len(pairs), dtype=bool)
+    rows = np.flatnonzero(bad)
+    excused[rows] = _excused(measure, rows)
+    return anchors(bad, inherited, parents, reportable & ~excused, excused), inherited, parents
+
+
 def check(ctx: CheckContext) -> Iterable[Finding]:
     for measure in _measures(ctx):
         rig, pairing = measure.rig, measure.pairing
         if not pairing.pairs:
             continue
         fit = measure.fits[0]
-        follow = f"{fit.count}/{len(fit.angles)}"  # once: counting is a pass over every pair
+        follow = f"{fit.count}/{fit.voters}"  # once: counting is a pass over every pair
         position_limit = POSITION_TOLERANCE * pairing.size
         plane = pairing.plane
-        angles = np.asarray(fit.angles, dtype=np.float64)
-        bad_angles = ~np.isfinite(angles) | (angles > fit.tolerance)
+        anchor, inherited, parents = _causes(measure, fit, position_limit)
+        reported = np.flatnonzero(anchor == np.arange(len(anchor)))
+        moved_with = np.bincount(anchor[anchor >= 0], minlength=len(anchor)) - 1  # the cause itself is one
+        angles = np.asarray(fit.world, dtype=np.float64)
+        bad_angles = ~(angles <= fit.tolerance)
         bad_positions = pairing.pairs.position_error > position_limit
-        for k in np.flatnonzero(bad_angles | bad_positions).tolist():  # only the reported pairs as objects
+        symmetries = measure.symmetries
+        for k in reported.tolist():  # only the reported pairs as objects
             pair, angle = pairing.pairs[k], float(angles[k])
             bad_angle, bad_position = bool(bad_angles[k]), bool(bad_positions[k])
             left, right = rig.labels[pair.left], rig.labels[pair.right]
+            symmetry = symmetries.describe(k) if symmetries is not None else ""
             parts = []
             if bad_angle:
-                parts.append("frames of opposite handedness" if fit.mismatch[k] else f"frames {angle:.3g} deg apart")
+                parts.append("frames of opposite handedness" if fit.mismatch[k] else f"frames {angle:.3g} deg apart"
+                             + (f" (beyond {symmetry})" if symmetry else ""))
             if bad_position:
                 parts.append(f"positions {pair.position_error:.3g} apart (rig size {pairing.size:.3g})")
+            if inherited[k]:  # its locals mirror: it moved with a parent pair whose own shape hides the move
+                above = pairing.pairs[int(parents[k])]
+                parts.append(f"moved with {rig.labels[above.left]} and {rig.labels[above.right]}, "
+                             "whose shape hides the turn")
+            descendants = int(moved_with[k])
+            if descendants:
+                parts.append(f"{descendants} pair{'s' if descendants > 1 else ''} below moved with it")
             message = (
                 f"{left} and {right} are not mirror images under the rig's {fit.mode.value} convention "
                 f"({follow} pairs follow it; {plane.plane.value} plane at {plane.offset:.4g}): "
@@ -113,6 +162,8 @@ def check(ctx: CheckContext) -> Iterable[Finding]:
                 "handedness_mismatch": bool(fit.mismatch[k]),
                 "position_error": pair.position_error,
                 "rig_size": pairing.size,
+                "descendants": descendants,
+                "symmetry": symmetry or None,
             }
             if rig.kind == "skeleton":
                 yield RULE.finding(ctx, rig.path, message, data=data, joint=right, attr="bindTransforms")
