@@ -214,7 +214,9 @@ def test_riggedfigure_auto_mode_refuses(tmp_path, corpus):
 @pytest.mark.parametrize(
     "rel,pairs,center,unpaired",
     [
-        ("mayausd/test/lib/usd/translators/UsdImportXformsTest/pivotTests.usda", {"name:L/R": 2}, 0, 12),
+        # the eyes sit left and right along X: the consensus plane is yz (the old largest-error fit took xy), so
+        # the prims on it (Face, Eyes, Hair) are center prims
+        ("mayausd/test/lib/usd/translators/UsdImportXformsTest/pivotTests.usda", {"name:L/R": 2}, 6, 6),
         (HIK, {"name:Left/Right": 23, "geometric": 2, "structure": 6}, 8, 0),
         (HUMANOID, {"name:left/right": 21}, 14, 0),
         ("newton/newton/tests/assets/negative_scale_mesh_pair.usda", {"geometric": 2}, 1, 0),

@@ -5,7 +5,10 @@ with tricky names (sides nested and in several components, center names, repeate
 paths, prefixes that are no path, unicode, absolute and relative paths).
 
 ``pairing_golden.json`` holds the results of the string-keyed code (commit e9afbe5)
-on the hierarchies :func:`_cases` generates; ``python -m tests.mirror.test_pairing_golden``
+on the hierarchies :func:`_cases` generates, but for case 9's plane: its pairs are
+mirrored across yz at 0 with a few far outliers, which moved the old fit (smallest
+largest error) to xy at 0.55; the consensus plane finds yz at 0 and, from it, two more
+pairs by position; ``python -m tests.mirror.test_pairing_golden``
 writes it anew (only after a deliberate change of what pairs)."""
 
 from __future__ import annotations

@@ -5,7 +5,8 @@ fitted to those pairs (:mod:`usd_xform.mirror.plane`); then the geometric fallba
 for the joints names left out (:mod:`usd_xform.mirror.geometric`: within the
 hierarchy, each joint at its *place* below its parent, see :func:`_places`), with a
 tolerance relative to the rig's size; a fitted plane's offset is then refitted to all
-pairs.  Without any name pair, ``auto`` tries each plane through the geometric
+pairs.  A fitted plane is the one most pairs agree on, a chain that moved together
+counted once (:func:`usd_xform.mirror.plane.fit_plane`): one bad chain cannot move it.  Without any name pair, ``auto`` tries each plane through the geometric
 fallback and keeps the one that pairs the most joints.  Then a left- and a
 right-named joint pair when they are the only such unpaired children of mirrored
 parents (structure; the pair's sides are its parents').  Last, joints still unpaired
@@ -22,6 +23,7 @@ import numpy as np
 
 from usd_xform.conventions import Plane
 from usd_xform.errors import UsageError
+from usd_xform.mirror.causes import parent_pairs
 from usd_xform.mirror.geometric import pair_by_position
 from usd_xform.mirror.naming import PathSides, SidePattern, pair_by_leaf_name, placement_key, side_of
 from usd_xform.mirror.plane import PlaneFit, fit_offset, fit_plane, plane_errors, rig_size
@@ -255,7 +257,7 @@ def find_pairs(
     if not fitted:
         fit = PlaneFit(Plane(plane), float(offset or 0.0), np.zeros(0))
     elif named:
-        fit = fit_plane(left, right)[0]
+        fit = fit_plane(left, right, tolerance=tolerance, parents=parent_pairs(parent_index, lefts, rights))[0]
         fit = fit if offset is None else PlaneFit(fit.plane, float(offset), np.zeros(0))
     elif not geometric:
         raise UsageError(f"{where}: --plane auto needs left/right pairs by name; none were found")
@@ -303,7 +305,8 @@ def find_pairs(
 
     lefts, rights, methods = (np.concatenate(c) for c in zip(*columns))
     if fitted and offset is None and len(lefts) > len(by):
-        fit = PlaneFit(fit.plane, fit_offset(positions[lefts], positions[rights], fit.plane), np.zeros(0))
+        fit = PlaneFit(fit.plane, fit_offset(positions[lefts], positions[rights], fit.plane, tolerance,
+                                             parent_pairs(parent_index, lefts, rights)), np.zeros(0))
     errors = plane_errors(positions, positions, fit.plane, fit.offset, rows=(lefts, rights))
     fit = PlaneFit(fit.plane, fit.offset, errors)
     order = np.argsort(lefts, kind="stable")

@@ -111,19 +111,72 @@ def plane_errors(left: np.ndarray, right: np.ndarray, plane: Plane, offset: floa
 _ERRORS_CHUNK = 1 << 14
 
 
-def fit_offset(left: np.ndarray, right: np.ndarray, plane: Plane) -> float:
-    """The offset along the plane's normal that best fits the pairs: the median of
-    the pairs' midpoints along the normal (robust to a few asymmetric pairs)."""
-    a = Plane(plane).normal_axis
+def fit_offset(left: np.ndarray, right: np.ndarray, plane: Plane, tolerance: float | None = None,
+               parents: np.ndarray | None = None) -> float:
+    """The offset along the plane's normal that most pairs agree on (a consensus, so
+    that one bad chain cannot move the plane and make the good pairs look bad).
+
+    Each pair's midpoint along the normal votes for the offsets within ``tolerance`` of
+    it, but a pair whose midpoint is its parent pair's (within ``tolerance``) moved with
+    it or agrees with it and does not vote again: a chain counts once.  The winner is the
+    midpoint with the most votes (ties: the most pairs, then the one nearest the
+    origin).  The result is the median of every midpoint when that is within
+    ``tolerance`` of the winner (a few stray pairs move it little), else the median of
+    the midpoints within ``tolerance`` of the winner.
+
+    Parameters
+    ----------
+    left, right : array-like, shape (K, 3)
+    plane : Plane
+    tolerance : float, optional
+        Default: 1% of the pairs' :func:`rig_size`.
+    parents : array-like of int, shape (K,), optional
+        Per pair, the index of its parent pair, -1 for none
+        (:func:`usd_xform.mirror.causes.parent_pairs`); default: none has one.
+    """
     if len(left) == 0:
         return 0.0
-    return float(np.median((np.asarray(left)[:, a] + np.asarray(right)[:, a]) / 2.0))
+    mid, votes, tolerance = _votes(left, right, plane, tolerance, parents)
+    order = np.argsort(mid, kind="stable")
+    mid, votes = mid[order], votes[order]
+    if not np.isfinite(mid).all():
+        finite = np.isfinite(mid)
+        mid, votes = mid[finite], votes[finite]
+        if not len(mid):
+            return 0.0
+    low = np.searchsorted(mid, mid - tolerance, side="left")
+    high = np.searchsorted(mid, mid + tolerance, side="right")
+    cumulative = np.concatenate([[0.0], np.cumsum(votes)])
+    support = cumulative[high] - cumulative[low]
+    best = np.lexsort((np.abs(mid), -(high - low), -support))[0]
+    median = float(np.median(mid))
+    if abs(median - mid[best]) <= tolerance:  # every pair's median agrees with the consensus: the median
+        return median
+    return float(np.median(mid[low[best]:high[best]]))
+
+
+def _votes(left, right, plane: Plane, tolerance: float | None, parents) -> tuple[np.ndarray, np.ndarray, float]:
+    """The pairs' midpoints along the normal (K,), their votes (K,), 1 or 0
+    (:func:`fit_offset`), and the tolerance (its default filled in)."""
+    a = Plane(plane).normal_axis
+    left, right = np.asarray(left, dtype=np.float64).reshape(-1, 3), np.asarray(right, dtype=np.float64).reshape(-1, 3)
+    mid = (left[:, a] + right[:, a]) / 2.0
+    if tolerance is None:
+        tolerance = 0.01 * rig_size(np.concatenate([left, right]))
+    votes = np.ones(len(mid))
+    if parents is not None:
+        parents = np.asarray(parents, dtype=np.int64)
+        below = parents >= 0
+        votes[below] = np.abs(mid[below] - mid[parents[below]]) > tolerance
+    return mid, votes, tolerance
 
 
 def fit_plane(
     left: np.ndarray,
     right: np.ndarray,
     planes: Sequence[Plane] = tuple(Plane),
+    tolerance: float | None = None,
+    parents: np.ndarray | None = None,
 ) -> list[PlaneFit]:
     """Fit each candidate plane (axis and offset) to paired positions.
 
@@ -133,16 +186,25 @@ def fit_plane(
         Positions of the left and right joint of each pair, in the mirroring space.
     planes : sequence of Plane
         Candidates (default all three).
+    tolerance, parents :
+        As :func:`fit_offset`: each plane's offset is the consensus of the pairs'
+        votes, and a plane's support is the votes of the pairs it reflects within
+        ``tolerance``.
 
     Returns
     -------
     list of PlaneFit
-        Best first: smallest residual, then smallest rms.
+        Best first: the most support, then smallest residual, then smallest rms.
     """
     left = np.asarray(left, dtype=np.float64).reshape(-1, 3)
     right = np.asarray(right, dtype=np.float64).reshape(-1, 3)
-    fits = []
+    if tolerance is None:
+        tolerance = 0.01 * rig_size(np.concatenate([left, right]))
+    fits, support = [], {}
     for plane in planes:
-        offset = fit_offset(left, right, plane)
-        fits.append(PlaneFit(Plane(plane), offset, plane_errors(left, right, plane, offset)))
-    return sorted(fits, key=lambda f: (f.residual, f.rms))
+        offset = fit_offset(left, right, plane, tolerance, parents)
+        fit = PlaneFit(Plane(plane), offset, plane_errors(left, right, plane, offset))
+        fits.append(fit)
+        _, votes, _ = _votes(left, right, plane, tolerance, parents)
+        support[fit.plane] = float(votes[fit.errors <= tolerance].sum())
+    return sorted(fits, key=lambda f: (-support[f.plane], f.residual, f.rms))
