@@ -225,7 +225,7 @@ def fit_modes(
         for found, mode in zip(parts, modes):
             expected = sources.mirrored(plane, mode)
             angles, mismatch = _angles_between(expected, targets)
-            shaped = angles if shapes is None else residual_angles(expected.rotation, targets.rotation, angles, shapes)
+            shaped = angles if shapes is None else residual_angles(expected.rotation, targets.rotation, angles, mismatch, shapes)
             found.append((angles, mismatch, shaped))
     parents = parent_pairs(parent_index, source_rows, target_rows) if parent_index is not None else None
     fits = []
@@ -266,9 +266,10 @@ def inherited_errors(matrices: np.ndarray, parent_index: np.ndarray, left: np.nd
         inherited = inherited_frames(matrices, parent_index, left[chunk], right[chunk], plane, mode, offset)
         authored = matrices[right[chunk]]
         expected, targets = _Frames.of(inherited), _Frames.of(authored)
-        found, _ = _angles_between(expected, targets)
+        found, mismatch = _angles_between(expected, targets)
         if symmetries is not None:
-            found = residual_angles(expected.rotation, targets.rotation, found, symmetries.take(np.arange(len(left))[chunk]))
+            found = residual_angles(expected.rotation, targets.rotation, found, mismatch,
+                                    symmetries.take(np.arange(len(left))[chunk]))
         angles.append(found)
         errors.append(np.linalg.norm(inherited[:, 3, :3] - authored[:, 3, :3], axis=-1))
     return np.concatenate(angles), np.concatenate(errors)

@@ -124,7 +124,8 @@ def pair_symmetries(left_prims: Sequence, right_prims: Sequence) -> Symmetries:
     return result
 
 
-def residual_angles(expected: np.ndarray, target: np.ndarray, angles: np.ndarray, symmetries: Symmetries) -> np.ndarray:
+def residual_angles(expected: np.ndarray, target: np.ndarray, angles: np.ndarray, mismatch: np.ndarray,
+                    symmetries: Symmetries) -> np.ndarray:
     """The angles left once each pair's symmetry is taken out.
 
     Parameters
@@ -132,8 +133,10 @@ def residual_angles(expected: np.ndarray, target: np.ndarray, angles: np.ndarray
     expected, target : ndarray, shape (K, 3, 3)
         Rotations (row-vector bases): the mirrored left frames and the right frames.
     angles : ndarray, shape (K,)
-        Degrees between them (180 for frames of opposite handedness, NaN for a singular
-        frame): kept where the pair has no symmetry, is of opposite handedness or NaN.
+        Degrees between them (NaN for a singular frame): kept where the pair has no
+        symmetry, is of opposite handedness or NaN.
+    mismatch : ndarray of bool, shape (K,)
+        The frames' handedness differs.
     symmetries : Symmetries
         Shape (K,).
 
@@ -144,7 +147,7 @@ def residual_angles(expected: np.ndarray, target: np.ndarray, angles: np.ndarray
     """
     out = np.array(angles, dtype=np.float64, copy=True)
     kind = symmetries.kind
-    judged = (kind != NONE) & np.isfinite(out) & (out < 180.0)  # handedness mismatches are 180
+    judged = (kind != NONE) & np.isfinite(out) & ~np.asarray(mismatch, dtype=bool)
     out[judged & (kind == ANY)] = 0.0
     rows = np.flatnonzero(judged & ((kind == AXIS) | (kind == AXIS_FLIP)))
     if len(rows):

@@ -90,8 +90,9 @@ def _excused(measure, rows: np.ndarray) -> np.ndarray:
 
 
 def _causes(measure, fit, position_limit: float):
-    """The reported pairs of a measured rig and, per pair, the cause it moved with
-    (:func:`usd_xform.mirror.causes.anchors`)."""
+    """Per pair of a measured rig: the cause it moved with (:func:`usd_xform.mirror.causes.anchors`;
+    a reported pair is its own), whether it is inherited, its parent pair, and (2, P) its
+    angle and position error under its parents (NaN where its parent pair is not off)."""
     rig, pairing = measure.rig, measure.pairing
     pairs, plane = pairing.pairs, pairing.plane
     off_positions = pairs.position_error > position_limit
@@ -105,10 +106,12 @@ def _causes(measure, fit, position_limit: float):
                                       measure.symmetries.take(below) if measure.symmetries is not None else None)
     inherited = np.zeros(len(pairs), dtype=bool)
     inherited[below] = (angles <= fit.tolerance) & (errors <= position_limit)
+    own = np.full((2, len(pairs)), np.nan)  # the angles and position errors under the parents, where measured
+    own[:, below] = angles, errors
     excused = np.zeros(len(pairs), dtype=bool)
     rows = np.flatnonzero(bad)
     excused[rows] = _excused(measure, rows)
-    return anchors(bad, inherited, parents, reportable & ~excused, excused), inherited, parents
+    return anchors(bad, inherited, parents, reportable & ~excused, excused), inherited, parents, own
 
 
 def check(ctx: CheckContext) -> Iterable[Finding]:
@@ -120,24 +123,28 @@ def check(ctx: CheckContext) -> Iterable[Finding]:
         follow = f"{fit.count}/{fit.voters}"  # once: counting is a pass over every pair
         position_limit = POSITION_TOLERANCE * pairing.size
         plane = pairing.plane
-        anchor, inherited, parents = _causes(measure, fit, position_limit)
+        anchor, inherited, parents, own = _causes(measure, fit, position_limit)
         reported = np.flatnonzero(anchor == np.arange(len(anchor)))
         moved_with = np.bincount(anchor[anchor >= 0], minlength=len(anchor)) - 1  # the cause itself is one
-        angles = np.asarray(fit.world, dtype=np.float64)
+        # a cause below a moved parent pair is measured under its parents: its own error, not its parents' too
+        under_parents = ~np.isnan(own[0]) & ~inherited
+        angles = np.where(under_parents, own[0], fit.world)
+        errors = np.where(under_parents, own[1], pairing.pairs.position_error)
         bad_angles = ~(angles <= fit.tolerance)
-        bad_positions = pairing.pairs.position_error > position_limit
+        bad_positions = errors > position_limit
         symmetries = measure.symmetries
         for k in reported.tolist():  # only the reported pairs as objects
-            pair, angle = pairing.pairs[k], float(angles[k])
+            pair, angle, error = pairing.pairs[k], float(angles[k]), float(errors[k])
             bad_angle, bad_position = bool(bad_angles[k]), bool(bad_positions[k])
             left, right = rig.labels[pair.left], rig.labels[pair.right]
             symmetry = symmetries.describe(k) if symmetries is not None else ""
+            where = " under their parents" if under_parents[k] else ""
             parts = []
             if bad_angle:
                 parts.append("frames of opposite handedness" if fit.mismatch[k] else f"frames {angle:.3g} deg apart"
-                             + (f" (beyond {symmetry})" if symmetry else ""))
+                             + where + (f" (beyond {symmetry})" if symmetry else ""))
             if bad_position:
-                parts.append(f"positions {pair.position_error:.3g} apart (rig size {pairing.size:.3g})")
+                parts.append(f"positions {error:.3g} apart{where} (rig size {pairing.size:.3g})")
             if inherited[k]:  # its locals mirror: it moved with a parent pair whose own shape hides the move
                 above = pairing.pairs[int(parents[k])]
                 parts.append(f"moved with {rig.labels[above.left]} and {rig.labels[above.right]}, "
@@ -160,8 +167,9 @@ def check(ctx: CheckContext) -> Iterable[Finding]:
                 "offset": plane.offset,
                 "angle": angle if np.isfinite(angle) else None,
                 "handedness_mismatch": bool(fit.mismatch[k]),
-                "position_error": pair.position_error,
+                "position_error": error,
                 "rig_size": pairing.size,
+                "under_parents": bool(under_parents[k]),
                 "descendants": descendants,
                 "symmetry": symmetry or None,
             }
