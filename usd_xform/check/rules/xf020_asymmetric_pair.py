@@ -3,12 +3,32 @@
 ## What it does
 Pairs the left and right joints of every UsdSkel skeleton (by name, then by
 mirrored position) and the Xformables of the stage (by name only), fits the
-mirror plane to them, and finds the convention most pairs follow (`behavior`,
+mirror plane to them (the plane most pairs agree on: a chain that moved together
+votes once), and finds the convention most pairs follow (`behavior`,
 `orientation`, `symmetric` or `reflection`, see `usd-xform mirror`).  A pair is
-reported when, under that convention, the mirrored left frame is more than 1
+asymmetric when, under that convention, the mirrored left frame is more than 1
 degree from the right frame, or the mirrored left position is more than 0.2% of
 the rig size from the right position.  Skeletons are measured on
 `bindTransforms` (skeleton space), Xforms on world matrices at the default time.
+
+It reports causes, not their echoes:
+
+- **Inherited offsets.** A pair whose locals mirror each other (the right joint
+  is where the mirror of the left joint's local puts it under the right parent)
+  moved with its parent pair and is not reported.  The cause, the highest pair
+  whose own locals differ, is reported once, with `data.descendants` the pairs
+  below that moved with it.  A cause below a moved parent pair is measured under
+  its parents (`data.under_parents`): its own error, not its parents' too.
+- **Shape symmetries.** Frames of a gprim that differ by a symmetry of its shape
+  draw the same shape: a `Sphere` under any turn, a `Capsule` or `Cylinder` under
+  turns about its `axis` (and end over end), a `Cone`, `Capsule_1` or
+  `Cylinder_1` under turns about its `axis`, a `Cube` under quarter turns.  What
+  is left is measured (a tilt of a capsule's axis is found; `data.symmetry` says
+  what was allowed for); a `Mesh` has none.  A prim moved by its parent's hidden
+  turn is reported itself.
+- **Layout is not a rig.** Pairs of model prims (kind `component`, `assembly`,
+  `group`: assets placed in a set) are not judged, nor what moved with them;
+  `usd-xform mirror --root` still mirrors them when asked.
 
 ## Why is this bad?
 An asymmetric pair is usually an accident: a hand-edited joint, a re-oriented
