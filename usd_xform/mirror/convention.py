@@ -21,7 +21,7 @@ follow and one bad chain cannot outvote it (:attr:`ModeFit.inherited`).
 from __future__ import annotations
 
 from collections.abc import Iterable
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 
@@ -116,7 +116,8 @@ class ModeFit:
         Per pair, ``angles`` less its shape's symmetry; None: the same as ``angles``.
     inherited : ndarray of bool, shape (K,), or None
         Per pair, off only as its parent pair is (its mirrored local fits): it votes
-        with the pair it moved with, not again; None: none is.
+        with the pair it moved with, not again; None: none is, or not measured (only
+        the modes with the most fitting pairs are, :func:`fit_modes`).
     """
 
     mode: MirrorMode
@@ -203,7 +204,8 @@ def fit_modes(
         Per pair (shape (K,)), the symmetry of its gprims, allowed for in ``shaped``.
     parent_index : array-like of int, shape (N,), optional
         With ``rows`` into one rig's matrices (``source is target``): the rig's parents,
-        so that the pairs off only below an off parent pair are found (:attr:`ModeFit.inherited`).
+        so that the pairs off only below an off parent pair are found (:attr:`ModeFit.inherited`),
+        for the modes with the most fitting pairs (the others' would change no ranking).
 
     Returns
     -------
@@ -227,15 +229,18 @@ def fit_modes(
             angles, mismatch = _angles_between(expected, targets)
             shaped = angles if shapes is None else residual_angles(expected.rotation, targets.rotation, angles, mismatch, shapes)
             found.append((angles, mismatch, shaped))
-    parents = parent_pairs(parent_index, source_rows, target_rows) if parent_index is not None else None
     fits = []
     for found, mode in zip(parts, modes):
         angles, mismatch, shaped = (np.concatenate(column) for column in zip(*found))
-        inherited = None
-        if parents is not None:
-            inherited = _inherited(source, parent_index, source_rows, target_rows, parents, angles, shaped,
-                                   plane, mode, offset, tolerance, symmetries)
-        fits.append(ModeFit(mode, angles, mismatch, tolerance, None if symmetries is None else shaped, inherited))
+        fits.append(ModeFit(mode, angles, mismatch, tolerance, None if symmetries is None else shaped))
+    if parent_index is not None and fits:
+        # inherited pairs change no count, only the voters and the median a tie is broken by: they are found
+        # for the modes with the most fitting pairs (a mode that fits few would find most pairs inherited)
+        parents = parent_pairs(parent_index, source_rows, target_rows)
+        best = max(f.count for f in fits)
+        fits = [replace(f, inherited=_inherited(source, parent_index, source_rows, target_rows, parents, f.angles,
+                                                f.world, plane, f.mode, offset, tolerance, symmetries))
+                if f.count == best else f for f in fits]
     return sorted(fits, key=lambda f: (-f.count, np.nan_to_num(f.median, nan=np.inf)))
 
 
