@@ -180,3 +180,35 @@ def test_usd_core_agrees_with_the_scene_kinds(tmp_path):
     stage = Usd.Stage.Open(str(chess_set(kinds=True).write(tmp_path / "set.usda")))
     assert stage.GetPrimAtPath("/Set/RookL").IsModel() and not stage.GetPrimAtPath("/Set/RookL/geo").IsModel()
     assert UsdGeom.Xformable(stage.GetPrimAtPath("/Set/RookR")).GetOrderedXformOps()
+
+
+def _aligned_range(stage, path) -> np.ndarray:
+    """usd-core's world-aligned bound of a gprim, (2, 3)."""
+    cache = UsdGeom.BBoxCache(Usd.TimeCode.Default(), [UsdGeom.Tokens.default_])
+    box = cache.ComputeWorldBound(stage.GetPrimAtPath(path)).ComputeAlignedRange()
+    return np.array([box.GetMin(), box.GetMax()])
+
+
+@pytest.mark.parametrize(
+    "prim,by,same",
+    [
+        ("/Robot/torso/right_thigh/right_shin/right_foot/right_foot_geom", turn(2, 90.0) @ turn(0, 180.0), True),
+        (f"{ARM}/right_upper_arm_geom", turn(0, 90.0), True),
+        (f"{ARM}/right_upper_arm_geom", turn(1, 180.0), True),
+        ("/Robot/torso/right_thigh/right_shin/right_foot/right_foot_geom", turn(2, 30.0), False),
+        (f"{ARM}/right_upper_arm_geom", turn(1, 10.0), False),
+    ],
+    ids=["cube-quarter-turns", "capsule-quarter-turn", "capsule-end-over-end", "cube-30", "capsule-tilt"],
+)
+def test_usd_core_bounds_agree_with_what_is_a_mirror_image(tmp_path, prim, by, same):
+    """Where the rule sees a mirror image, usd-core's world bound of the right gprim is the
+    mirror of the left one's; where it reports, the bounds differ."""
+    scene = robot()
+    scene.move(prim, by)
+    path = scene.write(tmp_path / "robot.usda")
+    stage = Usd.Stage.Open(str(path))
+    right = _aligned_range(stage, prim)
+    left = _aligned_range(stage, prim.replace("right", "left"))
+    mirrored = np.sort(left * [-1, 1, 1], axis=0)
+    assert np.allclose(right, mirrored, atol=1e-9) == same
+    assert (check_file(path, ONLY).findings == []) == same

@@ -162,8 +162,11 @@ def residual_angles(expected: np.ndarray, target: np.ndarray, angles: np.ndarray
     rows = np.flatnonzero(judged & (kind == CUBE))
     if len(rows):
         relative = target[rows] @ np.swapaxes(expected[rows], -1, -2)  # (K, 3, 3)
-        traces = np.einsum("kij,gij->kg", relative, _CUBE).max(axis=1)  # trace(relative @ g.T), best g
-        out[rows] = np.minimum(out[rows], np.degrees(np.arccos(np.clip((traces - 1.0) / 2.0, -1.0, 1.0))))
+        best = np.einsum("kij,gij->kg", relative, _CUBE).argmax(axis=1)  # largest trace(relative @ g.T)
+        rest = relative @ np.swapaxes(_CUBE[best], -1, -2)
+        cos = (np.trace(rest, axis1=-2, axis2=-1) - 1.0) / 2.0
+        sin = np.linalg.norm(rest - np.swapaxes(rest, -1, -2), axis=(-2, -1)) / (2.0 * np.sqrt(2.0))
+        out[rows] = np.minimum(out[rows], np.degrees(np.arctan2(sin, cos)))  # accurate near 0, unlike arccos
     return out
 
 
