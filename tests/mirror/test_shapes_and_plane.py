@@ -79,11 +79,10 @@ def test_parent_pairs_in_either_order_never_a_shared_parent():
 def test_anchors_follow_chains_top_down():
     # pairs: 0 top cause, 1 and 2 below it (2 below 1), 3 a hidden sphere turn, 4 below 3, 5 excused, 6 below 5
     parents = np.array([-1, 0, 1, -1, 3, -1, 5])
-    bad = np.ones(7, dtype=bool)
     inherited = np.array([False, True, True, False, True, False, True])
     reportable = np.array([True, True, True, False, True, False, True])
     excused = np.array([False, False, False, False, False, True, False])
-    assert anchors(bad, inherited, parents, reportable, excused).tolist() == [0, 0, 0, -1, 4, -2, -2]
+    assert anchors(inherited, parents, reportable, excused).tolist() == [0, 0, 0, -1, 4, -2, -2]
 
 
 def test_a_bad_chain_does_not_move_the_consensus_plane():

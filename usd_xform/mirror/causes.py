@@ -70,11 +70,10 @@ def inherited_frames(matrices: np.ndarray, parent_index: np.ndarray, left: np.nd
     return mirrored @ affine_inverse(mirrored_parent) @ matrices[parent_index[right]]
 
 
-def anchors(bad: np.ndarray, inherited: np.ndarray, parents: np.ndarray, reportable: np.ndarray,
-            excused: np.ndarray) -> np.ndarray:
+def anchors(inherited: np.ndarray, parents: np.ndarray, reportable: np.ndarray, excused: np.ndarray) -> np.ndarray:
     """Per pair, the reported cause it belongs to.
 
-    A pair that is ``inherited`` (its locals mirror, its parent pair is ``bad``) belongs
+    A pair that is ``inherited`` (its locals mirror, its parent pair is off) belongs
     to its parent pair's anchor when that anchor is a reported cause or an excused one;
     any other ``reportable`` pair is a cause of its own.  A pair whose own frames draw a
     mirror image (a shape symmetry: not ``reportable``) is no cause, so what moved with
@@ -82,14 +81,12 @@ def anchors(bad: np.ndarray, inherited: np.ndarray, parents: np.ndarray, reporta
 
     Parameters
     ----------
-    bad : ndarray of bool, shape (P,)
-        The pair's frames or positions differ (before shape symmetries).
     inherited : ndarray of bool, shape (P,)
-        Its locals mirror each other (its parent pair is ``bad``).
+        The pair is off, its parent pair too, and its locals mirror each other.
     parents : ndarray of int, shape (P,)
         :func:`parent_pairs`.
     reportable : ndarray of bool, shape (P,)
-        Off even after its shape's symmetries.
+        Off even after its shape's symmetries (and not ``excused``).
     excused : ndarray of bool, shape (P,)
         Not judged (layout: model prims), though what moved with it belongs to it.
 
@@ -100,10 +97,11 @@ def anchors(bad: np.ndarray, inherited: np.ndarray, parents: np.ndarray, reporta
         moved with, -2 for a pair that is excused or moved with an excused one, -1 for
         the rest.
     """
-    anchor = np.where(excused, -2, np.where(reportable & ~inherited, np.arange(len(bad)), -1))
+    count = len(inherited)
+    anchor = np.where(excused, -2, np.where(reportable & ~inherited, np.arange(count), -1))
     pending = np.flatnonzero(inherited & ~excused)
     # chains resolve top-down: a pass settles every pending pair whose parent pair is settled
-    settled = np.ones(len(bad), dtype=bool)
+    settled = np.ones(count, dtype=bool)
     settled[pending] = False
     while len(pending):
         ready = settled[parents[pending]]

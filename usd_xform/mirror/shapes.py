@@ -47,7 +47,7 @@ TYPE_SYMMETRY = {
 DESCRIPTION = {
     ANY: "any turn of the {type}",
     AXIS: "turns of the {type} about its {axis} axis",
-    AXIS_FLIP: "turns of the {type} about its {axis} axis",
+    AXIS_FLIP: "turns of the {type} about its {axis} axis and end over end",
     CUBE: "quarter turns of the {type}",
 }
 

@@ -131,7 +131,7 @@ def _causes(measure, fit, position_limit: float):
     excused = np.zeros(len(pairs), dtype=bool)
     rows = np.flatnonzero(bad)
     excused[rows] = _excused(measure, rows)
-    return anchors(bad, inherited, parents, reportable & ~excused, excused), inherited, parents, own
+    return anchors(inherited, parents, reportable & ~excused, excused), inherited, parents, own
 
 
 def check(ctx: CheckContext) -> Iterable[Finding]:
