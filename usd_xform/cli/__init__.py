@@ -4,7 +4,7 @@ Each subcommand module exposes ``register(subparsers)``, which adds its parser a
 sets ``func`` to a callable ``(args) -> int``.  Only the module of the subcommand being
 run is imported (the others cost seconds of usd-core and numpy imports); ``--help``
 lists them from :data:`SUBCOMMANDS`.  Exit codes: 0 success, 1 findings at
-or above ``--fail-on`` (check), 2 usage error or unreadable input.  A
+or above ``--fail-on`` (check) or a change (diff), 2 usage error or unreadable input.  A
 :class:`usd_xform.errors.UsdXformError` is printed as one line on stderr, never as a
 traceback.
 """
@@ -23,6 +23,7 @@ SUBCOMMANDS = {
     "mirror": "mirror left/right joints of skeletons and Xform hierarchies",
     "rewrite": "put prims on world-space targets by recomputing their local transforms",
     "decompose": "print translate/rotate/scale/shear of prims' local transforms",
+    "diff": "what moved between two versions of an asset, in the world, by cause",
     "rules": "list the check rules and their docs",
     "plugin-path": "print the UsdValidation plugin directory (for PXR_PLUGINPATH_NAME)",
     "serve": "run the HTTP service",

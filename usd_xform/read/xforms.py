@@ -279,6 +279,12 @@ class StageXforms:
             self._locals.move_to_end(time)
         return cached
 
+    @property
+    def affected(self) -> np.ndarray:
+        """Rows whose world may differ from the default time's at another time: the
+        :attr:`animated` prims and their descendants up to a reset, sorted (A,) int64."""
+        return self._affected_rows()
+
     def _affected_rows(self) -> np.ndarray:
         """Rows of the animated prims and their descendants up to a reset, sorted."""
         if self._affected is None:
