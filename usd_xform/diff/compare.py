@@ -134,6 +134,9 @@ def own_changes(old: np.ndarray, new: np.ndarray, old_parent: np.ndarray, new_pa
     differ = np.flatnonzero(np.any(old != new, axis=(1, 2)))
     a, b = old[differ], new[differ]
     differ = differ[~((a == b) | (np.isnan(a) & np.isnan(b))).all(axis=(1, 2))]  # nan in the same places
+    if not len(differ):
+        none = np.zeros(0, dtype=np.int64)
+        return OwnChanges(none, np.zeros((0, len(MOVEMENTS)), dtype=bool), world_deltas(old[none], new[none]), none)
     kinds = movement_kinds(world_deltas(old[differ], new[differ]), tol)
     moved = differ[kinds.any(axis=1)]
     carried = np.zeros(len(moved), dtype=bool)

@@ -230,13 +230,14 @@ class _Found:
 
     def add_own(self, own: OwnChanges, old: np.ndarray, new: np.ndarray, where: Callable[[int], dict],
                 time: float | None) -> None:
-        """One change per row of ``own`` (rows of ``old`` / ``new`` worlds), placed by ``where(row)``."""
+        """One change per row of ``own`` (rows of ``old`` / ``new`` worlds), placed by ``where(row)``
+        (which may name the row's ``time`` too)."""
         d = own.deltas
         for k, row in enumerate(own.rows.tolist()):
             kinds = [name for name, hit in zip(MOVEMENTS, own.kinds[k].tolist()) if hit]
             delta = Delta(translation=d.translation[k].tolist(), rotation_angle=float(d.angle[k]),
                           rotation_axis=d.axis[k].tolist(), scale=d.scale[k].tolist(), shear=d.shear[k].tolist())
-            self.changes.append(Change(**where(row), time=time, kinds=kinds, descendants=int(own.descendants[k]),
+            self.changes.append(Change(**{"time": time, **where(row)}, kinds=kinds, descendants=int(own.descendants[k]),
                                        delta=delta, old=old[row].tolist(), new=new[row].tolist()))
 
     def add_appeared(self, kind: str, rows: np.ndarray, counts: np.ndarray, worlds: np.ndarray,
@@ -302,34 +303,57 @@ def _skeleton_changes(old: Side, new: Side, base: float | None, tol: Tolerances,
         tree = _aligned_tree(m, so.parent, sn.parent)
         place = (lambda s: lambda r: {"prim": s.path, "joint": s.joints[m.new[r]]})(sn)
         eye = np.eye(4)
-        poses = [("bind", None, so.bind, sn.bind, eye, eye),
-                 ("rest", base, so.rest, sn.rest, old.world_at(base, [so.row])[0], new.world_at(base, [sn.row])[0])]
-        for t in sorted(set(so.poses) | set(sn.poses)):
-            poses.append(("animation", t, so.pose(t), sn.pose(t), old.world_at(t, [so.row])[0], new.world_at(t, [sn.row])[0]))
+        poses = [("bind", None, so.bind[None], sn.bind[None], eye[None], eye[None]),
+                 ("rest", base, so.rest[None], sn.rest[None], old.world_at(base, [so.row]), new.world_at(base, [sn.row]))]
+        times = sorted(set(so.poses) | set(sn.poses))
+        if times:
+            poses.append(("animation", times, np.stack([so.pose(t) for t in times]), np.stack([sn.pose(t) for t in times]),
+                          np.concatenate([old.world_at(t, [so.row]) for t in times]),
+                          np.concatenate([new.world_at(t, [sn.row]) for t in times])))
         for pose, time, skel_old, skel_new, outer_old, outer_new in poses:
-            old_w, new_w = skel_old[m.old] @ outer_old, skel_new[m.new] @ outer_new
-            own = own_changes(old_w, new_w, _joint_parents(skel_old, so.parent, m.old, outer_old),
-                              _joint_parents(skel_new, sn.parent, m.new, outer_new), tree.same_parent, tree.tree, tol)
-            found.add_own(own, old_w, new_w, lambda r, pose=pose: {**place(r), "pose": pose}, time)
+            frames = _JointFrames(m, tree, skel_old, skel_new, outer_old, outer_new, so.parent, sn.parent)
+            own = own_changes(frames.old, frames.new, frames.old_parents, frames.new_parents, frames.same_parent,
+                              frames.tree, tol)
+            at = (lambda r, time=time: {"time": time[r // len(m.old)]}) if isinstance(time, list) else (
+                lambda r, time=time: {"time": time})
+            found.add_own(own, frames.old, frames.new,
+                          lambda r, pose=pose, at=at: {**place(r % len(m.old)), **at(r), "pose": pose}, None)
         for kind, s, mask in (("added", sn, m.added()), ("removed", so, m.removed())):
             rows, counts = _topmost(s.parent, mask)
             found.add_appeared(kind, rows, counts, s.rest[rows], lambda r, s=s: {"prim": s.path, "joint": s.joints[r]})
     return total + sum(len(s.joints) for s in olds.values())
 
 
-def _joint_parents(skel: np.ndarray, parent: np.ndarray, joints: np.ndarray, outer: np.ndarray) -> Callable:
-    """``rows -> (K, 4, 4)``: the worlds of the parent joints of aligned ``rows``
-    (``skel`` skeleton-space matrices times the skeleton's world ``outer``; ``outer``
-    itself for a root)."""
+class _JointFrames:
+    """The aligned joints of a skeleton in T poses at once, as one batch of T * M rows
+    (row ``k * M + i``: pose ``k``, aligned joint ``i``): worlds ``skel @ outer`` (the
+    skeleton-space matrices (T, J, 4, 4) times the skeleton's worlds (T, 4, 4)), the
+    parent joints' worlds (``outer`` itself for a root) and the tree over the batch."""
 
-    def parents(rows: np.ndarray) -> np.ndarray:
-        up = parent[joints[rows]]
-        out = np.broadcast_to(outer, (len(rows), 4, 4)).copy()
+    def __init__(self, m: _Matched, tree: _Tree, skel_old: np.ndarray, skel_new: np.ndarray, outer_old: np.ndarray,
+                 outer_new: np.ndarray, parent_old: np.ndarray, parent_new: np.ndarray) -> None:
+        count, poses = len(m.old), len(skel_old)
+        self._m, self._sides = m, ((skel_old, outer_old, parent_old, m.old), (skel_new, outer_new, parent_new, m.new))
+        self.old = (skel_old[:, m.old] @ outer_old[:, None]).reshape(-1, 4, 4)
+        self.new = (skel_new[:, m.new] @ outer_new[:, None]).reshape(-1, 4, 4)
+        offset = (np.arange(poses) * count)[:, None]
+        self.tree = np.where(tree.tree >= 0, tree.tree + offset, -1).reshape(-1)
+        self.same_parent = np.tile(tree.same_parent, poses)
+
+    def _parents(self, side: int, rows: np.ndarray) -> np.ndarray:
+        skel, outer, parent, joints = self._sides[side]
+        pose, joint = np.divmod(rows, max(len(self._m.old), 1))
+        up = parent[joints[joint]]
+        out = outer[pose].copy()
         has = up >= 0
-        out[has] = skel[up[has]] @ outer
+        out[has] = skel[pose[has], up[has]] @ outer[pose[has]]
         return out
 
-    return parents
+    def old_parents(self, rows: np.ndarray) -> np.ndarray:
+        return self._parents(0, rows)
+
+    def new_parents(self, rows: np.ndarray) -> np.ndarray:
+        return self._parents(1, rows)
 
 
 def _instancer_changes(old: Side, new: Side, base: float | None, tol: Tolerances, found: _Found) -> int:
