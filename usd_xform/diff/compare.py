@@ -18,8 +18,11 @@ A row that moved is a change *of its own* when its new world is not where its ol
 local transform carries it under its parent's new world (``old_world @
 inv(old_parent_world) @ new_parent_world``, compared with the same tolerances), or
 when its parent is another one than before; otherwise it moved with an ancestor,
-and counts among the ``descendants`` of its nearest ancestor that changed of its own.
-Rows bit for bit equal are never decomposed.
+and counts among the ``descendants`` of its nearest ancestor in the batch that
+changed of its own (none when what carried it is outside the batch: a skeleton's or
+an instancer's prim, or a static prim at another time than the default).
+Rows bit for bit equal are never decomposed, nor those a cheap bound on their entries
+vouches for (:func:`within_screen`).
 """
 
 from __future__ import annotations
@@ -28,10 +31,10 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from usd_xform.xmath import decompose_matrix, depths_from_parents, local_from_world, quaternion_from_matrix
+from usd_xform.xmath import decompose_matrix, depths_from_parents, det3, local_from_world, quaternion_from_matrix
 
-__all__ = ["KINDS", "MOVEMENTS", "Deltas", "OwnChanges", "Tolerances", "movement_kinds", "nearest_marked", "own_changes",
-           "world_deltas"]
+__all__ = ["KINDS", "MOVEMENTS", "Deltas", "OwnChanges", "Tolerances", "beyond", "movement_kinds", "nearest_marked",
+           "own_changes", "within_screen", "world_deltas"]
 
 #: The kinds of movement, in the order of :func:`movement_kinds`'s columns.
 MOVEMENTS = ("translated", "rotated", "scaled", "sheared", "reflected")
@@ -105,6 +108,36 @@ def movement_kinds(d: Deltas, tol: Tolerances) -> np.ndarray:
         ], axis=-1)
 
 
+#: Margin of :func:`within_screen` below the tolerances (the 3x3 coupling of a row's
+#: step into the angle, scale and shear of a frame that is not far from orthogonal).
+_SCREEN_MARGIN = 8.0
+
+
+def within_screen(old: np.ndarray, new: np.ndarray, tol: Tolerances) -> np.ndarray:
+    """(M,) bool: rows of ``new`` whose basis is surely within ``tol`` of ``old``'s
+    without decomposing: no basis entry moved by more than the tolerances (angle in
+    radians, scale) over :data:`_SCREEN_MARGIN` times the shortest basis row, and the
+    same determinant sign.  Rows it does not vouch for are decomposed."""
+    a, b = old[:, :3, :3], new[:, :3, :3]
+    with np.errstate(invalid="ignore", over="ignore"):
+        step = np.abs(b - a).max(axis=(1, 2)) * np.sqrt(3.0) * _SCREEN_MARGIN
+        bound = min(tol.scale, np.radians(tol.angle)) * np.linalg.norm(a, axis=-1).min(axis=-1)
+        return (step <= bound) & (np.sign(det3(a)) == np.sign(det3(b)))
+
+
+def beyond(old: np.ndarray, new: np.ndarray, tol: Tolerances) -> np.ndarray:
+    """(M,) bool: rows whose world moved beyond ``tol`` in some kind of :data:`MOVEMENTS`:
+    a translation beyond the position tolerance says so at once, :func:`within_screen`
+    clears the others' bases, the decomposition decides the rest."""
+    with np.errstate(invalid="ignore", over="ignore"):
+        out = np.linalg.norm(new[:, 3, :3] - old[:, 3, :3], axis=-1) > tol.position
+    rows = np.flatnonzero(~out)
+    rows = rows[~within_screen(old[rows], new[rows], tol)]
+    if len(rows):
+        out[rows] = movement_kinds(world_deltas(old[rows], new[rows]), tol).any(axis=1)
+    return out
+
+
 @dataclass(frozen=True)
 class OwnChanges:
     """The rows that changed of their own (``rows``, sorted) of an aligned batch, their
@@ -137,20 +170,18 @@ def own_changes(old: np.ndarray, new: np.ndarray, old_parent: np.ndarray, new_pa
     if not len(differ):
         none = np.zeros(0, dtype=np.int64)
         return OwnChanges(none, np.zeros((0, len(MOVEMENTS)), dtype=bool), world_deltas(old[none], new[none]), none)
-    kinds = movement_kinds(world_deltas(old[differ], new[differ]), tol)
-    moved = differ[kinds.any(axis=1)]
+    moved = differ[beyond(old[differ], new[differ], tol)]
     carried = np.zeros(len(moved), dtype=bool)
     keep = same_parent[moved]
     if keep.any():
         rows = moved[keep]
         with np.errstate(all="ignore"):
             expected = local_from_world(old[rows], old_parent(rows)) @ new_parent(rows)
-        carried[keep] = ~movement_kinds(world_deltas(expected, new[rows]), tol).any(axis=1)
+        carried[keep] = ~beyond(expected, new[rows], tol)
     own_mask = np.zeros(len(old), dtype=bool)
     own_mask[moved[~carried]] = True
     followers = moved[carried]
-    owner = nearest_marked(tree, own_mask)[followers]
-    own_mask[followers[owner < 0]] = True  # moved with nothing that changed of its own: its own change
+    owner = nearest_marked(tree, own_mask)[followers]  # -1: carried by a parent outside the batch
     rows = np.flatnonzero(own_mask)
     counts = np.bincount(owner[owner >= 0], minlength=len(old))[rows]
     deltas = world_deltas(old[rows], new[rows])

@@ -33,7 +33,7 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 
 import numpy as np
-from pxr import Usd, UsdGeom, UsdSkel
+from pxr import Usd, UsdGeom, UsdSkel, Vt
 
 from usd_xform.read import open_stage, read_instancers, read_skeletons, read_stage
 from usd_xform.read.opening import captured_diagnostics, token_strings
@@ -131,7 +131,8 @@ class Side:
     world : ndarray, shape (N, 4, 4)
         Worlds at the default time (at the one time asked for with ``times=[T]``).
     orders : list of (str or None)
-        Each prim's ``xformOpOrder`` tokens joined by ", " (None where not authored).
+        Each prim's ``xformOpOrder`` tokens joined by ", " (None where not authored;
+        a token holding ", " itself reads as two, which a comparison does not mind).
     own_times : ndarray, shape (T,)
         The side's own sample times (xform ops, skeleton animations, instancer arrays).
     times : ndarray, shape (E,)
@@ -238,8 +239,11 @@ def _op_orders(prims: list[Usd.Prim], start: int, stop: int) -> list[str | None]
     orders = []
     with captured_diagnostics():
         for prim in prims[start:stop]:
-            tokens = token_strings(prim.GetAttribute("xformOpOrder").Get())
-            orders.append(None if tokens is None else ", ".join(tokens))
+            value = prim.GetAttribute("xformOpOrder").Get()
+            try:
+                orders.append(str(value)[1:-1] if isinstance(value, Vt.TokenArray) else None)  # "[a, b]": one call
+            except UnicodeDecodeError:  # a corrupt file's token that is not UTF-8
+                orders.append(", ".join(token_strings(value)))
     return orders
 
 
