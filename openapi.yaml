@@ -297,15 +297,138 @@ paths:
       security:
       - bearer: []
       - {}
+  /v1/diff:
+    post:
+      tags:
+      - diff
+      summary: What moved between two versions of an asset
+      description: 'The report of `usd-xform diff OLD NEW --format json`: every prim, skeleton joint (bind,
+        rest, animation) and PointInstancer instance whose world transform changed of its own (with `descendants`,
+        what moved with it), at the default time and every time sample of either version; `restacked`
+        op stacks as information.  `report.changed` is the command''s exit code 1.  With `format=html`,
+        the report page (`X-Usd-Xform-Failed: true` when something changed).'
+      operationId: diff-diff
+      parameters:
+      - name: format
+        in: query
+        required: false
+        schema:
+          enum:
+          - json
+          - html
+          type: string
+          description: '`html`: answer with the report as one self-contained HTML page (text/html) instead
+            of JSON; a layer produced must then go to `output.path`'
+          default: json
+          title: Format
+        description: '`html`: answer with the report as one self-contained HTML page (text/html) instead
+          of JSON; a layer produced must then go to `output.path`'
+      responses:
+        '200':
+          description: 'the report of `usd-xform diff --format json` in `report` (`file`: the old version);
+            with `format=html` the report page'
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/OperationResponse'
+            text/html:
+              schema:
+                type: string
+        '400':
+          description: options that do not make sense together
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/ErrorBody'
+        '401':
+          description: missing or invalid bearer token (when USD_XFORM_TOKENS is set)
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/ErrorBody'
+        '403':
+          description: a path, or a dependency of the input, outside the asset roots / the upload
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/ErrorBody'
+        '404':
+          description: no such file under the asset roots
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/ErrorBody'
+        '413':
+          description: upload larger than USD_XFORM_MAX_UPLOAD_BYTES, JSON larger than USD_XFORM_MAX_JSON_BYTES
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/ErrorBody'
+        '415':
+          description: not a USD file, or neither multipart nor JSON
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/ErrorBody'
+        '422':
+          description: unreadable or malformed input, a missing field, a worker that crashed on the input
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/ErrorBody'
+        '503':
+          description: every worker busy and the queue full
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/ErrorBody'
+        '504':
+          description: the request ran past its timeout (its worker was replaced)
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/ErrorBody'
+      requestBody:
+        required: true
+        content:
+          application/json:
+            schema:
+              $ref: '#/components/schemas/DiffRequest'
+          multipart/form-data:
+            schema:
+              type: object
+              required:
+              - old
+              - new
+              properties:
+                old:
+                  type: string
+                  format: binary
+                  description: the old version (.usda/.usdc/.usdz/.usd)
+                new:
+                  type: string
+                  format: binary
+                  description: the new version (.usda/.usdc/.usdz/.usd)
+                options:
+                  type: string
+                  description: 'JSON object: DiffOptions'
+                  contentMediaType: application/json
+            encoding:
+              options:
+                contentType: application/json
+      security:
+      - bearer: []
+      - {}
   /v1/jobs:
     post:
       tags:
       - jobs
       summary: Queue an operation as a job
-      description: 'The operation (`check`, `mirror`, `rewrite`, `decompose`) with its input and options,
-        as JSON (`operation`, `path` under the asset roots, `options`; for `check` the path may be a directory:
-        every USD file below it) or as a multipart form (`operation`, `file`, `options`). Answers 202
-        with the job and `Location: /v1/jobs/{id}`; the job runs in a worker under USD_XFORM_JOB_TIMEOUT
+      description: 'The operation (`check`, `mirror`, `rewrite`, `decompose`, `diff`) with its input and
+        options, as JSON (`operation`, `path` under the asset roots, `options`; for `check` the path may
+        be a directory: every USD file below it) or as a multipart form (`operation`, `file`, `options`);
+        a `diff` names its two versions in `old` and `new` instead (paths, or the form''s two files).
+        Answers 202 with the job and `Location: /v1/jobs/{id}`; the job runs in a worker under USD_XFORM_JOB_TIMEOUT
         (per file) and survives a restart of the service.'
       operationId: jobs-submit_job
       responses:
@@ -395,6 +518,7 @@ paths:
                   - mirror
                   - rewrite
                   - decompose
+                  - diff
                   description: the operation to run
                 file:
                   type: string
@@ -402,8 +526,8 @@ paths:
                   description: a .usda/.usdc/.usdz/.usd file
                 options:
                   type: string
-                  description: 'JSON object: the operation''s options (CheckOptions, MirrorOptions, RewriteOptions
-                    or DecomposeOptions)'
+                  description: 'JSON object: the operation''s options (CheckOptions, MirrorOptions, RewriteOptions,
+                    DecomposeOptions or DiffOptions)'
                   contentMediaType: application/json
             encoding:
               options:
@@ -978,6 +1102,7 @@ components:
           - mirror
           - rewrite
           - decompose
+          - diff
           title: Operation
         file:
           type: string
@@ -1552,7 +1677,8 @@ components:
       additionalProperties: false
       description: |-
         ``POST /v1/jobs`` as JSON: an operation on a file under the asset roots (for
-        ``check``, also a directory: every USD file below it).
+        ``check``, also a directory: every USD file below it); ``diff`` names its two files
+        in ``old`` and ``new`` instead of ``path``.
       examples:
       - operation: check
         options:
@@ -1563,13 +1689,34 @@ components:
           output:
             path: assets/rig.mirrored.usda
         path: assets/rig.usda
+      - new: assets/rig.v2.usda
+        old: assets/rig.v1.usda
+        operation: diff
       properties:
         path:
-          description: relative to an asset root, or absolute under one
+          anyOf:
+          - type: string
+          - type: 'null'
+          default: null
+          description: the input, relative to an asset root or absolute under one (every operation but
+            diff)
           examples:
           - assets/rig.usda
           title: Path
-          type: string
+        old:
+          anyOf:
+          - type: string
+          - type: 'null'
+          default: null
+          description: 'diff: the old version'
+          title: Old
+        new:
+          anyOf:
+          - type: string
+          - type: 'null'
+          default: null
+          description: 'diff: the new version'
+          title: New
         operation:
           description: 'what to run: the synchronous endpoint of that name'
           enum:
@@ -1577,6 +1724,7 @@ components:
           - mirror
           - rewrite
           - decompose
+          - diff
           title: Operation
           type: string
         options:
@@ -1586,11 +1734,11 @@ components:
           - $ref: '#/components/schemas/MirrorOptions'
           - $ref: '#/components/schemas/RewriteOptions'
           - $ref: '#/components/schemas/DecomposeOptions'
+          - $ref: '#/components/schemas/DiffOptions'
           description: the operation's options, as the synchronous endpoint takes them (without `path`)
           title: Options
           type: object
       required:
-      - path
       - operation
       title: JobRequest
       type: object

@@ -49,9 +49,11 @@ class Relabel:
     and replacing it there is replacing it in the string.
     """
 
-    def __init__(self, input_path: str | None, label: str = "", roots: Sequence[str] = ()) -> None:
+    def __init__(self, input_path: str | None, label: str = "", roots: Sequence[str] = (),
+                 others: Sequence[tuple[str, str]] = ()) -> None:
         prefixes = sorted((root.rstrip(os.sep) + os.sep for root in roots), key=len, reverse=True)
         pairs = [(input_path, label)] if input_path is not None else []
+        pairs += others  # more inputs (a diff's new version): (path, label)
         self._pairs = [*pairs, *((prefix, "") for prefix in prefixes)]
         self._json_pairs = [(_escaped(old), _escaped(new)) for old, new in self._pairs]
 

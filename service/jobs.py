@@ -54,6 +54,8 @@ from usd_xform.check.matrices import finding_matrices
 from usd_xform.check.options import CheckOptions, FixOptions
 from usd_xform.check.rules import ALL, all_rules, get_rule
 from usd_xform.decompose import decompose_stage
+from usd_xform.diff import DiffOptions, diff_files
+from usd_xform.diff.html import render_html as render_diff_html
 from usd_xform.errors import InputError, UsageError, UsdXformError
 from usd_xform.mirror.api import MirrorOptions, measure_file, mirror_file
 from usd_xform.mirror.html import render_html as render_mirror_html
@@ -94,7 +96,9 @@ def rules() -> list[dict[str, Any]]:
 
 
 def operation(job: Callable[..., dict]) -> Callable[..., dict]:
-    """Wrap ``job(input_path, label, options, output)`` as an operation job.
+    """Wrap ``job(input_path, label, options, output)`` as an operation job (a job of two
+    inputs, diff, is also given ``other=`` the second's path: ``other_path`` and
+    ``other_label`` are vetted and relabelled as the first).
 
     The wrapper vets the input's dependencies (keeping the opened layers alive
     while the job composes and the report is rendered), drops the service-only
@@ -109,18 +113,22 @@ def operation(job: Callable[..., dict]) -> Callable[..., dict]:
 
     @functools.wraps(job)
     def run(input_path: str, label: str, roots: Sequence[str], options: dict, output: dict | None = None,
-            page: str = "json", report_file: str | None = None) -> dict:
+            page: str = "json", report_file: str | None = None, other_path: str | None = None,
+            other_label: str | None = None) -> dict:
         timing: dict[str, float] = {}
-        relabel = Relabel(input_path, label, roots)
+        inputs = [(input_path, label)] + ([(other_path, other_label)] if other_path is not None else [])
+        relabel = Relabel(input_path, label, roots, inputs[1:])
         options = {k: v for k, v in options.items() if k not in _SERVICE_FIELDS}
+        more = {"other": other_path} if other_path is not None else {}
         with answers.timing(timing, "worker"):
             try:
-                if not is_inside(input_path, roots):  # a directory check's file may be a symlink
-                    raise PathRefused(f"{label}: a symlink leads outside the allowed roots")
+                for path, name in inputs:
+                    if not is_inside(path, roots):  # a directory check's file may be a symlink
+                        raise PathRefused(f"{name}: a symlink leads outside the allowed roots")
                 with answers.timing(timing, "vet"):
-                    layers = vet_dependencies(input_path, roots, label)
+                    layers = [layer for path, name in inputs for layer in vet_dependencies(path, roots, name)]
                 with answers.timing(timing, job.__name__):
-                    result = job(input_path, label, options, output)
+                    result = job(input_path, label, options, output, **more)
             except UsdXformError as exc:
                 exc.args = (relabel.text(str(exc)),)
                 if isinstance(getattr(exc, "details", None), dict):
@@ -266,6 +274,15 @@ def rewrite(input_path: str, label: str, options: dict, output: dict) -> dict:
     return {"report": report, "written": True}
 
 
+@operation
+def diff(input_path: str, label: str, options: dict, output: dict | None, other: str) -> dict:
+    """``usd-xform diff`` of ``input_path`` (the old version) and ``other`` (the new): the
+    report (read in this worker, both versions one after the other), and ``failed``:
+    something changed (the command's exit code 1)."""
+    report = diff_files(input_path, other, DiffOptions(**options), isolated=False)
+    return {"report": report, "failed": report.changed}
+
+
 @dataclass(frozen=True)
 class _Renderer:
     """How an operation's report is answered: ``json(report, relabel)``, its JSON text
@@ -305,6 +322,7 @@ _RENDER: dict[str, _Renderer] = {
     "decompose": _Renderer(lambda records, relabel: relabel.json(to_json(records).decode())),
     "mirror": _Renderer(_model_json, {"html": lambda report, files: render_mirror_html(report)}),
     "rewrite": _Renderer(_model_json, {"html": lambda report, files: render_rewrite_html(report)}),
+    "diff": _Renderer(_model_json, {"html": lambda report, files: render_diff_html(report)}),
 }
 
 

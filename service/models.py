@@ -16,9 +16,16 @@ from datetime import datetime
 from enum import Enum
 from typing import Any, Literal
 
-from pydantic import BaseModel, ConfigDict, Field
+from pydantic import BaseModel, ConfigDict, Field, model_validator
 
-from usd_xform.conventions import QUATERNION_TOLERANCE, SHEAR_TOLERANCE_DEG, SINGULAR_TOLERANCE, RotationOrder
+from usd_xform.conventions import (
+    DIFF_ANGLE_TOLERANCE,
+    DIFF_SCALE_TOLERANCE,
+    QUATERNION_TOLERANCE,
+    SHEAR_TOLERANCE_DEG,
+    SINGULAR_TOLERANCE,
+    RotationOrder,
+)
 
 
 class OutputFormat(str, Enum):
@@ -213,6 +220,30 @@ class RewriteRequest(RewriteOptions, PathInput):
     )
 
 
+class DiffOptions(OperationOptions):
+    """The ``usd-xform diff`` flags."""
+
+    model_config = ConfigDict(extra="forbid", json_schema_extra={"examples": [{"time": 12, "angle_tolerance": 0.01}]})
+
+    time: float | None = Field(default=None, description="compare at this time only (default: the default time and "
+                               "every time sample of either version)")
+    position_tolerance: float | None = Field(
+        default=None, ge=0, description="stage units (default: 1e-6 times the scene size, the largest extent of the "
+        "prims' world translations of both versions)")
+    angle_tolerance: float = Field(default=DIFF_ANGLE_TOLERANCE, ge=0, description="degrees")
+    scale_tolerance: float = Field(default=DIFF_SCALE_TOLERANCE, ge=0, description="relative (scale factors, shear)")
+
+
+class DiffRequest(DiffOptions):
+    """``POST /v1/diff`` as JSON: two files under the asset roots."""
+
+    model_config = ConfigDict(
+        extra="forbid", json_schema_extra={"examples": [{"old": "assets/rig.v1.usda", "new": "assets/rig.v2.usdc"}]})
+
+    old: str = Field(description="the old version, relative to an asset root or absolute under one")
+    new: str = Field(description="the new version, relative to an asset root or absolute under one")
+
+
 class OperationResponse(BaseModel):
     """The answer of an operation: the CLI's JSON report, and the resulting layer if any."""
 
@@ -231,13 +262,15 @@ JOB_OPTIONS: dict[str, type[OperationOptions]] = {
     "mirror": MirrorOptions,
     "rewrite": RewriteOptions,
     "decompose": DecomposeOptions,
+    "diff": DiffOptions,
 }
-JobOperation = Literal["check", "mirror", "rewrite", "decompose"]
+JobOperation = Literal["check", "mirror", "rewrite", "decompose", "diff"]
 
 
-class JobRequest(PathInput):
+class JobRequest(BaseModel):
     """``POST /v1/jobs`` as JSON: an operation on a file under the asset roots (for
-    ``check``, also a directory: every USD file below it)."""
+    ``check``, also a directory: every USD file below it); ``diff`` names its two files
+    in ``old`` and ``new`` instead of ``path``."""
 
     model_config = ConfigDict(
         extra="forbid",
@@ -245,16 +278,31 @@ class JobRequest(PathInput):
             "examples": [
                 {"operation": "check", "path": "library/props", "options": {"fail_on": "warning"}},
                 {"operation": "mirror", "path": "assets/rig.usda", "options": {"output": {"path": "assets/rig.mirrored.usda"}}},
+                {"operation": "diff", "old": "assets/rig.v1.usda", "new": "assets/rig.v2.usda"},
             ]
         },
     )
 
+    path: str | None = Field(default=None, description="the input, relative to an asset root or absolute under one "
+                             "(every operation but diff)", examples=["assets/rig.usda"])
+    old: str | None = Field(default=None, description="diff: the old version")
+    new: str | None = Field(default=None, description="diff: the new version")
     operation: JobOperation = Field(description="what to run: the synchronous endpoint of that name")
     options: dict[str, Any] = Field(
         default_factory=dict,
         description="the operation's options, as the synchronous endpoint takes them (without `path`)",
         json_schema_extra={"anyOf": [{"$ref": f"#/components/schemas/{model.__name__}"} for model in JOB_OPTIONS.values()]},
     )
+
+
+    @model_validator(mode="after")
+    def _inputs(self) -> "JobRequest":
+        if self.operation == "diff":
+            if self.old is None or self.new is None or self.path is not None:
+                raise ValueError("a diff job names its two files in 'old' and 'new' (not 'path')")
+        elif self.path is None or self.old is not None or self.new is not None:
+            raise ValueError(f"a {self.operation} job names its input in 'path' ('old' and 'new' are diff's)")
+        return self
 
 
 class JobProgress(BaseModel):

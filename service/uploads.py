@@ -30,11 +30,13 @@ _UNSAFE = re.compile(r"[^A-Za-z0-9._-]+")
 
 @dataclass
 class Upload:
-    """What a form carried: the saved file, its name as sent, and its text fields."""
+    """What a form carried: the saved file, its name as sent, and its text fields
+    (``files``: every file field's saved path and name as sent, for a form of several)."""
 
     path: Path
     filename: str
     fields: dict[str, str] = field(default_factory=dict)
+    files: dict[str, tuple[Path, str]] = field(default_factory=dict)
 
     @property
     def options(self) -> str | None:
@@ -67,12 +69,16 @@ class _Part:
 
 
 async def receive_upload(
-    request: Request, directory: Path, max_bytes: int, max_options: int, fields: tuple[str, ...] = ("options",)
+    request: Request, directory: Path, max_bytes: int, max_options: int, fields: tuple[str, ...] = ("options",),
+    files: tuple[str, ...] = ("file",), required: tuple[str, ...] | None = None,
 ) -> Upload:
     """Stream the form of ``request`` into ``directory`` and return what it held.
 
-    ``fields`` are the text fields the form may have besides ``file``;
-    ``max_bytes`` bounds the file, ``max_options`` each text field.
+    ``fields`` are the text fields the form may have besides the file fields ``files``
+    (those of ``required``, default all, must be there; the first sent is
+    :attr:`Upload.path`; ``file`` is saved in ``directory``, any other in its own folder
+    there, as two may have the same name); ``max_bytes`` bounds the files together,
+    ``max_options`` each text field.
 
     Raises
     ------
@@ -91,7 +97,7 @@ async def receive_upload(
     if declared and declared.isdigit() and int(declared) > max_bytes + max_options + _FORM_OVERHEAD:
         raise UploadTooLarge(f"upload of {int(declared)} bytes exceeds the limit of {max_bytes} bytes")
 
-    state = _FormState(directory, max_bytes, max_options, fields)
+    state = _FormState(directory, max_bytes, max_options, fields, files)
     parser = MultipartParser(boundary, state.callbacks())
     try:
         async for chunk in request.stream():
@@ -103,17 +109,23 @@ async def receive_upload(
         raise RequestInvalid("the client disconnected during the upload") from None
     finally:
         state.close()
-    if state.upload_path is None:
-        raise RequestInvalid("the form has no 'file' field (the USD file to process)")
+    missing = [name for name in (files if required is None else required) if name not in state.files]
+    if missing or not state.files:
+        what = "the USD file to process" if files == ("file",) else "a USD file"
+        raise RequestInvalid(f"the form has no '{(missing or files)[0]}' field ({what})")
     texts = {name: value.decode("utf-8", "replace") for name, value in state.fields.items()}
-    return Upload(path=state.upload_path, filename=state.filename, fields=texts)
+    path, filename = next(iter(state.files.values()))
+    return Upload(path=path, filename=filename, fields=texts, files=dict(state.files))
 
 
 class _FormState:
     """Callbacks of the streaming parser: route each part's bytes where they belong."""
 
-    def __init__(self, directory: Path, max_bytes: int, max_options: int, fields: tuple[str, ...]) -> None:
+    def __init__(self, directory: Path, max_bytes: int, max_options: int, fields: tuple[str, ...],
+                 files: tuple[str, ...] = ("file",)) -> None:
         self.directory = directory
+        self.file_fields = files
+        self.files: dict[str, tuple[Path, str]] = {}
         self.max_bytes = max_bytes
         self.max_options = max_options
         self.allowed = fields
@@ -122,8 +134,6 @@ class _FormState:
         self.header_value = b""
         self.sink: BinaryIO | None = None
         self.size = 0
-        self.upload_path: Path | None = None
-        self.filename = ""
         self.fields: dict[str, bytearray] = {}
 
     def callbacks(self) -> dict:
@@ -152,33 +162,37 @@ class _FormState:
         self.part.name = params.get(b"name", b"").decode("utf-8", "replace")
         filename = params.get(b"filename")
         self.part.filename = filename.decode("utf-8", "replace") if filename is not None else None
-        if self.part.name == "file":
-            if self.upload_path is not None:
-                raise RequestInvalid("the form has more than one 'file' field; send one file per request")
-            self._open_file(self.part.filename or "")
+        if self.part.name in self.file_fields:
+            if self.part.name in self.files:
+                raise RequestInvalid(f"the form has more than one '{self.part.name}' field; send one file per field")
+            self._open_file(self.part.name, self.part.filename or "")
         elif self.part.name in self.allowed:
             if self.part.name in self.fields:
                 raise RequestInvalid(f"the form has more than one '{self.part.name}' field")
             self.fields[self.part.name] = bytearray()
         else:
-            *others, last = [f"'{name}'" for name in ("file", *self.allowed)]
+            *others, last = [f"'{name}'" for name in (*self.file_fields, *self.allowed)]
             expected = f"{', '.join(others)} and {last}" if others else last
             raise RequestInvalid(f"unknown form field '{self.part.name}' (expected {expected})")
 
-    def _open_file(self, filename: str) -> None:
+    def _open_file(self, name: str, filename: str) -> None:
         if not filename:
-            raise RequestInvalid("the 'file' field has no file name; send it as a file upload")
+            raise RequestInvalid(f"the '{name}' field has no file name; send it as a file upload")
         if usd_suffix(filename) is None:
             raise UnsupportedMediaType(f"{filename}: not a USD file (expected one of {', '.join(USD_SUFFIXES)})")
-        self.filename = filename
-        self.upload_path = self.directory / safe_filename(filename)
-        self.sink = open(self.upload_path, "wb")  # noqa: SIM115 - closed in _part_end / close
+        folder = self.directory
+        if name != "file":  # a form of several files (old, new): a folder each, as they may have the same name
+            folder = self.directory / name
+            folder.mkdir()
+        path = folder / safe_filename(filename)
+        self.files[name] = (path, filename)
+        self.sink = open(path, "wb")  # noqa: SIM115 - closed in _part_end / close
 
     def _part_data(self, data: bytes, start: int, end: int) -> None:
         if self.sink is not None:
             self.size += end - start
             if self.size > self.max_bytes:
-                raise UploadTooLarge(f"{self.filename}: upload exceeds the limit of {self.max_bytes} bytes")
+                raise UploadTooLarge(f"{self.files[self.part.name][1]}: upload exceeds the limit of {self.max_bytes} bytes")
             self.sink.write(data[start:end])
         elif self.part.name in self.fields:
             value = self.fields[self.part.name]

@@ -63,3 +63,8 @@ SHEAR_TOLERANCE_DEG = 1e-3
 SINGULAR_TOLERANCE = 1e-9
 #: | |q| - 1 | above this counts as a non-unit quaternion.
 QUATERNION_TOLERANCE = 1e-4
+#: ``diff``: a position change counts beyond this fraction of the scene size (its default),
+#: a rotation beyond this many degrees, a scale factor or shear term beyond this (relative).
+DIFF_POSITION_TOLERANCE = 1e-6
+DIFF_ANGLE_TOLERANCE = 1e-4
+DIFF_SCALE_TOLERANCE = 1e-6

@@ -92,15 +92,20 @@ class StagedInput:
     uploaded: bool
     #: Seconds per part of the request (``upload``, then the worker's parts): ``Server-Timing``.
     timing: dict[str, float] = field(default_factory=dict)
+    #: A second input (a diff's new version; ``path`` is the old one): its path and label.
+    other: tuple[Path, str] | None = None
 
     def job_args(self) -> dict[str, Any]:
-        """The arguments every job of :mod:`service.jobs` takes."""
-        return {
+        """The arguments every job of :mod:`service.jobs` takes (and the second input's)."""
+        args = {
             "input_path": str(self.path),
             "label": self.label,
             "roots": self.roots,
             "options": self.options.model_dump(mode="json"),
         }
+        if self.other is not None:
+            args["other_path"], args["other_label"] = str(self.other[0]), self.other[1]
+        return args
 
 
 def staged_input(options_model: type[BaseModel], request_model: type[BaseModel]) -> Callable:
@@ -114,6 +119,44 @@ def staged_input(options_model: type[BaseModel], request_model: type[BaseModel])
             shutil.rmtree(workdir, ignore_errors=True)
 
     return dependency
+
+
+#: The file fields of a form with two inputs (a diff: the old and the new version).
+PAIR_FIELDS = ("old", "new")
+
+
+def staged_pair(options_model: type[BaseModel], request_model: type[BaseModel]) -> Callable:
+    """A dependency reading two inputs (:data:`PAIR_FIELDS`) and ``options_model`` from a
+    form, or ``request_model`` (with ``old`` and ``new`` paths under the asset roots) from JSON."""
+
+    async def dependency(request: Request, settings: SettingsDep) -> AsyncIterator[StagedInput]:
+        workdir = Path(tempfile.mkdtemp(prefix="usd-xform-", dir=settings.tmp_dir))
+        try:
+            if _is_multipart(request):
+                parts: dict[str, float] = {}
+                with timing(parts, "upload"):
+                    upload, upload_dir = await _receive(request, settings, workdir, ("options",), PAIR_FIELDS)
+                yield _uploaded_pair(upload, upload_dir, workdir, _validate(options_model, upload.options or "{}", "options"),
+                                     parts)
+            else:
+                parsed = _validate(request_model, await _read_body(request, settings.max_json_bytes) or b"{}", "body")
+                yield _path_pair(parsed.old, parsed.new, settings, workdir,
+                                 options_model.model_validate(parsed.model_dump(exclude=set(PAIR_FIELDS))))
+        finally:
+            shutil.rmtree(workdir, ignore_errors=True)
+
+    return dependency
+
+
+def _uploaded_pair(upload, upload_dir: Path, workdir: Path, options: Any, parts: dict | None = None) -> StagedInput:
+    (old, old_name), new = upload.files["old"], upload.files["new"]
+    return StagedInput(old, old_name, [str(upload_dir)], workdir, options, uploaded=True, timing=parts or {}, other=new)
+
+
+def _path_pair(old: str, new: str, settings: Settings, workdir: Path, options: Any) -> StagedInput:
+    staged = _path_input(resolve_input(old, settings.asset_roots), old, settings, workdir, options)
+    staged.other = (resolve_input(new, settings.asset_roots), new)
+    return staged
 
 
 async def _stage(
@@ -146,6 +189,10 @@ class StagedJob:
     directory: bool
 
 
+#: The file fields of a job's form: ``file``, or a diff's :data:`PAIR_FIELDS`.
+_JOB_FILES = ("file", *PAIR_FIELDS)
+
+
 async def stage_job(request: Request, settings: Settings, directory: Path) -> StagedJob:
     """The input of ``POST /v1/jobs``: an upload (fields ``operation``, ``file``,
     ``options``) kept in ``directory/in``, or a JSON :class:`JobRequest` naming a
@@ -153,13 +200,20 @@ async def stage_job(request: Request, settings: Settings, directory: Path) -> St
     directory (where a path input's resulting layer goes) is ``directory/out``."""
     workdir = directory / OUTPUT_DIR
     if _is_multipart(request):
-        upload, upload_dir = await _receive(request, settings, directory, ("operation", "options"))
+        upload, upload_dir = await _receive(request, settings, directory, ("operation", "options"), _JOB_FILES, required=())
         operation = _job_operation(upload.fields.get("operation"))
+        wanted = PAIR_FIELDS if operation == "diff" else ("file",)
+        if set(upload.files) != set(wanted):
+            raise RequestInvalid(f"a {operation} job's form sends its input in {' and '.join(map(repr, wanted))}")
         options = _validate(JOB_OPTIONS[operation], upload.options or "{}", "options")
+        if operation == "diff":
+            return StagedJob(operation, _uploaded_pair(upload, upload_dir, workdir, options), directory=False)
         staged = StagedInput(upload.path, upload.filename, [str(upload_dir)], workdir, options, uploaded=True)
         return StagedJob(operation, staged, directory=False)
     parsed: JobRequest = _validate(JobRequest, await _read_body(request, settings.max_json_bytes) or b"{}", "body")
     options = _validate(JOB_OPTIONS[parsed.operation], parsed.options, "options")
+    if parsed.operation == "diff":
+        return StagedJob(parsed.operation, _path_pair(parsed.old, parsed.new, settings, workdir, options), directory=False)
     path = resolve_input(parsed.path, settings.asset_roots, directories=True)
     whole_directory = path.is_dir()
     if whole_directory and parsed.operation != "check":
@@ -187,11 +241,14 @@ def _is_multipart(request: Request) -> bool:
     return content_type == "multipart/form-data"
 
 
-async def _receive(request: Request, settings: Settings, workdir: Path, fields: tuple[str, ...]):
-    """The form's upload, streamed into ``workdir/in``, and that directory."""
+async def _receive(request: Request, settings: Settings, workdir: Path, fields: tuple[str, ...],
+                   files: tuple[str, ...] = ("file",), required: tuple[str, ...] | None = None):
+    """The form's upload (its file fields ``files``, ``required`` of them: default all),
+    streamed into ``workdir/in``, and that directory."""
     upload_dir = workdir / UPLOAD_DIR
     upload_dir.mkdir()
-    upload = await receive_upload(request, upload_dir, settings.max_upload_bytes, settings.max_json_bytes, fields)
+    upload = await receive_upload(request, upload_dir, settings.max_upload_bytes, settings.max_json_bytes, fields, files,
+                                  required)
     return upload, upload_dir
 
 

@@ -6,11 +6,12 @@ from fastapi import APIRouter, Depends
 from fastapi.routing import APIRoute
 
 from service.api.deps import require_token
-from service.api.routes import check, decompose, jobs, mirror, rewrite, rules
+from service.api.routes import check, decompose, diff, jobs, mirror, rewrite, rules
 
 api_router = APIRouter(prefix="/v1", dependencies=[Depends(require_token)])
 api_router.include_router(check.router)
 api_router.include_router(decompose.router)
+api_router.include_router(diff.router)
 api_router.include_router(jobs.router)
 api_router.include_router(mirror.router)
 api_router.include_router(rewrite.router)

@@ -228,7 +228,7 @@ async def run_layer_job(
     and answer with :func:`respond` (``model``'s JSON); without ``writes``, ``download`` is
     refused.  With ``report_format`` ``html`` (or ``text``) the answer is that report page
     (rendered in the worker, :func:`service.jobs.operation`)."""
-    spec = staged.options.output
+    spec = getattr(staged.options, "output", None)  # diff's options have none: it writes no layer
     page = None if report_format == "json" else report_format
     refuse_page_without_path(page, writes, spec, download)
     if writes:

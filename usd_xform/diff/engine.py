@@ -28,6 +28,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from usd_xform.conventions import DIFF_ANGLE_TOLERANCE, DIFF_POSITION_TOLERANCE, DIFF_SCALE_TOLERANCE
 from usd_xform.diff.compare import KINDS, MOVEMENTS, OwnChanges, Tolerances, nearest_marked, own_changes
 from usd_xform.diff.report import Change, Compared, Delta, DiffReport, Restacked
 from usd_xform.diff.report import Tolerances as ReportTolerances
@@ -38,10 +39,10 @@ from usd_xform.isolation import IsolatedPool, Limits
 __all__ = ["ANGLE_TOLERANCE", "DiffOptions", "POSITION_TOLERANCE", "SCALE_TOLERANCE", "diff_files", "diff_sides",
            "read_sides", "scene_size"]
 
-#: Default tolerances: position relative to the scene size, degrees, relative scale.
-POSITION_TOLERANCE = 1e-6
-ANGLE_TOLERANCE = 1e-4
-SCALE_TOLERANCE = 1e-6
+#: Default tolerances (:mod:`usd_xform.conventions`): position relative to the scene size, degrees, relative scale.
+POSITION_TOLERANCE = DIFF_POSITION_TOLERANCE
+ANGLE_TOLERANCE = DIFF_ANGLE_TOLERANCE
+SCALE_TOLERANCE = DIFF_SCALE_TOLERANCE
 
 _POSES = {None: 0, "bind": 1, "rest": 2, "animation": 3}
 

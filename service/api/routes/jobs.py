@@ -55,9 +55,10 @@ _JOB_ERRORS: dict[int | str, dict[str, Any]] = {
     status_code=202,
     response_model=Job,
     summary="Queue an operation as a job",
-    description="The operation (`check`, `mirror`, `rewrite`, `decompose`) with its input and options, "
+    description="The operation (`check`, `mirror`, `rewrite`, `decompose`, `diff`) with its input and options, "
     "as JSON (`operation`, `path` under the asset roots, `options`; for `check` the path may be a "
-    "directory: every USD file below it) or as a multipart form (`operation`, `file`, `options`). "
+    "directory: every USD file below it) or as a multipart form (`operation`, `file`, `options`); a `diff` "
+    "names its two versions in `old` and `new` instead (paths, or the form's two files). "
     "Answers 202 with the job and `Location: /v1/jobs/{id}`; the job runs in a worker under "
     "USD_XFORM_JOB_TIMEOUT (per file) and survives a restart of the service.",
     responses={
@@ -65,7 +66,7 @@ _JOB_ERRORS: dict[int | str, dict[str, Any]] = {
         429: {"model": ErrorBody, "description": "the token has USD_XFORM_MAX_JOBS_PER_TOKEN unfinished jobs"},
     },
     openapi_extra=request_body(
-        "the operation's options (CheckOptions, MirrorOptions, RewriteOptions or DecomposeOptions)",
+        "the operation's options (CheckOptions, MirrorOptions, RewriteOptions, DecomposeOptions or DiffOptions)",
         JobRequest,
         {"operation": {"type": "string", "enum": list(JOB_OPTIONS), "description": "the operation to run"}},
     ),
