@@ -220,17 +220,14 @@ def read_side(file: str, times: list[float] | None = None, extra: list[float] = 
     affected = np.arange(len(xforms)) if times is not None else xforms.affected
     timed = {t: xforms.world_of(affected, t) for t in evaluated.tolist()}
     world = xforms.world(None) if times is None else timed[evaluated[0]]
-    rows = {path: i for i, path in zip(range(len(xforms)), xforms.paths) if path in _wanted(skeletons, instancers)}
+    wanted = {s.path for s in skeletons} | {i.path for i in instancers}
+    rows = {path: i for i, path in enumerate(xforms.paths) if path in wanted} if wanted else {}
     return Side(
         file=file, paths=xforms.paths, parent=xforms.parent_index, resets=xforms.resets, world=np.asarray(world),
         orders=orders, own_times=own, times=evaluated, affected=affected, timed=timed,
         skeletons=[_skeleton_side(stage, s, rows[s.path], evaluated) for s in skeletons],
         instancers=[_instancer_side(i, rows[i.path], evaluated, times is not None) for i in instancers],
     )
-
-
-def _wanted(skeletons, instancers) -> set[str]:
-    return {s.path for s in skeletons} | {i.path for i in instancers}
 
 
 def _op_orders(prims: list[Usd.Prim], start: int, stop: int) -> list[str | None]:
