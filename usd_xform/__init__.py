@@ -7,7 +7,7 @@ The names below are the stable entry points; each is imported on first use, so t
 ``import usd_xform`` (and :mod:`usd_xform.errors`, which the HTTP server imports) loads
 neither usd-core nor numpy.  The layers themselves are :mod:`usd_xform.xmath` (batched
 numpy), :mod:`usd_xform.read`, :mod:`usd_xform.edits`, :mod:`usd_xform.check`,
-:mod:`usd_xform.rewrite` and :mod:`usd_xform.mirror`.
+:mod:`usd_xform.rewrite`, :mod:`usd_xform.mirror` and :mod:`usd_xform.diff`.
 """
 
 from __future__ import annotations
@@ -42,6 +42,8 @@ _EXPORTS = {
     "mirror_file": "usd_xform.mirror",
     "measure_file": "usd_xform.mirror",
     "decompose_stage": "usd_xform.decompose",
+    "DiffOptions": "usd_xform.diff",
+    "diff_files": "usd_xform.diff",
 }
 
 __all__ = ["__version__", *_EXPORTS]

@@ -8,17 +8,16 @@ import sys
 
 import pytest
 
-from tests.conftest import CORPUS, corpus_files
+from tests.conftest import corpus_files, corpus_params
 
 from usd_xform.diff import DiffOptions, diff_files
 
 pytestmark = pytest.mark.corpus
 
 
-@pytest.mark.parametrize("relative", [str(p.relative_to(CORPUS)) for p in corpus_files()] or
-                         [pytest.param(None, marks=pytest.mark.skip(reason="corpus absent"))])
-def test_a_corpus_file_against_itself_changes_nothing(corpus, relative):
-    path = str(corpus / relative)
+@pytest.mark.parametrize("file", corpus_params())
+def test_a_corpus_file_against_itself_changes_nothing(corpus, file):
+    path = str(file)
     report = diff_files(path, path, DiffOptions(), isolated=False)
     assert not report.changed, report.changes[:3]
     assert report.changes == [] and report.restacked == []
