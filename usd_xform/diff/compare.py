@@ -108,21 +108,25 @@ def movement_kinds(d: Deltas, tol: Tolerances) -> np.ndarray:
         ], axis=-1)
 
 
-#: Margin of :func:`within_screen` below the tolerances (the 3x3 coupling of a row's
-#: step into the angle, scale and shear of a frame that is not far from orthogonal).
+#: Margin of :func:`within_screen` below the tolerances (the coupling of one entry's
+#: step into the angle, scale and shear terms of a Gram-Schmidt decomposition).
 _SCREEN_MARGIN = 8.0
 
 
 def within_screen(old: np.ndarray, new: np.ndarray, tol: Tolerances) -> np.ndarray:
     """(M,) bool: rows of ``new`` whose basis is surely within ``tol`` of ``old``'s
     without decomposing: no basis entry moved by more than the tolerances (angle in
-    radians, scale) over :data:`_SCREEN_MARGIN` times the shortest basis row, and the
-    same determinant sign.  Rows it does not vouch for are decomposed."""
+    radians, scale) over :data:`_SCREEN_MARGIN` times a lower bound of the old basis's
+    smallest singular value (``|det| / |A|_F^2``: small for a sheared or flat frame, whose
+    decomposition a small step moves most), and the same determinant sign.  Rows it
+    does not vouch for are decomposed."""
     a, b = old[:, :3, :3], new[:, :3, :3]
-    with np.errstate(invalid="ignore", over="ignore"):
+    with np.errstate(invalid="ignore", over="ignore", divide="ignore"):
         step = np.abs(b - a).max(axis=(1, 2)) * np.sqrt(3.0) * _SCREEN_MARGIN
-        bound = min(tol.scale, np.radians(tol.angle)) * np.linalg.norm(a, axis=-1).min(axis=-1)
-        return (step <= bound) & (np.sign(det3(a)) == np.sign(det3(b)))
+        det = det3(a)
+        smallest = np.abs(det) / np.einsum("kij,kij->k", a, a)
+        bound = min(tol.scale, np.radians(tol.angle)) * smallest
+        return (step <= bound) & (np.sign(det) == np.sign(det3(b)))
 
 
 def beyond(old: np.ndarray, new: np.ndarray, tol: Tolerances) -> np.ndarray:
