@@ -25,6 +25,23 @@ transforms does.  Each figure comes from a fresh process:
     python bench/bench_check.py                   # 100k Xforms, both stages
     python bench/bench_check.py --count 20000 --stages few
     python bench/bench_check.py --keep /tmp/stages --repeat 2
+
+``--rows``: the three ``check`` rows of the speed targets, each end to end (whole
+fresh processes, alternated with their floor, the median of ``--repeat`` runs, wall and
+CPU; see ``rows.py``):
+
+* small file: ``usd-xform check`` of a 10-prim usda (the pre-commit case) vs the naive
+  read as a script on it (target <= 1.5x), and ``usd-xform --version`` (target < 0.1 s);
+* clean: ``usd-xform check --format json --report FILE`` of the ``few`` stage vs
+  usd-core's UsdValidation running every validator it registers
+  (``ValidationRegistry.GetOrLoadAllValidators``) on the same file (target <= 1.0x);
+* flood: ``usd-xform check --format json --report FILE`` of the ``flood`` stage vs the
+  naive read script (target <= 1.2x).
+
+Bytecode of usd-xform is compiled first (``compileall``, as a wheel install does), so
+that neither side compiles sources where ``PYTHONDONTWRITEBYTECODE`` is set.
+
+    python bench/bench_check.py --rows --repeat 5 --keep /tmp/stages
 """
 
 from __future__ import annotations
@@ -41,6 +58,7 @@ from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 from bench_read import build, peak_rss_mb, run_phase_command  # noqa: E402  (shared)
+from rows import alternate_median, print_row, process_figures  # noqa: E402
 
 STAGES = ("flood", "few")
 
@@ -66,6 +84,22 @@ READING_PARTS = ("usd_xform.check.engine:open_stage", "usd_xform.check.engine:re
                  "usd_xform.read.xforms:StageXforms._discover_samples", "usd_xform.check.stacks:stack_groups",
                  "usd_xform.check.prototypes:repeated_rows", "usd_xform.read.composition:unresolved_layers",
                  "usd_xform.check.samples:local_rows", "usd_xform.check.samples:world_rows")
+
+
+#: usd-core's UsdValidation with every validator it registers, as a script.
+USDVALIDATION_ALL = """
+import sys
+from pxr import Usd, UsdValidation
+validators = UsdValidation.ValidationRegistry().GetOrLoadAllValidators()
+errors = UsdValidation.ValidationContext(validators).Validate(Usd.Stage.Open(sys.argv[1]))
+print(len(errors))
+"""
+
+#: The pre-commit case: ten Xforms with a translate and a rotate each.
+SMALL_FILE = "#usda 1.0\n" + "".join(
+    f'def Xform "P{i}"\n{{\n    double3 xformOp:translate = ({i}, 0, 0)\n'
+    f'    float3 xformOp:rotateXYZ = (0, {i * 7}, 0)\n'
+    '    uniform token[] xformOpOrder = ["xformOp:translate", "xformOp:rotateXYZ"]\n}\n' for i in range(10))
 
 
 def naive_read(path: str) -> int:
@@ -197,8 +231,46 @@ def report(name: str, r: dict) -> None:
           f"default / --jobs 1: {r['cli'] / r['cli-j1']:.2f}")
 
 
+def target_rows(folder: Path, count: int, repeat: int) -> None:
+    """The small-file, clean and flood rows (see the module docstring)."""
+    import compileall
+
+    import usd_xform
+
+    compileall.compile_dir(str(Path(usd_xform.__file__).parent), quiet=1)
+    cli = str(Path(sys.executable).with_name("usd-xform"))
+    small = folder / "small10.usda"
+    small.write_text(SMALL_FILE)
+    stages = {}
+    for name in ("few", "flood"):
+        stages[name] = folder / f"{name}_{count}.usdc"
+        if not stages[name].exists():
+            subprocess.run([sys.executable, __file__, "--build", str(stages[name]), str(count), name], check=True)
+    report = str(folder / "report.json")
+    print(f"usd-xform check rows; {default_jobs()} usable cores; median of {repeat} alternated runs; "
+          f"load {os.getloadavg()[0]:.1f}")
+    r = alternate_median({"version": lambda: process_figures([cli, "--version"]),
+                          "naive": lambda: process_figures([sys.executable, "-c", NAIVE, str(small)]),
+                          "check": lambda: process_figures([cli, "check", str(small)])}, repeat)
+    print(f"usd-xform --version: {r['version']['seconds']:.3f} s wall, {r['version']['cpu_seconds']:.3f} s CPU "
+          f"(target < 0.1 s)")
+    print_row("check of a 10-prim file vs the naive read script", r["check"], r["naive"], 1.5, "naive read")
+    print(f"  check - naive: {r['check']['seconds'] - r['naive']['seconds']:.3f} s wall (target <= 0.15 s)")
+    r = alternate_median({"usdval": lambda: process_figures([sys.executable, "-c", USDVALIDATION_ALL, str(stages["few"])]),
+                          "check": lambda: process_figures([cli, "check", str(stages["few"]), "--format", "json",
+                                                            "--report", report])}, repeat)
+    print_row(f"check --format json of the {count} clean (few) stage vs UsdValidation, every validator",
+              r["check"], r["usdval"], 1.0, "UsdValidation")
+    r = alternate_median({"naive": lambda: process_figures([sys.executable, "-c", NAIVE, str(stages["flood"])]),
+                          "check": lambda: process_figures([cli, "check", str(stages["flood"]), "--format", "json",
+                                                            "--report", report])}, repeat)
+    print_row(f"check --format json --report FILE of the {count} flood stage vs the naive read script",
+              r["check"], r["naive"], 1.2, "naive read")
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--rows", action="store_true", help="print the small-file, clean and flood target rows")
     parser.add_argument("--count", type=int, default=100_000, help="Xforms per stage (default 100000)")
     parser.add_argument("--stages", nargs="*", choices=STAGES, default=list(STAGES))
     parser.add_argument("--repeat", type=int, default=1, help="runs per figure; the best is reported (default 1)")
@@ -216,6 +288,9 @@ def main(argv: list[str] | None = None) -> int:
     with tempfile.TemporaryDirectory() as tmp:
         folder = Path(args.keep or tmp)
         folder.mkdir(parents=True, exist_ok=True)
+        if args.rows:
+            target_rows(folder, args.count, args.repeat)
+            return 0
         print(f"usd-xform check vs a naive read; {default_jobs()} usable cores; load {os.getloadavg()[0]:.1f}")
         for name in args.stages:
             path = folder / f"{name}_{args.count}.usdc"
