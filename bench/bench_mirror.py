@@ -242,6 +242,7 @@ def skeleton_phase(name: str, path: str, out_dir: str) -> dict:
     import numpy as np
     from pxr import Sdf, Usd, UsdSkel, Vt  # noqa: F401  (UsdSkel, Vt: loaded before the clock)
 
+    import usd_xform.edits  # noqa: F401  (the writer imports it on first use: loaded before the clock too)
     from usd_xform.mirror.api import MirrorOptions, mirror_file
 
     result: dict = {"phase": name}

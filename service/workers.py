@@ -46,6 +46,7 @@ from dataclasses import dataclass
 from multiprocessing.connection import Connection, wait
 from typing import Any
 
+from usd_xform.collector import collection_paused
 from usd_xform.isolation import WorkerProcess
 
 log = logging.getLogger("usd_xform.service.workers")
@@ -152,7 +153,8 @@ def answer(target: str, kwargs: dict, memory_limit: str) -> tuple:
     the limit a ``MemoryError`` exceeded).  What every executor's workers send back."""
     _after_reply.clear()  # an earlier job's, where no reply was sent since
     try:
-        return ("ok", _resolve(target)(**kwargs))
+        with collection_paused():  # the worker collects after the reply
+            return ("ok", _resolve(target)(**kwargs))
     except MemoryError:
         return ("error", "MemoryError", f"the job exceeded {memory_limit}", 422, None)
     except Exception as exc:  # noqa: BLE001 - every failure becomes an answer

@@ -22,8 +22,11 @@ arguments and results.  An exception raised by a job travels back and is raised 
 :meth:`Outcome.result` (with the worker's traceback as its cause).
 
 Each worker holds the next job while it runs one, so it never waits for the caller
-between jobs.  This module knows nothing of USD files (it only caps usd-core's thread
-pool in each worker): the check engine and the CLI decide what a job is.  (The HTTP service has its own asynchronous pool in ``service/workers.py``
+between jobs.  What a worker inherits from the caller is frozen out of its garbage
+collections (``gc.freeze``); a job runs with the cyclic collector paused
+(:mod:`usd_xform.collector`), and the worker collects once its answer is sent.  This
+module knows nothing of USD files (it only caps usd-core's thread pool in each
+worker): the check engine and the CLI decide what a job is.  (The HTTP service has its own asynchronous pool in ``service/workers.py``
 with the same limits, under ``RLIMIT_AS``.)
 """
 
@@ -31,6 +34,7 @@ from __future__ import annotations
 
 import ctypes
 import faulthandler
+import gc
 import multiprocessing
 import os
 import resource
@@ -45,6 +49,7 @@ from multiprocessing.connection import Connection, wait
 from pathlib import Path
 from typing import Any
 
+from usd_xform.collector import collection_paused
 from usd_xform.errors import InputError, UsdXformError
 
 __all__ = ["IsolatedPool", "Leftovers", "Limits", "Outcome", "WorkerProcess", "default_memory_mb", "die_with_parent",
@@ -135,6 +140,7 @@ def _serve(conn, parent: int, memory_mb: int | None, threads: int) -> None:
         wanted = memory_mb << 20
         resource.setrlimit(resource.RLIMIT_DATA, (wanted if hard == resource.RLIM_INFINITY else min(wanted, hard), hard))
     _limit_usd_threads(threads)
+    gc.freeze()  # what the caller held when it forked lives as long as the worker: no collection scans it
     start = own_memory_mb()
     while True:
         try:
@@ -145,7 +151,8 @@ def _serve(conn, parent: int, memory_mb: int | None, threads: int) -> None:
             return
         function, args = job
         try:
-            reply: tuple = ("ok", function(*args))
+            with collection_paused():
+                reply: tuple = ("ok", function(*args))
         except MemoryError:
             reply = ("memory",)
         except KeyboardInterrupt:
@@ -160,6 +167,8 @@ def _serve(conn, parent: int, memory_mb: int | None, threads: int) -> None:
             conn.send(("raised", RuntimeError(f"the result could not be sent back: {type(exc).__name__}: {exc}"), "", recycle))
         if recycle:
             return
+        del job, function, args, reply
+        gc.collect()  # the job's reference cycles (a composed stage is one), made while collection was paused
 
 
 def _limit_usd_threads(threads: int) -> None:

@@ -40,6 +40,7 @@ from dataclasses import replace as replace_op
 import numpy as np
 from pxr import Gf, Sdf, Usd, UsdGeom, Vt
 
+from usd_xform.collector import collection_paused
 from usd_xform.edits.author import (
     HIDDEN_DEFAULT_NOTE,
     _IDENTITY_VALUES,
@@ -134,6 +135,11 @@ def author_locals(prims: Sequence[Usd.Prim], times: Sequence[Sequence[float]], l
         As ``author_local`` (for the first prim in error; the prims before it in
         its chunk are written).
     """
+    with collection_paused():  # a plan per prim, op stacks, Gf values: nothing to collect until done
+        return _author_locals(prims, times, local, ops, order, sample_times, keep_times)
+
+
+def _author_locals(prims, times, local, ops, order, sample_times, keep_times) -> list[list[AuthorResult]]:
     local = exact_affine(np.asarray(local, dtype=np.float64).reshape(-1, 4, 4))
     counts = np.array([max(1, len(t)) for t in times], dtype=np.int64)
     if len(counts) != len(prims) or int(counts.sum()) != len(local):

@@ -29,7 +29,6 @@ import numpy as np
 from pxr import Sdf, Usd, UsdSkel, Vt
 
 from usd_xform.conventions import MirrorMode, Plane
-from usd_xform.edits import set_value
 from usd_xform.mirror.pose import mirror_targets, repose
 from usd_xform.read.skeletons import channel_float64
 from usd_xform.xmath import (
@@ -434,6 +433,8 @@ def write_skeleton(stage: Usd.Stage, skel, result: SkeletonMirror) -> int:
     attribute and time, in one ``Sdf.ChangeBlock``: the attribute's every time sample
     is rewritten, so the edit layer's track is complete without copying weaker
     layers' samples first (what :func:`usd_xform.edits.set_value` would do)."""
+    from usd_xform.edits import set_value  # (only a write needs the edits: not the check's asymmetric-pair)
+
     skeleton = UsdSkel.Skeleton(stage.GetPrimAtPath(skel.path))
     if result.bind is not None:
         set_value(skeleton.GetBindTransformsAttr(), _matrix_array(result.bind))
