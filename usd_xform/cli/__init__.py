@@ -2,9 +2,11 @@
 
 Each subcommand module exposes ``register(subparsers)``, which adds its parser and
 sets ``func`` to a callable ``(args) -> int``.  Only the module of the subcommand being
-run is imported (the others cost seconds of usd-core and numpy imports); ``--help``
-lists them from :data:`SUBCOMMANDS`.  Exit codes: 0 success, 1 findings at
-or above ``--fail-on`` (check), 2 usage error or unreadable input.  A
+run is imported (the others cost seconds of usd-core and numpy imports), with the
+cyclic garbage collector paused (about a tenth of the imports' CPU time goes to
+collections that find nothing to free); ``--help`` lists them from
+:data:`SUBCOMMANDS`.  Exit codes: 0 success, 1 findings at or above ``--fail-on``
+(check), 2 usage error or unreadable input.  A
 :class:`usd_xform.errors.UsdXformError` is printed as one line on stderr, never as a
 traceback.
 """
@@ -15,6 +17,7 @@ import argparse
 import importlib
 import sys
 
+from usd_xform.collector import collection_paused
 from usd_xform.errors import UsdXformError
 
 #: Subcommand modules and their one-line summaries, in the order ``--help`` lists them.
@@ -53,7 +56,8 @@ def build_parser(command: str | None = None) -> argparse.ArgumentParser:
 def main(argv: list[str] | None = None) -> int:
     argv = sys.argv[1:] if argv is None else argv
     command = next((word for word in argv if not word.startswith("-")), None)
-    parser = build_parser(command if command in SUBCOMMANDS else None)
+    with collection_paused():  # the subcommand's imports: objects that all stay, nothing to collect
+        parser = build_parser(command if command in SUBCOMMANDS else None)
     args = parser.parse_args(argv)
     try:
         return int(args.func(args))
