@@ -91,3 +91,18 @@ def test_a_worker_job_runs_paused_and_its_cycles_are_collected_after_it():
     assert not enabled  # (this job is paused too)
     assert frozen
     assert gc.isenabled()  # nothing changed here
+
+
+def test_the_cli_imports_its_subcommand_with_the_collector_paused(monkeypatch, capsys):
+    import usd_xform.cli as cli
+
+    seen, real = [], cli.build_parser
+
+    def spy(command=None):
+        seen.append(gc.isenabled())
+        return real(command)
+
+    monkeypatch.setattr(cli, "build_parser", spy)
+    assert cli.main(["rules"]) == 0
+    assert "sheared-local" in capsys.readouterr().out
+    assert seen == [False] and gc.isenabled()
