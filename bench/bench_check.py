@@ -201,8 +201,8 @@ def measure(path: str, repeat: int) -> dict:
             runs.setdefault(key, []).append(run_phase_command(
                 key, [sys.executable, __file__, "--phase", command[0], path, command[1]]))
         for key, command in (("naive-wall", [sys.executable, "-c", NAIVE, path]),
-                             ("cli-j1", [cli, "check", path, "--format", "json", "--jobs", "1"]),
-                             ("cli", [cli, "check", path, "--format", "json"])):
+                             ("cli-j1", [cli, "check", path, "--no-cache", "--format", "json", "--jobs", "1"]),
+                             ("cli", [cli, "check", path, "--no-cache", "--format", "json"])):
             runs.setdefault(key, []).append(wall(command))
     best = {k: min(v, key=lambda r: r if isinstance(r, float) else r["seconds"]) for k, v in runs.items()}
     best["jobs"] = jobs
@@ -251,18 +251,18 @@ def target_rows(folder: Path, count: int, repeat: int) -> None:
           f"load {os.getloadavg()[0]:.1f}")
     r = alternate_median({"version": lambda: process_figures([cli, "--version"]),
                           "naive": lambda: process_figures([sys.executable, "-c", NAIVE, str(small)]),
-                          "check": lambda: process_figures([cli, "check", str(small)])}, repeat)
+                          "check": lambda: process_figures([cli, "check", str(small), "--no-cache"])}, repeat)
     print(f"usd-xform --version: {r['version']['seconds']:.3f} s wall, {r['version']['cpu_seconds']:.3f} s CPU "
           f"(target < 0.1 s)")
     print_row("check of a 10-prim file vs the naive read script", r["check"], r["naive"], 1.5, "naive read")
     print(f"  check - naive: {r['check']['seconds'] - r['naive']['seconds']:.3f} s wall (target <= 0.15 s)")
     r = alternate_median({"usdval": lambda: process_figures([sys.executable, "-c", USDVALIDATION_ALL, str(stages["few"])]),
-                          "check": lambda: process_figures([cli, "check", str(stages["few"]), "--format", "json",
+                          "check": lambda: process_figures([cli, "check", str(stages["few"]), "--no-cache", "--format", "json",
                                                             "--report", report])}, repeat)
     print_row(f"check --format json of the {count} clean (few) stage vs UsdValidation, every validator",
               r["check"], r["usdval"], 1.0, "UsdValidation")
     r = alternate_median({"naive": lambda: process_figures([sys.executable, "-c", NAIVE, str(stages["flood"])]),
-                          "check": lambda: process_figures([cli, "check", str(stages["flood"]), "--format", "json",
+                          "check": lambda: process_figures([cli, "check", str(stages["flood"]), "--no-cache", "--format", "json",
                                                             "--report", report])}, repeat)
     print_row(f"check --format json --report FILE of the {count} flood stage vs the naive read script",
               r["check"], r["naive"], 1.2, "naive read")
