@@ -66,7 +66,7 @@ def _start(root: Path, work: Path) -> tuple[str, subprocess.Popen]:
 def _cli(path: Path, out: Path) -> tuple[float, dict]:
     started = time.perf_counter()
     with open(out, "wb") as sink:
-        done = subprocess.run([str(USD_XFORM), "check", str(path), "--format", "json"], stdout=sink, stderr=subprocess.PIPE)
+        done = subprocess.run([str(USD_XFORM), "check", str(path), "--no-cache", "--format", "json"], stdout=sink, stderr=subprocess.PIPE)
     elapsed = time.perf_counter() - started
     if done.returncode not in (0, 1):
         raise SystemExit(f"usd-xform check exited {done.returncode}: {done.stderr.decode()}")
