@@ -25,7 +25,8 @@ import pytest
 from tests.conftest import CORPUS, corpus_files
 from tests.check.cases import CASES, HEADER
 
-sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "bench"))
+REPO = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(REPO / "bench"))
 from bench_mirror import build_skeleton  # noqa: E402
 from bench_read import build as build_nested  # noqa: E402
 from bench_scale import build as build_rig  # noqa: E402
@@ -43,8 +44,9 @@ def _cli(*args, cwd: Path) -> subprocess.CompletedProcess:
 
 
 def _located(data: bytes, tmp: Path) -> bytes:
-    """``data`` with the corpus and test folders (paths and file URIs) as placeholders."""
-    for folder, name in ((CORPUS.resolve(), b"<CORPUS>"), (tmp.resolve(), b"<TMP>")):
+    """``data`` with the corpus, test and checkout folders (paths and file URIs) as
+    placeholders (the generated cases name files of the checkout, such as a MaterialX look)."""
+    for folder, name in ((CORPUS.resolve(), b"<CORPUS>"), (tmp.resolve(), b"<TMP>"), (REPO, b"<REPO>")):
         data = data.replace(folder.as_uri().encode(), b"file://" + name).replace(str(folder).encode(), name)
     return data
 
