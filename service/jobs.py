@@ -37,7 +37,6 @@ imported only by workers: it is the one place the service reaches usd-core.
 from __future__ import annotations
 
 import functools
-import hashlib
 import os
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
@@ -54,6 +53,7 @@ from service.sandbox import PathRefused, is_inside
 from service.workers import free_after_reply
 from usd_xform import __version__
 from usd_xform.check import check_file, collect_files
+from usd_xform.check.cache import file_digest
 from usd_xform.check.matrices import finding_matrices
 from usd_xform.check.options import CheckOptions, FixOptions
 from usd_xform.check.rules import ALL, all_rules, get_rule
@@ -382,15 +382,11 @@ def _describe(output: dict) -> dict:
     """Size, digest and name of the layer written to ``output["path"]``, for
     :class:`service.models.OutputFile` (``written`` keeps the server-side path)."""
     path = output["path"]
-    digest = hashlib.sha256()
-    with open(path, "rb") as handle:
-        for block in iter(lambda: handle.read(1 << 20), b""):
-            digest.update(block)
     return {
         "filename": os.path.basename(path),
         "format": os.path.splitext(path)[1][1:].lower(),
         "mode": output["mode"],
         "size": os.path.getsize(path),
-        "sha256": digest.hexdigest(),
+        "sha256": file_digest(path),
         "written": path,
     }
